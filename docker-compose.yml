@@ -1,0 +1,59 @@
+# The one list of Wayfinder services: where each runs (profiles: helmet, backpack) and its settings.
+# `docker compose --profile helmet up` on the helmet computer, `--profile backpack` on the backpack,
+# or `wayfinder up` to run them all as local processes on one machine.
+# Settings are WF_* variables (see each service's README); WAYFINDER_* variables place the rig:
+#   WAYFINDER_RIG          rig name in every key (wf/<rig>/...)
+#   WAYFINDER_ROUTER_HOST  host whose router the services connect to
+#   WAYFINDER_ROUTER_PORT  router port (7447)
+#   WAYFINDER_BIND         address the router and peers listen on (0.0.0.0 on a rig)
+name: wayfinder
+
+x-service: &service
+  image: wayfinder:latest
+  build:
+    context: .
+    dockerfile: deploy/Dockerfile
+  # Host networking and IPC: zenoh peers reach each other directly and share frames through /dev/shm.
+  network_mode: host
+  ipc: host
+  restart: unless-stopped
+  stop_grace_period: 3s
+
+x-bus: &bus
+  WF_RIG: ${WAYFINDER_RIG:-rig0}
+  WF_ZENOH_CONNECT: tcp/${WAYFINDER_ROUTER_HOST:-127.0.0.1}:${WAYFINDER_ROUTER_PORT:-7447}
+  WF_ZENOH_LISTEN: tcp/${WAYFINDER_BIND:-0.0.0.0}:0
+
+services:
+  router:
+    <<: *service
+    command: ["wayfinder", "run", "router"]
+    environment:
+      WF_RIG: ${WAYFINDER_RIG:-rig0}
+      WF_ZENOH_CONNECT: ""
+      WF_ZENOH_LISTEN: tcp/${WAYFINDER_BIND:-0.0.0.0}:${WAYFINDER_ROUTER_PORT:-7447}
+    healthcheck:
+      test: ["CMD", "wayfinder", "status", "--check", "router"]
+      interval: 5s
+      timeout: 3s
+      retries: 3
+      start_period: 5s
+
+  recorder:
+    <<: *service
+    profiles: [backpack]
+    command: ["wayfinder", "run", "recorder"]
+    environment:
+      <<: *bus
+      WF_RECORDER_OUTPUT: recordings/{rig}-{time}.mcap
+    volumes:
+      - ./recordings:/app/recordings
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "wayfinder", "status", "--check", "recorder"]
+      interval: 5s
+      timeout: 3s
+      retries: 3
+      start_period: 5s

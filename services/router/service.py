@@ -1,0 +1,15 @@
+"""The rig's zenoh router: peers discover each other here; tools and the other host connect here."""
+
+from __future__ import annotations
+
+from wayfinder.service import Service
+from wayfinder.settings import NoSettings as Settings
+
+ZENOH_MODE = "router"
+
+__all__ = ["Settings", "ZENOH_MODE", "main"]
+
+
+def main(service: Service, settings: Settings) -> None:
+    service.ready()
+    service.stop.wait()

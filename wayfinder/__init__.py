@@ -1,0 +1,1 @@
+"""Wayfinder: a wearable navigation aid for blind and visually impaired pedestrians."""

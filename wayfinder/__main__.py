@@ -1,0 +1,3 @@
+from wayfinder.cli import main
+
+raise SystemExit(main())

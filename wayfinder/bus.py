@@ -1,0 +1,233 @@
+"""Typed publish/subscribe over zenoh with the registry's quality of service.
+
+Heavy topics are latest-wins: the zenoh callback only parks the newest samples in a bounded slot and a
+worker thread decodes and handles them, so a slow consumer drops old frames instead of queueing seconds
+of them. Safety topics travel on a session of their own.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Generic, TypeVar
+
+import zenoh
+from google.protobuf.message import DecodeError, Message
+
+from wayfinder.health import ErrorCounters, InputStats, RateMeter
+from wayfinder.registry import Delivery, Topic, alive_key
+from wayfinder.settings import RuntimeSettings
+
+log = logging.getLogger(__name__)
+
+M = TypeVar("M", bound=Message)
+SHM_POOL_BYTES = 64 << 20
+SHM_MIN_BYTES = 64 * 1024
+
+
+def zenoh_config(runtime: RuntimeSettings, mode: str | None = None) -> zenoh.Config:
+    config = zenoh.Config.from_file(str(runtime.zenoh_config))
+    chosen_mode = mode or runtime.zenoh_mode
+    if chosen_mode:
+        config.insert_json5("mode", f'"{chosen_mode}"')
+    if runtime.zenoh_connect is not None:
+        config.insert_json5("connect/endpoints", _json_list(runtime.zenoh_connect))
+    if runtime.zenoh_listen is not None:
+        config.insert_json5("listen/endpoints", _json_list(runtime.zenoh_listen))
+    config.insert_json5("transport/shared_memory/enabled", "true" if runtime.zenoh_shm else "false")
+    return config
+
+
+def _json_list(items: list[str]) -> str:
+    return "[" + ",".join(f'"{item}"' for item in items) + "]"
+
+
+def stamp_header(msg: Message, source: str, seq: int, valid: bool) -> None:
+    """Fill the standard header: capture stamps default to now, seq and source always set."""
+    if "header" not in msg.DESCRIPTOR.fields_by_name:
+        return
+    header = msg.header
+    if not header.stamp_ns:
+        header.stamp_ns = time.monotonic_ns()
+    if not header.wall_ns:
+        header.wall_ns = time.time_ns()
+    header.seq = seq
+    header.source = source
+    header.valid = valid
+
+
+class Publisher(Generic[M]):
+    def __init__(
+        self, bus: Bus, topic: Topic[M], key: str, congestion: zenoh.CongestionControl | None = None
+    ) -> None:
+        self.topic = topic
+        self.key = key
+        self._bus = bus
+        qos = topic.qos
+        self._pub = bus.session_for(topic).declare_publisher(
+            key, priority=qos.priority, congestion_control=congestion or qos.congestion,
+            express=qos.express,
+        )
+        self._seq = 0
+        self._lock = threading.Lock()
+        self.meter = RateMeter()
+
+    def put(self, msg: M, valid: bool = True) -> None:
+        """Publish `msg`; it goes out valid=false when the caller or a stale required input says so."""
+        if not isinstance(msg, self.topic.msg):
+            raise TypeError(f"{self.topic.name} carries {self.topic.msg_name}, not {type(msg).__name__}")
+        with self._lock:
+            stamp_header(msg, self._bus.service, self._seq, valid and self._bus.inputs_fresh())
+            self._seq += 1
+            self._pub.put(self._bus.payload(msg.SerializeToString()))
+            self.meter.mark(time.monotonic())
+
+    def put_bytes(self, payload: bytes) -> None:
+        """Publish an already-serialised message unchanged (replay)."""
+        with self._lock:
+            self._pub.put(self._bus.payload(payload))
+            self.meter.mark(time.monotonic())
+
+    @property
+    def matched(self) -> bool:
+        return bool(self._pub.matching_status.matching)
+
+    def close(self) -> None:
+        self._pub.undeclare()
+
+
+class Subscription(Generic[M]):
+    """Delivers decoded messages of one topic to `handler` on a worker thread."""
+
+    def __init__(
+        self,
+        bus: Bus,
+        topic: Topic[M],
+        key: str,
+        handler: Callable[[M], None],
+        stats: InputStats,
+    ) -> None:
+        self.topic = topic
+        self.stats = stats
+        self._bus = bus
+        self._handler = handler
+        depth = topic.qos.depth
+        self._slot: collections.deque[zenoh.Sample] = collections.deque(maxlen=depth)
+        self._latest_wins = topic.qos.delivery is Delivery.LATEST
+        self._ready = threading.Condition()
+        self._closed = False
+        self._worker = threading.Thread(target=self._work, name=f"sub-{topic.name}", daemon=True)
+        self._worker.start()
+        self._sub = bus.session_for(topic).declare_subscriber(key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        self.stats.arrived(time.monotonic())
+        with self._ready:
+            if len(self._slot) == self._slot.maxlen and not self._latest_wins:
+                self._bus.errors.add(f"queue_full:{self.topic.name}")
+            self._slot.append(sample)
+            self._ready.notify()
+
+    def _work(self) -> None:
+        while True:
+            with self._ready:
+                while not self._slot and not self._closed:
+                    self._ready.wait()
+                if self._closed:
+                    return
+                sample = self._slot.popleft()
+            msg = self._decode(sample)
+            if msg is None:
+                continue
+            try:
+                self._handler(msg)
+            except Exception:
+                self._bus.errors.add(f"handler_error:{self.topic.name}")
+                log.exception("handler for %s failed", self.topic.name)
+
+    def _decode(self, sample: zenoh.Sample) -> M | None:
+        payload = sample.payload.to_bytes()
+        if len(payload) > self.topic.max_bytes:
+            self._bus.errors.add(f"oversized:{self.topic.name}")
+            log.warning("dropped %d-byte message on %s (limit %d)", len(payload), sample.key_expr,
+                        self.topic.max_bytes)
+            return None
+        try:
+            msg = self.topic.msg.FromString(payload)
+        except DecodeError as exc:
+            self._bus.errors.add(f"decode_error:{self.topic.name}")
+            log.warning("undecodable message on %s: %s", sample.key_expr, exc)
+            return None
+        if "header" in msg.DESCRIPTOR.fields_by_name:
+            self.stats.sequence(msg.header.source, msg.header.seq)
+        return msg
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        with self._ready:
+            self._closed = True
+            self._ready.notify()
+        self._worker.join(timeout=1.0)
+
+
+class Bus:
+    """The zenoh sessions of one service and the entities declared on them."""
+
+    def __init__(self, runtime: RuntimeSettings, service: str, mode: str | None = None) -> None:
+        self.runtime = runtime
+        self.service = service
+        self.errors = ErrorCounters()
+        self.inputs_fresh: Callable[[], bool] = lambda: True
+        self._config = lambda: zenoh_config(runtime, mode)
+        self.session = zenoh.open(self._config())
+        self._safety_session: zenoh.Session | None = None
+        self._shm: zenoh.shm.ShmProvider | None = None
+        self._lock = threading.Lock()
+
+    def session_for(self, topic: Topic) -> zenoh.Session:
+        if not topic.qos.own_session:
+            return self.session
+        with self._lock:
+            if self._safety_session is None:
+                self._safety_session = zenoh.open(self._config())
+            return self._safety_session
+
+    def payload(self, data: bytes) -> bytes | zenoh.shm.ZShmMut:
+        """Large payloads go through an explicit shared-memory buffer (no copy into the socket)."""
+        if not self.runtime.zenoh_shm or len(data) < SHM_MIN_BYTES:
+            return data
+        try:
+            with self._lock:
+                if self._shm is None:
+                    self._shm = zenoh.shm.ShmProvider.default_backend(SHM_POOL_BYTES)
+                buf = self._shm.alloc(len(data), zenoh.shm.GarbageCollect())
+            buf[0:len(data)] = data
+            return buf
+        except Exception as exc:  # pool exhausted or SHM unavailable: the plain path still works
+            self.errors.add("shm_fallback")
+            log.debug("shared memory unavailable (%s), sending a copy", exc)
+            return data
+
+    def publisher(self, topic: Topic[M], service: str = "") -> Publisher[M]:
+        return Publisher(self, topic, topic.key(self.runtime.rig, service))
+
+    def subscribe(
+        self, topic: Topic[M], handler: Callable[[M], None], stats: InputStats, key: str | None = None
+    ) -> Subscription[M]:
+        return Subscription(self, topic, key or topic.pattern(self.runtime.rig), handler, stats)
+
+    def declare_alive(self) -> zenoh.LivelinessToken:
+        return self.session.liveliness().declare_token(alive_key(self.runtime.rig, self.service))
+
+    def close(self) -> None:
+        for session in (self._safety_session, self.session):
+            if session is not None:
+                session.close()
+
+
+def subscribe_raw(session: zenoh.Session, key: str, callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber:
+    """Every sample on `key`, undecoded (recorder, status). The callback must be quick."""
+    return session.declare_subscriber(key, callback)

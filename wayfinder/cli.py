@@ -1,0 +1,155 @@
+"""The `wayfinder` command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+
+from google.protobuf.json_format import MessageToDict
+
+from wayfinder import compose, protogen, settings
+from wayfinder.settings import RuntimeSettings, SettingsError
+
+DEFAULT_ROUTER_PORT = 7447
+
+
+def _runtime(mode: str | None = None) -> RuntimeSettings:
+    from wayfinder import service
+
+    runtime = settings.load(RuntimeSettings, None, known_scopes=service.service_names())
+    return runtime.model_copy(update={"zenoh_mode": mode}) if mode else runtime
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from wayfinder import service
+
+    return service.run(args.service, args.set)
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from wayfinder.launcher import Launcher
+
+    variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(args.port), "WAYFINDER_BIND": "127.0.0.1"}
+    specs = compose.select(compose.load(args.compose, variables), args.profile, args.replace)
+    if not specs:
+        raise SettingsError("no services selected")
+    print("wayfinder up: " + ", ".join(s.name for s in specs), flush=True)
+    return Launcher(specs).run_until_signalled()
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    import zenoh
+
+    from wayfinder.bus import zenoh_config
+    from wayfinder.status import alive_services, collect, format_table
+
+    runtime = _runtime("client")
+    with zenoh.open(zenoh_config(runtime)) as session:
+        if args.check:
+            return 0 if args.check in alive_services(session, runtime.rig) else 1
+        views = collect(session, runtime.rig, args.wait)
+    if args.json:
+        print(json.dumps([{"service": v.name, "alive": v.alive,
+                           "health": MessageToDict(v.health) if v.health else None} for v in views]))
+    else:
+        print(format_table(views) if views else f"no services alive on rig {runtime.rig}")
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from wayfinder import service
+
+    overrides = [f"output={args.output}"] + ([f"topics={args.topics}"] if args.topics else [])
+    return service.run("recorder", overrides)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from wayfinder import logs
+    from wayfinder.bus import Bus
+    from wayfinder.replay import replay
+    from wayfinder.service import stop_on_signals
+
+    runtime = _runtime()
+    logs.setup("replay", runtime.log_format, runtime.log_level)
+    if not args.file.is_file():
+        raise SettingsError(f"no recording at {args.file}")
+    rate = None if args.rate == "max" else float(args.rate)
+    if rate is not None and rate <= 0:
+        raise SettingsError(f"bad --rate {args.rate!r}: a positive number or 'max'")
+    topics = [t for t in args.topics.split(",") if t] if args.topics else []
+    bus = Bus(runtime, "replay")
+    stop = threading.Event()
+    try:
+        with stop_on_signals(stop):
+            count = replay(bus, args.file, rate, topics, args.wait_subscribers, stop)
+    finally:
+        bus.close()
+    print(f"replayed {count} messages")
+    return 0
+
+
+def cmd_gen_proto(args: argparse.Namespace) -> int:
+    if args.check:
+        stale = protogen.stale_files()
+        for name in stale:
+            print(f"generated code differs from proto/: {name}", file=sys.stderr)
+        return 1 if stale else 0
+    protogen.generate(protogen.GENERATED_ROOT)
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="wayfinder", description=__doc__)
+    sub = top.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="run one service in the foreground")
+    p.add_argument("service")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a service setting")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("up", help="run the compose file's services as local processes")
+    p.add_argument("--compose", type=Path, default=compose.COMPOSE_FILE)
+    p.add_argument("--profile", action="append", default=[], help="host share: helmet, backpack, ...")
+    p.add_argument("--replace", action="append", default=[], metavar="OLD=NEW")
+    p.add_argument("--port", type=int, default=DEFAULT_ROUTER_PORT, help="local router port")
+    p.set_defaults(func=cmd_up)
+
+    p = sub.add_parser("status", help="live services, their state, rates and ages")
+    p.add_argument("--wait", type=float, default=1.5, help="seconds to wait for health messages")
+    p.add_argument("--check", metavar="SERVICE", help="exit 0 if SERVICE is alive, 1 if not")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_status)
+
+    p = sub.add_parser("record", help="record everything on the bus to MCAP until Ctrl-C")
+    p.add_argument("-o", "--output", type=Path, required=True)
+    p.add_argument("--topics", default="", help="comma-separated registry topic names")
+    p.set_defaults(func=cmd_record)
+
+    p = sub.add_parser("replay", help="put a recording back on the bus")
+    p.add_argument("file", type=Path)
+    p.add_argument("--rate", default="1", help="1 for real time, 2 for twice as fast, max for flat out")
+    p.add_argument("--topics", default="", help="comma-separated registry topic names")
+    p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
+                   help="wait up to S seconds for a subscriber on every recorded key")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("gen-proto", help="regenerate wayfinder/msgs from proto/")
+    p.add_argument("--check", action="store_true", help="only report files that differ")
+    p.set_defaults(func=cmd_gen_proto)
+    return top
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except SettingsError as exc:
+        print(f"wayfinder {args.command}: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130

@@ -1,0 +1,88 @@
+"""docker-compose.yml as the launcher reads it: services, their profiles, commands and environment."""
+
+from __future__ import annotations
+
+import re
+import shlex
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from wayfinder.settings import REPO_ROOT, SettingsError
+
+COMPOSE_FILE = REPO_ROOT / "docker-compose.yml"
+_VARIABLE = re.compile(r"\$(?:\$|\{(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?:(?P<op>:?-)(?P<default>[^}]*))?\})")
+
+
+@dataclass(frozen=True)
+class ServiceSpec:
+    name: str
+    command: tuple[str, ...]
+    environment: Mapping[str, str] = field(default_factory=dict)
+    profiles: tuple[str, ...] = ()
+
+
+def interpolate(text: str, variables: Mapping[str, str]) -> str:
+    """Compose's ${VAR}, ${VAR:-default}, ${VAR-default} and $$."""
+
+    def substitute(match: re.Match[str]) -> str:
+        if match.group(0) == "$$":
+            return "$"
+        value = variables.get(match["name"])
+        if match["op"] == ":-" and not value:
+            return match["default"]
+        if match["op"] == "-" and value is None:
+            return match["default"]
+        return value or ""
+
+    return _VARIABLE.sub(substitute, text)
+
+
+def _environment(raw: object, variables: Mapping[str, str]) -> dict[str, str]:
+    if isinstance(raw, list):
+        raw = dict(item.split("=", 1) if "=" in item else (item, variables.get(item, "")) for item in raw)
+    return {str(k): interpolate(str(v), variables) for k, v in (raw or {}).items()}
+
+
+def load(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None) -> dict[str, ServiceSpec]:
+    variables = variables or {}
+    try:
+        document = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise SettingsError(f"cannot read compose file {path}: {exc}".splitlines()[0]) from None
+    specs = {}
+    for name, body in (document.get("services") or {}).items():
+        command = body.get("command")
+        if command is None:
+            raise SettingsError(f"compose service {name!r} in {path} has no command")
+        argv = shlex.split(command) if isinstance(command, str) else [str(a) for a in command]
+        specs[name] = ServiceSpec(
+            name=name,
+            command=tuple(interpolate(a, variables) for a in argv),
+            environment=_environment(body.get("environment"), variables),
+            profiles=tuple(body.get("profiles") or ()),
+        )
+    return specs
+
+
+def select(
+    specs: Mapping[str, ServiceSpec], profiles: Iterable[str] = (), replace: Iterable[str] = ()
+) -> list[ServiceSpec]:
+    """Services to run: all of them without --profile; else the unprofiled ones plus those profiles.
+
+    `replace` items are `old=new`: service `new` (from the same file) runs in place of `old`.
+    """
+    wanted = set(profiles)
+    chosen = {
+        name: spec for name, spec in specs.items()
+        if not wanted or not spec.profiles or wanted & set(spec.profiles)
+    }
+    for item in replace:
+        old, sep, new = item.partition("=")
+        if not sep or old not in specs or new not in specs:
+            raise SettingsError(f"bad --replace {item!r}: expected old=new with both in the compose file")
+        chosen.pop(old, None)
+        chosen[new] = specs[new]
+    return list(chosen.values())

@@ -1,0 +1,65 @@
+"""Put a recording back on the bus with its original timing (or as fast as the bus takes it)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Iterable
+from pathlib import Path
+
+import zenoh
+
+from services.recorder.mcap_log import read
+from wayfinder import registry
+from wayfinder.bus import Bus, Publisher
+
+log = logging.getLogger(__name__)
+
+
+def retarget(key: str, rig: str) -> str:
+    """The same key on another rig, so a walk recorded on one rig replays on any."""
+    _, path = registry.split_key(key)
+    return f"{registry.ROOT}/{rig}/{path}"
+
+
+def replay(
+    bus: Bus,
+    path: Path,
+    rate: float | None,
+    topics: Iterable[str] = (),
+    wait_subscribers_s: float = 0.0,
+    stop: threading.Event | None = None,
+) -> int:
+    """Publish every recorded message; `rate` None means as fast as possible. Returns the count."""
+    stop = stop or threading.Event()
+    messages = list(read(path, topics))
+    publishers: dict[str, Publisher] = {}
+    for rec in messages:
+        if rec.key not in publishers:
+            # Flat out, frames must not be dropped for a full queue: block instead.
+            congestion = zenoh.CongestionControl.BLOCK if rate is None else None
+            publishers[rec.key] = Publisher(bus, rec.topic, retarget(rec.key, bus.runtime.rig), congestion)
+    _wait_matched(list(publishers.values()), wait_subscribers_s)
+    start = time.monotonic()
+    first_ns = messages[0].log_time_ns if messages else 0
+    for count, rec in enumerate(messages):
+        if rate is not None:
+            due = start + (rec.log_time_ns - first_ns) / 1e9 / rate
+            if stop.wait(max(0.0, due - time.monotonic())):
+                return count
+        elif stop.is_set():
+            return count
+        publishers[rec.key].put_bytes(rec.payload)
+    log.info("replayed %d messages from %s", len(messages), path)
+    return len(messages)
+
+
+def _wait_matched(publishers: list[Publisher], timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while timeout_s > 0 and not all(p.matched for p in publishers):
+        if time.monotonic() > deadline:
+            missing = [p.key for p in publishers if not p.matched]
+            log.warning("replaying without subscribers for %s", ", ".join(missing))
+            return
+        time.sleep(0.01)

@@ -1,0 +1,175 @@
+"""The runtime every Wayfinder service runs in.
+
+A service module (``services/<name>/service.py``) defines ``Settings`` (a StrictModel) and
+``main(service, settings)``; ``wayfinder run <name>`` validates the settings, opens the bus, announces
+liveliness, publishes health at 1 Hz, and stops cleanly on SIGTERM or SIGINT.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import os
+import signal
+import socket
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from types import ModuleType
+from typing import TypeVar
+
+import psutil
+from google.protobuf.message import Message
+
+from wayfinder import logs, registry, settings
+from wayfinder.bus import Bus, Publisher, Subscription
+from wayfinder.health import ErrorCounters, InputStats, LatencyWindow, overall_state
+from wayfinder.msgs import health_pb2
+from wayfinder.settings import RuntimeSettings, SettingsError
+
+log = logging.getLogger(__name__)
+M = TypeVar("M", bound=Message)
+SERVICES_DIR = settings.REPO_ROOT / "services"
+
+
+def service_names() -> list[str]:
+    return sorted(p.name for p in SERVICES_DIR.iterdir() if (p / "service.py").is_file())
+
+
+def service_module(name: str) -> ModuleType:
+    if name not in service_names():
+        raise SettingsError(f"unknown service {name!r} (known: {', '.join(service_names())})")
+    return importlib.import_module(f"services.{name}.service")
+
+
+class Service:
+    """One running service: its bus, inputs, outputs, health and stop signal."""
+
+    def __init__(self, name: str, runtime: RuntimeSettings, mode: str | None = None) -> None:
+        self.name = name
+        self.runtime = runtime
+        self.stop = threading.Event()
+        self.bus = Bus(runtime, name, mode)
+        self.bus.inputs_fresh = self.inputs_fresh
+        self.errors: ErrorCounters = self.bus.errors
+        self._inputs: list[InputStats] = []
+        self._subscriptions: list[Subscription] = []
+        self._publishers: list[Publisher] = []
+        self._latencies: dict[str, LatencyWindow] = {}
+        self._started = time.monotonic()
+        self._process = psutil.Process()
+        self._process.cpu_percent(None)
+        self._token = None
+        self._health_pub = self.bus.publisher(registry.topic("health"), name)
+        self._health_thread = threading.Thread(target=self._health_loop, name="health", daemon=True)
+
+    # -- wiring -----------------------------------------------------------------------------------
+    def publisher(self, topic: registry.Topic[M]) -> Publisher[M]:
+        pub = self.bus.publisher(topic)
+        self._publishers.append(pub)
+        return pub
+
+    def subscribe(
+        self,
+        topic: registry.Topic[M],
+        handler: Callable[[M], None],
+        required: bool = True,
+        key: str | None = None,
+    ) -> Subscription[M]:
+        """Receive `topic`; a stale `required` input marks this service's outputs valid=false."""
+        stats = InputStats(topic.name, topic.rate_hz, required)
+        self._inputs.append(stats)
+        sub = self.bus.subscribe(topic, handler, stats, key)
+        self._subscriptions.append(sub)
+        return sub
+
+    def latency(self, stage: str) -> LatencyWindow:
+        return self._latencies.setdefault(stage, LatencyWindow(stage))
+
+    def ready(self) -> None:
+        """Announce the service alive; call once its subscriptions are declared."""
+        if self._token is None:
+            self._token = self.bus.declare_alive()
+            log.info("alive as %s", registry.alive_key(self.runtime.rig, self.name))
+
+    def inputs_fresh(self) -> bool:
+        now = time.monotonic()
+        return all(i.fresh(now, self.runtime.stale_after_periods) for i in self._inputs if i.required)
+
+    # -- health -----------------------------------------------------------------------------------
+    def health(self) -> health_pb2.ServiceHealth:
+        now = time.monotonic()
+        inputs = [i.report(now, self.runtime.stale_after_periods) for i in self._inputs]
+        state, detail = overall_state(inputs, {i.topic for i in self._inputs if i.required},
+                                      self.stop.is_set())
+        msg = health_pb2.ServiceHealth(
+            service=self.name, state=state, detail=detail, inputs=inputs,
+            uptime_s=now - self._started, cpu_percent=self._process.cpu_percent(None),
+            rss_mb=self._process.memory_info().rss / 2**20, pid=os.getpid(), host=socket.gethostname(),
+        )
+        for pub in self._publishers:
+            msg.outputs.add(topic=pub.topic.name, rate_hz=pub.meter.rate_hz(now), published=pub.meter.count)
+        for window in self._latencies.values():
+            report = window.report()
+            if report is not None:
+                msg.latencies.append(report)
+        msg.errors.update(self.errors.snapshot())
+        return msg
+
+    def _health_loop(self) -> None:
+        while not self.stop.wait(self.runtime.health_period_s):
+            try:
+                self._health_pub.put(self.health())
+            except Exception:
+                log.exception("health publish failed")
+
+    # -- lifecycle --------------------------------------------------------------------------------
+    def __enter__(self) -> Service:
+        self._health_thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        if self._token is not None:
+            self._token.undeclare()
+        for sub in self._subscriptions:
+            sub.close()
+        self._health_thread.join(timeout=1.0)
+        self.bus.close()
+
+
+@contextmanager
+def stop_on_signals(stop: threading.Event) -> Iterator[None]:
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
+    for sig in previous:
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def load_settings(name: str, module: ModuleType, overrides: Iterable[str]) -> tuple[RuntimeSettings, object]:
+    scopes = service_names()
+    runtime = settings.load(RuntimeSettings, None, known_scopes=scopes)
+    own = settings.load(module.Settings, name, overrides, known_scopes=scopes)
+    return runtime, own
+
+
+def run(name: str, overrides: Iterable[str] = ()) -> int:
+    """Entry point of `wayfinder run <name>`: exit 0 on a clean stop, 2 on a bad setting."""
+    try:
+        module = service_module(name)
+        runtime, own = load_settings(name, module, overrides)
+    except SettingsError as exc:
+        print(f"wayfinder {name}: {exc}", file=sys.stderr)
+        return 2
+    logs.setup(name, runtime.log_format, runtime.log_level)
+    mode = getattr(module, "ZENOH_MODE", None)
+    with Service(name, runtime, mode) as svc, stop_on_signals(svc.stop):
+        module.main(svc, own)
+    log.info("stopped")
+    return 0

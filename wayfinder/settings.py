@@ -1,0 +1,117 @@
+"""Typed settings for every service, validated once at start-up.
+
+Sources, later ones winning: field defaults, environment variables, ``--set key=value`` arguments.
+Runtime settings shared by all services read ``WF_<FIELD>``; a service's own settings read
+``WF_<SERVICE>_<FIELD>``. Unknown keys are errors, so a typo never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import os
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Literal, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field, FilePath, ValidationError
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+ZENOH_CONFIG_DIR = REPO_ROOT / "deploy" / "zenoh"
+ENV_PREFIX = "WF_"
+RIG_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,31}$"
+
+M = TypeVar("M", bound=BaseModel)
+
+
+class SettingsError(Exception):
+    """A setting that cannot be used; the message is one line naming it."""
+
+
+class StrictModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RuntimeSettings(StrictModel):
+    rig: str = Field("rig0", pattern=RIG_PATTERN)
+    zenoh_config: FilePath = ZENOH_CONFIG_DIR / "peer.json5"
+    zenoh_mode: Literal["peer", "client", "router"] | None = None
+    # None keeps the config file's endpoints; an empty value means none.
+    zenoh_connect: list[str] | None = None
+    zenoh_listen: list[str] | None = None
+    zenoh_shm: bool = True
+    health_period_s: float = Field(1.0, gt=0, le=60)
+    # An input older than this many of its nominal periods is stale.
+    stale_after_periods: float = Field(3.0, ge=1)
+    log_format: Literal["text", "json"] = "text"
+    log_level: Literal["debug", "info", "warning", "error"] = "info"
+
+
+class NoSettings(StrictModel):
+    pass
+
+
+def env_name(service: str | None, field: str) -> str:
+    scope = f"{service.upper()}_" if service else ""
+    return f"{ENV_PREFIX}{scope}{field.upper()}"
+
+
+def _is_list(model: type[BaseModel], field: str) -> bool:
+    annotation = model.model_fields[field].annotation
+    options = typing.get_args(annotation) if typing.get_origin(annotation) in (typing.Union, types.UnionType) else (annotation,)
+    return any(typing.get_origin(a) is list for a in options)
+
+
+def _coerce(model: type[BaseModel], field: str, raw: str) -> object:
+    if _is_list(model, field) and not raw.lstrip().startswith("["):
+        return [part.strip() for part in raw.split(",") if part.strip()]
+    return raw
+
+
+def _validate(model: type[M], values: dict[str, object], names: dict[str, str]) -> M:
+    try:
+        return model.model_validate(values)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = str(err["loc"][0]) if err["loc"] else "?"
+        name = names.get(field, field)
+        got = f" (got {err['input']!r})" if field in values else ""
+        raise SettingsError(f"bad setting {name}: {err['msg']}{got}") from None
+
+
+def load(
+    model: type[M],
+    service: str | None,
+    overrides: Iterable[str] = (),
+    environ: Mapping[str, str] | None = None,
+    known_scopes: Iterable[str] = (),
+) -> M:
+    """Build `model` for `service` (None for runtime settings) from the environment and overrides.
+
+    `known_scopes` are the other prefixes that may legitimately appear under WF_ (service names);
+    any other WF_ variable in this scope is reported as unknown.
+    """
+    environ = os.environ if environ is None else environ
+    fields = set(model.model_fields)
+    values: dict[str, object] = {}
+    names: dict[str, str] = {}
+    scope_prefix = env_name(service, "")
+    foreign = tuple(f"{ENV_PREFIX}{s.upper()}_" for s in known_scopes if s != service)
+    for var, raw in environ.items():
+        if not var.startswith(scope_prefix) or (service is None and var.startswith(foreign)):
+            continue
+        field = var[len(scope_prefix):].lower()
+        if field not in fields:
+            raise SettingsError(f"unknown setting {var} (known: {', '.join(sorted(fields)) or 'none'})")
+        values[field] = _coerce(model, field, raw)
+        names[field] = var
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise SettingsError(f"bad --set {item!r}: expected key=value")
+        field = key.strip().lower()
+        if field not in fields:
+            raise SettingsError(f"unknown setting {key!r} (known: {', '.join(sorted(fields)) or 'none'})")
+        values[field] = _coerce(model, field, raw)
+        names[field] = f"--set {field}"
+    return _validate(model, values, names)
