@@ -1,38 +1,15 @@
-"""Shared fixtures: free loopback ports, a real zenoh router, runtime settings pointing at it."""
+"""Shared fixtures: a real zenoh router on a free loopback port, runtime settings pointing at it."""
 
 from __future__ import annotations
 
-import os
-import socket
-import subprocess
-import sys
-import threading
-import time
-from collections.abc import Callable, Iterator
-from pathlib import Path
+from collections.abc import Iterator
 
 import pytest
 import zenoh
 
+from tests.helpers import free_port
 from wayfinder.bus import zenoh_config
-from wayfinder.settings import REPO_ROOT, RuntimeSettings
-
-WAYFINDER = [sys.executable, "-m", "wayfinder"]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
-    """Poll a condition that has no event to wait on (another process's state), failing after timeout."""
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-        threading.Event().wait(0.01)
+from wayfinder.settings import RuntimeSettings
 
 
 @pytest.fixture
@@ -54,43 +31,3 @@ def runtime(router_port: int) -> RuntimeSettings:
 def session(runtime: RuntimeSettings) -> Iterator[zenoh.Session]:
     with zenoh.open(zenoh_config(runtime)) as s:
         yield s
-
-
-def bus_env(runtime: RuntimeSettings, **extra: str) -> dict[str, str]:
-    """Environment for a Wayfinder subprocess on the test router."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith("WF_")}
-    env.update(WF_RIG=runtime.rig, WF_ZENOH_CONNECT=",".join(runtime.zenoh_connect or []),
-               WF_ZENOH_LISTEN="tcp/127.0.0.1:0", PYTHONUNBUFFERED="1", **extra)
-    return env
-
-
-def start(args: list[str], env: dict[str, str], cwd: Path = REPO_ROOT) -> subprocess.Popen[str]:
-    return subprocess.Popen(WAYFINDER + args, env=env, cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-
-
-class LivelinessWatch:
-    """Collects PUT/DELETE liveliness events for a rig's services, with waits on a condition."""
-
-    def __init__(self, session: zenoh.Session, rig: str) -> None:
-        from wayfinder import registry
-
-        self.events: list[tuple[str, str]] = []
-        self._changed = threading.Condition()
-
-        def on_event(sample: zenoh.Sample) -> None:
-            kind = "put" if sample.kind == zenoh.SampleKind.PUT else "delete"
-            with self._changed:
-                self.events.append((registry.service_of_alive_key(str(sample.key_expr)), kind))
-                self._changed.notify_all()
-
-        self._sub = session.liveliness().declare_subscriber(registry.alive_pattern(rig), on_event,
-                                                            history=True)
-
-    def wait_for(self, service: str, kind: str, count: int = 1, timeout_s: float = 3.0) -> float:
-        """Wait until `service` has had `count` events of `kind`; returns the wait in seconds."""
-        start = time.monotonic()
-        with self._changed:
-            ok = self._changed.wait_for(lambda: self.events.count((service, kind)) >= count, timeout_s)
-        assert ok, f"no {kind} #{count} for {service} within {timeout_s} s: {self.events}"
-        return time.monotonic() - start

@@ -32,7 +32,7 @@ def test_generated_code_matches_protoc_output():
 
 
 def test_every_top_level_message_with_a_header_has_it_as_field_1():
-    for topic in registry.TOPICS + (registry.ROUTE_QUERY,):
+    for topic in (*registry.TOPICS, registry.ROUTE_QUERY):
         header = topic.msg.DESCRIPTOR.fields_by_name.get("header")
         assert header is not None, f"{topic.msg_name} on {topic.name} has no header"
         assert header.number == 1 and header.message_type.full_name == "wayfinder.msgs.Header"

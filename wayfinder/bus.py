@@ -228,6 +228,8 @@ class Bus:
                 session.close()
 
 
-def subscribe_raw(session: zenoh.Session, key: str, callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber:
+def subscribe_raw(
+    session: zenoh.Session, key: str, callback: Callable[[zenoh.Sample], None]
+) -> zenoh.Subscriber:
     """Every sample on `key`, undecoded (recorder, status). The callback must be quick."""
     return session.declare_subscriber(key, callback)

@@ -31,8 +31,9 @@ def setup(service: str, fmt: str = "text", level: str = "info") -> None:
     if fmt == "json":
         handler.setFormatter(_JsonFormatter(service))
     else:
-        formatter = logging.Formatter(f"%(asctime)s.%(msecs)03d %(levelname)s {service} %(name)s: %(message)s",
-                                      "%H:%M:%S")
+        formatter = logging.Formatter(
+            f"%(asctime)s.%(msecs)03d %(levelname)s {service} %(name)s: %(message)s", "%H:%M:%S"
+        )
         formatter.converter = time.gmtime
         handler.setFormatter(formatter)
     root = logging.getLogger()

@@ -58,7 +58,8 @@ def env_name(service: str | None, field: str) -> str:
 
 def _is_list(model: type[BaseModel], field: str) -> bool:
     annotation = model.model_fields[field].annotation
-    options = typing.get_args(annotation) if typing.get_origin(annotation) in (typing.Union, types.UnionType) else (annotation,)
+    is_union = typing.get_origin(annotation) in (typing.Union, types.UnionType)
+    options = typing.get_args(annotation) if is_union else (annotation,)
     return any(typing.get_origin(a) is list for a in options)
 
 

@@ -52,7 +52,8 @@ def _age(seconds: float) -> str:
 
 def format_table(views: list[ServiceView]) -> str:
     state_name = health_pb2.ServiceState.Name
-    lines = [f"{'service':<14}{'alive':<7}{'state':<10}{'pid':>8}{'uptime':>9}{'cpu%':>7}{'rss MB':>8}  detail"]
+    lines = [f"{'service':<14}{'alive':<7}{'state':<10}{'pid':>8}{'uptime':>9}{'cpu%':>7}{'rss MB':>8}"
+             "  detail"]
     for v in views:
         h = v.health
         if h is None:

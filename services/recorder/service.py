@@ -29,8 +29,9 @@ class Settings(StrictModel):
     @field_validator("topics")
     @classmethod
     def _known_topics(cls, names: list[str]) -> list[str]:
-        for name in names:
-            registry.topic(name)
+        unknown = [n for n in names if n not in {t.name for t in registry.TOPICS}]
+        if unknown:
+            raise ValueError(f"no topic named {', '.join(unknown)} in the registry")
         return names
 
 

@@ -7,7 +7,7 @@ from wayfinder.settings import NoSettings as Settings
 
 ZENOH_MODE = "router"
 
-__all__ = ["Settings", "ZENOH_MODE", "main"]
+__all__ = ["ZENOH_MODE", "Settings", "main"]
 
 
 def main(service: Service, settings: Settings) -> None:
