@@ -1,0 +1,155 @@
+"""Typed publish/subscribe over real zenoh sessions on loopback."""
+
+from __future__ import annotations
+
+import threading
+import zenoh
+
+from tests.helpers import wait_until
+from wayfinder import registry
+from wayfinder.msgs import health_pb2, image_pb2, sensors_pb2
+from wayfinder.service import Service
+from wayfinder.settings import RuntimeSettings
+
+SONAR = registry.topic("sonar.ranges")
+FRAMES = registry.topic("camera.color")
+
+
+class Inbox:
+    """Messages a handler received, with a wait on their count."""
+
+    def __init__(self, gate: threading.Event | None = None) -> None:
+        self.items: list = []
+        self._changed = threading.Condition()
+        self._gate = gate
+
+    def __call__(self, msg) -> None:
+        with self._changed:
+            self.items.append(msg)
+            self._changed.notify_all()
+        if self._gate is not None:
+            self._gate.wait(10)
+
+    def wait_count(self, n: int, timeout_s: float = 3.0) -> list:
+        with self._changed:
+            assert self._changed.wait_for(lambda: len(self.items) >= n, timeout_s), \
+                f"got {len(self.items)} of {n} messages"
+            return list(self.items)
+
+
+def sweep(range_m: float) -> sensors_pb2.SonarRanges:
+    return sensors_pb2.SonarRanges(readings=[sensors_pb2.SonarReading(sensor_id="left", range_m=range_m,
+                                                                      valid=True)])
+
+
+def wait_matched(pub, timeout_s: float = 3.0) -> None:
+    wait_until(lambda: pub.matched, timeout_s, f"a subscriber on {pub.key}")
+
+
+def test_typed_roundtrip_fills_the_header(runtime: RuntimeSettings):
+    inbox = Inbox()
+    with Service("sonar", runtime) as producer, Service("guidance", runtime) as consumer:
+        consumer.subscribe(SONAR, inbox)
+        pub = producer.publisher(SONAR)
+        wait_matched(pub)
+        for r in (1.0, 2.0, 3.0):
+            pub.put(sweep(r))
+        got = inbox.wait_count(3)
+    assert [m.readings[0].range_m for m in got] == [1.0, 2.0, 3.0]
+    assert [m.header.seq for m in got] == [0, 1, 2]
+    assert all(m.header.source == "sonar" and m.header.valid and m.header.stamp_ns > 0 for m in got)
+
+
+def test_slow_consumer_gets_the_newest_frame_not_a_backlog(runtime: RuntimeSettings):
+    gate = threading.Event()
+    inbox = Inbox(gate)
+    with Service("camera", runtime) as producer, Service("depth", runtime) as consumer:
+        sub = consumer.subscribe(FRAMES, inbox)
+        pub = producer.publisher(FRAMES)
+        wait_matched(pub)
+        frame = image_pb2.Image(width_px=320, height_px=240, data=bytes(320 * 240 * 3))
+        pub.put(frame)
+        inbox.wait_count(1)  # the handler is now stuck on the gate
+        for _ in range(49):
+            pub.put(frame)
+        wait_until(lambda: sub.stats.meter.count == 50, 5, "all 50 frames to arrive")
+        gate.set()
+        got = inbox.wait_count(2)
+        with inbox._changed:  # nothing more than the ring's depth may follow
+            inbox._changed.wait_for(lambda: len(inbox.items) > 1 + FRAMES.qos.depth, 0.3)
+    assert len(inbox.items) == 1 + FRAMES.qos.depth
+    assert got[-1].header.seq == 49
+    assert sub.stats.dropped == 49 - FRAMES.qos.depth
+
+
+def test_safety_messages_queue_and_all_arrive_in_order(runtime: RuntimeSettings):
+    gate = threading.Event()
+    inbox = Inbox(gate)
+    with Service("sonar", runtime) as producer, Service("guidance", runtime) as consumer:
+        consumer.subscribe(SONAR, inbox)
+        pub = producer.publisher(SONAR)
+        wait_matched(pub)
+        for i in range(200):
+            pub.put(sweep(i / 100))
+        inbox.wait_count(1)
+        gate.set()
+        got = inbox.wait_count(200)
+    assert [m.header.seq for m in got] == list(range(200))
+
+
+def test_bad_payloads_are_counted_and_the_stream_goes_on(runtime: RuntimeSettings, session: zenoh.Session):
+    inbox = Inbox()
+    with Service("guidance", runtime) as consumer:
+        sub = consumer.subscribe(SONAR, inbox)
+        raw = session.declare_publisher(SONAR.key(runtime.rig))
+        wait_until(lambda: raw.matching_status.matching, 3, "guidance to subscribe")
+        raw.put(b"\xff\xff\xff garbage")
+        raw.put(bytes(SONAR.max_bytes + 1))
+        raw.put(sweep(1.5).SerializeToString())
+        got = inbox.wait_count(1)
+        wait_until(lambda: sub.stats.meter.count == 3, 3, "all three samples")
+        errors = consumer.health().errors
+    assert got[0].readings[0].range_m == 1.5
+    assert errors["decode_error:sonar.ranges"] == 1
+    assert errors["oversized:sonar.ranges"] == 1
+
+
+def test_stale_required_input_makes_outputs_invalid_and_health_degraded(runtime: RuntimeSettings):
+    inbox = Inbox()
+    out = registry.topic("guidance.cue")
+    fast_stale = runtime.model_copy(update={"stale_after_periods": 10.0})  # sonar: 0.5 s
+    with Service("sonar", runtime) as sonar, Service("guidance", fast_stale) as guidance, \
+            Service("audio", runtime) as audio:
+        audio.subscribe(out, inbox, required=False)
+        sonar_in = guidance.subscribe(SONAR, lambda _msg: None)
+        cue = guidance.publisher(out)
+        sonar_pub = sonar.publisher(SONAR)
+        wait_matched(sonar_pub)
+        wait_matched(cue)
+        sonar_pub.put(sweep(1.0))
+        wait_until(lambda: sonar_in.stats.meter.count == 1, 3, "the sonar sweep")
+        cue.put(cue.topic.msg(text="fresh"))
+        wait_until(lambda: not guidance.inputs_fresh(), 3, "the sonar input to go stale")
+        cue.put(cue.topic.msg(text="stale"))
+        got = inbox.wait_count(2)
+        health = guidance.health()
+    assert [(m.text, m.header.valid) for m in got] == [("fresh", True), ("stale", False)]
+    assert health.state == health_pb2.SERVICE_STATE_DEGRADED and "sonar.ranges" in health.detail
+
+
+def test_health_reports_rates_ages_and_latencies(runtime: RuntimeSettings):
+    inbox = Inbox()
+    with Service("imu", runtime) as imu, Service("localization", runtime) as loc:
+        loc.subscribe(registry.topic("imu.sample"), inbox)
+        pub = imu.publisher(registry.topic("imu.sample"))
+        wait_matched(pub)
+        for _ in range(20):
+            pub.put(sensors_pb2.ImuSample())
+        inbox.wait_count(20)
+        loc.latency("fuse").observe_ms(2.0)
+        health = loc.health()
+        out = imu.health()
+    (inp,) = health.inputs
+    assert inp.topic == "imu.sample" and inp.received == 20 and inp.fresh and inp.age_s >= 0
+    assert health.latencies[0].name == "fuse" and health.latencies[0].p50_ms == 2.0
+    assert out.outputs[0].published == 20
