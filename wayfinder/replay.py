@@ -15,6 +15,7 @@ from wayfinder import registry
 from wayfinder.bus import Bus, Publisher
 
 log = logging.getLogger(__name__)
+HEALTH = registry.topic("health")
 
 
 def retarget(key: str, rig: str) -> str:
@@ -31,9 +32,12 @@ def replay(
     wait_subscribers_s: float = 0.0,
     stop: threading.Event | None = None,
 ) -> int:
-    """Publish every recorded message; `rate` None means as fast as possible. Returns the count."""
+    """Publish the recorded messages of `topics` (default: all but health) at `rate` times real time
+    (None: as fast as possible). Returns how many were published."""
     stop = stop or threading.Event()
     messages = list(read(path, topics))
+    if not topics:  # health of the recorded services would make them look alive now
+        messages = [m for m in messages if m.topic is not HEALTH]
     publishers: dict[str, Publisher] = {}
     for rec in messages:
         if rec.key not in publishers:
