@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+
 import zenoh
 
 from tests.helpers import wait_until

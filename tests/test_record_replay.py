@@ -82,8 +82,8 @@ def replay(runtime: RuntimeSettings, session: zenoh.Session, path: Path, rate: s
                 got.append((key, sample.payload.to_bytes(), time.monotonic()))
 
     subscriber = subscribe_raw(session, registry.all_pattern(runtime.rig), on_sample)
-    proc = start(["replay", str(path), "--rate", rate, "--wait-subscribers", "5", "--topics", ",".join(topics)],
-                 bus_env(runtime))
+    args = ["replay", str(path), "--rate", rate, "--wait-subscribers", "5", "--topics", ",".join(topics)]
+    proc = start(args, bus_env(runtime))
     out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 0, out
     total = sum(int(STREAM_S * STREAMS[n][0]) for n in topics)
