@@ -23,7 +23,7 @@ import zenoh
 
 from bench.common import percentiles_ms, write_results
 from wayfinder import registry
-from wayfinder.bus import zenoh_config
+from wayfinder.bus import free_port, zenoh_config
 from wayfinder.msgs import image_pb2, perception_pb2
 from wayfinder.service import Service
 from wayfinder.settings import RuntimeSettings
@@ -147,8 +147,6 @@ def main() -> None:
         return role_sub(args.port, bool(args.shm))
     if args.role == "pub":
         return role_pub(args.port, bool(args.shm), args.seconds, bool(args.frames), bool(args.safety))
-
-    from tests.helpers import free_port
 
     port = free_port()
     router = RuntimeSettings(zenoh_mode="router", zenoh_listen=[f"tcp/127.0.0.1:{port}"], zenoh_connect=[])

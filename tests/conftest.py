@@ -7,8 +7,7 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from tests.helpers import free_port
-from wayfinder.bus import zenoh_config
+from wayfinder.bus import free_port, zenoh_config
 from wayfinder.settings import RuntimeSettings
 
 

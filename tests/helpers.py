@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import socket
 import subprocess
 import sys
 import threading
@@ -17,12 +16,6 @@ from wayfinder import registry
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 WAYFINDER = [sys.executable, "-m", "wayfinder"]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str) -> None:

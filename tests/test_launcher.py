@@ -12,9 +12,9 @@ import psutil
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, free_port, start
+from tests.helpers import LivelinessWatch, start
 from wayfinder import compose, registry
-from wayfinder.bus import subscribe_raw, zenoh_config
+from wayfinder.bus import free_port, subscribe_raw, zenoh_config
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import RuntimeSettings, SettingsError
 

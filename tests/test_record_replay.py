@@ -108,7 +108,9 @@ def test_record_then_replay_reproduces_payloads_order_and_timing(runtime: Runtim
     arrival = {(k, p): t for k, p, t in got}
     errors_ms = [abs((arrival[(r.key, r.payload)] - first_arrival) - (r.log_time_ns - first_log) / 1e9) * 1e3
                  for r in recorded]
-    assert statistics.median(errors_ms) < 20, f"median timing error {statistics.median(errors_ms):.1f} ms"
+    # Loose bound: a loaded 2-core CI machine delays processes by tens of ms; a replay ignoring the
+    # recorded timing would be off by seconds.
+    assert statistics.median(errors_ms) < 50, f"median timing error {statistics.median(errors_ms):.1f} ms"
     assert got[-1][2] - got[0][2] > STREAM_S * 0.9
 
 

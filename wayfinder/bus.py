@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import collections
 import logging
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -39,6 +40,13 @@ def zenoh_config(runtime: RuntimeSettings, mode: str | None = None) -> zenoh.Con
         config.insert_json5("listen/endpoints", _json_list(runtime.zenoh_listen))
     config.insert_json5("transport/shared_memory/enabled", "true" if runtime.zenoh_shm else "false")
     return config
+
+
+def free_port() -> int:
+    """A TCP port on loopback that nothing listens on right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def _json_list(items: list[str]) -> str:

@@ -93,6 +93,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    from wayfinder import demo
+
+    return demo.run(args.seconds, args.recordings)
+
+
 def cmd_gen_proto(args: argparse.Namespace) -> int:
     if args.check:
         stale = protogen.stale_files()
@@ -137,6 +143,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
                    help="wait up to S seconds for a subscriber on every recorded key")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("demo", help="run the whole stack on this machine, then show its status and recording")
+    p.add_argument("--seconds", type=float, default=5.0)
+    p.add_argument("--recordings", type=Path, default=Path("recordings"))
+    p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("gen-proto", help="regenerate wayfinder/msgs from proto/")
     p.add_argument("--check", action="store_true", help="only report files that differ")
