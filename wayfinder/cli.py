@@ -93,6 +93,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_topics(args: argparse.Namespace) -> int:
+    from wayfinder import registry
+
+    print(registry.markdown_table())
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from wayfinder import demo
 
@@ -143,6 +150,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
                    help="wait up to S seconds for a subscriber on every recorded key")
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("topics", help="print the registry's topics as a markdown table")
+    p.set_defaults(func=cmd_topics)
 
     p = sub.add_parser("demo", help="run the whole stack on this machine, then show its status and recording")
     p.add_argument("--seconds", type=float, default=5.0)

@@ -176,3 +176,20 @@ def topic_for_key(key: str) -> Topic | None:
 
 def producers() -> set[str]:
     return {t.producer for t in TOPICS + _QUERIES} - {EVERY_SERVICE}
+
+
+def _enum_name(value: object) -> str:
+    return str(value).rsplit(".", 1)[-1]  # zenoh's enums have no .name
+
+
+def markdown_table() -> str:
+    """The topic table of the README (`wayfinder topics`); a test keeps the two equal."""
+    rows = ["| topic | key under `wf/<rig>/` | message | rate Hz | producer | priority | congestion | delivery |",
+            "|---|---|---|---|---|---|---|---|"]
+    for t in (*TOPICS, ROUTE_QUERY):
+        delivery = f"{t.qos.delivery.value} {t.qos.depth}" + (", own session" if t.qos.own_session else "")
+        rows.append(
+            f"| `{t.name}` | `{t.path}` | `{t.msg.DESCRIPTOR.name}` | {t.rate_hz:g} | {t.producer} "
+            f"| {_enum_name(t.qos.priority)} | {_enum_name(t.qos.congestion)} | {delivery} |"
+        )
+    return "\n".join(rows)

@@ -1,0 +1,26 @@
+"""The README stays true: its two commands, CI running the same test command, the topic table."""
+
+from __future__ import annotations
+
+import re
+
+from wayfinder import compose, registry
+from wayfinder.settings import REPO_ROOT
+
+README = (REPO_ROOT / "README.md").read_text()
+
+
+def test_readme_has_the_install_and_test_commands_and_ci_runs_the_same_test_command():
+    commands = re.findall(r"^    (\S.*)$", README.split("## Two commands")[1].split("##")[0], re.M)
+    assert commands == ["deploy/setup.sh && .venv/bin/wayfinder demo", ".venv/bin/pytest -q"]
+    ci = (REPO_ROOT / ".ci" / "run").read_text().splitlines()
+    assert ci[-2:] == ["deploy/setup.sh", commands[1]]
+
+
+def test_readme_topic_table_is_the_registry():
+    assert registry.markdown_table() in README
+
+
+def test_readme_lists_every_service_with_its_readme():
+    for name in compose.load():
+        assert f"(services/{name}/README.md)" in README
