@@ -16,6 +16,7 @@ from wayfinder import compose, protogen, settings
 from wayfinder.settings import RuntimeSettings, SettingsError
 
 DEFAULT_ROUTER_PORT = 7447
+STATUS_CONNECT_TIMEOUT_MS = 2000
 
 
 def _runtime(mode: str | None = None) -> RuntimeSettings:
@@ -49,7 +50,15 @@ def cmd_status(args: argparse.Namespace) -> int:
     from wayfinder.status import alive_services, collect, format_table
 
     runtime = _runtime("client")
-    with zenoh.open(zenoh_config(runtime)) as session:
+    config = zenoh_config(runtime)
+    config.insert_json5("connect/timeout_ms", str(STATUS_CONNECT_TIMEOUT_MS))  # a tool must not hang
+    try:
+        session = zenoh.open(config)
+    except zenoh.ZError:
+        endpoints = ", ".join(json.loads(config.get_json("connect/endpoints")))
+        print(f"wayfinder status: no router at {endpoints}", file=sys.stderr)
+        return 1
+    with session:
         if args.check:
             return 0 if args.check in alive_services(session, runtime.rig) else 1
         views = collect(session, runtime.rig, args.wait)

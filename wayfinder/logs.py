@@ -7,6 +7,8 @@ import logging
 import sys
 import time
 
+import zenoh
+
 
 class _JsonFormatter(logging.Formatter):
     def __init__(self, service: str) -> None:
@@ -39,3 +41,5 @@ def setup(service: str, fmt: str = "text", level: str = "info") -> None:
     root = logging.getLogger()
     root.handlers[:] = [handler]
     root.setLevel(level.upper())
+    # zenoh logs nothing unless asked; its errors matter (RUST_LOG=zenoh=warn for more).
+    zenoh.init_log_from_env_or("error")
