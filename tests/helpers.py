@@ -31,7 +31,8 @@ def bus_env(runtime: RuntimeSettings, **extra: str) -> dict[str, str]:
     """Environment for a Wayfinder subprocess on the test router."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("WF_")}
     env.update(WF_RIG=runtime.rig, WF_ZENOH_CONNECT=",".join(runtime.zenoh_connect or []),
-               WF_ZENOH_LISTEN="tcp/127.0.0.1:0", PYTHONUNBUFFERED="1", **extra)
+               WF_ZENOH_LISTEN="tcp/127.0.0.1:0", PYTHONUNBUFFERED="1")
+    env.update(extra)
     return env
 
 

@@ -1,0 +1,38 @@
+"""Services may start before their router and reconnect quickly when it restarts."""
+
+from __future__ import annotations
+
+import signal
+
+import zenoh
+
+from tests.helpers import LivelinessWatch, bus_env, start
+from wayfinder.bus import free_port, zenoh_config
+from wayfinder.settings import RuntimeSettings
+
+
+def test_service_waits_for_its_router_and_reconnects_after_a_router_restart(tmp_path):
+    port = free_port()
+    runtime = RuntimeSettings(rig="reconnect", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
+    router_env = bus_env(runtime, WF_ZENOH_CONNECT="", WF_ZENOH_LISTEN=f"tcp/127.0.0.1:{port}")
+    recorder = start(["run", "recorder", "--set", f"output={tmp_path}/r.mcap"], bus_env(runtime))
+    router = start(["run", "router"], router_env)
+    client = runtime.model_copy(update={"zenoh_mode": "client"})
+    try:
+        with zenoh.open(zenoh_config(client)) as session:
+            watch = LivelinessWatch(session, runtime.rig)
+            watch.wait_for("router", "put", timeout_s=10)
+            watch.wait_for("recorder", "put", timeout_s=5)
+            router.kill()
+            router.wait()
+            router = start(["run", "router"], router_env)
+            watch.wait_for("router", "put", count=2, timeout_s=10)
+            reconnect_s = watch.wait_for("recorder", "put", count=2, timeout_s=5)
+        print(f"recorder back {reconnect_s:.3f} s after the router")
+        assert reconnect_s < 1.0, f"recorder back {reconnect_s:.2f} s after the router"
+        recorder.send_signal(signal.SIGTERM)
+        assert recorder.wait(timeout=5) == 0
+    finally:
+        for proc in (recorder, router):
+            proc.kill()
+            proc.wait()
