@@ -46,12 +46,15 @@ class LivelinessWatch:
 
     def __init__(self, session: zenoh.Session, rig: str) -> None:
         self.events: list[tuple[str, str]] = []
+        self.times: dict[tuple[str, str, int], float] = {}  # (service, kind, nth) -> monotonic arrival
         self._changed = threading.Condition()
 
         def on_event(sample: zenoh.Sample) -> None:
             kind = "put" if sample.kind == zenoh.SampleKind.PUT else "delete"
+            event = (registry.service_of_alive_key(str(sample.key_expr)), kind)
             with self._changed:
-                self.events.append((registry.service_of_alive_key(str(sample.key_expr)), kind))
+                self.events.append(event)
+                self.times[(*event, self.events.count(event))] = time.monotonic()
                 self._changed.notify_all()
 
         self._sub = session.liveliness().declare_subscriber(registry.alive_pattern(rig), on_event,

@@ -27,8 +27,11 @@ def test_service_waits_for_its_router_and_reconnects_after_a_router_restart(tmp_
             router.wait()
             router = start(["run", "router"], router_env)
             watch.wait_for("router", "put", count=2, timeout_s=10)
-            reconnect_s = watch.wait_for("recorder", "put", count=2, timeout_s=5)
-        print(f"recorder back {reconnect_s:.3f} s after the router")
+            watch.wait_for("recorder", "put", count=2, timeout_s=5)
+        # The router announces itself once its service runtime is up, a little after its zenoh session
+        # accepts connections, so the recorder is usually back first (negative).
+        reconnect_s = watch.times[("recorder", "put", 2)] - watch.times[("router", "put", 2)]
+        print(f"recorder back {reconnect_s:.3f} s after the router announced itself")
         assert reconnect_s < 1.0, f"recorder back {reconnect_s:.2f} s after the router"
         recorder.send_signal(signal.SIGTERM)
         assert recorder.wait(timeout=5) == 0

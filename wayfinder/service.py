@@ -32,6 +32,9 @@ from wayfinder.settings import RuntimeSettings, SettingsError
 log = logging.getLogger(__name__)
 M = TypeVar("M", bound=Message)
 SERVICES_DIR = settings.REPO_ROOT / "services"
+# Python hands the GIL to a waiting thread only every 5 ms by default, so a safety message could wait
+# behind a thread decoding a frame; 0.5 ms bounds that wait at a small cost in throughput.
+GIL_SWITCH_INTERVAL_S = 0.0005
 
 
 def service_names() -> list[str]:
@@ -50,6 +53,7 @@ class Service:
     def __init__(self, name: str, runtime: RuntimeSettings, mode: str | None = None) -> None:
         self.name = name
         self.runtime = runtime
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.stop = threading.Event()
         self.bus = Bus(runtime, name, mode)
         self.bus.inputs_fresh = self.inputs_fresh
