@@ -57,3 +57,16 @@ services:
       timeout: 3s
       retries: 3
       start_period: 5s
+
+  # Stand-in for the helmet and belt sensors: `wayfinder up --replace camera=sim`, `wayfinder demo`,
+  # `wayfinder eval`. Also publishes the ground truth (sim/truth/*) for evaluation.
+  sim:
+    <<: *service
+    profiles: [sim]
+    restart: on-failure
+    command: ["wayfinder", "run", "sim"]
+    environment:
+      <<: *bus
+      WF_SIM_SCENARIO: ${WAYFINDER_SCENARIO:-straight_sidewalk}
+      WF_SIM_SPEED: ${WAYFINDER_SIM_SPEED:-1}
+      WF_SIM_REPORT: ${WAYFINDER_SIM_REPORT:-}

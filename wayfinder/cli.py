@@ -110,9 +110,17 @@ def cmd_topics(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from wayfinder import demo
+    from wayfinder import evaluate
 
-    return demo.run(args.seconds, args.recordings)
+    return evaluate.demo(args.scenario, args.speed)
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from services.sim import scenario
+    from wayfinder import evaluate
+
+    evaluate.run(args.scenarios or scenario.all_names(), args.speed, args.output)
+    return 0
 
 
 def cmd_gen_proto(args: argparse.Namespace) -> int:
@@ -163,10 +171,16 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("topics", help="print the registry's topics as a markdown table")
     p.set_defaults(func=cmd_topics)
 
-    p = sub.add_parser("demo", help="run the whole stack on this machine, then show its status and recording")
-    p.add_argument("--seconds", type=float, default=5.0)
-    p.add_argument("--recordings", type=Path, default=Path("recordings"))
+    p = sub.add_parser("demo", help="a simulated walk through the whole system, with its evaluation")
+    p.add_argument("--scenario", default="straight_sidewalk")
+    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second; 0 for flat out")
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("eval", help="run scenarios through the system and report against the truth")
+    p.add_argument("scenarios", nargs="*", help="names under maps/scenarios/ or YAML files (default: all)")
+    p.add_argument("-o", "--output", type=Path, help="report JSON")
+    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second; 0 for flat out")
+    p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("gen-proto", help="regenerate wayfinder/msgs from proto/")
     p.add_argument("--check", action="store_true", help="only report files that differ")

@@ -16,12 +16,18 @@ COMPOSE_FILE = REPO_ROOT / "docker-compose.yml"
 _VARIABLE = re.compile(r"\$(?:\$|\{(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?:(?P<op>:?-)(?P<default>[^}]*))?\})")
 
 
+# Profile of stand-in services (the simulator): they run only when asked for, by profile or --replace.
+STAND_IN_PROFILE = "sim"
+
+
 @dataclass(frozen=True)
 class ServiceSpec:
     name: str
     command: tuple[str, ...]
     environment: Mapping[str, str] = field(default_factory=dict)
     profiles: tuple[str, ...] = ()
+    # compose's restart policy: "no", "on-failure", "always" or "unless-stopped".
+    restart: str = "unless-stopped"
 
 
 def interpolate(text: str, variables: Mapping[str, str]) -> str:
@@ -63,6 +69,7 @@ def load(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None) 
             command=tuple(interpolate(a, variables) for a in argv),
             environment=_environment(body.get("environment"), variables),
             profiles=tuple(body.get("profiles") or ()),
+            restart=str(body.get("restart", "unless-stopped")),
         )
     return specs
 
@@ -70,15 +77,20 @@ def load(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None) 
 def select(
     specs: Mapping[str, ServiceSpec], profiles: Iterable[str] = (), replace: Iterable[str] = ()
 ) -> list[ServiceSpec]:
-    """Services to run: all of them without --profile; else the unprofiled ones plus those profiles.
+    """Services to run: without --profile every service but the stand-ins; with it, the unprofiled
+    ones plus those profiles (as `docker compose --profile`).
 
-    `replace` items are `old=new`: service `new` (from the same file) runs in place of `old`.
+    `replace` items are `old=new`: service `new` (from the same file) runs in place of `old`; several
+    services may be replaced by the same one.
     """
     wanted = set(profiles)
-    chosen = {
-        name: spec for name, spec in specs.items()
-        if not wanted or not spec.profiles or wanted & set(spec.profiles)
-    }
+
+    def selected(spec: ServiceSpec) -> bool:
+        if not spec.profiles:
+            return True
+        return bool(wanted & set(spec.profiles)) if wanted else STAND_IN_PROFILE not in spec.profiles
+
+    chosen = {name: spec for name, spec in specs.items() if selected(spec)}
     for item in replace:
         old, sep, new = item.partition("=")
         if not sep or old not in specs or new not in specs:

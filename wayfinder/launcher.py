@@ -40,6 +40,8 @@ class Supervised:
                  stopping: threading.Event) -> None:
         self.spec = spec
         self.restarts = 0
+        self.exit_code: int | None = None
+        self.finished = threading.Event()  # set when a service that is not restarted has ended
         self.process: subprocess.Popen[str] | None = None
         self._env = {**base_env, **spec.environment, "PYTHONUNBUFFERED": "1"}
         self._emit = emit
@@ -75,6 +77,11 @@ class Supervised:
                 rc = self.process.wait()
             if self._stopping.is_set():
                 self._emit(f"{prefix}stopped (exit {rc})")
+                return
+            if self.spec.restart == "no" or (self.spec.restart == "on-failure" and rc == 0):
+                self.exit_code = rc
+                self._emit(f"{prefix}finished (exit {rc})")
+                self.finished.set()
                 return
             if time.monotonic() - started > HEALTHY_AFTER_S:
                 backoff = BACKOFF_INITIAL_S

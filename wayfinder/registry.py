@@ -21,6 +21,7 @@ from wayfinder.msgs import (
     navigation_pb2,
     perception_pb2,
     sensors_pb2,
+    truth_pb2,
 )
 
 ROOT = "wf"
@@ -116,6 +117,15 @@ TOPICS: tuple[Topic, ...] = (
           "repeat, verbosity, mute, pause, destination"),
     Topic("health", "health/{service}", health_pb2.ServiceHealth, 1, EVERY_SERVICE, DIAGNOSTIC,
           description="every service's health at 1 Hz"),
+    # Ground truth from the simulator: for evaluation and the dashboard, never read by services under test.
+    Topic("sim.truth.pose", "sim/truth/pose", truth_pb2.TruePose, 10, "sim", STATE),
+    Topic("sim.truth.objects", "sim/truth/objects", truth_pb2.TrueObjects, 10, "sim", STATE),
+    Topic("sim.truth.grid", "sim/truth/grid", truth_pb2.TrueGrid, 10, "sim", STATE,
+          description="objects in each seed-002 polar bin"),
+    Topic("sim.truth.labels", "sim/truth/labels", image_pb2.Image, 15, "sim", FRAME, 8 * MiB,
+          "CamVid class per pixel of the left camera"),
+    Topic("sim.event", "sim/event", truth_pb2.SimEvent, 0, "sim", CONTROL, 64 * 1024,
+          "collisions, falls, arrival"),
 )
 
 # Query keys (zenoh queryables): request message in, reply message out.

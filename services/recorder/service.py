@@ -22,11 +22,12 @@ log = logging.getLogger(__name__)
 class Settings(StrictModel):
     # {rig} and {time} are filled in at start.
     output: Path = Path("recordings/{rig}-{time}.mcap")
-    # Registry topic names to keep; empty keeps every topic.
+    # Registry topic names to keep (empty keeps every topic), and to leave out.
     topics: list[str] = []
+    exclude: list[str] = []
     queue_depth: int = 4096
 
-    @field_validator("topics")
+    @field_validator("topics", "exclude")
     @classmethod
     def _known_topics(cls, names: list[str]) -> list[str]:
         unknown = [n for n in names if n not in {t.name for t in registry.TOPICS}]
@@ -40,6 +41,7 @@ def main(service: Service, settings: Settings) -> None:
     path = Path(str(settings.output).format(rig=rig, time=time.strftime("%Y%m%d-%H%M%S")))
     path.parent.mkdir(parents=True, exist_ok=True)
     wanted = set(settings.topics)
+    unwanted = set(settings.exclude)
     pending: queue.Queue[tuple[str, registry.Topic, bytes, int]] = queue.Queue(settings.queue_depth)
 
     def on_sample(sample: zenoh.Sample) -> None:
@@ -48,7 +50,7 @@ def main(service: Service, settings: Settings) -> None:
         if topic is None:
             service.errors.add("unknown_key")
             return
-        if wanted and topic.name not in wanted:
+        if (wanted and topic.name not in wanted) or topic.name in unwanted:
             return
         try:
             pending.put_nowait((key, topic, sample.payload.to_bytes(), time.time_ns()))

@@ -1,0 +1,187 @@
+"""What a run is judged by, from the simulator's truth: arrival, safety, surfaces, chatter, and the
+seed-002 per-bin tables of warnings against the obstacles really there."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from services.sim.world import PEDESTRIAN_SURFACES
+from wayfinder.msgs import audio_pb2, perception_pb2, truth_pb2
+from wayfinder.polar_grid import Layout
+
+WARNING_KINDS = {audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_TONE, audio_pb2.CUE_KIND_SPEECH}
+WARNING_HOLD_S = 1.0  # a warning covers its bin for this long
+GRID_HOLD_S = 0.5
+
+
+def is_warning(cue: audio_pb2.Cue) -> bool:
+    return cue.kind in WARNING_KINDS and cue.priority >= audio_pb2.CUE_PRIORITY_WARNING
+
+
+@dataclass
+class BinTable:
+    """Per-bin frame counts for one source of warnings against the truth."""
+
+    layout: Layout
+    frames: int = 0
+    occupied: np.ndarray = field(init=False)
+    warned: np.ndarray = field(init=False)
+    hit: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        shape = (self.layout.sectors, self.layout.ranges)
+        self.occupied, self.warned, self.hit = (np.zeros(shape, int) for _ in range(3))
+
+    def add(self, truth: set[tuple[int, int]], warned: set[tuple[int, int]]) -> None:
+        self.frames += 1
+        for s, b in truth:
+            self.occupied[s, b] += 1
+        for s, b in warned:
+            self.warned[s, b] += 1
+            if (s, b) in truth:
+                self.hit[s, b] += 1
+
+    def report(self) -> dict:
+        free = self.frames - self.occupied
+        with np.errstate(invalid="ignore", divide="ignore"):
+            recall = np.where(self.occupied > 0, self.hit / self.occupied, np.nan)
+            false_rate = np.where(free > 0, (self.warned - self.hit) / free, np.nan)
+            active = self.warned / max(self.frames, 1)
+        rows = []
+        for s in range(self.layout.sectors):
+            rows.append({
+                "sector_deg": [self.layout.sector_edges_deg[s], self.layout.sector_edges_deg[s + 1]],
+                "truth_share": [round(v / max(self.frames, 1), 4) for v in self.occupied[s]],
+                "active_share": [round(float(v), 4) for v in active[s]],
+                "recall": [None if math.isnan(v) else round(float(v), 4) for v in recall[s]],
+                "false_warning_rate": [None if math.isnan(v) else round(float(v), 4) for v in false_rate[s]],
+            })
+        return {"layout": self.layout.name, "range_bands_m": list(self.layout.range_edges_m),
+                "frames": self.frames, "bins": rows}
+
+
+class Evaluation:
+    def __init__(self, route_length_m: float, layout: Layout) -> None:
+        self.route_length_m = route_length_m
+        self.layout = layout
+        self.time_s = 0.0
+        self.surface_s: Counter[str] = Counter()
+        self.collisions: list[dict] = []
+        self.falls: list[dict] = []
+        self.cane_contacts = 0
+        self.arrived = False
+        self.arrival_s: float | None = None
+        self.distance_m = 0.0
+        self.cues: Counter[str] = Counter()
+        self.warnings = 0
+        self.latency_ms: list[float] = []
+        self.cue_table = BinTable(layout)
+        self.grid_table = BinTable(layout)
+        self.grids_seen = 0
+        self._recent_warnings: list[tuple[float, tuple[int, int]]] = []
+        self._grid: tuple[float, set[tuple[int, int]]] | None = None
+
+    # -- inputs -----------------------------------------------------------------------------------
+    def step(self, dt_s: float, surface: str) -> None:
+        self.time_s += dt_s
+        self.surface_s[surface] += dt_s
+
+    def event(self, kind: str, detail: str, t_s: float, x: float, y: float) -> None:
+        entry = {"t_s": round(t_s, 2), "what": detail, "x_m": round(x, 2), "y_m": round(y, 2)}
+        if kind == "collision":
+            self.collisions.append(entry)
+        elif kind == "fall":
+            self.falls.append(entry)
+        elif kind == "cane":
+            self.cane_contacts += 1
+        elif kind == "arrived":
+            self.arrived, self.arrival_s = True, t_s
+
+    def cue(self, cue: audio_pb2.Cue, t_s: float, latency_ms: float | None) -> None:
+        self.cues[audio_pb2.CueKind.Name(cue.kind).removeprefix("CUE_KIND_").lower()] += 1
+        if latency_ms is not None:
+            self.latency_ms.append(latency_ms)
+        if is_warning(cue):
+            self.warnings += 1
+            sector, band = self.layout.bin_of(np.array([cue.azimuth_deg]), np.array([cue.distance_m]))
+            if sector[0] >= 0:
+                self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
+
+    def grid(self, msg: perception_pb2.ObstacleGrid, t_s: float) -> None:
+        if msg.layout != self.layout.name:
+            return
+        self.grids_seen += 1
+        self._grid = (t_s, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied})
+
+    def truth_frame(self, truth: truth_pb2.TrueGrid, t_s: float) -> None:
+        """Score the current warnings and grid against the truth, once per evaluation frame."""
+        occupied = {(b.sector_index, b.range_index) for b in truth.bins}
+        self._recent_warnings = [(t, b) for t, b in self._recent_warnings if t_s - t <= WARNING_HOLD_S]
+        self.cue_table.add(occupied, {b for _, b in self._recent_warnings})
+        fresh = self._grid is not None and t_s - self._grid[0] <= GRID_HOLD_S
+        if self.grids_seen:
+            self.grid_table.add(occupied, self._grid[1] if fresh else set())
+
+    # -- output -----------------------------------------------------------------------------------
+    def report(self) -> dict:
+        minutes = max(self.time_s / 60, 1e-9)
+        on_foot = sum(v for k, v in self.surface_s.items() if k in PEDESTRIAN_SURFACES)
+        lat = np.array(self.latency_ms)
+        return {
+            "arrived": self.arrived,
+            "time_s": round(self.arrival_s if self.arrived else self.time_s, 2),
+            "path_length_m": round(self.distance_m, 2),
+            "route_length_m": round(self.route_length_m, 2),
+            "path_to_route_ratio": round(self.distance_m / self.route_length_m, 3) if self.route_length_m else None,
+            "collisions": len(self.collisions),
+            "falls": len(self.falls),
+            "collision_events": self.collisions,
+            "fall_events": self.falls,
+            "cane_contacts": self.cane_contacts,
+            "pedestrian_surface_share": round(on_foot / max(self.time_s, 1e-9), 4),
+            "surface_shares": {k: round(v / max(self.time_s, 1e-9), 4) for k, v in sorted(self.surface_s.items())},
+            "warnings_per_minute": round(self.warnings / minutes, 2),
+            "cues": dict(self.cues),
+            "cue_latency_ms": ({"count": len(lat), "p50": round(float(np.percentile(lat, 50)), 2),
+                                "p95": round(float(np.percentile(lat, 95)), 2)} if len(lat) else {"count": 0}),
+            "warnings_vs_truth": self.cue_table.report(),
+            "grid_vs_truth": self.grid_table.report() if self.grids_seen else None,
+        }
+
+
+def format_table(reports: dict[str, dict]) -> str:
+    """One line per scenario, then each scenario's per-bin recall and false-warning table."""
+    head = (f"{'scenario':<24}{'arrived':>8}{'time s':>8}{'path/route':>11}{'collis.':>8}{'falls':>6}"
+            f"{'on foot':>8}{'warn/min':>9}{'cue p50 ms':>11}")
+    lines = [head, "-" * len(head)]
+    for name, r in reports.items():
+        p50 = r["cue_latency_ms"].get("p50")
+        lines.append(
+            f"{name:<24}{'yes' if r['arrived'] else 'no':>8}{r['time_s']:>8.1f}{r['path_to_route_ratio'] or 0:>11.2f}"
+            f"{r['collisions']:>8}{r['falls']:>6}{r['pedestrian_surface_share']:>8.0%}{r['warnings_per_minute']:>9.1f}"
+            f"{'-' if p50 is None else f'{p50:.1f}':>11}"
+        )
+    for name, r in reports.items():
+        for key, title in (("warnings_vs_truth", "cues"), ("grid_vs_truth", "depth grid")):
+            table = r.get(key)
+            if not table:
+                continue
+            bands = table["range_bands_m"]
+            lines.append(f"\n{name}: {title} vs truth, {table['layout']} ({table['frames']} frames): "
+                         "truth share / recall / false-warning rate")
+            lines.append(f"{'sector':<14}" + "".join(f"{f'{a:g}-{b:g} m':>22}" for a, b in itertools.pairwise(bands)))
+            for row in table["bins"]:
+                cells = "".join(
+                    f"{_pct(t):>7}{_pct(rc):>7}{_pct(fw):>8}"
+                    for t, rc, fw in zip(row["truth_share"], row["recall"], row["false_warning_rate"], strict=True))
+                lines.append(f"{row['sector_deg'][0]:>5g}..{row['sector_deg'][1]:<6g}" + cells)
+    return "\n".join(lines)
+
+
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0%}"

@@ -1,0 +1,115 @@
+"""Scenario files: which map, where the walk starts and ends, what stands and moves along the way."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from wayfinder.settings import REPO_ROOT, SettingsError
+
+SCENARIO_DIR = REPO_ROOT / "maps" / "scenarios"
+OSM_DIR = REPO_ROOT.parent / "shared" / "data" / "osm"
+
+StaticKind = Literal["pole", "bollard", "tree", "bench", "bin", "parked_car", "sign_board", "branch", "drop_off"]
+MovingKind = Literal["pedestrian", "car", "bicycle"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class LatLonPoint(_Strict):
+    lat: float = Field(ge=-90, le=90)
+    lon: float = Field(ge=-180, le=180)
+
+
+class ViaPoint(LatLonPoint):
+    # Cross the road here: the walker changes to the sidewalk on the other side.
+    cross: bool = False
+
+
+class StaticObstacle(_Strict):
+    """Placed relative to the planned walk: `along_m` from its start, `offset_m` to its right."""
+
+    kind: StaticKind
+    along_m: float = Field(ge=0)
+    offset_m: float = 0.0
+    # Overrides of the kind's default size: footprint length (along the walk) and width, height.
+    length_m: float | None = Field(None, gt=0)
+    width_m: float | None = Field(None, gt=0)
+    height_m: float | None = Field(None, gt=0)
+    # Height above the sidewalk of the lowest part (sign boards, branches: head level); for a drop-off,
+    # height_m is its depth.
+    bottom_m: float | None = Field(None, ge=0)
+
+
+class MovingAgent(_Strict):
+    """Starts at `along_m`/`offset_m` of the walk at `start_s`, moving with `velocity_mps` given as
+    (forward, right) in the walk's frame at that point; it disappears after `travel_m`."""
+
+    kind: MovingKind
+    along_m: float = Field(ge=0)
+    offset_m: float = 0.0
+    velocity_mps: tuple[float, float]
+    start_s: float = Field(0.0, ge=0)
+    travel_m: float = Field(60.0, gt=0)
+    # Steps aside when the walker is in its way (most pedestrians do); set false for a distracted one.
+    yields: bool = False
+
+
+class Scenario(_Strict):
+    name: str
+    description: str = ""
+    map: str = "monaco.osm.pbf"
+    start: LatLonPoint
+    destination: LatLonPoint
+    # Optional points the walk must pass, in order (to pick a particular crossing or side of the street).
+    via: list[ViaPoint] = []
+    # Which side of a road the walker keeps to while walking along it.
+    keep_side: Literal["right", "left"] = "right"
+    duration_s: float = Field(180.0, gt=0)
+    obstacles: list[StaticObstacle] = []
+    agents: list[MovingAgent] = []
+    seed: int = 1
+    # Local magnetic declination (east positive); Monaco 2026: about +2.9 degrees.
+    declination_deg: float = 2.9
+    gnss_sigma_m: float = Field(3.5, gt=0)
+
+    @property
+    def map_path(self) -> Path:
+        path = Path(self.map)
+        return path if path.is_absolute() else OSM_DIR / path
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """A scenario by file path, or by name under maps/scenarios/."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") and path.is_file():
+        return path
+    candidate = SCENARIO_DIR / f"{name_or_path}.yaml"
+    if candidate.is_file():
+        return candidate
+    known = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
+    raise SettingsError(f"no scenario {str(name_or_path)!r} (known: {known})")
+
+
+def load(name_or_path: str | Path) -> Scenario:
+    path = resolve(name_or_path)
+    try:
+        scenario = Scenario.model_validate(yaml.safe_load(path.read_text()))
+    except yaml.YAMLError as exc:
+        raise SettingsError(f"scenario {path}: not YAML: {str(exc).splitlines()[0]}") from None
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise SettingsError(f"scenario {path}: {where}: {err['msg']}") from None
+    if not scenario.map_path.is_file():
+        raise SettingsError(f"scenario {path}: map file {scenario.map_path} not found")
+    return scenario
+
+
+def all_names() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))

@@ -1,0 +1,102 @@
+"""The simulator on the bus: stands in for camera, sonar, gnss and imu, publishes the truth, listens
+to the cues like the user would, and writes the evaluation report when the walk ends."""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import time
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, field_validator
+
+from services.sim import scenario as scenarios
+from services.sim.simulation import RigConfig, Simulation
+from wayfinder import registry
+from wayfinder.msgs import audio_pb2, perception_pb2
+from wayfinder.polar_grid import LAYOUTS
+from wayfinder.service import Service
+from wayfinder.settings import SettingsError, StrictModel
+
+log = logging.getLogger(__name__)
+OUTPUTS = ("imu.sample", "sonar.ranges", "gnss.fix", "camera.stereo", "camera.rgbd", "sim.truth.pose",
+           "sim.truth.objects", "sim.truth.grid", "sim.truth.labels", "sim.event")
+
+
+class Settings(StrictModel):
+    scenario: str = "straight_sidewalk"
+    # Simulated seconds per wall-clock second; 0 runs as fast as the machine allows.
+    speed: float = Field(1.0, ge=0, le=50)
+    camera: Literal["stereo", "rgbd", "both"] = "stereo"
+    width_px: int = Field(320, ge=32, le=1280)
+    height_px: int = Field(240, ge=24, le=960)
+    camera_rate_hz: float = Field(15.0, gt=0, le=60)
+    camera_pitch_deg: float = Field(20.0, ge=-10, le=60)
+    labels: bool = True
+    layout: str = "seed002_6x2"
+    # Where to write the evaluation report when the walk ends (JSON); none if empty.
+    report: Path | None = None
+
+    @field_validator("scenario")
+    @classmethod
+    def _scenario_exists(cls, name: str) -> str:
+        try:
+            scenarios.resolve(name)
+        except SettingsError as exc:
+            raise ValueError(str(exc)) from None
+        return name
+
+    @field_validator("layout")
+    @classmethod
+    def _layout_exists(cls, name: str) -> str:
+        if name not in LAYOUTS:
+            raise ValueError(f"unknown layout {name!r} (known: {', '.join(LAYOUTS)})")
+        return name
+
+
+def main(service: Service, settings: Settings) -> None:
+    scenario = scenarios.load(settings.scenario)
+    rig = RigConfig(camera=settings.camera, width_px=settings.width_px, height_px=settings.height_px,
+                    camera_rate_hz=settings.camera_rate_hz, camera_pitch_deg=settings.camera_pitch_deg,
+                    labels=settings.labels, layout=settings.layout)
+    sim = Simulation(scenario, rig)
+    pubs = {name: service.publisher(registry.topic(name)) for name in OUTPUTS}
+    heard: queue.SimpleQueue[tuple[audio_pb2.Cue, int]] = queue.SimpleQueue()
+    grids: queue.SimpleQueue[perception_pb2.ObstacleGrid] = queue.SimpleQueue()
+    service.subscribe(registry.topic("guidance.cue"), lambda cue: heard.put((cue, time.monotonic_ns())),
+                      required=False)
+    service.subscribe(registry.topic("depth.grid"), grids.put, required=False)
+    service.ready()
+    log.info("walking %s: %.0f m, %d obstacles and agents, speed %s", scenario.name, sim.world.walk.length_m,
+             len(sim.world.things), settings.speed or "max")
+    started = time.monotonic()
+    behind = service.latency("sim_behind_ms")
+    tick = service.latency("tick_ms")
+    while not sim.done and not service.stop.is_set():
+        while not heard.empty():
+            cue, received_ns = heard.get()
+            sim.hear(cue, (received_ns - cue.header.stamp_ns) / 1e6 if cue.header.stamp_ns else None)
+        while not grids.empty():
+            sim.saw_grid(grids.get())
+        t0 = time.perf_counter()
+        for name, msg in sim.tick():
+            pubs[name].put(msg)
+        tick.observe_ms((time.perf_counter() - t0) * 1e3)
+        if settings.speed:
+            lag = time.monotonic() - (started + sim.t_s / settings.speed)
+            behind.observe_ms(max(0.0, lag) * 1e3)
+            if lag < 0:
+                service.stop.wait(-lag)
+    report = sim.report()
+    report["speed"] = settings.speed
+    report["wall_time_s"] = round(time.monotonic() - started, 2)
+    outcome = "arrived" if report["arrived"] else ("stopped" if service.stop.is_set() else "timeout")
+    pubs["sim.event"].put(registry.topic("sim.event").msg(kind=outcome, detail=scenario.name))
+    log.info("%s: %s after %.1f s sim (%.1f s wall), %d collisions, %d falls", scenario.name, outcome, sim.t_s,
+             report["wall_time_s"], report["collisions"], report["falls"])
+    if settings.report:
+        settings.report.parent.mkdir(parents=True, exist_ok=True)
+        settings.report.write_text(json.dumps(report, indent=2) + "\n")
+    sim.close()

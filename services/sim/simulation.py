@@ -1,0 +1,247 @@
+"""One simulated walk, stepped at the IMU rate: the world moves, the walker walks, the sensors sample
+and the truth is scored. No bus here: `tick()` returns the messages that are due."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.sim import truth, walker
+from services.sim.evaluation import Evaluation
+from services.sim.geo import wrap_deg
+from services.sim.scenario import Scenario
+from services.sim.scene import CameraModel, Rendered, Scene
+from services.sim.sensors import (
+    BELT,
+    SONAR_FOV_DEG,
+    SONAR_MAX_M,
+    SONAR_MIN_M,
+    Gnss,
+    HeadPose,
+    Imu,
+    MagneticField,
+    Sonar,
+)
+from services.sim.world import World, build
+from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2, truth_pb2
+from wayfinder.polar_grid import LAYOUTS
+
+IMU_DT_S = 0.01
+SONAR_PERIOD_S = 0.05
+GNSS_PERIOD_S = 0.1
+TRUTH_PERIOD_S = 0.1
+STEP_HZ = 1.8  # steps per second at 1 m/s
+BOB_M = 0.02  # head bob, twice per step
+HEAD_NOD_DEG = 1.0  # pitch nod twice per step, roll once per step
+HEAD_SWAY_DEG, HEAD_SWAY_HZ = 2.0, 0.4  # slow look-around
+DEPTH_MAX_M = 10.0  # D435-like: no depth beyond this
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    camera: str = "stereo"  # "stereo", "rgbd" or "both"
+    width_px: int = 320
+    height_px: int = 240
+    camera_rate_hz: float = 15.0
+    camera_height_m: float = 1.70
+    camera_pitch_deg: float = 20.0
+    baseline_m: float = 0.12
+    labels: bool = True
+    layout: str = "seed002_6x2"
+
+
+class Simulation:
+    def __init__(self, scenario: Scenario, rig: RigConfig, world: World | None = None) -> None:
+        self.scenario, self.rig = scenario, rig
+        self.world = world or build(scenario)
+        self.scene = Scene(self.world)
+        rng = np.random.default_rng(scenario.seed)
+        self.sonar = Sonar(self.scene, rng)
+        self.gnss = Gnss(self.world.frame, scenario.gnss_sigma_m, rng)
+        self.imu = Imu(MagneticField(declination_deg=scenario.declination_deg), rng)
+        self.camera = CameraModel(rig.width_px, rig.height_px)
+        self.walker = walker.start(self.world)
+        self.layout = LAYOUTS[rig.layout]
+        self.evaluation = Evaluation(self.world.walk.length_m, self.layout)
+        self.t_s = 0.0
+        self._next = {"sonar": 0.0, "gnss": 0.0, "camera": 0.0, "truth": 0.0}
+        self.events: list[truth_pb2.SimEvent] = []
+
+    @property
+    def done(self) -> bool:
+        return self.walker.arrived or self.t_s >= self.scenario.duration_s
+
+    # -- inputs from the bus ----------------------------------------------------------------------
+    def hear(self, cue: audio_pb2.Cue, latency_ms: float | None) -> None:
+        self.walker.hear(cue, self.t_s, self.world)
+        self.evaluation.cue(cue, self.t_s, latency_ms)
+
+    def saw_grid(self, grid: perception_pb2.ObstacleGrid) -> None:
+        self.evaluation.grid(grid, self.t_s)
+
+    # -- stepping ---------------------------------------------------------------------------------
+    def head(self) -> HeadPose:
+        w = self.walker
+        phase = 2 * math.pi * STEP_HZ * self.t_s
+        moving = min(1.0, w.speed_mps / walker.WALK_SPEED_MPS)
+        return HeadPose(w.x_m, w.y_m, self.rig.camera_height_m + BOB_M * moving * math.sin(2 * phase),
+                        (w.heading_deg + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * self.t_s)) % 360,
+                        self.rig.camera_pitch_deg + HEAD_NOD_DEG * moving * math.sin(2 * phase),
+                        HEAD_NOD_DEG * moving * math.sin(phase))
+
+    def tick(self) -> list[tuple[str, object]]:
+        """Advance IMU_DT_S; the (registry topic name, message) pairs due now."""
+        self.t_s += IMU_DT_S
+        t = self.t_s
+        things = self.world.things
+        for thing in things:
+            thing.advance(t, (self.walker.x_m, self.walker.y_m), IMU_DT_S)
+        for ev in self.walker.step(self.world, things, t, IMU_DT_S):
+            self.evaluation.event(ev.kind, ev.detail, t, self.walker.x_m, self.walker.y_m)
+            if ev.kind != "cane":
+                self.events.append(truth_pb2.SimEvent(kind=ev.kind, detail=ev.detail, object_id=ev.thing_id,
+                                                      x_m=self.walker.x_m, y_m=self.walker.y_m))
+        self.evaluation.step(IMU_DT_S, self.world.surface(self.walker.x_m, self.walker.y_m))
+        self.evaluation.distance_m = self.walker.distance_m
+        out: list[tuple[str, object]] = [("imu.sample", self._imu())]
+        if self._due("sonar", SONAR_PERIOD_S):
+            out.append(("sonar.ranges", self._sonar()))
+        if self._due("gnss", GNSS_PERIOD_S):
+            out.append(("gnss.fix", self._gnss()))
+        if self._due("truth", TRUTH_PERIOD_S):
+            out += self._truth()
+        if self._due("camera", 1.0 / self.rig.camera_rate_hz):
+            self.scene.move(things, t)
+            out += self._frames()
+        out += [("sim.event", e) for e in self.events]
+        self.events.clear()
+        return out
+
+    def _due(self, name: str, period_s: float) -> bool:
+        if self.t_s + 1e-9 < self._next[name]:
+            return False
+        self._next[name] += period_s
+        return True
+
+    # -- sensors ----------------------------------------------------------------------------------
+    def _imu(self) -> sensors_pb2.ImuSample:
+        """The helmet IMU (mounted level; the camera is tilted on the helmet): bob, sway, turns."""
+        w, head = self.walker, self.head()
+        step = 2 * math.pi * STEP_HZ
+        moving = min(1.0, w.speed_mps / walker.WALK_SPEED_MPS)
+        h = math.radians(w.heading_deg)
+        centripetal = w.speed_mps * math.radians(w.yaw_rate_dps)
+        accel_world = np.array([math.cos(h) * centripetal, -math.sin(h) * centripetal,
+                                -BOB_M * moving * (2 * step) ** 2 * math.sin(2 * step * self.t_s)])
+        pitch_rate = HEAD_NOD_DEG * moving * 2 * step * math.cos(2 * step * self.t_s)
+        roll_rate = HEAD_NOD_DEG * moving * step * math.cos(step * self.t_s)
+        yaw_rate = w.yaw_rate_dps + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(
+            2 * math.pi * HEAD_SWAY_HZ * self.t_s)
+        accel, gyro, mag = self.imu.sample(head.heading_deg, yaw_rate, accel_world,
+                                           head.pitch_deg - self.rig.camera_pitch_deg, head.roll_deg,
+                                           pitch_rate, roll_rate)
+        return sensors_pb2.ImuSample(
+            accel_mps2=sensors_pb2.Vector3(x=accel[0], y=accel[1], z=accel[2]),
+            gyro_radps=sensors_pb2.Vector3(x=gyro[0], y=gyro[1], z=gyro[2]),
+            mag_ut=sensors_pb2.Vector3(x=mag[0], y=mag[1], z=mag[2]), temperature_c=22.0,
+        )
+
+    def _sonar(self) -> sensors_pb2.SonarRanges:
+        w = self.walker
+        msg = sensors_pb2.SonarRanges()
+        ground = self.world.ground_z(w.x_m, w.y_m)
+        for (sensor_id, range_m, valid), sensor in zip(self.sonar.measure(w.x_m, w.y_m, w.heading_deg, ground),
+                                                       BELT, strict=True):
+            msg.readings.add(sensor_id=sensor_id, range_m=range_m, valid=valid, fov_deg=SONAR_FOV_DEG,
+                             azimuth_deg=sensor.azimuth_deg, min_range_m=SONAR_MIN_M, max_range_m=SONAR_MAX_M)
+        msg.header.frame_id = "belt"
+        return msg
+
+    def _gnss(self) -> sensors_pb2.GnssFix:
+        w = self.walker
+        walls = self.world.wall_distance_m(w.x_m, w.y_m)
+        lat, lon, _, _ = self.gnss.fix(w.x_m, w.y_m, GNSS_PERIOD_S, walls)
+        sigma = self.gnss.sigma_m(walls)
+        return sensors_pb2.GnssFix(latitude_deg=lat, longitude_deg=lon, altitude_m=40.0,
+                                   fix_type=sensors_pb2.FIX_TYPE_3D, satellites_used=9, hdop=round(sigma / 2.5, 1),
+                                   h_accuracy_m=sigma, v_accuracy_m=sigma * 1.5, course_deg=w.heading_deg,
+                                   speed_mps=w.speed_mps, gnss_time_ns=time.time_ns())
+
+    # -- truth ------------------------------------------------------------------------------------
+    def _truth(self) -> list[tuple[str, object]]:
+        w, head = self.walker, self.head()
+        lat, lon = self.world.frame.to_latlon(w.x_m, w.y_m)
+        pose = truth_pb2.TruePose(x_m=w.x_m, y_m=w.y_m, z_m=self.world.ground_z(w.x_m, w.y_m),
+                                  heading_deg=w.heading_deg, head_yaw_deg=wrap_deg(head.heading_deg - w.heading_deg),
+                                  speed_mps=w.speed_mps, surface=self.world.surface(w.x_m, w.y_m),
+                                  distance_walked_m=w.distance_m)
+        pose.position.latitude_deg, pose.position.longitude_deg = lat, lon
+        things = self.world.things
+        objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
+        grid = truth.grid(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
+        self.evaluation.truth_frame(grid, self.t_s)
+        return [("sim.truth.pose", pose), ("sim.truth.objects", objects), ("sim.truth.grid", grid)]
+
+    # -- cameras ----------------------------------------------------------------------------------
+    def intrinsics(self) -> image_pb2.CameraIntrinsics:
+        c = self.camera
+        return image_pb2.CameraIntrinsics(width_px=c.width_px, height_px=c.height_px, fx_px=c.fx_px, fy_px=c.fy_px,
+                                          cx_px=c.cx_px, cy_px=c.cy_px, baseline_m=self.rig.baseline_m)
+
+    def render_eye(self, offset_m: float, with_labels: bool) -> Rendered:
+        head = self.head()
+        fwd, right, up = head.axes()
+        ground = self.world.ground_z(head.x_m, head.y_m)
+        eye = head.eye + np.array([0, 0, ground]) + right * offset_m
+        return self.scene.render(eye, fwd, up, self.camera, with_labels)
+
+    def _image(self, rgb: np.ndarray, frame_id: str) -> image_pb2.Image:
+        h, w = rgb.shape[:2]
+        img = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_BGR8, step_bytes=w * 3,
+                              data=np.ascontiguousarray(rgb[..., ::-1]).tobytes(), intrinsics=self.intrinsics())
+        img.header.frame_id = frame_id
+        return img
+
+    def _frames(self) -> list[tuple[str, object]]:
+        out: list[tuple[str, object]] = []
+        stamp = time.monotonic_ns()
+        half = self.rig.baseline_m / 2
+        left = None
+        if self.rig.camera in ("stereo", "both"):
+            left = self.render_eye(-half, self.rig.labels)
+            right = self.render_eye(half, False)
+            pair = image_pb2.StereoPair(left=self._image(left.rgb, "camera_left"),
+                                        right=self._image(right.rgb, "camera_right"), intrinsics=self.intrinsics())
+            pair.header.stamp_ns = stamp
+            pair.header.frame_id = "camera_left"
+            out.append(("camera.stereo", pair))
+        if self.rig.camera in ("rgbd", "both"):
+            centre = self.render_eye(0.0, self.rig.labels and left is None)
+            left = left or centre
+            depth_mm = np.where(np.isfinite(centre.depth_m) & (centre.depth_m <= DEPTH_MAX_M),
+                                np.round(centre.depth_m * 1000), 0).astype("<u2")
+            h, w = depth_mm.shape
+            depth = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_DEPTH16,
+                                    step_bytes=w * 2, data=depth_mm.tobytes(), intrinsics=self.intrinsics())
+            frame = image_pb2.DepthFrame(depth=depth, color=self._image(centre.rgb, "camera_color"),
+                                         intrinsics=self.intrinsics(), depth_scale_m=0.001, min_range_m=0.2,
+                                         max_range_m=DEPTH_MAX_M)
+            frame.header.stamp_ns = stamp
+            frame.header.frame_id = "camera_color"
+            out.append(("camera.rgbd", frame))
+        if self.rig.labels and left is not None:
+            h, w = left.labels.shape
+            labels = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_LABEL8, step_bytes=w,
+                                     data=left.labels.tobytes(), intrinsics=self.intrinsics())
+            labels.header.stamp_ns = stamp
+            out.append(("sim.truth.labels", labels))
+        return out
+
+    def report(self) -> dict:
+        return {"scenario": self.scenario.name, "sim_time_s": round(self.t_s, 2), **self.evaluation.report()}
+
+    def close(self) -> None:
+        self.scene.close()

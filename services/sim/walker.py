@@ -1,0 +1,216 @@
+"""The virtual walker: walks its planned route at about 1 m/s with a white cane, and follows
+Wayfinder's cues the way the seeds' users did.
+
+Steering aims at a point a little ahead on the planned walk, shifted sideways by a detour offset.
+The cane finds what lies low in the walking corridor and kerb edges; the walker then detours around
+it on the side that has room. Urgent frontal warnings make it slow and step aside, an urgent vehicle
+warning makes it stop, the direction beacon replaces its own sense of direction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from shapely.geometry import Point, Polygon
+
+from services.sim.geo import heading_of, wrap_deg
+from services.sim.world import Thing, World
+from wayfinder.msgs import audio_pb2
+
+WALK_SPEED_MPS = 1.0
+SLOW_SPEED_MPS = 0.4
+BODY_RADIUS_M = 0.25
+BODY_HEIGHT_M = 1.8
+TURN_RATE_DPS = 120.0
+LOOKAHEAD_M = 1.5
+DETOUR_LOOKAHEAD_M = 0.7
+ARRIVAL_RADIUS_M = 1.5
+CANE_REACH_M = 1.0
+CANE_TOP_M = 0.5  # the cane touches what reaches down below this height
+CLEARANCE_M = 0.15
+OFFSET_RATE_MPS = 0.4  # how fast the walker drifts back to its line after a detour
+WARNING_STEP_M = 0.8
+CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
+WARNING_SLOW_S = 2.0
+BEACON_FRESH_S = 1.5
+VEHICLE_STOP_S = 2.0
+UNSAFE_SURFACES = {"road", "drop"}
+VEHICLE_WORDS = ("vehicle", "car", "bicycle", "bike", "bus")
+
+
+@dataclass
+class WalkerEvent:
+    kind: str  # "collision", "fall", "arrived", "cane"
+    detail: str
+    thing_id: int = 0
+
+
+@dataclass
+class Walker:
+    x_m: float
+    y_m: float
+    heading_deg: float
+    speed_mps: float = 0.0
+    yaw_rate_dps: float = 0.0
+    distance_m: float = 0.0
+    arrived: bool = False
+    offset_m: float = 0.0  # detour: sideways shift of the aim point, positive right of the walk
+    _offset_until_m: float = -math.inf  # keep the detour until this far along the walk
+    _beacon_azimuth: float | None = None
+    _beacon_at_s: float = -math.inf
+    _slow_until_s: float = -math.inf
+    _stop_until_s: float = -math.inf
+    _touching: set[int] = field(default_factory=set)
+    _off_safe: bool = False
+    _safe_xy: tuple[float, float] = (0.0, 0.0)
+    _last_cane: str = ""
+    _careful_until_s: float = -math.inf
+
+    # -- cues -------------------------------------------------------------------------------------
+    def hear(self, cue: audio_pb2.Cue, t_s: float, world: World) -> None:
+        if cue.kind == audio_pb2.CUE_KIND_BEACON:
+            self._beacon_azimuth, self._beacon_at_s = cue.azimuth_deg, t_s
+            return
+        if cue.priority < audio_pb2.CUE_PRIORITY_URGENT:
+            return  # lateral and normal warnings: a reference to walk by, not a reason to stop
+        words = f"{cue.text} {cue.reason}".lower()
+        if any(w in words for w in VEHICLE_WORDS):
+            self._stop_until_s = t_s + VEHICLE_STOP_S
+        elif abs(cue.azimuth_deg) <= 30.0:
+            self._slow_until_s = t_s + WARNING_SLOW_S
+            along = world.walk.project(self.x_m, self.y_m)
+            away = -1.0 if cue.azimuth_deg > 0 else 1.0
+            self._detour(self.offset_m + away * WARNING_STEP_M, along + max(cue.distance_m, 1.0) + 1.0)
+
+    def _detour(self, offset_m: float, until_along_m: float) -> None:
+        self.offset_m = offset_m
+        self._offset_until_m = max(self._offset_until_m, until_along_m)
+
+    # -- motion -----------------------------------------------------------------------------------
+    def step(self, world: World, things: list[Thing], t_s: float, dt_s: float) -> list[WalkerEvent]:
+        if self.arrived:
+            self.speed_mps = self.yaw_rate_dps = 0.0
+            return []
+        walk = world.walk
+        if math.dist((self.x_m, self.y_m), walk.point(walk.length_m)) < ARRIVAL_RADIUS_M:
+            self.arrived = True
+            return [WalkerEvent("arrived", f"after {self.distance_m:.1f} m")]
+        events: list[WalkerEvent] = []
+        along = walk.project(self.x_m, self.y_m)
+        if along > self._offset_until_m:
+            self.offset_m -= math.copysign(min(abs(self.offset_m), OFFSET_RATE_MPS * dt_s), self.offset_m)
+        touched = self._cane(world, things, t_s, along)
+        if touched and touched != self._last_cane:
+            events.append(WalkerEvent("cane", touched))
+        self._last_cane = touched
+        here, right_here = np.array(walk.point(along)), walk.frame_at(along)[1]
+        # Still moving sideways into a detour: shorter aim, slower steps, as a cane user edges round.
+        edging = abs(float((np.array([self.x_m, self.y_m]) - here) @ right_here) - self.offset_m) > 0.1
+        lookahead = DETOUR_LOOKAHEAD_M if edging else LOOKAHEAD_M
+        _, right = walk.frame_at(along + lookahead)
+        aim = np.array(walk.point(along + lookahead)) + right * self.offset_m
+        desired = heading_of(aim[0] - self.x_m, aim[1] - self.y_m)
+        if t_s - self._beacon_at_s < BEACON_FRESH_S and self._beacon_azimuth is not None:
+            desired = (self.heading_deg + self._beacon_azimuth) % 360
+        turn = max(-TURN_RATE_DPS * dt_s, min(TURN_RATE_DPS * dt_s, wrap_deg(desired - self.heading_deg)))
+        self.heading_deg = (self.heading_deg + turn) % 360
+        self.yaw_rate_dps = turn / dt_s
+        speed = WALK_SPEED_MPS
+        if t_s < self._stop_until_s:
+            speed = 0.0
+        elif t_s < self._careful_until_s:
+            speed = CAREFUL_SPEED_MPS
+        elif touched or edging or t_s < self._slow_until_s:
+            speed = SLOW_SPEED_MPS
+        if abs(wrap_deg(desired - self.heading_deg)) > 45:
+            speed = min(speed, 0.2)  # turn on the spot rather than walk off sideways
+        h = math.radians(self.heading_deg)
+        self.x_m += math.sin(h) * speed * dt_s
+        self.y_m += math.cos(h) * speed * dt_s
+        self.speed_mps = speed
+        self.distance_m += speed * dt_s
+        events += self._contacts(world, things, t_s)
+        return events
+
+    def _corridor(self, reach_m: float) -> Polygon:
+        h = math.radians(self.heading_deg)
+        fwd, right = np.array([math.sin(h), math.cos(h)]), np.array([math.cos(h), -math.sin(h)])
+        me, half = np.array([self.x_m, self.y_m]), BODY_RADIUS_M + 0.05
+        return Polygon([me - right * half, me + right * half, me + right * half + fwd * reach_m,
+                        me - right * half + fwd * reach_m])
+
+    def _cane(self, world: World, things: list[Thing], t_s: float, along: float) -> str:
+        """Sweep the cane through the walking corridor; plan a detour around what it finds."""
+        corridor = self._corridor(CANE_REACH_M)
+        on_drop = world.surface(self.x_m, self.y_m) == "drop"
+        for thing in things:
+            if not thing.present(t_s) or thing.bottom_m > CANE_TOP_M or not thing.footprint().intersects(corridor):
+                continue
+            if thing.top_m > 0.0:
+                self._detour_around(world, thing.footprint(), along)
+            elif not on_drop and not self._detour_around(world, thing.footprint(), along):
+                self._careful_until_s = t_s + CAREFUL_S  # a drop-off with no way round: step down slowly
+            return thing.name
+        h = math.radians(self.heading_deg)
+        for frac in (0.5, 1.0):
+            tip = (self.x_m + math.sin(h) * CANE_REACH_M * frac, self.y_m + math.cos(h) * CANE_REACH_M * frac)
+            if world.surface(*tip) == "road" and world.surface(self.x_m, self.y_m) not in UNSAFE_SURFACES:
+                self._back_toward_line(along)
+                return "kerb edge"
+        return ""
+
+    def _detour_around(self, world: World, footprint: Polygon, along: float) -> bool:
+        """Aim past `footprint` on the side with room; False if neither side has room."""
+        walk = world.walk
+        pts = np.array(footprint.exterior.coords)
+        alongs = np.array([walk.project(x, y) for x, y in pts])
+        ref_along = float(np.clip(alongs.mean(), 0, walk.length_m))
+        base, right = np.array(walk.point(ref_along)), walk.frame_at(ref_along)[1]
+        lateral = (pts - base) @ right
+        options = [lateral.min() - BODY_RADIUS_M - CLEARANCE_M, lateral.max() + BODY_RADIUS_M + CLEARANCE_M]
+        def room(offset: float) -> bool:
+            x, y = base + right * offset
+            return world.surface(x, y) not in UNSAFE_SURFACES | {"building"}
+        fits = [o for o in options if room(o)]
+        self._detour(min(fits or options, key=lambda o: abs(o - self.offset_m)), alongs.max() + BODY_RADIUS_M + 0.4)
+        return bool(fits)
+
+    def _back_toward_line(self, along: float) -> None:
+        self.offset_m *= 0.5
+        self._offset_until_m = along
+
+    def _contacts(self, world: World, things: list[Thing], t_s: float) -> list[WalkerEvent]:
+        events = []
+        me = Point(self.x_m, self.y_m)
+        now_touching = set()
+        for thing in things:
+            if not thing.present(t_s) or thing.bottom_m >= BODY_HEIGHT_M or thing.top_m <= 0.05:
+                continue
+            if thing.footprint().distance(me) < BODY_RADIUS_M:
+                now_touching.add(thing.id)
+                if thing.id not in self._touching:
+                    events.append(WalkerEvent("collision", thing.name, thing.id))
+        self._touching = now_touching
+        surface = world.surface(self.x_m, self.y_m)
+        if surface == "drop" and t_s < self._careful_until_s:
+            self._safe_xy = (self.x_m, self.y_m)  # found with the cane and stepped down on purpose
+            self._careful_until_s = t_s + CAREFUL_S
+        elif surface in UNSAFE_SURFACES:
+            if not self._off_safe:
+                events.append(WalkerEvent("fall", f"stepped off onto {surface}"))
+            self._off_safe = True
+            self.x_m, self.y_m = self._safe_xy  # gets up where they last stood safely
+            self.offset_m = 0.0
+            self._careful_until_s = t_s + CAREFUL_S  # and now knows the edge is there
+        else:
+            self._off_safe = False
+            self._safe_xy = (self.x_m, self.y_m)
+        return events
+
+
+def start(world: World) -> Walker:
+    x, y = world.walk.point(0.0)
+    x2, y2 = world.walk.point(1.0)
+    return Walker(x, y, heading_of(x2 - x, y2 - y), _safe_xy=(x, y))

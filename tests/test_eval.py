@@ -1,0 +1,45 @@
+"""`wayfinder eval` end to end: the stack with the simulator, a short walk, the report from the truth."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import yaml
+
+from tests.helpers import WAYFINDER
+from wayfinder.settings import REPO_ROOT
+
+SHORT_WALK = {
+    "name": "short_walk",
+    "description": "15 m of the straight sidewalk with a pole and a head-height sign.",
+    "start": {"lat": 43.7416925, "lon": 7.4281807},
+    "destination": {"lat": 43.7418, "lon": 7.42828},
+    "duration_s": 40,
+    "obstacles": [{"kind": "pole", "along_m": 5, "offset_m": 0.1},
+                  {"kind": "sign_board", "along_m": 10, "offset_m": 0.0}],
+}
+
+
+def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
+    scenario = tmp_path / "short_walk.yaml"
+    scenario.write_text(yaml.safe_dump(SHORT_WALK))
+    out = tmp_path / "report.json"
+    result = subprocess.run([*WAYFINDER, "eval", str(scenario), "--speed", "0", "-o", str(out)], cwd=REPO_ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    report = json.loads(out.read_text())["scenarios"]["short_walk"]
+    for key in ("arrived", "time_s", "path_length_m", "route_length_m", "collisions", "falls",
+                "pedestrian_surface_share", "warnings_per_minute", "warnings_vs_truth", "cue_latency_ms"):
+        assert key in report, key
+    assert report["arrived"] and 10 < report["route_length_m"] < 25
+    # Nothing warns yet (no guidance service), so the head-height sign hits the walker; the cane
+    # takes it round the pole.
+    assert report["collisions"] == 1 and report["collision_events"][0]["what"] == "sign_board"
+    assert report["cane_contacts"] >= 1 and report["falls"] == 0
+    table = report["warnings_vs_truth"]
+    assert table["layout"] == "seed002_6x2" and len(table["bins"]) == 6 and table["frames"] > 50
+    frontal = table["bins"][3]
+    assert frontal["truth_share"][0] > 0 and frontal["recall"][0] == 0
+    assert "short_walk" in result.stdout and "arrived" in result.stdout

@@ -1,0 +1,173 @@
+"""The simulator: scenarios build from the real map, sensors match the truth, the walker behaves."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import Point
+
+from services.sim import scenario as scenarios
+from services.sim import truth, walker
+from services.sim.sensors import Gnss
+from services.sim.simulation import RigConfig, Simulation
+from services.sim.world import build
+from wayfinder.msgs import audio_pb2
+from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
+
+
+@pytest.fixture(scope="module")
+def straight():
+    return scenarios.load("straight_sidewalk")
+
+
+def with_obstacles(base: scenarios.Scenario, obstacles: list[dict], **changes) -> scenarios.Scenario:
+    data = base.model_dump()
+    data.update(obstacles=obstacles, agents=[], **changes)
+    return scenarios.Scenario.model_validate(data)
+
+
+def test_every_scenario_builds_a_walk_on_pedestrian_surfaces():
+    names = scenarios.all_names()
+    assert {"straight_sidewalk", "crossing_car", "crowded_walkway", "head_height_kerb"} <= set(names)
+    for name in names:
+        world = build(scenarios.load(name))
+        assert world.walk.length_m > 30, name
+        samples = [world.surface(*world.walk.point(a)) for a in np.arange(0, world.walk.length_m, 1.0)]
+        on_foot = sum(s in ("sidewalk", "footway", "crossing") for s in samples) / len(samples)
+        assert on_foot > 0.85, f"{name}: only {on_foot:.0%} of the walk on pedestrian surfaces"
+        assert world.buildings, name
+
+
+def test_kerb_road_and_crossing_levels(straight):
+    world = build(scenarios.load("crossing_car"))
+    kinds = {world.surface(*world.walk.point(a)) for a in np.arange(0, world.walk.length_m, 0.5)}
+    assert "crossing" in kinds and "road" not in kinds
+    road_pt = world.road_area.representative_point()
+    assert world.ground_z(road_pt.x, road_pt.y) == pytest.approx(-0.12)
+
+
+def test_depth_of_a_known_pole_within_2_percent(straight):
+    scenario = with_obstacles(straight, [{"kind": "pole", "along_m": 5.0, "offset_m": 0.0}])
+    sim = Simulation(scenario, RigConfig(camera_pitch_deg=10.0))
+    pole = sim.world.things[0]
+    frame = sim.render_eye(0.0, with_labels=True)
+    row, col = sim.camera.height_px // 2, sim.camera.width_px // 2
+    assert frame.thing_ids[row, col] == pole.id
+    head = sim.head()
+    d = math.dist((head.x_m, head.y_m), (pole.x_m, pole.y_m)) - pole.length_m / 2
+    expected = d / math.cos(math.radians(10.0))
+    assert frame.depth_m[row, col] == pytest.approx(expected, rel=0.02)
+    assert frame.labels[row, col] == 2  # CamVid "pole"
+    sim.close()
+
+
+def test_sonar_range_to_a_wall_within_5_cm(straight):
+    sim = Simulation(with_obstacles(straight, []), RigConfig())
+    world = sim.world
+    for poly, _ in world.buildings:  # a long straight wall with open sidewalk in front of it
+        ring = list(poly.exterior.coords)
+        for (xa, ya), (xb, yb) in itertools.pairwise(ring):
+            length = math.hypot(xb - xa, yb - ya)
+            if length < 6:
+                continue
+            normal = np.array([yb - ya, -(xb - xa)]) / length
+            mid = np.array([(xa + xb) / 2, (ya + yb) / 2])
+            if poly.contains(Point(*(mid + normal * 0.1))):
+                normal = -normal
+            stand = mid + normal * 2.0
+            if world.surface(*stand) in ("sidewalk", "ground", "footway") and \
+                    world.wall_distance_m(*stand) == pytest.approx(2.0, abs=0.01):
+                heading = math.degrees(math.atan2(-normal[0], -normal[1])) % 360
+                readings = {sid: (r, ok) for sid, r, ok in sim.sonar.measure(*stand, heading, 0.0)}
+                for sid in ("centre_left", "centre_right"):
+                    r, ok = readings[sid]
+                    assert ok and r == pytest.approx(2.0, abs=0.05), (sid, r)
+                sim.close()
+                return
+    pytest.fail("no straight wall found to test against")
+
+
+def test_gnss_error_stays_in_its_band_and_grows_near_walls(straight):
+    sigma = straight.gnss_sigma_m
+    errors = {}
+    for walls in (math.inf, 1.0):
+        gnss = Gnss(build(straight).frame, sigma, np.random.default_rng(3))
+        e = np.array([gnss.fix(0.0, 0.0, 0.1, walls)[2:] for _ in range(20000)])
+        errors[walls] = np.sqrt((e ** 2).sum(1).mean())
+    assert 0.8 * sigma < errors[math.inf] < 2.0 * sigma, errors
+    assert errors[1.0] > 1.8 * errors[math.inf]
+
+
+def test_polar_grid_edges_and_field_of_view():
+    sector, band = SEED002_4X3.bin_of(np.array([-60.0, -30.0, 0.0, 59.9, 60.0, 60.1, -61, 10]),
+                                      np.array([0.1, 1.5, 3.0, 4.4, 4.5, 1.0, 1.0, 4.6]))
+    assert sector.tolist() == [0, 1, 2, 3, 3, -1, -1, -1]
+    assert band.tolist() == [0, 1, 2, 2, 2, -1, -1, -1]
+
+
+def test_truth_grid_puts_a_pole_ahead_in_both_frontal_bins(straight):
+    world = build(with_obstacles(straight, [{"kind": "pole", "along_m": 1.5, "offset_m": 0.0}]))
+    w = walker.start(world)
+    grid = truth.grid(world, world.things, 0.0, w.x_m, w.y_m, w.heading_deg, SEED002_6X2)
+    pole_bins = {(b.sector_index, b.range_index) for b in grid.bins if world.things[0].id in b.object_ids}
+    assert pole_bins == {(2, 0), (3, 0)}
+
+
+def run_walker(world, cues=(), seconds=20.0):
+    w = walker.start(world)
+    events = []
+    t = 0.0
+    while t < seconds and not w.arrived:
+        t += 0.01
+        for at_s, cue in cues:
+            if abs(at_s - t) < 0.005:
+                w.hear(cue, t, world)
+        events += w.step(world, world.things, t, 0.01)
+    return w, events
+
+
+def test_cane_finds_low_obstacles_but_not_head_level_ones(straight):
+    low = build(with_obstacles(straight, [{"kind": "bollard", "along_m": 6, "offset_m": 0}], duration_s=30))
+    _, events = run_walker(low)
+    assert [e.detail for e in events if e.kind == "cane"] == ["bollard"]
+    assert not [e for e in events if e.kind == "collision"]
+    high = build(with_obstacles(straight, [{"kind": "sign_board", "along_m": 6, "offset_m": 0}]))
+    _, events = run_walker(high)
+    assert [e.detail for e in events if e.kind == "collision"] == ["sign_board"]
+
+
+def test_walker_stops_on_urgent_vehicle_warning_and_sidesteps_frontal_ones(straight):
+    world = build(with_obstacles(straight, []))
+    vehicle = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT,
+                            text="stop, car", azimuth_deg=-40)
+    stopped, _ = run_walker(world, [(2.0, vehicle)], seconds=3.5)
+    free, _ = run_walker(world, seconds=3.5)
+    assert stopped.distance_m < free.distance_m - 1.2
+    frontal = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEEP, priority=audio_pb2.CUE_PRIORITY_URGENT,
+                            azimuth_deg=10, distance_m=1.5, reason="obstruction front right")
+    stepped, _ = run_walker(world, [(1.0, frontal)], seconds=2.5)
+    assert stepped.offset_m < -0.5  # stepped to the left, away from the obstruction
+
+
+def test_walker_turns_toward_the_beacon(straight):
+    world = build(with_obstacles(straight, []))
+    beacon = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=90)
+    w, _ = run_walker(world, [(0.5, beacon)], seconds=1.2)
+    start = walker.start(world)
+    assert (w.heading_deg - start.heading_deg) % 360 > 60
+
+
+def test_stepping_off_the_kerb_is_a_fall(straight):
+    world = build(with_obstacles(straight, []))
+    w = walker.start(world)
+    _, right = world.walk.frame_at(0.0)
+    events = []
+    for _ in range(400):  # shove the walker sideways toward the road
+        w.x_m, w.y_m = w.x_m - right[0] * 0.01, w.y_m - right[1] * 0.01
+        events += w._contacts(world, [], 0.0)
+        if events:
+            break
+    assert [e.kind for e in events] == ["fall"]

@@ -1,0 +1,110 @@
+"""`wayfinder eval` and `wayfinder demo`: the compose stack with the simulator standing in for the
+helmet and belt sensors, one scenario at a time, judged by the simulator's truth."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import threading
+from collections.abc import Callable
+from pathlib import Path
+
+import zenoh
+
+from services.sim import scenario as scenarios
+from services.sim.evaluation import format_table
+from wayfinder import compose, registry
+from wayfinder.bus import free_port, subscribe_raw, zenoh_config
+from wayfinder.launcher import Launcher
+from wayfinder.msgs import audio_pb2, truth_pb2
+from wayfinder.settings import RuntimeSettings, SettingsError
+
+SIM = "sim"
+SENSOR_SERVICES = ("camera", "sonar", "gnss", "imu")
+# Frames are the bulk of a recording (7 MB/s at 320x240 stereo); the demo keeps everything else.
+DEMO_RECORDING_EXCLUDES = "camera.stereo,camera.rgbd,camera.color,sim.truth.labels"
+RIG = "eval"
+
+
+def _specs(variables: dict[str, str], record: bool) -> list[compose.ServiceSpec]:
+    specs = compose.load(variables=variables)
+    replace = [f"{name}={SIM}" for name in SENSOR_SERVICES if name in specs]
+    chosen = {s.name: s for s in compose.select(specs, replace=replace)}
+    chosen.setdefault(SIM, specs[SIM])
+    if not record:
+        chosen.pop("recorder", None)
+    return list(chosen.values())
+
+
+def _describe(cue: audio_pb2.Cue) -> str:
+    kind = audio_pb2.CueKind.Name(cue.kind).removeprefix("CUE_KIND_").lower()
+    words = f' "{cue.text}"' if cue.text else ""
+    return f"cue {kind}{words} azimuth {cue.azimuth_deg:+.0f} deg, {cue.distance_m:.1f} m ({cue.reason})"
+
+
+def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[str], None] = print,
+                 report_dir: Path | None = None) -> dict:
+    """Run one scenario through the whole stack and return the simulator's report."""
+    path = scenarios.resolve(name)
+    scenario = scenarios.load(path)
+    report_dir = report_dir or Path(tempfile.mkdtemp(prefix="wayfinder-eval-"))
+    report_path = report_dir / f"{scenario.name}.json"
+    report_path.unlink(missing_ok=True)
+    port = free_port()
+    variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(port), "WAYFINDER_BIND": "127.0.0.1",
+                 "WAYFINDER_RIG": RIG, "WAYFINDER_SCENARIO": str(path), "WAYFINDER_SIM_SPEED": str(speed),
+                 "WAYFINDER_SIM_REPORT": str(report_path)}
+    specs = _specs(variables, record)
+    env = dict(os.environ)
+    if record:
+        env["WF_RECORDER_EXCLUDE"] = DEMO_RECORDING_EXCLUDES
+    launcher = Launcher(specs, env, emit=lambda line: None if "| " in line and " INFO " in line else emit(line))
+    runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
+    emit(f"{scenario.name}: {scenario.description.strip()}")
+    emit(f"{scenario.name}: running {', '.join(s.name for s in specs)} at speed {speed:g}")
+    launcher.start()
+    try:
+        with zenoh.open(zenoh_config(runtime)) as session:
+            cues = subscribe_raw(session, registry.topic("guidance.cue").key(RIG),
+                                 lambda s: emit(_describe(audio_pb2.Cue.FromString(s.payload.to_bytes()))))
+            events = subscribe_raw(session, registry.topic("sim.event").key(RIG),
+                                   lambda s: emit(_event(truth_pb2.SimEvent.FromString(s.payload.to_bytes()))))
+            wall_budget = scenario.duration_s / (speed or 4) + 120
+            if not launcher.services[SIM].finished.wait(wall_budget):
+                raise SettingsError(f"{scenario.name}: the simulator did not finish within {wall_budget:.0f} s")
+            cues.undeclare()
+            events.undeclare()
+    finally:
+        launcher.stop()
+    if launcher.services[SIM].exit_code != 0 or not report_path.is_file():
+        raise SettingsError(f"{scenario.name}: the simulator failed (exit {launcher.services[SIM].exit_code})")
+    return json.loads(report_path.read_text())
+
+
+def _event(ev: truth_pb2.SimEvent) -> str:
+    return f"sim: {ev.kind} {ev.detail}".strip()
+
+
+def run(names: list[str], speed: float, output: Path | None, emit: Callable[[str], None] = print) -> dict:
+    reports = {}
+    for name in names:
+        report = run_scenario(name, speed, emit=emit)
+        reports[report["scenario"]] = report
+    if output:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(json.dumps({"scenarios": reports}, indent=2) + "\n")
+    emit(format_table(reports))
+    return reports
+
+
+def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
+    lock = threading.Lock()
+
+    def locked(line: str) -> None:
+        with lock:
+            emit(line)
+
+    report = run_scenario(name, speed, record=True, emit=locked)
+    locked(format_table({report["scenario"]: report}))
+    return 0

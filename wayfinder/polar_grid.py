@@ -1,0 +1,48 @@
+"""The polar cumulative grids of seed 002: sectors of azimuth times bands of range ahead of the camera.
+
+Azimuths are degrees positive to the right of forward (the seed's tables put negative angles on the
+right; its layouts are mirrored into this convention). Both layouts cover -60..60 degrees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Layout:
+    name: str
+    sector_edges_deg: tuple[float, ...]
+    range_edges_m: tuple[float, ...]
+
+    @property
+    def sectors(self) -> int:
+        return len(self.sector_edges_deg) - 1
+
+    @property
+    def ranges(self) -> int:
+        return len(self.range_edges_m) - 1
+
+    def bin_of(self, azimuth_deg: np.ndarray, range_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sector and range index of each point; -1 where a point lies outside the grid.
+
+        Edges belong to the bin on their right (upper) side, the last edge to the last bin; floor, not
+        truncation, so points just outside the field of view never land in an edge sector.
+        """
+        az = np.asarray(azimuth_deg, dtype=float)
+        rg = np.asarray(range_m, dtype=float)
+        sector = np.searchsorted(self.sector_edges_deg, az, side="right") - 1
+        sector = np.where(az == self.sector_edges_deg[-1], self.sectors - 1, sector)
+        band = np.searchsorted(self.range_edges_m, rg, side="right") - 1
+        band = np.where(rg == self.range_edges_m[-1], self.ranges - 1, band)
+        outside = (sector < 0) | (sector >= self.sectors) | (band < 0) | (band >= self.ranges)
+        return np.where(outside, -1, sector), np.where(outside, -1, band)
+
+
+# Seed 002 Fig. 2 / Table 1: four 30-degree sectors, three bands to 4.5 m.
+SEED002_4X3 = Layout("seed002_4x3", (-60.0, -30.0, 0.0, 30.0, 60.0), (0.0, 1.5, 3.0, 4.5))
+# Seed 002 Fig. 11 / Table 6: the redesign users asked for, narrower frontal sectors, two 2 m bands.
+SEED002_6X2 = Layout("seed002_6x2", (-60.0, -50.0, -20.0, 0.0, 20.0, 50.0, 60.0), (0.0, 2.0, 4.0))
+LAYOUTS = {layout.name: layout for layout in (SEED002_4X3, SEED002_6X2)}
