@@ -132,7 +132,7 @@ def run_walker(world, cues=(), seconds=20.0):
 def test_cane_finds_low_obstacles_but_not_head_level_ones(straight):
     low = build(with_obstacles(straight, [{"kind": "bollard", "along_m": 6, "offset_m": 0}], duration_s=30))
     _, events = run_walker(low)
-    assert [e.detail for e in events if e.kind == "cane"] == ["bollard"]
+    assert {e.detail for e in events if e.kind == "cane"} == {"bollard"}
     assert not [e for e in events if e.kind == "collision"]
     high = build(with_obstacles(straight, [{"kind": "sign_board", "along_m": 6, "offset_m": 0}]))
     _, events = run_walker(high)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections import Counter
 import tempfile
 import threading
 from collections.abc import Callable
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import zenoh
 
+from services.recorder.mcap_log import read
 from services.sim import scenario as scenarios
 from services.sim.evaluation import format_table
 from wayfinder import compose, registry
@@ -107,4 +109,9 @@ def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
 
     report = run_scenario(name, speed, record=True, emit=locked)
     locked(format_table({report["scenario"]: report}))
+    newest = max(Path("recordings").glob(f"{RIG}-*.mcap"), key=lambda p: p.stat().st_mtime, default=None)
+    if newest is not None:
+        counts = Counter(r.topic.name for r in read(newest))
+        locked(f"recording {newest} ({newest.stat().st_size / 1e6:.1f} MB): "
+               + ", ".join(f"{k} x{n}" for k, n in sorted(counts.items())))
     return 0
