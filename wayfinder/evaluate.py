@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import json
 import os
-from collections import Counter
 import tempfile
 import threading
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
