@@ -171,3 +171,15 @@ def test_stepping_off_the_kerb_is_a_fall(straight):
         if events:
             break
     assert [e.kind for e in events] == ["fall"]
+
+
+def test_imu_sees_gravity_and_a_compass_heading_off_by_the_declination(straight):
+    sim = Simulation(with_obstacles(straight, []), RigConfig())
+    imu = sim._imu()
+    sim.close()
+    assert imu.accel_mps2.z == pytest.approx(9.81, abs=0.2)
+    assert math.hypot(imu.accel_mps2.x, imu.accel_mps2.y) < 0.2
+    magnetic = math.degrees(math.atan2(imu.mag_ut.y, imu.mag_ut.x))
+    true_heading = (magnetic + straight.declination_deg) % 360
+    assert abs((true_heading - sim.walker.heading_deg + 180) % 360 - 180) < 2.0
+    assert math.hypot(imu.mag_ut.x, imu.mag_ut.y, imu.mag_ut.z) == pytest.approx(45.6, abs=1.5)
