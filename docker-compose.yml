@@ -70,3 +70,13 @@ services:
       WF_SIM_SCENARIO: ${WAYFINDER_SCENARIO:-straight_sidewalk}
       WF_SIM_SPEED: ${WAYFINDER_SIM_SPEED:-1}
       WF_SIM_REPORT: ${WAYFINDER_SIM_REPORT:-}
+
+  sonar:
+    <<: *service
+    profiles: [helmet]
+    command: ["wayfinder", "run", "sonar"]
+    devices:
+      - ${WAYFINDER_SONAR_PORT:-/dev/ttyACM0}:/dev/ttyACM0
+    environment:
+      <<: *bus
+      WF_SONAR_PORT: /dev/ttyACM0

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
 import threading
 import time
+import tty
 from collections.abc import Callable
 from pathlib import Path
 
@@ -67,3 +69,48 @@ class LivelinessWatch:
             ok = self._changed.wait_for(lambda: self.events.count((service, kind)) >= count, timeout_s)
         assert ok, f"no {kind} #{count} for {service} within {timeout_s} s: {self.events}"
         return time.monotonic() - start
+
+
+class PtyDevice:
+    """A serial device for a driver to open at `path`: a pseudo-terminal behind a stable symlink,
+    which can vanish (unplugged) and come back under the same name."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._master: int | None = None
+        self.plug()
+
+    def plug(self) -> None:
+        master, slave = os.openpty()
+        tty.setraw(slave)
+        self._slave_name = os.ttyname(slave)
+        os.close(slave)
+        self._master = master
+        tmp = self.path.with_suffix(".new")
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(self._slave_name)
+        tmp.replace(self.path)
+
+    def unplug(self) -> None:
+        self.path.unlink(missing_ok=True)
+        if self._master is not None:
+            os.close(self._master)
+            self._master = None
+
+    def write(self, data: bytes) -> None:
+        assert self._master is not None, "device is unplugged"
+        os.write(self._master, data)
+
+    def read(self, n: int, timeout_s: float) -> bytes:
+        """Bytes the driver wrote, up to n, waiting up to timeout_s for the first."""
+        assert self._master is not None
+        ready, _, _ = select.select([self._master], [], [], timeout_s)
+        return os.read(self._master, n) if ready else b""
+
+    @property
+    def fd(self) -> int:
+        assert self._master is not None
+        return self._master
+
+    def close(self) -> None:
+        self.unplug()

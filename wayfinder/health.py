@@ -107,12 +107,13 @@ class ErrorCounters:
 
 
 def overall_state(
-    inputs: list[health_pb2.InputHealth], required: set[str], stopping: bool
+    inputs: list[health_pb2.InputHealth], required: set[str], stopping: bool, problems: list[str] = ()
 ) -> tuple[int, str]:
-    """State and a one-line reason, from the freshness of the required inputs."""
+    """State and a one-line reason, from the freshness of the required inputs and other problems."""
     if stopping:
         return health_pb2.SERVICE_STATE_STOPPING, "stopping"
     stale = [i.topic for i in inputs if i.topic in required and not i.fresh]
-    if stale:
-        return health_pb2.SERVICE_STATE_DEGRADED, "stale input: " + ", ".join(stale)
+    reasons = list(problems) + (["stale input: " + ", ".join(stale)] if stale else [])
+    if reasons:
+        return health_pb2.SERVICE_STATE_DEGRADED, "; ".join(reasons)
     return health_pb2.SERVICE_STATE_OK, ""

@@ -91,7 +91,7 @@ TOPICS: tuple[Topic, ...] = (
           "monocular colour image for detection and segmentation"),
     Topic("camera.preview", "camera/preview", image_pb2.CompressedImage, 2, "camera", DIAGNOSTIC,
           description="small JPEG for the dashboard"),
-    Topic("sonar.ranges", "sonar/ranges", sensors_pb2.SonarRanges, 20, "sonar", SAFETY, 64 * 1024,
+    Topic("sonar.ranges", "sonar/ranges", sensors_pb2.SonarRanges, 10, "sonar", SAFETY, 64 * 1024,
           "one sweep of the ultrasonic belt"),
     Topic("gnss.fix", "gnss/fix", sensors_pb2.GnssFix, 10, "gnss", STREAM, 64 * 1024),
     Topic("imu.sample", "imu/sample", sensors_pb2.ImuSample, 100, "imu", STREAM, 64 * 1024),

@@ -62,6 +62,7 @@ class Service:
         self._subscriptions: list[Subscription] = []
         self._publishers: list[Publisher] = []
         self._latencies: dict[str, LatencyWindow] = {}
+        self._conditions: dict[str, str] = {}
         self._started = time.monotonic()
         self._process = psutil.Process()
         self._process.cpu_percent(None)
@@ -98,6 +99,14 @@ class Service:
             self._token = self.bus.declare_alive()
             log.info("alive as %s", registry.alive_key(self.runtime.rig, self.name))
 
+    def condition(self, name: str, problem: str | None) -> None:
+        """Report (or with None clear) a problem outside the bus, such as a lost device: health says
+        DEGRADED with the problem as its detail until it is cleared."""
+        if problem is None:
+            self._conditions.pop(name, None)
+        else:
+            self._conditions[name] = problem
+
     def inputs_fresh(self) -> bool:
         now = time.monotonic()
         return all(i.fresh(now, self.runtime.stale_after_periods) for i in self._inputs if i.required)
@@ -107,7 +116,7 @@ class Service:
         now = time.monotonic()
         inputs = [i.report(now, self.runtime.stale_after_periods) for i in self._inputs]
         state, detail = overall_state(inputs, {i.topic for i in self._inputs if i.required},
-                                      self.stop.is_set())
+                                      self.stop.is_set(), list(self._conditions.values()))
         msg = health_pb2.ServiceHealth(
             service=self.name, state=state, detail=detail, inputs=inputs,
             uptime_s=now - self._started, cpu_percent=self._process.cpu_percent(None),

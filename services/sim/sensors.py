@@ -10,6 +10,7 @@ import numpy as np
 
 from services.sim.geo import LocalFrame
 from services.sim.scene import Scene
+from wayfinder.rig import BELT, BELT_HEIGHT_M, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 
 GRAVITY_MPS2 = 9.80665
 
@@ -41,19 +42,6 @@ class HeadPose:
         return np.array([self.x_m, self.y_m, self.z_m])
 
 
-@dataclass(frozen=True)
-class SonarSensor:
-    sensor_id: str
-    azimuth_deg: float  # positive right of the walker's forward
-    lateral_m: float  # mounting offset to the right of the belt centre
-
-
-# Seed 004's belt: four MaxSonar LV-EZ0 at waist height, left to right.
-BELT = (SonarSensor("left", -45.0, -0.15), SonarSensor("centre_left", -15.0, -0.06),
-        SonarSensor("centre_right", 15.0, 0.06), SonarSensor("right", 45.0, 0.15))
-BELT_HEIGHT_M = 1.0
-SONAR_FOV_DEG = 60.0
-SONAR_MIN_M, SONAR_MAX_M = 0.2, 4.5
 SONAR_NOISE_M = 0.02
 SONAR_VERTICAL_DEG = (-6.0, 0.0, 6.0)
 SONAR_RAYS_PER_ROW = 13

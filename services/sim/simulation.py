@@ -14,23 +14,15 @@ from services.sim.evaluation import Evaluation
 from services.sim.geo import wrap_deg
 from services.sim.scenario import Scenario
 from services.sim.scene import CameraModel, Rendered, Scene
-from services.sim.sensors import (
-    BELT,
-    SONAR_FOV_DEG,
-    SONAR_MAX_M,
-    SONAR_MIN_M,
-    Gnss,
-    HeadPose,
-    Imu,
-    MagneticField,
-    Sonar,
-)
+from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
 from services.sim.world import World, build
+from wayfinder import registry
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2, truth_pb2
 from wayfinder.polar_grid import LAYOUTS
+from wayfinder.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M, STEREO_BASELINE_M
 
 IMU_DT_S = 0.01
-SONAR_PERIOD_S = 0.05
+SONAR_PERIOD_S = 1.0 / registry.topic("sonar.ranges").rate_hz
 GNSS_PERIOD_S = 0.1
 TRUTH_PERIOD_S = 0.1
 STEP_HZ = 1.8  # steps per second at 1 m/s
@@ -48,7 +40,7 @@ class RigConfig:
     camera_rate_hz: float = 15.0
     camera_height_m: float = 1.70
     camera_pitch_deg: float = 20.0
-    baseline_m: float = 0.12
+    baseline_m: float = STEREO_BASELINE_M
     labels: bool = True
     layout: str = "seed002_6x2"
 
