@@ -80,3 +80,14 @@ services:
     environment:
       <<: *bus
       WF_SONAR_PORT: /dev/ttyACM0
+
+  gnss:
+    <<: *service
+    profiles: [helmet]
+    command: ["wayfinder", "run", "gnss"]
+    devices:
+      - ${WAYFINDER_GNSS_PORT:-/dev/ttyUSB0}:/dev/ttyUSB0
+    environment:
+      <<: *bus
+      WF_GNSS_PORT: /dev/ttyUSB0
+      WF_GNSS_RECEIVER: ${WAYFINDER_GNSS_RECEIVER:-mtk}
