@@ -115,8 +115,8 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
             if i == 20:  # a burst of garbage in the middle of the track
                 rng = random.Random(1)
                 device.write(bytes(rng.randrange(256) for _ in range(200)) + b"\r\n")
-                device.write(epochs[0][1][:30] + b"\r\n")
-                device.write(epochs[0][1].replace(b"*", b"*F")[:-3] + b"\r\n")
+                device.write(epochs[0][2][:30] + b"\r\n")
+                device.write(epochs[0][2].replace(b"*", b"*F")[:-3] + b"\r\n")
                 device.write(b"$GPGGA," + b"9" * 10_000 + b"\r\n")
             pace.wait(0.02)
         wait_until(lambda: got.count() >= len(points), 5, f"{len(points)} fixes")
@@ -139,7 +139,6 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         assert fix.latitude_deg == pytest.approx(point.latitude_deg, abs=1e-6)
         assert fix.longitude_deg == pytest.approx(point.longitude_deg, abs=1e-6)
         assert fix.header.valid
-    # The first fix has only HDOP (0.9 x 3 m); later ones the GST sigmas (1.9 m, 1.7 m).
-    assert got.fixes[0].h_accuracy_m == pytest.approx(2.7)
-    assert [round(f.h_accuracy_m, 2) for f in got.fixes[1:len(points)]] == [2.55] * (len(points) - 1)
+    # Accuracy from each epoch's GST (sigmas 1.9 m and 1.7 m), not from HDOP (0.9 x 3 m).
+    assert [round(f.h_accuracy_m, 2) for f in got.fixes[:len(points)]] == [2.55] * len(points)
     assert errors["bad_sentence"] + errors.get("bad_checksum", 0) >= 2 and errors["line_too_long"] >= 1

@@ -54,7 +54,7 @@ def _course_and_speed(a: TrackPoint, b: TrackPoint) -> tuple[float, float]:
 
 
 def sentences(points: list[TrackPoint], hdop: float = 0.9, sigma_m: float = 2.5) -> Iterator[list[bytes]]:
-    """Per track point: the RMC, GGA and GST of that epoch."""
+    """Per track point: the RMC, GST and GGA of that epoch (GST first, so each fix has its own)."""
     for i, p in enumerate(points):
         when = p.time or dt.datetime(2026, 1, 1, tzinfo=dt.UTC) + dt.timedelta(seconds=i)
         hms = when.strftime("%H%M%S") + f".{when.microsecond // 10000:02d}"
@@ -65,7 +65,7 @@ def sentences(points: list[TrackPoint], hdop: float = 0.9, sigma_m: float = 2.5)
         yield [
             with_checksum(f"GPRMC,{hms},A,{lat},{ns},{lon},{ew},{speed / KNOTS_TO_MPS:.2f},{course:.1f},"
                           f"{when.strftime('%d%m%y')},,,A"),
-            with_checksum(f"GPGGA,{hms},{lat},{ns},{lon},{ew},1,09,{hdop:.1f},{p.altitude_m:.1f},M,47.0,M,,"),
             with_checksum(f"GPGST,{hms},{sigma_m:.1f},{sigma_m:.1f},{sigma_m * 0.7:.1f},0.0,"
                           f"{sigma_m * 0.75:.1f},{sigma_m * 0.66:.1f},{sigma_m * 1.4:.1f}"),
+            with_checksum(f"GPGGA,{hms},{lat},{ns},{lon},{ew},1,09,{hdop:.1f},{p.altitude_m:.1f},M,47.0,M,,"),
         ]
