@@ -91,3 +91,13 @@ services:
       <<: *bus
       WF_GNSS_PORT: /dev/ttyUSB0
       WF_GNSS_RECEIVER: ${WAYFINDER_GNSS_RECEIVER:-mtk}
+
+  imu:
+    <<: *service
+    profiles: [helmet]
+    command: ["wayfinder", "run", "imu"]
+    devices:
+      - ${WAYFINDER_IMU_PORT:-/dev/ttyS0}:/dev/ttyS0
+    environment:
+      <<: *bus
+      WF_IMU_PORT: /dev/ttyS0
