@@ -101,3 +101,18 @@ services:
     environment:
       <<: *bus
       WF_IMU_PORT: /dev/ttyS0
+
+  camera:
+    <<: *service
+    profiles: [helmet]
+    command: ["wayfinder", "run", "camera"]
+    devices:
+      - ${WAYFINDER_CAMERA_DEVICE:-/dev/video0}:/dev/video0
+    volumes:
+      - ./deploy/calibration:/app/deploy/calibration:ro
+    environment:
+      <<: *bus
+      WF_CAMERA_SOURCE: device
+      WF_CAMERA_URI: /dev/video0
+      WF_CAMERA_LAYOUT: ${WAYFINDER_CAMERA_LAYOUT:-mono}
+      WF_CAMERA_CALIBRATION: ${WAYFINDER_CAMERA_CALIBRATION:-}

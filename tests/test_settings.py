@@ -17,6 +17,7 @@ class MapSettings(StrictModel):
     map_file: FilePath
     speed_mps: float = 1.0
     profiles: list[str] = []
+    report: Path | None = None
 
 
 def load(environ: dict[str, str], overrides: tuple[str, ...] = ()) -> MapSettings:
@@ -29,6 +30,8 @@ def test_environment_and_overrides_are_typed(tmp_path: Path):
     got = load({"WF_ROUTING_MAP_FILE": str(graph), "WF_ROUTING_PROFILES": "default, no_steps"},
                ("speed_mps=1.4",))
     assert got.map_file == graph and got.speed_mps == 1.4 and got.profiles == ["default", "no_steps"]
+    assert settings.load(RuntimeSettings, None, environ={"WF_ZENOH_CONNECT": ""}).zenoh_connect == []
+    assert load({"WF_ROUTING_MAP_FILE": str(graph), "WF_ROUTING_REPORT": ""}).report is None
 
 
 @pytest.mark.parametrize(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import glob
 import json
 import os
 import sys
@@ -123,6 +124,25 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate_stereo(args: argparse.Namespace) -> int:
+    from services.camera.calibration import CalibrationError, Rectifier, calibrate, rectified_row_error
+
+    lefts, rights = (sorted(Path(p) for p in glob.glob(pattern)) for pattern in (args.left, args.right))
+    cols, _, rows = args.board.partition("x")
+    if not (cols.isdigit() and rows.isdigit()):
+        raise SettingsError(f"bad --board {args.board!r}: inner corners as COLSxROWS, e.g. 9x6")
+    board = (int(cols), int(rows))
+    try:
+        calib = calibrate(lefts, rights, board, args.square_mm / 1000)
+    except CalibrationError as exc:
+        raise SettingsError(str(exc)) from None
+    calib.save(args.output)
+    dy = rectified_row_error(Rectifier.from_calibration(calib), lefts, rights, board)
+    print(f"{calib.pairs_used} of {len(lefts)} pairs, RMS reprojection {calib.rms_px:.3f} px, baseline "
+          f"{calib.baseline_m * 1000:.1f} mm, rectified rows mean |dy| {dy:.3f} px; wrote {args.output}")
+    return 0
+
+
 def cmd_gen_proto(args: argparse.Namespace) -> int:
     if args.check:
         stale = protogen.stale_files()
@@ -181,6 +201,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=Path, help="report JSON")
     p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second; 0 for flat out")
     p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser("calibrate-stereo", help="stereo calibration from chessboard pairs")
+    p.add_argument("--left", required=True, help="glob of left images, e.g. 'calib/left*.jpg'")
+    p.add_argument("--right", required=True, help="glob of right images, in the same order")
+    p.add_argument("--board", default="9x6", help="inner corners, COLSxROWS")
+    p.add_argument("--square-mm", type=float, default=25.0, help="side of one chessboard square")
+    p.add_argument("-o", "--output", type=Path, default=Path("stereo_calibration.json"))
+    p.set_defaults(func=cmd_calibrate_stereo)
 
     p = sub.add_parser("gen-proto", help="regenerate wayfinder/msgs from proto/")
     p.add_argument("--check", action="store_true", help="only report files that differ")

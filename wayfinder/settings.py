@@ -63,9 +63,17 @@ def _is_list(model: type[BaseModel], field: str) -> bool:
     return any(typing.get_origin(a) is list for a in options)
 
 
+def _optional(model: type[BaseModel], field: str) -> bool:
+    annotation = model.model_fields[field].annotation
+    return typing.get_origin(annotation) in (typing.Union, types.UnionType) and type(None) in typing.get_args(annotation)
+
+
 def _coerce(model: type[BaseModel], field: str, raw: str) -> object:
+    """Lists are comma-separated ("" is an empty list); "" leaves any other optional setting unset."""
     if _is_list(model, field) and not raw.lstrip().startswith("["):
         return [part.strip() for part in raw.split(",") if part.strip()]
+    if raw == "" and _optional(model, field):
+        return None  # compose's ${VAR:-} for a setting that is not given
     return raw
 
 

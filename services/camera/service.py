@@ -1,0 +1,197 @@
+"""The helmet camera: mono, stereo (side-by-side or two cameras, rectified with a calibration) or
+RGB-D, published latest-wins, with a small JPEG preview for the dashboard."""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+from typing import Literal
+
+import cv2
+import numpy as np
+from pydantic import Field, model_validator
+
+from services.camera.calibration import CalibrationError, Rectifier, StereoCalibration
+from services.camera.sources import (
+    BadFrame,
+    FolderSource,
+    Pacer,
+    Pair,
+    RealSense,
+    SideBySide,
+    Source,
+    SourceLost,
+    VideoSource,
+)
+from wayfinder import registry
+from wayfinder.msgs import image_pb2
+from wayfinder.service import Service
+from wayfinder.settings import StrictModel
+
+log = logging.getLogger(__name__)
+REOPEN_INITIAL_S, REOPEN_MAX_S = 0.2, 2.0
+PREVIEW_QUALITY = 70
+
+
+class Settings(StrictModel):
+    source: Literal["device", "file", "folder", "realsense"] = "device"
+    uri: str = "0"  # device index or /dev/videoN, a video file, an image folder
+    # mono: one image; side_by_side: left and right halves of one frame; pair: uri and right_uri.
+    layout: Literal["mono", "side_by_side", "pair"] = "mono"
+    right_uri: str = "1"
+    calibration: Path | None = None  # from `wayfinder calibrate-stereo`; required for stereo
+    width_px: int = Field(640, ge=16, le=4096)
+    height_px: int = Field(480, ge=16, le=4096)
+    rate_hz: float = Field(15.0, gt=0, le=120)
+    loop: bool = True  # files and folders start over at their end
+    preview_hz: float = Field(2.0, ge=0, le=30)
+    preview_width_px: int = Field(320, ge=32, le=1280)
+
+    @model_validator(mode="after")
+    def _stereo_needs_calibration(self) -> Settings:
+        if self.layout != "mono" and self.calibration is None:
+            raise ValueError(f"layout {self.layout} needs a calibration file (wayfinder calibrate-stereo)")
+        if self.calibration is not None and not self.calibration.is_file():
+            raise ValueError(f"calibration file {self.calibration} not found")
+        if self.source == "realsense" and self.layout != "mono":
+            raise ValueError("a RealSense gives colour and depth: use layout mono")
+        return self
+
+
+def open_source(s: Settings) -> Source:
+    def one(uri: str) -> Source:
+        if s.source == "folder":
+            return FolderSource(uri, s.loop)
+        return VideoSource(uri, s.source == "file", s.width_px, s.height_px, s.rate_hz, s.loop)
+
+    if s.source == "realsense":
+        return RealSense(s.width_px, s.height_px, s.rate_hz)
+    if s.layout == "side_by_side":
+        return SideBySide(one(s.uri))
+    if s.layout == "pair":
+        return Pair(one(s.uri), one(s.right_uri))
+    return one(s.uri)
+
+
+def bgr_image(frame: np.ndarray, frame_id: str,
+              intrinsics: image_pb2.CameraIntrinsics | None = None) -> image_pb2.Image:
+    frame = np.ascontiguousarray(frame)
+    img = image_pb2.Image(width_px=frame.shape[1], height_px=frame.shape[0], format=image_pb2.PIXEL_FORMAT_BGR8,
+                          step_bytes=frame.shape[1] * 3, data=frame.tobytes())
+    img.header.frame_id = frame_id
+    if intrinsics is not None:
+        img.intrinsics.CopyFrom(intrinsics)
+    return img
+
+
+class Framer:
+    """Pure: raw images from a source into the messages to publish."""
+
+    def __init__(self, settings: Settings, rectifier: Rectifier | None) -> None:
+        self.settings, self.rectifier = settings, rectifier
+        self.intrinsics: image_pb2.CameraIntrinsics | None = None
+        if rectifier is not None:
+            p = rectifier.p1
+            self.intrinsics = image_pb2.CameraIntrinsics(
+                width_px=rectifier.size[0], height_px=rectifier.size[1], fx_px=p[0, 0], fy_px=p[1, 1],
+                cx_px=p[0, 2], cy_px=p[1, 2], baseline_m=rectifier.baseline_m)
+
+    def messages(self, images: list[np.ndarray], source: Source) -> tuple[str, object, np.ndarray]:
+        """(registry topic name, message, the image to preview)."""
+        if isinstance(source, RealSense):
+            color, depth = images
+            fx, fy, cx, cy = source.intrinsics
+            k = image_pb2.CameraIntrinsics(width_px=color.shape[1], height_px=color.shape[0], fx_px=fx, fy_px=fy,
+                                           cx_px=cx, cy_px=cy)
+            d = np.ascontiguousarray(depth.astype("<u2"))
+            depth_img = image_pb2.Image(width_px=d.shape[1], height_px=d.shape[0], step_bytes=d.shape[1] * 2,
+                                        format=image_pb2.PIXEL_FORMAT_DEPTH16, data=d.tobytes(), intrinsics=k)
+            msg = image_pb2.DepthFrame(depth=depth_img, color=bgr_image(color, "camera_color", k), intrinsics=k,
+                                       depth_scale_m=source.depth_scale_m, min_range_m=0.2, max_range_m=10.0)
+            msg.header.frame_id = "camera_color"
+            return "camera.rgbd", msg, color
+        if len(images) == 1:
+            msg = bgr_image(images[0], "camera")
+            return "camera.color", msg, images[0]
+        left, right = images
+        if self.rectifier is not None:
+            size = self.rectifier.size
+            if (left.shape[1], left.shape[0]) != size:
+                raise BadFrame(f"frame {left.shape[1]}x{left.shape[0]} but calibrated for {size[0]}x{size[1]}")
+            left, right = self.rectifier.rectify(left, right)
+        pair = image_pb2.StereoPair(left=bgr_image(left, "camera_left", self.intrinsics),
+                                    right=bgr_image(right, "camera_right", self.intrinsics), intrinsics=self.intrinsics)
+        pair.header.frame_id = "camera_left"
+        return "camera.stereo", pair, left
+
+    def preview(self, image: np.ndarray) -> image_pb2.CompressedImage:
+        scale = self.settings.preview_width_px / image.shape[1]
+        small = cv2.resize(image, (self.settings.preview_width_px, max(1, round(image.shape[0] * scale))),
+                           interpolation=cv2.INTER_AREA)
+        _, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, PREVIEW_QUALITY])
+        return image_pb2.CompressedImage(format="jpeg", data=jpeg.tobytes(), width_px=small.shape[1],
+                                         height_px=small.shape[0])
+
+
+def _open_with_backoff(service: Service, settings: Settings) -> Source | None:
+    backoff = REOPEN_INITIAL_S
+    while not service.stop.is_set():
+        try:
+            source = open_source(settings)
+        except SourceLost as exc:
+            service.condition("source", str(exc))
+            service.errors.add("open_failed")
+            log.warning("%s; retrying in %.1f s", exc, backoff)
+            service.stop.wait(backoff)
+            backoff = min(backoff * 2, REOPEN_MAX_S)
+            continue
+        service.condition("source", None)
+        return source
+    return None
+
+
+def main(service: Service, settings: Settings) -> None:
+    try:
+        rectifier = Rectifier.from_calibration(StereoCalibration.load(settings.calibration)) \
+            if settings.calibration else None
+    except CalibrationError as exc:
+        service.condition("calibration", str(exc))
+        raise
+    framer = Framer(settings, rectifier)
+    pubs = {name: service.publisher(registry.topic(name)) for name in
+            ("camera.color", "camera.stereo", "camera.rgbd", "camera.preview")}
+    publish_cost = service.latency("publish_ms")
+    pacer = Pacer(settings.rate_hz) if settings.source in ("file", "folder") else None
+    next_preview = 0.0
+    service.ready()
+    source = _open_with_backoff(service, settings)
+    while source is not None and not service.stop.is_set():
+        try:
+            stamp = time.monotonic_ns()
+            images = source.read()
+            name, msg, shown = framer.messages(images, source)
+        except BadFrame as exc:
+            service.errors.add("bad_frame")
+            log.warning("%s", exc)
+            continue
+        except SourceLost as exc:
+            service.errors.add("source_lost")
+            service.condition("source", str(exc))
+            log.warning("%s; re-opening", exc)
+            source.close()
+            source = _open_with_backoff(service, settings)
+            continue
+        t0 = time.perf_counter()
+        msg.header.stamp_ns = stamp
+        pubs[name].put(msg)
+        publish_cost.observe_ms((time.perf_counter() - t0) * 1e3)
+        if settings.preview_hz and time.monotonic() >= next_preview:
+            next_preview = time.monotonic() + 1.0 / settings.preview_hz
+            preview = framer.preview(shown)
+            preview.header.stamp_ns = stamp
+            pubs["camera.preview"].put(preview)
+        if pacer is not None:
+            service.stop.wait(pacer.delay())
+    if source is not None:
+        source.close()
