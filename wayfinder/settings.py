@@ -56,16 +56,19 @@ def env_name(service: str | None, field: str) -> str:
     return f"{ENV_PREFIX}{scope}{field.upper()}"
 
 
-def _is_list(model: type[BaseModel], field: str) -> bool:
+def _options(model: type[BaseModel], field: str) -> tuple[object, ...]:
+    """The types a field accepts: the members of a union, or the one annotation."""
     annotation = model.model_fields[field].annotation
     is_union = typing.get_origin(annotation) in (typing.Union, types.UnionType)
-    options = typing.get_args(annotation) if is_union else (annotation,)
-    return any(typing.get_origin(a) is list for a in options)
+    return typing.get_args(annotation) if is_union else (annotation,)
+
+
+def _is_list(model: type[BaseModel], field: str) -> bool:
+    return any(typing.get_origin(a) is list for a in _options(model, field))
 
 
 def _optional(model: type[BaseModel], field: str) -> bool:
-    annotation = model.model_fields[field].annotation
-    return typing.get_origin(annotation) in (typing.Union, types.UnionType) and type(None) in typing.get_args(annotation)
+    return type(None) in _options(model, field)
 
 
 def _coerce(model: type[BaseModel], field: str, raw: str) -> object:
