@@ -25,6 +25,7 @@ from services.camera.sources import (
     VideoSource,
 )
 from wayfinder import registry
+from wayfinder.images import fill_bgr
 from wayfinder.msgs import image_pb2
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
@@ -74,17 +75,6 @@ def open_source(s: Settings) -> Source:
     return one(s.uri)
 
 
-def bgr_image(frame: np.ndarray, frame_id: str,
-              intrinsics: image_pb2.CameraIntrinsics | None = None) -> image_pb2.Image:
-    frame = np.ascontiguousarray(frame)
-    img = image_pb2.Image(width_px=frame.shape[1], height_px=frame.shape[0], format=image_pb2.PIXEL_FORMAT_BGR8,
-                          step_bytes=frame.shape[1] * 3, data=frame.tobytes())
-    img.header.frame_id = frame_id
-    if intrinsics is not None:
-        img.intrinsics.CopyFrom(intrinsics)
-    return img
-
-
 class Framer:
     """Pure: raw images from a source into the messages to publish."""
 
@@ -107,12 +97,13 @@ class Framer:
             d = np.ascontiguousarray(depth.astype("<u2"))
             depth_img = image_pb2.Image(width_px=d.shape[1], height_px=d.shape[0], step_bytes=d.shape[1] * 2,
                                         format=image_pb2.PIXEL_FORMAT_DEPTH16, data=d.tobytes(), intrinsics=k)
-            msg = image_pb2.DepthFrame(depth=depth_img, color=bgr_image(color, "camera_color", k), intrinsics=k,
-                                       depth_scale_m=source.depth_scale_m, min_range_m=0.2, max_range_m=10.0)
+            msg = image_pb2.DepthFrame(depth=depth_img, intrinsics=k, depth_scale_m=source.depth_scale_m,
+                                       min_range_m=0.2, max_range_m=10.0)
+            fill_bgr(msg.color, color, "camera_color", k)
             msg.header.frame_id = "camera_color"
             return "camera.rgbd", msg, color
         if len(images) == 1:
-            msg = bgr_image(images[0], "camera")
+            msg = fill_bgr(image_pb2.Image(), images[0], "camera")
             return "camera.color", msg, images[0]
         left, right = images
         if self.rectifier is not None:
@@ -120,8 +111,9 @@ class Framer:
             if (left.shape[1], left.shape[0]) != size:
                 raise BadFrame(f"frame {left.shape[1]}x{left.shape[0]} but calibrated for {size[0]}x{size[1]}")
             left, right = self.rectifier.rectify(left, right)
-        pair = image_pb2.StereoPair(left=bgr_image(left, "camera_left", self.intrinsics),
-                                    right=bgr_image(right, "camera_right", self.intrinsics), intrinsics=self.intrinsics)
+        pair = image_pb2.StereoPair(intrinsics=self.intrinsics)
+        fill_bgr(pair.left, left, "camera_left", self.intrinsics)
+        fill_bgr(pair.right, right, "camera_right", self.intrinsics)
         pair.header.frame_id = "camera_left"
         return "camera.stereo", pair, left
 

@@ -17,6 +17,7 @@ from services.sim.scene import CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
 from services.sim.world import World, build
 from wayfinder import registry
+from wayfinder.images import fill_bgr
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2, truth_pb2
 from wayfinder.polar_grid import LAYOUTS
 from wayfinder.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M, STEREO_BASELINE_M
@@ -190,12 +191,6 @@ class Simulation:
         eye = head.eye + np.array([0, 0, ground]) + right * offset_m
         return self.scene.render(eye, fwd, up, self.camera, with_labels)
 
-    def _image(self, rgb: np.ndarray, frame_id: str) -> image_pb2.Image:
-        h, w = rgb.shape[:2]
-        img = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_BGR8, step_bytes=w * 3,
-                              data=np.ascontiguousarray(rgb[..., ::-1]).tobytes(), intrinsics=self.intrinsics())
-        img.header.frame_id = frame_id
-        return img
 
     def _frames(self) -> list[tuple[str, object]]:
         out: list[tuple[str, object]] = []
@@ -205,8 +200,10 @@ class Simulation:
         if self.rig.camera in ("stereo", "both"):
             left = self.render_eye(-half, self.rig.labels)
             right = self.render_eye(half, False)
-            pair = image_pb2.StereoPair(left=self._image(left.rgb, "camera_left"),
-                                        right=self._image(right.rgb, "camera_right"), intrinsics=self.intrinsics())
+            k = self.intrinsics()
+            pair = image_pb2.StereoPair(intrinsics=k)
+            fill_bgr(pair.left, left.rgb[..., ::-1], "camera_left", k)
+            fill_bgr(pair.right, right.rgb[..., ::-1], "camera_right", k)
             pair.header.stamp_ns = stamp
             pair.header.frame_id = "camera_left"
             out.append(("camera.stereo", pair))
@@ -218,9 +215,9 @@ class Simulation:
             h, w = depth_mm.shape
             depth = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_DEPTH16,
                                     step_bytes=w * 2, data=depth_mm.tobytes(), intrinsics=self.intrinsics())
-            frame = image_pb2.DepthFrame(depth=depth, color=self._image(centre.rgb, "camera_color"),
-                                         intrinsics=self.intrinsics(), depth_scale_m=0.001, min_range_m=0.2,
-                                         max_range_m=DEPTH_MAX_M)
+            frame = image_pb2.DepthFrame(depth=depth, intrinsics=self.intrinsics(), depth_scale_m=0.001,
+                                         min_range_m=0.2, max_range_m=DEPTH_MAX_M)
+            fill_bgr(frame.color, centre.rgb[..., ::-1], "camera_color", self.intrinsics())
             frame.header.stamp_ns = stamp
             frame.header.frame_id = "camera_color"
             out.append(("camera.rgbd", frame))
