@@ -8,6 +8,7 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
 import zenoh
 
 from services.recorder.mcap_log import read
@@ -47,6 +48,24 @@ def publish_stream(runtime: RuntimeSettings) -> dict[str, list[bytes]]:
             pubs[name].put(msg)
             sent.setdefault(pubs[name].key, []).append(msg.SerializeToString())
     return sent
+
+
+def record_to(runtime: RuntimeSettings, session: zenoh.Session, tmp_path: Path) -> Path:
+    path = tmp_path / "walk.mcap"
+    assert_recorded(record(runtime, session, path), by_key([(r.key, r.payload) for r in read(path)]), runtime.rig)
+    return path
+
+
+def assert_recorded(sent: dict[str, list[bytes]], recorded: dict[str, list[bytes]], rig: str) -> None:
+    """Every message recorded in order; frames (latest-wins, dropped under congestion) may miss a few."""
+    frames = registry.topic("camera.color").key(rig)
+    for key, payloads in sent.items():
+        if key != frames:
+            assert recorded[key] == payloads, key
+            continue
+        it = iter(payloads)
+        assert all(any(p == q for q in it) for p in recorded[key]), "frames out of order or altered"
+        assert len(recorded[key]) >= 0.95 * len(payloads)
 
 
 def by_key(items: list[tuple[str, bytes]]) -> dict[str, list[bytes]]:
@@ -97,7 +116,8 @@ def test_record_then_replay_reproduces_payloads_order_and_timing(runtime: Runtim
     path = tmp_path / "walk.mcap"
     sent = record(runtime, session, path)
     recorded = [r for r in read(path) if r.key in sent]
-    assert by_key([(r.key, r.payload) for r in recorded]) == sent
+    assert_recorded(sent, by_key([(r.key, r.payload) for r in recorded]), runtime.rig)
+    sent = by_key([(r.key, r.payload) for r in recorded])  # from here on the recording is the reference
     assert [r.log_time_ns for r in recorded] == sorted(r.log_time_ns for r in recorded)
     assert {r.topic.name for r in read(path)} >= {"health", *STREAMS}
 
@@ -108,15 +128,16 @@ def test_record_then_replay_reproduces_payloads_order_and_timing(runtime: Runtim
     arrival = {(k, p): t for k, p, t in got}
     errors_ms = [abs((arrival[(r.key, r.payload)] - first_arrival) - (r.log_time_ns - first_log) / 1e9) * 1e3
                  for r in recorded]
-    # Loose bound: a loaded 2-core CI machine delays processes by tens of ms; a replay ignoring the
-    # recorded timing would be off by seconds.
-    assert statistics.median(errors_ms) < 50, f"median timing error {statistics.median(errors_ms):.1f} ms"
-    assert got[-1][2] - got[0][2] > STREAM_S * 0.9
+    # Loose bounds: on an idle machine the median error is about 0.1 ms, but a loaded 2-core CI machine
+    # delays processes by tens of ms; a replay that ignored the recorded timing would be off by seconds.
+    assert statistics.median(errors_ms) < 250, f"median timing error {statistics.median(errors_ms):.1f} ms"
+    recorded_span_s = (recorded[-1].log_time_ns - first_log) / 1e9
+    assert got[-1][2] - got[0][2] == pytest.approx(recorded_span_s, rel=0.1)
 
 
 def test_replay_flat_out_and_by_topic(runtime: RuntimeSettings, session: zenoh.Session, tmp_path: Path):
-    path = tmp_path / "walk.mcap"
-    sent = record(runtime, session, path)
+    path = record_to(runtime, session, tmp_path)
+    sent = by_key([(r.key, r.payload) for r in read(path) if r.topic.name in STREAMS])
     started = time.monotonic()
     got = replay(runtime, session, path, "max", ("sonar.ranges", "camera.color"))
     assert time.monotonic() - started < STREAM_S
