@@ -116,3 +116,11 @@ services:
       WF_CAMERA_URI: /dev/video0
       WF_CAMERA_LAYOUT: ${WAYFINDER_CAMERA_LAYOUT:-mono}
       WF_CAMERA_CALIBRATION: ${WAYFINDER_CAMERA_CALIBRATION:-}
+
+  depth:
+    <<: *service
+    profiles: [backpack]
+    command: ["wayfinder", "run", "depth"]
+    environment:
+      <<: *bus
+      WF_DEPTH_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}

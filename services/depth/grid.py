@@ -1,0 +1,87 @@
+"""The polar cumulative grid (seed 002 §4.1, §4.3): points above the ground plane and below the height
+limit, projected onto the plane and counted per bin; bins under the point threshold are empty."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.depth.ground import Plane
+from wayfinder.polar_grid import Layout
+
+OBSTACLE_MIN_HEIGHT_M = 0.12  # above the RANSAC inlier band: not ground
+HEAD_LEVEL_M = 1.2  # a white cane does not find what is higher
+SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
+SEED_PIXELS = 640 * 480
+
+
+def point_threshold(width_px: int, height_px: int, step: int) -> int:
+    """The seed's 500-point threshold, scaled with resolution and the point subsampling."""
+    return max(3, round(SEED_THRESHOLD_POINTS * width_px * height_px / SEED_PIXELS / (step * step)))
+
+
+@dataclass(frozen=True)
+class Ground2D:
+    """Points in the ground frame: forward and right along the plane, height above it."""
+
+    forward_m: np.ndarray
+    right_m: np.ndarray
+    height_m: np.ndarray
+
+    @property
+    def range_m(self) -> np.ndarray:
+        return np.hypot(self.forward_m, self.right_m)
+
+    @property
+    def azimuth_deg(self) -> np.ndarray:
+        return np.degrees(np.arctan2(self.right_m, self.forward_m))
+
+
+def to_ground(points: np.ndarray, plane: Plane) -> Ground2D:
+    n = plane.normal
+    forward = np.array([0.0, 0.0, 1.0]) - n[2] * n
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, n)
+    foot = -plane.offset_m * n  # the camera's foot on the plane; ranges are measured from it
+    rel = points - foot
+    return Ground2D(rel @ forward, rel @ right, plane.height(points))
+
+
+@dataclass(frozen=True)
+class BinCounts:
+    layout: Layout
+    body: np.ndarray  # (sectors, bands) points from the obstacle minimum to HEAD_LEVEL_M
+    head: np.ndarray  # points from HEAD_LEVEL_M to the height limit
+    nearest_m: np.ndarray  # nearest such point per bin (inf if none)
+    threshold: int
+
+    @property
+    def count(self) -> np.ndarray:
+        return self.body + self.head
+
+    @property
+    def occupied(self) -> np.ndarray:
+        return self.count >= self.threshold
+
+    @property
+    def head_only(self) -> np.ndarray:
+        """Occupied by what hangs at head height with nothing below: what the cane misses."""
+        return (self.head >= self.threshold) & (self.body < self.threshold)
+
+
+def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: int) -> BinCounts:
+    keep = (g.height_m > OBSTACLE_MIN_HEIGHT_M) & (g.height_m < height_limit_m)
+    sector, band = layout.bin_of(g.azimuth_deg[keep], g.range_m[keep])
+    inside = sector >= 0
+    sector, band = sector[inside], band[inside]
+    heights, ranges = g.height_m[keep][inside], g.range_m[keep][inside]
+    shape = (layout.sectors, layout.ranges)
+    flat = sector * layout.ranges + band
+    size = shape[0] * shape[1]
+    head = heights >= HEAD_LEVEL_M
+    body_counts = np.bincount(flat[~head], minlength=size).reshape(shape)
+    head_counts = np.bincount(flat[head], minlength=size).reshape(shape)
+    nearest = np.full(size, np.inf)
+    np.minimum.at(nearest, flat, ranges)
+    return BinCounts(layout, body_counts, head_counts, nearest.reshape(shape), threshold)

@@ -1,0 +1,108 @@
+"""Ground plane by RANSAC (seed 002 §4.2): 3-point hypotheses on height-thresholded points, inliers
+within λ = 10 cm, at most 40 iterations, camera height smoothed across frames. The gravity direction
+(from the IMU, or the last good plane) is the prior that picks the candidates and vets the answer:
+the seed's plane was wrong in 11.3 % of frames, on walls and glossy floors."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+INLIER_M = 0.10
+MAX_ITERATIONS = 40
+SUBSET = 4096
+MAX_TILT_FROM_GRAVITY_DEG = 12.0
+CANDIDATE_BAND_M = 0.35  # candidates lie within this of where the prior puts the ground
+MIN_INLIER_SHARE = 0.3
+HEIGHT_EMA = 0.3
+
+
+@dataclass(frozen=True)
+class Plane:
+    """n·p + d = 0 with n the unit normal pointing up (toward the camera); height of p = n·p + d."""
+
+    normal: np.ndarray
+    offset_m: float
+    inliers: int
+    confidence: float
+
+    def height(self, points: np.ndarray) -> np.ndarray:
+        return points @ self.normal + self.offset_m
+
+    @property
+    def camera_height_m(self) -> float:
+        return self.offset_m  # the camera is at the origin
+
+    @property
+    def pitch_deg(self) -> float:
+        """Camera tilt down: the angle of the optical axis (z) below the ground plane."""
+        return float(np.degrees(np.arcsin(np.clip(-self.normal[2], -1, 1))))
+
+    @property
+    def roll_deg(self) -> float:
+        return float(np.degrees(np.arctan2(-self.normal[0], -self.normal[1])))
+
+
+def up_from_pitch(pitch_deg: float) -> np.ndarray:
+    """The up direction in the camera frame (x right, y down, z forward) of a camera tilted down by pitch."""
+    p = np.radians(pitch_deg)
+    return np.array([0.0, -np.cos(p), -np.sin(p)])
+
+
+class GroundEstimator:
+    def __init__(self, prior_height_m: float, prior_up: np.ndarray, seed: int = 0) -> None:
+        self.height_m = prior_height_m
+        self.up = prior_up / np.linalg.norm(prior_up)
+        self.rng = np.random.default_rng(seed)
+        self.failures = 0
+
+    def set_gravity(self, up: np.ndarray) -> None:
+        """Up direction in the camera frame from the IMU (the opposite of gravity)."""
+        self.up = up / np.linalg.norm(up)
+
+    def estimate(self, points: np.ndarray) -> Plane | None:
+        """The ground plane of this frame, or None if no plane agrees with gravity (keep the last one)."""
+        if len(points) < 50:
+            self.failures += 1
+            return None
+        expected = points @ self.up + self.height_m
+        cand = points[np.abs(expected) < CANDIDATE_BAND_M]
+        if len(cand) < 50:
+            self.failures += 1
+            return None
+        subset = cand[self.rng.choice(len(cand), min(SUBSET, len(cand)), replace=False)]
+        best_n, best_d, best_count = None, 0.0, 0
+        cos_limit = np.cos(np.radians(MAX_TILT_FROM_GRAVITY_DEG))
+        triples = self.rng.integers(0, len(subset), (MAX_ITERATIONS, 3))
+        for i, j, k in triples:
+            n = np.cross(subset[j] - subset[i], subset[k] - subset[i])
+            norm = np.linalg.norm(n)
+            if norm < 1e-9:
+                continue
+            n /= norm
+            if n @ self.up < 0:
+                n = -n
+            if n @ self.up < cos_limit:
+                continue  # a wall, a car's side: not the ground
+            d = -float(n @ subset[i])
+            count = int((np.abs(subset @ n + d) < INLIER_M).sum())
+            if count > best_count:
+                best_n, best_d, best_count = n, d, count
+        if best_n is None or best_count < MIN_INLIER_SHARE * len(subset):
+            self.failures += 1
+            return None
+        inliers = cand[np.abs(cand @ best_n + best_d) < INLIER_M]
+        n, d = _least_squares(inliers, best_n)
+        self.height_m = (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
+        return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
+
+
+def _least_squares(points: np.ndarray, normal_guess: np.ndarray) -> tuple[np.ndarray, float]:
+    """Refine with a total-least-squares fit of the inliers."""
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    n = vt[-1]
+    if n @ normal_guess < 0:
+        n = -n
+    return n, -float(n @ centre)

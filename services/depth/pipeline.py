@@ -1,0 +1,164 @@
+"""One frame to the obstacle picture: depth, points, ground plane, polar grid, hazards, the free direction.
+Pure: messages in, messages out, per-stage timings alongside."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from services.depth import avoidance, hazards
+from services.depth.announce import announce, sector_centres_deg
+from services.depth.grid import BinCounts, accumulate, point_threshold, to_ground
+from services.depth.ground import GroundEstimator, Plane, up_from_pitch
+from services.depth.stereo import Intrinsics, Matcher, depth_from_disparity, points_from_depth
+from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
+from wayfinder.polar_grid import LAYOUTS
+
+URGENT_M = 2.0
+HIGH_HAZARD_M, MEDIUM_HAZARD_M = 1.5, 3.0
+GRAVITY_EMA = 0.05
+
+
+@dataclass(frozen=True)
+class DepthConfig:
+    layout: str = "seed002_6x2"
+    height_limit_m: float = 1.9
+    kerb_m: float = 0.08
+    method: str = "sgbm"
+    num_disparities: int = 64
+    block: int = 5
+    point_step: int = 2
+    camera_height_m: float = 1.7  # first guess, refined by the plane
+    mount_pitch_deg: float = 20.0  # camera tilt relative to the IMU (level when the head is)
+
+
+@dataclass
+class Outputs:
+    grid: perception_pb2.ObstacleGrid
+    obstacles: perception_pb2.ObstacleList
+    free: perception_pb2.FreeDirection
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+def _image(img: image_pb2.Image, channels: int, dtype: str) -> np.ndarray:
+    a = np.frombuffer(img.data, dtype=dtype)
+    return a.reshape(img.height_px, img.width_px, channels) if channels > 1 else a.reshape(img.height_px, img.width_px)
+
+
+class Pipeline:
+    def __init__(self, config: DepthConfig) -> None:
+        self.config = config
+        self.layout = LAYOUTS[config.layout]
+        self.matcher = Matcher(config.method, config.num_disparities, config.block)
+        self.ground = GroundEstimator(config.camera_height_m, up_from_pitch(config.mount_pitch_deg))
+        self.plane: Plane | None = None
+        self.frames = self.plane_failures = 0
+        self._gravity: np.ndarray | None = None
+
+    def imu(self, sample: sensors_pb2.ImuSample) -> None:
+        """Gravity prior: the IMU's low-passed specific force (x forward, y left, z up), camera tilted on top."""
+        a = np.array([sample.accel_mps2.x, sample.accel_mps2.y, sample.accel_mps2.z])
+        if not 7.0 < np.linalg.norm(a) < 12.5:
+            return
+        self._gravity = a if self._gravity is None else (1 - GRAVITY_EMA) * self._gravity + GRAVITY_EMA * a
+        g = self._gravity / np.linalg.norm(self._gravity)
+        head_pitch = math.degrees(math.atan2(g[0], g[2]))  # nose down positive
+        head_roll = math.degrees(math.atan2(-g[1], g[2]))
+        up = up_from_pitch(self.config.mount_pitch_deg + head_pitch)
+        r = math.radians(head_roll)
+        self.ground.set_gravity(np.array([up[0] * math.cos(r) - up[1] * math.sin(r),
+                                          up[0] * math.sin(r) + up[1] * math.cos(r), up[2]]))
+
+    def stereo(self, pair: image_pb2.StereoPair) -> Outputs:
+        t0 = time.perf_counter()
+        k = pair.intrinsics
+        intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px, k.baseline_m)
+        disp = self.matcher.disparity(_image(pair.left, 3, "u1"), _image(pair.right, 3, "u1"))
+        t1 = time.perf_counter()
+        out = self._from_depth(depth_from_disparity(disp, intr), intr, pair.left.width_px, pair.left.height_px,
+                               perception_pb2.SENSOR_KIND_STEREO)
+        out.timings_ms = {"disparity_ms": (t1 - t0) * 1e3, **out.timings_ms}
+        return out
+
+    def rgbd(self, frame: image_pb2.DepthFrame) -> Outputs:
+        k = frame.intrinsics
+        intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px)
+        raw = _image(frame.depth, 1, "<u2")
+        depth = np.where(raw > 0, raw * frame.depth_scale_m, np.nan).astype(np.float32)
+        return self._from_depth(depth, intr, frame.depth.width_px, frame.depth.height_px,
+                                perception_pb2.SENSOR_KIND_RGBD)
+
+    def _from_depth(self, depth: np.ndarray, intr: Intrinsics, width: int, height: int, kind: int) -> Outputs:
+        cfg = self.config
+        t0 = time.perf_counter()
+        points = points_from_depth(depth, intr, cfg.point_step)
+        t1 = time.perf_counter()
+        plane = self.ground.estimate(points)
+        self.frames += 1
+        if plane is None:
+            self.plane_failures += 1
+        else:
+            self.plane = plane
+        t2 = time.perf_counter()
+        grid_msg = perception_pb2.ObstacleGrid(layout=self.layout.name, height_limit_m=cfg.height_limit_m,
+                                               point_threshold=point_threshold(width, height, cfg.point_step))
+        obstacles = perception_pb2.ObstacleList()
+        free = perception_pb2.FreeDirection(direction=perception_pb2.AVOID_DIRECTION_UNSPECIFIED)
+        if self.plane is None:
+            return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3})
+        g = to_ground(points, self.plane)
+        counts = accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold)
+        t3 = time.perf_counter()
+        drops = hazards.drops(g, cfg.kerb_m)
+        above = (g.height_m > 0.12) & (g.height_m < cfg.height_limit_m)
+        direction, bearing, free_m = avoidance.choose(avoidance.free_ranges(g.azimuth_deg[above], g.range_m[above]))
+        t4 = time.perf_counter()
+        self._fill_grid(grid_msg, counts, plane is not None)
+        self._fill_obstacles(obstacles, counts, drops, kind)
+        free.direction, free.bearing_deg, free.free_range_m = direction, bearing, free_m
+        return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3,
+                                                   "grid_ms": (t3 - t2) * 1e3, "hazards_ms": (t4 - t3) * 1e3})
+
+    def _fill_grid(self, msg: perception_pb2.ObstacleGrid, counts: BinCounts, fresh_plane: bool) -> None:
+        p = self.plane
+        msg.ground.normal_x, msg.ground.normal_y, msg.ground.normal_z = (float(v) for v in p.normal)
+        msg.ground.offset_m = msg.ground.camera_height_m = msg.camera_height_m = p.camera_height_m
+        msg.ground.pitch_deg, msg.ground.roll_deg = p.pitch_deg, p.roll_deg
+        msg.ground.confidence, msg.ground.inliers, msg.ground.valid = p.confidence, p.inliers, fresh_plane
+        lay = self.layout
+        for s in range(lay.sectors):
+            for b in range(lay.ranges):
+                occupied = bool(counts.occupied[s, b])
+                msg.bins.add(azimuth_min_deg=lay.sector_edges_deg[s], azimuth_max_deg=lay.sector_edges_deg[s + 1],
+                             range_min_m=lay.range_edges_m[b], range_max_m=lay.range_edges_m[b + 1],
+                             point_count=int(counts.count[s, b]), occupied=occupied, sector_index=s, range_index=b,
+                             nearest_range_m=float(counts.nearest_m[s, b]) if occupied else 0.0)
+
+    def _fill_obstacles(self, msg: perception_pb2.ObstacleList, counts: BinCounts, drops: list[hazards.Drop],
+                        kind: int) -> None:
+        centres = sector_centres_deg(self.layout)
+        announced = set(announce(counts.occupied, self.layout))
+        for s, b in zip(*np.nonzero(counts.occupied), strict=True):
+            rng = float(counts.nearest_m[s, b])
+            head = bool(counts.head_only[s, b])
+            msg.obstacles.add(
+                id=1 + s * self.layout.ranges + b, obstacle_class=perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
+                label="head-level obstacle" if head else "obstacle", bearing_deg=float(centres[s]), range_m=rng,
+                hazard_level=_hazard(rng, head), urgent=rng < URGENT_M or (head and rng < HIGH_HAZARD_M * 2),
+                height_band=perception_pb2.HEIGHT_BAND_HEAD if head else perception_pb2.HEIGHT_BAND_BODY,
+                seen_by=[kind], confidence=min(1.0, counts.count[s, b] / (4 * counts.threshold)),
+                announce=(int(s), int(b)) in announced)
+        for i, d in enumerate(drops):
+            msg.obstacles.add(
+                id=1000 + i, obstacle_class=perception_pb2.OBSTACLE_CLASS_DROP_OFF if d.depth_m > 0.15 or d.kind ==
+                "missing" else perception_pb2.OBSTACLE_CLASS_KERB, label=f"{d.kind} {d.depth_m * 100:.0f} cm",
+                bearing_deg=0.0, range_m=d.range_m, hazard_level=_hazard(d.range_m, True), urgent=d.range_m < URGENT_M,
+                height_band=perception_pb2.HEIGHT_BAND_NEGATIVE, seen_by=[kind])
+
+
+def _hazard(range_m: float, raise_one: bool) -> int:
+    level = 3 if range_m < HIGH_HAZARD_M else 2 if range_m < MEDIUM_HAZARD_M else 1
+    return min(3, level + (1 if raise_one else 0))

@@ -1,0 +1,82 @@
+"""The depth service: stereo pairs or RGB-D frames to the polar grid, the obstacle list (positive,
+head-level, negative), the free direction and the ground plane state, with per-stage timings."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Literal
+
+from pydantic import Field, field_validator
+
+from services.depth.pipeline import DepthConfig, Outputs, Pipeline
+from wayfinder import registry
+from wayfinder.polar_grid import LAYOUTS
+from wayfinder.service import Service
+from wayfinder.settings import StrictModel
+
+log = logging.getLogger(__name__)
+
+
+class Settings(StrictModel):
+    input: Literal["stereo", "rgbd"] = "stereo"
+    layout: str = "seed002_6x2"
+    height_limit_m: float = Field(1.9, gt=0.5, le=3.0)  # seed 002; raise it for a tall user
+    kerb_m: float = Field(0.08, gt=0.02, le=0.5)
+    method: Literal["sgbm", "bm"] = "sgbm"
+    num_disparities: int = Field(48, ge=16, le=256)  # 48 at 320x240 and 12 cm: nearest 0.52 m
+    block: int = Field(5, ge=3, le=11)
+    point_step: int = Field(2, ge=1, le=8)
+    camera_height_m: float = Field(1.7, gt=0.3, le=2.5)
+    mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
+
+    @field_validator("layout")
+    @classmethod
+    def _known_layout(cls, name: str) -> str:
+        if name not in LAYOUTS:
+            raise ValueError(f"unknown layout {name!r} (known: {', '.join(LAYOUTS)})")
+        return name
+
+
+def main(service: Service, settings: Settings) -> None:
+    pipeline = Pipeline(DepthConfig(**settings.model_dump(exclude={"input"})))
+    pubs = {name: service.publisher(registry.topic(name))
+            for name in ("depth.grid", "depth.obstacles", "depth.free_direction")}
+    lock = threading.Lock()  # frames and IMU samples arrive on different threads
+    total = service.latency("frame_to_outputs_ms")
+
+    def publish(out: Outputs, stamp_ns: int, started: float) -> None:
+        for name, msg in (("depth.grid", out.grid), ("depth.obstacles", out.obstacles),
+                          ("depth.free_direction", out.free)):
+            msg.header.stamp_ns = stamp_ns  # the frame's capture time: latency is measurable downstream
+            pubs[name].put(msg, valid=out.grid.ground.valid)
+        for stage, ms in out.timings_ms.items():
+            service.latency(stage).observe_ms(ms)
+        total.observe_ms((time.perf_counter() - started) * 1e3)
+        if not out.grid.ground.valid:
+            service.errors.add("no_ground_plane")
+
+    def on_stereo(pair) -> None:
+        started = time.perf_counter()
+        with lock:
+            out = pipeline.stereo(pair)
+        publish(out, pair.header.stamp_ns, started)
+
+    def on_rgbd(frame) -> None:
+        started = time.perf_counter()
+        with lock:
+            out = pipeline.rgbd(frame)
+        publish(out, frame.header.stamp_ns, started)
+
+    def on_imu(sample) -> None:
+        with lock:
+            pipeline.imu(sample)
+
+    if settings.input == "stereo":
+        service.subscribe(registry.topic("camera.stereo"), on_stereo)
+    else:
+        service.subscribe(registry.topic("camera.rgbd"), on_rgbd)
+    service.subscribe(registry.topic("imu.sample"), on_imu, required=False)
+    service.ready()
+    service.stop.wait()

@@ -1,0 +1,154 @@
+"""Depth obstacles: plane, grid, rules and hazards on synthetic clouds; SGBM on Middlebury."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import skimage.data
+
+from services.depth import avoidance, hazards
+from services.depth.announce import announce
+from services.depth.grid import accumulate, point_threshold, to_ground
+from services.depth.ground import GroundEstimator, Plane, up_from_pitch
+from services.depth.stereo import Matcher
+from wayfinder.msgs import perception_pb2
+from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
+
+HEIGHT, PITCH = 1.65, 18.0
+
+
+def camera_frame(world: np.ndarray, height: float = HEIGHT, pitch_deg: float = PITCH) -> np.ndarray:
+    """World points (x right, y forward, z up, ground at z=0) into the camera frame (x right, y down,
+    z forward) of a camera at `height` tilted down by `pitch_deg`."""
+    p = np.radians(pitch_deg)
+    rel = world - np.array([0.0, 0.0, height])
+    forward = np.array([0.0, np.cos(p), -np.sin(p)])
+    down = np.array([0.0, -np.sin(p), -np.cos(p)])
+    return np.stack([rel[:, 0], rel @ down, rel @ forward], axis=1)
+
+
+def ground_points(rng: np.random.Generator, n: int = 20000, noise: float = 0.01) -> np.ndarray:
+    xy = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(0.8, 8, n)])
+    return np.column_stack([xy, rng.normal(0, noise, n)])
+
+
+def box(rng, x: float, y: float, w: float, d: float, z0: float, z1: float, n: int) -> np.ndarray:
+    return np.column_stack([rng.uniform(x - w / 2, x + w / 2, n), rng.uniform(y - d / 2, y + d / 2, n),
+                            rng.uniform(z0, z1, n)])
+
+
+def test_plane_recovered_within_1_degree_and_2_cm():
+    rng = np.random.default_rng(1)
+    clutter = np.vstack([box(rng, 0.8, 3, 0.5, 0.5, 0, 1.5, 3000), box(rng, -2.5, 4, 0.2, 4, 0, 3, 4000)])
+    pts = camera_frame(np.vstack([ground_points(rng), clutter]))
+    est = GroundEstimator(1.5, up_from_pitch(15.0))  # a rough prior, as at start-up
+    for _ in range(10):
+        plane = est.estimate(pts)
+    true_up = up_from_pitch(PITCH)
+    assert np.degrees(np.arccos(plane.normal @ true_up)) < 1.0
+    assert plane.camera_height_m == pytest.approx(HEIGHT, abs=0.02)
+    assert plane.pitch_deg == pytest.approx(PITCH, abs=1.0)
+
+
+def test_a_wall_filling_the_view_is_not_taken_for_the_ground():
+    rng = np.random.default_rng(2)
+    wall = np.column_stack([rng.uniform(-3, 3, 20000), np.full(20000, 2.0) + rng.normal(0, 0.01, 20000),
+                            rng.uniform(0, 3, 20000)])
+    est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+    assert est.estimate(camera_frame(wall)) is None
+
+
+def flat_plane() -> Plane:
+    return Plane(up_from_pitch(PITCH), HEIGHT, 1, 1.0)
+
+
+def test_bins_edges_field_of_view_height_limit_and_threshold():
+    layout = SEED002_4X3
+    plane = flat_plane()
+
+    def world_at(az_deg: float, rng_m: float, z: float, n: int = 10) -> np.ndarray:
+        a = np.radians(az_deg)
+        return np.tile([rng_m * np.sin(a), rng_m * np.cos(a), z], (n, 1))
+
+    pts = np.vstack([
+        world_at(0.0, 1.0, 0.5),      # exactly on the 0-degree edge: the right-hand sector (index 2)
+        world_at(-30.0, 2.0, 0.5),    # on the -30 edge: sector 1
+        world_at(-60.5, 2.0, 0.5),    # just outside the field of view: nowhere
+        world_at(59.9, 4.4, 1.0),     # last sector, last band
+        world_at(20.0, 2.0, 1.95),    # above the 1.9 m height limit: ignored
+        world_at(20.0, 3.5, 0.5, 9),  # under the threshold of 10
+    ])
+    counts = accumulate(to_ground(camera_frame(pts), plane), layout, 1.9, threshold=10)
+    occupied = {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.occupied), strict=True)}
+    assert occupied == {(2, 0), (1, 1), (3, 2)}
+    assert counts.nearest_m[2, 0] == pytest.approx(1.0, abs=1e-3)
+    assert counts.count[2, 2] == 9
+
+
+def test_point_threshold_scales_with_resolution():
+    assert point_threshold(640, 480, 1) == 500
+    assert point_threshold(320, 240, 1) == 125 and point_threshold(320, 240, 2) == 31
+
+
+def occupancy(layout, bins):
+    occ = np.zeros((layout.sectors, layout.ranges), bool)
+    for s, b in bins:
+        occ[s, b] = True
+    return occ
+
+
+# The seed's b_ij: i = 1 for 2-4 m, 2 for 0-2 m; j = 1..6 from its [-60,-50] sector (on the right in the
+# seed's convention) to [50,60]. Mirrored into this code's (sector index, band index), positive right.
+def seed_bin(i: int, j: int) -> tuple[int, int]:
+    return 6 - j, 1 if i == 1 else 0
+
+
+@pytest.mark.parametrize(("present", "told"), [
+    ([(1, 5), (2, 2)], [(2, 2)]),          # example 1: the closer one
+    ([(1, 5), (1, 1)], [(1, 5)]),          # example 2: the more frontal at the same depth
+    ([(2, 2), (2, 5)], [(2, 2), (2, 5)]),  # example 3: symmetric lateral bins, both ears
+])
+def test_seed_002_announcement_examples(present, told):
+    occ = occupancy(SEED002_6X2, [seed_bin(*b) for b in present])
+    assert sorted(announce(occ, SEED002_6X2)) == sorted(seed_bin(*b) for b in told)
+
+
+def test_head_level_obstacle_is_flagged_separately():
+    rng = np.random.default_rng(3)
+    sign = box(rng, 0.0, 2.5, 0.8, 0.05, 1.4, 1.85, 200)
+    pole = box(rng, 1.5, 2.6, 0.1, 0.1, 0.0, 1.85, 200)  # 30 degrees right, 3 m
+    counts = accumulate(to_ground(camera_frame(np.vstack([sign, pole])), flat_plane()), SEED002_6X2, 1.9, 20)
+    head = {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.head_only), strict=True)}
+    assert head and all(s in (2, 3) for s, _ in head)
+    assert not counts.head_only[4, 1] and counts.occupied[4, 1]
+
+
+def test_kerb_drop_ahead_is_a_negative_obstacle():
+    rng = np.random.default_rng(4)
+    world = ground_points(rng, 30000)
+    world[world[:, 1] > 2.6, 2] -= 0.12  # the road, a kerb down at 2.6 m
+    found = hazards.drops(to_ground(camera_frame(world), flat_plane()), kerb_m=0.08)
+    assert found and found[0].kind == "drop" and found[0].range_m == pytest.approx(2.6, abs=0.15)
+    assert found[0].depth_m == pytest.approx(0.12, abs=0.03)
+    assert hazards.drops(to_ground(camera_frame(ground_points(rng, 30000)), flat_plane()), kerb_m=0.08) == []
+
+
+def test_free_direction_goes_round_a_frontal_obstacle():
+    az = np.array([0.0, 2.0, -5.0, 40.0])
+    rng = np.array([1.4, 1.5, 1.6, 0.8])
+    direction, bearing, free_m = avoidance.choose(avoidance.free_ranges(az, rng))
+    assert direction in (perception_pb2.AVOID_DIRECTION_LEFT, perception_pb2.AVOID_DIRECTION_LEFT_DIAGONAL)
+    assert bearing < 0 and free_m == 4.0
+    assert avoidance.choose(avoidance.free_ranges(np.linspace(-60, 60, 50), np.full(50, 0.6)))[0] == \
+        perception_pb2.AVOID_DIRECTION_NONE
+
+
+def test_sgbm_on_middlebury_motorcycle_within_12_percent_bad_2px():
+    left, right, truth = skimage.data.stereo_motorcycle()
+    bgr = [cv2.cvtColor(im, cv2.COLOR_RGB2BGR) for im in (left, right)]
+    disp = Matcher("sgbm", 64, 5).disparity(*bgr)
+    valid = np.isfinite(truth)
+    valid[:, :64] = False  # the left strip no right-image pixel can match
+    bad = ~np.isfinite(disp) | (np.abs(disp - truth) > 2)
+    assert bad[valid].mean() <= 0.12
