@@ -1,0 +1,93 @@
+"""Depth service stages on simulator stereo pairs (320x240 and 640x480) and disparity accuracy on
+Middlebury (scikit-image's stereo_motorcycle). Writes bench/results/depth.json and prints a table.
+
+    .venv/bin/python -m bench.depth [--frames 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import cv2
+import numpy as np
+import skimage.data
+
+from bench.common import percentiles_ms, write_results
+from services.depth.pipeline import DepthConfig, Pipeline
+from services.depth.stereo import Matcher
+from services.sim import scenario as scenarios
+from services.sim.simulation import RigConfig, Simulation
+
+TARGETS_MS = {"320x240": 15.0, "640x480": 40.0}
+
+
+def pairs(width: int, height: int, n: int) -> list:
+    sim = Simulation(scenarios.load("straight_sidewalk"), RigConfig(width_px=width, height_px=height, labels=False))
+    out = []
+    for _ in range(n):
+        for _ in range(7):
+            sim.walker.step(sim.world, sim.world.things, sim.t_s, 0.01)
+            sim.t_s += 0.01
+        out.append(next(m for name, m in sim._frames() if name == "camera.stereo"))
+    sim.close()
+    return out
+
+
+def stages(frames: list, method: str, num_disparities: int) -> dict:
+    pipe = Pipeline(DepthConfig(method=method, num_disparities=num_disparities))
+    per_stage: dict[str, list[float]] = {}
+    totals = []
+    for pair in frames:
+        t0 = time.perf_counter()
+        out = pipe.stereo(pair)
+        totals.append((time.perf_counter() - t0) * 1e3)
+        for k, v in out.timings_ms.items():
+            per_stage.setdefault(k, []).append(v)
+    return {"method": method, "num_disparities": num_disparities, "total": percentiles_ms(totals[3:]),
+            "stages_p50_ms": {k: round(float(np.median(v[3:])), 2) for k, v in per_stage.items()},
+            "plane_failures": pipe.plane_failures}
+
+
+def middlebury() -> dict:
+    left, right, truth = skimage.data.stereo_motorcycle()
+    bgr = [cv2.cvtColor(im, cv2.COLOR_RGB2BGR) for im in (left, right)]
+    out = {}
+    for method in ("sgbm", "bm"):
+        disp = Matcher(method, 64, 5).disparity(*bgr)
+        valid = np.isfinite(truth)
+        bad = ~np.isfinite(disp) | (np.abs(disp - truth) > 2)
+        strip = valid.copy()
+        strip[:, :64] = False
+        out[method] = {"bad2_percent": round(100 * float(bad[valid].mean()), 2),
+                       "bad2_outside_left_strip_percent": round(100 * float(bad[strip].mean()), 2)}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--frames", type=int, default=40)
+    args = parser.parse_args()
+    results = {}
+    for (w, h), disparities in (((320, 240), 48), ((640, 480), 96)):
+        frames = pairs(w, h, args.frames)
+        results[f"{w}x{h}"] = [stages(frames, m, disparities) for m in ("sgbm", "bm")]
+    accuracy = middlebury()
+    path = write_results("depth", {"pipeline": results, "middlebury_motorcycle": accuracy, "targets_ms": TARGETS_MS,
+                                   "ph_eemd": "not implemented yet (seed 000 path)"})
+    print(f"{'size':<9}{'method':<7}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
+    for size, rows in results.items():
+        for r in rows:
+            stages_txt = ", ".join(f"{k.removesuffix('_ms')} {v}" for k, v in r["stages_p50_ms"].items())
+            print(f"{size:<9}{r['method']:<7}{r['total']['p50_ms']:>8.1f}{r['total']['p95_ms']:>8.1f}  {stages_txt}")
+        sgbm = rows[0]["total"]["p50_ms"]
+        print(f"{size} SGBM pair to grid: {sgbm:.1f} ms (target <= {TARGETS_MS[size]:g}) "
+              f"{'ok' if sgbm <= TARGETS_MS[size] else 'MISSED'}")
+    for method, a in accuracy.items():
+        print(f"Middlebury motorcycle {method}: bad-2px {a['bad2_percent']}% (outside the left strip "
+              f"{a['bad2_outside_left_strip_percent']}%, target <= 12%)")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
