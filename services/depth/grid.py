@@ -11,6 +11,9 @@ from services.depth.ground import Plane
 from wayfinder.polar_grid import Layout
 
 OBSTACLE_MIN_HEIGHT_M = 0.12  # above the RANSAC inlier band: not ground
+# Stereo depth error grows with range (and a 0.5-degree plane error is 3.5 cm at 4 m): the minimum
+# height of an obstacle point rises with it, or the far band fills with ground noise.
+OBSTACLE_HEIGHT_PER_M = 0.05
 HEAD_LEVEL_M = 1.2  # a white cane does not find what is higher
 SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
 SEED_PIXELS = 640 * 480
@@ -70,8 +73,14 @@ class BinCounts:
         return (self.head >= self.threshold) & (self.body < self.threshold)
 
 
+def obstacle_points(g: Ground2D, height_limit_m: float) -> np.ndarray:
+    """Mask of the points that belong to obstacles: above the ground's noise, below the height limit."""
+    floor = np.maximum(OBSTACLE_MIN_HEIGHT_M, 0.05 + OBSTACLE_HEIGHT_PER_M * g.range_m)
+    return (g.height_m > floor) & (g.height_m < height_limit_m)
+
+
 def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: int) -> BinCounts:
-    keep = (g.height_m > OBSTACLE_MIN_HEIGHT_M) & (g.height_m < height_limit_m)
+    keep = obstacle_points(g, height_limit_m)
     sector, band = layout.bin_of(g.azimuth_deg[keep], g.range_m[keep])
     inside = sector >= 0
     sector, band = sector[inside], band[inside]

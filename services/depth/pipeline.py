@@ -11,7 +11,7 @@ import numpy as np
 
 from services.depth import avoidance, hazards
 from services.depth.announce import announce, sector_centres_deg
-from services.depth.grid import BinCounts, accumulate, point_threshold, to_ground
+from services.depth.grid import BinCounts, accumulate, obstacle_points, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from services.depth.stereo import Intrinsics, Matcher, depth_from_disparity, points_from_depth
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
@@ -113,7 +113,7 @@ class Pipeline:
         counts = accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold)
         t3 = time.perf_counter()
         drops = hazards.drops(g, cfg.kerb_m)
-        above = (g.height_m > 0.12) & (g.height_m < cfg.height_limit_m)
+        above = obstacle_points(g, cfg.height_limit_m)
         direction, bearing, free_m = avoidance.choose(avoidance.free_ranges(g.azimuth_deg[above], g.range_m[above]))
         t4 = time.perf_counter()
         self._fill_grid(grid_msg, counts, plane is not None)
