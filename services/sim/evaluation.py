@@ -17,6 +17,11 @@ from wayfinder.polar_grid import Layout
 WARNING_KINDS = {audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_TONE, audio_pb2.CUE_KIND_SPEECH}
 WARNING_HOLD_S = 1.0  # a warning covers its bin for this long
 GRID_HOLD_S = 0.5
+# A ground plane is wrong when its camera height or pitch is this far from the truth.
+PLANE_HEIGHT_TOLERANCE_M, PLANE_PITCH_TOLERANCE_DEG = 0.10, 3.0
+# A reported hazard matches a true one within these.
+MATCH_RANGE_M, MATCH_BEARING_DEG = 1.0, 25.0
+HAZARD_EARLY_M = 1.5  # head-level obstacles and drops must be reported before the walker is this close
 
 
 def is_warning(cue: audio_pb2.Cue) -> bool:
@@ -83,6 +88,8 @@ class Evaluation:
         self.cue_table = BinTable(layout)
         self.grid_table = BinTable(layout)
         self.grids_seen = 0
+        self.planes = self.planes_wrong = 0
+        self.hazards_first_m: dict[str, float | None] = {}  # true hazard -> its range when first reported
         self._recent_warnings: list[tuple[float, tuple[int, int]]] = []
         self._grid: tuple[float, set[tuple[int, int]]] | None = None
 
@@ -118,6 +125,31 @@ class Evaluation:
         self.grids_seen += 1
         self._grid = (t_s, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied})
 
+    def plane(self, msg: perception_pb2.ObstacleGrid, true_height_m: float, true_pitch_deg: float) -> None:
+        """Score the grid's ground plane against the camera's true height and pitch."""
+        self.planes += 1
+        g = msg.ground
+        if not g.valid or abs(g.camera_height_m - true_height_m) > PLANE_HEIGHT_TOLERANCE_M \
+                or abs(g.pitch_deg - true_pitch_deg) > PLANE_PITCH_TOLERANCE_DEG:
+            self.planes_wrong += 1
+
+    def hazards(self, msg: perception_pb2.ObstacleList, truth: truth_pb2.TrueObjects) -> None:
+        """Note the range at which each head-level obstacle and drop-off is first reported."""
+        for obj in truth.objects:
+            if not (obj.head_level or obj.true_class == truth_pb2.TRUE_CLASS_DROP_OFF):
+                continue
+            key = f"{obj.id}:{obj.name}"
+            self.hazards_first_m.setdefault(key, None)
+            if self.hazards_first_m[key] is not None:
+                continue
+            wanted = perception_pb2.HEIGHT_BAND_NEGATIVE if obj.true_class == truth_pb2.TRUE_CLASS_DROP_OFF \
+                else perception_pb2.HEIGHT_BAND_HEAD
+            for o in msg.obstacles:
+                if o.height_band == wanted and abs(o.range_m - obj.range_m) < MATCH_RANGE_M \
+                        and abs(o.bearing_deg - obj.bearing_deg) < MATCH_BEARING_DEG:
+                    self.hazards_first_m[key] = round(obj.range_m, 2)
+                    break
+
     def truth_frame(self, truth: truth_pb2.TrueGrid, t_s: float) -> None:
         """Score the current warnings and grid against the truth, once per evaluation frame."""
         occupied = {(b.sector_index, b.range_index) for b in truth.bins}
@@ -151,13 +183,17 @@ class Evaluation:
                                 "p95": round(float(np.percentile(lat, 95)), 2)} if len(lat) else {"count": 0}),
             "warnings_vs_truth": self.cue_table.report(),
             "grid_vs_truth": self.grid_table.report() if self.grids_seen else None,
+            "ground_plane_wrong_share": round(self.planes_wrong / self.planes, 4) if self.planes else None,
+            "hazards_first_reported_at_m": dict(self.hazards_first_m),
+            "hazards_reported_early": (all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())
+                                       if self.hazards_first_m else None),
         }
 
 
 def format_table(reports: dict[str, dict]) -> str:
     """One line per scenario, then each scenario's per-bin recall and false-warning table."""
     head = (f"{'scenario':<24}{'arrived':>8}{'time s':>8}{'path/route':>11}{'collis.':>8}{'falls':>6}"
-            f"{'on foot':>8}{'warn/min':>9}{'cue p50 ms':>11}")
+            f"{'on foot':>8}{'warn/min':>9}{'cue p50 ms':>11}{'plane bad':>10}")
     lines = [head, "-" * len(head)]
     for name, r in reports.items():
         p50 = r["cue_latency_ms"].get("p50")
@@ -165,7 +201,10 @@ def format_table(reports: dict[str, dict]) -> str:
             f"{name:<24}{'yes' if r['arrived'] else 'no':>8}{r['time_s']:>8.1f}{r['path_to_route_ratio'] or 0:>11.2f}"
             f"{r['collisions']:>8}{r['falls']:>6}{r['pedestrian_surface_share']:>8.0%}{r['warnings_per_minute']:>9.1f}"
             f"{'-' if p50 is None else f'{p50:.1f}':>11}"
+            f"{_pct(r.get('ground_plane_wrong_share'), '.1%'):>10}"
         )
+        for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
+            lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
     for name, r in reports.items():
         for key, title in (("warnings_vs_truth", "cues"), ("grid_vs_truth", "depth grid")):
             table = r.get(key)
@@ -183,5 +222,5 @@ def format_table(reports: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def _pct(value: float | None) -> str:
-    return "-" if value is None else f"{value:.0%}"
+def _pct(value: float | None, spec: str = ".0%") -> str:
+    return "-" if value is None else format(value, spec)

@@ -68,6 +68,8 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("guidance.cue"), lambda cue: heard.put((cue, time.monotonic_ns())),
                       required=False)
     service.subscribe(registry.topic("depth.grid"), grids.put, required=False)
+    obstacles: queue.SimpleQueue[perception_pb2.ObstacleList] = queue.SimpleQueue()
+    service.subscribe(registry.topic("depth.obstacles"), obstacles.put, required=False)
     service.ready()
     log.info("walking %s: %.0f m, %d obstacles and agents, speed %s", scenario.name, sim.world.walk.length_m,
              len(sim.world.things), settings.speed or "max")
@@ -80,6 +82,8 @@ def main(service: Service, settings: Settings) -> None:
             sim.hear(cue, (received_ns - cue.header.stamp_ns) / 1e6 if cue.header.stamp_ns else None)
         while not grids.empty():
             sim.saw_grid(grids.get())
+        while not obstacles.empty():
+            sim.saw_obstacles(obstacles.get())
         t0 = time.perf_counter()
         for name, msg in sim.tick():
             pubs[name].put(msg)

@@ -74,6 +74,14 @@ class Simulation:
 
     def saw_grid(self, grid: perception_pb2.ObstacleGrid) -> None:
         self.evaluation.grid(grid, self.t_s)
+        head = self.head()
+        self.evaluation.plane(grid, head.z_m, head.pitch_deg)
+
+    def saw_obstacles(self, obstacles: perception_pb2.ObstacleList) -> None:
+        head = self.head()
+        w = self.walker
+        self.evaluation.hazards(obstacles, truth.objects(self.world, self.world.things, self.t_s, w.x_m, w.y_m,
+                                                         head.heading_deg))
 
     # -- stepping ---------------------------------------------------------------------------------
     def head(self) -> HeadPose:
