@@ -114,3 +114,32 @@ class PtyDevice:
 
     def close(self) -> None:
         self.unplug()
+
+
+class Watch:
+    """Every message on one registry topic of a rig, and the newest health of the service that sends it."""
+
+    def __init__(self, session: zenoh.Session, rig: str, topic: str, service: str, key: str | None = None) -> None:
+        self.items: list = []
+        self.health = None
+        self._lock = threading.Lock()
+        msg_type = registry.topic(topic).msg
+        health_type = registry.topic("health").msg
+
+        def on_item(sample: zenoh.Sample) -> None:
+            with self._lock:
+                self.items.append(msg_type.FromString(sample.payload.to_bytes()))
+
+        def on_health(sample: zenoh.Sample) -> None:
+            self.health = health_type.FromString(sample.payload.to_bytes())
+
+        self._subs = [session.declare_subscriber(key or registry.topic(topic).key(rig), on_item),
+                      session.declare_subscriber(registry.topic("health").key(rig, service), on_health)]
+
+    def count(self) -> int:
+        with self._lock:
+            return len(self.items)
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()

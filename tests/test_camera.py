@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import threading
 import time
 from pathlib import Path
 
@@ -12,9 +11,7 @@ import pytest
 import zenoh
 
 from services.camera.calibration import Rectifier, calibrate, find_corners, rectified_row_error
-from tests.helpers import bus_env, start, wait_until
-from wayfinder import registry
-from wayfinder.bus import subscribe_raw
+from tests.helpers import Watch, bus_env, start, wait_until
 from wayfinder.msgs import health_pb2, image_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
@@ -42,45 +39,20 @@ def test_stereo_calibration_on_the_shared_chessboards(pairs, calibration):
     assert rectified_row_error(Rectifier.from_calibration(calib), *pairs, BOARD) < 1.0
 
 
-class Frames:
-    def __init__(self, session: zenoh.Session, rig: str, topic: str) -> None:
-        self.items: list = []
-        self.previews: list[image_pb2.CompressedImage] = []
-        self.health: health_pb2.ServiceHealth | None = None
-        self._lock = threading.Lock()
-        msg_type = registry.topic(topic).msg
-
-        def on_frame(sample):
-            with self._lock:
-                self.items.append(msg_type.FromString(sample.payload.to_bytes()))
-
-        def on_health(sample):
-            self.health = health_pb2.ServiceHealth.FromString(sample.payload.to_bytes())
-
-        self._subs = [
-            subscribe_raw(session, registry.topic(topic).key(rig), on_frame),
-            subscribe_raw(session, registry.topic("camera.preview").key(rig),
-                          lambda s: self.previews.append(image_pb2.CompressedImage.FromString(s.payload.to_bytes()))),
-            subscribe_raw(session, registry.topic("health").key(rig, "camera"), on_health)]
-
-    def count(self) -> int:
-        with self._lock:
-            return len(self.items)
-
-
 def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSettings, session: zenoh.Session):
-    got = Frames(session, runtime.rig, "camera.color")
+    got = Watch(session, runtime.rig, "camera.color", "camera")
+    previews = Watch(session, runtime.rig, "camera.preview", "camera")
     proc = start(["run", "camera", "--set", "source=file", "--set", f"uri={SHARED / 'video' / 'vtest.avi'}",
                   "--set", "rate_hz=20"], bus_env(runtime))
     try:
-        wait_until(lambda: got.count() >= 30 and len(got.previews) >= 2, 15, "30 frames and 2 previews")
+        wait_until(lambda: got.count() >= 30 and previews.count() >= 2, 15, "30 frames and 2 previews")
     finally:
         proc.terminate()
         proc.wait(5)
     frame = got.items[0]
     assert (frame.width_px, frame.height_px, frame.format) == (768, 576, image_pb2.PIXEL_FORMAT_BGR8)
     assert len(frame.data) == 768 * 576 * 3
-    preview = cv2.imdecode(np.frombuffer(got.previews[0].data, np.uint8), cv2.IMREAD_COLOR)
+    preview = cv2.imdecode(np.frombuffer(previews.items[0].data, np.uint8), cv2.IMREAD_COLOR)
     assert preview.shape == (240, 320, 3)
 
 
@@ -93,7 +65,7 @@ def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtim
     for i, (lp, rp) in enumerate(zip(*pairs, strict=True)):
         cv2.imwrite(str(folder / f"{i:03d}.png"), np.hstack([cv2.imread(str(lp)), cv2.imread(str(rp))]))
     (folder / "005b.png").write_bytes(b"\x89PNG\r\n\x1a\n not really a png")
-    got = Frames(session, runtime.rig, "camera.stereo")
+    got = Watch(session, runtime.rig, "camera.stereo", "camera")
     proc = start(["run", "camera", "--set", "source=folder", "--set", f"uri={folder}", "--set", "layout=side_by_side",
                   "--set", f"calibration={calib_path}", "--set", "rate_hz=20"], bus_env(runtime))
     try:

@@ -13,12 +13,11 @@ from hypothesis import strategies as st
 
 from services.gnss import gpx
 from services.gnss.fix import FixAssembler
-from services.gnss.nmea import Gga, NmeaError, checksum, parse, with_checksum
+from services.gnss.nmea import Gga, NmeaError, parse, with_checksum
 from services.gnss.receiver import mtk_10hz, ublox_10hz
-from tests.helpers import PtyDevice, bus_env, start, wait_until
-from wayfinder import registry
-from wayfinder.bus import subscribe_raw
+from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
 from wayfinder.msgs import health_pb2, sensors_pb2
+from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 LOGS = REPO_ROOT.parent / "shared" / "data" / "logs"
@@ -57,7 +56,7 @@ def test_an_epoch_becomes_one_fix_with_gst_accuracy():
 def test_setup_sentences_carry_valid_checksums():
     for line in mtk_10hz():
         parse_body = line.strip()
-        assert checksum(parse_body[1:parse_body.index(b"*")]) == int(parse_body[-2:], 16)
+        assert xor_checksum(parse_body[1:parse_body.index(b"*")]) == int(parse_body[-2:], 16)
     rate = ublox_10hz()[0]
     assert rate.startswith(b"\xb5\x62\x06\x08") and rate[6:8] == (100).to_bytes(2, "little")
 
@@ -72,30 +71,9 @@ def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
     except NmeaError:
         return
     body = data[1:data.index(b"*")]
-    assert checksum(body) == int(data[-2:], 16)
+    assert xor_checksum(body) == int(data[-2:], 16)
     if isinstance(sentence, Gga) and sentence.latitude_deg is not None:
         assert -90 <= sentence.latitude_deg <= 90
-
-
-class Fixes:
-    def __init__(self, session: zenoh.Session, rig: str) -> None:
-        self.fixes: list[sensors_pb2.GnssFix] = []
-        self.health: health_pb2.ServiceHealth | None = None
-        self._lock = threading.Lock()
-
-        def on_fix(sample):
-            with self._lock:
-                self.fixes.append(sensors_pb2.GnssFix.FromString(sample.payload.to_bytes()))
-
-        def on_health(sample):
-            self.health = health_pb2.ServiceHealth.FromString(sample.payload.to_bytes())
-
-        self._subs = [subscribe_raw(session, registry.topic("gnss.fix").key(rig), on_fix),
-                      subscribe_raw(session, registry.topic("health").key(rig, "gnss"), on_health)]
-
-    def count(self) -> int:
-        with self._lock:
-            return len(self.fixes)
 
 
 @pytest.mark.parametrize("track", ["korita-zbevnica.gpx", "around-visnjan-with-car.gpx"])
@@ -104,7 +82,7 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
     points = gpx.read(LOGS / track)[:60]
     epochs = list(gpx.sentences(points))
     device = PtyDevice(tmp_path / "gnss")
-    got = Fixes(session, runtime.rig)
+    got = Watch(session, runtime.rig, "gnss.fix", "gnss")
     proc = start(["run", "gnss", "--set", f"port={device.path}", "--set", "receiver=mtk"], bus_env(runtime))
     pace = threading.Event()  # never set: 50 Hz epochs, five times a real receiver's rate
     try:
@@ -135,10 +113,10 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         device.close()
     assert b"PMTK220,100" in setup
     assert resumed_s < 2.0
-    for fix, point in zip(got.fixes, points, strict=False):
+    for fix, point in zip(got.items, points, strict=False):
         assert fix.latitude_deg == pytest.approx(point.latitude_deg, abs=1e-6)
         assert fix.longitude_deg == pytest.approx(point.longitude_deg, abs=1e-6)
         assert fix.header.valid
     # Accuracy from each epoch's GST (sigmas 1.9 m and 1.7 m), not from HDOP (0.9 x 3 m).
-    assert [round(f.h_accuracy_m, 2) for f in got.fixes[:len(points)]] == [2.55] * len(points)
+    assert [round(f.h_accuracy_m, 2) for f in got.items[:len(points)]] == [2.55] * len(points)
     assert errors["bad_sentence"] + errors.get("bad_checksum", 0) >= 2 and errors["line_too_long"] >= 1

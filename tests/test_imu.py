@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import threading
 import time
 
 import pytest
@@ -12,10 +11,8 @@ import zenoh
 
 from services.imu import bno055
 from tests.bno055_emulator import Bno055Emulator, xsens_samples
-from tests.helpers import PtyDevice, bus_env, start, wait_until
-from wayfinder import registry
-from wayfinder.bus import subscribe_raw
-from wayfinder.msgs import health_pb2, sensors_pb2
+from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from wayfinder.msgs import health_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 XSENS = REPO_ROOT.parent / "shared" / "data" / "logs" / "walking_xsens_lowerLeg.txt"
@@ -37,38 +34,28 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
     rate, samples = xsens_samples(XSENS, limit=1200)
     device = PtyDevice(tmp_path / "imu")
     emulator = Bno055Emulator(device.fd, samples, rate)
-    got: list[sensors_pb2.ImuSample] = []
-    health: list[health_pb2.ServiceHealth] = []
-    lock = threading.Lock()
-
-    def on_sample(sample):
-        with lock:
-            got.append(sensors_pb2.ImuSample.FromString(sample.payload.to_bytes()))
-
-    subs = [subscribe_raw(session, registry.topic("imu.sample").key(runtime.rig), on_sample),
-            subscribe_raw(session, registry.topic("health").key(runtime.rig, "imu"),
-                          lambda s: health.append(health_pb2.ServiceHealth.FromString(s.payload.to_bytes())))]
+    watch = Watch(session, runtime.rig, "imu.sample", "imu")
+    got = watch.items
     proc = start(["run", "imu", "--set", f"port={device.path}"], bus_env(runtime))
     try:
-        wait_until(lambda: len(got) >= 150, 15, "150 IMU samples")
+        wait_until(lambda: watch.count() >= 150, 15, "150 IMU samples")
         emulator.silent.set()  # a stalled chip: requests time out
-        wait_until(lambda: health and health[-1].errors.get("timeout", 0) >= 3, 5, "timeouts in health")
+        wait_until(lambda: watch.health and watch.health.errors.get("timeout", 0) >= 3, 5, "timeouts in health")
         emulator.stop()
         device.unplug()
-        wait_until(lambda: health[-1].state == health_pb2.SERVICE_STATE_DEGRADED, 5, "the lost IMU in health")
-        count = len(got)
+        wait_until(lambda: watch.health.state == health_pb2.SERVICE_STATE_DEGRADED, 5, "the lost IMU in health")
+        count = watch.count()
         device.plug()
         emulator = Bno055Emulator(device.fd, samples, rate)
         back = time.monotonic()
-        wait_until(lambda: len(got) > count, 2, "samples after the IMU came back")
+        wait_until(lambda: watch.count() > count, 2, "samples after the IMU came back")
         resumed_s = time.monotonic() - back
     finally:
         proc.terminate()
         proc.wait(5)
         emulator.stop()
         device.close()
-        for sub in subs:
-            sub.undeclare()
+        watch.close()
     assert resumed_s < 2.0
     first = got[:100]
     rates = [(b.header.stamp_ns - a.header.stamp_ns) / 1e9 for a, b in itertools.pairwise(first)]

@@ -11,12 +11,11 @@ import zenoh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from services.sonar.protocol import ParseError, checksum, encode_wfson, parse_maxsonar, parse_wfson
+from services.sonar.protocol import ParseError, encode_wfson, parse_maxsonar, parse_wfson
 from services.sonar.service import Belt, Settings
-from tests.helpers import PtyDevice, bus_env, start, wait_until
-from wayfinder import registry
-from wayfinder.bus import subscribe_raw
-from wayfinder.msgs import health_pb2, sensors_pb2
+from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from wayfinder.msgs import health_pb2
+from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import RuntimeSettings
 
 
@@ -41,7 +40,7 @@ def test_fuzzed_lines_never_raise_anything_but_parse_errors(data):
             continue
         # Anything accepted is a well-formed sentence whose checksum matches.
         if sweep.seq is not None:
-            assert data.startswith(b"$WFSON,") and checksum(data[1:data.index(b"*")]) == int(data[-2:], 16)
+            assert data.startswith(b"$WFSON,") and xor_checksum(data[1:data.index(b"*")]) == int(data[-2:], 16)
         else:
             assert data.startswith(b"R") and data[1:].isdigit()
 
@@ -76,30 +75,9 @@ def test_implausible_jumps_and_out_of_range_are_invalid():
     assert sweep([150, 3000, 3000, 3000])[0] is False  # under the 0.2 m minimum
 
 
-class Received:
-    def __init__(self, session: zenoh.Session, rig: str) -> None:
-        self.sweeps: list[sensors_pb2.SonarRanges] = []
-        self.health: health_pb2.ServiceHealth | None = None
-        self._lock = threading.Lock()
-
-        def on_sweep(sample):
-            with self._lock:
-                self.sweeps.append(sensors_pb2.SonarRanges.FromString(sample.payload.to_bytes()))
-
-        def on_health(sample):
-            self.health = health_pb2.ServiceHealth.FromString(sample.payload.to_bytes())
-
-        self._subs = [subscribe_raw(session, registry.topic("sonar.ranges").key(rig), on_sweep),
-                      subscribe_raw(session, registry.topic("health").key(rig, "sonar"), on_health)]
-
-    def count(self) -> int:
-        with self._lock:
-            return len(self.sweeps)
-
-
 def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings, session: zenoh.Session, tmp_path):
     device = PtyDevice(tmp_path / "belt")
-    got = Received(session, runtime.rig)
+    got = Watch(session, runtime.rig, "sonar.ranges", "sonar")
     proc = start(["run", "sonar", "--set", f"port={device.path}"], bus_env(runtime))
     seq = 0
 
@@ -142,7 +120,7 @@ def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings
         device.close()
     assert resumed_s < 2.0, f"publishing resumed {resumed_s:.2f} s after the device came back"
     assert errors["bad_line"] >= 3 and errors["line_too_long"] >= 1 and errors["device_lost"] >= 1
-    first = got.sweeps[0]
+    first = got.items[0]
     assert [r.sensor_id for r in first.readings] == ["left", "centre_left", "centre_right", "right"]
     assert [r.valid for r in first.readings] == [True, True, False, True]
     assert first.readings[1].range_m == pytest.approx(2.2)

@@ -7,6 +7,7 @@ right; its layouts are mirrored into this convention). Both layouts cover -60..6
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -46,3 +47,4 @@ SEED002_4X3 = Layout("seed002_4x3", (-60.0, -30.0, 0.0, 30.0, 60.0), (0.0, 1.5, 
 # Seed 002 Fig. 11 / Table 6: the redesign users asked for, narrower frontal sectors, two 2 m bands.
 SEED002_6X2 = Layout("seed002_6x2", (-60.0, -50.0, -20.0, 0.0, 20.0, 50.0, 60.0), (0.0, 2.0, 4.0))
 LAYOUTS = {layout.name: layout for layout in (SEED002_4X3, SEED002_6X2)}
+LayoutName = Literal["seed002_4x3", "seed002_6x2"]  # for settings; a test keeps it equal to LAYOUTS

@@ -125,6 +125,14 @@ class SerialLink:
             self._serial = None
 
 
+def xor_checksum(body: bytes) -> int:
+    """NMEA's checksum: the XOR of the bytes between `$` and `*` (also the sonar belt's)."""
+    value = 0
+    for b in body:
+        value ^= b
+    return value
+
+
 def _line_end(buffer: bytearray) -> int:
     """Index of the first CR or LF (MaxSonar ends lines with CR alone; CRLF leaves an empty line)."""
     ends = [i for i in (buffer.find(b"\r"), buffer.find(b"\n")) if i >= 0]

@@ -8,11 +8,11 @@ import threading
 import time
 from typing import Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from services.depth.pipeline import DepthConfig, Outputs, Pipeline
 from wayfinder import registry
-from wayfinder.polar_grid import LAYOUTS
+from wayfinder.polar_grid import LayoutName
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
 
@@ -21,7 +21,7 @@ log = logging.getLogger(__name__)
 
 class Settings(StrictModel):
     input: Literal["stereo", "rgbd"] = "stereo"
-    layout: str = "seed002_6x2"
+    layout: LayoutName = "seed002_6x2"
     height_limit_m: float = Field(1.9, gt=0.5, le=3.0)  # seed 002; raise it for a tall user
     kerb_m: float = Field(0.08, gt=0.02, le=0.5)
     method: Literal["sgbm", "bm"] = "sgbm"
@@ -30,13 +30,6 @@ class Settings(StrictModel):
     point_step: int = Field(2, ge=1, le=8)
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
-
-    @field_validator("layout")
-    @classmethod
-    def _known_layout(cls, name: str) -> str:
-        if name not in LAYOUTS:
-            raise ValueError(f"unknown layout {name!r} (known: {', '.join(LAYOUTS)})")
-        return name
 
 
 def main(service: Service, settings: Settings) -> None:

@@ -10,6 +10,8 @@ import datetime as dt
 import re
 from dataclasses import dataclass
 
+from wayfinder.serial_link import xor_checksum
+
 MAX_SENTENCE_BYTES = 82  # NMEA 0183 limit, including $ and CR LF
 _SENTENCE = re.compile(rb"^\$([A-Z]{2})([A-Z]{3}),([\x20-\x7e]*)\*([0-9A-Fa-f]{2})$")
 
@@ -60,16 +62,9 @@ Sentence = Gga | Rmc | Gsa | Gst
 KNOTS_TO_MPS = 1852 / 3600
 
 
-def checksum(body: bytes) -> int:
-    value = 0
-    for b in body:
-        value ^= b
-    return value
-
-
 def with_checksum(body: str) -> bytes:
     """A complete sentence line (CR LF included) from its body between $ and *."""
-    return f"${body}*{checksum(body.encode()):02X}\r\n".encode()
+    return f"${body}*{xor_checksum(body.encode()):02X}\r\n".encode()
 
 
 def _float(text: str, name: str) -> float | None:
@@ -118,7 +113,7 @@ def parse(line: bytes) -> Sentence:
     if not match:
         raise NmeaError("not an NMEA sentence")
     body = line[1:line.index(b"*")]
-    if checksum(body) != int(match.group(4), 16):
+    if xor_checksum(body) != int(match.group(4), 16):
         raise NmeaError("bad checksum")
     kind = match.group(2).decode()
     fields = match.group(3).decode().split(",")

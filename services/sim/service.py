@@ -16,7 +16,7 @@ from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2, perception_pb2
-from wayfinder.polar_grid import LAYOUTS
+from wayfinder.polar_grid import LayoutName
 from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel
 
@@ -35,7 +35,7 @@ class Settings(StrictModel):
     camera_rate_hz: float = Field(15.0, gt=0, le=60)
     camera_pitch_deg: float = Field(20.0, ge=-10, le=60)
     labels: bool = True
-    layout: str = "seed002_6x2"
+    layout: LayoutName = "seed002_6x2"
     # Where to write the evaluation report when the walk ends (JSON); none if empty.
     report: Path | None = None
 
@@ -46,13 +46,6 @@ class Settings(StrictModel):
             scenarios.resolve(name)
         except SettingsError as exc:
             raise ValueError(str(exc)) from None
-        return name
-
-    @field_validator("layout")
-    @classmethod
-    def _layout_exists(cls, name: str) -> str:
-        if name not in LAYOUTS:
-            raise ValueError(f"unknown layout {name!r} (known: {', '.join(LAYOUTS)})")
         return name
 
 

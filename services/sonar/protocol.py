@@ -11,6 +11,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from wayfinder.serial_link import xor_checksum
+
 MAX_SENSORS = 8
 MAX_SEQ = 2**32 - 1
 MAX_RANGE_MM = 10_000
@@ -29,16 +31,9 @@ class Sweep:
     ranges_mm: tuple[int, ...]
 
 
-def checksum(body: bytes) -> int:
-    value = 0
-    for b in body:
-        value ^= b
-    return value
-
-
 def encode_wfson(seq: int, ranges_mm: list[int]) -> bytes:
     body = b"WFSON," + str(seq).encode() + b"," + b",".join(str(r).encode() for r in ranges_mm)
-    return b"$" + body + b"*" + f"{checksum(body):02X}".encode() + b"\r\n"
+    return b"$" + body + b"*" + f"{xor_checksum(body):02X}".encode() + b"\r\n"
 
 
 def parse_wfson(line: bytes, sensors: int) -> Sweep:
@@ -46,7 +41,7 @@ def parse_wfson(line: bytes, sensors: int) -> Sweep:
     if not match:
         raise ParseError("not a $WFSON sentence")
     body = line[1:line.index(b"*")]
-    if checksum(body) != int(match.group(3), 16):
+    if xor_checksum(body) != int(match.group(3), 16):
         raise ParseError("bad checksum")
     seq = int(match.group(1))
     ranges = tuple(int(v) for v in match.group(2).split(b","))
