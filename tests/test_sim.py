@@ -183,3 +183,11 @@ def test_imu_sees_gravity_and_a_compass_heading_off_by_the_declination(straight)
     true_heading = (magnetic + straight.declination_deg) % 360
     assert abs((true_heading - sim.walker.heading_deg + 180) % 360 - 180) < 2.0
     assert math.hypot(imu.mag_ut.x, imu.mag_ut.y, imu.mag_ut.z) == pytest.approx(45.6, abs=1.5)
+
+
+def test_layout_names_accepted_by_settings_are_the_layouts():
+    import typing
+
+    from wayfinder.polar_grid import LAYOUTS, LayoutName
+
+    assert set(typing.get_args(LayoutName)) == set(LAYOUTS)
