@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import random
 import select
 import threading
 import time
@@ -42,6 +43,9 @@ class Bno055Emulator:
         self.mode = bno055.MODE_CONFIG
         self.served: list[int] = []  # index of the sample in each data reply
         self.silent = threading.Event()  # set: stop answering (a stalled device)
+        self.garble = threading.Event()  # set: answer the next data reads with line noise
+        self.garbled = 0
+        self._rng = random.Random(5)
         self._stop = threading.Event()
         self._start = time.monotonic()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -73,6 +77,11 @@ class Bno055Emulator:
                 self._send(bytes([bno055.STATUS, bno055.WRITE_SUCCESS]))
             elif reg == bno055.CHIP_ID_REG:
                 self._send(bytes([bno055.READ_OK, 1, bno055.CHIP_ID]))
+            elif reg == bno055.DATA_START and self.garble.is_set():
+                self.garbled += 1
+                self._send(bytes(self._rng.randrange(256) for _ in range(self._rng.randrange(1, 80))))
+                if self.garbled >= 5:
+                    self.garble.clear()
             elif reg == bno055.DATA_START and length == bno055.DATA_LENGTH and self.mode == bno055.MODE_NDOF:
                 i = min(int((time.monotonic() - self._start) * self.rate_hz), len(self.samples) - 1)
                 self.served.append(i)

@@ -39,6 +39,10 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
     proc = start(["run", "imu", "--set", f"port={device.path}"], bus_env(runtime))
     try:
         wait_until(lambda: watch.count() >= 150, 15, "150 IMU samples")
+        emulator.garble.set()  # five replies of line noise, then sane again
+        wait_until(lambda: not emulator.garble.is_set(), 5, "the garbled replies")
+        count = watch.count()
+        wait_until(lambda: watch.count() > count + 20, 3, "samples after the noise")
         emulator.silent.set()  # a stalled chip: requests time out
         wait_until(lambda: watch.health and watch.health.errors.get("timeout", 0) >= 3, 5, "timeouts in health")
         emulator.stop()
@@ -57,6 +61,8 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
         device.close()
         watch.close()
     assert resumed_s < 2.0
+    errors = watch.health.errors
+    assert errors.get("bad_response", 0) + errors.get("timeout", 0) >= 5 and errors["device_lost"] >= 1
     first = got[:100]
     rates = [(b.header.stamp_ns - a.header.stamp_ns) / 1e9 for a, b in itertools.pairwise(first)]
     assert 1 / sorted(rates)[len(rates) // 2] == pytest.approx(100, rel=0.15)
