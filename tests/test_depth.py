@@ -11,6 +11,8 @@ from services.depth import avoidance, hazards
 from services.depth.announce import announce
 from services.depth.grid import accumulate, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
+from services.depth.layers import layers
+from services.depth.phemd import filter_disparity, hilbert_order
 from services.depth.stereo import Matcher
 from wayfinder.msgs import perception_pb2
 from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
@@ -152,3 +154,31 @@ def test_sgbm_on_middlebury_motorcycle_within_12_percent_bad_2px():
     valid[:, :64] = False  # the left strip no right-image pixel can match
     bad = ~np.isfinite(disp) | (np.abs(disp - truth) > 2)
     assert bad[valid].mean() <= 0.12
+
+
+def test_hilbert_order_visits_every_pixel_through_neighbours():
+    order = hilbert_order(16)
+    rows, cols = np.divmod(order, 16)
+    assert sorted(order) == list(range(256))
+    assert np.all(np.abs(np.diff(rows)) + np.abs(np.diff(cols)) == 1)
+
+
+def test_ph_eemd_removes_noise_and_keeps_edges():
+    rng = np.random.default_rng(0)
+    clean = np.tile(np.linspace(10, 40, 128), (128, 1))
+    clean[40:80, 50:90] = 60.0  # an object: a step of 20-40 px of disparity
+    noisy = clean + rng.normal(0, 2.0, clean.shape)
+    filtered = filter_disparity(noisy.astype(np.float32))
+    assert np.sqrt(((filtered - clean) ** 2).mean()) < 0.75 * np.sqrt(((noisy - clean) ** 2).mean())
+    assert filtered[60, 70] - filtered[60, 30] > 25  # the object still stands out
+
+
+def test_two_layers_at_1_and_2_metres():
+    fx, baseline = 400.0, 0.12  # 1 m is 48 px of disparity, 2 m is 24 px
+    disp = np.full((120, 160), 10.0)
+    disp[40:100, 20:50] = 30.0  # 1.6 m: general only
+    disp[50:110, 100:140] = 60.0  # 0.8 m: critical (and general)
+    found = layers(disp, fx, baseline)
+    critical = [r for r in found if r.layer == "critical"]
+    assert [(r.left_px, r.right_px) for r in critical] == [(100, 139)]
+    assert {(r.left_px, r.right_px) for r in found if r.layer == "general"} == {(20, 49), (100, 139)}
