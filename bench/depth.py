@@ -14,6 +14,8 @@ import numpy as np
 import skimage.data
 
 from bench.common import percentiles_ms, write_results
+from bench.eemd2d import eemd2d_remove_first
+from services.depth.phemd import filter_disparity
 from services.depth.pipeline import DepthConfig, Pipeline
 from services.depth.stereo import Matcher
 from services.sim import scenario as scenarios
@@ -64,6 +66,31 @@ def middlebury() -> dict:
     return out
 
 
+def table1(sizes: tuple[int, ...] = (64, 128, 256)) -> dict:
+    """Seed 000 Table 1 as ratios: PH-EEMD against a 2D EEMD of the same disparity image."""
+    left, right, _ = skimage.data.stereo_motorcycle()
+    disp = Matcher("sgbm", 64, 5).disparity(*[cv2.cvtColor(im, cv2.COLOR_RGB2BGR) for im in (left, right)])
+    h = disp.shape[0]
+    square = disp[:, (disp.shape[1] - h) // 2:(disp.shape[1] + h) // 2]
+    square = np.where(np.isfinite(square), square, np.nanmedian(square)).astype(np.float32)
+    filter_disparity(cv2.resize(square, (32, 32)))  # compile once, outside the timing
+    rows = []
+    for n in sizes:
+        img = cv2.resize(square, (n, n), interpolation=cv2.INTER_AREA)
+        ph = []
+        for _ in range(5):
+            t0 = time.perf_counter()
+            filter_disparity(img)
+            ph.append((time.perf_counter() - t0) * 1e3)
+        t0 = time.perf_counter()
+        eemd2d_remove_first(img.astype(float))
+        two_d_ms = (time.perf_counter() - t0) * 1e3
+        rows.append({"size_px": n, "ph_eemd_ms": round(float(np.median(ph)), 1), "eemd_2d_ms": round(two_d_ms, 1),
+                     "speedup": round(two_d_ms / float(np.median(ph)), 1)})
+    return {"rows": rows, "seed_claim_speedup": "10-22x", "target_128_ms": 100.0,
+            "method": "8 trials, noise 0.1 std, first 2 IMFs removed, 10 sifting passes, both methods"}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--frames", type=int, default=40)
@@ -73,8 +100,9 @@ def main() -> None:
         frames = pairs(w, h, args.frames)
         results[f"{w}x{h}"] = [stages(frames, m, disparities) for m in ("sgbm", "bm")]
     accuracy = middlebury()
+    ph = table1()
     path = write_results("depth", {"pipeline": results, "middlebury_motorcycle": accuracy, "targets_ms": TARGETS_MS,
-                                   "ph_eemd": "not implemented yet (seed 000 path)"})
+                                   "ph_eemd_table1": ph})
     print(f"{'size':<9}{'method':<7}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
     for size, rows in results.items():
         for r in rows:
@@ -86,6 +114,9 @@ def main() -> None:
     for method, a in accuracy.items():
         print(f"Middlebury motorcycle {method}: bad-2px {a['bad2_percent']}% (outside the left strip "
               f"{a['bad2_outside_left_strip_percent']}%, target <= 12%)")
+    print(f"{'PH-EEMD':<9}{'size':>6}{'PH ms':>9}{'2D ms':>11}{'speedup':>9}")
+    for r in ph["rows"]:
+        print(f"{'':<9}{r['size_px']:>6}{r['ph_eemd_ms']:>9.1f}{r['eemd_2d_ms']:>11.1f}{r['speedup']:>8.1f}x")
     print(f"wrote {path}")
 
 
