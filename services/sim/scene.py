@@ -163,8 +163,7 @@ class Scene:
         road = w.road_area.intersection(region)
         crossing = w.crossing_area.intersection(region)
         raised = region.difference(w.road_area).difference(w.drop_area)
-        self._mesh_body(_prism(road.difference(crossing), -KERB_HEIGHT_M - 0.05, -KERB_HEIGHT_M, ), "asphalt",
-                        "road")
+        self._mesh_body(_prism(road.difference(crossing), -KERB_HEIGHT_M - 0.05, -KERB_HEIGHT_M), "asphalt", "road")
         self._mesh_body(_prism(crossing, -KERB_HEIGHT_M - 0.05, -KERB_HEIGHT_M + 0.003), "crossing", "road")
         self._mesh_body(_prism(raised, -KERB_HEIGHT_M, 0.0), "pavement", "pavement")
         for poly, height in w.buildings:
