@@ -87,6 +87,8 @@ class Evaluation:
         self.latency_ms: list[float] = []
         self.cue_table = BinTable(layout)
         self.grid_table = BinTable(layout)
+        # The same against only the objects the camera had in view: what a camera could have seen.
+        self.visible_grid_table = BinTable(layout)
         self.grids_seen = 0
         self.planes = self.planes_wrong = 0
         self.hazards_first_m: dict[str, float | None] = {}  # true hazard -> its range when first reported
@@ -150,14 +152,19 @@ class Evaluation:
                     self.hazards_first_m[key] = round(obj.range_m, 2)
                     break
 
-    def truth_frame(self, truth: truth_pb2.TrueGrid, t_s: float) -> None:
+    def truth_frame(self, truth: truth_pb2.TrueGrid, t_s: float, visible: set[int] | None = None) -> None:
         """Score the current warnings and grid against the truth, once per evaluation frame."""
         occupied = {(b.sector_index, b.range_index) for b in truth.bins}
+        seen = {(b.sector_index, b.range_index) for b in truth.bins if visible is not None
+                and visible.intersection(b.object_ids)}
         self._recent_warnings = [(t, b) for t, b in self._recent_warnings if t_s - t <= WARNING_HOLD_S]
         self.cue_table.add(occupied, {b for _, b in self._recent_warnings})
         fresh = self._grid is not None and t_s - self._grid[0] <= GRID_HOLD_S
         if self.grids_seen:
-            self.grid_table.add(occupied, self._grid[1] if fresh else set())
+            detected = self._grid[1] if fresh else set()
+            self.grid_table.add(occupied, detected)
+            if visible is not None:
+                self.visible_grid_table.add(seen, detected)
 
     # -- output -----------------------------------------------------------------------------------
     def report(self) -> dict:
@@ -183,6 +190,7 @@ class Evaluation:
                                 "p95": round(float(np.percentile(lat, 95)), 2)} if len(lat) else {"count": 0}),
             "warnings_vs_truth": self.cue_table.report(),
             "grid_vs_truth": self.grid_table.report() if self.grids_seen else None,
+            "grid_vs_visible_truth": self.visible_grid_table.report() if self.visible_grid_table.frames else None,
             "ground_plane_wrong_share": round(self.planes_wrong / self.planes, 4) if self.planes else None,
             "hazards_first_reported_at_m": dict(self.hazards_first_m),
             "hazards_reported_early": (all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())
@@ -206,7 +214,8 @@ def format_table(reports: dict[str, dict]) -> str:
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
     for name, r in reports.items():
-        for key, title in (("warnings_vs_truth", "cues"), ("grid_vs_truth", "depth grid")):
+        for key, title in (("warnings_vs_truth", "cues"), ("grid_vs_truth", "depth grid"),
+                           ("grid_vs_visible_truth", "depth grid (objects in the camera view)")):
             table = r.get(key)
             if not table:
                 continue

@@ -13,7 +13,7 @@ from services.sim import truth, walker
 from services.sim.evaluation import Evaluation
 from services.sim.geo import wrap_deg
 from services.sim.scenario import Scenario
-from services.sim.scene import CameraModel, Rendered, Scene
+from services.sim.scene import LABEL, CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
 from services.sim.world import World, build
 from wayfinder import registry
@@ -62,6 +62,8 @@ class Simulation:
         self.t_s = 0.0
         self._next = {"sonar": 0.0, "gnss": 0.0, "camera": 0.0, "truth": 0.0}
         self.events: list[truth_pb2.SimEvent] = []
+        # What the left camera saw in its last frame (object ids; walls as truth.WALL_ID).
+        self.visible_ids: set[int] = set()
 
     @property
     def done(self) -> bool:
@@ -183,7 +185,7 @@ class Simulation:
         things = self.world.things
         objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
         grid = truth.grid(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
-        self.evaluation.truth_frame(grid, self.t_s)
+        self.evaluation.truth_frame(grid, self.t_s, self.visible_ids if self.rig.labels else None)
         return [("sim.truth.pose", pose), ("sim.truth.objects", objects), ("sim.truth.grid", grid)]
 
     # -- cameras ----------------------------------------------------------------------------------
@@ -229,6 +231,10 @@ class Simulation:
             frame.header.stamp_ns = stamp
             frame.header.frame_id = "camera_color"
             out.append(("camera.rgbd", frame))
+        if left is not None and self.rig.labels:
+            self.visible_ids = {int(i) for i in np.unique(left.thing_ids) if i}
+            if (left.labels == LABEL["building"]).any():
+                self.visible_ids.add(truth.WALL_ID)
         if self.rig.labels and left is not None:
             h, w = left.labels.shape
             labels = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_LABEL8, step_bytes=w,
