@@ -16,7 +16,7 @@ from wayfinder.polar_grid import Layout
 
 WARNING_KINDS = {audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_TONE, audio_pb2.CUE_KIND_SPEECH}
 WARNING_HOLD_S = 1.0  # a warning covers its bin for this long
-GRID_HOLD_S = 0.5
+GRID_HOLD_S = 0.5  # a frame whose grid has not come within this was not seen by the depth service
 # A ground plane is wrong when its camera height or pitch is this far from the truth.
 PLANE_HEIGHT_TOLERANCE_M, PLANE_PITCH_TOLERANCE_DEG = 0.10, 3.0
 # A reported hazard matches a true one within these.
@@ -93,7 +93,9 @@ class Evaluation:
         self.planes = self.planes_wrong = 0
         self.hazards_first_m: dict[str, float | None] = {}  # true hazard -> its range when first reported
         self._recent_warnings: list[tuple[float, tuple[int, int]]] = []
-        self._grid: tuple[float, set[tuple[int, int]]] | None = None
+        # Truth at each rendered frame's capture stamp, until the grid computed from that frame arrives:
+        # stamp -> (sim time, occupied bins, bins of objects in view, camera height, camera pitch).
+        self._frames: dict[int, tuple[float, set[tuple[int, int]], set[tuple[int, int]], float, float]] = {}
 
     # -- inputs -----------------------------------------------------------------------------------
     def step(self, dt_s: float, surface: str) -> None:
@@ -121,19 +123,37 @@ class Evaluation:
             if sector[0] >= 0:
                 self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
 
-    def grid(self, msg: perception_pb2.ObstacleGrid, t_s: float) -> None:
-        if msg.layout != self.layout.name:
+    def frame(self, stamp_ns: int, truth: truth_pb2.TrueGrid, visible: set[int] | None, t_s: float,
+              camera_height_m: float, camera_pitch_deg: float) -> None:
+        """The truth when a camera frame was captured, to score the grid made from that frame."""
+        occupied = {(b.sector_index, b.range_index) for b in truth.bins}
+        seen = {(b.sector_index, b.range_index) for b in truth.bins
+                if visible is not None and visible.intersection(b.object_ids)}
+        self._frames[stamp_ns] = (t_s, occupied, seen, camera_height_m, camera_pitch_deg)
+        for stamp, (t, occ, vis, _, _) in list(self._frames.items()):
+            if t_s - t > GRID_HOLD_S:  # no grid came for that frame: nothing was detected in it
+                del self._frames[stamp]
+                if self.grids_seen:
+                    self._score(occ, vis, set())
+
+    def grid(self, msg: perception_pb2.ObstacleGrid) -> None:
+        """Score a grid against the truth of the frame it was computed from (matched by capture stamp)."""
+        truth = self._frames.pop(msg.header.stamp_ns, None)
+        if msg.layout != self.layout.name or truth is None:
             return
         self.grids_seen += 1
-        self._grid = (t_s, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied})
-
-    def plane(self, msg: perception_pb2.ObstacleGrid, true_height_m: float, true_pitch_deg: float) -> None:
-        """Score the grid's ground plane against the camera's true height and pitch."""
+        _, occupied, seen, height_m, pitch_deg = truth
+        self._score(occupied, seen, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied})
         self.planes += 1
         g = msg.ground
-        if not g.valid or abs(g.camera_height_m - true_height_m) > PLANE_HEIGHT_TOLERANCE_M \
-                or abs(g.pitch_deg - true_pitch_deg) > PLANE_PITCH_TOLERANCE_DEG:
+        if not g.valid or abs(g.camera_height_m - height_m) > PLANE_HEIGHT_TOLERANCE_M \
+                or abs(g.pitch_deg - pitch_deg) > PLANE_PITCH_TOLERANCE_DEG:
             self.planes_wrong += 1
+
+    def _score(self, occupied: set[tuple[int, int]], seen: set[tuple[int, int]],
+               detected: set[tuple[int, int]]) -> None:
+        self.grid_table.add(occupied, detected)
+        self.visible_grid_table.add(seen, detected)
 
     def hazards(self, msg: perception_pb2.ObstacleList, truth: truth_pb2.TrueObjects) -> None:
         """Note the range at which each head-level obstacle and drop-off is first reported."""
@@ -152,19 +172,11 @@ class Evaluation:
                     self.hazards_first_m[key] = round(obj.range_m, 2)
                     break
 
-    def truth_frame(self, truth: truth_pb2.TrueGrid, t_s: float, visible: set[int] | None = None) -> None:
-        """Score the current warnings and grid against the truth, once per evaluation frame."""
+    def truth_frame(self, truth: truth_pb2.TrueGrid, t_s: float) -> None:
+        """Score the warnings the user heard against the truth, once per evaluation frame."""
         occupied = {(b.sector_index, b.range_index) for b in truth.bins}
-        seen = {(b.sector_index, b.range_index) for b in truth.bins if visible is not None
-                and visible.intersection(b.object_ids)}
         self._recent_warnings = [(t, b) for t, b in self._recent_warnings if t_s - t <= WARNING_HOLD_S]
         self.cue_table.add(occupied, {b for _, b in self._recent_warnings})
-        fresh = self._grid is not None and t_s - self._grid[0] <= GRID_HOLD_S
-        if self.grids_seen:
-            detected = self._grid[1] if fresh else set()
-            self.grid_table.add(occupied, detected)
-            if visible is not None:
-                self.visible_grid_table.add(seen, detected)
 
     # -- output -----------------------------------------------------------------------------------
     def report(self) -> dict:
@@ -190,7 +202,7 @@ class Evaluation:
                                 "p95": round(float(np.percentile(lat, 95)), 2)} if len(lat) else {"count": 0}),
             "warnings_vs_truth": self.cue_table.report(),
             "grid_vs_truth": self.grid_table.report() if self.grids_seen else None,
-            "grid_vs_visible_truth": self.visible_grid_table.report() if self.visible_grid_table.frames else None,
+            "grid_vs_visible_truth": self.visible_grid_table.report() if self.grids_seen else None,
             "ground_plane_wrong_share": round(self.planes_wrong / self.planes, 4) if self.planes else None,
             "hazards_first_reported_at_m": dict(self.hazards_first_m),
             "hazards_reported_early": (all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())

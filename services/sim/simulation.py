@@ -62,8 +62,6 @@ class Simulation:
         self.t_s = 0.0
         self._next = {"sonar": 0.0, "gnss": 0.0, "camera": 0.0, "truth": 0.0}
         self.events: list[truth_pb2.SimEvent] = []
-        # What the left camera saw in its last frame (object ids; walls as truth.WALL_ID).
-        self.visible_ids: set[int] = set()
 
     @property
     def done(self) -> bool:
@@ -75,9 +73,7 @@ class Simulation:
         self.evaluation.cue(cue, self.t_s, latency_ms)
 
     def saw_grid(self, grid: perception_pb2.ObstacleGrid) -> None:
-        self.evaluation.grid(grid, self.t_s)
-        head = self.head()
-        self.evaluation.plane(grid, head.z_m, head.pitch_deg)
+        self.evaluation.grid(grid)
 
     def saw_obstacles(self, obstacles: perception_pb2.ObstacleList) -> None:
         head = self.head()
@@ -185,7 +181,7 @@ class Simulation:
         things = self.world.things
         objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
         grid = truth.grid(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
-        self.evaluation.truth_frame(grid, self.t_s, self.visible_ids if self.rig.labels else None)
+        self.evaluation.truth_frame(grid, self.t_s)
         return [("sim.truth.pose", pose), ("sim.truth.objects", objects), ("sim.truth.grid", grid)]
 
     # -- cameras ----------------------------------------------------------------------------------
@@ -232,9 +228,14 @@ class Simulation:
             frame.header.frame_id = "camera_color"
             out.append(("camera.rgbd", frame))
         if left is not None and self.rig.labels:
-            self.visible_ids = {int(i) for i in np.unique(left.thing_ids) if i}
+            visible = {int(i) for i in np.unique(left.thing_ids) if i}
             if (left.labels == LABEL["building"]).any():
-                self.visible_ids.add(truth.WALL_ID)
+                visible.add(truth.WALL_ID)
+        else:
+            visible = None
+        head, w = self.head(), self.walker
+        truth_now = truth.grid(self.world, self.world.things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
+        self.evaluation.frame(stamp, truth_now, visible, self.t_s, head.z_m, head.pitch_deg)
         if self.rig.labels and left is not None:
             h, w = left.labels.shape
             labels = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_LABEL8, step_bytes=w,
