@@ -15,6 +15,7 @@ import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 
+from wayfinder.backoff import Backoff
 from wayfinder.compose import ServiceSpec
 
 log = logging.getLogger(__name__)
@@ -58,7 +59,7 @@ class Supervised:
         )
 
     def _watch(self) -> None:
-        backoff = BACKOFF_INITIAL_S
+        backoff = Backoff(BACKOFF_INITIAL_S, BACKOFF_MAX_S)
         prefix = f"{self.spec.name:>12} | "
         while not self._stopping.is_set():
             started = time.monotonic()
@@ -84,11 +85,11 @@ class Supervised:
                 self.finished.set()
                 return
             if time.monotonic() - started > HEALTHY_AFTER_S:
-                backoff = BACKOFF_INITIAL_S
-            self._emit(f"{prefix}exited with {rc}; restarting in {backoff:.2f} s")
-            if self._stopping.wait(backoff):
+                backoff.reset()
+            delay = backoff.next()
+            self._emit(f"{prefix}exited with {rc}; restarting in {delay:.2f} s")
+            if self._stopping.wait(delay):
                 return
-            backoff = min(backoff * 2, BACKOFF_MAX_S)
             self.restarts += 1
 
     def signal(self, sig: int) -> None:

@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator
 
 import serial
 
+from wayfinder.backoff import Backoff
 from wayfinder.health import ErrorCounters
 
 log = logging.getLogger(__name__)
@@ -32,17 +33,16 @@ class SerialLink:
         self._serial: serial.Serial | None = None
 
     def _open(self) -> serial.Serial | None:
-        backoff = REOPEN_INITIAL_S
+        backoff = Backoff(REOPEN_INITIAL_S, REOPEN_MAX_S)
         while not self.stop.is_set():
             try:
                 ser = serial.Serial(self.port, self.baudrate, timeout=READ_TIMEOUT_S)
             except (serial.SerialException, OSError) as exc:
-                if backoff == REOPEN_INITIAL_S:
+                if backoff.first:
                     log.warning("cannot open %s: %s; retrying", self.port, str(exc).splitlines()[0])
                     self.errors.add("open_failed")
                     self._on_change(f"no device at {self.port}")
-                self.stop.wait(backoff)
-                backoff = min(backoff * 2, REOPEN_MAX_S)
+                self.stop.wait(backoff.next())
                 continue
             log.info("opened %s at %d baud", self.port, self.baudrate)
             self._serial = ser

@@ -25,6 +25,7 @@ from services.camera.sources import (
     VideoSource,
 )
 from wayfinder import registry
+from wayfinder.backoff import Backoff
 from wayfinder.images import fill_bgr
 from wayfinder.msgs import image_pb2
 from wayfinder.service import Service
@@ -127,16 +128,16 @@ class Framer:
 
 
 def _open_with_backoff(service: Service, settings: Settings) -> Source | None:
-    backoff = REOPEN_INITIAL_S
+    backoff = Backoff(REOPEN_INITIAL_S, REOPEN_MAX_S)
     while not service.stop.is_set():
         try:
             source = open_source(settings)
         except SourceLost as exc:
             service.condition("source", str(exc))
             service.errors.add("open_failed")
-            log.warning("%s; retrying in %.1f s", exc, backoff)
-            service.stop.wait(backoff)
-            backoff = min(backoff * 2, REOPEN_MAX_S)
+            delay = backoff.next()
+            log.warning("%s; retrying in %.1f s", exc, delay)
+            service.stop.wait(delay)
             continue
         service.condition("source", None)
         return source

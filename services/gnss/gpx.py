@@ -10,8 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services.gnss.nmea import KNOTS_TO_MPS, with_checksum
-
-EARTH_RADIUS_M = 6_371_008.8
+from wayfinder.geo import EARTH_RADIUS_M
 
 
 @dataclass(frozen=True)

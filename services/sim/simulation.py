@@ -11,12 +11,12 @@ import numpy as np
 
 from services.sim import truth, walker
 from services.sim.evaluation import Evaluation
-from services.sim.geo import wrap_deg
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
 from services.sim.world import World, build
 from wayfinder import registry
+from wayfinder.geo import wrap_deg
 from wayfinder.images import fill_bgr
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2, truth_pb2
 from wayfinder.polar_grid import LAYOUTS

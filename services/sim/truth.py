@@ -8,8 +8,8 @@ from collections import defaultdict
 import numpy as np
 from shapely.geometry import Point
 
-from services.sim.geo import heading_of, wrap_deg
 from services.sim.world import HEAD_LEVEL_M, Thing, World
+from wayfinder.geo import heading_of, wrap_deg
 from wayfinder.msgs import truth_pb2
 from wayfinder.polar_grid import Layout
 

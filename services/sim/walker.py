@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from shapely.geometry import Point, Polygon
 
-from services.sim.geo import heading_of, wrap_deg
 from services.sim.world import Thing, World
+from wayfinder.geo import heading_of, wrap_deg
 from wayfinder.msgs import audio_pb2
 
 WALK_SPEED_MPS = 1.0
@@ -149,8 +149,8 @@ class Walker:
             if not thing.present(t_s) or thing.bottom_m > CANE_TOP_M or not thing.footprint().intersects(corridor):
                 continue
             if thing.top_m > 0.0:
-                self._detour_around(world, thing.footprint(), along)
-            elif not on_drop and not self._detour_around(world, thing.footprint(), along):
+                self._detour_around(world, thing.footprint())
+            elif not on_drop and not self._detour_around(world, thing.footprint()):
                 self._careful_until_s = t_s + CAREFUL_S  # a drop-off with no way round: step down slowly
             return thing.name
         h = math.radians(self.heading_deg)
@@ -161,7 +161,7 @@ class Walker:
                 return "kerb edge"
         return ""
 
-    def _detour_around(self, world: World, footprint: Polygon, along: float) -> bool:
+    def _detour_around(self, world: World, footprint: Polygon) -> bool:
         """Aim past `footprint` on the side with room; False if neither side has room."""
         walk = world.walk
         pts = np.array(footprint.exterior.coords)

@@ -18,8 +18,8 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import substring, unary_union
 
-from services.sim.geo import LocalFrame
 from services.sim.scenario import Scenario
+from wayfinder.geo import LocalFrame
 from wayfinder.msgs import truth_pb2
 
 KERB_HEIGHT_M = 0.12

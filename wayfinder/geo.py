@@ -1,4 +1,4 @@
-"""Local tangent-plane coordinates (x east, y north, metres) around a scenario's origin."""
+"""Local tangent-plane coordinates (x east, y north, metres) around an origin, and compass angles."""
 
 from __future__ import annotations
 
