@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 import skimage.data
 
-from services.depth import avoidance, hazards
+from services.depth import avoidance, hazards, seed000
 from services.depth.announce import announce
 from services.depth.grid import accumulate, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
-from services.depth.stereo import Matcher
+from services.depth.stereo import Intrinsics, Matcher
 from wayfinder.msgs import perception_pb2
 from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
 
@@ -182,3 +182,46 @@ def test_two_layers_at_1_and_2_metres():
     critical = [r for r in found if r.layer == "critical"]
     assert [(r.left_px, r.right_px) for r in critical] == [(100, 139)]
     assert {(r.left_px, r.right_px) for r in found if r.layer == "general"} == {(20, 49), (100, 139)}
+
+
+def rendered_disparity(panels: list[tuple[float, float, float, float]], fx: float = 250.0, baseline: float = 0.12,
+                       size: tuple[int, int] = (320, 240)) -> tuple[np.ndarray, Intrinsics]:
+    """Disparity image of flat ground plus upright panels (forward_m, left_m, right_m, top_m) seen by the camera
+    of camera_frame(); NaN where the ray meets neither (sky)."""
+    w, h = size
+    k = Intrinsics(fx, fx, w / 2, h / 2, baseline)
+    p = np.radians(PITCH)
+    up, fwd = np.array([0, -np.cos(p), -np.sin(p)]), np.array([0, -np.sin(p), np.cos(p)])
+    v, u = np.mgrid[0:h, 0:w]
+    rays = np.stack([(u - k.cx) / fx, (v - k.cy) / fx, np.ones((h, w))], axis=-1)
+    with np.errstate(divide="ignore"):
+        t_ground = np.where(rays @ up < 0, -HEIGHT / (rays @ up), np.inf)
+    t = t_ground
+    for forward_m, left_m, right_m, top_m in panels:
+        t_panel = forward_m / np.maximum(rays @ fwd, 1e-9)
+        hit = rays * t_panel[..., None]
+        lateral, height = hit[..., 0], hit @ up + HEIGHT
+        on = (lateral >= left_m) & (lateral <= right_m) & (height >= 0) & (height <= top_m) & (t_panel < t)
+        t = np.where(on, t_panel, t)
+    with np.errstate(divide="ignore"):
+        disp = np.where(np.isfinite(t), fx * baseline / t, np.nan)  # z = t: the rays have unit z
+    return disp.astype(np.float32), k
+
+
+def test_seed000_path_goes_straight_when_clear_and_round_a_near_obstacle():
+    clear, k = rendered_disparity([])
+    assert seed000.decide(clear, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_STRAIGHT
+    near_left, k = rendered_disparity([(0.7, -0.7, 0.0, 1.8)])  # a panel 0.7 m ahead across straight and left
+    d = seed000.decide(near_left, k, flat_plane(), 1.9)
+    nearest_z = k.fx * k.baseline_m / np.nanmax(near_left)  # the layers cut optical depth, as in seed 000
+    assert any(r.layer == "critical" and r.nearest_m == pytest.approx(nearest_z, abs=0.15) for r in d.regions)
+    assert d.direction == perception_pb2.AVOID_DIRECTION_RIGHT_DIAGONAL and d.bearing_deg > 0
+    wall, k = rendered_disparity([(0.8, -3.0, 3.0, 1.5)])
+    assert seed000.decide(wall, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_NONE
+
+
+def test_unseen_sectors_are_not_free():
+    half = avoidance.view_half_deg(320, 160.0, 250.0)  # +-32.6 degrees: the outer sectors (centres 48) unseen
+    free = avoidance.free_ranges(np.array([0.0, -24.0, 24.0]), np.array([0.8, 1.2, 1.5]), half)
+    assert free[0] == free[4] == 0.0
+    assert avoidance.choose(free)[0] == perception_pb2.AVOID_DIRECTION_RIGHT_DIAGONAL

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -26,8 +27,10 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     scenario = tmp_path / "short_walk.yaml"
     scenario.write_text(yaml.safe_dump(SHORT_WALK))
     out = tmp_path / "report.json"
+    # Seed 000's path chooses the free direction here, so its worker runs in the real service too.
+    env = {**os.environ, "WF_DEPTH_FREE_DIRECTION": "seed000"}
     result = subprocess.run([*WAYFINDER, "eval", str(scenario), "--speed", "0", "-o", str(out)], cwd=REPO_ROOT,
-                            capture_output=True, text=True, timeout=300)
+                            capture_output=True, text=True, timeout=300, env=env)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     report = json.loads(out.read_text())["scenarios"]["short_walk"]
     for key in ("arrived", "time_s", "path_length_m", "route_length_m", "collisions", "falls",
@@ -42,4 +45,5 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     assert table["layout"] == "seed002_6x2" and len(table["bins"]) == 6 and table["frames"] > 50
     frontal = table["bins"][3]
     assert frontal["truth_share"][0] > 0 and frontal["recall"][0] == 0
+    assert report["frontal_within_2m"]["frames"] > 50 and report["frontal_within_2m"]["object_frames"] > 0
     assert "short_walk" in result.stdout and "arrived" in result.stdout

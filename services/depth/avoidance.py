@@ -16,14 +16,23 @@ HALF_WIDTH_DEG = 12.0
 HORIZON_M = 4.0
 
 
-def free_ranges(azimuth_deg: np.ndarray, range_m: np.ndarray) -> np.ndarray:
-    """Distance to the nearest obstacle point in each of the five sectors (HORIZON_M if none)."""
+def free_ranges(azimuth_deg: np.ndarray, range_m: np.ndarray, view_half_deg: float = 90.0) -> np.ndarray:
+    """Distance to the nearest obstacle point in each of the five sectors (HORIZON_M if none). A sector whose
+    centre the camera does not see (outside +-view_half_deg) is not free but unknown: 0."""
     out = np.full(len(DIRECTIONS), HORIZON_M)
     for i, (_, centre) in enumerate(DIRECTIONS):
+        if abs(centre) > view_half_deg:
+            out[i] = 0.0
+            continue
         sel = np.abs(azimuth_deg - centre) < HALF_WIDTH_DEG
         if sel.any():
             out[i] = min(HORIZON_M, float(range_m[sel].min()))
     return out
+
+
+def view_half_deg(width_px: int, cx_px: float, fx_px: float) -> float:
+    """Half the camera's horizontal field of view (the narrower side)."""
+    return float(np.degrees(np.arctan(min(cx_px, width_px - cx_px) / fx_px)))
 
 
 def choose(free: np.ndarray) -> tuple[int, float, float]:

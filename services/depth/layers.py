@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 CRITICAL_M, GENERAL_M = 1.0, 2.0
 MIN_REGION_SHARE = 0.002  # regions smaller than this share of the image are noise
@@ -18,6 +19,7 @@ class Region:
     left_px: int
     right_px: int
     area_px: int
+    nearest_m: float
 
 
 def disparity_for(distance_m: float, fx_px: float, baseline_m: float) -> float:
@@ -31,9 +33,12 @@ def layers(disp: np.ndarray, fx_px: float, baseline_m: float) -> list[Region]:
     valid = np.isfinite(disp)
     for name, distance in (("critical", CRITICAL_M), ("general", GENERAL_M)):
         mask = (valid & (np.nan_to_num(disp) >= disparity_for(distance, fx_px, baseline_m))).astype(np.uint8)
-        count, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        if count < 2:
+            continue
+        peak = ndimage.maximum(disp, labels, np.arange(1, count))
         for i in range(1, count):
             x, _, w, _, area = stats[i]
             if area >= min_area:
-                out.append(Region(name, int(x), int(x + w - 1), int(area)))
+                out.append(Region(name, int(x), int(x + w - 1), int(area), fx_px * baseline_m / float(peak[i - 1])))
     return sorted(out, key=lambda r: (r.layer != "critical", -r.area_px))

@@ -44,7 +44,7 @@ def hilbert_order(n: int) -> np.ndarray:
     return y * n + x
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the depth service runs it beside the grid thread
 def _envelope(h: np.ndarray, want_max: bool, out: np.ndarray) -> bool:
     """Natural cubic spline through h's maxima (or minima), mirrored at both ends, into `out`.
     False when there are too few extrema. Compiled: this is the inner loop of every sift."""
@@ -92,7 +92,7 @@ def _envelope(h: np.ndarray, want_max: bool, out: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _imf(signal: np.ndarray, sifts: int) -> np.ndarray:
     h = signal.copy()
     upper = np.empty(len(h))

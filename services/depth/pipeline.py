@@ -16,6 +16,7 @@ from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from services.depth.stereo import Intrinsics, Matcher, depth_from_disparity, points_from_depth
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 from wayfinder.polar_grid import LAYOUTS
+from wayfinder.rig import STEREO_BASELINE_M
 
 URGENT_M = 2.0
 HIGH_HAZARD_M, MEDIUM_HAZARD_M = 1.5, 3.0
@@ -41,6 +42,10 @@ class Outputs:
     obstacles: perception_pb2.ObstacleList
     free: perception_pb2.FreeDirection
     timings_ms: dict[str, float] = field(default_factory=dict)
+    # What seed 000's path needs from the frame: its disparity (NaN where unmatched), camera and plane.
+    disparity: np.ndarray | None = None
+    intrinsics: Intrinsics | None = None
+    plane: Plane | None = None
 
 
 def _image(img: image_pb2.Image, channels: int, dtype: str) -> np.ndarray:
@@ -81,6 +86,7 @@ class Pipeline:
         out = self._from_depth(depth_from_disparity(disp, intr), intr, pair.left.width_px, pair.left.height_px,
                                perception_pb2.SENSOR_KIND_STEREO)
         out.timings_ms = {"disparity_ms": (t1 - t0) * 1e3, **out.timings_ms}
+        out.disparity, out.intrinsics = disp, intr
         return out
 
     def rgbd(self, frame: image_pb2.DepthFrame) -> Outputs:
@@ -88,8 +94,12 @@ class Pipeline:
         intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px)
         raw = _image(frame.depth, 1, "<u2")
         depth = np.where(raw > 0, raw * frame.depth_scale_m, np.nan).astype(np.float32)
-        return self._from_depth(depth, intr, frame.depth.width_px, frame.depth.height_px,
-                                perception_pb2.SENSOR_KIND_RGBD)
+        out = self._from_depth(depth, intr, frame.depth.width_px, frame.depth.height_px,
+                               perception_pb2.SENSOR_KIND_RGBD)
+        # Seed 000 thinks in disparity: that of a stereo head with the rig's baseline at the same depth.
+        out.intrinsics = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px, STEREO_BASELINE_M)
+        out.disparity = (k.fx_px * STEREO_BASELINE_M / depth).astype(np.float32)
+        return out
 
     def _from_depth(self, depth: np.ndarray, intr: Intrinsics, width: int, height: int, kind: int) -> Outputs:
         cfg = self.config
@@ -114,13 +124,15 @@ class Pipeline:
         t3 = time.perf_counter()
         drops = hazards.drops(g, cfg.kerb_m)
         above = obstacle_points(g, cfg.height_limit_m)
-        direction, bearing, free_m = avoidance.choose(avoidance.free_ranges(g.azimuth_deg[above], g.range_m[above]))
+        direction, bearing, free_m = avoidance.choose(avoidance.free_ranges(
+            g.azimuth_deg[above], g.range_m[above], avoidance.view_half_deg(width, intr.cx, intr.fx)))
         t4 = time.perf_counter()
         self._fill_grid(grid_msg, counts, plane is not None)
         self._fill_obstacles(obstacles, counts, drops, kind)
         free.direction, free.bearing_deg, free.free_range_m = direction, bearing, free_m
         return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3,
-                                                   "grid_ms": (t3 - t2) * 1e3, "hazards_ms": (t4 - t3) * 1e3})
+                                                   "grid_ms": (t3 - t2) * 1e3, "hazards_ms": (t4 - t3) * 1e3},
+                       plane=self.plane)
 
     def _fill_grid(self, msg: perception_pb2.ObstacleGrid, counts: BinCounts, fresh_plane: bool) -> None:
         p = self.plane

@@ -8,10 +8,13 @@ import threading
 import time
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
+from services.depth import seed000
 from services.depth.pipeline import DepthConfig, Outputs, Pipeline
 from wayfinder import registry
+from wayfinder.latest import LatestWorker
+from wayfinder.msgs import perception_pb2
 from wayfinder.polar_grid import LayoutName
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
@@ -30,20 +33,48 @@ class Settings(StrictModel):
     point_step: int = Field(2, ge=1, le=8)
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
+    # Which path chooses depth.free_direction: seed 002's points (every frame) or seed 000's PH-EEMD layers
+    # (the newest frame, in a worker: 3-10 a second).
+    free_direction: Literal["points", "seed000"] = "points"
+    seed000_size_px: int = Field(128, ge=32, le=256)
+
+    @field_validator("seed000_size_px")
+    @classmethod
+    def _power_of_two(cls, v: int) -> int:
+        if v & (v - 1):
+            raise ValueError("a Hilbert curve needs a power of two (64, 128, 256)")
+        return v
 
 
 def main(service: Service, settings: Settings) -> None:
-    pipeline = Pipeline(DepthConfig(**settings.model_dump(exclude={"input"})))
+    pipeline = Pipeline(DepthConfig(**settings.model_dump(exclude={"input", "free_direction", "seed000_size_px"})))
     pubs = {name: service.publisher(registry.topic(name))
             for name in ("depth.grid", "depth.obstacles", "depth.free_direction")}
     lock = threading.Lock()  # frames and IMU samples arrive on different threads
     total = service.latency("frame_to_outputs_ms")
+    seed000_ms = service.latency("seed000_ms")
+
+    def seed000_direction(job: tuple[Outputs, int]) -> None:
+        out, stamp_ns = job
+        started = time.perf_counter()
+        d = seed000.decide(out.disparity, out.intrinsics, out.plane, settings.height_limit_m, settings.seed000_size_px)
+        seed000_ms.observe_ms((time.perf_counter() - started) * 1e3)
+        msg = perception_pb2.FreeDirection(direction=d.direction, bearing_deg=d.bearing_deg,
+                                           free_range_m=d.free_range_m)
+        msg.header.stamp_ns = stamp_ns
+        pubs["depth.free_direction"].put(msg, valid=True)
+
+    worker = LatestWorker("seed000", seed000_direction) if settings.free_direction == "seed000" else None
 
     def publish(out: Outputs, stamp_ns: int, started: float) -> None:
-        for name, msg in (("depth.grid", out.grid), ("depth.obstacles", out.obstacles),
-                          ("depth.free_direction", out.free)):
+        msgs = [("depth.grid", out.grid), ("depth.obstacles", out.obstacles)]
+        if worker is None:
+            msgs.append(("depth.free_direction", out.free))
+        for name, msg in msgs:
             msg.header.stamp_ns = stamp_ns  # the frame's capture time: latency is measurable downstream
             pubs[name].put(msg, valid=out.grid.ground.valid)
+        if worker is not None and out.grid.ground.valid and out.disparity is not None:
+            worker.offer((out, stamp_ns))
         for stage, ms in out.timings_ms.items():
             service.latency(stage).observe_ms(ms)
         total.observe_ms((time.perf_counter() - started) * 1e3)
@@ -73,3 +104,5 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("imu.sample"), on_imu, required=False)
     service.ready()
     service.stop.wait()
+    if worker is not None:
+        worker.close()

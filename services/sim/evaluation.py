@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.sim.frontal import FrameTruth, FrontalScore
 from services.sim.world import PEDESTRIAN_SURFACES
 from wayfinder.msgs import audio_pb2, perception_pb2, truth_pb2
 from wayfinder.polar_grid import Layout
@@ -89,13 +90,14 @@ class Evaluation:
         self.grid_table = BinTable(layout)
         # The same against only the objects the camera had in view: what a camera could have seen.
         self.visible_grid_table = BinTable(layout)
+        self.frontal = FrontalScore(layout)
         self.grids_seen = 0
         self.planes = self.planes_wrong = 0
         self.hazards_first_m: dict[str, float | None] = {}  # true hazard -> its range when first reported
         self._recent_warnings: list[tuple[float, tuple[int, int]]] = []
         # Truth at each rendered frame's capture stamp, until the grid computed from that frame arrives:
-        # stamp -> (sim time, occupied bins, bins of objects in view, camera height, camera pitch).
-        self._frames: dict[int, tuple[float, set[tuple[int, int]], set[tuple[int, int]], float, float]] = {}
+        # stamp -> (sim time, truth, camera height, camera pitch).
+        self._frames: dict[int, tuple[float, FrameTruth, float, float]] = {}
 
     # -- inputs -----------------------------------------------------------------------------------
     def step(self, dt_s: float, surface: str) -> None:
@@ -123,37 +125,37 @@ class Evaluation:
             if sector[0] >= 0:
                 self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
 
-    def frame(self, stamp_ns: int, truth: truth_pb2.TrueGrid, visible: set[int] | None, t_s: float,
-              camera_height_m: float, camera_pitch_deg: float) -> None:
+    def frame(self, stamp_ns: int, truth: FrameTruth, t_s: float, camera_height_m: float,
+              camera_pitch_deg: float) -> None:
         """The truth when a camera frame was captured, to score the grid made from that frame."""
-        occupied = {(b.sector_index, b.range_index) for b in truth.bins}
-        seen = {(b.sector_index, b.range_index) for b in truth.bins
-                if visible is not None and visible.intersection(b.object_ids)}
-        self._frames[stamp_ns] = (t_s, occupied, seen, camera_height_m, camera_pitch_deg)
-        for stamp, (t, occ, vis, _, _) in list(self._frames.items()):
+        self._frames[stamp_ns] = (t_s, truth, camera_height_m, camera_pitch_deg)
+        for stamp, (t, old, _, _) in list(self._frames.items()):
             if t_s - t > GRID_HOLD_S:  # no grid came for that frame: nothing was detected in it
                 del self._frames[stamp]
                 if self.grids_seen:
-                    self._score(occ, vis, set())
+                    self._score(old, set())
 
     def grid(self, msg: perception_pb2.ObstacleGrid) -> None:
         """Score a grid against the truth of the frame it was computed from (matched by capture stamp)."""
-        truth = self._frames.pop(msg.header.stamp_ns, None)
-        if msg.layout != self.layout.name or truth is None:
+        entry = self._frames.pop(msg.header.stamp_ns, None)
+        if msg.layout != self.layout.name or entry is None:
             return
         self.grids_seen += 1
-        _, occupied, seen, height_m, pitch_deg = truth
-        self._score(occupied, seen, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied})
+        _, truth, height_m, pitch_deg = entry
+        self._score(truth, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied})
         self.planes += 1
         g = msg.ground
         if not g.valid or abs(g.camera_height_m - height_m) > PLANE_HEIGHT_TOLERANCE_M \
                 or abs(g.pitch_deg - pitch_deg) > PLANE_PITCH_TOLERANCE_DEG:
             self.planes_wrong += 1
 
-    def _score(self, occupied: set[tuple[int, int]], seen: set[tuple[int, int]],
-               detected: set[tuple[int, int]]) -> None:
+    def _score(self, truth: FrameTruth, detected: set[tuple[int, int]]) -> None:
+        occupied = set().union(*truth.strict.values()) if truth.strict else set()
+        seen = set().union(*(bins for obj, bins in truth.strict.items()
+                             if truth.visible is not None and obj in truth.visible))
         self.grid_table.add(occupied, detected)
         self.visible_grid_table.add(seen, detected)
+        self.frontal.add(truth, detected)
 
     def hazards(self, msg: perception_pb2.ObstacleList, truth: truth_pb2.TrueObjects) -> None:
         """Note the range at which each head-level obstacle and drop-off is first reported."""
@@ -203,6 +205,7 @@ class Evaluation:
             "warnings_vs_truth": self.cue_table.report(),
             "grid_vs_truth": self.grid_table.report() if self.grids_seen else None,
             "grid_vs_visible_truth": self.visible_grid_table.report() if self.grids_seen else None,
+            "frontal_within_2m": self.frontal.report() if self.grids_seen else None,
             "ground_plane_wrong_share": round(self.planes_wrong / self.planes, 4) if self.planes else None,
             "hazards_first_reported_at_m": dict(self.hazards_first_m),
             "hazards_reported_early": (all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())
@@ -223,6 +226,11 @@ def format_table(reports: dict[str, dict]) -> str:
             f"{'-' if p50 is None else f'{p50:.1f}':>11}"
             f"{_pct(r.get('ground_plane_wrong_share'), '.1%'):>10}"
         )
+        front = r.get("frontal_within_2m")
+        if front:
+            lines.append(f"{'':<4}frontal (+-{front['frontal_deg']:g} deg) within {front['within_m']:g} m: recall "
+                         f"{_pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
+                         f"{_pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames")
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
     for name, r in reports.items():

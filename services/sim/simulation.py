@@ -9,8 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.sim import truth, walker
+from services.sim import frontal, truth, walker
 from services.sim.evaluation import Evaluation
+from services.sim.frontal import FrameTruth
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
@@ -234,8 +235,9 @@ class Simulation:
         else:
             visible = None
         head, w = self.head(), self.walker
-        truth_now = truth.grid(self.world, self.world.things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
-        self.evaluation.frame(stamp, truth_now, visible, self.t_s, head.z_m, head.pitch_deg)
+        at = (self.world, self.world.things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
+        truth_now = FrameTruth.of(truth.grid(*at), truth.grid(*at, margin_m=frontal.MARGIN_M), visible)
+        self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg)
         if self.rig.labels and left is not None:
             h, w = left.labels.shape
             labels = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_LABEL8, step_bytes=w,

@@ -43,15 +43,17 @@ def objects(world: World, things: list[Thing], t_s: float, x: float, y: float, h
     return msg
 
 
-def _sample_points(thing: Thing) -> np.ndarray:
-    ring = thing.footprint().exterior
+def _sample_points(thing: Thing, margin_m: float) -> np.ndarray:
+    footprint = thing.footprint()
+    ring = (footprint.buffer(margin_m) if margin_m > 0 else footprint).exterior
     n = max(8, math.ceil(ring.length / 0.05))
     return np.array([ring.interpolate(i / n, normalized=True).coords[0] for i in range(n)])
 
 
 def grid(world: World, things: list[Thing], t_s: float, x: float, y: float, heading_deg: float,
-         layout: Layout) -> truth_pb2.TrueGrid:
-    """Objects in each bin: any part of an obstacle between the ground and the height limit."""
+         layout: Layout, margin_m: float = 0.0) -> truth_pb2.TrueGrid:
+    """Objects in each bin: any part of an obstacle between the ground and the height limit (or within
+    `margin_m` of one)."""
     reach = layout.range_edges_m[-1]
     found: dict[tuple[int, int], dict[int, float]] = defaultdict(dict)
 
@@ -68,9 +70,10 @@ def grid(world: World, things: list[Thing], t_s: float, x: float, y: float, head
     for t in things:
         if t.present(t_s) and t.top_m > 0.05 and t.bottom_m < HEIGHT_LIMIT_M \
                 and t.footprint().distance(Point(x, y)) <= reach:
-            add(t.id, _sample_points(t))
+            add(t.id, _sample_points(t, margin_m))
     me = Point(x, y).buffer(reach)
     for poly, _ in world.buildings:
+        poly = poly.buffer(margin_m) if margin_m > 0 else poly
         if poly.intersects(me):
             edge = poly.exterior.intersection(me)
             if edge.length > 0:
