@@ -9,8 +9,8 @@ import skimage.data
 
 from services.depth import avoidance, hazards, seed000
 from services.depth.announce import announce
-from services.depth.grid import accumulate, point_threshold, to_ground
-from services.depth.ground import GroundEstimator, Plane, up_from_pitch
+from services.depth.grid import BinCounts, Persistence, accumulate, point_threshold, to_ground
+from services.depth.ground import MAX_HELD_FRAMES, GroundEstimator, Plane, up_from_pitch
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
 from services.depth.stereo import Intrinsics, Matcher
@@ -59,6 +59,19 @@ def test_a_wall_filling_the_view_is_not_taken_for_the_ground():
                             rng.uniform(0, 3, 20000)])
     est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
     assert est.estimate(camera_frame(wall)) is None
+
+
+def test_a_low_platform_filling_the_view_does_not_lift_the_ground():
+    rng = np.random.default_rng(3)
+    est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+    for _ in range(3):
+        est.estimate(camera_frame(ground_points(rng)))
+    platform = ground_points(rng) + np.array([0.0, 0.0, 0.3])  # a car bonnet or a low wall top, 30 cm up
+    held = [est.estimate(camera_frame(platform)) for _ in range(MAX_HELD_FRAMES)]
+    assert all(p.camera_height_m == pytest.approx(HEIGHT, abs=0.03) and p.held for p in held)
+    believed = est.estimate(camera_frame(platform))  # it stayed: the ground did move
+    assert not believed.held
+    assert believed.camera_height_m == pytest.approx(HEIGHT - 0.3, abs=0.03)
 
 
 def flat_plane() -> Plane:
@@ -225,3 +238,18 @@ def test_unseen_sectors_are_not_free():
     free = avoidance.free_ranges(np.array([0.0, -24.0, 24.0]), np.array([0.8, 1.2, 1.5]), half)
     assert free[0] == free[4] == 0.0
     assert avoidance.choose(free)[0] == perception_pb2.AVOID_DIRECTION_RIGHT_DIAGONAL
+
+
+def test_a_bin_over_the_threshold_for_one_frame_only_is_speckle_unless_strong():
+    shape = (SEED002_6X2.sectors, SEED002_6X2.ranges)
+
+    def counts(weak: int, strong: int) -> BinCounts:
+        body = np.zeros(shape, int)
+        body[2, 0], body[3, 0] = weak, strong
+        return BinCounts(SEED002_6X2, body, np.zeros(shape, int), np.full(shape, 1.0), threshold=10)
+
+    persistence = Persistence()
+    first = persistence.confirm(counts(12, 25))
+    assert not first.occupied[2, 0] and first.occupied[3, 0]  # 25 >= 2 x 10: no frame of delay
+    assert persistence.confirm(counts(12, 25)).occupied[2, 0]  # twice running: an obstacle
+    assert not persistence.confirm(counts(0, 0)).occupied.any()

@@ -3,7 +3,7 @@ limit, projected onto the plane and counted per bin; bins under the point thresh
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -58,6 +58,7 @@ class BinCounts:
     head: np.ndarray  # points from HEAD_LEVEL_M to the height limit
     nearest_m: np.ndarray  # nearest such point per bin (inf if none)
     threshold: int
+    confirmed: np.ndarray | None = None  # bins allowed to be occupied (see Persistence); None: all
 
     @property
     def count(self) -> np.ndarray:
@@ -65,12 +66,30 @@ class BinCounts:
 
     @property
     def occupied(self) -> np.ndarray:
-        return self.count >= self.threshold
+        over = self.count >= self.threshold
+        return over if self.confirmed is None else over & self.confirmed
 
     @property
     def head_only(self) -> np.ndarray:
         """Occupied by what hangs at head height with nothing below: what the cane misses."""
-        return (self.head >= self.threshold) & (self.body < self.threshold)
+        return self.occupied & (self.head >= self.threshold) & (self.body < self.threshold)
+
+
+class Persistence:
+    """A bin over the threshold in one frame only is stereo speckle more often than an obstacle: a bin counts
+    when it is over the threshold in two frames running, or at once when over STRONG_FACTOR times it (a near,
+    large object costs no frame of delay)."""
+
+    STRONG_FACTOR = 2
+
+    def __init__(self) -> None:
+        self._last: np.ndarray | None = None
+
+    def confirm(self, counts: BinCounts) -> BinCounts:
+        over = counts.count >= counts.threshold
+        last = self._last if self._last is not None and self._last.shape == over.shape else np.zeros_like(over)
+        self._last = over
+        return replace(counts, confirmed=last | (counts.count >= self.STRONG_FACTOR * counts.threshold))
 
 
 def obstacle_points(g: Ground2D, height_limit_m: float) -> np.ndarray:

@@ -16,6 +16,11 @@ MAX_TILT_FROM_GRAVITY_DEG = 12.0
 CANDIDATE_BAND_M = 0.35  # candidates lie within this of where the prior puts the ground
 MIN_INLIER_SHARE = 0.3
 HEIGHT_EMA = 0.3
+# A kerb changes the camera height by 8-15 cm; a larger jump in one frame is a car bonnet or a table top filling
+# the view. Such a fit is refused and the plane held from gravity and the smoothed height, for at most this many
+# frames in a row (then the new height is believed: the first guess may have been wrong).
+MAX_HEIGHT_JUMP_M = 0.2
+MAX_HELD_FRAMES = 15
 
 
 @dataclass(frozen=True)
@@ -26,6 +31,7 @@ class Plane:
     offset_m: float
     inliers: int
     confidence: float
+    held: bool = False  # not fitted in this frame: gravity and the smoothed height (see MAX_HEIGHT_JUMP_M)
 
     def height(self, points: np.ndarray) -> np.ndarray:
         return points @ self.normal + self.offset_m
@@ -55,7 +61,9 @@ class GroundEstimator:
         self.height_m = prior_height_m
         self.up = prior_up / np.linalg.norm(prior_up)
         self.rng = np.random.default_rng(seed)
-        self.failures = 0
+        self.failures = self.held = 0
+        self._locked = False
+        self._held_in_row = 0
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
@@ -94,7 +102,14 @@ class GroundEstimator:
             return None
         inliers = cand[np.abs(cand @ best_n + best_d) < INLIER_M]
         n, d = _least_squares(inliers, best_n)
-        self.height_m = (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
+        if self._locked and abs(d - self.height_m) > MAX_HEIGHT_JUMP_M and self._held_in_row < MAX_HELD_FRAMES:
+            self._held_in_row += 1
+            self.held += 1
+            return Plane(self.up, self.height_m, 0, 0.0, held=True)
+        # The first plane, or a jump that outlasted the hold, is believed at once: the prior was only a guess.
+        believe = not self._locked or abs(d - self.height_m) > MAX_HEIGHT_JUMP_M
+        self._locked, self._held_in_row = True, 0
+        self.height_m = d if believe else (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
         return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
 
 

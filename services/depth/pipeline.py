@@ -11,7 +11,7 @@ import numpy as np
 
 from services.depth import avoidance, hazards
 from services.depth.announce import announce, sector_centres_deg
-from services.depth.grid import BinCounts, accumulate, obstacle_points, point_threshold, to_ground
+from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_points, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from services.depth.stereo import Intrinsics, Matcher, depth_from_disparity, points_from_depth
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
@@ -60,6 +60,7 @@ class Pipeline:
         self.matcher = Matcher(config.method, config.num_disparities, config.block)
         self.ground = GroundEstimator(config.camera_height_m, up_from_pitch(config.mount_pitch_deg))
         self.plane: Plane | None = None
+        self.persistence = Persistence()
         self.frames = self.plane_failures = 0
         self._gravity: np.ndarray | None = None
 
@@ -120,7 +121,7 @@ class Pipeline:
         if self.plane is None:
             return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3})
         g = to_ground(points, self.plane)
-        counts = accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold)
+        counts = self.persistence.confirm(accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold))
         t3 = time.perf_counter()
         drops = hazards.drops(g, cfg.kerb_m)
         above = obstacle_points(g, cfg.height_limit_m)

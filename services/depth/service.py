@@ -80,6 +80,8 @@ def main(service: Service, settings: Settings) -> None:
         total.observe_ms((time.perf_counter() - started) * 1e3)
         if not out.grid.ground.valid:
             service.errors.add("no_ground_plane")
+        elif out.plane is not None and out.plane.held:
+            service.errors.add("ground_plane_held")
 
     def on_stereo(pair) -> None:
         started = time.perf_counter()

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.sim.frontal import FrameTruth, FrontalScore
+from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.world import PEDESTRIAN_SURFACES
 from wayfinder.msgs import audio_pb2, perception_pb2, truth_pb2
 from wayfinder.polar_grid import Layout
@@ -93,6 +93,7 @@ class Evaluation:
         self.frontal = FrontalScore(layout)
         self.grids_seen = 0
         self.planes = self.planes_wrong = 0
+        self.plane_errors: list[tuple[float, float, float]] = []  # (sim time, height error, pitch error) when wrong
         self.hazards_first_m: dict[str, float | None] = {}  # true hazard -> its range when first reported
         self._recent_warnings: list[tuple[float, tuple[int, int]]] = []
         # Truth at each rendered frame's capture stamp, until the grid computed from that frame arrives:
@@ -133,7 +134,7 @@ class Evaluation:
             if t_s - t > GRID_HOLD_S:  # no grid came for that frame: nothing was detected in it
                 del self._frames[stamp]
                 if self.grids_seen:
-                    self._score(old, set())
+                    self._score(old, set(), t)
 
     def grid(self, msg: perception_pb2.ObstacleGrid) -> None:
         """Score a grid against the truth of the frame it was computed from (matched by capture stamp)."""
@@ -141,21 +142,23 @@ class Evaluation:
         if msg.layout != self.layout.name or entry is None:
             return
         self.grids_seen += 1
-        _, truth, height_m, pitch_deg = entry
-        self._score(truth, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied})
+        t_s, truth, height_m, pitch_deg = entry
+        self._score(truth, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied}, t_s)
         self.planes += 1
         g = msg.ground
         if not g.valid or abs(g.camera_height_m - height_m) > PLANE_HEIGHT_TOLERANCE_M \
                 or abs(g.pitch_deg - pitch_deg) > PLANE_PITCH_TOLERANCE_DEG:
             self.planes_wrong += 1
+            self.plane_errors.append((t_s, g.camera_height_m - height_m if g.valid else math.nan,
+                                      g.pitch_deg - pitch_deg if g.valid else math.nan))
 
-    def _score(self, truth: FrameTruth, detected: set[tuple[int, int]]) -> None:
+    def _score(self, truth: FrameTruth, detected: set[tuple[int, int]], t_s: float) -> None:
         occupied = set().union(*truth.strict.values()) if truth.strict else set()
         seen = set().union(*(bins for obj, bins in truth.strict.items()
                              if truth.visible is not None and obj in truth.visible))
         self.grid_table.add(occupied, detected)
         self.visible_grid_table.add(seen, detected)
-        self.frontal.add(truth, detected)
+        self.frontal.add(truth, detected, t_s)
 
     def hazards(self, msg: perception_pb2.ObstacleList, truth: truth_pb2.TrueObjects) -> None:
         """Note the range at which each head-level obstacle and drop-off is first reported."""
@@ -207,6 +210,7 @@ class Evaluation:
             "grid_vs_visible_truth": self.visible_grid_table.report() if self.grids_seen else None,
             "frontal_within_2m": self.frontal.report() if self.grids_seen else None,
             "ground_plane_wrong_share": round(self.planes_wrong / self.planes, 4) if self.planes else None,
+            "ground_plane_wrong_spells": _spells(self.plane_errors),
             "hazards_first_reported_at_m": dict(self.hazards_first_m),
             "hazards_reported_early": (all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())
                                        if self.hazards_first_m else None),
@@ -249,6 +253,16 @@ def format_table(reports: dict[str, dict]) -> str:
                     for t, rc, fw in zip(row["truth_share"], row["recall"], row["false_warning_rate"], strict=True))
                 lines.append(f"{row['sector_deg'][0]:>5g}..{row['sector_deg'][1]:<6g}" + cells)
     return "\n".join(lines)
+
+
+def _spells(errors: list[tuple[float, float, float]]) -> list[dict]:
+    """Wrong-plane frames grouped into spells: when, how long, and the worst height and pitch errors."""
+    def worst(values: list[float]) -> float | None:
+        finite = [v for v in values if math.isfinite(v)]
+        return round(max(finite, key=abs), 3) if finite else None
+
+    return [{"from_s": round(errors[g[0]][0], 2), "frames": len(g), "worst_height_m": worst([errors[i][1] for i in g]),
+             "worst_pitch_deg": worst([errors[i][2] for i in g])} for g in spells([e[0] for e in errors])]
 
 
 def _pct(value: float | None, spec: str = ".0%") -> str:

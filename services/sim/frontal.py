@@ -18,6 +18,18 @@ NEAR_M = 2.0
 MARGIN_M = 0.15  # a reported bin this close to an object is that object (stereo error at 2 m, footprint outline)
 
 Bins = frozenset[tuple[int, int]]
+SPELL_GAP_S = 0.5
+
+
+def spells(times_s: list[float], gap_s: float = SPELL_GAP_S) -> list[list[int]]:
+    """Indices of time-ordered events grouped into spells: runs with no gap longer than gap_s."""
+    out: list[list[int]] = []
+    for i, t in enumerate(times_s):
+        if out and t - times_s[out[-1][-1]] <= gap_s:
+            out[-1].append(i)
+        else:
+            out.append([i])
+    return out
 
 
 def bins_by_object(grid: truth_pb2.TrueGrid) -> dict[int, Bins]:
@@ -44,9 +56,10 @@ class FrontalScore:
         edges, bands = layout.sector_edges_deg, layout.range_edges_m
         self.zone = frozenset((s, b) for s in range(layout.sectors) for b in range(layout.ranges)
                               if edges[s] >= -FRONTAL_DEG and edges[s + 1] <= FRONTAL_DEG and bands[b + 1] <= NEAR_M)
-        self.objects = self.recalled = self.frames = self.false_frames = 0
+        self.objects = self.recalled = self.frames = 0
+        self.false_at_s: list[float] = []
 
-    def add(self, truth: FrameTruth, detected: set[tuple[int, int]]) -> None:
+    def add(self, truth: FrameTruth, detected: set[tuple[int, int]], t_s: float) -> None:
         self.frames += 1
         for obj, bins in truth.strict.items():
             if (truth.visible is not None and obj not in truth.visible) or not bins & self.zone:
@@ -54,10 +67,13 @@ class FrontalScore:
             self.objects += 1
             self.recalled += bool(truth.near.get(obj, bins) & detected)
         near_any = frozenset().union(*truth.near.values()) if truth.near else frozenset()
-        self.false_frames += bool((detected & self.zone) - near_any)
+        if (detected & self.zone) - near_any:
+            self.false_at_s.append(t_s)
 
     def report(self) -> dict:
         return {"frontal_deg": FRONTAL_DEG, "within_m": NEAR_M, "margin_m": MARGIN_M, "object_frames": self.objects,
                 "recall": round(self.recalled / self.objects, 4) if self.objects else None,
                 "frames": self.frames,
-                "false_warning_frames_share": round(self.false_frames / self.frames, 4) if self.frames else None}
+                "false_warning_frames_share": round(len(self.false_at_s) / self.frames, 4) if self.frames else None,
+                "false_warning_spells": [{"from_s": round(self.false_at_s[g[0]], 2), "frames": len(g)}
+                                         for g in spells(self.false_at_s)]}
