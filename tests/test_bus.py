@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 
+import pytest
 import zenoh
 
 from tests.helpers import wait_until
@@ -154,3 +155,33 @@ def test_health_reports_rates_ages_and_latencies(runtime: RuntimeSettings):
     assert inp.topic == "imu.sample" and inp.received == 20 and inp.fresh and inp.age_s >= 0
     assert health.latencies[0].name == "fuse" and health.latencies[0].p50_ms == 2.0
     assert out.outputs[0].published == 20
+
+
+def test_queries_get_typed_replies_and_bad_requests_a_one_line_error(runtime: RuntimeSettings):
+    from wayfinder.bus import QueryError, query
+    from wayfinder.msgs import navigation_pb2
+
+    route = registry.ROUTE_QUERY
+
+    def answer(req: navigation_pb2.RouteRequest) -> navigation_pb2.Route:
+        return navigation_pb2.Route(found=True, length_m=req.destination.latitude_deg)
+
+    request = navigation_pb2.RouteRequest(destination=navigation_pb2.LatLon(latitude_deg=42.0))
+    with Service("routing", runtime) as server, Service("guidance", runtime) as client:
+        with pytest.raises(QueryError, match="no reply"):
+            query(client.bus.session, runtime.rig, route, request, timeout_s=0.2)
+        server.queryable(route, answer)
+        replies: list[navigation_pb2.Route] = []
+
+        def answered() -> bool:
+            try:
+                replies.append(query(client.bus.session, runtime.rig, route, request, timeout_s=0.3))
+            except QueryError:
+                return False
+            return True
+
+        wait_until(answered, 5.0, "a reply from the routing queryable")
+        assert replies[-1].found and replies[-1].length_m == 42.0 and replies[-1].header.source == "routing"
+        bad = [r for r in client.bus.session.get(route.key(runtime.rig), payload=b"\xff\xff\xff", timeout=2.0)]
+        assert len(bad) == 1 and bad[0].err is not None and b"bad request" in bad[0].err.payload.to_bytes()
+        assert server.errors.snapshot().get("bad_request:routing.query") == 1

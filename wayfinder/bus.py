@@ -181,6 +181,60 @@ class Subscription(Generic[M]):
         self._worker.join(timeout=1.0)
 
 
+class QueryError(Exception):
+    """A query that got no usable reply: nobody answered in time, the answer was an error, or undecodable."""
+
+
+class Queryable(Generic[M]):
+    """Answers requests on a query key with `handler(request) -> reply`. A bad request (undecodable, oversized)
+    is counted and answered with a one-line error; the handler runs on zenoh's thread, so it must be quick."""
+
+    def __init__(self, bus: Bus, topic: Topic[M], handler: Callable[[M], Message]) -> None:
+        self.topic = topic
+        self._bus = bus
+        self._handler = handler
+        self._q = bus.session_for(topic).declare_queryable(topic.key(bus.runtime.rig), self._on_query)
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        try:
+            self._answer(query)
+        finally:
+            query.drop()  # ends the query now: the asker is not left waiting for its timeout
+
+    def _answer(self, query: zenoh.Query) -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        try:
+            if len(payload) > self.topic.max_bytes:
+                raise ValueError(f"request of {len(payload)} bytes over the {self.topic.max_bytes}-byte limit")
+            request = self.topic.msg.FromString(payload)
+        except (DecodeError, ValueError) as exc:
+            self._bus.errors.add(f"bad_request:{self.topic.name}")
+            log.warning("bad request on %s: %s", self.topic.name, exc)
+            query.reply_err(f"bad request: {exc}".encode())
+            return
+        reply = self._handler(request)
+        if "header" in reply.DESCRIPTOR.fields_by_name:
+            stamp_header(reply, self._bus.service, 0, True)
+        query.reply(query.key_expr, reply.SerializeToString())
+
+    def close(self) -> None:
+        self._q.undeclare()
+
+
+def query(session: zenoh.Session, rig: str, topic: Topic[M], request: M, timeout_s: float = 2.0) -> Message:
+    """Send `request` to the topic's queryable and return its first reply (of type topic.reply)."""
+    if topic.reply is None:
+        raise TypeError(f"{topic.name} is not a query")
+    for reply in session.get(topic.key(rig), payload=request.SerializeToString(), timeout=timeout_s):
+        if reply.ok is None:
+            raise QueryError(f"{topic.name}: {reply.err.payload.to_bytes().decode(errors='replace')}")
+        try:
+            return topic.reply.FromString(reply.ok.payload.to_bytes())
+        except DecodeError as exc:
+            raise QueryError(f"{topic.name}: undecodable reply: {exc}") from None
+    raise QueryError(f"{topic.name}: no reply within {timeout_s:g} s (is the {topic.producer} service running?)")
+
+
 class Bus:
     """The zenoh sessions of one service and the entities declared on them."""
 
@@ -226,6 +280,9 @@ class Bus:
         self, topic: Topic[M], handler: Callable[[M], None], stats: InputStats, key: str | None = None
     ) -> Subscription[M]:
         return Subscription(self, topic, key or topic.pattern(self.runtime.rig), handler, stats)
+
+    def queryable(self, topic: Topic[M], handler: Callable[[M], Message]) -> Queryable[M]:
+        return Queryable(self, topic, handler)
 
     def declare_alive(self) -> zenoh.LivelinessToken:
         return self.session.liveliness().declare_token(alive_key(self.runtime.rig, self.service))

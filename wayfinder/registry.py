@@ -68,6 +68,7 @@ class Topic(Generic[M]):
     qos: Qos
     max_bytes: int = MiB
     description: str = ""
+    reply: type[Message] | None = None  # queries only: the reply's message type
 
     def key(self, rig: str, service: str = "") -> str:
         path = self.path.format(service=service) if "{service}" in self.path else self.path
@@ -130,7 +131,7 @@ TOPICS: tuple[Topic, ...] = (
 
 # Query keys (zenoh queryables): request message in, reply message out.
 ROUTE_QUERY = Topic("routing.query", "routing/query", navigation_pb2.RouteRequest, 0, "routing",
-                    CONTROL, description="route request; the reply is a Route")
+                    CONTROL, description="route request; the reply is a Route", reply=navigation_pb2.Route)
 
 # Liveliness tokens, one per running service.
 ALIVE_PATH = "alive/{service}"

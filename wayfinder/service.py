@@ -24,7 +24,7 @@ import psutil
 from google.protobuf.message import Message
 
 from wayfinder import logs, registry, settings
-from wayfinder.bus import Bus, Publisher, Subscription
+from wayfinder.bus import Bus, Publisher, Queryable, Subscription
 from wayfinder.health import ErrorCounters, InputStats, LatencyWindow, overall_state
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import RuntimeSettings, SettingsError
@@ -60,6 +60,7 @@ class Service:
         self.errors: ErrorCounters = self.bus.errors
         self._inputs: list[InputStats] = []
         self._subscriptions: list[Subscription] = []
+        self._queryables: list[Queryable] = []
         self._publishers: list[Publisher] = []
         self._latencies: dict[str, LatencyWindow] = {}
         self._conditions: dict[str, str] = {}
@@ -89,6 +90,12 @@ class Service:
         sub = self.bus.subscribe(topic, handler, stats, key)
         self._subscriptions.append(sub)
         return sub
+
+    def queryable(self, topic: registry.Topic[M], handler: Callable[[M], Message]) -> Queryable[M]:
+        """Answer `topic`'s requests with `handler(request) -> reply` (quick: it runs on zenoh's thread)."""
+        q = self.bus.queryable(topic, handler)
+        self._queryables.append(q)
+        return q
 
     def latency(self, stage: str) -> LatencyWindow:
         return self._latencies.setdefault(stage, LatencyWindow(stage))
@@ -149,6 +156,8 @@ class Service:
             self._token.undeclare()
         for sub in self._subscriptions:
             sub.close()
+        for q in self._queryables:
+            q.close()
         self._health_thread.join(timeout=1.0)
         self.bus.close()
 
