@@ -124,3 +124,15 @@ services:
     environment:
       <<: *bus
       WF_DEPTH_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
+
+  audio:
+    <<: *service
+    profiles: [helmet]
+    command: ["wayfinder", "run", "audio"]
+    devices:
+      - /dev/snd:/dev/snd
+    environment:
+      <<: *bus
+      # A WAV file instead of the sound card (the demo writes one); empty: the sound card.
+      WF_AUDIO_WAV_PATH: ${WAYFINDER_AUDIO_WAV:-}
+      WF_AUDIO_BEEP_TABLE: ${WAYFINDER_BEEP_TABLE:-seed002_table5}

@@ -4,7 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # System packages (Debian) that parts of Wayfinder use at run time or in tests.
-APT_PACKAGES=()
+APT_PACKAGES=(espeak-ng libportaudio2 libmysofa1)
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")

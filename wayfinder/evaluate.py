@@ -7,6 +7,7 @@ import json
 import os
 import tempfile
 import threading
+import time
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
@@ -46,7 +47,7 @@ def _describe(cue: audio_pb2.Cue) -> str:
 
 
 def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[str], None] = print,
-                 report_dir: Path | None = None) -> dict:
+                 report_dir: Path | None = None, wav: Path | None = None) -> dict:
     """Run one scenario through the whole stack and return the simulator's report."""
     path = scenarios.resolve(name)
     scenario = scenarios.load(path)
@@ -56,7 +57,7 @@ def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[
     port = free_port()
     variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(port), "WAYFINDER_BIND": "127.0.0.1",
                  "WAYFINDER_RIG": RIG, "WAYFINDER_SCENARIO": str(path), "WAYFINDER_SIM_SPEED": str(speed),
-                 "WAYFINDER_SIM_REPORT": str(report_path)}
+                 "WAYFINDER_SIM_REPORT": str(report_path), "WAYFINDER_AUDIO_WAV": str(wav or "")}
     specs = _specs(variables, record)
     env = dict(os.environ)
     if record:
@@ -107,8 +108,12 @@ def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
         with lock:
             emit(line)
 
-    report = run_scenario(name, speed, record=True, emit=locked)
+    wav = (Path("recordings") / f"{RIG}-{time.strftime('%Y%m%d-%H%M%S')}.wav").resolve()
+    wav.parent.mkdir(exist_ok=True)
+    report = run_scenario(name, speed, record=True, emit=locked, wav=wav)
     locked(format_table({report["scenario"]: report}))
+    if wav.is_file():
+        locked(f"what the user heard: {wav} ({wav.stat().st_size / 1e6:.1f} MB)")
     newest = max(Path("recordings").glob(f"{RIG}-*.mcap"), key=lambda p: p.stat().st_mtime, default=None)
     if newest is not None:
         counts = Counter(r.topic.name for r in read(newest))

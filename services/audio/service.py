@@ -1,0 +1,87 @@
+"""The audio service, on the helmet beside the headphones: renders guidance cues (seed 002 beeps, seed 001 spatial
+tones and beacon, espeak-ng speech) into a mixer that pre-empts, ducks and drops stale cues, and plays it on the
+sound card or into a WAV file (demo, tests)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+
+from services.audio.mixer import PlaybackEvent
+from services.audio.render import AudioSettings, CueError, Renderer, build_mixer
+from services.audio.sinks import AudioDeviceError, NullSink, SoundDeviceSink, WavSink, run_output_loop
+from wayfinder import registry
+from wayfinder.msgs import audio_pb2
+from wayfinder.service import Service
+
+log = logging.getLogger(__name__)
+EVENT_POLL_S = 0.1
+
+
+class Settings(AudioSettings):
+    pass
+
+
+def main(service: Service, settings: Settings) -> None:
+    renderer = Renderer(settings)
+    if renderer.speech_error:
+        log.error("speech unavailable, beeps and tones only: %s", renderer.speech_error)
+        service.condition("speech", renderer.speech_error)
+    mixer = build_mixer(settings)
+    first_sample = service.latency("cue_to_first_sample_ms")
+    render_ms = service.latency("render_ms")
+
+    def on_events(events: list[PlaybackEvent]) -> None:
+        for ev in events:
+            if ev.what == "started":
+                first_sample.observe_ms(ev.latency_ms + 1e3 * device_latency_s)
+            elif ev.what in ("dropped_stale", "overflowed"):
+                service.errors.add(f"cue_{ev.what}")
+                log.info("%s cue %s (%s)", ev.what.replace("_", " "), audio_pb2.CueKind.Name(ev.kind), ev.reason)
+
+    def on_cue(cue: audio_pb2.Cue) -> None:
+        started = time.perf_counter()
+        try:
+            rendered = renderer.render(cue)
+        except CueError as exc:
+            service.errors.add("bad_cue")
+            log.warning("bad cue: %s", exc)
+            return
+        render_ms.observe_ms((time.perf_counter() - started) * 1e3)
+        if not mixer.submit(rendered):
+            service.errors.add("cue_dropped_stale")
+
+    def on_command(cmd: audio_pb2.UserCommand) -> None:
+        if cmd.kind in (audio_pb2.USER_COMMAND_KIND_MUTE_BEACON, audio_pb2.USER_COMMAND_KIND_UNMUTE_BEACON):
+            mixer.set_beacon_muted(cmd.kind == audio_pb2.USER_COMMAND_KIND_MUTE_BEACON)
+
+    device_latency_s = 0.0
+    sink = device = None
+    if settings.wav_path is None:
+        try:
+            device = SoundDeviceSink(mixer, settings.sample_rate_hz, settings.block_frames, settings.output_device)
+            device_latency_s = device.latency_s
+        except AudioDeviceError as exc:
+            log.error("%s", exc)
+            service.condition("output", str(exc))
+    if device is None:  # a file, or no sound card: the loop still keeps the clock, deadlines and counters
+        sink = WavSink(settings.wav_path, settings.sample_rate_hz) if settings.wav_path else \
+            NullSink(settings.sample_rate_hz)
+        loop = threading.Thread(target=run_output_loop, name="audio-out", daemon=True,
+                                args=(mixer, sink, settings.block_frames, service.stop),
+                                kwargs={"on_events": on_events})
+        loop.start()
+    else:
+        device.start()
+    service.subscribe(registry.topic("guidance.cue"), on_cue, required=False)
+    service.subscribe(registry.topic("user.command"), on_command, required=False)
+    service.ready()
+    if device is not None:
+        while not service.stop.wait(EVENT_POLL_S):  # the sound card's callback only pulls: collect here
+            on_events(mixer.drain_events())
+        device.close()
+    else:
+        service.stop.wait()
+        loop.join(timeout=2.0)
+        sink.close()
