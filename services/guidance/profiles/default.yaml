@@ -1,0 +1,20 @@
+# Guidance profile: one user's preferences and thresholds (services/guidance/commands.py, Profile).
+# Unknown keys are errors. Copy this file, change what differs, and point the guidance service at it.
+name: default
+verbosity: key_phrases        # beeps_only | key_phrases | all
+beacon_muted: false
+urgent_range_m: 2.0           # seed 004: urgent below this when approaching
+immediate_range_m: 1.0        # urgent below this whatever the motion
+warning_range_m: 5.0          # nothing further is told
+approach_speed_mps: 0.2       # closing faster than this: approaching; opening faster: departing
+speech_interval_s: 2.0        # seed 004: no speech more often, except a new urgent hazard
+beacon_period_s: 0.5          # seed 001: a 50 ms sound every 500 ms
+beacon_diffuse_ratio: 0.35    # position error / distance to the waypoint: diffuse beacon above this
+beacon_silent_ratio: 1.0      # ... and silent above this
+beep_period_s: 1.0            # an unchanged hazard beeps again after this long
+urgent_beep_period_s: 0.5
+position_warn_m: 10.0         # say so when the position is worse than this
+crossing_announce_m: 10.0     # announce a crossing this far before it
+bearing_hysteresis_deg: 5.0   # a hazard leaves its bin only this far past an edge ...
+range_hysteresis_m: 0.25
+min_hold_s: 0.5               # ... and after this long there (closer bands at once)

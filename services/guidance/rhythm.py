@@ -1,0 +1,198 @@
+"""When and where the non-verbal cues sound: the direction beacon, the seed-002 hazard beeps, bin hysteresis.
+
+Beacon (seed 001 §3.3): a 50 ms BEACON cue every `beacon_period_s` carrying only the azimuth of the next
+waypoint relative to the user's heading (spatial channel). When the position error is large next to the
+distance left (users: near a waypoint a beacon on raw GNSS swings wildly) it turns diffuse (both ears, not
+placed in space), then silent.
+Beeps (seed 002 Table 1/5): a BEEP cue per announced bin with its azimuth, distance, ear and priority; the audio
+service maps azimuth and distance to the table's frequency and repetitions. Ears as the table has them: lateral
+sectors on their own side; frontal sectors on both ears except in the farthest band, where their own side. A
+beep sounds when what is announced changes, and again every `beep_period_s` while it stays.
+Hysteresis: a hazard moves to a closer band as soon as it crosses the edge; otherwise it keeps its bin while it
+stays within `bearing_hysteresis_deg` / `range_hysteresis_m` of it, and moves only after `min_hold_s` beyond.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.guidance.commands import Profile
+from services.guidance.fusion import NS, Hazard
+from services.guidance.priority import BeepTarget, Bin
+from wayfinder.msgs import audio_pb2, navigation_pb2
+from wayfinder.polar_grid import Layout
+
+BEACON_DURATION_S = 0.05
+BEACON_DEADLINE_MS = 300
+BEEP_DEADLINE_MS = 400
+_EDGE_EPS = 1e-3  # keeps a clamped value inside its bin (edges belong to the bin on their right)
+
+
+class Clock:
+    """A periodic event at a steady phase; `due` is true once per period (catching up never bursts)."""
+
+    def __init__(self) -> None:
+        self._next_ns: int | None = None
+
+    def due(self, now_ns: int, period_s: float) -> bool:
+        period_ns = int(period_s * NS)
+        if self._next_ns is not None and now_ns < self._next_ns:
+            return False
+        late = self._next_ns is None or now_ns - self._next_ns >= period_ns
+        self._next_ns = now_ns + period_ns if late else self._next_ns + period_ns
+        return True
+
+    def reset(self) -> None:
+        self._next_ns = None
+
+
+def beacon_cue(state: navigation_pb2.GuidanceState, profile: Profile) -> audio_pb2.Cue | None:
+    """The beacon towards the next waypoint; None where the position is too uncertain to point anywhere."""
+    distance_m = max(state.distance_to_waypoint_m, 0.1)
+    ratio = state.h_accuracy_m / distance_m
+    if ratio >= profile.beacon_silent_ratio:
+        return None
+    diffuse = ratio >= profile.beacon_diffuse_ratio
+    rel = state.relative_bearing_deg
+    reason = f"waypoint {state.next_waypoint_index} at {distance_m:.0f} m, {abs(rel):.0f} deg " \
+             f"{'right' if rel > 0 else 'left'}"
+    if diffuse:
+        reason += f"; diffuse: position +-{state.h_accuracy_m:.0f} m"
+    return audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, priority=audio_pb2.CUE_PRIORITY_NAVIGATION,
+                         azimuth_deg=rel, duration_s=BEACON_DURATION_S, deadline_ms=BEACON_DEADLINE_MS,
+                         channel=audio_pb2.AUDIO_CHANNEL_BOTH if diffuse else audio_pb2.AUDIO_CHANNEL_SPATIAL,
+                         reason=reason)
+
+
+def _frontal(layout: Layout, sector: int) -> bool:
+    return 0.0 in (layout.sector_edges_deg[sector], layout.sector_edges_deg[sector + 1])
+
+
+def _frontal_half_width_deg(layout: Layout) -> float:
+    return min(abs(e) for e in layout.sector_edges_deg if e != 0)
+
+
+@dataclass(frozen=True)
+class Placed:
+    bin: Bin | None  # None: outside the grid
+    side: str  # "left", "ahead" or "right"
+    azimuth_deg: float  # bearing and range clamped into the held bin, so the audio's table lookup agrees
+    distance_m: float
+
+
+@dataclass
+class _Hold:
+    bin: Bin | None
+    side: str
+    pending: Bin | None = None
+    pending_since_ns: int | None = None
+
+
+class BinHold:
+    """Per-track held bin and side."""
+
+    def __init__(self, profile: Profile) -> None:
+        self.profile = profile
+        self._holds: dict[int, _Hold] = {}
+
+    def place(self, hazards: Sequence[Hazard], layout: Layout, now_ns: int) -> dict[int, Placed]:
+        sectors, bands = layout.bin_of(np.array([h.bearing_deg for h in hazards]),
+                                       np.array([h.range_m for h in hazards]))
+        out: dict[int, Placed] = {}
+        for h, s, b in zip(hazards, sectors.tolist(), bands.tolist(), strict=True):
+            raw = None if s < 0 else (s, b)
+            hold = self._holds.get(h.track_id)
+            if hold is None:
+                hold = self._holds[h.track_id] = _Hold(raw, self._side(layout, raw, h.bearing_deg, None))
+            else:
+                self._move(hold, raw, h, layout, now_ns)
+                hold.side = self._side(layout, hold.bin, h.bearing_deg, hold.side)
+            out[h.track_id] = self._placed(hold, h, layout)
+        for tid in set(self._holds) - set(out):
+            del self._holds[tid]
+        return out
+
+    def _move(self, hold: _Hold, raw: Bin | None, h: Hazard, layout: Layout, now_ns: int) -> None:
+        closer = raw is not None and (hold.bin is None or raw[1] < hold.bin[1])
+        if closer:  # more danger: at once, at the edge itself
+            hold.bin, hold.pending_since_ns = raw, None
+            return
+        if raw == hold.bin or (hold.bin is not None and self._near(layout, hold.bin, h)):
+            hold.pending_since_ns = None
+            return
+        if hold.pending_since_ns is None or hold.pending != raw:
+            hold.pending, hold.pending_since_ns = raw, now_ns
+        if now_ns - hold.pending_since_ns >= self.profile.min_hold_s * NS:
+            hold.bin, hold.pending_since_ns = raw, None
+
+    def _near(self, layout: Layout, b: Bin, h: Hazard) -> bool:
+        p = self.profile
+        lo, hi = layout.sector_edges_deg[b[0]], layout.sector_edges_deg[b[0] + 1]
+        near, far = layout.range_edges_m[b[1]], layout.range_edges_m[b[1] + 1]
+        return (lo - p.bearing_hysteresis_deg <= h.bearing_deg <= hi + p.bearing_hysteresis_deg
+                and near - p.range_hysteresis_m <= h.range_m <= far + p.range_hysteresis_m)
+
+    def _side(self, layout: Layout, b: Bin | None, bearing_deg: float, previous: str | None) -> str:
+        if b is not None:
+            centre = sum(layout.sector_edges_deg[b[0]:b[0] + 2]) / 2
+            return "ahead" if _frontal(layout, b[0]) else "right" if centre > 0 else "left"
+        half = _frontal_half_width_deg(layout)
+        half += self.profile.bearing_hysteresis_deg if previous == "ahead" else \
+            -self.profile.bearing_hysteresis_deg if previous in ("left", "right") else 0.0
+        return "ahead" if abs(bearing_deg) <= half else "right" if bearing_deg > 0 else "left"
+
+    @staticmethod
+    def _placed(hold: _Hold, h: Hazard, layout: Layout) -> Placed:
+        if hold.bin is None:
+            return Placed(None, hold.side, h.bearing_deg, h.range_m)
+        s, b = hold.bin
+        az = min(max(h.bearing_deg, layout.sector_edges_deg[s]), layout.sector_edges_deg[s + 1] - _EDGE_EPS)
+        rg = min(max(h.range_m, layout.range_edges_m[b]), layout.range_edges_m[b + 1] - _EDGE_EPS)
+        return Placed(hold.bin, hold.side, az, rg)
+
+
+def beep_cues(targets: Sequence[BeepTarget], placed: dict[int, Placed], layout: Layout,
+              describe: Callable[[Hazard, str], str]) -> list[audio_pb2.Cue]:
+    """One BEEP per announced bin; two that both go to both ears are one beep (at the nearer)."""
+    cues: list[tuple[float, audio_pb2.Cue]] = []
+    for t in targets:
+        where = placed[t.hazard.track_id]
+        if _frontal(layout, t.sector) and t.band < layout.ranges - 1:
+            channel = audio_pb2.AUDIO_CHANNEL_BOTH
+        else:
+            channel = audio_pb2.AUDIO_CHANNEL_RIGHT if where.azimuth_deg >= 0 else audio_pb2.AUDIO_CHANNEL_LEFT
+        urgent = t.hazard.urgent
+        cues.append((t.hazard.range_m, audio_pb2.Cue(
+            kind=audio_pb2.CUE_KIND_BEEP, azimuth_deg=where.azimuth_deg, distance_m=where.distance_m,
+            channel=channel, deadline_ms=BEEP_DEADLINE_MS, reason=describe(t.hazard, where.side),
+            priority=audio_pb2.CUE_PRIORITY_URGENT if urgent else audio_pb2.CUE_PRIORITY_WARNING)))
+    both = sorted((c for c in cues if c[1].channel == audio_pb2.AUDIO_CHANNEL_BOTH), key=lambda c: c[0])
+    if len(both) > 1:
+        keep = both[0][1]
+        keep.priority = max(c.priority for _, c in both)
+        cues = [c for c in cues if c[1].channel != audio_pb2.AUDIO_CHANNEL_BOTH] + [both[0]]
+    return [c for _, c in cues]
+
+
+class BeepRhythm:
+    """Beeps when the announced set changes, and again every beep period while it stays."""
+
+    def __init__(self, profile: Profile) -> None:
+        self.profile = profile
+        self._key: tuple[tuple[int, int, bool], ...] = ()
+        self._last_ns = 0
+
+    def due(self, targets: Sequence[BeepTarget], now_ns: int) -> bool:
+        key = tuple((t.sector, t.band, t.hazard.urgent) for t in targets)
+        if not key:
+            self._key = ()
+            return False
+        urgent = any(u for _, _, u in key)
+        period_s = self.profile.urgent_beep_period_s if urgent else self.profile.beep_period_s
+        if key != self._key or now_ns - self._last_ns >= period_s * NS:
+            self._key, self._last_ns = key, now_ns
+            return True
+        return False

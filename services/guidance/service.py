@@ -1,0 +1,95 @@
+"""The guidance service: everything the user should know in, what to tell them out. It ticks at 50 Hz and at
+once on every obstacle or sonar message (the warning path stays a few milliseconds), and follows the
+producers' liveliness so a dead service is said out loud at once, before its data even goes stale."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+
+import zenoh
+from pydantic import Field, field_validator
+
+from services.guidance.commands import load_profile
+from services.guidance.decide import Guidance
+from wayfinder import registry
+from wayfinder.service import Service
+from wayfinder.settings import SettingsError, StrictModel
+
+log = logging.getLogger(__name__)
+# Which guidance input each producing service feeds (the names guidance speaks about).
+INPUT_OF_SERVICE = {"depth": "camera", "sonar": "sonar", "detection": "detection", "routing": "position"}
+
+
+class Settings(StrictModel):
+    profile: str = "default"  # a name under services/guidance/profiles/ or a YAML path
+    tick_hz: float = Field(50.0, ge=5, le=200)
+
+    @field_validator("profile")
+    @classmethod
+    def _loadable(cls, v: str) -> str:
+        try:
+            load_profile(v)
+        except SettingsError as exc:
+            raise ValueError(str(exc)) from None
+        return v
+
+
+def main(service: Service, settings: Settings) -> None:
+    guidance = Guidance(load_profile(settings.profile), start_ns=time.monotonic_ns())
+    lock = threading.Lock()
+    cues = service.publisher(registry.topic("guidance.cue"))
+    decide_ms = service.latency("tick_ms")
+    input_to_cue = service.latency("input_to_cue_ms")
+
+    def tick(input_stamp_ns: int = 0) -> None:
+        started = time.perf_counter()
+        with lock:
+            now = time.monotonic_ns()
+            out = guidance.tick(now)
+        decide_ms.observe_ms((time.perf_counter() - started) * 1e3)
+        for cue in out:
+            cues.put(cue)
+        if out and input_stamp_ns:
+            input_to_cue.observe_ms((time.monotonic_ns() - input_stamp_ns) / 1e6)
+
+    def feed(handler: Callable[..., object], warn_now: bool) -> Callable[[object], None]:
+        def on_msg(msg) -> None:
+            with lock:
+                result = handler(msg, time.monotonic_ns())
+            if isinstance(result, str):
+                service.errors.add("bad_command")
+                log.warning("bad command: %s", result)
+            if warn_now:
+                tick(msg.header.stamp_ns)
+        return on_msg
+
+    service.subscribe(registry.topic("depth.obstacles"), feed(guidance.on_obstacles, True), required=False)
+    service.subscribe(registry.topic("depth.grid"), feed(guidance.on_grid, False), required=False)
+    service.subscribe(registry.topic("detection.obstacles"),
+                      feed(lambda m, t: guidance.on_obstacles(m, t, "detection"), True), required=False)
+    service.subscribe(registry.topic("sonar.ranges"), feed(guidance.on_sonar, True), required=False)
+    service.subscribe(registry.topic("routing.guidance"), feed(guidance.on_route_state, False), required=False)
+    service.subscribe(registry.topic("user.command"), feed(guidance.on_command, False), required=False)
+
+    def on_alive(sample: zenoh.Sample) -> None:
+        name = INPUT_OF_SERVICE.get(registry.service_of_alive_key(str(sample.key_expr)))
+        if name is None:
+            return
+        with lock:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                log.warning("%s lost (its service's liveliness is gone)", name)
+                guidance.on_input_lost(name)
+            else:
+                guidance.on_input_back(name)
+
+    alive = service.bus.session.liveliness().declare_subscriber(
+        registry.alive_pattern(service.runtime.rig), on_alive, history=True)
+    service.ready()
+    period_s = 1.0 / settings.tick_hz
+    while not service.stop.wait(period_s):
+        tick()
+    alive.undeclare()
+    log.info("last said: %s", "; ".join(text for _, text in guidance.history[-5:]) or "nothing")
