@@ -222,6 +222,14 @@ def test_beacon_is_50_ms_and_ignores_distance_and_elevation(renderer: Renderer) 
     assert 0.050 <= (end - start) / RATE <= 0.050 + 512 / RATE
 
 
+def test_a_diffuse_beacon_points_nowhere(renderer: Renderer) -> None:
+    pointed = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-60)).samples
+    assert rms_db(pointed[:, 0]) - rms_db(pointed[:, 1]) > 3
+    diffuse = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-60, channel=A.AUDIO_CHANNEL_BOTH)).samples
+    np.testing.assert_array_equal(diffuse[:, 0], diffuse[:, 1])
+    assert rms_db(diffuse[:, 0]) > -40
+
+
 def test_48k_output_resamples_the_hrirs() -> None:
     r = Renderer(AudioSettings(sample_rate_hz=48000))
     stereo = r.render(cue(A.CUE_KIND_TONE, azimuth_deg=-60, elevation_deg=30)).samples

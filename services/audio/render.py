@@ -110,7 +110,8 @@ class Renderer:
             duration_s = cue.duration_s if cue.duration_s > 0 else BEACON_S
             frequency_hz = cue.frequency_hz if cue.frequency_hz > 0 else self.settings.beacon_frequency_hz
             _sound_limits(duration_s, frequency_hz, self.settings.sample_rate_hz)
-            samples, channel = self.spatial.beacon(cue.azimuth_deg, duration_s, frequency_hz), SPATIAL
+            diffuse = cue.channel == audio_pb2.AUDIO_CHANNEL_BOTH  # guidance: position too uncertain to point
+            samples, channel = self.spatial.beacon(cue.azimuth_deg, duration_s, frequency_hz, diffuse), SPATIAL
         elif kind == audio_pb2.CUE_KIND_SPEECH:
             samples, channel = self._speech(cue)
         elif kind == audio_pb2.CUE_KIND_SILENCE:

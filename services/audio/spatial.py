@@ -141,7 +141,12 @@ class SpatialRenderer:
         gain = self.level * distance_gain(distance_m, self.reference_distance_m, self.distance_floor_db)
         return self._placed_tone(f, duration_s, gain, azimuth_deg, elevation_deg)
 
-    def beacon(self, azimuth_deg: float, duration_s: float = BEACON_S, frequency_hz: float = 0.0) -> np.ndarray:
-        """The direction beacon: azimuth only, at ear level, at the reference loudness."""
+    def beacon(self, azimuth_deg: float, duration_s: float = BEACON_S, frequency_hz: float = 0.0,
+               diffuse: bool = False) -> np.ndarray:
+        """The direction beacon: azimuth only, at ear level, at the reference loudness. Diffuse (the position is
+        too uncertain near a waypoint to point anywhere): the same tone in both ears, from no direction."""
         f = frequency_hz or tone_frequency_hz(0.0, self.min_elevation_deg, self.max_elevation_deg)
+        if diffuse:
+            mono = tone(f, duration_s, self.hrirs.sample_rate_hz) * np.float32(self.level)
+            return np.column_stack([mono, mono])
         return self._placed_tone(f, duration_s, self.level, azimuth_deg, 0.0)
