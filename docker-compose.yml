@@ -102,6 +102,14 @@ services:
       <<: *bus
       WF_IMU_PORT: /dev/ttyS0
 
+  localization:
+    <<: *service
+    profiles: [helmet]
+    command: ["wayfinder", "run", "localization"]
+    environment:
+      <<: *bus
+      WF_LOCALIZATION_USER_HEIGHT_M: ${WAYFINDER_USER_HEIGHT_M:-1.75}
+
   camera:
     <<: *service
     profiles: [helmet]

@@ -15,7 +15,7 @@ from wayfinder.settings import REPO_ROOT
 # Producers the registry already declares whose service a later issue builds. A producer leaves
 # this list in the change that adds its service (the test below fails if it stays).
 NOT_YET_BUILT = {
-    "localization": "issue 6", "routing": "issue 6",
+    "routing": "issue 6",
     "detection": "not filed yet", "segmentation": "not filed yet", "dashboard": "not filed yet",
 }
 

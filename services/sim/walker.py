@@ -38,6 +38,7 @@ BEACON_FRESH_S = 1.5
 VEHICLE_STOP_S = 2.0
 UNSAFE_SURFACES = {"road", "drop"}
 VEHICLE_WORDS = ("vehicle", "car", "bicycle", "bike", "bus")
+DROP_WORDS = ("drop", "kerb", "step", "hole")
 
 
 @dataclass
@@ -78,11 +79,17 @@ class Walker:
         words = f"{cue.text} {cue.reason}".lower()
         if any(w in words for w in VEHICLE_WORDS):
             self._stop_until_s = t_s + VEHICLE_STOP_S
+        elif any(w in words for w in DROP_WORDS):
+            self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
         elif abs(cue.azimuth_deg) <= 30.0:
             self._slow_until_s = t_s + WARNING_SLOW_S
             along = world.walk.project(self.x_m, self.y_m)
-            away = -1.0 if cue.azimuth_deg > 0 else 1.0
-            self._detour(self.offset_m + away * WARNING_STEP_M, along + max(cue.distance_m, 1.0) + 1.0)
+            until = along + max(cue.distance_m, 1.0) + 1.0
+            if along > self._offset_until_m:  # the same warning repeated extends the detour, does not widen it
+                away = -1.0 if cue.azimuth_deg > 0 else 1.0
+                self._detour(self.offset_m + away * WARNING_STEP_M, until)
+            else:
+                self._offset_until_m = max(self._offset_until_m, until)
 
     def _detour(self, offset_m: float, until_along_m: float) -> None:
         self.offset_m = offset_m

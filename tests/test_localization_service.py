@@ -1,0 +1,44 @@
+"""The localization service on the simulator's IMU and GNSS: pose and heading agree with the truth, each with
+an honest accuracy."""
+
+from __future__ import annotations
+
+import math
+
+import zenoh
+
+from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
+from wayfinder.bus import zenoh_config
+from wayfinder.geo import EARTH_RADIUS_M, wrap_deg
+from wayfinder.settings import RuntimeSettings
+
+
+def distance_m(a, b) -> float:
+    dlat = math.radians(b.latitude_deg - a.latitude_deg)
+    dlon = math.radians(b.longitude_deg - a.longitude_deg) * math.cos(math.radians(a.latitude_deg))
+    return EARTH_RADIUS_M * math.hypot(dlat, dlon)
+
+
+def test_pose_and_heading_follow_the_simulated_walk(runtime: RuntimeSettings):
+    env = bus_env(runtime)
+    with zenoh.open(zenoh_config(runtime)) as session:
+        alive = LivelinessWatch(session, runtime.rig)
+        poses = Watch(session, runtime.rig, "localization.pose", "localization")
+        headings = Watch(session, runtime.rig, "localization.heading", "localization")
+        truth = Watch(session, runtime.rig, "sim.truth.pose", "sim")
+        procs = [start(["run", "sim", "--set", "camera_rate_hz=2"], env), start(["run", "localization"], env)]
+        try:
+            alive.wait_for("localization", "put", timeout_s=30)
+            wait_until(lambda: poses.count() >= 150 and truth.count() > 0, 60, "15 s of poses")
+            with poses._lock, truth._lock, headings._lock:
+                pose, now, head = poses.items[-1], truth.items[-1], headings.items[-1]
+            assert pose.header.valid and 0 < pose.h_accuracy_m < 10
+            assert distance_m(pose.position, now.position) < max(5.0, 3 * pose.h_accuracy_m)
+            true_head = (now.heading_deg + now.head_yaw_deg) % 360
+            assert abs(wrap_deg(head.heading_deg - true_head)) < max(10.0, 3 * head.accuracy_deg)
+            assert 0 < head.accuracy_deg < 10 and abs(head.declination_deg - 3.2) < 0.5  # Monaco, WMM2025
+        finally:
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.communicate(timeout=15)
