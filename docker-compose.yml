@@ -125,6 +125,19 @@ services:
       WF_CAMERA_LAYOUT: ${WAYFINDER_CAMERA_LAYOUT:-mono}
       WF_CAMERA_CALIBRATION: ${WAYFINDER_CAMERA_CALIBRATION:-}
 
+  routing:
+    <<: *service
+    profiles: [backpack]
+    command: ["wayfinder", "run", "routing"]
+    volumes:
+      - ./maps:/app/maps:ro
+    environment:
+      <<: *bus
+      # `wayfinder map build FILE.osm.pbf` writes maps/<name>.graph.npz (the setup builds Monaco's).
+      WF_ROUTING_MAP: ${WAYFINDER_MAP:-maps/monaco.graph.npz}
+      WF_ROUTING_PROFILE: ${WAYFINDER_ROUTE_PROFILE:-}
+      WF_ROUTING_DESTINATION: ${WAYFINDER_DESTINATION:-}
+
   depth:
     <<: *service
     profiles: [backpack]

@@ -19,4 +19,9 @@ python=${PYTHON:-python3.11}
 [ -x .venv/bin/python ] || "$python" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -c constraints.txt -e ".[dev]"
+# The demo's map: the walking graph of the shared Monaco extract (other maps: `wayfinder map build FILE`).
+monaco=../shared/data/osm/monaco.osm.pbf
+if [ -f "$monaco" ] && [ ! -f maps/monaco.graph.npz ]; then
+  .venv/bin/wayfinder map build "$monaco"
+fi
 echo "wayfinder installed in .venv"

@@ -15,7 +15,6 @@ from wayfinder.settings import REPO_ROOT
 # Producers the registry already declares whose service a later issue builds. A producer leaves
 # this list in the change that adds its service (the test below fails if it stays).
 NOT_YET_BUILT = {
-    "routing": "issue 6",
     "detection": "not filed yet", "segmentation": "not filed yet", "dashboard": "not filed yet",
 }
 

@@ -143,6 +143,20 @@ def cmd_calibrate_stereo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_map_build(args: argparse.Namespace) -> int:
+    from services.routing.graph import MapError
+    from services.routing.mapbuild import build_map
+
+    try:
+        r = build_map(args.pbf, args.output, keep_primary=args.keep_primary)
+    except MapError as exc:
+        raise SettingsError(str(exc)) from None
+    print(f"{r.source}: {r.walkable_ways} walkable ways kept, {r.dropped_ways} dropped; {r.vertices} vertices, "
+          f"{r.edges} edges, {r.length_km:.1f} km, {r.places} named places, largest component "
+          f"{r.largest_component_share:.0%}; {r.seconds:.2f} s; wrote {r.out} ({r.size_bytes / 1e6:.1f} MB)")
+    return 0
+
+
 def cmd_gen_proto(args: argparse.Namespace) -> int:
     if args.check:
         stale = protogen.stale_files()
@@ -209,6 +223,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--square-mm", type=float, default=25.0, help="side of one chessboard square")
     p.add_argument("-o", "--output", type=Path, default=Path("stereo_calibration.json"))
     p.set_defaults(func=cmd_calibrate_stereo)
+
+    p = sub.add_parser("map", help="offline maps for routing")
+    maps = p.add_subparsers(dest="map_command", required=True)
+    b = maps.add_parser("build", help="an OpenStreetMap extract to the walking graph (maps/<name>.graph.npz)")
+    b.add_argument("pbf", type=Path, help="an .osm.pbf (or .osm) file")
+    b.add_argument("-o", "--output", type=Path, help="where to write the graph (default maps/<name>.graph.npz)")
+    b.add_argument("--keep-primary", action="store_true",
+                   help="keep primary roads without sidewalk tags (seed 001 drops them as unsafe)")
+    b.set_defaults(func=cmd_map_build)
 
     p = sub.add_parser("gen-proto", help="regenerate wayfinder/msgs from proto/")
     p.add_argument("--check", action="store_true", help="only report files that differ")

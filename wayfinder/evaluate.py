@@ -15,6 +15,7 @@ from pathlib import Path
 import zenoh
 
 from services.recorder.mcap_log import read
+from services.routing.mapbuild import build_map, default_output
 from services.sim import scenario as scenarios
 from services.sim.evaluation import format_table
 from wayfinder import compose, registry
@@ -58,6 +59,8 @@ def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[
     variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(port), "WAYFINDER_BIND": "127.0.0.1",
                  "WAYFINDER_RIG": RIG, "WAYFINDER_SCENARIO": str(path), "WAYFINDER_SIM_SPEED": str(speed),
                  "WAYFINDER_SIM_REPORT": str(report_path), "WAYFINDER_AUDIO_WAV": str(wav or "")}
+    variables.update(WAYFINDER_MAP=str(_graph_for(scenario.map_path)),
+                     WAYFINDER_DESTINATION=f"{scenario.destination.lat},{scenario.destination.lon}")
     specs = _specs(variables, record)
     env = dict(os.environ)
     if record:
@@ -83,6 +86,14 @@ def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[
     if launcher.services[SIM].exit_code != 0 or not report_path.is_file():
         raise SettingsError(f"{scenario.name}: the simulator failed (exit {launcher.services[SIM].exit_code})")
     return json.loads(report_path.read_text())
+
+
+def _graph_for(pbf: Path) -> Path:
+    """The routing graph of the scenario's map, built on first use."""
+    graph = default_output(pbf)
+    if not graph.is_file() or graph.stat().st_mtime < pbf.stat().st_mtime:
+        build_map(pbf, graph)
+    return graph
 
 
 def _event(ev: truth_pb2.SimEvent) -> str:

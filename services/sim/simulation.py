@@ -164,11 +164,11 @@ class Simulation:
         w = self.walker
         walls = self.world.wall_distance_m(w.x_m, w.y_m)
         lat, lon, _, _ = self.gnss.fix(w.x_m, w.y_m, GNSS_PERIOD_S, walls)
-        sigma = self.gnss.sigma_m(walls)
+        sigma = self.gnss.sigma_m(walls)  # per axis; h_accuracy_m is the horizontal error, as receivers report it
         return sensors_pb2.GnssFix(latitude_deg=lat, longitude_deg=lon, altitude_m=40.0,
                                    fix_type=sensors_pb2.FIX_TYPE_3D, satellites_used=9, hdop=round(sigma / 2.5, 1),
-                                   h_accuracy_m=sigma, v_accuracy_m=sigma * 1.5, course_deg=w.heading_deg,
-                                   speed_mps=w.speed_mps, gnss_time_ns=time.time_ns())
+                                   h_accuracy_m=sigma * math.sqrt(2), v_accuracy_m=sigma * 1.5,
+                                   course_deg=w.heading_deg, speed_mps=w.speed_mps, gnss_time_ns=time.time_ns())
 
     # -- truth ------------------------------------------------------------------------------------
     def _truth(self) -> list[tuple[str, object]]:
