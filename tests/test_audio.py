@@ -338,6 +338,18 @@ def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     assert peak_hz(after[:2205, 0]) == pytest.approx(2637, abs=3)
 
 
+def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> None:
+    mixer, clock = mixer_with_clock()
+    mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="urgent obstacle ahead", priority=A.CUE_PRIORITY_URGENT)))
+    pull(mixer, clock, 20)
+    mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="camera lost, sonar only",
+                                     priority=A.CUE_PRIORITY_URGENT)))
+    pull(mixer, clock, 2)
+    events = mixer.drain_events()
+    assert [e.what for e in events] == ["started", "preempted", "started"]
+    assert events[2].frame == 20 * BLOCK
+
+
 def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     old = cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=1, stamp_ns=clock.ns - 2_000_000_000, deadline_ms=500)

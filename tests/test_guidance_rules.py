@@ -322,11 +322,23 @@ def test_speech_at_most_every_2_s_except_a_new_urgent_hazard():
     assert all(gap >= 2 * S for gap, text in gaps if text != "urgent bicycle ahead")
 
 
+def test_what_stands_beside_the_path_is_told_not_alarmed_about():
+    def scene(t: int) -> list[perception_pb2.Obstacle]:
+        return [obstacle(-60.0, 0.8), obstacle(45.0, 0.9)]  # 0.69 m and 0.64 m to the side: passed at arm's length
+
+    w = Walk()
+    w.run(3.0, depth=scene)
+    assert w.cues and not [c for _, c in w.cues if c.priority == audio_pb2.CUE_PRIORITY_URGENT]
+    w = Walk()
+    w.run(3.0, depth=lambda t: [obstacle(-60.0, 0.8, P.OBSTACLE_CLASS_PERSON)])  # a person beside may step in
+    assert [c for _, c in w.cues if c.priority == audio_pb2.CUE_PRIORITY_URGENT]
+
+
 def test_a_burst_of_urgent_hazards_is_spaced_unless_more_important():
     def scene(t: int) -> list[perception_pb2.Obstacle]:
         objs = []
         if t >= 1 * S:
-            objs.append(obstacle(-40.0, 0.8))
+            objs.append(obstacle(-30.0, 0.8))
         if t >= 1300 * MS:
             objs.append(obstacle(40.0, 0.9, P.OBSTACLE_CLASS_VEHICLE))
         if t >= 1500 * MS:

@@ -5,7 +5,7 @@ writer loop), with the rules that keep the output timely and readable.
   freely with everything (seed 001 merges its auditory streams); the beacon repeats its latest 50 ms sound
   every beacon period until a newer one replaces it, it is silenced, or it expires.
 - An URGENT cue pre-empts: every lower-priority sound stops at once (5 ms fade) and the urgent cue starts in
-  the next block; the beacon is muted while it plays.
+  the next block; the beacon is muted while it plays. Urgent speech also cuts older urgent speech.
 - Speech ducks the beacon (-12 dB by default), with the gain ramped across a block so it never clicks.
 - Nothing plays late: a cue whose stamp + deadline has passed when it would start is dropped and counted.
   A newer beep replaces a queued one on the same channel, a phrase already queued is not queued twice,
@@ -179,7 +179,7 @@ class Mixer:
                 self._event("dropped_stale", cue, self.frame, now)
                 return False
             if cue.priority >= URGENT:
-                self._preempt()
+                self._preempt(cue)
             if cue.kind == BEACON:
                 self._set_beacon(cue)
             elif cue.kind == TONE:
@@ -241,9 +241,14 @@ class Mixer:
             self._free.append(voice)
         self._event(what, voice.cue, self.frame, self.clock_ns())
 
-    def _preempt(self) -> None:
+    def _preempt(self, urgent: RenderedCue) -> None:
+        # A newer urgent phrase also cuts an older one: guidance only sends it when it matters more (seed 004's
+        # order) or is news the user must have now (a sensor lost); the older one is about a world that changed.
+        cut_speech = urgent.kind == SPEECH
         for voice in [self._current, *self._free, *self._beacon_voices]:
-            if voice is not None and voice.cue.priority < URGENT and voice.fade_from is None:
+            if voice is None or voice.fade_from is not None:
+                continue
+            if voice.cue.priority < URGENT or (cut_speech and voice.cue.kind == SPEECH):
                 self._stop(voice, "preempted")
         for cue in self._pending_tones:
             if cue.priority < URGENT:

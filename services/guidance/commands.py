@@ -38,6 +38,9 @@ class Profile(BaseModel):
     # Seed 004: urgent below this range when approaching; below immediate_range_m whatever the motion.
     urgent_range_m: float = Field(2.0, gt=0, le=10)
     immediate_range_m: float = Field(1.0, gt=0, le=5)
+    # Only what lies in the walking path (this far either side of the user's line) is ever urgent: a wall or a
+    # row of bollards passed at arm's length is told, not alarmed about.
+    path_half_width_m: float = Field(0.5, gt=0.2, le=2.0)
     # Hazards further than this are neither beeped nor spoken (seed 004's vision-only objects sit at 5 m).
     warning_range_m: float = Field(5.0, gt=0, le=20)
     # Closing speed above which a hazard is approaching (below its negative: departing).

@@ -187,8 +187,9 @@ class Guidance:
 
 
 def _degraded(n: Notice) -> Utterance:
-    return Utterance(n.text, n.reason, n.priority, Category.DEGRADED,
-                     immediate=n.priority == audio_pb2.CUE_PRIORITY_URGENT)
+    # A lost (or recovered) sensor is said at once, not after the speech interval: the user must know now what
+    # the warnings can still be trusted for.
+    return Utterance(n.text, n.reason, n.priority, Category.DEGRADED, immediate=True)
 
 
 def _answer(text: str, reason: str) -> Utterance:

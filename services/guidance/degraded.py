@@ -153,4 +153,5 @@ def _obstacle_sensor_notices(before: dict[str, bool | None], after: dict[str, bo
     alone, missing = ("sonar", "camera") if sonar else ("camera", "sonar")
     if back:  # from nothing to one of them
         return [Notice(f"{alone} back, {missing} still lost", audio_pb2.CUE_PRIORITY_WARNING, reason)]
-    return [Notice(f"{missing} lost, {alone} only", audio_pb2.CUE_PRIORITY_WARNING, reason)]
+    # Urgent: it must not wait behind (or be dropped under) hazard speech; it is said once.
+    return [Notice(f"{missing} lost, {alone} only", audio_pb2.CUE_PRIORITY_URGENT, reason)]

@@ -16,6 +16,7 @@ and approaching, or below the immediate range whatever the motion; held for `min
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -34,6 +35,8 @@ TRACK_KEEP_S = 0.6  # a track outlives a missed detection this long
 SPEED_WINDOW_S, MIN_SPAN_S, MIN_SAMPLES = 1.0, 0.3, 3
 
 NS = 1_000_000_000
+MOVER_CLASSES = frozenset({perception_pb2.OBSTACLE_CLASS_VEHICLE, perception_pb2.OBSTACLE_CLASS_BICYCLE,
+                           perception_pb2.OBSTACLE_CLASS_PERSON, perception_pb2.OBSTACLE_CLASS_ANIMAL})
 SONAR_BLIND_BANDS = frozenset({perception_pb2.HEIGHT_BAND_HEAD, perception_pb2.HEIGHT_BAND_NEGATIVE})
 DROP_CLASSES = frozenset({perception_pb2.OBSTACLE_CLASS_DROP_OFF, perception_pb2.OBSTACLE_CLASS_KERB,
                           perception_pb2.OBSTACLE_CLASS_STEPS})
@@ -239,7 +242,10 @@ class Tracker:
             t.approaching = True
         elif closing < -p.approach_speed_mps:
             t.approaching = False  # between the two: keep the last verdict (dead band against noise)
-        if (m.range_m < p.urgent_range_m and t.approaching) or m.range_m < p.immediate_range_m:
+        # Movers come into the path; what stands beside it does not.
+        in_path = m.range_m * abs(math.sin(math.radians(m.bearing_deg))) <= p.path_half_width_m \
+            or m.obstacle_class in MOVER_CLASSES
+        if in_path and ((m.range_m < p.urgent_range_m and t.approaching) or m.range_m < p.immediate_range_m):
             t.urgent_until_ns = now_ns + int(p.min_hold_s * NS)
         ttc = m.range_m / closing if t.approaching and closing is not None and closing > 0 else None
         departing = not t.approaching and closing is not None and closing < -p.approach_speed_mps

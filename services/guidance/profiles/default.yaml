@@ -5,6 +5,7 @@ verbosity: key_phrases        # beeps_only | key_phrases | all
 beacon_muted: false
 urgent_range_m: 2.0           # seed 004: urgent below this when approaching
 immediate_range_m: 1.0        # urgent below this whatever the motion
+path_half_width_m: 0.5        # ... and only in the walking path: this far either side of the user's line
 warning_range_m: 5.0          # nothing further is told
 approach_speed_mps: 0.2       # closing faster than this: approaching; opening faster: departing
 speech_interval_s: 2.0        # seed 004: no speech more often, except a new urgent hazard

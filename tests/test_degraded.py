@@ -1,0 +1,89 @@
+"""Killing the depth service while the simulator walks: the user hears the loss within 1.5 s, sonar warnings go
+on, and the recovery is said after the restart. Real processes on the bus, the audio into a WAV."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import yaml
+import zenoh
+
+from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
+from wayfinder.bus import zenoh_config
+from wayfinder.msgs import audio_pb2
+from wayfinder.settings import RuntimeSettings
+
+HEARD_WITHIN_S = 1.5
+# The straight sidewalk lined with bollards on both sides: the belt's side sensors have one in view all along.
+LINED_WALK = {
+    "name": "bollard_lined_walk", "start": {"lat": 43.7416925, "lon": 7.4281807},
+    "destination": {"lat": 43.7423051, "lon": 7.4285268}, "duration_s": 120,
+    "obstacles": [{"kind": "bollard", "along_m": 2 + 1.5 * i, "offset_m": side * 0.9}
+                  for i in range(40) for side in (-1, 1)],
+}
+
+
+def said(watch: Watch, words: str, after_ns: int = 0) -> list[audio_pb2.Cue]:
+    with watch._lock:
+        items = list(watch.items)
+    return [c for c in items if c.kind == audio_pb2.CUE_KIND_SPEECH and words in c.text
+            and c.header.stamp_ns >= after_ns]
+
+
+def sonar_warnings(watch: Watch, after_ns: int) -> list[audio_pb2.Cue]:
+    with watch._lock:
+        items = list(watch.items)
+    return [c for c in items if c.kind == audio_pb2.CUE_KIND_BEEP and "range from sonar" in c.reason
+            and c.header.stamp_ns >= after_ns]
+
+
+def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said(runtime: RuntimeSettings,
+                                                                                  tmp_path: Path):
+    wav = tmp_path / "heard.wav"
+    scenario = tmp_path / "lined.yaml"
+    scenario.write_text(yaml.safe_dump(LINED_WALK))
+    env = bus_env(runtime)
+    procs = {}
+    with zenoh.open(zenoh_config(runtime)) as session:
+        alive = LivelinessWatch(session, runtime.rig)
+        cues = Watch(session, runtime.rig, "guidance.cue", "guidance")
+        try:
+            procs["sim"] = start(["run", "sim", "--set", f"scenario={scenario}"], env)
+            procs["depth"] = start(["run", "depth"], env)
+            procs["guidance"] = start(["run", "guidance"], env)
+            procs["audio"] = start(["run", "audio", "--set", f"wav_path={wav}"], env)
+            for name in procs:
+                alive.wait_for(name, "put", timeout_s=40)
+            wait_until(lambda: cues.health is not None and any(
+                i.topic == "depth.obstacles" and i.received > 20 for i in cues.health.inputs), 40,
+                "guidance receiving depth obstacles")
+            killed_ns = time.monotonic_ns()
+            procs["depth"].send_signal(signal.SIGKILL)
+            procs["depth"].wait(5)
+            wait_until(lambda: said(cues, "camera lost", killed_ns), 5, "the loss said")
+            lost = said(cues, "camera lost", killed_ns)[0]
+            assert (lost.header.stamp_ns - killed_ns) / 1e9 < HEARD_WITHIN_S
+            wait_until(lambda: sonar_warnings(cues, lost.header.stamp_ns), 10, "sonar warnings after the loss")
+            procs["depth"] = start(["run", "depth"], env)
+            wait_until(lambda: said(cues, "camera back", killed_ns), 40, "the return said")
+        finally:
+            for p in procs.values():
+                p.terminate()
+            outputs = {}
+            for name, p in procs.items():
+                try:
+                    outputs[name] = p.communicate(timeout=15)[0]
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    outputs[name] = p.communicate()[0]
+                    raise AssertionError(f"{name} did not stop on SIGTERM: {outputs[name][-3000:]}") from None
+    assert procs["audio"].returncode == 0, outputs["audio"][-2000:]
+    # What the user heard: the speech cue's first sample in the WAV, on the same monotonic clock.
+    log = json.loads(wav.with_suffix(".cues.json").read_text())
+    heard = [c for c in log["cue_starts"] if c["stamp_ns"] == lost.header.stamp_ns and c["kind"] == "CUE_KIND_SPEECH"]
+    assert heard, f"the loss message was never played: {log['cue_starts'][-10:]}"
+    assert (heard[0]["first_sample_ns"] - killed_ns) / 1e9 < HEARD_WITHIN_S
