@@ -1,0 +1,82 @@
+"""The routing service on the bus: routes by query, clear refusals, and a missing map that degrades the service
+instead of stopping it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import zenoh
+
+from services.routing.mapbuild import build_map
+from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
+from wayfinder import registry
+from wayfinder.bus import QueryError, query, zenoh_config
+from wayfinder.msgs import health_pb2, navigation_pb2
+from wayfinder.settings import REPO_ROOT, RuntimeSettings
+
+MONACO = REPO_ROOT.parent / "shared" / "data" / "osm" / "monaco.osm.pbf"
+CASINO_SQUARE = (43.7394, 7.4276)
+STRAIGHT_SIDEWALK = (43.7416925, 7.4281807)
+
+
+def request(origin: tuple[float, float], destination: tuple[float, float] | None = None, name: str = ""
+            ) -> navigation_pb2.RouteRequest:
+    req = navigation_pb2.RouteRequest(origin=navigation_pb2.LatLon(latitude_deg=origin[0], longitude_deg=origin[1]),
+                                      destination_name=name)
+    if destination is not None:
+        req.destination.latitude_deg, req.destination.longitude_deg = destination
+    return req
+
+
+def ask(session: zenoh.Session, rig: str, req: navigation_pb2.RouteRequest) -> navigation_pb2.Route:
+    replies: list[navigation_pb2.Route] = []
+
+    def answered() -> bool:
+        try:
+            replies.append(query(session, rig, registry.ROUTE_QUERY, req, timeout_s=1.0))
+        except QueryError:
+            return False
+        return True
+
+    wait_until(answered, 10, "a reply on routing.query")
+    return replies[-1]
+
+
+def test_routes_by_query_and_clear_refusals(runtime: RuntimeSettings, tmp_path: Path):
+    graph = build_map(MONACO, tmp_path / "monaco.graph.npz").out
+    with zenoh.open(zenoh_config(runtime)) as session:
+        alive = LivelinessWatch(session, runtime.rig)
+        proc = start(["run", "routing", "--set", f"map={graph}"], bus_env(runtime))
+        try:
+            alive.wait_for("routing", "put", timeout_s=30)
+            route = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, CASINO_SQUARE))
+            assert route.found and 300 < route.length_m < 1500 and route.shortest_length_m <= route.length_m + 1e-6
+            assert route.waypoints[0].distance_m == 0 and route.instructions[-1].kind == \
+                navigation_pb2.INSTRUCTION_KIND_ARRIVE
+            by_name = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, name="place du casino"))
+            assert by_name.found, by_name.error
+            far = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, (43.0, 7.0)))  # at sea
+            assert not far.found and far.error.startswith("no route:")
+            unknown = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, name="rue qui n'existe pas"))
+            assert not unknown.found and "no street or place named" in unknown.error
+            assert proc.poll() is None
+        finally:
+            proc.terminate()
+            proc.communicate(timeout=15)
+
+
+def test_a_missing_map_degrades_the_service_and_every_reply_says_why(runtime: RuntimeSettings, tmp_path: Path):
+    with zenoh.open(zenoh_config(runtime)) as session:
+        alive = LivelinessWatch(session, runtime.rig)
+        health = Watch(session, runtime.rig, "routing.route", "routing")
+        proc = start(["run", "routing", "--set", f"map={tmp_path / 'nowhere.graph.npz'}"], bus_env(runtime))
+        try:
+            alive.wait_for("routing", "put", timeout_s=30)
+            reply = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, CASINO_SQUARE))
+            assert not reply.found and reply.error.startswith("no map:") and "\n" not in reply.error
+            wait_until(lambda: health.health is not None, 5, "the routing service's health")
+            assert health.health.state == health_pb2.SERVICE_STATE_DEGRADED and health.health.errors["no_map"] == 1
+        finally:
+            proc.terminate()
+            out, _ = proc.communicate(timeout=15)
+    assert proc.returncode == 0 and "no map" in out
