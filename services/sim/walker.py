@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from shapely.geometry import Point, Polygon
 
-from services.sim.world import Thing, World
+from services.sim.world import PEDESTRIAN_SURFACES, Thing, World
 from wayfinder.geo import heading_of, wrap_deg
 from wayfinder.msgs import audio_pb2
 
@@ -35,6 +35,8 @@ WARNING_STEP_M = 0.8
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
 WARNING_SLOW_S = 2.0
 BEACON_FRESH_S = 1.5
+BEACON_DISAGREE_DEG = 60.0
+BEACON_PROBE_M = 1.5
 VEHICLE_STOP_S = 2.0
 UNSAFE_SURFACES = {"road", "drop"}
 VEHICLE_WORDS = ("vehicle", "car", "bicycle", "bike", "bus")
@@ -72,7 +74,8 @@ class Walker:
     # -- cues -------------------------------------------------------------------------------------
     def hear(self, cue: audio_pb2.Cue, t_s: float, world: World) -> None:
         if cue.kind == audio_pb2.CUE_KIND_BEACON:
-            self._beacon_azimuth, self._beacon_at_s = cue.azimuth_deg, t_s
+            if cue.channel != audio_pb2.AUDIO_CHANNEL_BOTH:  # a diffuse beacon points nowhere: not steered by
+                self._beacon_azimuth, self._beacon_at_s = cue.azimuth_deg, t_s
             return
         if cue.priority < audio_pb2.CUE_PRIORITY_URGENT:
             return  # lateral and normal warnings: a reference to walk by, not a reason to stop
@@ -120,7 +123,14 @@ class Walker:
         aim = np.array(walk.point(along + lookahead)) + right * self.offset_m
         desired = heading_of(aim[0] - self.x_m, aim[1] - self.y_m)
         if t_s - self._beacon_at_s < BEACON_FRESH_S and self._beacon_azimuth is not None:
-            desired = (self.heading_deg + self._beacon_azimuth) % 360
+            # A cane user shorelines along the walkway and takes the beacon's word only where the two disagree
+            # (a turn, a wrong way): its waypoints lie on the map's lines, not on this sidewalk.
+            # It never steps off the kerb for it: the cane finds the edge, and only a pedestrian surface is taken.
+            beacon = (self.heading_deg + self._beacon_azimuth) % 360
+            ahead = (self.x_m + BEACON_PROBE_M * math.sin(math.radians(beacon)),
+                     self.y_m + BEACON_PROBE_M * math.cos(math.radians(beacon)))
+            if abs(wrap_deg(beacon - desired)) > BEACON_DISAGREE_DEG and world.surface(*ahead) in PEDESTRIAN_SURFACES:
+                desired = beacon
         turn = max(-TURN_RATE_DPS * dt_s, min(TURN_RATE_DPS * dt_s, wrap_deg(desired - self.heading_deg)))
         self.heading_deg = (self.heading_deg + turn) % 360
         self.yaw_rate_dps = turn / dt_s

@@ -1,0 +1,160 @@
+"""Warning latency through the running services: sonar sweeps and 320x240 stereo frames in, sound out.
+Runs router, depth, guidance and audio (into a WAV) as processes, as `wayfinder up` does; this process plays
+the belt and the camera. Writes bench/results/guidance_audio.json and prints a table.
+
+    .venv/bin/python -m bench.guidance_audio [--seconds 20]
+
+- sonar-to-cue: an echo appears in a sweep (stamped when sent) -> the first beep guidance sends for it;
+- frame-to-cue: a stereo pair's capture stamp -> a cue made from it (guidance ticks on each obstacle list, so
+  the cue follows the depth.obstacles that carried the frame's stamp);
+- cue-to-first-sample: the cue's stamp -> its first sample in the WAV (the audio service's cue log);
+- to-sound: the two joined per cue. Decision and render times per cue are bench.guidance_decide and
+  bench.audio_render.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from bench.common import percentiles_ms, write_results
+from bench.depth import pairs
+from wayfinder import registry
+from wayfinder.bus import free_port, zenoh_config
+from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2
+from wayfinder.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
+from wayfinder.settings import RuntimeSettings
+
+RIG = "bench"
+TARGETS_MS = {"sonar_to_sound_p95": 30.0, "frame_to_sound_p95": 50.0}
+SWEEP_HZ, FRAME_HZ = 10, 15
+
+
+def sweep(echo_m: float | None) -> sensors_pb2.SonarRanges:
+    """One belt sweep: an echo on the centre-left sensor when echo_m is given, nothing elsewhere."""
+    msg = sensors_pb2.SonarRanges()
+    for i, sensor in enumerate(BELT):
+        near = echo_m is not None and i == 1
+        msg.readings.add(sensor_id=sensor.sensor_id, range_m=echo_m if near else 0.0, valid=near,
+                         fov_deg=SONAR_FOV_DEG, azimuth_deg=sensor.azimuth_deg, min_range_m=SONAR_MIN_M,
+                         max_range_m=SONAR_MAX_M)
+    return msg
+
+
+class Log:
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.cues: list[tuple[int, audio_pb2.Cue]] = []  # (arrival ns, cue)
+        self.obstacles: list[tuple[int, int]] = []  # (arrival ns, frame stamp)
+
+    def on_cue(self, sample: zenoh.Sample) -> None:
+        with self.lock:
+            self.cues.append((time.monotonic_ns(), audio_pb2.Cue.FromString(sample.payload.to_bytes())))
+
+    def on_obstacles(self, sample: zenoh.Sample) -> None:
+        msg = perception_pb2.ObstacleList.FromString(sample.payload.to_bytes())
+        with self.lock:
+            self.obstacles.append((time.monotonic_ns(), msg.header.stamp_ns))
+
+
+def pace(period_s: float, until: float, send) -> None:
+    k, t0 = 0, time.monotonic()
+    while time.monotonic() < until:
+        send(k)
+        k += 1
+        time.sleep(max(0.0, t0 + k * period_s - time.monotonic()))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seconds", type=float, default=20.0)
+    args = parser.parse_args()
+    frames = pairs(320, 240, int(FRAME_HZ * args.seconds / 2))  # a walk along the straight sidewalk, rendered
+    port = free_port()
+    runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
+    wav = Path(tempfile.mkdtemp(prefix="wayfinder-bench-")) / "heard.wav"
+    env = {"WF_RIG": RIG, "WF_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}", "WF_ZENOH_LISTEN": "tcp/127.0.0.1:0",
+           "PATH": "/usr/bin:/bin"}
+    router_env = {**env, "WF_ZENOH_CONNECT": "", "WF_ZENOH_LISTEN": f"tcp/127.0.0.1:{port}"}
+    run = [sys.executable, "-m", "wayfinder", "run"]
+    procs = [subprocess.Popen([*run, "router"], env=router_env)]
+    time.sleep(1.0)
+    procs += [subprocess.Popen([*run, name, *extra], env=env) for name, extra in
+              (("depth", []), ("guidance", []), ("audio", ["--set", f"wav_path={wav}"]))]
+    log, sent_echo = Log(), []
+    try:
+        with zenoh.open(zenoh_config(runtime)) as session:
+            subs = [session.declare_subscriber(registry.topic("guidance.cue").key(RIG), log.on_cue),
+                    session.declare_subscriber(registry.topic("depth.obstacles").key(RIG), log.on_obstacles)]
+            sonar_pub = session.declare_publisher(registry.topic("sonar.ranges").key(RIG),
+                                                  priority=zenoh.Priority.REAL_TIME, express=True)
+            frame_pub = session.declare_publisher(registry.topic("camera.stereo").key(RIG))
+            time.sleep(8.0)  # services up and compiled (numba) before measuring
+
+            def send_sweep(k: int) -> None:
+                echo = 1.5 if (k // 10) % 2 else None  # 1 s with an echo, 1 s without
+                msg = sweep(echo)
+                msg.header.stamp_ns, msg.header.valid = time.monotonic_ns(), True
+                if echo is not None and (k % 10) == 0:
+                    sent_echo.append(msg.header.stamp_ns)
+                sonar_pub.put(msg.SerializeToString())
+
+            pace(1 / SWEEP_HZ, time.monotonic() + args.seconds / 2, send_sweep)
+
+            def send_frame(k: int) -> None:
+                pair: image_pb2.StereoPair = frames[k % len(frames)]
+                pair.header.stamp_ns, pair.header.valid = time.monotonic_ns(), True
+                frame_pub.put(pair.SerializeToString())
+
+            frames_from = time.monotonic_ns()
+            pace(1 / FRAME_HZ, time.monotonic() + args.seconds / 2, send_frame)
+            time.sleep(1.0)
+            for s in subs:
+                s.undeclare()
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(15)
+    heard = {c["stamp_ns"]: c for c in json.loads(wav.with_suffix(".cues.json").read_text())["cue_starts"]}
+    sonar_cue, sonar_sound, frame_cue, frame_sound = [], [], [], []
+    for sent in sent_echo:
+        first = next((c for _, c in log.cues if c.header.stamp_ns >= sent and c.kind == audio_pb2.CUE_KIND_BEEP
+                      and "sonar" in c.reason), None)
+        if first is not None and first.header.stamp_ns - sent < 1e9:
+            sonar_cue.append((first.header.stamp_ns - sent) / 1e6)
+            if first.header.stamp_ns in heard:
+                sonar_sound.append((heard[first.header.stamp_ns]["first_sample_ns"] - sent) / 1e6)
+    for _, cue in log.cues:
+        if cue.header.stamp_ns < frames_from or "camera" not in cue.reason:
+            continue
+        made_from = [stamp for arrived, stamp in log.obstacles if arrived <= cue.header.stamp_ns + 2_000_000]
+        if made_from:
+            frame_cue.append((cue.header.stamp_ns - made_from[-1]) / 1e6)
+            if cue.header.stamp_ns in heard:
+                frame_sound.append((heard[cue.header.stamp_ns]["first_sample_ns"] - made_from[-1]) / 1e6)
+    results = {"sonar_to_cue": percentiles_ms(sonar_cue), "sonar_to_sound": percentiles_ms(sonar_sound),
+               "frame_to_cue_320x240": percentiles_ms(frame_cue), "frame_to_sound_320x240": percentiles_ms(frame_sound),
+               "cue_to_first_sample": percentiles_ms([c["latency_ms"] for c in heard.values()]),
+               "targets_ms": TARGETS_MS}
+    path = write_results("guidance_audio", results)
+    print(f"{'path':<26}{'count':>6}{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}")
+    for name, r in results.items():
+        if name != "targets_ms" and r.get("count"):
+            print(f"{name:<26}{r['count']:>6}{r['p50_ms']:>9.1f}{r['p95_ms']:>9.1f}{r['p99_ms']:>9.1f}")
+    for key, target in TARGETS_MS.items():
+        got = results[key.removesuffix("_p95") + ("_320x240" if key.startswith("frame") else "")].get("p95_ms")
+        print(f"{key}: {got} ms (target <= {target:g}) {'ok' if got is not None and got <= target else 'MISSED'}")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
