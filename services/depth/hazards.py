@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.depth.grid import Ground2D
+from services.depth.grid import OBSTACLE_MIN_HEIGHT_M, Ground2D
 
 CORRIDOR_HALF_WIDTH_M = 0.6
 CORRIDOR_FROM_M, CORRIDOR_TO_M = 0.5, 4.0
@@ -32,7 +32,9 @@ def drops(g: Ground2D, kerb_m: float, min_points: int = MIN_POINTS) -> list[Drop
     n_bands = len(edges) - 1
     low = h < -kerb_m
     low_counts = np.bincount(band[low], minlength=n_bands)[:n_bands]
-    all_counts = np.bincount(band, minlength=n_bands)[:n_bands]
+    # Only ground (or lower) says the ground goes on: a pole or a branch near the camera is not ground seen,
+    # and the ground under it, hidden below the field of view, is not missing.
+    all_counts = np.bincount(band[h < OBSTACLE_MIN_HEIGHT_M], minlength=n_bands)[:n_bands]
     found: list[Drop] = []
     hits = np.flatnonzero(low_counts >= min_points)
     if len(hits):

@@ -33,6 +33,7 @@ CLEARANCE_M = 0.15
 OFFSET_RATE_MPS = 0.4  # how fast the walker drifts back to its line after a detour
 WARNING_STEP_M = 0.8
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
+DROP_CHECKED_S = 6.0  # after probing a warned drop, repeats of the warning are not probed again for this long
 WARNING_SLOW_S = 2.0
 BEACON_FRESH_S = 1.5
 BEACON_DISAGREE_DEG = 60.0
@@ -83,8 +84,9 @@ class Walker:
         if any(w in words for w in VEHICLE_WORDS):
             self._stop_until_s = t_s + VEHICLE_STOP_S
         elif any(w in words for w in DROP_WORDS):
-            self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
-        elif abs(cue.azimuth_deg) <= 30.0:
+            if t_s > self._careful_until_s + DROP_CHECKED_S:  # probed a moment ago: the cane knows where it is
+                self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
+        elif abs(cue.azimuth_deg) <= 30.0 or abs(cue.distance_m * math.sin(math.radians(cue.azimuth_deg))) < 0.5:
             self._slow_until_s = t_s + WARNING_SLOW_S
             along = world.walk.project(self.x_m, self.y_m)
             until = along + max(cue.distance_m, 1.0) + 1.0
