@@ -142,11 +142,14 @@ def test_head_level_obstacle_is_flagged_separately():
 def test_kerb_drop_ahead_is_a_negative_obstacle():
     rng = np.random.default_rng(4)
     world = ground_points(rng, 30000)
-    world[world[:, 1] > 2.6, 2] -= 0.12  # the road, a kerb down at 2.6 m
+    world[world[:, 1] > 1.6, 2] -= 0.12  # the road, a kerb down at 1.6 m
     found = hazards.drops(to_ground(camera_frame(world), flat_plane()), kerb_m=0.08)
-    assert found and found[0].kind == "drop" and found[0].range_m == pytest.approx(2.6, abs=0.15)
+    assert found and found[0].kind == "drop" and found[0].range_m == pytest.approx(1.6, abs=0.15)
     assert found[0].depth_m == pytest.approx(0.12, abs=0.03)
     assert hazards.drops(to_ground(camera_frame(ground_points(rng, 30000)), flat_plane()), kerb_m=0.08) == []
+    # Flat ground seen through stereo noise and a plane 1 degree off in pitch: 4-5 cm low at 2.5 m, no drop.
+    noisy = ground_points(rng, 30000, noise=0.02)
+    assert hazards.drops(to_ground(camera_frame(noisy, pitch_deg=PITCH + 1.0), flat_plane()), kerb_m=0.08) == []
 
 
 def test_free_direction_goes_round_a_frontal_obstacle():

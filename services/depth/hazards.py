@@ -13,6 +13,9 @@ CORRIDOR_HALF_WIDTH_M = 0.6
 CORRIDOR_FROM_M, CORRIDOR_TO_M = 0.5, 4.0
 BAND_M = 0.25
 MIN_POINTS = 12
+# Stereo depth noise and a degree of plane pitch put flat ground 4-10 cm "below" the plane at 2-3 m: the depth a
+# drop needs grows with range (a 12 cm kerb is still found from 2 m, a 20 cm drop from 6 m).
+DROP_PER_M = 0.02
 
 
 @dataclass(frozen=True)
@@ -30,7 +33,7 @@ def drops(g: Ground2D, kerb_m: float, min_points: int = MIN_POINTS) -> list[Drop
     edges = np.arange(CORRIDOR_FROM_M, CORRIDOR_TO_M + BAND_M / 2, BAND_M)
     band = np.digitize(fwd, edges) - 1
     n_bands = len(edges) - 1
-    low = h < -kerb_m
+    low = h < -(kerb_m + DROP_PER_M * fwd)
     low_counts = np.bincount(band[low], minlength=n_bands)[:n_bands]
     # Only ground (or lower) says the ground goes on: a pole or a branch near the camera is not ground seen,
     # and the ground under it, hidden below the field of view, is not missing.

@@ -71,6 +71,7 @@ class Walker:
     _safe_xy: tuple[float, float] = (0.0, 0.0)
     _last_cane: str = ""
     _careful_until_s: float = -math.inf
+    _heard: dict[tuple[str, ...], float] = field(default_factory=dict)
 
     # -- cues -------------------------------------------------------------------------------------
     def hear(self, cue: audio_pb2.Cue, t_s: float, world: World) -> None:
@@ -87,14 +88,22 @@ class Walker:
             if t_s > self._careful_until_s + DROP_CHECKED_S:  # probed a moment ago: the cane knows where it is
                 self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
         elif abs(cue.azimuth_deg) <= 30.0 or abs(cue.distance_m * math.sin(math.radians(cue.azimuth_deg))) < 0.5:
-            self._slow_until_s = t_s + WARNING_SLOW_S
+            what = tuple(cue.reason.split(" ")[:2])  # "obstacle ahead", "person left": the same hazard repeated
+            if t_s - self._heard.get(what, -math.inf) > WARNING_SLOW_S:
+                self._slow_until_s = t_s + WARNING_SLOW_S  # slows for news, not for each repeat of it
+            self._heard[what] = t_s
             along = world.walk.project(self.x_m, self.y_m)
             until = along + max(cue.distance_m, 1.0) + 1.0
-            if along > self._offset_until_m:  # the same warning repeated extends the detour, does not widen it
+            if along > self._offset_until_m:  # a warning repeated during a detour neither widens nor extends it
                 away = -1.0 if cue.azimuth_deg > 0 else 1.0
-                self._detour(self.offset_m + away * WARNING_STEP_M, until)
-            else:
-                self._offset_until_m = max(self._offset_until_m, until)
+                ahead = along + max(cue.distance_m, 0.5)
+                base, right = np.array(world.walk.point(ahead)), world.walk.frame_at(ahead)[1]
+                sides = [self.offset_m + away * WARNING_STEP_M, self.offset_m - away * WARNING_STEP_M]
+                room = [o for o in sides if world.surface(*(base + right * o)) in PEDESTRIAN_SURFACES]
+                if room:
+                    self._detour(room[0], until)
+                else:  # no room either side (a wall, the kerb): stop and probe with the cane
+                    self._careful_until_s = t_s + CAREFUL_S
 
     def _detour(self, offset_m: float, until_along_m: float) -> None:
         self.offset_m = offset_m
