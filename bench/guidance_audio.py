@@ -36,6 +36,7 @@ from wayfinder.settings import RuntimeSettings
 RIG = "bench"
 TARGETS_MS = {"sonar_to_sound_p95": 30.0, "frame_to_sound_p95": 50.0}
 SWEEP_HZ, FRAME_HZ = 10, 15
+TRIGGERED_NS = 10_000_000
 
 
 def sweep(echo_m: float | None) -> sensors_pb2.SonarRanges:
@@ -124,7 +125,9 @@ def main() -> None:
             p.terminate()
         for p in procs:
             p.wait(15)
-    heard = {c["stamp_ns"]: c for c in json.loads(wav.with_suffix(".cues.json").read_text())["cue_starts"]}
+    heard: dict[int, dict] = {}
+    for c in json.loads(wav.with_suffix(".cues.json").read_text())["cue_starts"]:
+        heard.setdefault(c["stamp_ns"], c)  # the first cue of a tick to start playing
     sonar_cue, sonar_sound, frame_cue, frame_sound = [], [], [], []
     for sent in sent_echo:
         first = next((c for _, c in log.cues if c.header.stamp_ns >= sent and c.kind == audio_pb2.CUE_KIND_BEEP
@@ -133,17 +136,24 @@ def main() -> None:
             sonar_cue.append((first.header.stamp_ns - sent) / 1e6)
             if first.header.stamp_ns in heard:
                 sonar_sound.append((heard[first.header.stamp_ns]["first_sample_ns"] - sent) / 1e6)
+    ticks: dict[int, list[audio_pb2.Cue]] = {}
     for _, cue in log.cues:
-        if cue.header.stamp_ns < frames_from or "camera" not in cue.reason:
-            continue
-        made_from = [stamp for arrived, stamp in log.obstacles if arrived <= cue.header.stamp_ns + 2_000_000]
+        if cue.header.stamp_ns >= frames_from and "camera" in cue.reason:
+            ticks.setdefault(cue.header.stamp_ns, []).append(cue)
+    for stamp in ticks:
+        # Made from a frame: sent on the tick that an obstacle list triggered (within TRIGGERED_NS of its
+        # arrival here), not on a later 50 Hz tick that repeats a beep. The warning sounds with the first of
+        # that tick's cues to play (the beep, before the phrase).
+        made_from = [frame for arrived, frame in log.obstacles if 0 <= stamp - arrived + 2_000_000 <= TRIGGERED_NS]
         if made_from:
-            frame_cue.append((cue.header.stamp_ns - made_from[-1]) / 1e6)
-            if cue.header.stamp_ns in heard:
-                frame_sound.append((heard[cue.header.stamp_ns]["first_sample_ns"] - made_from[-1]) / 1e6)
+            frame_cue.append((stamp - made_from[-1]) / 1e6)
+            if stamp in heard:
+                frame_sound.append((heard[stamp]["first_sample_ns"] - made_from[-1]) / 1e6)
     results = {"sonar_to_cue": percentiles_ms(sonar_cue), "sonar_to_sound": percentiles_ms(sonar_sound),
                "frame_to_cue_320x240": percentiles_ms(frame_cue), "frame_to_sound_320x240": percentiles_ms(frame_sound),
                "cue_to_first_sample": percentiles_ms([c["latency_ms"] for c in heard.values()]),
+               "cue_to_first_sample_beeps": percentiles_ms([c["latency_ms"] for c in heard.values()
+                                                            if c["kind"] == "CUE_KIND_BEEP"]),
                "targets_ms": TARGETS_MS}
     path = write_results("guidance_audio", results)
     print(f"{'path':<26}{'count':>6}{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}")

@@ -350,6 +350,17 @@ def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> Non
     assert events[2].frame == 20 * BLOCK
 
 
+def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
+    mixer, clock = mixer_with_clock()
+    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-40, distance_m=0.5)))  # a long near burst
+    pull(mixer, clock, 4)
+    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=5, distance_m=1.0)))
+    pull(mixer, clock, 2)
+    events = mixer.drain_events()
+    assert [e.what for e in events] == ["started", "superseded", "started"]
+    assert events[2].frame == 4 * BLOCK  # no wait for the old burst's remaining beeps
+
+
 def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     old = cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=1, stamp_ns=clock.ns - 2_000_000_000, deadline_ms=500)

@@ -8,7 +8,8 @@ writer loop), with the rules that keep the output timely and readable.
   the next block; the beacon is muted while it plays. Urgent speech also cuts older urgent speech.
 - Speech ducks the beacon (-12 dB by default), with the gain ramped across a block so it never clicks.
 - Nothing plays late: a cue whose stamp + deadline has passed when it would start is dropped and counted.
-  A newer beep replaces a queued one on the same channel, a phrase already queued is not queued twice,
+  A newer beep replaces a queued one on the same channel and cuts a playing burst, a phrase already queued is
+  not queued twice,
   and at most `max_queue` cues wait (the lowest priority goes first), even when nothing pulls.
 - SILENCE stops (and unqueues) what plays on its channel at or below its priority; UNSPECIFIED means all.
 Times are CLOCK_MONOTONIC nanoseconds from an injectable clock, read once per block.
@@ -279,6 +280,12 @@ class Mixer:
             return old.channel == cue.channel if cue.kind == BEEP else old.text == cue.text
 
         now = self.clock_ns()
+        playing = self._current
+        if cue.kind == BEEP and playing is not None and playing.fade_from is None and playing.cue.kind == BEEP \
+                and playing.cue.priority <= cue.priority:
+            # The burst playing tells of the grid as it was: the newer beep carries it as it is now (seed 002
+            # beeps the current closest obstacle), so it does not wait for the old burst to finish.
+            self._stop(playing, "superseded")
         for _, _, old in self._queue:
             if replaced(old):
                 self._event("superseded", old, self.frame, now)
