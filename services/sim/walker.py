@@ -33,7 +33,9 @@ CLEARANCE_M = 0.15
 OFFSET_RATE_MPS = 0.4  # how fast the walker drifts back to its line after a detour
 WARNING_STEP_M = 0.8
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
-DROP_CHECKED_S = 6.0  # after probing a warned drop, repeats of the warning are not probed again for this long
+# After probing a warned drop, repeats of the warning are not probed again for this long, and the walker steps
+# down it on purpose (no fall) while the warning is this fresh.
+DROP_CHECKED_S = 6.0
 WARNING_SLOW_S = 2.0
 BEACON_FRESH_S = 1.5
 BEACON_DISAGREE_DEG = 60.0
@@ -71,6 +73,7 @@ class Walker:
     _safe_xy: tuple[float, float] = (0.0, 0.0)
     _last_cane: str = ""
     _careful_until_s: float = -math.inf
+    _drop_warned_at_s: float = -math.inf
     _heard: dict[tuple[str, ...], float] = field(default_factory=dict)
 
     # -- cues -------------------------------------------------------------------------------------
@@ -85,8 +88,9 @@ class Walker:
         if any(w in words for w in VEHICLE_WORDS):
             self._stop_until_s = t_s + VEHICLE_STOP_S
         elif any(w in words for w in DROP_WORDS):
-            if t_s > self._careful_until_s + DROP_CHECKED_S:  # probed a moment ago: the cane knows where it is
+            if t_s > self._drop_warned_at_s + DROP_CHECKED_S:  # probed a moment ago: the cane knows where it is
                 self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
+            self._drop_warned_at_s = t_s
         elif abs(cue.azimuth_deg) <= 30.0 or abs(cue.distance_m * math.sin(math.radians(cue.azimuth_deg))) < 0.5:
             what = tuple(cue.reason.split(" ")[:2])  # "obstacle ahead", "person left": the same hazard repeated
             if t_s - self._heard.get(what, -math.inf) > WARNING_SLOW_S:
@@ -222,7 +226,7 @@ class Walker:
                     events.append(WalkerEvent("collision", thing.name, thing.id))
         self._touching = now_touching
         surface = world.surface(self.x_m, self.y_m)
-        if surface == "drop" and t_s < self._careful_until_s:
+        if surface == "drop" and (t_s < self._careful_until_s or t_s - self._drop_warned_at_s < DROP_CHECKED_S):
             self._safe_xy = (self.x_m, self.y_m)  # found with the cane and stepped down on purpose
             self._careful_until_s = t_s + CAREFUL_S
         elif surface in UNSAFE_SURFACES:
