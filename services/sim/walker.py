@@ -32,6 +32,8 @@ CANE_TOP_M = 0.5  # the cane touches what reaches down below this height
 CLEARANCE_M = 0.15
 OFFSET_RATE_MPS = 0.4  # how fast the walker drifts back to its line after a detour
 WARNING_STEP_M = 0.8
+MAX_DETOUR_M = 5.0
+HAND_REACH_M, HAND_UP_S = 0.8, 4.0  # a raised forearm's reach ahead, and how long after a head-level warning
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
 # After probing a warned drop, repeats of the warning are not probed again for this long, and the walker steps
 # down it on purpose (no fall) while the warning is this fresh.
@@ -74,6 +76,8 @@ class Walker:
     _last_cane: str = ""
     _careful_until_s: float = -math.inf
     _drop_warned_at_s: float = -math.inf
+    _detour_from_m: float = 0.0
+    _head_warned_at_s: float = -math.inf
     _heard: dict[tuple[str, ...], float] = field(default_factory=dict)
 
     # -- cues -------------------------------------------------------------------------------------
@@ -92,22 +96,28 @@ class Walker:
                 self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
             self._drop_warned_at_s = t_s
         elif abs(cue.azimuth_deg) <= 30.0 or abs(cue.distance_m * math.sin(math.radians(cue.azimuth_deg))) < 0.5:
+            if "head-level" in words:
+                self._head_warned_at_s = t_s
             what = tuple(cue.reason.split(" ")[:2])  # "obstacle ahead", "person left": the same hazard repeated
             if t_s - self._heard.get(what, -math.inf) > WARNING_SLOW_S:
                 self._slow_until_s = t_s + WARNING_SLOW_S  # slows for news, not for each repeat of it
             self._heard[what] = t_s
             along = world.walk.project(self.x_m, self.y_m)
             until = along + max(cue.distance_m, 1.0) + 1.0
-            if along > self._offset_until_m:  # a warning repeated during a detour neither widens nor extends it
+            if along > self._offset_until_m:  # a warning repeated during a detour extends it (up to a limit)
                 away = -1.0 if cue.azimuth_deg > 0 else 1.0
                 ahead = along + max(cue.distance_m, 0.5)
                 base, right = np.array(world.walk.point(ahead)), world.walk.frame_at(ahead)[1]
-                sides = [self.offset_m + away * WARNING_STEP_M, self.offset_m - away * WARNING_STEP_M]
+                sides = [self.offset_m + sign * step for step in (WARNING_STEP_M, WARNING_STEP_M * 0.6)
+                         for sign in (away, -away)]
                 room = [o for o in sides if world.surface(*(base + right * o)) in PEDESTRIAN_SURFACES]
                 if room:
                     self._detour(room[0], until)
+                    self._detour_from_m = along
                 else:  # no room either side (a wall, the kerb): stop and probe with the cane
                     self._careful_until_s = t_s + CAREFUL_S
+            else:  # never wider, and never longer than MAX_DETOUR_M: past that, the warning is about the detour
+                self._offset_until_m = max(self._offset_until_m, min(until, self._detour_from_m + MAX_DETOUR_M))
 
     def _detour(self, offset_m: float, until_along_m: float) -> None:
         self.offset_m = offset_m
@@ -176,9 +186,16 @@ class Walker:
     def _cane(self, world: World, things: list[Thing], t_s: float, along: float) -> str:
         """Sweep the cane through the walking corridor; plan a detour around what it finds."""
         corridor = self._corridor(CANE_REACH_M)
+        # Warned of something at head height, the walker also raises a forearm (the upper protective technique
+        # cane users are taught): it finds what hangs within HAND_REACH_M as the cane finds what stands.
+        hand = self._corridor(HAND_REACH_M) if t_s - self._head_warned_at_s < HAND_UP_S else None
         on_drop = world.surface(self.x_m, self.y_m) == "drop"
         for thing in things:
-            if not thing.present(t_s) or thing.bottom_m > CANE_TOP_M or not thing.footprint().intersects(corridor):
+            if not thing.present(t_s):
+                continue
+            by_cane = thing.bottom_m <= CANE_TOP_M and thing.footprint().intersects(corridor)
+            by_hand = hand is not None and thing.bottom_m < BODY_HEIGHT_M and thing.footprint().intersects(hand)
+            if not (by_cane or by_hand):
                 continue
             if thing.top_m > 0.0:
                 self._detour_around(world, thing.footprint())
