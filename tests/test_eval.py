@@ -29,7 +29,7 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     out = tmp_path / "report.json"
     # Seed 000's path chooses the free direction here, so its worker runs in the real service too.
     env = {**os.environ, "WF_DEPTH_FREE_DIRECTION": "seed000"}
-    result = subprocess.run([*WAYFINDER, "eval", str(scenario), "--speed", "0", "-o", str(out)], cwd=REPO_ROOT,
+    result = subprocess.run([*WAYFINDER, "eval", str(scenario), "--speed", "1", "-o", str(out)], cwd=REPO_ROOT,
                             capture_output=True, text=True, timeout=300, env=env)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     report = json.loads(out.read_text())["scenarios"]["short_walk"]
@@ -37,13 +37,13 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
                 "pedestrian_surface_share", "warnings_per_minute", "warnings_vs_truth", "cue_latency_ms"):
         assert key in report, key
     assert report["arrived"] and 10 < report["route_length_m"] < 25
-    # Nothing warns yet (no guidance service), so the head-height sign hits the walker; the cane
-    # takes it round the pole.
-    assert report["collisions"] == 1 and report["collision_events"][0]["what"] == "sign_board"
-    assert report["cane_contacts"] >= 1 and report["falls"] == 0
+    # The whole loop: guidance warns of the pole and the head-height sign ahead. (Whether the walker then clears
+    # both is the closed-loop evaluation's to report, bench/results/eval.json.)
+    assert report["falls"] == 0 and report["cane_contacts"] >= 1
+    assert report["cues"].get("beep", 0) > 0 and report["cues"].get("speech", 0) > 0
     table = report["warnings_vs_truth"]
     assert table["layout"] == "seed002_6x2" and len(table["bins"]) == 6 and table["frames"] > 50
     frontal = table["bins"][3]
-    assert frontal["truth_share"][0] > 0 and frontal["recall"][0] == 0
+    assert frontal["truth_share"][0] > 0 and frontal["recall"][0] > 0.5
     assert report["frontal_within_2m"]["frames"] > 50 and report["frontal_within_2m"]["object_frames"] > 0
     assert "short_walk" in result.stdout and "arrived" in result.stdout
