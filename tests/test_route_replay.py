@@ -109,7 +109,9 @@ def test_leaving_the_route_on_a_replayed_track_is_noticed_within_10_s_and_a_new_
     xml, destination, junction_m = map_xml(points, frame)
     (tmp_path / "korita.osm").write_text(xml)
     graph = build_map(tmp_path / "korita.osm", tmp_path / "korita.graph.npz").out
-    declination = MagneticModel().at(frame.lat0_deg, frame.lon0_deg, dt.date(2010, 6, 1)).declination_deg
+    earth = MagneticModel().at(frame.lat0_deg, frame.lon0_deg, dt.date(2010, 6, 1))  # the field there and then
+    field = MagneticField(horizontal_ut=earth.horizontal_ut, declination_deg=earth.declination_deg,
+                          down_ut=earth.total_ut * math.sin(math.radians(earth.inclination_deg)))
     device = PtyDevice(tmp_path / "gnss0")
     env = bus_env(runtime)
     stop, started = threading.Event(), []
@@ -122,7 +124,7 @@ def test_leaving_the_route_on_a_replayed_track_is_noticed_within_10_s_and_a_new_
                         "--set", f"destination={destination[0]:.7f},{destination[1]:.7f}"], env)]
         imu_pub = session.declare_publisher(registry.topic("imu.sample").key(runtime.rig))
         feeder = threading.Thread(target=replay, args=(Walk(points, frame), device, imu_pub, stop,
-                                                       MagneticField(declination_deg=declination), started))
+                                                       field, started))
         try:
             for name in ("gnss", "localization", "routing"):
                 alive.wait_for(name, "put", timeout_s=30)

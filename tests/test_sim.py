@@ -14,6 +14,7 @@ from services.sim import truth, walker
 from services.sim.sensors import Gnss
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import build
+from wayfinder.geo import wrap_deg
 from wayfinder.msgs import audio_pb2
 from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
 
@@ -152,12 +153,19 @@ def test_walker_stops_on_urgent_vehicle_warning_and_sidesteps_frontal_ones(strai
     assert stepped.offset_m < -0.5  # stepped to the left, away from the obstruction
 
 
-def test_walker_turns_toward_the_beacon(straight):
+def test_walker_turns_back_on_the_beacon_but_not_off_the_sidewalk(straight):
     world = build(with_obstacles(straight, []))
-    beacon = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=90)
-    w, _ = run_walker(world, [(0.5, beacon)], seconds=1.2)
     start = walker.start(world)
-    assert (w.heading_deg - start.heading_deg) % 360 > 60
+    back = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=180)  # the way it came: sidewalk
+    w, _ = run_walker(world, [(0.5, back)], seconds=1.6)
+    assert abs(wrap_deg(w.heading_deg - start.heading_deg)) > 60
+    for side in (-90, 90):  # the road on one side, the buildings on the other
+        w, events = run_walker(world, [(0.5, audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=side))],
+                               seconds=1.6)
+        assert abs(wrap_deg(w.heading_deg - start.heading_deg)) < 30 and not [e for e in events if e.kind == "fall"]
+    diffuse = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=180, channel=audio_pb2.AUDIO_CHANNEL_BOTH)
+    w, _ = run_walker(world, [(0.5, diffuse)], seconds=1.6)
+    assert abs(wrap_deg(w.heading_deg - start.heading_deg)) < 30  # a diffuse beacon points nowhere
 
 
 def test_stepping_off_the_kerb_is_a_fall(straight):

@@ -186,7 +186,9 @@ class RouteFollower:
             off.history.popleft()
         span_s = (stamp_ns - off.history[0][0]) / 1e9
         cross_m = abs(offset_m)
-        away = math.copysign(offset_m - off.history[0][1], offset_m) if span_s >= 0.75 * cfg.away_window_s else 0.0
+        # Growth of the distance, whatever the side: past the end of a segment (a missed turn, walking straight on
+        # where the route bends) the side flickers while the distance grows.
+        away = cross_m - abs(off.history[0][1]) if span_s >= 0.75 * cfg.away_window_s else 0.0
         if cross_m > hard or (cross_m > soft and away >= cfg.away_m and turned_deg >= cfg.away_turn_deg):
             off.since_ns = stamp_ns if off.since_ns is None else off.since_ns
         else:

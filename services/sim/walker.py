@@ -66,7 +66,7 @@ class Walker:
     arrived: bool = False
     offset_m: float = 0.0  # detour: sideways shift of the aim point, positive right of the walk
     _offset_until_m: float = -math.inf  # keep the detour until this far along the walk
-    _beacon_azimuth: float | None = None
+    _beacon_bearing_deg: float | None = None  # where the beacon pointed when last heard (absolute)
     _beacon_at_s: float = -math.inf
     _slow_until_s: float = -math.inf
     _stop_until_s: float = -math.inf
@@ -84,7 +84,7 @@ class Walker:
     def hear(self, cue: audio_pb2.Cue, t_s: float, world: World) -> None:
         if cue.kind == audio_pb2.CUE_KIND_BEACON:
             if cue.channel != audio_pb2.AUDIO_CHANNEL_BOTH:  # a diffuse beacon points nowhere: not steered by
-                self._beacon_azimuth, self._beacon_at_s = cue.azimuth_deg, t_s
+                self._beacon_bearing_deg, self._beacon_at_s = (self.heading_deg + cue.azimuth_deg) % 360, t_s
             return
         if cue.priority < audio_pb2.CUE_PRIORITY_URGENT:
             return  # lateral and normal warnings: a reference to walk by, not a reason to stop
@@ -147,11 +147,11 @@ class Walker:
         _, right = walk.frame_at(along + lookahead)
         aim = np.array(walk.point(along + lookahead)) + right * self.offset_m
         desired = heading_of(aim[0] - self.x_m, aim[1] - self.y_m)
-        if t_s - self._beacon_at_s < BEACON_FRESH_S and self._beacon_azimuth is not None:
+        if t_s - self._beacon_at_s < BEACON_FRESH_S and self._beacon_bearing_deg is not None:
             # A cane user shorelines along the walkway and takes the beacon's word only where the two disagree
             # (a turn, a wrong way): its waypoints lie on the map's lines, not on this sidewalk.
             # It never steps off the kerb for it: the cane finds the edge, and only a pedestrian surface is taken.
-            beacon = (self.heading_deg + self._beacon_azimuth) % 360
+            beacon = self._beacon_bearing_deg
             ahead = (self.x_m + BEACON_PROBE_M * math.sin(math.radians(beacon)),
                      self.y_m + BEACON_PROBE_M * math.cos(math.radians(beacon)))
             if abs(wrap_deg(beacon - desired)) > BEACON_DISAGREE_DEG and world.surface(*ahead) in PEDESTRIAN_SURFACES:
