@@ -361,6 +361,21 @@ def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
     assert events[2].frame == 4 * BLOCK  # no wait for the old burst's remaining beeps
 
 
+def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(renderer: Renderer) -> None:
+    mixer, clock = mixer_with_clock()
+    mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
+                                     priority=A.CUE_PRIORITY_NAVIGATION)))
+    pull(mixer, clock, 10)
+    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-40, distance_m=0.5)))
+    pull(mixer, clock, 3)
+    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=5, distance_m=1.0)))
+    pull(mixer, clock, 3)
+    events = mixer.drain_events()
+    assert [(e.what, e.kind) for e in events] == [("started", A.CUE_KIND_SPEECH), ("started", A.CUE_KIND_BEEP),
+                                                  ("superseded", A.CUE_KIND_BEEP), ("started", A.CUE_KIND_BEEP)]
+    assert events[1].frame == 10 * BLOCK and events[3].frame == 13 * BLOCK  # each in the very next block
+
+
 def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     old = cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=1, stamp_ns=clock.ns - 2_000_000_000, deadline_ms=500)

@@ -1,7 +1,8 @@
 """The real-time mixer: rendered cues in, blocks of stereo frames out (pulled by an audio callback or a WAV
 writer loop), with the rules that keep the output timely and readable.
 
-- Beeps and speech play one at a time, in priority order (seed 002 §5: two beeps never overlap); tones mix
+- Beeps and speech play one at a time, in priority order (seed 002 §5: two beeps never overlap), except that a
+  beep arriving during a phrase sounds over it at once (a warning never waits for words); tones mix
   freely with everything (seed 001 merges its auditory streams); the beacon repeats its latest 50 ms sound
   every beacon period until a newer one replaces it, it is silenced, or it expires.
 - An URGENT cue pre-empts: every lower-priority sound stops at once (5 ms fade) and the urgent cue starts in
@@ -183,7 +184,9 @@ class Mixer:
                 self._preempt(cue)
             if cue.kind == BEACON:
                 self._set_beacon(cue)
-            elif cue.kind == TONE:
+            elif cue.kind == TONE or (cue.kind == BEEP and self._speaking()):
+                if cue.kind == BEEP:  # a warning never waits for a phrase to end: it sounds over it
+                    self._supersede_free_beeps()
                 self._pending_tones.append(cue)
                 if len(self._pending_tones) > self.config.max_queue:  # nobody pulling: keep the newest
                     self._event("overflowed", self._pending_tones.pop(0), self.frame, now)
@@ -242,6 +245,20 @@ class Mixer:
             self._free.append(voice)
         self._event(what, voice.cue, self.frame, self.clock_ns())
 
+    def _speaking(self) -> bool:
+        c = self._current
+        return c is not None and c.fade_from is None and c.cue.kind == SPEECH
+
+    def _supersede_free_beeps(self) -> None:
+        """Two beeps never overlap (seed 002): the newer one, about the grid as it is now, wins."""
+        for voice in self._free:
+            if voice.cue.kind == BEEP and voice.fade_from is None:
+                voice.stop(self._fade_frames)
+                self._event("superseded", voice.cue, self.frame, self.clock_ns())
+        for cue in [c for c in self._pending_tones if c.kind == BEEP]:
+            self._event("superseded", cue, self.frame, self.clock_ns())
+        self._pending_tones = [c for c in self._pending_tones if c.kind != BEEP]
+
     def _preempt(self, urgent: RenderedCue) -> None:
         # A newer urgent phrase also cuts an older one: guidance only sends it when it matters more (seed 004's
         # order) or is news the user must have now (a sensor lost); the older one is about a world that changed.
@@ -280,6 +297,8 @@ class Mixer:
             return old.channel == cue.channel if cue.kind == BEEP else old.text == cue.text
 
         now = self.clock_ns()
+        if cue.kind == BEEP:
+            self._supersede_free_beeps()
         playing = self._current
         if cue.kind == BEEP and playing is not None and playing.fade_from is None and playing.cue.kind == BEEP \
                 and playing.cue.priority <= cue.priority:
