@@ -57,6 +57,8 @@ class RouteLine:
         foot = a + d * t[:, None]
         dist = np.hypot(foot[:, 0] - x_m, foot[:, 1] - y_m)
         i = int(np.argmin(dist))
+        if t[i] >= 1.0 and i + 1 < len(t) and dist[i + 1] <= dist[i] + 1e-9:
+            i += 1  # at a vertex: the segment that leaves it, the way the route goes on (a missed turn faces it)
         seg = first + i
         along = self.cum_m[seg] + t[i] * math.sqrt(seg_len2[i])
         left = d[i, 0] * (y_m - foot[i, 1]) - d[i, 1] * (x_m - foot[i, 0]) > 0
