@@ -140,6 +140,11 @@ class Watch:
         with self._lock:
             return len(self.items)
 
+    def snapshot(self) -> list:
+        """The messages so far, a copy safe to read while more arrive."""
+        with self._lock:
+            return list(self.items)
+
     def close(self) -> None:
         for sub in self._subs:
             sub.undeclare()

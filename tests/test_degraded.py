@@ -28,16 +28,12 @@ LINED_WALK = {
 
 
 def said(watch: Watch, words: str, after_ns: int = 0) -> list[audio_pb2.Cue]:
-    with watch._lock:
-        items = list(watch.items)
-    return [c for c in items if c.kind == audio_pb2.CUE_KIND_SPEECH and words in c.text
+    return [c for c in watch.snapshot() if c.kind == audio_pb2.CUE_KIND_SPEECH and words in c.text
             and c.header.stamp_ns >= after_ns]
 
 
 def sonar_warnings(watch: Watch, after_ns: int) -> list[audio_pb2.Cue]:
-    with watch._lock:
-        items = list(watch.items)
-    return [c for c in items if c.kind == audio_pb2.CUE_KIND_BEEP and "range from sonar" in c.reason
+    return [c for c in watch.snapshot() if c.kind == audio_pb2.CUE_KIND_BEEP and "range from sonar" in c.reason
             and c.header.stamp_ns >= after_ns]
 
 

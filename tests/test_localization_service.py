@@ -30,8 +30,7 @@ def test_pose_and_heading_follow_the_simulated_walk(runtime: RuntimeSettings):
         try:
             alive.wait_for("localization", "put", timeout_s=30)
             wait_until(lambda: poses.count() >= 150 and truth.count() > 0, 60, "15 s of poses")
-            with poses._lock, truth._lock, headings._lock:
-                pose, now, head = poses.items[-1], truth.items[-1], headings.items[-1]
+            pose, now, head = poses.snapshot()[-1], truth.snapshot()[-1], headings.snapshot()[-1]
             assert pose.header.valid and 0 < pose.h_accuracy_m < 10
             assert distance_m(pose.position, now.position) < max(5.0, 3 * pose.h_accuracy_m)
             true_head = (now.heading_deg + now.head_yaw_deg) % 360

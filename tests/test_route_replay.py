@@ -23,7 +23,7 @@ from services.sim.sensors import Imu, MagneticField
 from tests.helpers import LivelinessWatch, PtyDevice, Watch, bus_env, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import zenoh_config
-from wayfinder.geo import LocalFrame, heading_of
+from wayfinder.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.msgs import sensors_pb2
 from wayfinder.route_line import RouteLine
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
@@ -86,7 +86,7 @@ def replay(walk: Walk, device: PtyDevice, imu_pub: zenoh.Publisher, stop: thread
     while not stop.is_set():
         t = k * 0.01
         lat, lon, heading = walk.at(t)
-        rate = ((heading - last_heading + 180) % 360 - 180) / 0.01
+        rate = wrap_deg(heading - last_heading) / 0.01
         last_heading = heading
         bob = np.array([0.0, 0.0, 2.5 * math.sin(2 * math.pi * STEP_HZ * t)])
         accel, gyro, mag = imu.sample(heading, rate, bob, 0.0, 0.0, 0.0, 0.0)

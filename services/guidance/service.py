@@ -15,6 +15,7 @@ from pydantic import Field, field_validator
 from services.guidance.commands import load_profile
 from services.guidance.decide import Guidance
 from wayfinder import registry
+from wayfinder.msgs import audio_pb2
 from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel
 
@@ -55,16 +56,20 @@ def main(service: Service, settings: Settings) -> None:
         if out and input_stamp_ns:
             input_to_cue.observe_ms((time.monotonic_ns() - input_stamp_ns) / 1e6)
 
-    def feed(handler: Callable[..., object], warn_now: bool) -> Callable[[object], None]:
+    def feed(handler: Callable[..., None], warn_now: bool) -> Callable[[object], None]:
         def on_msg(msg) -> None:
             with lock:
-                result = handler(msg, time.monotonic_ns())
-            if isinstance(result, str):
-                service.errors.add("bad_command")
-                log.warning("bad command: %s", result)
+                handler(msg, time.monotonic_ns())
             if warn_now:
                 tick(msg.header.stamp_ns)
         return on_msg
+
+    def on_command(cmd: audio_pb2.UserCommand) -> None:
+        with lock:
+            error = guidance.on_command(cmd, time.monotonic_ns())
+        if error:
+            service.errors.add("bad_command")
+            log.warning("bad command: %s", error)
 
     service.subscribe(registry.topic("depth.obstacles"), feed(guidance.on_obstacles, True), required=False)
     service.subscribe(registry.topic("depth.grid"), feed(guidance.on_grid, False), required=False)
@@ -72,7 +77,7 @@ def main(service: Service, settings: Settings) -> None:
                       feed(lambda m, t: guidance.on_obstacles(m, t, "detection"), True), required=False)
     service.subscribe(registry.topic("sonar.ranges"), feed(guidance.on_sonar, True), required=False)
     service.subscribe(registry.topic("routing.guidance"), feed(guidance.on_route_state, False), required=False)
-    service.subscribe(registry.topic("user.command"), feed(guidance.on_command, False), required=False)
+    service.subscribe(registry.topic("user.command"), on_command, required=False)
 
     def on_alive(sample: zenoh.Sample) -> None:
         name = INPUT_OF_SERVICE.get(registry.service_of_alive_key(str(sample.key_expr)))

@@ -60,11 +60,8 @@ class WalkGraph:
         return self.strings[int(string_id)]
 
     def local_xy(self, lat_deg: np.ndarray, lon_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Vectorised LocalFrame.to_xy around the map's centre."""
-        frame = self.frame
-        m_per_deg_lon, m_per_deg_lat = frame.to_xy(frame.lat0_deg + 1.0, frame.lon0_deg + 1.0)
-        return ((np.asarray(lon_deg) - frame.lon0_deg) * m_per_deg_lon,
-                (np.asarray(lat_deg) - frame.lat0_deg) * m_per_deg_lat)
+        """Metres east and north of the map's centre (LocalFrame.to_xy works on arrays as on numbers)."""
+        return self.frame.to_xy(np.asarray(lat_deg), np.asarray(lon_deg))
 
 
 def csr_arcs(n_vertices: int, e_u: np.ndarray, e_v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
