@@ -74,6 +74,22 @@ def test_a_low_platform_filling_the_view_does_not_lift_the_ground():
     assert believed.camera_height_m == pytest.approx(HEIGHT - 0.3, abs=0.03)
 
 
+def test_the_ground_underfoot_is_kept_beside_a_wider_road_until_the_walker_steps_down():
+    rng = np.random.default_rng(4)
+    est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+    sidewalk, road = ground_points(rng, 8000), ground_points(rng, 12000) - np.array([0.0, 0.0, 0.12])
+    for _ in range(3):
+        est.estimate(camera_frame(sidewalk))
+    beside = np.vstack([sidewalk[sidewalk[:, 0] > 1.0], road[road[:, 0] <= 1.0]])  # more road than sidewalk
+    for _ in range(10):
+        plane = est.estimate(camera_frame(beside))
+        assert plane.camera_height_m == pytest.approx(HEIGHT, abs=0.02)
+    stepped_down = camera_frame(np.vstack([road, sidewalk[:300]]), height=HEIGHT - 0.12)  # now above the road
+    heights = [est.estimate(stepped_down).camera_height_m for _ in range(5)]
+    assert heights[-1] == pytest.approx(HEIGHT, abs=0.02)
+    assert all(h == pytest.approx(HEIGHT, abs=0.1) for h in heights)
+
+
 def flat_plane() -> Plane:
     return Plane(up_from_pitch(PITCH), HEIGHT, 1, 1.0)
 
@@ -133,10 +149,16 @@ def test_head_level_obstacle_is_flagged_separately():
     rng = np.random.default_rng(3)
     sign = box(rng, 0.0, 2.5, 0.8, 0.05, 1.4, 1.85, 200)
     pole = box(rng, 1.5, 2.6, 0.1, 0.1, 0.0, 1.85, 200)  # 30 degrees right, 3 m
-    counts = accumulate(to_ground(camera_frame(np.vstack([sign, pole])), flat_plane()), SEED002_6X2, 1.9, 20)
+    # Close up on the left only a wall's top is in view: the camera sees the ground from 1.4 m on.
+    wall_top = box(rng, -0.7, 0.7, 0.05, 0.8, 0.9, 1.85, 400)
+    ground = ground_points(rng, 4000)
+    ground = ground[np.hypot(ground[:, 0], ground[:, 1]) > 1.4]
+    cloud = camera_frame(np.vstack([sign, pole, wall_top, ground]))
+    counts = accumulate(to_ground(cloud, flat_plane()), SEED002_6X2, 1.9, 20)
     head = {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.head_only), strict=True)}
-    assert head and all(s in (2, 3) for s, _ in head)
+    assert head == {(2, 1), (3, 1)}  # the sign, in both frontal sectors at 2-4 m
     assert not counts.head_only[4, 1] and counts.occupied[4, 1]
+    assert counts.occupied[1, 0] and not counts.head_only[1, 0]  # the wall: its lower part was not seen
 
 
 def test_kerb_drop_ahead_is_a_negative_obstacle():

@@ -353,7 +353,10 @@ def test_position_filter_reports_bad_fixes_and_waits_for_the_first():
                                hdop=1.2)
     assert pf.update_gnss(good, 10) == ""
     assert pf.pose(20).position.latitude_deg == pytest.approx(MONACO[0])
-    assert pf.update_gnss(good, 5) == "out of order"
+    assert pf.update_gnss(good, 5) == ""  # a few ns late: the receiver's latency, used as of now
+    assert pf.update_gnss(good, int(1.2e9)) == ""
+    pf.update_step(Step(int(3e9), 0.7, 1.8, 3.0), 0.0, 2.0)
+    assert pf.update_gnss(good, int(1.5e9)).startswith("too late: 1.5 s")
 
 
 def test_route_line_projects_with_signed_offsets():

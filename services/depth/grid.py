@@ -15,6 +15,10 @@ OBSTACLE_MIN_HEIGHT_M = 0.12  # above the RANSAC inlier band: not ground
 # height of an obstacle point rises with it, or the far band fills with ground noise.
 OBSTACLE_HEIGHT_PER_M = 0.05
 HEAD_LEVEL_M = 1.2  # a white cane does not find what is higher
+# "Nothing below" needs the space below to have been seen: ground (or anything low) in the same sector no
+# farther than this beyond the obstacle. Close up, a wall's or a car's lower part is below the field of view
+# and only its top is seen; that is not a head-level obstacle.
+LOW_SEEN_M, LOW_SEEN_BEYOND_M = 0.5, 0.5
 SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
 SEED_PIXELS = 640 * 480
 
@@ -59,6 +63,7 @@ class BinCounts:
     nearest_m: np.ndarray  # nearest such point per bin (inf if none)
     threshold: int
     confirmed: np.ndarray | None = None  # bins allowed to be occupied (see Persistence); None: all
+    below_seen: np.ndarray | None = None  # bins whose space below head level was in view (LOW_SEEN_M); None: all
 
     @property
     def count(self) -> np.ndarray:
@@ -72,7 +77,8 @@ class BinCounts:
     @property
     def head_only(self) -> np.ndarray:
         """Occupied by what hangs at head height with nothing below: what the cane misses."""
-        return self.occupied & (self.head >= self.threshold) & (self.body < self.threshold)
+        hangs = self.occupied & (self.head >= self.threshold) & (self.body < self.threshold)
+        return hangs if self.below_seen is None else hangs & self.below_seen
 
 
 class Persistence:
@@ -112,4 +118,10 @@ def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: in
     head_counts = np.bincount(flat[head], minlength=size).reshape(shape)
     nearest = np.full(size, np.inf)
     np.minimum.at(nearest, flat, ranges)
-    return BinCounts(layout, body_counts, head_counts, nearest.reshape(shape), threshold)
+    nearest = nearest.reshape(shape)
+    low = g.height_m < LOW_SEEN_M
+    low_sector, _ = layout.bin_of(g.azimuth_deg[low], g.range_m[low])
+    nearest_low = np.full(layout.sectors, np.inf)
+    np.minimum.at(nearest_low, low_sector[low_sector >= 0], g.range_m[low][low_sector >= 0])
+    below_seen = nearest_low[:, None] <= nearest + LOW_SEEN_BEYOND_M
+    return BinCounts(layout, body_counts, head_counts, nearest, threshold, below_seen=below_seen)

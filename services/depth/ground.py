@@ -21,6 +21,12 @@ HEIGHT_EMA = 0.3
 # frames in a row (then the new height is believed: the first guess may have been wrong).
 MAX_HEIGHT_JUMP_M = 0.2
 MAX_HELD_FRAMES = 15
+# The ground under the feet changes only with a step. Beside a wide road a narrow sidewalk shows more road than
+# sidewalk, and with λ = 10 cm against a 12 cm kerb RANSAC's best plane is the road or a tilted plane across
+# both. So the level the walker is on is refitted in a tighter band and kept while it has this share of the
+# candidates; RANSAC's plane is taken once the level has lost its support (a step up or down, the first frame).
+LEVEL_BAND_M = 0.05
+KEEP_LEVEL_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -64,6 +70,7 @@ class GroundEstimator:
         self.failures = self.held = 0
         self._locked = False
         self._held_in_row = 0
+        self._normal = self.up
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
@@ -100,7 +107,8 @@ class GroundEstimator:
         if best_n is None or best_count < MIN_INLIER_SHARE * len(subset):
             self.failures += 1
             return None
-        inliers = cand[np.abs(cand @ best_n + best_d) < INLIER_M]
+        level = self._current_level(cand) if self._locked else None
+        inliers = level if level is not None else cand[np.abs(cand @ best_n + best_d) < INLIER_M]
         n, d = _least_squares(inliers, best_n)
         if self._locked and abs(d - self.height_m) > MAX_HEIGHT_JUMP_M and self._held_in_row < MAX_HELD_FRAMES:
             self._held_in_row += 1
@@ -110,7 +118,18 @@ class GroundEstimator:
         believe = not self._locked or abs(d - self.height_m) > MAX_HEIGHT_JUMP_M
         self._locked, self._held_in_row = True, 0
         self.height_m = d if believe else (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
+        self._normal = n
         return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
+
+    def _current_level(self, cand: np.ndarray) -> np.ndarray | None:
+        """The candidates on the level the walker is on (see LEVEL_BAND_M), or None if it has lost its support."""
+        n, d = self._normal, self.height_m
+        for _ in range(2):
+            level = cand[np.abs(cand @ n + d) < LEVEL_BAND_M]
+            if len(level) < KEEP_LEVEL_SHARE * len(cand):
+                return None
+            n, d = _least_squares(level, n)
+        return level
 
 
 def _least_squares(points: np.ndarray, normal_guess: np.ndarray) -> tuple[np.ndarray, float]:

@@ -32,6 +32,9 @@ class PositionConfig:
     scale_sigma: float = 0.2
     scale_walk_per_step: float = 0.002
     velocity_fallback_s: float = 1.5  # with no step this long, GNSS velocity moves the estimate
+    # A receiver's fix arrives after the IMU samples of its moment (output latency, the bus): one this much older
+    # than the filter's time is still used, as of now (at walking speed the lag is well under the fix's error).
+    late_fix_s: float = 1.0
     match_min_m: float = 3.0
     match_sigmas: float = 1.5
     reanchor_m: float = 2000.0  # re-centre the local frame this far from its origin
@@ -72,13 +75,14 @@ class PositionFilter:
         return self.frame is not None
 
     def update_gnss(self, fix: sensors_pb2.GnssFix, stamp_ns: int) -> str:
-        """One fix; "" when used, else why not (no fix, out of range, out of order)."""
+        """One fix; "" when used, else why not (no fix, out of range, too late)."""
         if fix.fix_type == sensors_pb2.FIX_TYPE_NONE:
             return "no fix"
         if not (-90.0 <= fix.latitude_deg <= 90.0 and -180.0 <= fix.longitude_deg <= 180.0):
             return f"position out of range: {fix.latitude_deg}, {fix.longitude_deg}"
-        if self.frame is not None and stamp_ns < self._t_ns:
-            return "out of order"
+        if self.frame is not None and stamp_ns < self._t_ns - self.cfg.late_fix_s * 1e9:
+            return f"too late: {(self._t_ns - stamp_ns) / 1e9:.1f} s behind the IMU"
+        stamp_ns = max(stamp_ns, self._t_ns)
         sigma = fix.h_accuracy_m if fix.h_accuracy_m > 0 else (fix.hdop or 2.0) * 2.5
         var = sigma**2 / 2.0
         h = math.radians(fix.course_deg)
