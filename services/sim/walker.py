@@ -4,9 +4,8 @@ Wayfinder's cues the way the seeds' users did.
 Steering aims at a point a little ahead on the planned walk, shifted sideways by a detour offset.
 The cane finds what lies low in the walking corridor and kerb edges; the walker then detours around
 it on the side that has room. Warned of something at head height, it raises a forearm, which finds what
-hangs; it goes round that, or ducks under it where there is no room. Urgent frontal warnings make it
-slow and step aside, an urgent vehicle warning makes it stop, the direction beacon replaces its own
-sense of direction.
+hangs, and ducks under it. Urgent frontal warnings make it slow and step aside, an urgent vehicle
+warning makes it stop, the direction beacon replaces its own sense of direction.
 """
 
 from __future__ import annotations
@@ -36,9 +35,8 @@ OFFSET_RATE_MPS = 0.4  # how fast the walker drifts back to its line after a det
 WARNING_STEP_M = 0.8
 MAX_DETOUR_M = 5.0
 HAND_REACH_M, HAND_UP_S = 0.8, 4.0  # a raised forearm's reach ahead, and how long after a head-level warning
-# What the raised forearm finds hanging this high the walker ducks under (and stays ducked this long after
-# last touching it) when there is no room to go round.
-DUCKED_HEIGHT_M, DUCK_S = 1.4, 3.0
+# What the raised forearm finds hanging this high the walker ducks under, and stays ducked while it is this near.
+DUCKED_HEIGHT_M, DUCK_NEAR_M = 1.4, 1.0
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
 # After probing a warned drop, repeats of the warning are not probed again for this long, and the walker steps
 # down it on purpose (no fall) while the warning is this fresh.
@@ -83,7 +81,7 @@ class Walker:
     _drop_warned_at_s: float = -math.inf
     _detour_from_m: float = 0.0
     _head_warned_at_s: float = -math.inf
-    _ducked_until_s: float = -math.inf
+    _ducking_under: set[int] = field(default_factory=set)
     _heard: dict[tuple[str, ...], float] = field(default_factory=dict)
 
     # -- cues -------------------------------------------------------------------------------------
@@ -203,10 +201,10 @@ class Walker:
             by_hand = hand is not None and thing.bottom_m < BODY_HEIGHT_M and thing.footprint().intersects(hand)
             if not (by_cane or by_hand):
                 continue
-            if thing.top_m > 0.0:
-                if not self._detour_around(world, thing.footprint()) and not by_cane \
-                        and thing.bottom_m >= DUCKED_HEIGHT_M:
-                    self._ducked_until_s = t_s + DUCK_S
+            if not by_cane and thing.bottom_m >= DUCKED_HEIGHT_M:
+                self._ducking_under.add(thing.id)
+            elif thing.top_m > 0.0:
+                self._detour_around(world, thing.footprint())
             elif not on_drop and not self._detour_around(world, thing.footprint()):
                 self._careful_until_s = t_s + CAREFUL_S  # a drop-off with no way round: step down slowly
             return thing.name
@@ -242,11 +240,15 @@ class Walker:
         events = []
         me = Point(self.x_m, self.y_m)
         now_touching = set()
-        body_top_m = DUCKED_HEIGHT_M if t_s < self._ducked_until_s else BODY_HEIGHT_M
         for thing in things:
-            if not thing.present(t_s) or thing.bottom_m >= body_top_m or thing.top_m <= 0.05:
+            if not thing.present(t_s) or thing.bottom_m >= BODY_HEIGHT_M or thing.top_m <= 0.05:
                 continue
-            if thing.footprint().distance(me) < BODY_RADIUS_M:
+            distance_m = thing.footprint().distance(me)
+            if thing.id in self._ducking_under:
+                if distance_m > DUCK_NEAR_M:
+                    self._ducking_under.discard(thing.id)
+                continue
+            if distance_m < BODY_RADIUS_M:
                 now_touching.add(thing.id)
                 if thing.id not in self._touching:
                     events.append(WalkerEvent("collision", thing.name, thing.id))
