@@ -31,7 +31,7 @@ class DepthConfig:
     method: str = "sgbm"
     num_disparities: int = 64
     block: int = 5
-    point_step: int = 2
+    point_columns: int = 160  # points per image row: every n-th row and column, n from the resolution
     camera_height_m: float = 1.7  # first guess, refined by the plane
     mount_pitch_deg: float = 20.0  # camera tilt relative to the IMU (level when the head is)
 
@@ -105,7 +105,8 @@ class Pipeline:
     def _from_depth(self, depth: np.ndarray, intr: Intrinsics, width: int, height: int, kind: int) -> Outputs:
         cfg = self.config
         t0 = time.perf_counter()
-        points = points_from_depth(depth, intr, cfg.point_step)
+        step = max(1, round(width / cfg.point_columns))
+        points = points_from_depth(depth, intr, step)
         t1 = time.perf_counter()
         plane = self.ground.estimate(points)
         self.frames += 1
@@ -115,7 +116,7 @@ class Pipeline:
             self.plane = plane
         t2 = time.perf_counter()
         grid_msg = perception_pb2.ObstacleGrid(layout=self.layout.name, height_limit_m=cfg.height_limit_m,
-                                               point_threshold=point_threshold(width, height, cfg.point_step))
+                                               point_threshold=point_threshold(width, height, step))
         obstacles = perception_pb2.ObstacleList()
         free = perception_pb2.FreeDirection(direction=perception_pb2.AVOID_DIRECTION_UNSPECIFIED)
         if self.plane is None:
