@@ -377,7 +377,23 @@ def test_a_hazard_oscillating_across_a_band_edge_does_not_flap():
     w = Walk(Guidance(Profile(verbosity="all")))
     w.run(5.0, depth=lambda t: [obstacle(30.0, 2.0 + (0.08 if (t // (60 * MS)) % 2 else -0.08))])
     beeps = w.of(BEEP)
-    assert len(beeps) == 5 and len({round(c.distance_m) for _, c in beeps}) == 1
+    assert [t for t, _ in beeps] == [0, 4 * S]  # lateral and unchanged: at its (lateral) period, not per flip
+    assert len({round(c.distance_m) for _, c in beeps}) == 1
+
+
+def test_beeps_sound_at_once_for_news_not_for_a_hazard_leaving_or_calming_down():
+    def scene(t: int) -> list[perception_pb2.Obstacle]:
+        objs = [obstacle(-35.0, 1.5)]  # a wall alongside on the left, all along
+        if 2 * S <= t < 3 * S:
+            objs.append(obstacle(0.0, 1.6))  # something ahead appears (announced over the wall), then is gone
+        return objs
+
+    w = Walk(Guidance(Profile(verbosity="beeps_only")))
+    w.run(8.0, depth=scene)
+    times = [t for t, _ in w.of(BEEP)]
+    assert times[0] == 0 and 2 * S <= times[1] < 2 * S + 100 * MS  # the wall, then at once for the news ahead
+    assert times[2] - times[1] == 1 * S  # the frontal one at its period; none when it went, nor for the wall
+    assert times[3] - times[2] == 4 * S  # the wall alone again: at its lateral period
 
 
 def test_a_hazard_that_really_moves_to_another_sector_follows_after_the_hold():

@@ -52,9 +52,11 @@ class Profile(BaseModel):
     # Position error over distance to the waypoint at which the beacon turns diffuse, then silent.
     beacon_diffuse_ratio: float = Field(0.35, gt=0, le=5)
     beacon_silent_ratio: float = Field(1.0, gt=0, le=10)
-    # The same hazard beeps again after this long (urgent ones after urgent_beep_period_s).
+    # The same hazard beeps again after this long (urgent ones after urgent_beep_period_s; one in a lateral
+    # sector, a wall alongside, after lateral_beep_period_s: every extra sound masks the street).
     beep_period_s: float = Field(1.0, ge=0.1, le=10)
     urgent_beep_period_s: float = Field(0.5, ge=0.1, le=10)
+    lateral_beep_period_s: float = Field(4.0, ge=0.1, le=60)
     # Users asked to be told when GNSS accuracy is worse than about 10 m.
     position_warn_m: float = Field(10.0, gt=0, le=100)
     crossing_announce_m: float = Field(10.0, ge=0, le=100)
@@ -69,8 +71,8 @@ class Profile(BaseModel):
             raise ValueError("need immediate_range_m < urgent_range_m <= warning_range_m")
         if not self.beacon_diffuse_ratio < self.beacon_silent_ratio:
             raise ValueError("need beacon_diffuse_ratio < beacon_silent_ratio")
-        if self.urgent_beep_period_s > self.beep_period_s:
-            raise ValueError("need urgent_beep_period_s <= beep_period_s")
+        if not self.urgent_beep_period_s <= self.beep_period_s <= self.lateral_beep_period_s:
+            raise ValueError("need urgent_beep_period_s <= beep_period_s <= lateral_beep_period_s")
         return self
 
 

@@ -117,7 +117,7 @@ class Guidance:
         cues: list[audio_pb2.Cue] = []
         targets = beep_targets([(h, placed[h.track_id].bin) for h in hazards if self.controls.may_beep(h.urgent)],
                                self.layout)
-        if self._beeps.due(targets, now_ns):
+        if self._beeps.due(targets, self.layout, now_ns):
             cues += beep_cues(targets, placed, self.layout, describe)
         said = self._speech.next(self._hazard_utterance(hazards, placed, targets, now_ns), self.controls, now_ns)
         if said is not None:

@@ -7,7 +7,9 @@ placed in space), then silent.
 Beeps (seed 002 Table 1/5): a BEEP cue per announced bin with its azimuth, distance, ear and priority; the audio
 service maps azimuth and distance to the table's frequency and repetitions. Ears as the table has them: lateral
 sectors on their own side; frontal sectors on both ears except in the farthest band, where their own side. A
-beep sounds when what is announced changes, and again every `beep_period_s` while it stays.
+beep sounds at once when there is news (a bin not announced before, or a hazard turned urgent), not when a
+hazard leaves or calms down; unchanged, it sounds again every `urgent_beep_period_s`, `beep_period_s` (frontal)
+or `lateral_beep_period_s` (only lateral bins: a wall alongside is not news every second).
 Hysteresis: a hazard moves to a closer band as soon as it crosses the edge; otherwise it keeps its bin while it
 stays within `bearing_hysteresis_deg` / `range_hysteresis_m` of it, and moves only after `min_hold_s` beyond.
 """
@@ -178,21 +180,27 @@ def beep_cues(targets: Sequence[BeepTarget], placed: dict[int, Placed], layout: 
 
 
 class BeepRhythm:
-    """Beeps when the announced set changes, and again every beep period while it stays."""
+    """Beeps at once on news, and again at a period that depends on what is announced (see the module)."""
 
     def __init__(self, profile: Profile) -> None:
         self.profile = profile
-        self._key: tuple[tuple[int, int, bool], ...] = ()
+        self._urgent_by_bin: dict[Bin, bool] = {}
+        self._announced_ns: dict[Bin, int] = {}  # when each bin was last among those announced
         self._last_ns = 0
 
-    def due(self, targets: Sequence[BeepTarget], now_ns: int) -> bool:
-        key = tuple((t.sector, t.band, t.hazard.urgent) for t in targets)
-        if not key:
-            self._key = ()
+    def due(self, targets: Sequence[BeepTarget], layout: Layout, now_ns: int) -> bool:
+        p = self.profile
+        before, now = self._urgent_by_bin, {(t.sector, t.band): t.hazard.urgent for t in targets}
+        # A bin announced a moment ago (then covered by a nearer or more frontal one) is not news when it returns.
+        recent = {b for b, t in self._announced_ns.items() if now_ns - t < p.lateral_beep_period_s * NS}
+        self._urgent_by_bin = now
+        self._announced_ns = {b: t for b, t in self._announced_ns.items() if b in recent} | dict.fromkeys(now, now_ns)
+        if not now:
             return False
-        urgent = any(u for _, _, u in key)
-        period_s = self.profile.urgent_beep_period_s if urgent else self.profile.beep_period_s
-        if key != self._key or now_ns - self._last_ns >= period_s * NS:
-            self._key, self._last_ns = key, now_ns
+        news = any(b not in recent or (urgent and not before.get(b, False)) for b, urgent in now.items())
+        period_s = p.urgent_beep_period_s if any(now.values()) else p.beep_period_s \
+            if any(_frontal(layout, s) for s, _ in now) else p.lateral_beep_period_s
+        if news or now_ns - self._last_ns >= period_s * NS:
+            self._last_ns = now_ns
             return True
         return False
