@@ -96,3 +96,20 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
     assert "helmet_recorder" not in log
     assert "router | stopped (exit 0)" in log and "recorder | stopped (exit 0)" in log
     assert list(tmp_path.glob("walk-*.mcap"))
+
+
+def test_a_terminated_eval_stops_the_services_it_started():
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
+    evaluation = start(["eval", "straight_sidewalk"], env)
+    try:
+        for line in evaluation.stdout:
+            if line.startswith("         sim | started"):
+                break
+        services = psutil.Process(evaluation.pid).children(recursive=True)
+        assert len(services) >= 5
+        evaluation.send_signal(signal.SIGTERM)
+        assert evaluation.wait(timeout=15) == 130
+        _, alive = psutil.wait_procs(services, timeout=5)
+        assert not alive, [p.cmdline() for p in alive]
+    finally:
+        evaluation.kill()

@@ -6,6 +6,7 @@ import argparse
 import glob
 import json
 import os
+import signal
 import sys
 import threading
 from collections.abc import Sequence
@@ -239,8 +240,15 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
+def _interrupted(*_: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    # SIGTERM (docker stop, timeout, kill) unwinds like Ctrl-C, so whatever a command started is stopped with it;
+    # the services run in sessions of their own and would otherwise outlive it. `up` installs its own handler.
+    signal.signal(signal.SIGTERM, _interrupted)
     try:
         return args.func(args)
     except SettingsError as exc:
