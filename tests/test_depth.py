@@ -74,20 +74,20 @@ def test_a_low_platform_filling_the_view_does_not_lift_the_ground():
     assert believed.camera_height_m == pytest.approx(HEIGHT - 0.3, abs=0.03)
 
 
-def test_the_ground_underfoot_is_kept_beside_a_wider_road_until_the_walker_steps_down():
+def test_the_ground_underfoot_is_the_level_ahead_in_the_walking_corridor_not_the_biggest_plane():
     rng = np.random.default_rng(4)
     est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
-    sidewalk, road = ground_points(rng, 8000), ground_points(rng, 12000) - np.array([0.0, 0.0, 0.12])
-    for _ in range(3):
-        est.estimate(camera_frame(sidewalk))
-    beside = np.vstack([sidewalk[sidewalk[:, 0] > 1.0], road[road[:, 0] <= 1.0]])  # more road than sidewalk
-    for _ in range(10):
+    kerb = np.array([0.0, 0.0, 0.12])
+    ground = ground_points(rng, 30000)
+    # On a 2.1 m sidewalk (x < 0.9) beside the road: more road than sidewalk in view.
+    beside = np.vstack([ground[ground[:, 0] < 0.9][:6000], ground[ground[:, 0] >= 0.9][:9000] - kerb])
+    for _ in range(8):
         plane = est.estimate(camera_frame(beside))
         assert plane.camera_height_m == pytest.approx(HEIGHT, abs=0.02)
-    stepped_down = camera_frame(np.vstack([road, sidewalk[:300]]), height=HEIGHT - 0.12)  # now above the road
-    heights = [est.estimate(stepped_down).camera_height_m for _ in range(5)]
-    assert heights[-1] == pytest.approx(HEIGHT, abs=0.02)
-    assert all(h == pytest.approx(HEIGHT, abs=0.1) for h in heights)
+    # Stepped down onto the crossing (y < 3 m ahead), facing the far sidewalk, which fills most of the view.
+    crossing = np.vstack([ground[ground[:, 1] < 3.0][:3000] - kerb, ground[ground[:, 1] >= 3.0][:12000]])
+    heights = [est.estimate(camera_frame(crossing, height=HEIGHT - 0.12)).camera_height_m for _ in range(3)]
+    assert all(h == pytest.approx(HEIGHT, abs=0.02) for h in heights)  # 1.65 m above the crossing, at once
 
 
 def flat_plane() -> Plane:

@@ -21,12 +21,15 @@ HEIGHT_EMA = 0.3
 # frames in a row (then the new height is believed: the first guess may have been wrong).
 MAX_HEIGHT_JUMP_M = 0.2
 MAX_HELD_FRAMES = 15
-# The ground under the feet changes only with a step. Beside a wide road a narrow sidewalk shows more road than
-# sidewalk, and with λ = 10 cm against a 12 cm kerb RANSAC's best plane is the road or a tilted plane across
-# both. So the level the walker is on is refitted in a tighter band and kept while it has this share of the
-# candidates; RANSAC's plane is taken once the level has lost its support (a step up or down, the first frame).
+# The ground underfoot is the level of the ground just ahead in the walking corridor, not RANSAC's biggest plane:
+# beside a wide road a narrow sidewalk shows more road than sidewalk, and on a crossing the far sidewalk fills the
+# view. (With λ = 10 cm against a 12 cm kerb RANSAC may also take a plane tilted across both.) RANSAC gives the
+# orientation; the level is the median height of the candidates within NEAR_SPAN_M of the nearest ones in the
+# corridor, kept while KEEP_LEVEL_SHARE of them lie on the current level, and refitted in a LEVEL_BAND_M band.
+CORRIDOR_HALF_M, NEAR_SPAN_M = 0.75, 1.0
 LEVEL_BAND_M = 0.05
-KEEP_LEVEL_SHARE = 0.2
+KEEP_LEVEL_SHARE = 0.35
+MIN_LEVEL_POINTS = 30
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,6 @@ class GroundEstimator:
         self.failures = self.held = 0
         self._locked = False
         self._held_in_row = 0
-        self._normal = self.up
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
@@ -107,29 +109,41 @@ class GroundEstimator:
         if best_n is None or best_count < MIN_INLIER_SHARE * len(subset):
             self.failures += 1
             return None
-        level = self._current_level(cand) if self._locked else None
-        inliers = level if level is not None else cand[np.abs(cand @ best_n + best_d) < INLIER_M]
-        n, d = _least_squares(inliers, best_n)
+        underfoot = self._underfoot(cand, best_n)
+        if underfoot is None:
+            inliers, stepped = cand[np.abs(cand @ best_n + best_d) < INLIER_M], False
+            n, d = _least_squares(inliers, best_n)
+        else:
+            inliers, n, d = underfoot
+            stepped = abs(d - self.height_m) > LEVEL_BAND_M
         if self._locked and abs(d - self.height_m) > MAX_HEIGHT_JUMP_M and self._held_in_row < MAX_HELD_FRAMES:
             self._held_in_row += 1
             self.held += 1
             return Plane(self.up, self.height_m, 0, 0.0, held=True)
-        # The first plane, or a jump that outlasted the hold, is believed at once: the prior was only a guess.
-        believe = not self._locked or abs(d - self.height_m) > MAX_HEIGHT_JUMP_M
+        # The first plane, a step onto another level, or a jump that outlasted the hold is believed at once.
+        believe = not self._locked or stepped or abs(d - self.height_m) > MAX_HEIGHT_JUMP_M
         self._locked, self._held_in_row = True, 0
         self.height_m = d if believe else (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
-        self._normal = n
         return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
 
-    def _current_level(self, cand: np.ndarray) -> np.ndarray | None:
-        """The candidates on the level the walker is on (see LEVEL_BAND_M), or None if it has lost its support."""
-        n, d = self._normal, self.height_m
-        for _ in range(2):
-            level = cand[np.abs(cand @ n + d) < LEVEL_BAND_M]
-            if len(level) < KEEP_LEVEL_SHARE * len(cand):
+    def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M); None with too little ground
+        ahead in the corridor."""
+        forward = np.array([0.0, 0.0, 1.0]) - normal[2] * normal
+        ahead = cand @ (forward / np.linalg.norm(forward))
+        corridor = np.abs(cand[:, 0]) < CORRIDOR_HALF_M
+        if corridor.sum() < MIN_LEVEL_POINTS:
+            return None
+        offsets = -(cand[corridor & (ahead < ahead[corridor].min() + NEAR_SPAN_M)] @ normal)
+        on_current = np.mean(np.abs(offsets - self.height_m) < LEVEL_BAND_M)
+        n, d = normal, self.height_m if self._locked and on_current >= KEEP_LEVEL_SHARE else float(np.median(offsets))
+        # Refit in the corridor first (RANSAC's normal may be tilted across a kerb), then over the whole level.
+        for points in (cand[corridor], cand, cand):
+            level = points[np.abs(points @ n + d) < LEVEL_BAND_M]
+            if len(level) < MIN_LEVEL_POINTS:
                 return None
             n, d = _least_squares(level, n)
-        return level
+        return level, n, d
 
 
 def _least_squares(points: np.ndarray, normal_guess: np.ndarray) -> tuple[np.ndarray, float]:
