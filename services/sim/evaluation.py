@@ -18,8 +18,13 @@ from wayfinder.polar_grid import Layout
 WARNING_KINDS = {audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_TONE, audio_pb2.CUE_KIND_SPEECH}
 WARNING_HOLD_S = 1.0  # a warning covers its bin for this long
 GRID_HOLD_S = 0.5  # a frame whose grid has not come within this was not seen by the depth service
-# A ground plane is wrong when its camera height or pitch is this far from the truth.
+# A ground plane is wrong when its camera height or pitch is this far from the truth. The camera does not see its
+# feet (its view of the ground starts 1.4 m ahead), so near a kerb the level just ahead is a right answer too:
+# the camera height is judged against the ground underfoot and against the ground PLANE_AHEAD_M ahead, and
+# wrong only when it matches neither (a wall, a car's bonnet, a plane tilted across the kerb). The share
+# against the ground underfoot alone is reported beside it.
 PLANE_HEIGHT_TOLERANCE_M, PLANE_PITCH_TOLERANCE_DEG = 0.10, 3.0
+PLANE_AHEAD_M = 2.0
 # A reported hazard matches a true one within these.
 MATCH_RANGE_M, MATCH_BEARING_DEG = 1.0, 25.0
 HAZARD_EARLY_M = 1.5  # head-level obstacles and drops must be reported before the walker is this close
@@ -92,7 +97,7 @@ class Evaluation:
         self.visible_grid_table = BinTable(layout)
         self.frontal = FrontalScore(layout)
         self.grids_seen = 0
-        self.planes = self.planes_wrong = 0
+        self.planes = self.planes_wrong = self.planes_wrong_underfoot = 0
         self.plane_errors: list[tuple[float, float, float]] = []  # (sim time, height error, pitch error) when wrong
         self.hazards_first_m: dict[str, float | None] = {}  # true hazard -> its range when first reported
         self._recent_warnings: list[tuple[float, tuple[int, int]]] = []
@@ -127,9 +132,10 @@ class Evaluation:
                 self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
 
     def frame(self, stamp_ns: int, truth: FrameTruth, t_s: float, camera_height_m: float,
-              camera_pitch_deg: float) -> None:
-        """The truth when a camera frame was captured, to score the grid made from that frame."""
-        self._frames[stamp_ns] = (t_s, truth, camera_height_m, camera_pitch_deg)
+              camera_pitch_deg: float, height_over_ahead_m: float) -> None:
+        """The truth when a camera frame was captured, to score the grid made from that frame: the camera's
+        height above the ground underfoot and above the ground PLANE_AHEAD_M ahead, and its pitch."""
+        self._frames[stamp_ns] = (t_s, truth, (camera_height_m, height_over_ahead_m), camera_pitch_deg)
         for stamp, (t, old, _, _) in list(self._frames.items()):
             if t_s - t > GRID_HOLD_S:  # no grid came for that frame: nothing was detected in it
                 del self._frames[stamp]
@@ -142,14 +148,17 @@ class Evaluation:
         if msg.layout != self.layout.name or entry is None:
             return
         self.grids_seen += 1
-        t_s, truth, height_m, pitch_deg = entry
+        t_s, truth, (underfoot_m, over_ahead_m), pitch_deg = entry
         self._score(truth, {(b.sector_index, b.range_index) for b in msg.bins if b.occupied}, t_s)
         self.planes += 1
         g = msg.ground
-        if not g.valid or abs(g.camera_height_m - height_m) > PLANE_HEIGHT_TOLERANCE_M \
-                or abs(g.pitch_deg - pitch_deg) > PLANE_PITCH_TOLERANCE_DEG:
+        pitch_wrong = abs(g.pitch_deg - pitch_deg) > PLANE_PITCH_TOLERANCE_DEG
+        off_underfoot = not g.valid or pitch_wrong or abs(g.camera_height_m - underfoot_m) > PLANE_HEIGHT_TOLERANCE_M
+        self.planes_wrong_underfoot += off_underfoot
+        if off_underfoot and (not g.valid or pitch_wrong
+                              or abs(g.camera_height_m - over_ahead_m) > PLANE_HEIGHT_TOLERANCE_M):
             self.planes_wrong += 1
-            self.plane_errors.append((t_s, g.camera_height_m - height_m if g.valid else math.nan,
+            self.plane_errors.append((t_s, g.camera_height_m - underfoot_m if g.valid else math.nan,
                                       g.pitch_deg - pitch_deg if g.valid else math.nan))
 
     def _score(self, truth: FrameTruth, detected: set[tuple[int, int]], t_s: float) -> None:
@@ -211,6 +220,8 @@ class Evaluation:
             "frontal_within_2m": self.frontal.report() if self.grids_seen else None,
             "ground_plane_wrong_share": round(self.planes_wrong / self.planes, 4) if self.planes else None,
             "ground_plane_wrong_spells": _spells(self.plane_errors),
+            "ground_plane_off_underfoot_share": round(self.planes_wrong_underfoot / self.planes, 4)
+            if self.planes else None,
             "hazards_first_reported_at_m": dict(self.hazards_first_m),
             "hazards_reported_early": (all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())
                                        if self.hazards_first_m else None),
@@ -235,6 +246,9 @@ def format_table(reports: dict[str, dict]) -> str:
             lines.append(f"{'':<4}frontal (+-{front['frontal_deg']:g} deg) within {front['within_m']:g} m: recall "
                          f"{_pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
                          f"{_pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames")
+        if r.get("ground_plane_off_underfoot_share") is not None:
+            lines.append(f"{'':<4}ground plane wrong in {_pct(r['ground_plane_wrong_share'], '.1%')} of frames; "
+                         f"off the ground underfoot in {_pct(r['ground_plane_off_underfoot_share'], '.1%')} (at kerbs)")
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
     for name, r in reports.items():

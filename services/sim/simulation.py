@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.sim import frontal, truth, walker
-from services.sim.evaluation import Evaluation
+from services.sim.evaluation import PLANE_AHEAD_M, Evaluation
 from services.sim.frontal import FrameTruth
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
@@ -237,7 +237,10 @@ class Simulation:
         head, w = self.head(), self.walker
         at = (self.world, self.world.things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
         truth_now = FrameTruth.of(truth.grid(*at), truth.grid(*at, margin_m=frontal.MARGIN_M), visible)
-        self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg)
+        h = math.radians(head.heading_deg)
+        ahead_z = self.world.ground_z(head.x_m + PLANE_AHEAD_M * math.sin(h), head.y_m + PLANE_AHEAD_M * math.cos(h))
+        over_ahead_m = head.z_m + self.world.ground_z(head.x_m, head.y_m) - ahead_z
+        self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg, over_ahead_m)
         if self.rig.labels and left is not None:
             h, w = left.labels.shape
             labels = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_LABEL8, step_bytes=w,
