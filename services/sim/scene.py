@@ -83,8 +83,10 @@ def _triangles(poly: shapely.Geometry) -> tuple[np.ndarray, np.ndarray]:
     return coords, np.arange(len(coords)).reshape(-1, 3)
 
 
-def _prism(poly: shapely.Geometry, z0: float, z1: float, top: bool = True) -> tuple[list, list, list, list]:
-    """Mesh of a polygon extruded from z0 to z1: top face and side walls, with normals and UVs (1/m)."""
+def _prism(poly: shapely.Geometry, z0: float, z1: float, top: bool = True,
+           tile_m: float = 2.0) -> tuple[list, list, list, list]:
+    """Mesh of a polygon extruded from z0 to z1: top face and side walls, with normals and UVs (the texture
+    repeating every `tile_m`)."""
     verts: list[list[float]] = []
     normals: list[list[float]] = []
     uvs: list[list[float]] = []
@@ -97,7 +99,7 @@ def _prism(poly: shapely.Geometry, z0: float, z1: float, top: bool = True) -> tu
             base = len(verts)
             verts += [[x, y, z1] for x, y in xy]
             normals += [[0, 0, 1]] * len(xy)
-            uvs += [[x / 2, y / 2] for x, y in xy]
+            uvs += [[x / tile_m, y / tile_m] for x, y in xy]
             for a, b, c in tri:  # counter-clockwise seen from above
                 ccw = (xy[b][0] - xy[a][0]) * (xy[c][1] - xy[a][1]) - (xy[b][1] - xy[a][1]) * (xy[c][0] - xy[a][0])
                 idx += [base + a, base + b, base + c] if ccw > 0 else [base + a, base + c, base + b]
@@ -117,8 +119,8 @@ def _prism(poly: shapely.Geometry, z0: float, z1: float, top: bool = True) -> tu
                         base = len(verts)
                         verts += [[*pa, r0], [*pb_, r0], [*pb_, r1], [*pa, r1]]
                         normals += [n] * 4
-                        u0, u1 = c0 * length / 2, c1 * length / 2
-                        uvs += [[u0, r0 / 2], [u1, r0 / 2], [u1, r1 / 2], [u0, r1 / 2]]
+                        u0, u1 = c0 * length / tile_m, c1 * length / tile_m
+                        uvs += [[u0, r0 / tile_m], [u1, r0 / tile_m], [u1, r1 / tile_m], [u0, r1 / tile_m]]
                         idx += [base, base + 1, base + 2, base, base + 2, base + 3]
     return verts, idx, normals, uvs
 
@@ -168,7 +170,7 @@ class Scene:
         self._mesh_body(_prism(raised, -KERB_HEIGHT_M, 0.0), "pavement", "pavement")
         for poly, height in w.buildings:
             if poly.intersects(region):
-                self._mesh_body(_prism(poly, 0.0, height), "wall", "building")
+                self._mesh_body(_prism(poly, 0.0, height, tile_m=textures.WALL_TILE_M), "wall", "building")
         for thing in w.things:
             for uid in self._thing_bodies(thing):
                 self._thing_of_uid[uid] = thing.id
