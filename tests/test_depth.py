@@ -184,10 +184,12 @@ def test_free_direction_goes_round_a_frontal_obstacle():
         perception_pb2.AVOID_DIRECTION_NONE
 
 
-def test_sgbm_on_middlebury_motorcycle_within_12_percent_bad_2px():
+@pytest.mark.parametrize("strips", [1, 2])
+def test_sgbm_on_middlebury_motorcycle_within_12_percent_bad_2px(strips: int):
     left, right, truth = skimage.data.stereo_motorcycle()
     bgr = [cv2.cvtColor(im, cv2.COLOR_RGB2BGR) for im in (left, right)]
-    disp = Matcher("sgbm", 64, 5).disparity(*bgr)
+    disp = Matcher("sgbm", 64, 5, strips=strips).disparity(*bgr)
+    assert disp.shape == truth.shape
     valid = np.isfinite(truth)
     valid[:, :64] = False  # the left strip no right-image pixel can match
     bad = ~np.isfinite(disp) | (np.abs(disp - truth) > 2)

@@ -31,6 +31,7 @@ class DepthConfig:
     method: str = "sgbm"
     num_disparities: int = 64
     block: int = 5
+    stereo_strips: int = 2  # horizontal strips matched in parallel (OpenCV's 3-way SGBM uses one core)
     point_columns: int = 160  # points per image row: every n-th row and column, n from the resolution
     camera_height_m: float = 1.7  # first guess, refined by the plane
     mount_pitch_deg: float = 20.0  # camera tilt relative to the IMU (level when the head is)
@@ -57,7 +58,7 @@ class Pipeline:
     def __init__(self, config: DepthConfig) -> None:
         self.config = config
         self.layout = LAYOUTS[config.layout]
-        self.matcher = Matcher(config.method, config.num_disparities, config.block)
+        self.matcher = Matcher(config.method, config.num_disparities, config.block, config.stereo_strips)
         self.ground = GroundEstimator(config.camera_height_m, up_from_pitch(config.mount_pitch_deg))
         self.plane: Plane | None = None
         self.persistence = Persistence()
