@@ -140,6 +140,28 @@ def test_cane_finds_low_obstacles_but_not_head_level_ones(straight):
     assert [e.detail for e in events if e.kind == "collision"] == ["sign_board"]
 
 
+def test_warned_of_a_head_level_obstacle_the_walker_raises_a_forearm_and_ducks_under_it(straight):
+    # A banner across the whole sidewalk, 0.7 m ahead: no way round it.
+    high = build(with_obstacles(straight, [{"kind": "sign_board", "along_m": 6, "offset_m": 0, "width_m": 12}],
+                                duration_s=30))
+    warning = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT, azimuth_deg=0,
+                            distance_m=0.7, text="urgent head-level obstacle ahead", reason="head-level obstacle ahead")
+    outcomes = {}
+    for warned in (False, True):
+        w = walker.start(high)
+        w.x_m, w.y_m = high.walk.point(5.3)
+        if warned:
+            w.hear(warning, 0.0, high)
+        events, lowest_m = [], 0.0
+        for i in range(400):
+            events += w.step(high, high.things, i * 0.01, 0.01)
+            lowest_m = max(lowest_m, w.duck_m)
+        outcomes[warned] = ([e.detail for e in events if e.kind == "collision"], lowest_m, w.distance_m)
+    assert outcomes[False][0] == ["sign_board"] and outcomes[False][1] == 0.0
+    hit, ducked_m, walked_m = outcomes[True]
+    assert not hit and ducked_m == pytest.approx(0.4) and walked_m > 1.0  # under it, not round it
+
+
 def test_walker_stops_on_urgent_vehicle_warning_and_sidesteps_frontal_ones(straight):
     world = build(with_obstacles(straight, []))
     vehicle = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT,

@@ -143,6 +143,8 @@ class GroundEstimator:
             if len(level) < MIN_LEVEL_POINTS:
                 return None
             n, d = _least_squares(level, n)
+        if n @ self.up < np.cos(np.radians(MAX_TILT_FROM_GRAVITY_DEG)):
+            return None  # a strip of points (a sign board's foot, a kerb edge) can tilt a fit anywhere
         return level, n, d
 
 
