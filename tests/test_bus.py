@@ -9,6 +9,7 @@ import zenoh
 
 from tests.helpers import wait_until
 from wayfinder import registry
+from wayfinder.health import InputStats
 from wayfinder.msgs import health_pb2, image_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import RuntimeSettings
@@ -185,3 +186,13 @@ def test_queries_get_typed_replies_and_bad_requests_a_one_line_error(runtime: Ru
         bad = [r for r in client.bus.session.get(route.key(runtime.rig), payload=b"\xff\xff\xff", timeout=2.0)]
         assert len(bad) == 1 and bad[0].err is not None and b"bad request" in bad[0].err.payload.to_bytes()
         assert server.errors.snapshot().get("bad_request:routing.query") == 1
+
+
+def test_a_fast_input_is_stale_after_its_periods_but_never_sooner_than_the_floor():
+    imu = InputStats("imu.sample", 100.0, True)
+    imu.arrived(10.0)
+    assert not imu.fresh(10.05, 3, 0.0)  # 3 periods of a 100 Hz IMU: 30 ms
+    assert imu.fresh(10.05, 3, 0.2) and not imu.fresh(10.25, 3, 0.2)
+    sonar = InputStats("sonar.ranges", 10.0, True)
+    sonar.arrived(10.0)
+    assert sonar.fresh(10.25, 3, 0.2) and not sonar.fresh(10.35, 3, 0.2)  # its own 3 periods are longer

@@ -52,19 +52,19 @@ class InputStats:
             self.dropped += seq - last - 1
         self._last_seq[source] = seq
 
-    def fresh(self, now: float, stale_after_periods: float) -> bool:
+    def fresh(self, now: float, stale_after_periods: float, stale_min_s: float) -> bool:
         if self.nominal_rate_hz <= 0:
             return True
         age = self.meter.age_s(now)
-        return 0 <= age <= stale_after_periods / self.nominal_rate_hz
+        return 0 <= age <= max(stale_after_periods / self.nominal_rate_hz, stale_min_s)
 
-    def report(self, now: float, stale_after_periods: float) -> health_pb2.InputHealth:
+    def report(self, now: float, stale_after_periods: float, stale_min_s: float) -> health_pb2.InputHealth:
         return health_pb2.InputHealth(
             topic=self.topic,
             rate_hz=self.meter.rate_hz(now),
             nominal_rate_hz=self.nominal_rate_hz,
             age_s=self.meter.age_s(now),
-            fresh=self.fresh(now, stale_after_periods),
+            fresh=self.fresh(now, stale_after_periods, stale_min_s),
             received=self.meter.count,
             dropped=self.dropped,
         )

@@ -116,12 +116,13 @@ class Service:
 
     def inputs_fresh(self) -> bool:
         now = time.monotonic()
-        return all(i.fresh(now, self.runtime.stale_after_periods) for i in self._inputs if i.required)
+        r = self.runtime
+        return all(i.fresh(now, r.stale_after_periods, r.stale_min_s) for i in self._inputs if i.required)
 
     # -- health -----------------------------------------------------------------------------------
     def health(self) -> health_pb2.ServiceHealth:
         now = time.monotonic()
-        inputs = [i.report(now, self.runtime.stale_after_periods) for i in self._inputs]
+        inputs = [i.report(now, self.runtime.stale_after_periods, self.runtime.stale_min_s) for i in self._inputs]
         state, detail = overall_state(inputs, {i.topic for i in self._inputs if i.required},
                                       self.stop.is_set(), list(self._conditions.values()))
         msg = health_pb2.ServiceHealth(

@@ -41,8 +41,10 @@ class RuntimeSettings(StrictModel):
     zenoh_listen: list[str] | None = None
     zenoh_shm: bool = True
     health_period_s: float = Field(1.0, gt=0, le=60)
-    # An input older than this many of its nominal periods is stale.
+    # An input older than this many of its nominal periods is stale, and never sooner than stale_min_s: a 100 Hz
+    # IMU 30 ms late (a scheduler hiccup) does not make a position invalid.
     stale_after_periods: float = Field(3.0, ge=1)
+    stale_min_s: float = Field(0.2, ge=0, le=10)
     log_format: Literal["text", "json"] = "text"
     log_level: Literal["debug", "info", "warning", "error"] = "info"
 
