@@ -87,7 +87,7 @@ class Simulation:
         w = self.walker
         phase = 2 * math.pi * STEP_HZ * self.t_s
         moving = min(1.0, w.speed_mps / walker.WALK_SPEED_MPS)
-        return HeadPose(w.x_m, w.y_m, self.rig.camera_height_m - w.duck_m + BOB_M * moving * math.sin(2 * phase),
+        return HeadPose(w.x_m, w.y_m, self.rig.camera_height_m + BOB_M * moving * math.sin(2 * phase),
                         (w.heading_deg + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * self.t_s)) % 360,
                         self.rig.camera_pitch_deg + HEAD_NOD_DEG * moving * math.sin(2 * phase),
                         HEAD_NOD_DEG * moving * math.sin(phase))

@@ -35,9 +35,8 @@ OFFSET_RATE_MPS = 0.4  # how fast the walker drifts back to its line after a det
 WARNING_STEP_M = 0.8
 MAX_DETOUR_M = 5.0
 HAND_REACH_M, HAND_UP_S = 0.8, 4.0  # a raised forearm's reach ahead, and how long after a head-level warning
-# What the raised forearm finds hanging this high the walker ducks under, and stays ducked while it is this near;
-# the head goes down and up at DUCK_RATE_MPS.
-DUCKED_HEIGHT_M, DUCK_NEAR_M, DUCK_RATE_MPS = 1.4, 1.0, 0.5
+# What the raised forearm finds hanging this high the walker ducks under, and stays ducked while it is this near.
+DUCKED_HEIGHT_M, DUCK_NEAR_M = 1.4, 1.0
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
 # After probing a warned drop, repeats of the warning are not probed again for this long, and the walker steps
 # down it on purpose (no fall) while the warning is this fresh.
@@ -68,7 +67,6 @@ class Walker:
     yaw_rate_dps: float = 0.0
     distance_m: float = 0.0
     arrived: bool = False
-    duck_m: float = 0.0  # how far the head is lowered
     offset_m: float = 0.0  # detour: sideways shift of the aim point, positive right of the walk
     _offset_until_m: float = -math.inf  # keep the detour until this far along the walk
     _beacon_bearing_deg: float | None = None  # where the beacon pointed when last heard (absolute)
@@ -142,8 +140,6 @@ class Walker:
         along = walk.project(self.x_m, self.y_m)
         if along > self._offset_until_m:
             self.offset_m -= math.copysign(min(abs(self.offset_m), OFFSET_RATE_MPS * dt_s), self.offset_m)
-        duck_to = BODY_HEIGHT_M - DUCKED_HEIGHT_M if self._ducking_under else 0.0
-        self.duck_m += max(-DUCK_RATE_MPS * dt_s, min(DUCK_RATE_MPS * dt_s, duck_to - self.duck_m))
         touched = self._cane(world, things, t_s, along)
         if touched and touched != self._last_cane:
             events.append(WalkerEvent("cane", touched))
