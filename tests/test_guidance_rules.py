@@ -226,11 +226,12 @@ def test_a_detected_object_takes_the_range_of_its_depth_bin_and_is_not_counted_t
     assert (m.obstacle_class, m.range_m, m.bearing_deg) == (P.OBSTACLE_CLASS_PERSON, 3.4, -6.0)
 
 
-def track(ranges_m: list[float], dt_s: float = 0.1, profile: Profile | None = None) -> Hazard:
+def track(ranges_m: list[float], dt_s: float = 0.1, profile: Profile | None = None,
+          cls: int = P.OBSTACLE_CLASS_PERSON) -> Hazard:
     tracker = Tracker(profile or Profile())
     for i, r in enumerate(ranges_m):
         t = int(i * dt_s * S)
-        (h,) = tracker.update([Measurement(P.OBSTACLE_CLASS_PERSON, "", 0.0, r, "sonar", t)], t)
+        (h,) = tracker.update([Measurement(cls, "", 0.0, r, "vision", t)], t)
     return h
 
 
@@ -248,6 +249,9 @@ def test_urgent_below_2_m_approaching_or_below_1_m_whatever():
     assert not track([3.5 - 0.1 * i for i in range(10)]).urgent  # 2.6 m
     assert not track([1.5] * 10).urgent  # a wall beside the path: near, not approaching
     assert track([0.8] * 10).urgent
+    # A drop-off 1.5 m ahead, neared slowly (the camera never sees it nearer): urgent however slow the approach.
+    assert track([1.6 - 0.01 * i for i in range(10)], cls=P.OBSTACLE_CLASS_DROP_OFF).urgent
+    assert not track([2.6 - 0.01 * i for i in range(10)], cls=P.OBSTACLE_CLASS_DROP_OFF).urgent
 
 
 def test_urgent_approach_through_guidance_is_beeped_and_said_at_once():

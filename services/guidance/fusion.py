@@ -11,7 +11,8 @@ beam's axis (between two overlapping beams that both see it); a vision object wi
 Tracking: measurements are associated with tracks of the same class family by bearing and range (not by bin,
 so an object crossing a bin edge stays one track); a least-squares slope of each track's range history gives
 the closing speed, hence approaching/departing and time to collision. Urgent (seed 004): below the urgent range
-and approaching, or below the immediate range whatever the motion; held for `min_hold_s` so it does not flap.
+and approaching (a drop-off: whatever the motion), or below the immediate range whatever the motion; held for
+`min_hold_s` so it does not flap.
 """
 
 from __future__ import annotations
@@ -65,6 +66,10 @@ class Measurement:
     seen_by: tuple[int, ...] = ()
     approaching_hint: bool = False  # the producer's own tracker says so; used while our history is too short
 
+    @property
+    def drop(self) -> bool:
+        return self.height_band == perception_pb2.HEIGHT_BAND_NEGATIVE or self.obstacle_class in DROP_CLASSES
+
 
 @dataclass(frozen=True)
 class Hazard(Measurement):
@@ -82,10 +87,6 @@ class Hazard(Measurement):
     @property
     def head_level(self) -> bool:
         return self.height_band == perception_pb2.HEIGHT_BAND_HEAD
-
-    @property
-    def drop(self) -> bool:
-        return self.height_band == perception_pb2.HEIGHT_BAND_NEGATIVE or self.obstacle_class in DROP_CLASSES
 
 
 def _vision_measurements(lists: Sequence[perception_pb2.ObstacleList]) -> list[Measurement]:
@@ -245,7 +246,10 @@ class Tracker:
         # Movers come into the path; what stands beside it does not.
         in_path = m.range_m * abs(math.sin(math.radians(m.bearing_deg))) <= p.path_half_width_m \
             or m.obstacle_class in MOVER_CLASSES
-        if in_path and ((m.range_m < p.urgent_range_m and t.approaching) or m.range_m < p.immediate_range_m):
+        # A drop-off in the path is urgent below the urgent range however slowly the user nears it: it cannot move
+        # away, and the camera never sees it nearer than ~1.4 m (the immediate range is out of its sight).
+        near = m.range_m < p.urgent_range_m and (t.approaching or m.drop)
+        if in_path and (near or m.range_m < p.immediate_range_m):
             t.urgent_until_ns = now_ns + int(p.min_hold_s * NS)
         ttc = m.range_m / closing if t.approaching and closing is not None and closing > 0 else None
         departing = not t.approaching and closing is not None and closing < -p.approach_speed_mps
