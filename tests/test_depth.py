@@ -161,6 +161,20 @@ def test_head_level_obstacle_is_flagged_separately():
     assert counts.occupied[1, 0] and not counts.head_only[1, 0]  # the wall: its lower part was not seen
 
 
+def test_a_bin_needs_points_covering_a_hands_breadth_not_just_many_points():
+    rng = np.random.default_rng(5)
+    speckle = box(rng, 0.0, 0.7, 0.1, 0.02, 1.0, 1.1, 200)  # mismatched disparities: many points, 1 cm2 each
+    pole = box(rng, 0.3, 3.0, 0.1, 0.1, 0.0, 1.8, 60)  # far: few points, each a few cm2
+    cloud = camera_frame(np.vstack([speckle, pole]))
+    footprint_m2 = (cloud[:, 2] * 2 / 208.0) ** 2  # a 320x240 camera (f = 208 px), every 2nd pixel
+    g = to_ground(cloud, flat_plane())
+    counts = accumulate(g, SEED002_6X2, 1.9, 20, footprint_m2)
+    assert counts.count[2, 0] + counts.count[3, 0] >= 200  # over the point threshold ...
+    assert not counts.occupied[:, 0].any()  # ... but a few square centimetres: not an obstacle
+    assert counts.occupied[3, 1]
+    assert accumulate(g, SEED002_6X2, 1.9, 20).occupied[:, 0].any()  # by points alone it would warn
+
+
 def test_kerb_drop_ahead_is_a_negative_obstacle():
     rng = np.random.default_rng(4)
     world = ground_points(rng, 30000)

@@ -19,6 +19,10 @@ HEAD_LEVEL_M = 1.2  # a white cane does not find what is higher
 # farther than this beyond the obstacle. Close up, a wall's or a car's lower part is below the field of view
 # and only its top is seen; that is not a head-level obstacle.
 LOW_SEEN_M, LOW_SEEN_BEYOND_M = 0.5, 0.5
+# Beside the seed's point threshold, a bin needs points covering this much surface (each point stands for its
+# pixel footprint at its depth). Close up a point is a few square millimetres: a patch of mismatched disparities
+# (a brick wall's period aliased into the disparity search) is hundreds of points there but a hand's breadth.
+MIN_BIN_AREA_M2 = 0.02
 SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
 SEED_PIXELS = 640 * 480
 
@@ -64,15 +68,21 @@ class BinCounts:
     threshold: int
     confirmed: np.ndarray | None = None  # bins allowed to be occupied (see Persistence); None: all
     below_seen: np.ndarray | None = None  # bins whose space below head level was in view (LOW_SEEN_M); None: all
+    area_m2: np.ndarray | None = None  # surface the bin's points cover (MIN_BIN_AREA_M2); None: not measured
 
     @property
     def count(self) -> np.ndarray:
         return self.body + self.head
 
     @property
-    def occupied(self) -> np.ndarray:
+    def over(self) -> np.ndarray:
+        """Over the point threshold (and the area, where measured) in this frame."""
         over = self.count >= self.threshold
-        return over if self.confirmed is None else over & self.confirmed
+        return over if self.area_m2 is None else over & (self.area_m2 >= MIN_BIN_AREA_M2)
+
+    @property
+    def occupied(self) -> np.ndarray:
+        return self.over if self.confirmed is None else self.over & self.confirmed
 
     @property
     def head_only(self) -> np.ndarray:
@@ -92,10 +102,10 @@ class Persistence:
         self._last: np.ndarray | None = None
 
     def confirm(self, counts: BinCounts) -> BinCounts:
-        over = counts.count >= counts.threshold
+        over = counts.over
         last = self._last if self._last is not None and self._last.shape == over.shape else np.zeros_like(over)
         self._last = over
-        return replace(counts, confirmed=last | (counts.count >= self.STRONG_FACTOR * counts.threshold))
+        return replace(counts, confirmed=last | (over & (counts.count >= self.STRONG_FACTOR * counts.threshold)))
 
 
 def obstacle_points(g: Ground2D, height_limit_m: float) -> np.ndarray:
@@ -104,7 +114,9 @@ def obstacle_points(g: Ground2D, height_limit_m: float) -> np.ndarray:
     return (g.height_m > floor) & (g.height_m < height_limit_m)
 
 
-def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: int) -> BinCounts:
+def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: int,
+               point_area_m2: np.ndarray | None = None) -> BinCounts:
+    """Per-bin counts; `point_area_m2` (one per point: its pixel footprint) adds the area test."""
     keep = obstacle_points(g, height_limit_m)
     sector, band = layout.bin_of(g.azimuth_deg[keep], g.range_m[keep])
     inside = sector >= 0
@@ -124,4 +136,6 @@ def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: in
     nearest_low = np.full(layout.sectors, np.inf)
     np.minimum.at(nearest_low, low_sector[low_sector >= 0], g.range_m[low][low_sector >= 0])
     below_seen = nearest_low[:, None] <= nearest + LOW_SEEN_BEYOND_M
-    return BinCounts(layout, body_counts, head_counts, nearest, threshold, below_seen=below_seen)
+    area = None if point_area_m2 is None else \
+        np.bincount(flat, weights=point_area_m2[keep][inside], minlength=size).reshape(shape)
+    return BinCounts(layout, body_counts, head_counts, nearest, threshold, below_seen=below_seen, area_m2=area)

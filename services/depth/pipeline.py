@@ -123,7 +123,9 @@ class Pipeline:
         if self.plane is None:
             return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3})
         g = to_ground(points, self.plane)
-        counts = self.persistence.confirm(accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold))
+        footprint_m2 = (points[:, 2] * step / intr.fx) ** 2  # what each point's pixel covers at its depth
+        counts = self.persistence.confirm(accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold,
+                                                     footprint_m2))
         t3 = time.perf_counter()
         drops = hazards.drops(g, cfg.kerb_m)
         above = obstacle_points(g, cfg.height_limit_m)
