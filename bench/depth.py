@@ -37,8 +37,8 @@ def pairs(width: int, height: int, n: int) -> list:
     return out
 
 
-def stages(frames: list, method: str, num_disparities: int, strips: int) -> dict:
-    pipe = Pipeline(DepthConfig(method=method, num_disparities=num_disparities, stereo_strips=strips))
+def stages(frames: list, method: str, num_disparities: int) -> dict:
+    pipe = Pipeline(DepthConfig(method=method, num_disparities=num_disparities))
     per_stage: dict[str, list[float]] = {}
     totals, seed000_ms = [], []
     for pair in frames:
@@ -51,8 +51,7 @@ def stages(frames: list, method: str, num_disparities: int, strips: int) -> dict
             t0 = time.perf_counter()
             seed000.decide(out.disparity, out.intrinsics, out.plane, pipe.config.height_limit_m)
             seed000_ms.append((time.perf_counter() - t0) * 1e3)
-    return {"method": method, "num_disparities": num_disparities, "stereo_strips": strips,
-            "total": percentiles_ms(totals[3:]),
+    return {"method": method, "num_disparities": num_disparities, "total": percentiles_ms(totals[3:]),
             "seed000_path": percentiles_ms(seed000_ms[3:]),
             "stages_p50_ms": {k: round(float(np.median(v[3:])), 2) for k, v in per_stage.items()},
             "plane_failures": pipe.plane_failures}
@@ -105,18 +104,16 @@ def main() -> None:
     results = {}
     for (w, h), disparities in (((320, 240), 48), ((640, 480), 96)):
         frames = pairs(w, h, args.frames)
-        # The service's default first (SGBM on 2 strips in parallel), then one strip, then BM.
-        results[f"{w}x{h}"] = [stages(frames, m, disparities, s) for m, s in (("sgbm", 2), ("sgbm", 1), ("bm", 2))]
+        results[f"{w}x{h}"] = [stages(frames, m, disparities) for m in ("sgbm", "bm")]
     accuracy = middlebury()
     ph = table1()
     path = write_results("depth", {"pipeline": results, "middlebury_motorcycle": accuracy, "targets_ms": TARGETS_MS,
                                    "ph_eemd_table1": ph})
-    print(f"{'size':<9}{'method':<7}{'strips':>7}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
+    print(f"{'size':<9}{'method':<7}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
     for size, rows in results.items():
         for r in rows:
             stages_txt = ", ".join(f"{k.removesuffix('_ms')} {v}" for k, v in r["stages_p50_ms"].items())
-            print(f"{size:<9}{r['method']:<7}{r['stereo_strips']:>7}{r['total']['p50_ms']:>8.1f}"
-                  f"{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
+            print(f"{size:<9}{r['method']:<7}{r['total']['p50_ms']:>8.1f}{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
                   f"seed 000 path (own thread) p50 {r['seed000_path'].get('p50_ms', float('nan')):.1f}")
         sgbm = rows[0]["total"]["p50_ms"]
         print(f"{size} SGBM pair to grid: {sgbm:.1f} ms (target <= {TARGETS_MS[size]:g}) "

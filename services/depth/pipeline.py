@@ -31,7 +31,6 @@ class DepthConfig:
     method: str = "sgbm"
     num_disparities: int = 64
     block: int = 5
-    stereo_strips: int = 2  # horizontal strips matched in parallel (OpenCV's 3-way SGBM uses one core)
     point_columns: int = 160  # points per image row: every n-th row and column, n from the resolution
     camera_height_m: float = 1.7  # first guess, refined by the plane
     mount_pitch_deg: float = 20.0  # camera tilt relative to the IMU (level when the head is)
@@ -58,7 +57,7 @@ class Pipeline:
     def __init__(self, config: DepthConfig) -> None:
         self.config = config
         self.layout = LAYOUTS[config.layout]
-        self.matcher = Matcher(config.method, config.num_disparities, config.block, config.stereo_strips)
+        self.matcher = Matcher(config.method, config.num_disparities, config.block)
         self.ground = GroundEstimator(config.camera_height_m, up_from_pitch(config.mount_pitch_deg))
         self.plane: Plane | None = None
         self.persistence = Persistence()

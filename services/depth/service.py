@@ -30,7 +30,6 @@ class Settings(StrictModel):
     method: Literal["sgbm", "bm"] = "sgbm"
     num_disparities: int = Field(48, ge=16, le=256)  # 48 at 320x240 and 12 cm: nearest 0.52 m
     block: int = Field(5, ge=3, le=11)
-    stereo_strips: int = Field(2, ge=1, le=16)  # horizontal strips matched in parallel threads
     point_columns: int = Field(160, ge=40, le=1280)  # points per image row, whatever the resolution
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)

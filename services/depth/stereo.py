@@ -4,8 +4,6 @@ Invalid disparities stay invalid (NaN), never zero-depth points."""
 
 from __future__ import annotations
 
-import itertools
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import cv2
@@ -22,45 +20,28 @@ class Intrinsics:
 
 
 class Matcher:
-    """SGBM in 3-way mode (the best speed/accuracy point measured here) or block matching (faster).
-
-    OpenCV's 3-way SGBM runs on one core; with `strips` > 1 the pair is cut into that many horizontal strips
-    (overlapping by STRIP_OVERLAP_PX, so each strip's top-down path has context) matched in parallel threads.
-    """
+    """SGBM in 3-way mode (the best speed/accuracy point measured here) or block matching (faster)."""
 
     BM_BLOCK = 15
-    STRIP_OVERLAP_PX = 16
 
-    def __init__(self, method: str = "sgbm", num_disparities: int = 64, block: int = 5, strips: int = 1) -> None:
+    def __init__(self, method: str = "sgbm", num_disparities: int = 64, block: int = 5) -> None:
         self.num_disparities = max(16, int(np.ceil(num_disparities / 16)) * 16)
-        self._matchers = [self._create(method, block) for _ in range(strips)]
-        self._pool = ThreadPoolExecutor(strips, thread_name_prefix="stereo") if strips > 1 else None
-
-    def _create(self, method: str, block: int) -> cv2.StereoMatcher:
         if method == "bm":
-            return cv2.StereoBM_create(numDisparities=self.num_disparities, blockSize=self.BM_BLOCK)
-        return cv2.StereoSGBM_create(
-            minDisparity=0, numDisparities=self.num_disparities, blockSize=block,
-            P1=8 * block * block, P2=32 * block * block, disp12MaxDiff=1, uniquenessRatio=10,
-            speckleWindowSize=100, speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+            self._m = cv2.StereoBM_create(numDisparities=self.num_disparities, blockSize=self.BM_BLOCK)
+        else:
+            self._m = cv2.StereoSGBM_create(
+                minDisparity=0, numDisparities=self.num_disparities, blockSize=block,
+                P1=8 * block * block, P2=32 * block * block, disp12MaxDiff=1, uniquenessRatio=10,
+                speckleWindowSize=100, speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
 
     def disparity(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
         """Disparity in pixels (float32), NaN where there is no match."""
         if left.ndim == 3:
             left, right = cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
-        raw = self._strips(left, right) if self._pool else self._matchers[0].compute(left, right)
+        raw = self._m.compute(left, right)
         disp = raw.astype(np.float32) / 16.0
         disp[raw <= 0] = np.nan
         return disp
-
-    def _strips(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
-        rows, pad = left.shape[0], self.STRIP_OVERLAP_PX
-        strips = list(itertools.pairwise(np.linspace(0, rows, len(self._matchers) + 1).astype(int)))
-        spans = [(max(0, a - pad), min(rows, b + pad)) for a, b in strips]
-        jobs = [self._pool.submit(m.compute, left[lo:hi], right[lo:hi])
-                for m, (lo, hi) in zip(self._matchers, spans, strict=True)]
-        return np.vstack([job.result()[a - lo:b - lo]
-                          for job, (lo, _), (a, b) in zip(jobs, spans, strips, strict=True)])
 
 
 def depth_from_disparity(disp: np.ndarray, k: Intrinsics) -> np.ndarray:
