@@ -89,26 +89,21 @@ class GroundEstimator:
             self.failures += 1
             return None
         subset = cand[self.rng.choice(len(cand), min(SUBSET, len(cand)), replace=False)]
-        best_n, best_d, best_count = None, 0.0, 0
-        cos_limit = np.cos(np.radians(MAX_TILT_FROM_GRAVITY_DEG))
-        triples = self.rng.integers(0, len(subset), (MAX_ITERATIONS, 3))
-        for i, j, k in triples:
-            n = np.cross(subset[j] - subset[i], subset[k] - subset[i])
-            norm = np.linalg.norm(n)
-            if norm < 1e-9:
-                continue
-            n /= norm
-            if n @ self.up < 0:
-                n = -n
-            if n @ self.up < cos_limit:
-                continue  # a wall, a car's side: not the ground
-            d = -float(n @ subset[i])
-            count = int((np.abs(subset @ n + d) < INLIER_M).sum())
-            if count > best_count:
-                best_n, best_d, best_count = n, d, count
-        if best_n is None or best_count < MIN_INLIER_SHARE * len(subset):
+        # All T_max hypotheses at once: one (subset x hypotheses) residual matrix instead of a Python loop.
+        a, b, c = (subset[idx] for idx in self.rng.integers(0, len(subset), (3, MAX_ITERATIONS)))
+        normals = np.cross(b - a, c - a)
+        norms = np.linalg.norm(normals, axis=1)
+        ok = norms > 1e-9
+        normals = normals[ok] / norms[ok, None]
+        normals *= np.where(normals @ self.up < 0, -1.0, 1.0)[:, None]
+        upright = normals @ self.up >= np.cos(np.radians(MAX_TILT_FROM_GRAVITY_DEG))  # not a wall, a car's side
+        normals, offsets = normals[upright], -np.einsum("ij,ij->i", normals[upright], a[ok][upright])
+        counts = (np.abs(subset @ normals.T + offsets) < INLIER_M).sum(axis=0)
+        if not len(counts) or counts.max() < MIN_INLIER_SHARE * len(subset):
             self.failures += 1
             return None
+        best = int(np.argmax(counts))
+        best_n, best_d = normals[best], float(offsets[best])
         underfoot = self._underfoot(cand, best_n)
         if underfoot is None:
             inliers, stepped = cand[np.abs(cand @ best_n + best_d) < INLIER_M], False
@@ -134,11 +129,13 @@ class GroundEstimator:
         corridor = np.abs(cand[:, 0]) < CORRIDOR_HALF_M
         if corridor.sum() < MIN_LEVEL_POINTS:
             return None
-        offsets = -(cand[corridor & (ahead < ahead[corridor].min() + NEAR_SPAN_M)] @ normal)
+        near = cand[corridor & (ahead < ahead[corridor].min() + NEAR_SPAN_M)]
+        offsets = -(near @ normal)
         on_current = np.mean(np.abs(offsets - self.height_m) < LEVEL_BAND_M)
         n, d = normal, self.height_m if self._locked and on_current >= KEEP_LEVEL_SHARE else float(np.median(offsets))
-        # Refit in the corridor first (RANSAC's normal may be tilted across a kerb), then over the whole level.
-        for points in (cand[corridor], cand, cand):
+        # Refit on the near ground first, then the corridor, then the whole level: RANSAC's normal may be tilted
+        # across a kerb (in roll beside a road, in pitch facing one).
+        for points in (near, cand[corridor], cand):
             level = points[np.abs(points @ n + d) < LEVEL_BAND_M]
             if len(level) < MIN_LEVEL_POINTS:
                 return None
@@ -149,10 +146,11 @@ class GroundEstimator:
 
 
 def _least_squares(points: np.ndarray, normal_guess: np.ndarray) -> tuple[np.ndarray, float]:
-    """Refine with a total-least-squares fit of the inliers."""
+    """Refine with a total-least-squares fit of the inliers: the normal is the scatter matrix's least axis."""
     centre = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
-    n = vt[-1]
+    rel = points - centre
+    _, axes = np.linalg.eigh(rel.T @ rel)
+    n = axes[:, 0]
     if n @ normal_guess < 0:
         n = -n
     return n, -float(n @ centre)
