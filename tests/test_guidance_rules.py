@@ -254,6 +254,17 @@ def test_urgent_below_2_m_approaching_or_below_1_m_whatever():
     assert not track([2.6 - 0.01 * i for i in range(10)], cls=P.OBSTACLE_CLASS_DROP_OFF).urgent
 
 
+def test_urgent_beeps_quicken_only_while_the_hazard_closes_in():
+    closing = Walk(Guidance(Profile(verbosity="beeps_only")))
+    closing.run(2.5, depth=lambda t: [obstacle(-10.0, 1.9 - 0.3 * t / S)])
+    fast = [t for t, c in closing.of(BEEP) if c.priority == URGENT]
+    stopped = Walk(Guidance(Profile(verbosity="beeps_only")))  # at a kerb being probed: urgent, not closing
+    stopped.run(4.0, depth=lambda t: [obstacle(0.0, 1.5, P.OBSTACLE_CLASS_DROP_OFF)])
+    slow = [t for t, c in stopped.of(BEEP) if c.priority == URGENT]
+    assert len(fast) >= 3 and all(b - a == 500 * MS for a, b in pairwise(fast[1:]))
+    assert len(slow) == 4 and all(b - a == 1 * S for a, b in pairwise(slow))
+
+
 def test_urgent_approach_through_guidance_is_beeped_and_said_at_once():
     w = Walk()
     w.run(3.0, depth=lambda t: [obstacle(-10.0, max(0.5, 4.0 - 1.2 * t / S))])

@@ -30,6 +30,9 @@ CORRIDOR_HALF_M, NEAR_SPAN_M = 0.75, 1.0
 LEVEL_BAND_M = 0.05
 KEEP_LEVEL_SHARE = 0.35
 MIN_LEVEL_POINTS = 30
+# A level fit this far off gravity mixes two levels (a pit's floor and the sidewalk beyond it): RANSAC's plane
+# is kept instead.
+LEVEL_MAX_TILT_DEG = 5.0
 
 
 @dataclass(frozen=True)
@@ -140,8 +143,8 @@ class GroundEstimator:
             if len(level) < MIN_LEVEL_POINTS:
                 return None
             n, d = _least_squares(level, n)
-        if n @ self.up < np.cos(np.radians(MAX_TILT_FROM_GRAVITY_DEG)):
-            return None  # a strip of points (a sign board's foot, a kerb edge) can tilt a fit anywhere
+        if n @ self.up < np.cos(np.radians(LEVEL_MAX_TILT_DEG)):
+            return None
         return level, n, d
 
 

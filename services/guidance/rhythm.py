@@ -8,8 +8,9 @@ Beeps (seed 002 Table 1/5): a BEEP cue per announced bin with its azimuth, dista
 service maps azimuth and distance to the table's frequency and repetitions. Ears as the table has them: lateral
 sectors on their own side; frontal sectors on both ears except in the farthest band, where their own side. A
 beep sounds at once when there is news (a bin not announced before, or a hazard turned urgent), not when a
-hazard leaves or calms down; unchanged, it sounds again every `urgent_beep_period_s`, `beep_period_s` (frontal)
-or `lateral_beep_period_s` (only lateral bins: a wall alongside is not news every second).
+hazard leaves or calms down; unchanged, it sounds again every `urgent_beep_period_s` (an urgent hazard still
+closing in), `beep_period_s` (urgent or frontal) or `lateral_beep_period_s` (only lateral bins: a wall alongside
+is not news every second).
 Hysteresis: a hazard moves to a closer band as soon as it crosses the edge; otherwise it keeps its bin while it
 stays within `bearing_hysteresis_deg` / `range_hysteresis_m` of it, and moves only after `min_hold_s` beyond.
 """
@@ -198,8 +199,11 @@ class BeepRhythm:
         if not now:
             return False
         news = any(b not in recent or (urgent and not before.get(b, False)) for b, urgent in now.items())
-        period_s = p.urgent_beep_period_s if any(now.values()) else p.beep_period_s \
-            if any(_frontal(layout, s) for s, _ in now) else p.lateral_beep_period_s
+        # The fast rhythm while an urgent hazard closes in; one the user has stopped at (a kerb being probed) is not
+        # news twice a second.
+        closing = any(t.hazard.urgent and t.hazard.approaching for t in targets)
+        period_s = p.urgent_beep_period_s if closing else p.beep_period_s \
+            if any(now.values()) or any(_frontal(layout, s) for s, _ in now) else p.lateral_beep_period_s
         if news or now_ns - self._last_ns >= period_s * NS:
             self._last_ns = now_ns
             return True
