@@ -90,9 +90,11 @@ class Walker:
             if cue.channel != audio_pb2.AUDIO_CHANNEL_BOTH:  # a diffuse beacon points nowhere: not steered by
                 self._beacon_bearing_deg, self._beacon_at_s = (self.heading_deg + cue.azimuth_deg) % 360, t_s
             return
+        words = f"{cue.text} {cue.reason}".lower()
+        if "head-level" in words and cue.priority >= audio_pb2.CUE_PRIORITY_WARNING and abs(cue.azimuth_deg) <= 60:
+            self._head_warned_at_s = t_s  # any head-level warning raises the forearm: it costs nothing
         if cue.priority < audio_pb2.CUE_PRIORITY_URGENT:
             return  # lateral and normal warnings: a reference to walk by, not a reason to stop
-        words = f"{cue.text} {cue.reason}".lower()
         if any(w in words for w in VEHICLE_WORDS):
             self._stop_until_s = t_s + VEHICLE_STOP_S
         elif any(w in words for w in DROP_WORDS):
@@ -100,8 +102,6 @@ class Walker:
                 self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
             self._drop_warned_at_s = t_s
         elif abs(cue.azimuth_deg) <= 30.0 or abs(cue.distance_m * math.sin(math.radians(cue.azimuth_deg))) < 0.5:
-            if "head-level" in words:
-                self._head_warned_at_s = t_s
             what = tuple(cue.reason.split(" ")[:2])  # "obstacle ahead", "person left": the same hazard repeated
             if t_s - self._heard.get(what, -math.inf) > WARNING_SLOW_S:
                 self._slow_until_s = t_s + WARNING_SLOW_S  # slows for news, not for each repeat of it
