@@ -248,6 +248,10 @@ class Walker:
                 if distance_m > DUCK_NEAR_M:
                     self._ducking_under.discard(thing.id)
                 continue
+            if distance_m < BODY_RADIUS_M and thing.bottom_m >= DUCKED_HEIGHT_M \
+                    and t_s - self._head_warned_at_s < HAND_UP_S:
+                self._ducking_under.add(thing.id)  # met from the side: the raised forearm takes it, the walker ducks
+                continue
             if distance_m < BODY_RADIUS_M:
                 now_touching.add(thing.id)
                 if thing.id not in self._touching:
