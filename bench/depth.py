@@ -102,18 +102,22 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=40)
     args = parser.parse_args()
     results = {}
-    for (w, h), disparities in (((320, 240), 48), ((640, 480), 96)):
+    # Disparity ranges by resolution: the same nearest range (0.52 m with the 12 cm baseline) at both, and at
+    # 640x480 also 80 (nearest 0.62 m: the camera sees the ground from 1.4 m on, the sonar belt covers what is nearer).
+    runs = {(320, 240): [("sgbm", 48), ("bm", 48)], (640, 480): [("sgbm", 96), ("bm", 96), ("sgbm", 80)]}
+    for (w, h), configs in runs.items():
         frames = pairs(w, h, args.frames)
-        results[f"{w}x{h}"] = [stages(frames, m, disparities) for m in ("sgbm", "bm")]
+        results[f"{w}x{h}"] = [stages(frames, m, disparities) for m, disparities in configs]
     accuracy = middlebury()
     ph = table1()
     path = write_results("depth", {"pipeline": results, "middlebury_motorcycle": accuracy, "targets_ms": TARGETS_MS,
                                    "ph_eemd_table1": ph})
-    print(f"{'size':<9}{'method':<7}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
+    print(f"{'size':<9}{'method':<7}{'disp':>5}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
     for size, rows in results.items():
         for r in rows:
             stages_txt = ", ".join(f"{k.removesuffix('_ms')} {v}" for k, v in r["stages_p50_ms"].items())
-            print(f"{size:<9}{r['method']:<7}{r['total']['p50_ms']:>8.1f}{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
+            print(f"{size:<9}{r['method']:<7}{r['num_disparities']:>5}{r['total']['p50_ms']:>8.1f}"
+                  f"{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
                   f"seed 000 path (own thread) p50 {r['seed000_path'].get('p50_ms', float('nan')):.1f}")
         sgbm = rows[0]["total"]["p50_ms"]
         print(f"{size} SGBM pair to grid: {sgbm:.1f} ms (target <= {TARGETS_MS[size]:g}) "
