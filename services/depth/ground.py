@@ -1,7 +1,8 @@
 """Ground plane by RANSAC (seed 002 §4.2): 3-point hypotheses on height-thresholded points, inliers
 within λ = 10 cm, at most 40 iterations, camera height smoothed across frames. The gravity direction
 (from the IMU, or the last good plane) is the prior that picks the candidates and vets the answer:
-the seed's plane was wrong in 11.3 % of frames, on walls and glossy floors."""
+the seed's plane was wrong in 11.3 % of frames, on walls and glossy floors. RANSAC gives the orientation; where
+a kerb leaves more than one level in view, the level is that of the ground just ahead in the walking corridor."""
 
 from __future__ import annotations
 
