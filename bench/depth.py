@@ -119,9 +119,10 @@ def main() -> None:
             print(f"{size:<9}{r['method']:<7}{r['num_disparities']:>5}{r['total']['p50_ms']:>8.1f}"
                   f"{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
                   f"seed 000 path (own thread) p50 {r['seed000_path'].get('p50_ms', float('nan')):.1f}")
-        sgbm = rows[0]["total"]["p50_ms"]
-        print(f"{size} SGBM pair to grid: {sgbm:.1f} ms (target <= {TARGETS_MS[size]:g}) "
-              f"{'ok' if sgbm <= TARGETS_MS[size] else 'MISSED'}")
+        for r in (r for r in rows if r["method"] == "sgbm"):
+            sgbm = r["total"]["p50_ms"]
+            print(f"{size} SGBM ({r['num_disparities']} disparities) pair to grid: {sgbm:.1f} ms "
+                  f"(target <= {TARGETS_MS[size]:g}) {'ok' if sgbm <= TARGETS_MS[size] else 'MISSED'}")
     for method, a in accuracy.items():
         print(f"Middlebury motorcycle {method}: bad-2px {a['bad2_percent']}% (outside the left strip "
               f"{a['bad2_outside_left_strip_percent']}%, target <= 12%)")
