@@ -34,7 +34,9 @@ CLEARANCE_M = 0.15
 OFFSET_RATE_MPS = 0.4  # how fast the walker drifts back to its line after a detour
 WARNING_STEP_M = 0.8
 MAX_DETOUR_M = 5.0
-HAND_REACH_M, HAND_UP_S = 0.8, 4.0  # a raised forearm's reach ahead, and how long after a head-level warning
+# A raised forearm's reach ahead. After a head-level warning it stays up until the walker is HAND_PAST_M past
+# where the warning put the obstacle, and at most HAND_UP_S (detours and careful steps take their time).
+HAND_REACH_M, HAND_PAST_M, HAND_UP_S = 0.8, 1.0, 10.0
 # What the raised forearm finds hanging this high the walker ducks under, and stays ducked while it is this near.
 DUCKED_HEIGHT_M, DUCK_NEAR_M = 1.4, 1.0
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
@@ -80,7 +82,8 @@ class Walker:
     _careful_until_s: float = -math.inf
     _drop_warned_at_s: float = -math.inf
     _detour_from_m: float = 0.0
-    _head_warned_at_s: float = -math.inf
+    _hand_up_until_s: float = -math.inf
+    _hand_up_until_m: float = -math.inf  # distance walked
     _ducking_under: set[int] = field(default_factory=set)
     _heard: dict[tuple[str, ...], float] = field(default_factory=dict)
 
@@ -92,7 +95,9 @@ class Walker:
             return
         words = f"{cue.text} {cue.reason}".lower()
         if "head-level" in words and cue.priority >= audio_pb2.CUE_PRIORITY_WARNING and abs(cue.azimuth_deg) <= 60:
-            self._head_warned_at_s = t_s  # any head-level warning raises the forearm: it costs nothing
+            # Any head-level warning raises the forearm: it costs nothing.
+            self._hand_up_until_s = t_s + HAND_UP_S
+            self._hand_up_until_m = max(self._hand_up_until_m, self.distance_m + cue.distance_m + HAND_PAST_M)
         if cue.priority < audio_pb2.CUE_PRIORITY_URGENT:
             return  # lateral and normal warnings: a reference to walk by, not a reason to stop
         if any(w in words for w in VEHICLE_WORDS):
@@ -122,6 +127,9 @@ class Walker:
                     self._careful_until_s = t_s + CAREFUL_S
             else:  # never wider, and never longer than MAX_DETOUR_M: past that, the warning is about the detour
                 self._offset_until_m = max(self._offset_until_m, min(until, self._detour_from_m + MAX_DETOUR_M))
+
+    def _hand_up(self, t_s: float) -> bool:
+        return t_s < self._hand_up_until_s and self.distance_m < self._hand_up_until_m
 
     def _detour(self, offset_m: float, until_along_m: float) -> None:
         self.offset_m = offset_m
@@ -192,7 +200,7 @@ class Walker:
         corridor = self._corridor(CANE_REACH_M)
         # Warned of something at head height, the walker also raises a forearm (the upper protective technique
         # cane users are taught): it finds what hangs within HAND_REACH_M as the cane finds what stands.
-        hand = self._corridor(HAND_REACH_M) if t_s - self._head_warned_at_s < HAND_UP_S else None
+        hand = self._corridor(HAND_REACH_M) if self._hand_up(t_s) else None
         on_drop = world.surface(self.x_m, self.y_m) == "drop"
         for thing in things:
             if not thing.present(t_s):
@@ -249,7 +257,7 @@ class Walker:
                     self._ducking_under.discard(thing.id)
                 continue
             if distance_m < BODY_RADIUS_M and thing.bottom_m >= DUCKED_HEIGHT_M \
-                    and t_s - self._head_warned_at_s < HAND_UP_S:
+                    and self._hand_up(t_s):
                 self._ducking_under.add(thing.id)  # met from the side: the raised forearm takes it, the walker ducks
                 continue
             if distance_m < BODY_RADIUS_M:
