@@ -411,6 +411,15 @@ def test_beeps_sound_at_once_for_news_not_for_a_hazard_leaving_or_calming_down()
     assert times[3] - times[2] == 4 * S  # the wall alone again: at its lateral period
 
 
+def test_a_hazard_back_in_front_is_news_at_once():
+    # An echo ahead for 1 s, gone for 1 s, back: each return beeps at once, not at the next period.
+    w = Walk(Guidance(Profile(verbosity="beeps_only")))
+    w.run(6.0, depth=lambda t: [obstacle(0.0, 1.5)] if (t // S) % 2 == 0 else [])
+    times = [t for t, _ in w.of(BEEP)]
+    for back_s in (2, 4):
+        assert any(back_s * S <= t < back_s * S + 100 * MS for t in times), (back_s, times)
+
+
 def test_a_hazard_that_really_moves_to_another_sector_follows_after_the_hold():
     w = Walk()
     w.run(4.0, depth=lambda t: [obstacle(-10.0 if t < 2 * S else 30.0, 3.0)])

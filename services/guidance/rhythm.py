@@ -7,10 +7,10 @@ placed in space), then silent.
 Beeps (seed 002 Table 1/5): a BEEP cue per announced bin with its azimuth, distance, ear and priority; the audio
 service maps azimuth and distance to the table's frequency and repetitions. Ears as the table has them: lateral
 sectors on their own side; frontal sectors on both ears except in the farthest band, where their own side. A
-beep sounds at once when there is news (a bin not announced before, or a hazard turned urgent), not when a
-hazard leaves or calms down; unchanged, it sounds again every `urgent_beep_period_s` (an urgent hazard still
-closing in), `beep_period_s` (urgent or frontal) or `lateral_beep_period_s` (only lateral bins: a wall alongside
-is not news every second).
+beep sounds at once when there is news (a bin newly announced, except a lateral one back within
+`lateral_beep_period_s`; or a hazard turned urgent), not when a hazard leaves or calms down. Unchanged, it sounds
+again every `urgent_beep_period_s` (an urgent hazard still closing in), `beep_period_s` (urgent or frontal) or
+`lateral_beep_period_s` (only lateral bins: a wall alongside is not news every second).
 Hysteresis: a hazard moves to a closer band as soon as it crosses the edge; otherwise it keeps its bin while it
 stays within `bearing_hysteresis_deg` / `range_hysteresis_m` of it, and moves only after `min_hold_s` beyond.
 """
@@ -192,13 +192,16 @@ class BeepRhythm:
     def due(self, targets: Sequence[BeepTarget], layout: Layout, now_ns: int) -> bool:
         p = self.profile
         before, now = self._urgent_by_bin, {(t.sector, t.band): t.hazard.urgent for t in targets}
-        # A bin announced a moment ago (then covered by a nearer or more frontal one) is not news when it returns.
-        recent = {b for b, t in self._announced_ns.items() if now_ns - t < p.lateral_beep_period_s * NS}
+        # A lateral bin announced a moment ago (then covered by a nearer or more frontal one) is not news when it
+        # returns; anything returning ahead, or urgent, is.
+        recent = {b for b, t in self._announced_ns.items()
+                  if now_ns - t < p.lateral_beep_period_s * NS and not _frontal(layout, b[0])}
         self._urgent_by_bin = now
         self._announced_ns = {b: t for b, t in self._announced_ns.items() if b in recent} | dict.fromkeys(now, now_ns)
         if not now:
             return False
-        news = any(b not in recent or (urgent and not before.get(b, False)) for b, urgent in now.items())
+        news = any((b not in before and b not in recent) or (urgent and not before.get(b, False))
+                   for b, urgent in now.items())
         # The fast rhythm while an urgent hazard closes in; one the user has stopped at (a kerb being probed) is not
         # news twice a second.
         closing = any(t.hazard.urgent and t.hazard.approaching for t in targets)
