@@ -105,7 +105,7 @@ class Persistence:
         over = counts.over
         last = self._last if self._last is not None and self._last.shape == over.shape else np.zeros_like(over)
         self._last = over
-        return replace(counts, confirmed=last | (over & (counts.count >= self.STRONG_FACTOR * counts.threshold)))
+        return replace(counts, confirmed=last | (counts.count >= self.STRONG_FACTOR * counts.threshold))
 
 
 def obstacle_points(g: Ground2D, height_limit_m: float) -> np.ndarray:
