@@ -18,7 +18,7 @@ from bench.eemd2d import eemd2d_remove_first
 from services.depth import seed000
 from services.depth.phemd import filter_disparity
 from services.depth.pipeline import DepthConfig, Pipeline
-from services.depth.stereo import Matcher
+from services.depth.stereo import Matcher, bin_rows
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 
@@ -55,6 +55,34 @@ def stages(frames: list, method: str, num_disparities: int) -> dict:
             "seed000_path": percentiles_ms(seed000_ms[3:]),
             "stages_p50_ms": {k: round(float(np.median(v[3:])), 2) for k, v in per_stage.items()},
             "plane_failures": pipe.plane_failures}
+
+
+def row_binning(frames: int = 12) -> dict:
+    """At 640x480, rows matched at full height against rows binned in pairs (as the pipeline does), both
+    judged against the renderer's depth at the points the pipeline takes (every 4th row and column)."""
+    sim = Simulation(scenarios.load("straight_sidewalk"), RigConfig(width_px=640, height_px=480, labels=False))
+    k, matcher = sim.intrinsics(), Matcher("sgbm", 96, 5)
+    found: dict[str, list] = {"full": [], "binned": []}
+    for _ in range(frames):
+        for _ in range(60):
+            sim.walker.step(sim.world, sim.world.things, sim.t_s, 0.01)
+            sim.t_s += 0.01
+        left, right = (sim.render_eye(s * sim.rig.baseline_m / 2, False) for s in (-1, 1))
+        gray = [cv2.cvtColor(np.ascontiguousarray(e.rgb[..., ::-1]), cv2.COLOR_BGR2GRAY) for e in (left, right)]
+        truth = left.depth_m[::4, ::4]
+        near = np.isfinite(truth) & (truth < 5.0)
+        binned = [bin_rows(g, 2) for g in gray]
+        for key, disp in (("full", matcher.disparity(*gray)[::4, ::4]),
+                          ("binned", matcher.disparity(*binned)[::2, ::4])):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                z = k.fx_px * k.baseline_m / disp
+                valid = near & np.isfinite(z)
+                wrong = valid & (np.abs(z - truth) > 0.05 * truth)
+            found[key].append((valid.sum() / near.sum(), wrong.sum() / max(1, valid.sum())))
+    sim.close()
+    return {key: {"valid_percent": round(100 * float(np.mean([v for v, _ in rows])), 2),
+                  "off_by_5_percent_of_valid": round(100 * float(np.mean([w for _, w in rows])), 3)}
+            for key, rows in found.items()}
 
 
 def middlebury() -> dict:
@@ -102,16 +130,16 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=40)
     args = parser.parse_args()
     results = {}
-    # Disparity ranges by resolution: the same nearest range (0.52 m with the 12 cm baseline) at both, and at
-    # 640x480 also 80 (nearest 0.62 m: the camera sees the ground from 1.4 m on, the sonar belt covers what is nearer).
-    runs = {(320, 240): [("sgbm", 48), ("bm", 48)], (640, 480): [("sgbm", 96), ("bm", 96), ("sgbm", 80)]}
+    # Disparity ranges by resolution: the same nearest range (0.52 m with the 12 cm baseline) at both.
+    runs = {(320, 240): [("sgbm", 48), ("bm", 48)], (640, 480): [("sgbm", 96), ("bm", 96)]}
     for (w, h), configs in runs.items():
         frames = pairs(w, h, args.frames)
         results[f"{w}x{h}"] = [stages(frames, m, disparities) for m, disparities in configs]
     accuracy = middlebury()
+    binning = row_binning()
     ph = table1()
     path = write_results("depth", {"pipeline": results, "middlebury_motorcycle": accuracy, "targets_ms": TARGETS_MS,
-                                   "ph_eemd_table1": ph})
+                                   "row_binning_640x480": binning, "ph_eemd_table1": ph})
     print(f"{'size':<9}{'method':<7}{'disp':>5}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
     for size, rows in results.items():
         for r in rows:
@@ -126,6 +154,9 @@ def main() -> None:
     for method, a in accuracy.items():
         print(f"Middlebury motorcycle {method}: bad-2px {a['bad2_percent']}% (outside the left strip "
               f"{a['bad2_outside_left_strip_percent']}%, target <= 12%)")
+    for key, b in binning.items():
+        print(f"640x480 rows {key:<7} within 5 m: {b['valid_percent']}% of points matched, "
+              f"{b['off_by_5_percent_of_valid']}% of them off by over 5% (renderer's depth)")
     print(f"{'PH-EEMD':<9}{'size':>6}{'PH ms':>9}{'2D ms':>11}{'speedup':>9}")
     for r in ph["rows"]:
         print(f"{'':<9}{r['size_px']:>6}{r['ph_eemd_ms']:>9.1f}{r['eemd_2d_ms']:>11.1f}{r['speedup']:>8.1f}x")

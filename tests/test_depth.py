@@ -13,8 +13,12 @@ from services.depth.grid import BinCounts, Persistence, accumulate, point_thresh
 from services.depth.ground import MAX_HELD_FRAMES, GroundEstimator, Plane, up_from_pitch
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
+from services.depth.pipeline import DepthConfig, Pipeline
 from services.depth.stereo import Intrinsics, Matcher
-from wayfinder.msgs import perception_pb2
+from services.sim import scenario as scenarios
+from services.sim.simulation import RigConfig, Simulation
+from wayfinder.images import fill_bgr
+from wayfinder.msgs import image_pb2, perception_pb2
 from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
 
 HEIGHT, PITCH = 1.65, 18.0
@@ -292,3 +296,24 @@ def test_a_bin_over_the_threshold_for_one_frame_only_is_speckle_unless_strong():
     assert not first.occupied[2, 0] and first.occupied[3, 0]  # 25 >= 2 x 10: no frame of delay
     assert persistence.confirm(counts(12, 25)).occupied[2, 0]  # twice running: an obstacle
     assert not persistence.confirm(counts(0, 0)).occupied.any()
+
+
+def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_its_range():
+    data = scenarios.load("straight_sidewalk").model_dump()
+    data.update(obstacles=[{"kind": "pole", "along_m": 2.0, "offset_m": 0.0}], agents=[])
+    rig = RigConfig(width_px=640, height_px=480)
+    sim = Simulation(scenarios.Scenario.model_validate(data), rig)
+    head, pole = sim.head(), sim.world.things[0]
+    expected_m = float(np.hypot(head.x_m - pole.x_m, head.y_m - pole.y_m)) - pole.length_m / 2
+    k = sim.intrinsics()
+    pair = image_pb2.StereoPair(intrinsics=k)
+    for msg, offset in ((pair.left, -rig.baseline_m / 2), (pair.right, rig.baseline_m / 2)):
+        fill_bgr(msg, sim.render_eye(offset, False).rgb[..., ::-1], "camera", k)
+    sim.close()
+    pipe = Pipeline(DepthConfig(num_disparities=96))
+    for _ in range(2):  # a new bin needs two frames
+        out = pipe.stereo(pair)
+    assert out.disparity.shape == (240, 640)
+    assert out.plane.camera_height_m == pytest.approx(rig.camera_height_m, abs=0.05)
+    pole_bin = next(b for b in out.grid.bins if b.azimuth_min_deg == 0 and b.range_min_m == 0)
+    assert pole_bin.occupied and pole_bin.nearest_range_m == pytest.approx(expected_m, abs=0.15)

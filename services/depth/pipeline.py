@@ -13,7 +13,7 @@ from services.depth import avoidance, hazards
 from services.depth.announce import announce, sector_centres_deg
 from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_points, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
-from services.depth.stereo import Intrinsics, Matcher, depth_from_disparity, points_from_depth
+from services.depth.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 from wayfinder.polar_grid import LAYOUTS
 from wayfinder.rig import STEREO_BASELINE_M
@@ -82,10 +82,17 @@ class Pipeline:
         t0 = time.perf_counter()
         k = pair.intrinsics
         intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px, k.baseline_m)
-        disp = self.matcher.disparity(_image(pair.left, 3, "u1"), _image(pair.right, 3, "u1"))
+        left, right = _image(pair.left, 3, "u1"), _image(pair.right, 3, "u1")
+        # Depth precision comes from the width; the points take only every step-th row, so matching rows averaged in
+        # pairs (or more at higher resolutions) costs half the time and loses nothing measured (bench/depth.py).
+        binning = max(1, self._step(pair.left.width_px) // 2)
+        if binning > 1:
+            left, right = bin_rows(left, binning), bin_rows(right, binning)
+            intr = rows_binned(intr, binning)
+        disp = self.matcher.disparity(left, right)
         t1 = time.perf_counter()
         out = self._from_depth(depth_from_disparity(disp, intr), intr, pair.left.width_px, pair.left.height_px,
-                               perception_pb2.SENSOR_KIND_STEREO)
+                               perception_pb2.SENSOR_KIND_STEREO, binning)
         out.timings_ms = {"disparity_ms": (t1 - t0) * 1e3, **out.timings_ms}
         out.disparity, out.intrinsics = disp, intr
         return out
@@ -102,11 +109,17 @@ class Pipeline:
         out.disparity = (k.fx_px * STEREO_BASELINE_M / depth).astype(np.float32)
         return out
 
-    def _from_depth(self, depth: np.ndarray, intr: Intrinsics, width: int, height: int, kind: int) -> Outputs:
+    def _step(self, width_px: int) -> int:
+        return max(1, round(width_px / self.config.point_columns))
+
+    def _from_depth(self, depth: np.ndarray, intr: Intrinsics, width: int, height: int, kind: int,
+                    binning: int = 1) -> Outputs:
+        """`depth` may have its rows binned in groups of `binning` (`intr` is then that image's camera)."""
         cfg = self.config
         t0 = time.perf_counter()
-        step = max(1, round(width / cfg.point_columns))
-        points = points_from_depth(depth, intr, step)
+        step = self._step(width)
+        row_step = max(1, step // binning)
+        points = points_from_depth(depth, intr, step, row_step)
         t1 = time.perf_counter()
         plane = self.ground.estimate(points)
         self.frames += 1
@@ -122,7 +135,7 @@ class Pipeline:
         if self.plane is None:
             return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3})
         g = to_ground(points, self.plane)
-        footprint_m2 = (points[:, 2] * step / intr.fx) ** 2  # what each point's pixel covers at its depth
+        footprint_m2 = points[:, 2] ** 2 * (step / intr.fx) * (row_step / intr.fy)  # what a point's pixel covers
         counts = self.persistence.confirm(accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold,
                                                      footprint_m2))
         t3 = time.perf_counter()

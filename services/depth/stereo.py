@@ -49,10 +49,23 @@ def depth_from_disparity(disp: np.ndarray, k: Intrinsics) -> np.ndarray:
         return (k.fx * k.baseline_m / disp).astype(np.float32)
 
 
-def points_from_depth(depth_m: np.ndarray, k: Intrinsics, step: int = 1) -> np.ndarray:
-    """(N, 3) camera-frame points of the valid pixels (every `step`-th row and column)."""
-    z = depth_m[::step, ::step]
-    v, u = np.mgrid[0:depth_m.shape[0]:step, 0:depth_m.shape[1]:step]
+def bin_rows(image: np.ndarray, factor: int) -> np.ndarray:
+    """Rows averaged in groups of `factor` (a last, incomplete group is dropped)."""
+    rows = image.shape[0] // factor
+    return cv2.resize(image[:rows * factor], (image.shape[1], rows), interpolation=cv2.INTER_AREA)
+
+
+def rows_binned(k: Intrinsics, factor: int) -> Intrinsics:
+    """The camera of an image made by `bin_rows`."""
+    return Intrinsics(k.fx, k.fy / factor, k.cx, (k.cy + 0.5) / factor - 0.5, k.baseline_m)
+
+
+def points_from_depth(depth_m: np.ndarray, k: Intrinsics, step: int = 1, row_step: int | None = None) -> np.ndarray:
+    """(N, 3) camera-frame points of the valid pixels (every `step`-th column and `row_step`-th row, default
+    `step`)."""
+    row_step = step if row_step is None else row_step
+    z = depth_m[::row_step, ::step]
+    v, u = np.mgrid[0:depth_m.shape[0]:row_step, 0:depth_m.shape[1]:step]
     valid = np.isfinite(z) & (z > 0)
     z = z[valid]
     return np.stack([(u[valid] - k.cx) * z / k.fx, (v[valid] - k.cy) * z / k.fy, z], axis=1).astype(np.float32)
