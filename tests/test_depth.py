@@ -94,6 +94,22 @@ def test_the_ground_underfoot_is_the_level_ahead_in_the_walking_corridor_not_the
     assert all(h == pytest.approx(HEIGHT, abs=0.02) for h in heights)  # 1.65 m above the crossing, at once
 
 
+def test_a_pit_ahead_is_not_taken_for_a_step_down_but_a_road_from_the_kerb_is():
+    rng = np.random.default_rng(6)
+    ground = ground_points(rng, 30000)
+    ground = ground[ground[:, 1] > 1.4]  # the camera sees the ground from 1.4 m on
+    pit = ground.copy()
+    pit[(pit[:, 1] > 1.0) & (pit[:, 1] < 2.2), 2] -= 0.2  # 1.2 m long, 20 cm deep, 1 m ahead
+    road = ground.copy()
+    road[road[:, 1] > 1.0, 2] -= 0.12  # from the kerb, a road 7 m wide and more
+    for ahead, expected in ((pit, HEIGHT), (road, HEIGHT + 0.12)):
+        est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+        for _ in range(3):
+            est.estimate(camera_frame(ground))
+        heights = [est.estimate(camera_frame(ahead)).camera_height_m for _ in range(3)]
+        assert all(h == pytest.approx(expected, abs=0.02) for h in heights)
+
+
 def flat_plane() -> Plane:
     return Plane(up_from_pitch(PITCH), HEIGHT, 1, 1.0)
 
@@ -190,6 +206,19 @@ def test_kerb_drop_ahead_is_a_negative_obstacle():
     # Flat ground seen through stereo noise and a plane 1 degree off in pitch: 4-5 cm low at 2.5 m, no drop.
     noisy = ground_points(rng, 30000, noise=0.02)
     assert hazards.drops(to_ground(camera_frame(noisy, pitch_deg=PITCH + 1.0), flat_plane()), kerb_m=0.08) == []
+    # The tail of that noise: one point in ten 20 cm low at 3 m is a few dozen points, not a drop.
+    tail = ground_points(rng, 30000)
+    tail[(np.abs(tail[:, 1] - 3.0) < 0.15) & (rng.random(len(tail)) < 0.1), 2] -= 0.2
+    assert hazards.drops(to_ground(camera_frame(tail), flat_plane()), kerb_m=0.08) == []
+    # Nor is a stripe mismatched across one band: beyond a real drop the ground stays low.
+    stripe = ground_points(rng, 30000)
+    stripe[(stripe[:, 1] > 3.02) & (stripe[:, 1] < 3.23), 2] -= 0.25
+    assert hazards.drops(to_ground(camera_frame(stripe), flat_plane()), kerb_m=0.08) == []
+    # A hole half the corridor wide is.
+    hole = ground_points(rng, 30000)
+    hole[(hole[:, 1] > 2.0) & (hole[:, 1] < 2.6) & (np.abs(hole[:, 0]) < 0.3), 2] -= 0.2
+    found = hazards.drops(to_ground(camera_frame(hole), flat_plane()), kerb_m=0.08)
+    assert found and found[0].range_m == pytest.approx(2.0, abs=0.15)
 
 
 def test_free_direction_goes_round_a_frontal_obstacle():

@@ -30,6 +30,11 @@ MAX_HELD_FRAMES = 15
 CORRIDOR_HALF_M, NEAR_SPAN_M = 0.75, 1.0
 LEVEL_BAND_M = 0.05
 KEEP_LEVEL_SHARE = 0.35
+# The camera sees the ground from about 1.4 m ahead, so a level change in view is not yet underfoot. Where the
+# current level comes back within RESUME_SPAN_M of the nearest ground (RESUME_SHARE of the corridor there), the
+# other level is a pit or a box on the way, not a step: the current level is kept. A road seen from the kerb
+# fills that span and is believed at once (when the walker steps down it reads as the current level again).
+RESUME_SPAN_M, RESUME_SHARE = 2.5, 0.2
 MIN_LEVEL_POINTS = 30
 # A level fit this far off gravity mixes two levels (a pit's floor and the sidewalk beyond it): RANSAC's plane
 # is kept instead.
@@ -77,6 +82,7 @@ class GroundEstimator:
         self.failures = self.held = 0
         self._locked = False
         self._held_in_row = 0
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last fitted normal, and the up at that time
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
@@ -108,7 +114,9 @@ class GroundEstimator:
             return None
         best = int(np.argmax(counts))
         best_n, best_d = normals[best], float(offsets[best])
-        underfoot = self._underfoot(cand, best_n)
+        # The level tests need a normal good to a fraction of a degree: at 2.5 m one degree is 4 cm. RANSAC's best
+        # hypothesis can be 2 degrees off; the last frame's fit, turned as the IMU says the head turned, is not.
+        underfoot = self._underfoot(cand, best_n if self._last is None else self._predicted_normal())
         if underfoot is None:
             inliers, stepped = cand[np.abs(cand @ best_n + best_d) < INLIER_M], False
             n, d = _least_squares(inliers, best_n)
@@ -123,6 +131,7 @@ class GroundEstimator:
         believe = not self._locked or stepped or abs(d - self.height_m) > MAX_HEIGHT_JUMP_M
         self._locked, self._held_in_row = True, 0
         self.height_m = d if believe else (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
+        self._last = n, self.up
         return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
 
     def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
@@ -133,13 +142,18 @@ class GroundEstimator:
         corridor = np.abs(cand[:, 0]) < CORRIDOR_HALF_M
         if corridor.sum() < MIN_LEVEL_POINTS:
             return None
-        near = cand[corridor & (ahead < ahead[corridor].min() + NEAR_SPAN_M)]
-        offsets = -(near @ normal)
-        on_current = np.mean(np.abs(offsets - self.height_m) < LEVEL_BAND_M)
-        n, d = normal, self.height_m if self._locked and on_current >= KEEP_LEVEL_SHARE else float(np.median(offsets))
+        from_nearest = ahead - ahead[corridor].min()
+        near = cand[corridor & (from_nearest < NEAR_SPAN_M)]
+        n, d, first = normal, float(np.median(-(near @ normal))), near
+        if self._locked and self._share_on_current(near, normal) >= KEEP_LEVEL_SHARE:
+            d = self.height_m
+        elif self._locked:
+            span = cand[corridor & (from_nearest < RESUME_SPAN_M)]
+            if self._share_on_current(span, normal) >= RESUME_SHARE:
+                d, first = self.height_m, span
         # Refit on the near ground first, then the corridor, then the whole level: RANSAC's normal may be tilted
         # across a kerb (in roll beside a road, in pitch facing one).
-        for points in (near, cand[corridor], cand):
+        for points in (first, cand[corridor], cand):
             level = points[np.abs(points @ n + d) < LEVEL_BAND_M]
             if len(level) < MIN_LEVEL_POINTS:
                 return None
@@ -147,6 +161,14 @@ class GroundEstimator:
         if n @ self.up < np.cos(np.radians(LEVEL_MAX_TILT_DEG)):
             return None
         return level, n, d
+
+    def _predicted_normal(self) -> np.ndarray:
+        normal, up_then = self._last
+        turned = normal + (self.up - up_then)  # small head turns between frames
+        return turned / np.linalg.norm(turned)
+
+    def _share_on_current(self, points: np.ndarray, normal: np.ndarray) -> float:
+        return float(np.mean(np.abs(-(points @ normal) - self.height_m) < LEVEL_BAND_M))
 
 
 def _least_squares(points: np.ndarray, normal_guess: np.ndarray) -> tuple[np.ndarray, float]:

@@ -16,6 +16,12 @@ MIN_POINTS = 12
 # Stereo depth noise and a degree of plane pitch put flat ground 4-10 cm "below" the plane at 2-3 m: the depth a
 # drop needs grows with range (a 12 cm kerb is still found from 2 m, a 20 cm drop from 6 m).
 DROP_PER_M = 0.02
+# Depth noise grows with range and its tail reaches 15-20 cm at 3 m on flat ground at 320x240: a dozen low points
+# is noise, not a drop. Ground that does drop lowers most of a band, a hole half the corridor's width half of it.
+# Shares are taken in strips across the corridor, so a kerb crossing one side of it still counts.
+# A pothole shorter than two bands (50 cm) is left to the cane.
+LOW_SHARE = 0.4
+STRIPS = 3
 
 
 @dataclass(frozen=True)
@@ -33,13 +39,21 @@ def drops(g: Ground2D, kerb_m: float, min_points: int = MIN_POINTS) -> list[Drop
     edges = np.arange(CORRIDOR_FROM_M, CORRIDOR_TO_M + BAND_M / 2, BAND_M)
     band = np.digitize(fwd, edges) - 1
     n_bands = len(edges) - 1
+    strip = np.minimum(((g.right_m[in_corridor] / CORRIDOR_HALF_WIDTH_M + 1) / 2 * STRIPS).astype(int), STRIPS - 1)
+    cell = np.where(band < n_bands, band * STRIPS + strip, n_bands * STRIPS)
     low = h < -(kerb_m + DROP_PER_M * fwd)
-    low_counts = np.bincount(band[low], minlength=n_bands)[:n_bands]
     # Only ground (or lower) says the ground goes on: a pole or a branch near the camera is not ground seen,
     # and the ground under it, hidden below the field of view, is not missing.
-    all_counts = np.bincount(band[h < OBSTACLE_MIN_HEIGHT_M], minlength=n_bands)[:n_bands]
+    ground = h < OBSTACLE_MIN_HEIGHT_M
+    low_cells = np.bincount(cell[low], minlength=n_bands * STRIPS + 1)[:-1].reshape(n_bands, STRIPS)
+    ground_cells = np.bincount(cell[ground], minlength=n_bands * STRIPS + 1)[:-1].reshape(n_bands, STRIPS)
+    all_counts = ground_cells.sum(axis=1)
     found: list[Drop] = []
-    hits = np.flatnonzero(low_counts >= min_points)
+    low_cell = (low_cells >= min_points) & (low_cells >= LOW_SHARE * ground_cells)
+    # Beyond a drop the ground stays low (a road, a pit's floor); noise lowers one band, not the next.
+    stays_low = np.zeros_like(low_cell)
+    stays_low[:-1] = low_cell[1:]
+    hits = np.flatnonzero((low_cell & stays_low).any(axis=1))
     if len(hits):
         b = int(hits[0])
         sel = low & (band == b)
