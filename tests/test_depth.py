@@ -10,7 +10,7 @@ import skimage.data
 from services.depth import avoidance, hazards, seed000
 from services.depth.announce import announce
 from services.depth.grid import BinCounts, Persistence, accumulate, point_threshold, to_ground
-from services.depth.ground import MAX_HELD_FRAMES, GroundEstimator, Plane, up_from_pitch
+from services.depth.ground import LEVEL_HOLD_FRAMES, MAX_HELD_FRAMES, GroundEstimator, Plane, up_from_pitch
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
 from services.depth.pipeline import DepthConfig, Pipeline
@@ -94,20 +94,29 @@ def test_the_ground_underfoot_is_the_level_ahead_in_the_walking_corridor_not_the
     assert all(h == pytest.approx(HEIGHT, abs=0.02) for h in heights)  # 1.65 m above the crossing, at once
 
 
-def test_a_pit_ahead_is_not_taken_for_a_step_down_but_a_road_from_the_kerb_is():
+def test_another_level_ahead_is_not_underfoot_until_walked_onto():
+    """The camera sees the ground from 1.4 m on: a pit or a road ahead keeps the level underfoot (and so its drop),
+    until the walker steps down (the road then reads as the current level) or has stood there 10 s."""
     rng = np.random.default_rng(6)
     ground = ground_points(rng, 30000)
-    ground = ground[ground[:, 1] > 1.4]  # the camera sees the ground from 1.4 m on
+    ground = ground[ground[:, 1] > 1.4]
     pit = ground.copy()
     pit[(pit[:, 1] > 1.0) & (pit[:, 1] < 2.2), 2] -= 0.2  # 1.2 m long, 20 cm deep, 1 m ahead
     road = ground.copy()
     road[road[:, 1] > 1.0, 2] -= 0.12  # from the kerb, a road 7 m wide and more
-    for ahead, expected in ((pit, HEIGHT), (road, HEIGHT + 0.12)):
+    for ahead in (pit, road):
         est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
         for _ in range(3):
             est.estimate(camera_frame(ground))
-        heights = [est.estimate(camera_frame(ahead)).camera_height_m for _ in range(3)]
-        assert all(h == pytest.approx(expected, abs=0.02) for h in heights)
+        planes = [est.estimate(camera_frame(ahead)) for _ in range(5)]
+        assert all(p.camera_height_m == pytest.approx(HEIGHT, abs=0.02) for p in planes)
+        assert hazards.drops(to_ground(camera_frame(ahead), planes[-1]), kerb_m=0.08)
+    stepped_down = est.estimate(camera_frame(road, height=HEIGHT - 0.12))
+    assert stepped_down.camera_height_m == pytest.approx(HEIGHT, abs=0.02)
+    for _ in range(3):
+        est.estimate(camera_frame(ground))
+    waited = [est.estimate(camera_frame(road)).camera_height_m for _ in range(LEVEL_HOLD_FRAMES + 1)]
+    assert waited[-2] == pytest.approx(HEIGHT, abs=0.02) and waited[-1] == pytest.approx(HEIGHT + 0.12, abs=0.02)
 
 
 def flat_plane() -> Plane:
@@ -214,6 +223,13 @@ def test_kerb_drop_ahead_is_a_negative_obstacle():
     stripe = ground_points(rng, 30000)
     stripe[(stripe[:, 1] > 3.02) & (stripe[:, 1] < 3.23), 2] -= 0.25
     assert hazards.drops(to_ground(camera_frame(stripe), flat_plane()), kerb_m=0.08) == []
+    # Ground missing for half a metre and seen again beyond (a deep hole, its floor out of sight) is a drop-off;
+    # a single empty band is SGBM's disparities crowding near whole pixels.
+    for gap_m, reported in ((0.5, True), (0.25, False)):
+        holed = ground_points(rng, 30000)
+        holed = holed[(holed[:, 1] < 2.5) | (holed[:, 1] > 2.5 + gap_m)]
+        found = hazards.drops(to_ground(camera_frame(holed), flat_plane()), kerb_m=0.08)
+        assert [(d.kind, round(d.range_m, 2)) for d in found] == ([("missing", 2.5)] if reported else []), gap_m
     # A hole half the corridor wide is.
     hole = ground_points(rng, 30000)
     hole[(hole[:, 1] > 2.0) & (hole[:, 1] < 2.6) & (np.abs(hole[:, 0]) < 0.3), 2] -= 0.2

@@ -30,15 +30,19 @@ MAX_HELD_FRAMES = 15
 CORRIDOR_HALF_M, NEAR_SPAN_M = 0.75, 1.0
 LEVEL_BAND_M = 0.05
 KEEP_LEVEL_SHARE = 0.35
-# The camera sees the ground from about 1.4 m ahead, so a level change in view is not yet underfoot. Where the
-# current level comes back within RESUME_SPAN_M of the nearest ground (RESUME_SHARE of the corridor there), the
-# other level is a pit or a box on the way, not a step: the current level is kept. A road seen from the kerb
-# fills that span and is believed at once (when the walker steps down it reads as the current level again).
+# The camera sees the ground from about 1.4 m ahead, so another level in view is not yet underfoot: it is a kerb
+# ahead (the road beyond it, a drop to warn of) until the walker steps onto it, and then it reads as the current
+# level again. So a level change of up to MAX_HEIGHT_JUMP_M is held, with the orientation of the level in view,
+# for up to LEVEL_HOLD_FRAMES (a walker waiting at a kerb to cross) before it is believed. Where the current level
+# comes back within RESUME_SPAN_M of the nearest ground (RESUME_SHARE of the corridor there), the other level is a
+# pit or a box on the way: the current level is refitted there, and the hold does not count down.
 RESUME_SPAN_M, RESUME_SHARE = 2.5, 0.2
+LEVEL_HOLD_FRAMES = 150  # 10 s at 15 Hz
 MIN_LEVEL_POINTS = 30
 # A level fit this far off gravity mixes two levels (a pit's floor and the sidewalk beyond it): RANSAC's plane
 # is kept instead.
 LEVEL_MAX_TILT_DEG = 5.0
+MAX_REFIT_TURN_DEG = 1.0  # between frames, beyond what the IMU says the head turned
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,7 @@ class GroundEstimator:
         self.rng = np.random.default_rng(seed)
         self.failures = self.held = 0
         self._locked = False
-        self._held_in_row = 0
+        self._held_in_row = self._other_level_frames = 0
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last fitted normal, and the up at that time
 
     def set_gravity(self, up: np.ndarray) -> None:
@@ -121,8 +125,7 @@ class GroundEstimator:
             inliers, stepped = cand[np.abs(cand @ best_n + best_d) < INLIER_M], False
             n, d = _least_squares(inliers, best_n)
         else:
-            inliers, n, d = underfoot
-            stepped = abs(d - self.height_m) > LEVEL_BAND_M
+            inliers, n, d, stepped = underfoot
         if self._locked and abs(d - self.height_m) > MAX_HEIGHT_JUMP_M and self._held_in_row < MAX_HELD_FRAMES:
             self._held_in_row += 1
             self.held += 1
@@ -134,9 +137,9 @@ class GroundEstimator:
         self._last = n, self.up
         return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
 
-    def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
-        """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M); None with too little ground
-        ahead in the corridor."""
+    def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
+        """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M), and whether that is a step onto
+        another level; None with too little ground ahead in the corridor."""
         forward = np.array([0.0, 0.0, 1.0]) - normal[2] * normal
         ahead = cand @ (forward / np.linalg.norm(forward))
         corridor = np.abs(cand[:, 0]) < CORRIDOR_HALF_M
@@ -145,12 +148,18 @@ class GroundEstimator:
         from_nearest = ahead - ahead[corridor].min()
         near = cand[corridor & (from_nearest < NEAR_SPAN_M)]
         n, d, first = normal, float(np.median(-(near @ normal))), near
-        if self._locked and self._share_on_current(near, normal) >= KEEP_LEVEL_SHARE:
-            d = self.height_m
-        elif self._locked:
+        keep = hold = False
+        if self._locked:
             span = cand[corridor & (from_nearest < RESUME_SPAN_M)]
-            if self._share_on_current(span, normal) >= RESUME_SHARE:
-                d, first = self.height_m, span
+            if self._share_on_current(near, normal) >= KEEP_LEVEL_SHARE:
+                keep = True
+            elif self._share_on_current(span, normal) >= RESUME_SHARE:
+                keep, first = True, span
+            elif abs(d - self.height_m) <= MAX_HEIGHT_JUMP_M and self._other_level_frames < LEVEL_HOLD_FRAMES:
+                hold = True
+        self._other_level_frames = self._other_level_frames + 1 if hold else 0
+        if keep:
+            d = self.height_m
         # Refit on the near ground first, then the corridor, then the whole level: RANSAC's normal may be tilted
         # across a kerb (in roll beside a road, in pitch facing one).
         for points in (first, cand[corridor], cand):
@@ -160,7 +169,11 @@ class GroundEstimator:
             n, d = _least_squares(level, n)
         if n @ self.up < np.cos(np.radians(LEVEL_MAX_TILT_DEG)):
             return None
-        return level, n, d
+        # At a corner the kerb runs across the view and the refit tilts to take in both levels: the current level
+        # then keeps the last orientation.
+        if keep and (abs(d - self.height_m) > LEVEL_BAND_M or n @ normal < np.cos(np.radians(MAX_REFIT_TURN_DEG))):
+            n, d = normal, self.height_m
+        return level, n, self.height_m if hold else d, not (keep or hold)
 
     def _predicted_normal(self) -> np.ndarray:
         normal, up_then = self._last

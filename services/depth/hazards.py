@@ -15,7 +15,7 @@ BAND_M = 0.25
 MIN_POINTS = 12
 # Stereo depth noise and a degree of plane pitch put flat ground 4-10 cm "below" the plane at 2-3 m: the depth a
 # drop needs grows with range (a 12 cm kerb is still found from 2 m, a 20 cm drop from 6 m).
-DROP_PER_M = 0.02
+DROP_PER_M = 0.01
 # Depth noise grows with range and its tail reaches 15-20 cm at 3 m on flat ground at 320x240: a dozen low points
 # is noise, not a drop. Ground that does drop lowers most of a band, a hole half the corridor's width half of it.
 # Shares are taken in strips across the corridor, so a kerb crossing one side of it still counts.
@@ -61,9 +61,12 @@ def drops(g: Ground2D, kerb_m: float, min_points: int = MIN_POINTS) -> list[Drop
     seen = np.flatnonzero(all_counts >= min_points)
     if len(seen):
         # Ground seen, then a stretch with (almost) nothing: the ground ends (edge, hole, stairs down).
+        # One band is not enough: SGBM's sub-pixel disparities crowd near whole pixels, which at 320x240 leaves
+        # 2.8-3.1 m (8-9 px) all but empty on flat ground.
         first, last = int(seen[0]), int(seen[-1])
-        for b in range(first + 1, last + 1):
-            if all_counts[b] < min_points // 3 and all_counts[b - 1] >= min_points:
+        empty = all_counts < min_points // 3
+        for b in range(first + 1, min(last + 1, n_bands - 1)):
+            if empty[b] and empty[b + 1] and all_counts[b - 1] >= min_points:
                 found.append(Drop(float(edges[b]), 0.0, "missing"))
                 break
     return sorted(found, key=lambda d: d.range_m)
