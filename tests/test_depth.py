@@ -104,11 +104,13 @@ def test_another_level_ahead_is_not_underfoot_until_walked_onto():
     pit[(pit[:, 1] > 1.0) & (pit[:, 1] < 2.2), 2] -= 0.2  # 1.2 m long, 20 cm deep, 1 m ahead
     road = ground.copy()
     road[road[:, 1] > 1.0, 2] -= 0.12  # from the kerb, a road 7 m wide and more
-    for ahead in (pit, road):
+    ledge = ground.copy()
+    ledge[ledge[:, 1] > 1.0, 2] -= 0.3  # deeper than any kerb
+    for ahead in (pit, ledge, road):
         est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
         for _ in range(3):
             est.estimate(camera_frame(ground))
-        planes = [est.estimate(camera_frame(ahead)) for _ in range(5)]
+        planes = [est.estimate(camera_frame(ahead)) for _ in range(MAX_HELD_FRAMES + 5)]
         assert all(p.camera_height_m == pytest.approx(HEIGHT, abs=0.02) for p in planes)
         assert hazards.drops(to_ground(camera_frame(ahead), planes[-1]), kerb_m=0.08)
     stepped_down = est.estimate(camera_frame(road, height=HEIGHT - 0.12))

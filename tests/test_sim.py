@@ -220,3 +220,19 @@ def test_layout_names_accepted_by_settings_are_the_layouts():
     from wayfinder.polar_grid import LAYOUTS, LayoutName
 
     assert set(typing.get_args(LayoutName)) == set(LAYOUTS)
+
+
+def test_what_holds_up_a_branch_or_a_sign_is_an_obstacle_in_the_truth_and_the_picture(straight):
+    scenario = with_obstacles(straight, [{"kind": "branch", "along_m": 6.0, "offset_m": 0.0},
+                                         {"kind": "sign_board", "along_m": 12.0, "offset_m": 0.0}])
+    sim = Simulation(scenario, RigConfig(camera_pitch_deg=10.0))
+    supports = {t.name: t for t in sim.world.things if t.name in ("trunk", "post")}
+    assert set(supports) == {"trunk", "post"}
+    trunk = supports["trunk"]
+    w = sim.walker
+    w.x_m, w.y_m, w.heading_deg = trunk.x_m, trunk.y_m - 2.0, 0.0  # 2 m south of it, facing north
+    frame = sim.render_eye(0.0, with_labels=True)
+    assert (frame.thing_ids[:, sim.camera.width_px // 2] == trunk.id).sum() > 10
+    in_grid = truth.grid(sim.world, sim.world.things, 0.0, w.x_m, w.y_m, 0.0, SEED002_6X2)
+    assert any(trunk.id in b.object_ids and b.range_index == 0 for b in in_grid.bins)
+    sim.close()

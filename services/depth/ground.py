@@ -32,10 +32,10 @@ LEVEL_BAND_M = 0.05
 KEEP_LEVEL_SHARE = 0.35
 # The camera sees the ground from about 1.4 m ahead, so another level in view is not yet underfoot: it is a kerb
 # ahead (the road beyond it, a drop to warn of) until the walker steps onto it, and then it reads as the current
-# level again. So a level change of up to MAX_HEIGHT_JUMP_M is held, with the orientation of the level in view,
-# for up to LEVEL_HOLD_FRAMES (a walker waiting at a kerb to cross) before it is believed. Where the current level
-# comes back within RESUME_SPAN_M of the nearest ground (RESUME_SHARE of the corridor there), the other level is a
-# pit or a box on the way: the current level is refitted there, and the hold does not count down.
+# level again. So a lower level, or one higher by up to MAX_HEIGHT_JUMP_M, is held, with the orientation of the
+# level in view, for up to LEVEL_HOLD_FRAMES (a walker waiting at a kerb to cross) before it is believed. Where
+# the current level comes back within RESUME_SPAN_M of the nearest ground (RESUME_SHARE of the corridor there),
+# the other level is a pit or a box on the way: the current level is refitted there, and the hold does not count.
 RESUME_SPAN_M, RESUME_SHARE = 2.5, 0.2
 LEVEL_HOLD_FRAMES = 150  # 10 s at 15 Hz
 MIN_LEVEL_POINTS = 30
@@ -155,7 +155,7 @@ class GroundEstimator:
                 keep = True
             elif self._share_on_current(span, normal) >= RESUME_SHARE:
                 keep, first = True, span
-            elif abs(d - self.height_m) <= MAX_HEIGHT_JUMP_M and self._other_level_frames < LEVEL_HOLD_FRAMES:
+            elif self.height_m - d <= MAX_HEIGHT_JUMP_M and self._other_level_frames < LEVEL_HOLD_FRAMES:
                 hold = True
         self._other_level_frames = self._other_level_frames + 1 if hold else 0
         if keep:

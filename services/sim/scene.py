@@ -208,30 +208,12 @@ class Scene:
             hole = _prism(t.footprint(), t.bottom_m - 0.05, t.bottom_m)
             uid = self._mesh_body(hole, "pavement", "pavement")
             return [uid] if uid is not None else []
-        if t.true_class == truth_pb2.TRUE_CLASS_TREE:
+        if t.true_class == truth_pb2.TRUE_CLASS_TREE and t.name == "tree":  # a branch's trunk has no crown
             trunk = self._primitive("cylinder", (t.length_m, t.length_m, 2.6), (t.x_m, t.y_m, 1.3), 0, "tree")
             crown = self._primitive("sphere", (2.6, 2.6, 2.6), (t.x_m, t.y_m, 3.6), 0, "tree")
             return [trunk, crown]
-        if t.true_class == truth_pb2.TRUE_CLASS_SIGN_BOARD:
-            board = self._primitive("box", (t.length_m, t.width_m, height), centre, t.yaw_deg, "sign")
-            post = self._primitive("cylinder", (0.06, 0.06, t.top_m), self._beside(t, t.width_m / 2 + 0.05), 0,
-                                   "pole")
-            return [board, post]
-        if t.true_class == truth_pb2.TRUE_CLASS_BRANCH:
-            branch = self._primitive("box", (t.length_m, t.width_m, height), centre, t.yaw_deg, "tree")
-            trunk = self._primitive("cylinder", (0.3, 0.3, 3.0), self._beside(t, t.width_m / 2 + 0.15, 1.5), 0,
-                                    "tree")
-            return [branch, trunk]
         size = (t.length_m, t.width_m, height)
         return [self._primitive(t.shape, size, centre, t.yaw_deg, label)]
-
-    @staticmethod
-    def _beside(t: Thing, distance_m: float, z_m: float | None = None) -> tuple[float, float, float]:
-        """A point `distance_m` to the thing's side (its width axis), e.g. a sign's post."""
-        yaw = math.radians(t.yaw_deg)
-        x = t.x_m - math.sin(yaw) * distance_m
-        y = t.y_m + math.cos(yaw) * distance_m
-        return (x, y, z_m if z_m is not None else t.top_m / 2)
 
     # -- per step -------------------------------------------------------------------------------
     def move(self, things: list[Thing], t_s: float) -> None:

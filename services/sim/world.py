@@ -139,6 +139,11 @@ class Thing:
     moving: bool = False
     yields: bool = False  # steps aside for the walker, as most passers-by do for a cane user
 
+    def beside(self, distance_m: float) -> tuple[float, float]:
+        """A point `distance_m` to the thing's side (along its width axis)."""
+        yaw = math.radians(self.yaw_deg)
+        return self.x_m - math.sin(yaw) * distance_m, self.y_m + math.cos(yaw) * distance_m
+
     def footprint(self) -> Polygon:
         if self.shape == "cylinder":
             return Point(self.x_m, self.y_m).buffer(self.length_m / 2, quad_segs=8)
@@ -192,6 +197,12 @@ KINDS: dict[str, tuple[int, str, float, float, float, float]] = {
     "bicycle": (truth_pb2.TRUE_CLASS_BICYCLE, "box", 1.8, 0.6, -KERB_HEIGHT_M, 1.65),
 }
 HEAD_LEVEL_M = 1.2
+# What holds up a sign board or a branch stands beside it, as solid as any pole: (kind, class, diameter, gap to
+# the held thing's side, top; None: the held thing's top).
+SUPPORTS: dict[str, tuple[str, int, float, float, float | None]] = {
+    "sign_board": ("post", truth_pb2.TRUE_CLASS_POLE, 0.06, 0.05, None),
+    "branch": ("trunk", truth_pb2.TRUE_CLASS_TREE, 0.30, 0.15, 3.0),
+}
 YIELD_AHEAD_M, YIELD_LATERAL_M, YIELD_SPEED_MPS = 3.5, 0.9, 0.8
 
 
@@ -400,6 +411,11 @@ def _place(world: World, scenario: Scenario) -> None:
         if ob.kind == "drop_off":
             drops.append(thing.footprint())
     world.drop_area = unary_union(drops) if drops else Polygon()
+    for held in [t for t in world.things if t.name in SUPPORTS]:
+        kind, cls, diameter, gap, top = SUPPORTS[held.name]
+        x, y = held.beside(held.width_m / 2 + gap)
+        world.things.append(Thing(len(world.things) + 1, cls, kind, x, y, diameter, diameter, 0.0,
+                                  held.top_m if top is None else top, 0.0, "cylinder"))
     first = len(world.things) + 1
     for j, ag in enumerate(scenario.agents):
         cls, shape, length, width, bottom, top = KINDS[ag.kind]
