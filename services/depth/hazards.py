@@ -14,7 +14,8 @@ CORRIDOR_FROM_M, CORRIDOR_TO_M = 0.5, 4.0
 BAND_M = 0.25
 MIN_POINTS = 12
 # Stereo depth noise and a degree of plane pitch put flat ground 4-10 cm "below" the plane at 2-3 m: the depth a
-# drop needs grows with range (a 12 cm kerb is still found from 2 m, a 20 cm drop from 6 m).
+# drop needs grows with range, 1 cm per metre (a 12 cm kerb is found anywhere in the corridor's 4 m; the share
+# and two-band tests below keep the noise out).
 DROP_PER_M = 0.01
 # Depth noise grows with range and its tail reaches 15-20 cm at 3 m on flat ground at 320x240: a dozen low points
 # is noise, not a drop. Ground that does drop lowers most of a band, a hole half the corridor's width half of it.
