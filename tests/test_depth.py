@@ -10,7 +10,14 @@ import skimage.data
 from services.depth import avoidance, hazards, seed000
 from services.depth.announce import announce
 from services.depth.grid import BinCounts, Persistence, accumulate, point_threshold, to_ground
-from services.depth.ground import LEVEL_HOLD_FRAMES, MAX_HELD_FRAMES, GroundEstimator, Plane, up_from_pitch
+from services.depth.ground import (
+    LEVEL_HOLD_FRAMES,
+    MAX_HELD_FRAMES,
+    TRUST_FRAMES,
+    GroundEstimator,
+    Plane,
+    up_from_pitch,
+)
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
 from services.depth.pipeline import DepthConfig, Pipeline
@@ -108,17 +115,25 @@ def test_another_level_ahead_is_not_underfoot_until_walked_onto():
     ledge[ledge[:, 1] > 1.0, 2] -= 0.3  # deeper than any kerb
     for ahead in (pit, ledge, road):
         est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
-        for _ in range(3):
+        for _ in range(TRUST_FRAMES + 1):  # the first frame locks, then the level is seen
             est.estimate(camera_frame(ground))
         planes = [est.estimate(camera_frame(ahead)) for _ in range(MAX_HELD_FRAMES + 5)]
         assert all(p.camera_height_m == pytest.approx(HEIGHT, abs=0.02) for p in planes)
         assert hazards.drops(to_ground(camera_frame(ahead), planes[-1]), kerb_m=0.08)
     stepped_down = est.estimate(camera_frame(road, height=HEIGHT - 0.12))
     assert stepped_down.camera_height_m == pytest.approx(HEIGHT, abs=0.02)
-    for _ in range(3):
+    for _ in range(TRUST_FRAMES + 1):
         est.estimate(camera_frame(ground))
     waited = [est.estimate(camera_frame(road)).camera_height_m for _ in range(LEVEL_HOLD_FRAMES + 1)]
     assert waited[-2] == pytest.approx(HEIGHT, abs=0.02) and waited[-1] == pytest.approx(HEIGHT + 0.12, abs=0.02)
+    # That belief was not earned on the ground underfoot: stepping down, the road is believed at once.
+    assert est.estimate(camera_frame(road, height=HEIGHT - 0.12)).camera_height_m == pytest.approx(HEIGHT, abs=0.02)
+    # Stepped into a pit, the sidewalk beyond it is a step up, not the ground underfoot.
+    est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+    for _ in range(TRUST_FRAMES + 1):
+        est.estimate(camera_frame(ground))
+    in_pit = [est.estimate(camera_frame(ground, height=HEIGHT - 0.2)) for _ in range(MAX_HELD_FRAMES + 5)]
+    assert all(p.camera_height_m == pytest.approx(HEIGHT, abs=0.02) for p in in_pit)
 
 
 def flat_plane() -> Plane:

@@ -31,13 +31,16 @@ CORRIDOR_HALF_M, NEAR_SPAN_M = 0.75, 1.0
 LEVEL_BAND_M = 0.05
 KEEP_LEVEL_SHARE = 0.35
 # The camera sees the ground from about 1.4 m ahead, so another level in view is not yet underfoot: it is a kerb
-# ahead (the road beyond it, a drop to warn of) until the walker steps onto it, and then it reads as the current
-# level again. So a lower level, or one higher by up to MAX_HEIGHT_JUMP_M, is held, with the orientation of the
-# level in view, for up to LEVEL_HOLD_FRAMES (a walker waiting at a kerb to cross) before it is believed. Where
-# the current level comes back within RESUME_SPAN_M of the nearest ground (RESUME_SHARE of the corridor there),
-# the other level is a pit or a box on the way: the current level is refitted there, and the hold does not count.
+# ahead (the road beyond it, a drop to warn of) or a step up until the walker steps onto it, and then it reads as
+# the current level again. So another level is held, with its orientation but the current height, for up to
+# LEVEL_HOLD_FRAMES (a walker waiting at a kerb to cross) before it is believed; but only while the current level
+# is trusted: seen just ahead for TRUST_FRAMES running. A level believed without that (the first, one that
+# outlasted the hold) gives way at once, so a wrong belief does not hold on. Where the current level comes back
+# within RESUME_SPAN_M of the nearest ground (RESUME_SHARE of the corridor there), the other level is a pit or a
+# box on the way: the current level is refitted there, and the hold does not count.
 RESUME_SPAN_M, RESUME_SHARE = 2.5, 0.2
 LEVEL_HOLD_FRAMES = 150  # 10 s at 15 Hz
+TRUST_FRAMES = 15
 MIN_LEVEL_POINTS = 30
 # A level fit this far off gravity mixes two levels (a pit's floor and the sidewalk beyond it): RANSAC's plane
 # is kept instead.
@@ -85,7 +88,7 @@ class GroundEstimator:
         self.rng = np.random.default_rng(seed)
         self.failures = self.held = 0
         self._locked = False
-        self._held_in_row = self._other_level_frames = 0
+        self._held_in_row = self._other_level_frames = self._seen_ahead_frames = 0
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last fitted normal, and the up at that time
 
     def set_gravity(self, up: np.ndarray) -> None:
@@ -152,11 +155,13 @@ class GroundEstimator:
         if self._locked:
             span = cand[corridor & (from_nearest < RESUME_SPAN_M)]
             if self._share_on_current(near, normal) >= KEEP_LEVEL_SHARE:
-                keep = True
+                keep, self._seen_ahead_frames = True, self._seen_ahead_frames + 1
             elif self._share_on_current(span, normal) >= RESUME_SHARE:
                 keep, first = True, span
-            elif self.height_m - d <= MAX_HEIGHT_JUMP_M and self._other_level_frames < LEVEL_HOLD_FRAMES:
+            elif self._seen_ahead_frames >= TRUST_FRAMES and self._other_level_frames < LEVEL_HOLD_FRAMES:
                 hold = True
+            else:
+                self._seen_ahead_frames = 0
         self._other_level_frames = self._other_level_frames + 1 if hold else 0
         if keep:
             d = self.height_m
