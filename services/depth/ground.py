@@ -174,9 +174,9 @@ class GroundEstimator:
             n, d = _least_squares(level, n)
         if n @ self.up < np.cos(np.radians(LEVEL_MAX_TILT_DEG)):
             return None
-        # At a corner the kerb runs across the view and the refit tilts to take in both levels (and creeps toward
-        # the road, frame by frame): the current level then keeps the last orientation.
-        if keep and n @ normal < np.cos(np.radians(MAX_REFIT_TURN_DEG)):
+        # At a corner the kerb runs across the view and the refit tilts to take in both levels: the current level
+        # then keeps the last orientation.
+        if keep and (abs(d - self.height_m) > LEVEL_BAND_M or n @ normal < np.cos(np.radians(MAX_REFIT_TURN_DEG))):
             n, d = normal, self.height_m
         return level, n, self.height_m if hold else d, not (keep or hold)
 
