@@ -136,6 +136,31 @@ def test_another_level_ahead_is_not_underfoot_until_walked_onto():
     assert all(p.camera_height_m == pytest.approx(HEIGHT, abs=0.02) for p in in_pit)
 
 
+def rolled(normal: np.ndarray, roll_deg: float) -> np.ndarray:
+    r = np.radians(roll_deg)
+    return np.array([normal[0] * np.cos(r) - normal[1] * np.sin(r), normal[0] * np.sin(r) + normal[1] * np.cos(r),
+                     normal[2]])
+
+
+def test_a_kept_level_that_went_wrong_comes_back_to_the_ground():
+    """The guards against creep at a corner (a refit may not move the kept level 5 cm or turn it 1 degree) must not
+    lock in an error: stepping up off a crossing the fit once stayed 8 cm high and 4 degrees rolled for 62 s."""
+    rng = np.random.default_rng(7)
+    ground = ground_points(rng, 30000)
+    ground = ground[ground[:, 1] > 1.4]
+    true_up = up_from_pitch(PITCH)
+    for height_error_m, roll_deg in ((-0.08, 0.0), (0.0, 4.0), (-0.08, 4.0)):
+        est = GroundEstimator(HEIGHT, true_up)
+        for _ in range(TRUST_FRAMES + 1):
+            est.estimate(camera_frame(ground))
+        # However it got there (a fit tilted across a kerb, in small steps), the kept level is now wrong.
+        est.height_m += height_error_m
+        est._last = rolled(est._last[0], roll_deg), est._last[1]
+        planes = [est.estimate(camera_frame(ground)) for _ in range(10)]
+        assert planes[-1].camera_height_m == pytest.approx(HEIGHT, abs=0.02), (height_error_m, roll_deg)
+        assert np.degrees(np.arccos(planes[-1].normal @ true_up)) < 1.0, (height_error_m, roll_deg)
+
+
 def flat_plane() -> Plane:
     return Plane(up_from_pitch(PITCH), HEIGHT, 1, 1.0)
 

@@ -117,6 +117,20 @@ def test_truth_grid_puts_a_pole_ahead_in_both_frontal_bins(straight):
     assert pole_bins == {(2, 0), (3, 0)}
 
 
+def test_a_pit_is_no_obstacle_from_the_sidewalk_but_its_rim_is_from_inside_it(straight):
+    world = build(with_obstacles(straight, [{"kind": "drop_off", "along_m": 3.0, "offset_m": 0.0}]))
+    pit = next(t for t in world.things if t.name == "drop_off")
+    w = walker.start(world)
+
+    def bins_of_pit(x: float, y: float) -> set[tuple[int, int]]:
+        grid = truth.grid(world, world.things, 0.0, x, y, w.heading_deg, SEED002_6X2)
+        return {(b.sector_index, b.range_index) for b in grid.bins if pit.id in b.object_ids}
+
+    assert bins_of_pit(w.x_m, w.y_m) == set()
+    assert world.ground_z(pit.x_m, pit.y_m) < -0.1
+    assert {(2, 0), (3, 0)} <= bins_of_pit(pit.x_m, pit.y_m)  # the rim ahead, under 1 m away
+
+
 def run_walker(world, cues=(), seconds=20.0):
     w = walker.start(world)
     events = []

@@ -46,6 +46,10 @@ MIN_LEVEL_POINTS = 30
 # is kept instead.
 LEVEL_MAX_TILT_DEG = 5.0
 MAX_REFIT_TURN_DEG = 1.0  # between frames, beyond what the IMU says the head turned
+# The camera's height over the ground underfoot is the user's, on any level: it changes only with the bob of a step.
+# So of two levels the one nearer the usual camera height (a slow average of the believed ones, from the setting) is
+# underfoot: another level is held as a kerb ahead only while the current one is the nearer.
+USUAL_HEIGHT_EMA = 0.005  # about 13 s at 15 Hz
 
 
 @dataclass(frozen=True)
@@ -83,7 +87,7 @@ def up_from_pitch(pitch_deg: float) -> np.ndarray:
 
 class GroundEstimator:
     def __init__(self, prior_height_m: float, prior_up: np.ndarray, seed: int = 0) -> None:
-        self.height_m = prior_height_m
+        self.height_m = self.usual_height_m = prior_height_m
         self.up = prior_up / np.linalg.norm(prior_up)
         self.rng = np.random.default_rng(seed)
         self.failures = self.held = 0
@@ -137,6 +141,7 @@ class GroundEstimator:
         believe = not self._locked or stepped or abs(d - self.height_m) > MAX_HEIGHT_JUMP_M
         self._locked, self._held_in_row = True, 0
         self.height_m = d if believe else (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
+        self.usual_height_m += USUAL_HEIGHT_EMA * (self.height_m - self.usual_height_m)
         self._last = n, self.up
         return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
 
@@ -158,7 +163,8 @@ class GroundEstimator:
                 keep, self._seen_ahead_frames = True, self._seen_ahead_frames + 1
             elif self._share_on_current(span, normal) >= RESUME_SHARE:
                 keep, first = True, span
-            elif self._seen_ahead_frames >= TRUST_FRAMES and self._other_level_frames < LEVEL_HOLD_FRAMES:
+            elif (self._seen_ahead_frames >= TRUST_FRAMES and self._other_level_frames < LEVEL_HOLD_FRAMES
+                  and self._off_usual(self.height_m) <= self._off_usual(d)):
                 hold = True
             else:
                 self._seen_ahead_frames = 0
@@ -175,8 +181,11 @@ class GroundEstimator:
         if n @ self.up < np.cos(np.radians(LEVEL_MAX_TILT_DEG)):
             return None
         # At a corner the kerb runs across the view and the refit tilts to take in both levels: the current level
-        # then keeps the last orientation.
-        if keep and (abs(d - self.height_m) > LEVEL_BAND_M or n @ normal < np.cos(np.radians(MAX_REFIT_TURN_DEG))):
+        # then keeps the last orientation and height. But a refit back toward gravity or the usual height is a
+        # correction: refused, a level stepped up onto from a crossing stayed 8 cm high and 4 degrees rolled for 62 s.
+        drifts = abs(d - self.height_m) > LEVEL_BAND_M and self._off_usual(d) >= self._off_usual(self.height_m)
+        tilts = n @ normal < np.cos(np.radians(MAX_REFIT_TURN_DEG)) and n @ self.up <= normal @ self.up
+        if keep and (drifts or tilts):
             n, d = normal, self.height_m
         return level, n, self.height_m if hold else d, not (keep or hold)
 
@@ -184,6 +193,9 @@ class GroundEstimator:
         normal, up_then = self._last
         turned = normal + (self.up - up_then)  # small head turns between frames
         return turned / np.linalg.norm(turned)
+
+    def _off_usual(self, height_m: float) -> float:
+        return abs(height_m - self.usual_height_m)
 
     def _share_on_current(self, points: np.ndarray, normal: np.ndarray) -> float:
         return float(np.mean(np.abs(-(points @ normal) - self.height_m) < LEVEL_BAND_M))

@@ -52,9 +52,10 @@ def _sample_points(thing: Thing, margin_m: float) -> np.ndarray:
 
 def grid(world: World, things: list[Thing], t_s: float, x: float, y: float, heading_deg: float,
          layout: Layout, margin_m: float = 0.0) -> truth_pb2.TrueGrid:
-    """Objects in each bin: any part of an obstacle between the ground and the height limit (or within
-    `margin_m` of one)."""
+    """Objects in each bin: any part of an obstacle between the ground underfoot and the height limit (or within
+    `margin_m` of one). Heights count from the walker's ground: from inside a pit its rim is a step up."""
     reach = layout.range_edges_m[-1]
+    underfoot_z = world.ground_z(x, y)
     found: dict[tuple[int, int], dict[int, float]] = defaultdict(dict)
 
     def add(obj_id: int, pts: np.ndarray) -> None:
@@ -68,7 +69,7 @@ def grid(world: World, things: list[Thing], t_s: float, x: float, y: float, head
                 found[key][obj_id] = min(found[key].get(obj_id, math.inf), float(r))
 
     for t in things:
-        if t.present(t_s) and t.top_m > 0.05 and t.bottom_m < HEIGHT_LIMIT_M \
+        if t.present(t_s) and t.top_m - underfoot_z > 0.05 and t.bottom_m - underfoot_z < HEIGHT_LIMIT_M \
                 and t.footprint().distance(Point(x, y)) <= reach:
             add(t.id, _sample_points(t, margin_m))
     me = Point(x, y).buffer(reach)
