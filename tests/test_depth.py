@@ -23,9 +23,10 @@ from services.depth.phemd import filter_disparity, hilbert_order
 from services.depth.pipeline import DepthConfig, Pipeline
 from services.depth.stereo import Intrinsics, Matcher
 from services.sim import scenario as scenarios
+from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder.images import fill_bgr
-from wayfinder.msgs import image_pb2, perception_pb2
+from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
 
 HEIGHT, PITCH = 1.65, 18.0
@@ -159,6 +160,27 @@ def test_a_kept_level_that_went_wrong_comes_back_to_the_ground():
         planes = [est.estimate(camera_frame(ground)) for _ in range(10)]
         assert planes[-1].camera_height_m == pytest.approx(HEIGHT, abs=0.02), (height_error_m, roll_deg)
         assert np.degrees(np.arccos(planes[-1].normal @ true_up)) < 1.0, (height_error_m, roll_deg)
+
+
+def test_the_imu_up_follows_a_nodding_rolling_head_into_the_camera_frame():
+    """Nose down and right side down are positive (as in the compass); the camera's up must follow nods at twice the
+    step rate within a frame, which the gyro gives and a low-passed accelerometer lags."""
+    imu = Imu(MagneticField(declination_deg=0.0), np.random.default_rng(8))
+    pipeline = Pipeline(DepthConfig(mount_pitch_deg=20.0))
+    nod_hz, sway_hz = 3.6, 1.8
+    errors = []
+    for i in range(400):
+        t = i * 0.01
+        pitch, roll = 3.0 * np.sin(2 * np.pi * nod_hz * t), 2.0 * np.sin(2 * np.pi * sway_hz * t)
+        pitch_rate = 3.0 * 2 * np.pi * nod_hz * np.cos(2 * np.pi * nod_hz * t)
+        roll_rate = 2.0 * 2 * np.pi * sway_hz * np.cos(2 * np.pi * sway_hz * t)
+        accel, gyro, _ = imu.sample(0.0, 0.0, np.zeros(3), pitch, roll, pitch_rate, roll_rate)
+        pipeline.imu(sensors_pb2.ImuSample(accel_mps2=sensors_pb2.Vector3(x=accel[0], y=accel[1], z=accel[2]),
+                                           gyro_radps=sensors_pb2.Vector3(x=gyro[0], y=gyro[1], z=gyro[2])))
+        fwd, right, up = HeadPose(0.0, 0.0, HEIGHT, 0.0, 20.0 + pitch, roll).axes()
+        true_up = np.array([right[2], -up[2], fwd[2]])  # the world's up in the camera frame (x right, y down)
+        errors.append(np.degrees(np.arccos(np.clip(pipeline.ground.up @ true_up, -1, 1))))
+    assert max(errors[100:]) < 0.5, max(errors[100:])
 
 
 def flat_plane() -> Plane:

@@ -3,7 +3,6 @@ Pure: messages in, messages out, per-stage timings alongside."""
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -11,16 +10,17 @@ import numpy as np
 
 from services.depth import avoidance, hazards
 from services.depth.announce import announce, sector_centres_deg
+from services.depth.attitude import UpFilter, camera_up
 from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_points, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from services.depth.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
+from wayfinder import registry
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 from wayfinder.polar_grid import LAYOUTS
 from wayfinder.rig import STEREO_BASELINE_M
 
 URGENT_M = 2.0
 HIGH_HAZARD_M, MEDIUM_HAZARD_M = 1.5, 3.0
-GRAVITY_EMA = 0.05
 
 
 @dataclass(frozen=True)
@@ -62,21 +62,14 @@ class Pipeline:
         self.plane: Plane | None = None
         self.persistence = Persistence()
         self.frames = self.plane_failures = 0
-        self._gravity: np.ndarray | None = None
+        self.attitude = UpFilter(1.0 / registry.topic("imu.sample").rate_hz)
 
     def imu(self, sample: sensors_pb2.ImuSample) -> None:
-        """Gravity prior: the IMU's low-passed specific force (x forward, y left, z up), camera tilted on top."""
-        a = np.array([sample.accel_mps2.x, sample.accel_mps2.y, sample.accel_mps2.z])
-        if not 7.0 < np.linalg.norm(a) < 12.5:
-            return
-        self._gravity = a if self._gravity is None else (1 - GRAVITY_EMA) * self._gravity + GRAVITY_EMA * a
-        g = self._gravity / np.linalg.norm(self._gravity)
-        head_pitch = math.degrees(math.atan2(g[0], g[2]))  # nose down positive
-        head_roll = math.degrees(math.atan2(-g[1], g[2]))
-        up = up_from_pitch(self.config.mount_pitch_deg + head_pitch)
-        r = math.radians(head_roll)
-        self.ground.set_gravity(np.array([up[0] * math.cos(r) - up[1] * math.sin(r),
-                                          up[0] * math.sin(r) + up[1] * math.cos(r), up[2]]))
+        """Gravity prior: the IMU's up (see attitude.py), in the camera tilted on top of it."""
+        a, w = sample.accel_mps2, sample.gyro_radps
+        self.attitude.update(np.array([a.x, a.y, a.z]), np.array([w.x, w.y, w.z]), sample.header.stamp_ns)
+        if self.attitude.up is not None:
+            self.ground.set_gravity(camera_up(self.attitude.up, self.config.mount_pitch_deg))
 
     def stereo(self, pair: image_pb2.StereoPair) -> Outputs:
         t0 = time.perf_counter()

@@ -46,8 +46,12 @@ class Settings(StrictModel):
         return v
 
 
+def pipeline_config(settings: Settings) -> DepthConfig:
+    return DepthConfig(**settings.model_dump(exclude={"input", "free_direction", "seed000_size_px"}))
+
+
 def main(service: Service, settings: Settings) -> None:
-    pipeline = Pipeline(DepthConfig(**settings.model_dump(exclude={"input", "free_direction", "seed000_size_px"})))
+    pipeline = Pipeline(pipeline_config(settings))
     pubs = {name: service.publisher(registry.topic(name))
             for name in ("depth.grid", "depth.obstacles", "depth.free_direction")}
     lock = threading.Lock()  # frames and IMU samples arrive on different threads
