@@ -4,7 +4,7 @@ A live walk is chaotic (guidance reacts, frames drop, a wrong ground plane can l
 the depth code are best compared on the same re-walked paths. Writes bench/results/rewalk.json, prints a table.
 
     .venv/bin/wayfinder eval head_height_kerb          # records recordings/eval-*.mcap
-    .venv/bin/python -m bench.rewalk head_height_kerb recordings/eval-*.mcap
+    .venv/bin/python -m bench.rewalk recordings/eval-*.mcap
 """
 
 from __future__ import annotations
@@ -39,13 +39,19 @@ class RecordedWalker(Walker):
         return []
 
 
-def rewalk(scenario: str, recording: Path) -> dict:
-    poses = tuple(truth_pb2.TruePose.FromString(r.payload) for r in read(recording, ["sim.truth.pose"]))
-    if len(poses) < 2:
-        raise SystemExit(f"{recording}: no true poses recorded (record a simulated walk with `wayfinder eval`)")
+def rewalk(recording: Path, scenario: str | None = None) -> dict:
+    poses, ends = [], []
+    for r in read(recording, ["sim.truth.pose", "sim.event"]):
+        if r.topic.name == "sim.event":
+            ends.append(truth_pb2.SimEvent.FromString(r.payload).detail)  # the last names the scenario
+        else:
+            poses.append(truth_pb2.TruePose.FromString(r.payload))
+    scenario = scenario or (ends[-1] if ends else None)
+    if len(poses) < 2 or scenario is None:
+        raise SystemExit(f"{recording}: no simulated walk recorded (record one with `wayfinder eval`)")
     sim = Simulation(scenarios.load(scenario), RigConfig())
     first = poses[0]
-    sim.walker = RecordedWalker(first.x_m, first.y_m, first.heading_deg, poses=poses)
+    sim.walker = RecordedWalker(first.x_m, first.y_m, first.heading_deg, poses=tuple(poses))
     pipeline = Pipeline(pipeline_config(Settings()))
     while not sim.done:
         for name, msg in sim.tick():
@@ -64,16 +70,18 @@ def rewalk(scenario: str, recording: Path) -> dict:
             "ground_plane_wrong_spells": report["ground_plane_wrong_spells"],
             "frontal_object_frames": frontal.get("object_frames"), "frontal_recall": frontal.get("recall"),
             "false_warning_frames_share": frontal.get("false_warning_frames_share"),
+            "false_warning_spells": frontal.get("false_warning_spells"),
             "hazards_first_reported_at_m": report["hazards_first_reported_at_m"]}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenario", help="the scenario the recordings walked")
     parser.add_argument("recordings", nargs="+", type=Path)
+    parser.add_argument("--scenario", help="the scenario walked (default: the one the recording names at its end)")
+    parser.add_argument("--name", default="rewalk", help="results file: bench/results/NAME.json")
     args = parser.parse_args()
-    runs = [rewalk(args.scenario, path) for path in args.recordings]
-    write_results("rewalk", {"runs": runs})
+    runs = [rewalk(path, args.scenario) for path in args.recordings]
+    write_results(args.name, {"runs": runs})
     print(f"{'recording':<28}{'scenario':<20}{'plane bad':>10}{'recall':>8}{'objects':>8}{'false':>8}")
     for r in runs:
         print(f"{r['recording']:<28}{r['scenario']:<20}{_pct(r['ground_plane_wrong_share']):>10}"

@@ -183,6 +183,25 @@ def test_the_imu_up_follows_a_nodding_rolling_head_into_the_camera_frame():
     assert max(errors[100:]) < 0.5, max(errors[100:])
 
 
+def test_from_the_road_the_sidewalk_beyond_the_kerb_is_ground_to_step_onto_not_an_obstacle():
+    rng = np.random.default_rng(9)
+    road = ground_points(rng, 80000, noise=0.025)
+    road = road[road[:, 1] > 1.4]
+    est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+    for _ in range(TRUST_FRAMES + 1):
+        est.estimate(camera_frame(road))
+    ahead = road.copy()
+    ahead[ahead[:, 1] > 1.7, 2] += 0.12  # the far kerb 1.7 m ahead
+    pole = box(rng, 0.0, 3.0, 0.3, 0.3, 0.12, 1.2, 800)  # and a pole on the sidewalk beyond it
+    for scene, occupied_bins in ((ahead, set()), (np.vstack([ahead, pole]), {(2, 1), (3, 1)})):
+        points = camera_frame(scene)
+        plane = est.estimate(points)
+        assert plane.camera_height_m == pytest.approx(HEIGHT, abs=0.02)  # still on the road
+        assert plane.step_up_m == pytest.approx(0.12, abs=0.02)
+        counts = accumulate(to_ground(points, plane), SEED002_6X2, 1.9, threshold=31)
+        assert {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.occupied), strict=True)} == occupied_bins
+
+
 def flat_plane() -> Plane:
     return Plane(up_from_pitch(PITCH), HEIGHT, 1, 1.0)
 

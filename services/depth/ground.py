@@ -50,6 +50,13 @@ MAX_REFIT_TURN_DEG = 1.0  # between frames, beyond what the IMU says the head tu
 # So of two levels the one nearer the usual camera height (a slow average of the believed ones, from the setting) is
 # underfoot: another level is held as a kerb ahead only while the current one is the nearer.
 USUAL_HEIGHT_EMA = 0.005  # about 13 s at 15 Hz
+# From a road the far kerb is a step up: the sidewalk beyond it lies 10-20 cm over the plane, and its stereo noise
+# puts hundreds of points over the obstacle minimum. A flat level that high (STEP_FLAT_SHARE of the raised points
+# within LEVEL_BAND_M of their median) is ground to step onto: heights within STEP_BAND_M of it count from it.
+STEP_RANGE_M = (0.06, 0.25)
+MIN_STEP_POINTS = 300
+STEP_FLAT_SHARE = 0.6
+STEP_BAND_M = 0.08
 
 
 @dataclass(frozen=True)
@@ -61,9 +68,14 @@ class Plane:
     inliers: int
     confidence: float
     held: bool = False  # not fitted in this frame: gravity and the smoothed height (see MAX_HEIGHT_JUMP_M)
+    step_up_m: float | None = None  # a level in view this far above the plane: a kerb to step onto (STEP_RANGE_M)
 
     def height(self, points: np.ndarray) -> np.ndarray:
-        return points @ self.normal + self.offset_m
+        """Over the ground, or over the step up for the points on it."""
+        h = points @ self.normal + self.offset_m
+        if self.step_up_m is None:
+            return h
+        return np.where(np.abs(h - self.step_up_m) < STEP_BAND_M, h - self.step_up_m, h)
 
     @property
     def camera_height_m(self) -> float:
@@ -143,7 +155,8 @@ class GroundEstimator:
         self.height_m = d if believe else (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
         self.usual_height_m += USUAL_HEIGHT_EMA * (self.height_m - self.usual_height_m)
         self._last = n, self.up
-        return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
+        return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand),
+                     step_up_m=_step_up(cand, n, self.height_m))
 
     def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
         """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M), and whether that is a step onto
@@ -199,6 +212,15 @@ class GroundEstimator:
 
     def _share_on_current(self, points: np.ndarray, normal: np.ndarray) -> float:
         return float(np.mean(np.abs(-(points @ normal) - self.height_m) < LEVEL_BAND_M))
+
+
+def _step_up(cand: np.ndarray, normal: np.ndarray, height_m: float) -> float | None:
+    h = cand @ normal + height_m
+    raised = h[(h > STEP_RANGE_M[0]) & (h < STEP_RANGE_M[1])]
+    if len(raised) < MIN_STEP_POINTS:
+        return None
+    level = float(np.median(raised))
+    return level if np.mean(np.abs(raised - level) < LEVEL_BAND_M) >= STEP_FLAT_SHARE else None
 
 
 def _least_squares(points: np.ndarray, normal_guess: np.ndarray) -> tuple[np.ndarray, float]:
