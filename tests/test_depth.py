@@ -426,6 +426,23 @@ def test_a_bin_over_the_threshold_for_one_frame_only_is_speckle_unless_strong():
     assert not persistence.confirm(counts(0, 0)).occupied.any()
 
 
+def test_an_obstacle_last_seen_within_80_cm_is_held_three_frames_when_it_comes_too_near_to_match():
+    shape = (SEED002_6X2.sectors, SEED002_6X2.ranges)
+
+    def counts(n: int, nearest_m: float) -> BinCounts:
+        body, near = np.zeros(shape, int), np.full(shape, np.inf)
+        body[2, 0], near[2, 0] = n, nearest_m if n else np.inf
+        return BinCounts(SEED002_6X2, body, np.zeros(shape, int), near, threshold=10)
+
+    for last_seen_m, held_frames in ((0.6, Persistence.NEAR_HOLD_FRAMES), (1.2, 0)):
+        persistence = Persistence()
+        persistence.confirm(counts(25, last_seen_m + 0.3))
+        assert persistence.confirm(counts(25, last_seen_m)).occupied[2, 0]
+        after = [persistence.confirm(counts(0, 0.0)) for _ in range(5)]
+        assert [bool(c.occupied[2, 0]) for c in after] == [True] * held_frames + [False] * (5 - held_frames)
+        assert all(c.nearest_m[2, 0] == last_seen_m for c in after[:held_frames])
+
+
 def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_its_range():
     data = scenarios.load("straight_sidewalk").model_dump()
     data.update(obstacles=[{"kind": "pole", "along_m": 2.0, "offset_m": 0.0}], agents=[])

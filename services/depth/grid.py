@@ -69,6 +69,7 @@ class BinCounts:
     confirmed: np.ndarray | None = None  # bins allowed to be occupied (see Persistence); None: all
     below_seen: np.ndarray | None = None  # bins whose space below head level was in view (LOW_SEEN_M); None: all
     area_m2: np.ndarray | None = None  # surface the bin's points cover (MIN_BIN_AREA_M2); None: not measured
+    held: np.ndarray | None = None  # bins occupied from the frames before (see Persistence); None: none
 
     @property
     def count(self) -> np.ndarray:
@@ -82,7 +83,8 @@ class BinCounts:
 
     @property
     def occupied(self) -> np.ndarray:
-        return self.over if self.confirmed is None else self.over & self.confirmed
+        occupied = self.over if self.confirmed is None else self.over & self.confirmed
+        return occupied if self.held is None else occupied | self.held
 
     @property
     def head_only(self) -> np.ndarray:
@@ -94,18 +96,32 @@ class BinCounts:
 class Persistence:
     """A bin over the threshold in one frame only is stereo speckle more often than an obstacle: a bin counts
     when it is over the threshold in two frames running, or at once when over STRONG_FACTOR times it (a near,
-    large object costs no frame of delay)."""
+    large object costs no frame of delay). And an obstacle last seen within NEAR_HOLD_M does not vanish in a few
+    frames: it has come inside the matcher's nearest range (0.52 m with 48 disparities at 320x240), where a
+    passer-by walking into the user, or a trunk brushed past, leaves no match. Its bin stays occupied at its last
+    range for NEAR_HOLD_FRAMES."""
 
     STRONG_FACTOR = 2
+    NEAR_HOLD_M = 0.8
+    NEAR_HOLD_FRAMES = 3  # 0.2 s at 15 Hz: at walking pace, 25 cm
 
     def __init__(self) -> None:
         self._last: np.ndarray | None = None
+        self._near_m: np.ndarray | None = None  # nearest range of last frame's occupied bins (inf elsewhere)
+        self._held_frames: np.ndarray | None = None
 
     def confirm(self, counts: BinCounts) -> BinCounts:
         over = counts.over
-        last = self._last if self._last is not None and self._last.shape == over.shape else np.zeros_like(over)
-        self._last = over
-        return replace(counts, confirmed=last | (counts.count >= self.STRONG_FACTOR * counts.threshold))
+        if self._last is None or self._last.shape != over.shape:
+            self._last, self._near_m = np.zeros_like(over), np.full(over.shape, np.inf)
+            self._held_frames = np.zeros(over.shape, int)
+        confirmed = replace(counts, confirmed=self._last | (counts.count >= self.STRONG_FACTOR * counts.threshold))
+        seen = confirmed.occupied
+        held = ~seen & (self._near_m < self.NEAR_HOLD_M) & (self._held_frames < self.NEAR_HOLD_FRAMES)
+        self._held_frames = np.where(held, self._held_frames + 1, 0)
+        nearest_m = np.where(held, self._near_m, counts.nearest_m)
+        self._last, self._near_m = over, np.where(seen | held, nearest_m, np.inf)
+        return replace(confirmed, held=held, nearest_m=nearest_m)
 
 
 def obstacle_points(g: Ground2D, height_limit_m: float) -> np.ndarray:
