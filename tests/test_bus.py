@@ -104,7 +104,9 @@ def test_bad_payloads_are_counted_and_the_stream_goes_on(runtime: RuntimeSetting
     inbox = Inbox()
     with Service("guidance", runtime) as consumer:
         sub = consumer.subscribe(SONAR, inbox)
-        raw = session.declare_publisher(SONAR.key(runtime.rig))
+        # As the sonar's own publisher does (SAFETY): with the default DROP, the 64 KiB message and the good one
+        # after it were sometimes dropped on loopback (1 run in 5).
+        raw = session.declare_publisher(SONAR.key(runtime.rig), congestion_control=SONAR.qos.congestion)
         wait_until(lambda: raw.matching_status.matching, 3, "guidance to subscribe")
         raw.put(b"\xff\xff\xff garbage")
         raw.put(bytes(SONAR.max_bytes + 1))
