@@ -20,6 +20,7 @@ from services.recorder.mcap_log import read
 from services.sim import scenario as scenarios
 from services.sim.simulation import TRUTH_PERIOD_S, RigConfig, Simulation
 from services.sim.walker import Walker, WalkerEvent
+from services.sim.world import Thing, World
 from wayfinder.geo import wrap_deg
 from wayfinder.msgs import truth_pb2
 
@@ -30,7 +31,7 @@ class RecordedWalker(Walker):
 
     poses: tuple[truth_pb2.TruePose, ...] = ()
 
-    def step(self, world, things, t_s: float, dt_s: float) -> list[WalkerEvent]:
+    def step(self, world: World, things: list[Thing], t_s: float, dt_s: float) -> list[WalkerEvent]:
         k = min(int(t_s / TRUTH_PERIOD_S), len(self.poses) - 2)
         p, after = self.poses[k], self.poses[k + 1]
         self.x_m, self.y_m, self.heading_deg, self.speed_mps = p.x_m, p.y_m, p.heading_deg, p.speed_mps

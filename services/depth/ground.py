@@ -6,7 +6,7 @@ a kerb leaves more than one level in view, the level is that of the ground just 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -155,8 +155,8 @@ class GroundEstimator:
         self.height_m = d if believe else (1 - HEIGHT_EMA) * self.height_m + HEIGHT_EMA * d
         self.usual_height_m += USUAL_HEIGHT_EMA * (self.height_m - self.usual_height_m)
         self._last = n, self.up
-        return Plane(n, self.height_m, len(inliers), len(inliers) / len(cand),
-                     step_up_m=_step_up(cand, n, self.height_m))
+        plane = Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
+        return replace(plane, step_up_m=_step_up(plane.height(cand)))
 
     def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
         """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M), and whether that is a step onto
@@ -214,8 +214,8 @@ class GroundEstimator:
         return float(np.mean(np.abs(-(points @ normal) - self.height_m) < LEVEL_BAND_M))
 
 
-def _step_up(cand: np.ndarray, normal: np.ndarray, height_m: float) -> float | None:
-    h = cand @ normal + height_m
+def _step_up(h: np.ndarray) -> float | None:
+    """The height of a flat level raised a kerb's height over the plane, among the candidates' heights over it."""
     raised = h[(h > STEP_RANGE_M[0]) & (h < STEP_RANGE_M[1])]
     if len(raised) < MIN_STEP_POINTS:
         return None
