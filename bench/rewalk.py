@@ -18,6 +18,7 @@ from services.depth.pipeline import Pipeline
 from services.depth.service import Settings, pipeline_config
 from services.recorder.mcap_log import read
 from services.sim import scenario as scenarios
+from services.sim.evaluation import pct
 from services.sim.simulation import TRUTH_PERIOD_S, RigConfig, Simulation
 from services.sim.walker import Walker, WalkerEvent
 from services.sim.world import Thing, World
@@ -85,13 +86,9 @@ def main() -> None:
     write_results(args.name, {"runs": runs})
     print(f"{'recording':<28}{'scenario':<20}{'plane bad':>10}{'recall':>8}{'objects':>8}{'false':>8}")
     for r in runs:
-        print(f"{r['recording']:<28}{r['scenario']:<20}{_pct(r['ground_plane_wrong_share']):>10}"
-              f"{_pct(r['frontal_recall']):>8}{r['frontal_object_frames'] or 0:>8}"
-              f"{_pct(r['false_warning_frames_share']):>8}")
-
-
-def _pct(share: float | None) -> str:
-    return "-" if share is None else f"{share:.1%}"
+        print(f"{r['recording']:<28}{r['scenario']:<20}{pct(r['ground_plane_wrong_share'], '.1%'):>10}"
+              f"{pct(r['frontal_recall'], '.1%'):>8}{r['frontal_object_frames'] or 0:>8}"
+              f"{pct(r['false_warning_frames_share'], '.1%'):>8}")
 
 
 if __name__ == "__main__":

@@ -239,16 +239,16 @@ def format_table(reports: dict[str, dict]) -> str:
             f"{name:<24}{'yes' if r['arrived'] else 'no':>8}{r['time_s']:>8.1f}{r['path_to_route_ratio'] or 0:>11.2f}"
             f"{r['collisions']:>8}{r['falls']:>6}{r['pedestrian_surface_share']:>8.0%}{r['warnings_per_minute']:>9.1f}"
             f"{'-' if p50 is None else f'{p50:.1f}':>11}"
-            f"{_pct(r.get('ground_plane_wrong_share'), '.1%'):>10}"
+            f"{pct(r.get('ground_plane_wrong_share'), '.1%'):>10}"
         )
         front = r.get("frontal_within_2m")
         if front:
             lines.append(f"{'':<4}frontal (+-{front['frontal_deg']:g} deg) within {front['within_m']:g} m: recall "
-                         f"{_pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
-                         f"{_pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames")
+                         f"{pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
+                         f"{pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames")
         if r.get("ground_plane_off_underfoot_share") is not None:
-            lines.append(f"{'':<4}ground plane wrong in {_pct(r['ground_plane_wrong_share'], '.1%')} of frames; "
-                         f"off the ground underfoot in {_pct(r['ground_plane_off_underfoot_share'], '.1%')} (at kerbs)")
+            lines.append(f"{'':<4}ground plane wrong in {pct(r['ground_plane_wrong_share'], '.1%')} of frames; "
+                         f"off the ground underfoot in {pct(r['ground_plane_off_underfoot_share'], '.1%')} (at kerbs)")
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
     for name, r in reports.items():
@@ -263,7 +263,7 @@ def format_table(reports: dict[str, dict]) -> str:
             lines.append(f"{'sector':<14}" + "".join(f"{f'{a:g}-{b:g} m':>22}" for a, b in itertools.pairwise(bands)))
             for row in table["bins"]:
                 cells = "".join(
-                    f"{_pct(t):>7}{_pct(rc):>7}{_pct(fw):>8}"
+                    f"{pct(t):>7}{pct(rc):>7}{pct(fw):>8}"
                     for t, rc, fw in zip(row["truth_share"], row["recall"], row["false_warning_rate"], strict=True))
                 lines.append(f"{row['sector_deg'][0]:>5g}..{row['sector_deg'][1]:<6g}" + cells)
     return "\n".join(lines)
@@ -279,5 +279,5 @@ def _spells(errors: list[tuple[float, float, float]]) -> list[dict]:
              "worst_pitch_deg": worst([errors[i][2] for i in g])} for g in spells([e[0] for e in errors])]
 
 
-def _pct(value: float | None, spec: str = ".0%") -> str:
+def pct(value: float | None, spec: str = ".0%") -> str:
     return "-" if value is None else format(value, spec)
