@@ -29,8 +29,8 @@ from bench.common import percentiles_ms, write_results
 from bench.depth import pairs
 from wayfinder import registry
 from wayfinder.bus import free_port, zenoh_config
+from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2
-from wayfinder.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 from wayfinder.settings import RuntimeSettings
 
 RIG = "bench"

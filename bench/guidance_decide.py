@@ -19,9 +19,9 @@ from itertools import pairwise
 from bench.common import percentiles_ms, write_results
 from services.guidance.commands import Profile
 from services.guidance.decide import Guidance
+from wayfinder.domain.polar_grid import SEED002_6X2
+from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
-from wayfinder.polar_grid import SEED002_6X2
-from wayfinder.rig import BELT, SONAR_FOV_DEG
 
 P = perception_pb2
 S, MS = 1_000_000_000, 1_000_000

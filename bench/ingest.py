@@ -27,7 +27,7 @@ from services.camera.service import Framer, Settings
 from services.sonar.protocol import encode_wfson
 from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
-from wayfinder.images import fill_bgr
+from wayfinder.domain.images import fill_bgr
 from wayfinder.msgs import image_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import REPO_ROOT, RuntimeSettings

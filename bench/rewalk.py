@@ -16,13 +16,13 @@ from pathlib import Path
 from bench.common import write_results
 from services.depth.pipeline import Pipeline
 from services.depth.service import Settings, pipeline_config
-from services.recorder.mcap_log import read
 from services.sim import scenario as scenarios
 from services.sim.evaluation import pct
 from services.sim.simulation import TRUTH_PERIOD_S, RigConfig, Simulation
 from services.sim.walker import Walker, WalkerEvent
 from services.sim.world import Thing, World
-from wayfinder.geo import wrap_deg
+from wayfinder.domain.geo import wrap_deg
+from wayfinder.mcap_log import read
 from wayfinder.msgs import truth_pb2
 
 

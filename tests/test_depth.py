@@ -8,7 +8,6 @@ import pytest
 import skimage.data
 
 from services.depth import avoidance, hazards, seed000
-from services.depth.announce import announce
 from services.depth.grid import BinCounts, Persistence, accumulate, point_threshold, to_ground
 from services.depth.ground import (
     LEVEL_HOLD_FRAMES,
@@ -25,9 +24,9 @@ from services.depth.stereo import Intrinsics, Matcher
 from services.sim import scenario as scenarios
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
-from wayfinder.images import fill_bgr
+from wayfinder.domain.images import fill_bgr
+from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2, bins_to_announce
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
-from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
 
 HEIGHT, PITCH = 1.65, 18.0
 
@@ -254,7 +253,7 @@ def seed_bin(i: int, j: int) -> tuple[int, int]:
 ])
 def test_seed_002_announcement_examples(present, told):
     occ = occupancy(SEED002_6X2, [seed_bin(*b) for b in present])
-    assert sorted(announce(occ, SEED002_6X2)) == sorted(seed_bin(*b) for b in told)
+    assert sorted(bins_to_announce(occ, SEED002_6X2)) == sorted(seed_bin(*b) for b in told)
 
 
 def test_head_level_obstacle_is_flagged_separately():

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import re
 
-from wayfinder import compose, registry
+from wayfinder import registry
 from wayfinder.settings import REPO_ROOT
+from wayfinder.tools import compose
 
 README = (REPO_ROOT / "README.md").read_text()
 

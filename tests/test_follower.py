@@ -26,9 +26,9 @@ from services.routing.follower import (
     WaypointReached,
 )
 from services.sim.sensors import Gnss
-from wayfinder.geo import LocalFrame, heading_of, wrap_deg
+from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
+from wayfinder.domain.route_line import RouteLine, initial_bearing_deg
 from wayfinder.msgs import navigation_pb2, sensors_pb2
-from wayfinder.route_line import RouteLine, initial_bearing_deg
 from wayfinder.settings import REPO_ROOT
 
 KORITA = REPO_ROOT.parent / "shared" / "data" / "logs" / "korita-zbevnica.gpx"

@@ -13,9 +13,9 @@ from services.guidance.commands import Profile, load_profile
 from services.guidance.decide import Guidance
 from services.guidance.fusion import Hazard, Measurement, Tracker, fuse
 from services.guidance.priority import beep_targets, rank, speech_order
+from wayfinder.domain.polar_grid import SEED002_6X2
+from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
-from wayfinder.polar_grid import SEED002_6X2
-from wayfinder.rig import BELT, SONAR_FOV_DEG
 from wayfinder.settings import SettingsError
 
 S, MS = 1_000_000_000, 1_000_000

@@ -13,10 +13,11 @@ import pytest
 import zenoh
 
 from tests.helpers import LivelinessWatch, start
-from wayfinder import compose, registry
+from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import RuntimeSettings, SettingsError
+from wayfinder.tools import compose
 
 TWO = Path(__file__).parent / "data" / "compose-two.yml"
 

@@ -21,9 +21,9 @@ from services.localization.position_filter import PositionFilter
 from services.sim.sensors import Gnss, Imu, MagneticField, _world_to_sensor
 from services.sim.simulation import BOB_M, HEAD_NOD_DEG, HEAD_SWAY_DEG, HEAD_SWAY_HZ, STEP_HZ
 from tests.bno055_emulator import xsens_samples
-from wayfinder.geo import LocalFrame, wrap_deg
+from wayfinder.domain.geo import LocalFrame, wrap_deg
+from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import sensors_pb2
-from wayfinder.route_line import RouteLine
 from wayfinder.settings import REPO_ROOT
 
 XSENS = REPO_ROOT.parent / "shared" / "data" / "logs" / "walking_xsens_lowerLeg.txt"

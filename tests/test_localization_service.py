@@ -9,7 +9,7 @@ import zenoh
 
 from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
 from wayfinder.bus import zenoh_config
-from wayfinder.geo import EARTH_RADIUS_M, wrap_deg
+from wayfinder.domain.geo import EARTH_RADIUS_M, wrap_deg
 from wayfinder.settings import RuntimeSettings
 
 

@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from services.recorder.mcap_log import read
 from tests.helpers import LivelinessWatch, bus_env, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import subscribe_raw
+from wayfinder.mcap_log import read
 from wayfinder.msgs import image_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import RuntimeSettings

@@ -6,11 +6,14 @@ import ast
 import subprocess
 import sys
 
+import pytest
 import zenoh
 
-from wayfinder import compose, registry
-from wayfinder.service import SERVICES_DIR, service_names
+from wayfinder import registry
 from wayfinder.settings import REPO_ROOT
+from wayfinder.tools import compose
+
+SERVICES_DIR = REPO_ROOT / "services"
 
 # Producers the registry already declares whose service a later issue builds. A producer leaves
 # this list in the change that adds its service (the test below fails if it stays).
@@ -51,12 +54,13 @@ def test_frames_drop_and_are_latest_wins():
         assert t.qos.delivery is registry.Delivery.LATEST and t.qos.depth <= 2
 
 
-def test_compose_services_and_service_folders_match():
+def test_compose_services_registry_services_and_service_folders_match():
     in_compose = set(compose.load())
     folders = {p.name for p in SERVICES_DIR.iterdir() if p.is_dir() and not p.name.startswith("_")}
-    assert in_compose == folders == set(service_names())
+    assert in_compose == folders == set(registry.SERVICES)
     for name in folders:
         assert (SERVICES_DIR / name / "README.md").is_file(), f"services/{name} has no README"
+        assert (SERVICES_DIR / name / "service.py").is_file(), f"services/{name} has no service.py"
 
 
 def test_every_producer_exists_or_is_scheduled():
@@ -85,3 +89,66 @@ def test_no_key_strings_outside_the_registry():
                     node.value.startswith(f"{registry.ROOT}/"):
                 offenders.append(f"{path.relative_to(REPO_ROOT)}:{node.lineno} {node.value!r}")
     assert offenders == []
+
+
+# Layers, lowest first: an import may only run to its own layer or one below; tests and bench stand above them all.
+LAYERS = ("core", "domain", "service", "tool")
+
+
+def layer_of(module: str) -> str | None:
+    if module.startswith(("wayfinder.tools", "wayfinder.__main__")):
+        return "tool"
+    if module.startswith("wayfinder.domain"):
+        return "domain"
+    if module == "wayfinder" or module.startswith("wayfinder."):
+        return "core"
+    return "service" if module.startswith("services.") else None
+
+
+def imported_modules(source: str) -> list[tuple[int, str]]:
+    """(line, module) of every import in `source`, at any depth (function-local imports count too)."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found += [(node.lineno, f"{node.module}.{alias.name}") for alias in node.names]
+    return found
+
+
+def import_violations(sources: dict[str, str]) -> list[str]:
+    """Imports from a lower layer to a higher one, and from one service into another, in {module: source}."""
+    out = []
+    for module, source in sources.items():
+        here = layer_of(module)
+        for line, target in imported_modules(source):
+            there = layer_of(target)
+            if here is None or there is None:
+                continue
+            if LAYERS.index(there) > LAYERS.index(here):
+                out.append(f"{module}:{line} ({here}) imports {target} ({there})")
+            elif here == there == "service" and target.split(".")[1] != module.split(".")[1]:
+                out.append(f"{module}:{line} imports another service: {target}")
+    return out
+
+
+def _tree_sources() -> dict[str, str]:
+    paths = list((REPO_ROOT / "wayfinder").rglob("*.py")) + list(SERVICES_DIR.rglob("*.py"))
+    return {".".join(p.relative_to(REPO_ROOT).with_suffix("").parts): p.read_text()
+            for p in paths if "msgs" not in p.parts}
+
+
+def test_imports_run_downward_and_no_service_imports_another():
+    assert import_violations(_tree_sources()) == []
+
+
+@pytest.mark.parametrize(("module", "source"), [
+    ("wayfinder.bus", "from services.recorder import service"),
+    ("wayfinder.bus", "def f():\n    from wayfinder.tools import compose"),
+    ("wayfinder.registry", "import wayfinder.domain.geo"),
+    ("wayfinder.domain.geo", "from services.sim.world import World"),
+    ("services.guidance.priority", "from services.depth.grid import accumulate"),
+    ("services.audio.render", "from wayfinder.tools.evaluate import run"),
+])
+def test_the_layer_check_catches_an_upward_or_sideways_import(module, source):
+    assert len(import_violations({module: source})) == 1

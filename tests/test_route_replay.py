@@ -23,9 +23,9 @@ from services.sim.sensors import Imu, MagneticField
 from tests.helpers import LivelinessWatch, PtyDevice, Watch, bus_env, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import zenoh_config
-from wayfinder.geo import LocalFrame, heading_of, wrap_deg
+from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
+from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import sensors_pb2
-from wayfinder.route_line import RouteLine
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 KORITA = REPO_ROOT.parent / "shared" / "data" / "logs" / "korita-zbevnica.gpx"

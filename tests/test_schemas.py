@@ -7,8 +7,9 @@ import re
 import pytest
 from google.protobuf.descriptor import FieldDescriptor
 
-from wayfinder import protogen, registry
+from wayfinder import registry
 from wayfinder.msgs import audio_pb2, health_pb2, image_pb2, navigation_pb2, perception_pb2, sensors_pb2
+from wayfinder.tools import protogen
 
 MODULES = (audio_pb2, health_pb2, image_pb2, navigation_pb2, perception_pb2, sensors_pb2)
 UNIT_SUFFIX = re.compile(

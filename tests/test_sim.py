@@ -14,9 +14,9 @@ from services.sim import truth, walker
 from services.sim.sensors import Gnss
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import build
-from wayfinder.geo import wrap_deg
+from wayfinder.domain.geo import wrap_deg
+from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2
 from wayfinder.msgs import audio_pb2
-from wayfinder.polar_grid import SEED002_4X3, SEED002_6X2
 
 
 @pytest.fixture(scope="module")
@@ -231,7 +231,7 @@ def test_imu_sees_gravity_and_a_compass_heading_off_by_the_declination(straight)
 def test_layout_names_accepted_by_settings_are_the_layouts():
     import typing
 
-    from wayfinder.polar_grid import LAYOUTS, LayoutName
+    from wayfinder.domain.polar_grid import LAYOUTS, LayoutName
 
     assert set(typing.get_args(LayoutName)) == set(LAYOUTS)
 

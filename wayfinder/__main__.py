@@ -1,3 +1,3 @@
-from wayfinder.cli import main
+from wayfinder.tools.cli import main
 
 raise SystemExit(main())

@@ -25,6 +25,10 @@ from wayfinder.msgs import (
 )
 
 ROOT = "wf"
+# Every service, by the name that `wayfinder run <name>` takes (its code is services/<name>/service.py) and that
+# scopes its WF_<NAME>_* settings; docker-compose.yml places each on a host (a test keeps the two equal).
+SERVICES = ("router", "recorder", "sim", "camera", "sonar", "gnss", "imu", "depth", "localization", "routing",
+            "guidance", "audio")
 
 
 class Delivery(enum.Enum):

@@ -1,13 +1,13 @@
 """The runtime every Wayfinder service runs in.
 
 A service module (``services/<name>/service.py``) defines ``Settings`` (a StrictModel) and
-``main(service, settings)``; ``wayfinder run <name>`` validates the settings, opens the bus, announces
-liveliness, publishes health at 1 Hz, and stops cleanly on SIGTERM or SIGINT.
+``main(service, settings)``; ``run`` (behind ``wayfinder run <name>``, which imports the module: the core never
+imports a service) validates the settings, opens the bus, announces liveliness, publishes health at 1 Hz, and
+stops cleanly on SIGTERM or SIGINT.
 """
 
 from __future__ import annotations
 
-import importlib
 import logging
 import os
 import signal
@@ -31,20 +31,10 @@ from wayfinder.settings import RuntimeSettings, SettingsError
 
 log = logging.getLogger(__name__)
 M = TypeVar("M", bound=Message)
-SERVICES_DIR = settings.REPO_ROOT / "services"
 # Python hands the GIL to a waiting thread only every 5 ms by default, so a safety message could wait
 # behind a thread decoding a frame; 0.5 ms bounds that wait at a small cost in throughput.
 GIL_SWITCH_INTERVAL_S = 0.0005
 
-
-def service_names() -> list[str]:
-    return sorted(p.name for p in SERVICES_DIR.iterdir() if (p / "service.py").is_file())
-
-
-def service_module(name: str) -> ModuleType:
-    if name not in service_names():
-        raise SettingsError(f"unknown service {name!r} (known: {', '.join(service_names())})")
-    return importlib.import_module(f"services.{name}.service")
 
 
 class Service:
@@ -176,16 +166,15 @@ def stop_on_signals(stop: threading.Event) -> Iterator[None]:
 
 
 def load_settings(name: str, module: ModuleType, overrides: Iterable[str]) -> tuple[RuntimeSettings, object]:
-    scopes = service_names()
+    scopes = registry.SERVICES
     runtime = settings.load(RuntimeSettings, None, known_scopes=scopes)
     own = settings.load(module.Settings, name, overrides, known_scopes=scopes)
     return runtime, own
 
 
-def run(name: str, overrides: Iterable[str] = ()) -> int:
-    """Entry point of `wayfinder run <name>`: exit 0 on a clean stop, 2 on a bad setting."""
+def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
+    """Runs service `name` from its `module`: exit 0 on a clean stop, 2 on a bad setting."""
     try:
-        module = service_module(name)
         runtime, own = load_settings(name, module, overrides)
     except SettingsError as exc:
         print(f"wayfinder {name}: {exc}", file=sys.stderr)

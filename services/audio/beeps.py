@@ -2,7 +2,7 @@
 a frontal sector, repeated more often the nearer the range band, on the left, right or both channels.
 
 Azimuths are degrees positive to the right (the seed's tables put negative angles on the right; the rows are
-mirrored here, as in wayfinder/polar_grid.py). The seed does not give the gap between repetitions: a burst
+mirrored here, as in wayfinder/domain/polar_grid.py). The seed does not give the gap between repetitions: a burst
 uses 50 ms on / 50 ms off (onsets every 100 ms). Every beep has 5 ms raised-cosine on and off ramps, inside
 its 50 ms, so it starts and stops without a click. Option (§6.3, what the users asked for): the repetition
 rate rises smoothly with nearness instead of stepping at the band edges; see `BeepTable.lookup`.
@@ -15,8 +15,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from wayfinder.domain.polar_grid import SEED002_4X3, Layout
 from wayfinder.msgs import audio_pb2
-from wayfinder.polar_grid import SEED002_4X3, Layout
 
 LATERAL_HZ = 261.0
 FRONTAL_HZ = 2637.0

@@ -26,7 +26,7 @@ from services.camera.sources import (
 )
 from wayfinder import registry
 from wayfinder.backoff import Backoff
-from wayfinder.images import fill_bgr
+from wayfinder.domain.images import fill_bgr
 from wayfinder.msgs import image_pb2
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel

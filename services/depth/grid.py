@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from services.depth.ground import Plane
-from wayfinder.polar_grid import Layout
+from wayfinder.domain.polar_grid import Layout
 
 OBSTACLE_MIN_HEIGHT_M = 0.12  # above the RANSAC inlier band: not ground
 # Stereo depth error grows with range (and a 0.5-degree plane error is 3.5 cm at 4 m): the minimum

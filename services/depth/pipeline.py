@@ -9,15 +9,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from services.depth import avoidance, hazards
-from services.depth.announce import announce, sector_centres_deg
 from services.depth.attitude import UpFilter, camera_up
 from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_points, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from services.depth.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
 from wayfinder import registry
+from wayfinder.domain.polar_grid import LAYOUTS, bins_to_announce, sector_centres_deg
+from wayfinder.domain.rig import STEREO_BASELINE_M
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
-from wayfinder.polar_grid import LAYOUTS
-from wayfinder.rig import STEREO_BASELINE_M
 
 URGENT_M = 2.0
 HIGH_HAZARD_M, MEDIUM_HAZARD_M = 1.5, 3.0
@@ -162,7 +161,7 @@ class Pipeline:
     def _fill_obstacles(self, msg: perception_pb2.ObstacleList, counts: BinCounts, drops: list[hazards.Drop],
                         kind: int) -> None:
         centres = sector_centres_deg(self.layout)
-        announced = set(announce(counts.occupied, self.layout))
+        announced = set(bins_to_announce(counts.occupied, self.layout))
         for s, b in zip(*np.nonzero(counts.occupied), strict=True):
             rng = float(counts.nearest_m[s, b])
             head = bool(counts.head_only[s, b])

@@ -13,9 +13,9 @@ from pydantic import Field, field_validator
 from services.depth import seed000
 from services.depth.pipeline import DepthConfig, Outputs, Pipeline
 from wayfinder import registry
+from wayfinder.domain.polar_grid import LayoutName
 from wayfinder.latest import LatestWorker
 from wayfinder.msgs import perception_pb2
-from wayfinder.polar_grid import LayoutName
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
 

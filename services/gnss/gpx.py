@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from services.gnss.nmea import KNOTS_TO_MPS, with_checksum
-from wayfinder.geo import EARTH_RADIUS_M
+from wayfinder.domain.geo import EARTH_RADIUS_M
 
 
 @dataclass(frozen=True)

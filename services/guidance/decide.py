@@ -28,8 +28,8 @@ from services.guidance.speech_policy import (
     navigation,
     waypoint_text,
 )
+from wayfinder.domain.polar_grid import LAYOUTS, SEED002_6X2
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
-from wayfinder.polar_grid import LAYOUTS, SEED002_6X2
 
 
 class Guidance:

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 from services.guidance.commands import Profile
-from wayfinder.geo import wrap_deg
+from wayfinder.domain.geo import wrap_deg
 from wayfinder.msgs import perception_pb2, sensors_pb2
 
 TRUST_SONAR_BELOW_M = 3.0  # seed 004: below this the sonar's range wins, beyond it vision's

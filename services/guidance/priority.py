@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.depth.announce import announce
 from services.guidance.fusion import Hazard
-from wayfinder.polar_grid import Layout
+from wayfinder.domain.polar_grid import Layout, bins_to_announce
 
 # Seed 004 Table 2: (family, urgent) -> order of relevance, 1 first.
 TABLE2 = {("vehicle", True): 1, ("bicycle", True): 2, ("vehicle", False): 3, ("person", True): 4,
@@ -51,4 +50,4 @@ def beep_targets(placed: Sequence[tuple[Hazard, Bin | None]], layout: Layout) ->
             occupied[b] = True
             in_bin.setdefault(b, []).append(h)
     return [BeepTarget(s, b, min(in_bin[(s, b)], key=lambda h: (not h.urgent, h.range_m)))
-            for s, b in sorted(announce(occupied, layout))]
+            for s, b in sorted(bins_to_announce(occupied, layout))]

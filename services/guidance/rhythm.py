@@ -25,8 +25,8 @@ import numpy as np
 from services.guidance.commands import Profile
 from services.guidance.fusion import NS, Hazard
 from services.guidance.priority import BeepTarget, Bin
+from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import audio_pb2, navigation_pb2
-from wayfinder.polar_grid import Layout
 
 BEACON_DURATION_S = 0.05
 BEACON_DEADLINE_MS = 300

@@ -16,7 +16,7 @@ import numpy as np
 
 from services.localization.compass import CompassError, CompassReading, tilt_compensated
 from services.localization.declination import EarthField
-from wayfinder.geo import wrap_deg
+from wayfinder.domain.geo import wrap_deg
 from wayfinder.msgs import sensors_pb2
 
 GRAVITY_MPS2 = 9.80665

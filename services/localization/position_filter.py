@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.localization.pdr import Step
-from wayfinder.geo import LocalFrame
+from wayfinder.domain.geo import LocalFrame
+from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import navigation_pb2, sensors_pb2
-from wayfinder.route_line import RouteLine
 
 
 @dataclass(frozen=True)

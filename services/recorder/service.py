@@ -10,9 +10,9 @@ from pathlib import Path
 import zenoh
 from pydantic import field_validator
 
-from services.recorder.mcap_log import McapLog
 from wayfinder import registry
 from wayfinder.bus import subscribe_raw
+from wayfinder.mcap_log import McapLog
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from wayfinder.geo import EARTH_RADIUS_M
+from wayfinder.domain.geo import EARTH_RADIUS_M
 
 HEURISTIC_SCALE = 1.0 - 1e-9
 

@@ -15,9 +15,9 @@ from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
 
-from wayfinder.geo import LocalFrame, heading_of, wrap_deg
+from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
+from wayfinder.domain.route_line import RouteLine, initial_bearing_deg
 from wayfinder.msgs import navigation_pb2
-from wayfinder.route_line import RouteLine, initial_bearing_deg
 
 
 class FollowerError(ValueError):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wayfinder.geo import EARTH_RADIUS_M, LocalFrame
+from wayfinder.domain.geo import EARTH_RADIUS_M, LocalFrame
 
 FORMAT_VERSION = 1
 ARRAYS = ("v_lat", "v_lon", "v_osm", "vertex", "e_u", "e_v", "e_len", "edge", "g_ptr", "g_lat", "g_lon", "g_osm",

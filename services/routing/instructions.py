@@ -18,7 +18,7 @@ from services.routing import osm_tags as t
 from services.routing.graph import WalkGraph, haversine_m
 from services.routing.instruction_text import BEAR_MAX_DEG
 from services.routing.route_result import Instruction, InstructionKind, Leg, Waypoint
-from wayfinder.geo import wrap_deg
+from wayfinder.domain.geo import wrap_deg
 
 WINDOW_M = 8.0
 STRAIGHT_MAX_DEG = 20.0  # below: no instruction

@@ -12,8 +12,8 @@ import numpy as np
 
 from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.world import PEDESTRIAN_SURFACES
+from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import audio_pb2, perception_pb2, truth_pb2
-from wayfinder.polar_grid import Layout
 
 WARNING_KINDS = {audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_TONE, audio_pb2.CUE_KIND_SPEECH}
 WARNING_HOLD_S = 1.0  # a warning covers its bin for this long

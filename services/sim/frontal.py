@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass
 
+from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import truth_pb2
-from wayfinder.polar_grid import Layout
 
 FRONTAL_DEG = 20.0
 NEAR_M = 2.0

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.sim.scene import Scene
-from wayfinder.geo import LocalFrame
-from wayfinder.rig import BELT, BELT_HEIGHT_M, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
+from wayfinder.domain.geo import LocalFrame
+from wayfinder.domain.rig import BELT, BELT_HEIGHT_M, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 
 GRAVITY_MPS2 = 9.80665
 

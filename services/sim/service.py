@@ -15,8 +15,8 @@ from pydantic import Field, field_validator
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder import registry
+from wayfinder.domain.polar_grid import LayoutName
 from wayfinder.msgs import audio_pb2, perception_pb2
-from wayfinder.polar_grid import LayoutName
 from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel
 

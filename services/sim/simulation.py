@@ -17,11 +17,11 @@ from services.sim.scene import LABEL, CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
 from services.sim.world import World, build
 from wayfinder import registry
-from wayfinder.geo import wrap_deg
-from wayfinder.images import fill_bgr
+from wayfinder.domain.geo import wrap_deg
+from wayfinder.domain.images import fill_bgr
+from wayfinder.domain.polar_grid import LAYOUTS
+from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M, STEREO_BASELINE_M
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2, truth_pb2
-from wayfinder.polar_grid import LAYOUTS
-from wayfinder.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M, STEREO_BASELINE_M
 
 IMU_DT_S = 0.01
 SONAR_PERIOD_S = 1.0 / registry.topic("sonar.ranges").rate_hz

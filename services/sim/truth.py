@@ -9,9 +9,9 @@ import numpy as np
 from shapely.geometry import Point
 
 from services.sim.world import HEAD_LEVEL_M, Thing, World
-from wayfinder.geo import heading_of, wrap_deg
+from wayfinder.domain.geo import heading_of, wrap_deg
+from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import truth_pb2
-from wayfinder.polar_grid import Layout
 
 HEIGHT_LIMIT_M = 1.9  # seed 002: obstacles above this do not concern the user
 WALL_ID = 1_000_000  # object id of building walls in the grid truth

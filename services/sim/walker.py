@@ -17,7 +17,7 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 
 from services.sim.world import PEDESTRIAN_SURFACES, Thing, World
-from wayfinder.geo import heading_of, wrap_deg
+from wayfinder.domain.geo import heading_of, wrap_deg
 from wayfinder.msgs import audio_pb2
 
 WALK_SPEED_MPS = 1.0

@@ -19,7 +19,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import substring, unary_union
 
 from services.sim.scenario import Scenario
-from wayfinder.geo import LocalFrame
+from wayfinder.domain.geo import LocalFrame
 from wayfinder.msgs import truth_pb2
 
 KERB_HEIGHT_M = 0.12

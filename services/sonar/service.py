@@ -11,8 +11,8 @@ from pydantic import Field, model_validator
 from services.sonar.protocol import ParseError, parse_maxsonar, parse_wfson
 from services.sonar.validity import RangeFilter
 from wayfinder import registry
+from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 from wayfinder.msgs import sensors_pb2
-from wayfinder.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 from wayfinder.serial_link import SerialLink
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel

@@ -14,15 +14,16 @@ from pathlib import Path
 
 import zenoh
 
-from services.recorder.mcap_log import read
 from services.routing.mapbuild import build_map, default_output
 from services.sim import scenario as scenarios
 from services.sim.evaluation import format_table
-from wayfinder import compose, registry
+from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
-from wayfinder.launcher import Launcher
+from wayfinder.mcap_log import read
 from wayfinder.msgs import audio_pb2, truth_pb2
 from wayfinder.settings import RuntimeSettings, SettingsError
+from wayfinder.tools import compose
+from wayfinder.tools.launcher import Launcher
 
 SIM = "sim"
 SENSOR_SERVICES = ("camera", "sonar", "gnss", "imu")

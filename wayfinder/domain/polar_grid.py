@@ -1,4 +1,5 @@
-"""The polar cumulative grids of seed 002: sectors of azimuth times bands of range ahead of the camera.
+"""The polar cumulative grids of seed 002: sectors of azimuth times bands of range ahead of the camera, and the
+rule that picks which occupied bins to tell the user about.
 
 Azimuths are degrees positive to the right of forward (the seed's tables put negative angles on the
 right; its layouts are mirrored into this convention). Both layouts cover -60..60 degrees.
@@ -48,3 +49,24 @@ SEED002_4X3 = Layout("seed002_4x3", (-60.0, -30.0, 0.0, 30.0, 60.0), (0.0, 1.5, 
 SEED002_6X2 = Layout("seed002_6x2", (-60.0, -50.0, -20.0, 0.0, 20.0, 50.0, 60.0), (0.0, 2.0, 4.0))
 LAYOUTS = {layout.name: layout for layout in (SEED002_4X3, SEED002_6X2)}
 LayoutName = Literal["seed002_4x3", "seed002_6x2"]  # for settings; a test keeps it equal to LAYOUTS
+
+
+def sector_centres_deg(layout: Layout) -> np.ndarray:
+    edges = np.array(layout.sector_edges_deg)
+    return (edges[:-1] + edges[1:]) / 2
+
+
+def bins_to_announce(occupied: np.ndarray, layout: Layout) -> list[tuple[int, int]]:
+    """(sector, band) of the bins to tell the user about, given the (sectors, bands) occupancy.
+
+    Seed 002 §5 and its three examples: the closest band first; within it the most frontal sector; two sectors
+    equally frontal on either side both (one beep per ear), so the user does not swerve from one into the other.
+    """
+    bands = np.flatnonzero(occupied.any(axis=0))
+    if len(bands) == 0:
+        return []
+    band = int(bands[0])
+    sectors = np.flatnonzero(occupied[:, band])
+    centres = np.abs(sector_centres_deg(layout))
+    best = centres[sectors].min()
+    return [(int(s), band) for s in sectors if np.isclose(centres[s], best)]

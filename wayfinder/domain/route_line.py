@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wayfinder.geo import LocalFrame
+from wayfinder.domain.geo import LocalFrame
 
 
 def initial_bearing_deg(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import glob
+import importlib
 import json
 import os
 import signal
@@ -14,28 +15,36 @@ from pathlib import Path
 
 from google.protobuf.json_format import MessageToDict
 
-from wayfinder import compose, protogen, settings
+from wayfinder import settings
 from wayfinder.settings import RuntimeSettings, SettingsError
+from wayfinder.tools import compose, protogen
 
 DEFAULT_ROUTER_PORT = 7447
 STATUS_CONNECT_TIMEOUT_MS = 2000
 
 
 def _runtime(mode: str | None = None) -> RuntimeSettings:
-    from wayfinder import service
+    from wayfinder import registry
 
-    runtime = settings.load(RuntimeSettings, None, known_scopes=service.service_names())
+    runtime = settings.load(RuntimeSettings, None, known_scopes=registry.SERVICES)
     return runtime.model_copy(update={"zenoh_mode": mode}) if mode else runtime
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from wayfinder import service
+def run_service(name: str, overrides: Sequence[str]) -> int:
+    """`wayfinder run <name>`: the registry names the services, each in services/<name>/service.py."""
+    from wayfinder import registry, service
 
-    return service.run(args.service, args.set)
+    if name not in registry.SERVICES:
+        raise SettingsError(f"unknown service {name!r} (known: {', '.join(sorted(registry.SERVICES))})")
+    return service.run(name, importlib.import_module(f"services.{name}.service"), overrides)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    return run_service(args.service, args.set)
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    from wayfinder.launcher import Launcher
+    from wayfinder.tools.launcher import Launcher
 
     variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(args.port), "WAYFINDER_BIND": "127.0.0.1"}
     specs = compose.select(compose.load(args.compose, variables), args.profile, args.replace)
@@ -49,7 +58,7 @@ def cmd_status(args: argparse.Namespace) -> int:
     import zenoh
 
     from wayfinder.bus import zenoh_config
-    from wayfinder.status import alive_services, collect, format_table
+    from wayfinder.tools.status import alive_services, collect, format_table
 
     runtime = _runtime("client")
     config = zenoh_config(runtime)
@@ -73,17 +82,15 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from wayfinder import service
-
     overrides = [f"output={args.output}"] + ([f"topics={args.topics}"] if args.topics else [])
-    return service.run("recorder", overrides)
+    return run_service("recorder", overrides)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from wayfinder import logs
     from wayfinder.bus import Bus
-    from wayfinder.replay import replay
     from wayfinder.service import stop_on_signals
+    from wayfinder.tools.replay import replay
 
     runtime = _runtime()
     logs.setup("replay", runtime.log_format, runtime.log_level)
@@ -112,14 +119,14 @@ def cmd_topics(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from wayfinder import evaluate
+    from wayfinder.tools import evaluate
 
     return evaluate.demo(args.scenario, args.speed)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from services.sim import scenario
-    from wayfinder import evaluate
+    from wayfinder.tools import evaluate
 
     evaluate.run(args.scenarios or scenario.all_names(), args.speed, args.output)
     return 0

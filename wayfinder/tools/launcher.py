@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 
 from wayfinder.backoff import Backoff
-from wayfinder.compose import ServiceSpec
+from wayfinder.tools.compose import ServiceSpec
 
 log = logging.getLogger(__name__)
 

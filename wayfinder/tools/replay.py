@@ -10,9 +10,9 @@ from pathlib import Path
 
 import zenoh
 
-from services.recorder.mcap_log import read
 from wayfinder import registry
 from wayfinder.bus import Bus, Publisher
+from wayfinder.mcap_log import read
 
 log = logging.getLogger(__name__)
 HEALTH = registry.topic("health")

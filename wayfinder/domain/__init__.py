@@ -1,0 +1,1 @@
+"""Domain code more than one service needs: geodesy, the polar grid and its beeps, route lines, images, the rig."""
