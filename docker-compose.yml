@@ -156,7 +156,6 @@ services:
       <<: *bus
       # A WAV file instead of the sound card (the demo writes one); empty: the sound card.
       WF_AUDIO_WAV_PATH: ${WAYFINDER_AUDIO_WAV:-}
-      WF_AUDIO_BEEP_TABLE: ${WAYFINDER_BEEP_TABLE:-seed002_table5}
 
   # On the helmet with sonar and audio: the belt-to-ear warning path stays on one computer.
   guidance:

@@ -18,9 +18,11 @@ from bench.common import percentiles_ms, write_results
 from services.audio.beeps import render_beeps
 from services.audio.render import AudioSettings, Renderer, build_mixer
 from services.audio.spatial import HrirSet
+from services.guidance.beep_table import BEEP_TABLES
 from wayfinder.msgs import audio_pb2 as A
 
 # Seed 004 Table 2's sound patterns.
+TABLE = BEEP_TABLES["seed002_6x2"]  # guidance decides the beep; this measures rendering it
 PHRASES = ["urgent vehicle", "urgent bicycle", "normal vehicle", "urgent people", "urgent obstruction",
            "normal bicycle", "normal people", "normal obstruction"]
 
@@ -51,7 +53,10 @@ def main() -> None:
 
     for _ in range(args.n):
         render_beeps.cache_clear()
-        beep = A.Cue(kind=A.CUE_KIND_BEEP, azimuth_deg=rng.uniform(-60, 60), distance_m=rng.uniform(0, 4))
+        range_m = rng.uniform(0, 4)
+        b = TABLE.beep(int(rng.integers(TABLE.layout.sectors)), int(range_m // 2), range_m)
+        beep = A.Cue(kind=A.CUE_KIND_BEEP, frequency_hz=b.frequency_hz, repetitions=b.repetitions, channel=b.channel,
+                     duration_s=b.length_s, interval_s=b.interval_s)
         measure("beep_new_ms", lambda c=beep: renderer.render(c))
         measure("beep_cached_ms", lambda c=beep: renderer.render(c))
         tone = A.Cue(kind=A.CUE_KIND_TONE, azimuth_deg=rng.uniform(-60, 60), elevation_deg=rng.uniform(-30, 30),

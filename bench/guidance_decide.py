@@ -19,14 +19,14 @@ from itertools import pairwise
 from bench.common import percentiles_ms, write_results
 from services.guidance.commands import Profile
 from services.guidance.decide import Guidance
-from wayfinder.domain.polar_grid import SEED002_6X2
+from wayfinder.domain.polar_grid import GRID_6X2
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
 P = perception_pb2
 S, MS = 1_000_000_000, 1_000_000
 TICK_MS = 20
-CENTRES = [(a + b) / 2 for a, b in pairwise(SEED002_6X2.sector_edges_deg)]
+CENTRES = [(a + b) / 2 for a, b in pairwise(GRID_6X2.sector_edges_deg)]
 
 
 def depth_list(rng: random.Random, t_s: float, bins: int, t_ns: int) -> perception_pb2.ObstacleList:

@@ -19,6 +19,7 @@ from services.audio.render import AudioSettings, CueError, Renderer, build_mixer
 from services.audio.sinks import AudioDeviceError, NullSink, SoundDeviceSink, WavSink, run_output_loop
 from services.audio.spatial import HrirSet
 from services.audio.speech import EspeakNg, Speech, SpeechError
+from services.guidance.beep_table import BEEP_TABLES, BeepTable
 from wayfinder.msgs import audio_pb2 as A
 from wayfinder.msgs import header_pb2
 
@@ -40,6 +41,18 @@ def renderer(hrirs: HrirSet) -> Renderer:
 def cue(kind: int, **fields: object) -> A.Cue:
     stamp_ns = fields.pop("stamp_ns", 0)
     return A.Cue(kind=kind, header=header_pb2.Header(stamp_ns=stamp_ns), **fields)
+
+
+TABLE_5 = BEEP_TABLES["seed002_6x2"]
+
+
+def guidance_beep(azimuth_deg: float, distance_m: float, table: BeepTable = TABLE_5, smooth_rate: bool = False,
+                  **fields: object) -> A.Cue:
+    """The BEEP cue guidance sends for a hazard held in the bin at this azimuth and range."""
+    sector, band = (int(i[0]) for i in table.layout.bin_of(np.array([azimuth_deg]), np.array([distance_m])))
+    b = table.beep(sector, band, distance_m, smooth_rate)
+    return cue(A.CUE_KIND_BEEP, azimuth_deg=azimuth_deg, distance_m=distance_m, frequency_hz=b.frequency_hz,
+               repetitions=b.repetitions, channel=b.channel, duration_s=b.length_s, interval_s=b.interval_s, **fields)
 
 
 def peak_hz(x: np.ndarray) -> float:
@@ -107,15 +120,15 @@ def heard_channel(stereo: np.ndarray) -> str:
     return "left" if energy[0] > 0 else "right"
 
 
-@pytest.mark.parametrize(("table_name", "cases"), [
-    ("seed002_table1", beep_cases(SEED_TABLE_1, SEED_TABLE_1_RANGES_M)),
-    ("seed002_table5", beep_cases(SEED_TABLE_5, SEED_TABLE_5_RANGES_M)),
+@pytest.mark.parametrize(("grid", "cases"), [
+    ("seed002_4x3", beep_cases(SEED_TABLE_1, SEED_TABLE_1_RANGES_M)),
+    ("seed002_6x2", beep_cases(SEED_TABLE_5, SEED_TABLE_5_RANGES_M)),
 ])
-def test_beep_tables_frequency_repetitions_channel(hrirs: HrirSet, table_name: str, cases: list) -> None:
-    r = Renderer(AudioSettings(beep_table=table_name), hrirs=hrirs)
+def test_beep_tables_frequency_repetitions_channel(renderer: Renderer, grid: str, cases: list) -> None:
+    """Guidance's decision (its table for the grid) as the audio service renders it, against the seed's tables."""
     for azimuth_deg, range_m, f, reps, channel in cases:
-        stereo = r.render(cue(A.CUE_KIND_BEEP, azimuth_deg=azimuth_deg, distance_m=range_m)).samples
-        where = f"{table_name} azimuth {azimuth_deg} range {range_m}"
+        stereo = renderer.render(guidance_beep(azimuth_deg, range_m, BEEP_TABLES[grid])).samples
+        where = f"{grid} azimuth {azimuth_deg} range {range_m}"
         assert heard_channel(stereo) == channel, where
         mono = stereo.sum(axis=1)
         found = bursts(mono)
@@ -126,18 +139,18 @@ def test_beep_tables_frequency_repetitions_channel(hrirs: HrirSet, table_name: s
 
 
 def test_beeps_have_raised_cosine_ramps(renderer: Renderer) -> None:
-    mono = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=10, distance_m=3.0)).samples.max(axis=1)
+    mono = renderer.render(guidance_beep(10, 3.0)).samples.max(axis=1)
     ramp = int(0.005 * RATE)
     assert abs(mono[0]) < 1e-3 and abs(mono[len(mono) - 1]) < 1e-2
     envelope_early = np.abs(mono[:ramp // 4]).max()
     assert envelope_early < 0.2 * np.abs(mono).max()  # still rising after 1.25 ms: no click
 
 
-def test_smooth_rate_rises_with_nearness(hrirs: HrirSet) -> None:
-    r = Renderer(AudioSettings(beep_table="seed002_table1", beep_smooth_rate=True), hrirs=hrirs)
+def test_smooth_rate_rises_with_nearness(renderer: Renderer) -> None:
     intervals, counts = [], []
     for range_m in np.linspace(4.4, 0.05, 12):
-        mono = r.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-10, distance_m=range_m)).samples.sum(axis=1)
+        beep = guidance_beep(-10, range_m, BEEP_TABLES["seed002_4x3"], smooth_rate=True)
+        mono = renderer.render(beep).samples.sum(axis=1)
         starts = [s for s, _ in bursts(mono)]
         counts.append(len(starts))
         if len(starts) > 1:
@@ -148,27 +161,26 @@ def test_smooth_rate_rises_with_nearness(hrirs: HrirSet) -> None:
     assert len(set(np.round(intervals, 4))) == len(intervals)  # no steps: every distance its own rate
 
 
-def test_table_5_lateral_repetitions_stay_constant_with_smooth_rate(hrirs: HrirSet) -> None:
-    r = Renderer(AudioSettings(beep_table="seed002_table5", beep_smooth_rate=True), hrirs=hrirs)
+def test_table_5_lateral_repetitions_stay_constant_with_smooth_rate(renderer: Renderer) -> None:
     for range_m in (3.9, 2.0, 0.3):
-        mono = r.render(cue(A.CUE_KIND_BEEP, azimuth_deg=45, distance_m=range_m)).samples.sum(axis=1)
+        mono = renderer.render(guidance_beep(45, range_m, smooth_rate=True)).samples.sum(axis=1)
         assert len(bursts(mono)) == 1
 
 
-def test_cue_fields_override_the_table(renderer: Renderer) -> None:
-    stereo = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=90, frequency_hz=1000, repetitions=3,
-                                 channel=A.AUDIO_CHANNEL_RIGHT)).samples
+def test_a_beep_sounds_as_its_cue_says_wherever_it_is(renderer: Renderer) -> None:
+    stereo = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-90, frequency_hz=1000, repetitions=3,
+                                 duration_s=0.05, channel=A.AUDIO_CHANNEL_RIGHT)).samples
     assert heard_channel(stereo) == "right" and len(bursts(stereo[:, 1])) == 3
     assert peak_hz(stereo[:, 1]) == pytest.approx(1000, abs=3)
 
 
 @pytest.mark.parametrize("bad", [
-    cue(A.CUE_KIND_BEEP, azimuth_deg=75, distance_m=1.0),
-    cue(A.CUE_KIND_BEEP, azimuth_deg=0, distance_m=9.0),
+    cue(A.CUE_KIND_BEEP, azimuth_deg=0, distance_m=1.0),  # no sound decided: audio never guesses one
+    cue(A.CUE_KIND_BEEP, frequency_hz=2637, repetitions=4, duration_s=0.05, channel=A.AUDIO_CHANNEL_SPATIAL),
     cue(A.CUE_KIND_TONE, azimuth_deg=float("nan")),
     cue(A.CUE_KIND_SPEECH, text="   "),
     cue(A.CUE_KIND_UNSPECIFIED),
-    cue(A.CUE_KIND_BEEP, frequency_hz=500, repetitions=500, channel=A.AUDIO_CHANNEL_LEFT),
+    cue(A.CUE_KIND_BEEP, frequency_hz=500, repetitions=500, duration_s=0.05, channel=A.AUDIO_CHANNEL_LEFT),
     cue(A.CUE_KIND_TONE, duration_s=3600),
     cue(A.CUE_KIND_BEACON, frequency_hz=30000),
 ])
@@ -283,7 +295,7 @@ def test_missing_espeak_is_a_clear_error(hrirs: HrirSet, monkeypatch: pytest.Mon
         EspeakNg(executable="no-such-espeak-ng")
     monkeypatch.setenv("PATH", "")
     r = Renderer(AudioSettings(), hrirs=hrirs)  # beeps still work without speech
-    assert r.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-30, distance_m=1)).samples.any()
+    assert r.render(guidance_beep(-30, 1)).samples.any()
     with pytest.raises(CueError, match="speech unavailable: espeak-ng not found"):
         r.render(cue(A.CUE_KIND_SPEECH, text="urgent vehicle"))
 
@@ -324,7 +336,7 @@ def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     mixer.submit(speech)
     before = pull(mixer, clock, 20)
     assert np.abs(before).max() > 0.1
-    urgent = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=5, distance_m=1.0, priority=A.CUE_PRIORITY_URGENT))
+    urgent = renderer.render(guidance_beep(5, 1.0, priority=A.CUE_PRIORITY_URGENT))
     mixer.submit(urgent)
     after = pull(mixer, clock, 200)
     events = mixer.drain_events()
@@ -352,9 +364,9 @@ def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> Non
 
 def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
-    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-40, distance_m=0.5)))  # a long near burst
+    mixer.submit(renderer.render(guidance_beep(-40, 0.5)))  # a long near burst
     pull(mixer, clock, 4)
-    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=5, distance_m=1.0)))
+    mixer.submit(renderer.render(guidance_beep(5, 1.0)))
     pull(mixer, clock, 2)
     events = mixer.drain_events()
     assert [e.what for e in events] == ["started", "superseded", "started"]
@@ -366,9 +378,9 @@ def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(ren
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
                                      priority=A.CUE_PRIORITY_NAVIGATION)))
     pull(mixer, clock, 10)
-    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-40, distance_m=0.5)))
+    mixer.submit(renderer.render(guidance_beep(-40, 0.5)))
     pull(mixer, clock, 3)
-    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=5, distance_m=1.0)))
+    mixer.submit(renderer.render(guidance_beep(5, 1.0)))
     pull(mixer, clock, 3)
     events = mixer.drain_events()
     assert [(e.what, e.kind) for e in events] == [("started", A.CUE_KIND_SPEECH), ("started", A.CUE_KIND_BEEP),
@@ -378,7 +390,7 @@ def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(ren
 
 def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
-    old = cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=1, stamp_ns=clock.ns - 2_000_000_000, deadline_ms=500)
+    old = guidance_beep(-45, 1, stamp_ns=clock.ns - 2_000_000_000, deadline_ms=500)
     assert mixer.submit(renderer.render(old)) is False
     assert np.abs(pull(mixer, clock, 40)).max() == 0.0
     assert mixer.stats.dropped_stale == 1 and mixer.stats.started == 0
@@ -389,7 +401,7 @@ def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: R
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="normal vehicle", priority=A.CUE_PRIORITY_WARNING,
                                      stamp_ns=clock.ns)))
-    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=1, stamp_ns=clock.ns,
+    mixer.submit(renderer.render(guidance_beep(-45, 1, stamp_ns=clock.ns,
                                      priority=A.CUE_PRIORITY_INFO, deadline_ms=100)))
     out = pull(mixer, clock, 400)
     events = mixer.drain_events()
@@ -402,8 +414,8 @@ def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: R
 
 def test_two_beeps_play_one_after_the_other_and_a_newer_beep_replaces_a_queued_one(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
-    left = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=3))
-    right = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=45, distance_m=3))
+    left = renderer.render(guidance_beep(-45, 3))
+    right = renderer.render(guidance_beep(45, 3))
     for c in (left, right, right):
         mixer.submit(c)
     out = pull(mixer, clock, 60)
@@ -468,7 +480,8 @@ def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
 
 def test_silence_stops_its_channel_only(renderer: Renderer) -> None:
     beacon = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=20))
-    long_left = renderer.render(cue(A.CUE_KIND_BEEP, frequency_hz=261, repetitions=8, channel=A.AUDIO_CHANNEL_LEFT))
+    long_left = renderer.render(cue(A.CUE_KIND_BEEP, frequency_hz=261, repetitions=8, duration_s=0.05,
+                                    channel=A.AUDIO_CHANNEL_LEFT))
     runs = []
     for with_beep in (True, False):
         mixer, clock = mixer_with_clock()
@@ -501,7 +514,7 @@ def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_pat
     mixer, clock = mixer_with_clock()
     path = tmp_path / "out.wav"
     block_ns = BLOCK * 1_000_000_000 // RATE
-    beep = cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=1.0, reason="wall left")
+    beep = guidance_beep(-45, 1.0, reason="wall left")
     written = []
     with WavSink(path, RATE) as sink:
         for k in range(60):
@@ -527,7 +540,7 @@ def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_pat
 def test_output_loop_runs_in_real_time(renderer: Renderer, tmp_path) -> None:
     settings = AudioSettings()
     mixer = build_mixer(settings)
-    mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=10, distance_m=3, stamp_ns=time.monotonic_ns())))
+    mixer.submit(renderer.render(guidance_beep(10, 3, stamp_ns=time.monotonic_ns())))
     blocks = 35  # ~0.2 s
     t0 = time.monotonic()
     with WavSink(tmp_path / "rt.wav", RATE) as sink:
@@ -549,7 +562,7 @@ def test_sounddevice_sink_without_a_device_is_one_clear_line() -> None:
 
 
 def test_render_time_per_cue_is_small(renderer: Renderer) -> None:
-    cues = [cue(A.CUE_KIND_BEEP, azimuth_deg=-10, distance_m=d) for d in (0.5, 2.5)] + [
+    cues = [guidance_beep(-10, d) for d in (0.5, 2.5)] + [
         cue(A.CUE_KIND_TONE, azimuth_deg=a, elevation_deg=e, distance_m=2) for a, e in ((-40, -10), (25, 20))] + [
         cue(A.CUE_KIND_BEACON, azimuth_deg=a) for a in (-70, 33)]
     times_ms = []

@@ -35,7 +35,9 @@ def test_cues_become_sound_in_the_wav_and_bad_cues_are_counted(runtime: RuntimeS
             bad = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_TONE, azimuth_deg=math.nan)
             pub.put(bad.SerializeToString())
             near_front = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEEP, priority=audio_pb2.CUE_PRIORITY_WARNING,
-                                       azimuth_deg=-10.0, distance_m=1.0, deadline_ms=500, reason="test")
+                                       azimuth_deg=-10.0, distance_m=1.0, frequency_hz=2637.0, repetitions=4,
+                                       channel=audio_pb2.AUDIO_CHANNEL_BOTH, duration_s=0.05, interval_s=0.1,
+                                       deadline_ms=500, reason="test")
             near_front.header.stamp_ns = time.monotonic_ns()
             pub.put(near_front.SerializeToString())
             wait_until(lambda: cues_played(health) >= 1 and health.health.errors.get("bad_cue", 0) == 1, 5,

@@ -25,7 +25,7 @@ from services.sim import scenario as scenarios
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder.domain.images import fill_bgr
-from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2, bins_to_announce
+from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2, bins_to_announce
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 
 HEIGHT, PITCH = 1.65, 18.0
@@ -197,7 +197,7 @@ def test_from_the_road_the_sidewalk_beyond_the_kerb_is_ground_to_step_onto_not_a
         plane = est.estimate(points)
         assert plane.camera_height_m == pytest.approx(HEIGHT, abs=0.02)  # still on the road
         assert plane.step_up_m == pytest.approx(0.12, abs=0.02)
-        counts = accumulate(to_ground(points, plane), SEED002_6X2, 1.9, threshold=31)
+        counts = accumulate(to_ground(points, plane), GRID_6X2, 1.9, threshold=31)
         assert {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.occupied), strict=True)} == occupied_bins
 
 
@@ -206,7 +206,7 @@ def flat_plane() -> Plane:
 
 
 def test_bins_edges_field_of_view_height_limit_and_threshold():
-    layout = SEED002_4X3
+    layout = GRID_4X3
     plane = flat_plane()
 
     def world_at(az_deg: float, rng_m: float, z: float, n: int = 10) -> np.ndarray:
@@ -252,8 +252,8 @@ def seed_bin(i: int, j: int) -> tuple[int, int]:
     ([(2, 2), (2, 5)], [(2, 2), (2, 5)]),  # example 3: symmetric lateral bins, both ears
 ])
 def test_seed_002_announcement_examples(present, told):
-    occ = occupancy(SEED002_6X2, [seed_bin(*b) for b in present])
-    assert sorted(bins_to_announce(occ, SEED002_6X2)) == sorted(seed_bin(*b) for b in told)
+    occ = occupancy(GRID_6X2, [seed_bin(*b) for b in present])
+    assert sorted(bins_to_announce(occ, GRID_6X2)) == sorted(seed_bin(*b) for b in told)
 
 
 def test_head_level_obstacle_is_flagged_separately():
@@ -265,7 +265,7 @@ def test_head_level_obstacle_is_flagged_separately():
     ground = ground_points(rng, 4000)
     ground = ground[np.hypot(ground[:, 0], ground[:, 1]) > 1.4]
     cloud = camera_frame(np.vstack([sign, pole, wall_top, ground]))
-    counts = accumulate(to_ground(cloud, flat_plane()), SEED002_6X2, 1.9, 20)
+    counts = accumulate(to_ground(cloud, flat_plane()), GRID_6X2, 1.9, 20)
     head = {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.head_only), strict=True)}
     assert head == {(2, 1), (3, 1)}  # the sign, in both frontal sectors at 2-4 m
     assert not counts.head_only[4, 1] and counts.occupied[4, 1]
@@ -279,11 +279,11 @@ def test_a_bin_needs_points_covering_a_hands_breadth_not_just_many_points():
     cloud = camera_frame(np.vstack([speckle, pole]))
     footprint_m2 = (cloud[:, 2] * 2 / 208.0) ** 2  # a 320x240 camera (f = 208 px), every 2nd pixel
     g = to_ground(cloud, flat_plane())
-    counts = accumulate(g, SEED002_6X2, 1.9, 20, footprint_m2)
+    counts = accumulate(g, GRID_6X2, 1.9, 20, footprint_m2)
     assert counts.count[2, 0] + counts.count[3, 0] >= 200  # over the point threshold ...
     assert not counts.occupied[:, 0].any()  # ... but a few square centimetres: not an obstacle
     assert counts.occupied[3, 1]
-    assert accumulate(g, SEED002_6X2, 1.9, 20).occupied[:, 0].any()  # by points alone it would warn
+    assert accumulate(g, GRID_6X2, 1.9, 20).occupied[:, 0].any()  # by points alone it would warn
 
 
 def test_kerb_drop_ahead_is_a_negative_obstacle():
@@ -411,12 +411,12 @@ def test_unseen_sectors_are_not_free():
 
 
 def test_a_bin_over_the_threshold_for_one_frame_only_is_speckle_unless_strong():
-    shape = (SEED002_6X2.sectors, SEED002_6X2.ranges)
+    shape = (GRID_6X2.sectors, GRID_6X2.ranges)
 
     def counts(weak: int, strong: int) -> BinCounts:
         body = np.zeros(shape, int)
         body[2, 0], body[3, 0] = weak, strong
-        return BinCounts(SEED002_6X2, body, np.zeros(shape, int), np.full(shape, 1.0), threshold=10)
+        return BinCounts(GRID_6X2, body, np.zeros(shape, int), np.full(shape, 1.0), threshold=10)
 
     persistence = Persistence()
     first = persistence.confirm(counts(12, 25))
@@ -426,12 +426,12 @@ def test_a_bin_over_the_threshold_for_one_frame_only_is_speckle_unless_strong():
 
 
 def test_an_obstacle_last_seen_within_80_cm_is_held_three_frames_when_it_comes_too_near_to_match():
-    shape = (SEED002_6X2.sectors, SEED002_6X2.ranges)
+    shape = (GRID_6X2.sectors, GRID_6X2.ranges)
 
     def counts(n: int, nearest_m: float) -> BinCounts:
         body, near = np.zeros(shape, int), np.full(shape, np.inf)
         body[2, 0], near[2, 0] = n, nearest_m if n else np.inf
-        return BinCounts(SEED002_6X2, body, np.zeros(shape, int), near, threshold=10)
+        return BinCounts(GRID_6X2, body, np.zeros(shape, int), near, threshold=10)
 
     for last_seen_m, held_frames in ((0.6, Persistence.NEAR_HOLD_FRAMES), (1.2, 0)):
         persistence = Persistence()

@@ -9,11 +9,12 @@ from itertools import pairwise
 
 import pytest
 
+from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Profile, load_profile
 from services.guidance.decide import Guidance
 from services.guidance.fusion import Hazard, Measurement, Tracker, fuse
 from services.guidance.priority import beep_targets, rank, speech_order
-from wayfinder.domain.polar_grid import SEED002_6X2
+from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import SettingsError
@@ -117,7 +118,7 @@ def seed_bin(i: int, j: int) -> tuple[int, int]:
 ])
 def test_seed_002_examples_choose_the_beeped_bins(present, told):
     placed = [(hazard("obstruction", False, track_id=n), seed_bin(*b)) for n, b in enumerate(present)]
-    assert sorted((t.sector, t.band) for t in beep_targets(placed, SEED002_6X2)) == sorted(seed_bin(*b) for b in told)
+    assert sorted((t.sector, t.band) for t in beep_targets(placed, GRID_6X2)) == sorted(seed_bin(*b) for b in told)
 
 
 def test_symmetric_lateral_bins_beep_once_in_each_ear():
@@ -138,6 +139,38 @@ def test_frontal_beep_is_on_both_ears_near_and_on_its_side_far():
     w.run(0.3, depth=lambda t: [obstacle(-10.0, 1.6), obstacle(10.0, 1.4)])  # both frontal bins, both ears: one beep
     ((_, cue),) = w.of(BEEP)
     assert cue.channel == audio_pb2.AUDIO_CHANNEL_BOTH and cue.distance_m == pytest.approx(1.4)
+
+
+@pytest.mark.parametrize(("bearing_deg", "range_m", "sound"), [
+    (-10.0, 1.5, (2637.0, 4, audio_pb2.AUDIO_CHANNEL_BOTH)),  # Table 5: frontal near, four beeps on both ears
+    (10.0, 3.0, (2637.0, 1, audio_pb2.AUDIO_CHANNEL_RIGHT)),  # frontal far: one, on its own side
+    (-35.0, 1.5, (261.0, 1, audio_pb2.AUDIO_CHANNEL_LEFT)),  # lateral: one low beep on its side, near or far
+    (55.0, 3.5, (261.0, 1, audio_pb2.AUDIO_CHANNEL_RIGHT)),  # the 6x2 grid's outer sector shares Table 5's row
+])
+def test_guidance_decides_the_whole_beep_from_table_5(bearing_deg, range_m, sound):
+    w = Walk()
+    w.run(0.3, depth=lambda t: [obstacle(bearing_deg, range_m)])
+    (_, cue), *_ = w.of(BEEP)
+    assert (cue.frequency_hz, cue.repetitions, cue.channel) == sound
+    assert (cue.duration_s, cue.interval_s) == (0.05, pytest.approx(0.1))
+
+
+def test_smooth_rate_profile_beeps_faster_the_nearer():
+    def burst(range_m: float) -> tuple[int, float]:
+        w = Walk(Guidance(Profile(beep_smooth_rate=True)))
+        w.run(0.3, depth=lambda t: [obstacle(-10.0, range_m)])
+        (_, cue), *_ = w.of(BEEP)
+        return cue.repetitions, cue.interval_s
+    near, nearer = burst(1.9), burst(0.6)
+    assert near[0] <= nearer[0] <= 4 and near[1] > nearer[1] > 0.1 - 1e-9
+
+
+def test_every_beep_table_covers_its_grid():
+    for name, table in BEEP_TABLES.items():
+        assert table.layout is LAYOUTS[name]
+        assert len(table.cells) == table.layout.sectors
+        assert all(len(row) == table.layout.ranges for row in table.cells)
+    assert set(BEEP_TABLES) == set(LAYOUTS)
 
 
 # -- seed 004: order of relevance ------------------------------------------------------------------------------
@@ -384,7 +417,8 @@ def test_a_hazard_oscillating_across_a_sector_edge_does_not_flap():
                                          P.OBSTACLE_CLASS_PERSON)])
     beeps = w.of(BEEP)
     assert len(beeps) == 5 and {c.channel for _, c in beeps} == {audio_pb2.AUDIO_CHANNEL_LEFT}
-    assert all(-20.0 <= c.azimuth_deg < 0.0 for _, c in beeps)  # kept in the held sector for the audio table
+    # The held sector's sound throughout: Table 5's frontal-left far cell, one 2637 Hz beep on the left ear.
+    assert {(c.frequency_hz, c.repetitions) for _, c in beeps} == {(2637.0, 1)}
     assert w.said() == ["person ahead, 3 metres"]
 
 

@@ -15,7 +15,7 @@ from services.sim.sensors import Gnss
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import build
 from wayfinder.domain.geo import wrap_deg
-from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2
+from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2
 from wayfinder.msgs import audio_pb2
 
 
@@ -103,7 +103,7 @@ def test_gnss_error_stays_in_its_band_and_grows_near_walls(straight):
 
 
 def test_polar_grid_edges_and_field_of_view():
-    sector, band = SEED002_4X3.bin_of(np.array([-60.0, -30.0, 0.0, 59.9, 60.0, 60.1, -61, 10]),
+    sector, band = GRID_4X3.bin_of(np.array([-60.0, -30.0, 0.0, 59.9, 60.0, 60.1, -61, 10]),
                                       np.array([0.1, 1.5, 3.0, 4.4, 4.5, 1.0, 1.0, 4.6]))
     assert sector.tolist() == [0, 1, 2, 3, 3, -1, -1, -1]
     assert band.tolist() == [0, 1, 2, 2, 2, -1, -1, -1]
@@ -112,7 +112,7 @@ def test_polar_grid_edges_and_field_of_view():
 def test_truth_grid_puts_a_pole_ahead_in_both_frontal_bins(straight):
     world = build(with_obstacles(straight, [{"kind": "pole", "along_m": 1.5, "offset_m": 0.0}]))
     w = walker.start(world)
-    grid = truth.grid(world, world.things, 0.0, w.x_m, w.y_m, w.heading_deg, SEED002_6X2)
+    grid = truth.grid(world, world.things, 0.0, w.x_m, w.y_m, w.heading_deg, GRID_6X2)
     pole_bins = {(b.sector_index, b.range_index) for b in grid.bins if world.things[0].id in b.object_ids}
     assert pole_bins == {(2, 0), (3, 0)}
 
@@ -123,7 +123,7 @@ def test_a_pit_is_no_obstacle_from_the_sidewalk_but_its_rim_is_from_inside_it(st
     w = walker.start(world)
 
     def bins_of_pit(x: float, y: float) -> set[tuple[int, int]]:
-        grid = truth.grid(world, world.things, 0.0, x, y, w.heading_deg, SEED002_6X2)
+        grid = truth.grid(world, world.things, 0.0, x, y, w.heading_deg, GRID_6X2)
         return {(b.sector_index, b.range_index) for b in grid.bins if pit.id in b.object_ids}
 
     assert bins_of_pit(w.x_m, w.y_m) == set()
@@ -247,6 +247,6 @@ def test_what_holds_up_a_branch_or_a_sign_is_an_obstacle_in_the_truth_and_the_pi
     w.x_m, w.y_m, w.heading_deg = trunk.x_m, trunk.y_m - 2.0, 0.0  # 2 m south of it, facing north
     frame = sim.render_eye(0.0, with_labels=True)
     assert (frame.thing_ids[:, sim.camera.width_px // 2] == trunk.id).sum() > 10
-    in_grid = truth.grid(sim.world, sim.world.things, 0.0, w.x_m, w.y_m, 0.0, SEED002_6X2)
+    in_grid = truth.grid(sim.world, sim.world.things, 0.0, w.x_m, w.y_m, 0.0, GRID_6X2)
     assert any(trunk.id in b.object_ids and b.range_index == 0 for b in in_grid.bins)
     sim.close()

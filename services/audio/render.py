@@ -1,4 +1,4 @@
-"""Cue protos to sound: BEEP by seed 002's table (fields the cue sets win over the table), TONE and BEACON
+"""Cue protos to sound: BEEP as guidance decided it (frequency, repetitions, channel, length), TONE and BEACON
 placed by HRTF (seed 001), SPEECH through the phrase cache (routed left, right or both as seed 004 does),
 SILENCE as an empty sound that tells the mixer what to stop. Also the service's settings and the factories
 that build the renderer and the mixer from them. A cue that cannot be rendered raises CueError (one line).
@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, FilePath
 
-from services.audio.beeps import BEEP_INTERVAL_S, BEEP_S, TABLES, BeepSpec, render_beeps, route
+from services.audio.beeps import BeepSpec, render_beeps, route
 from services.audio.mixer import Mixer, MixerConfig, RenderedCue
 from services.audio.spatial import BEACON_S, MIT_KEMAR_SOFA, HrirSet, HrtfError, SpatialRenderer
 from services.audio.speech import EspeakNg, Speech, SpeechEngine, SpeechError
@@ -34,8 +34,6 @@ class CueError(ValueError):
 class AudioSettings(StrictModel):
     sample_rate_hz: Literal[44100, 48000] = 44100
     block_frames: int = Field(256, ge=32, le=8192)
-    beep_table: Literal["seed002_table1", "seed002_table5"] = "seed002_table5"
-    beep_smooth_rate: bool = False  # seed 002 §6.3: rate rising smoothly with nearness
     beep_level: float = Field(0.5, gt=0, le=1)
     tone_level: float = Field(0.5, gt=0, le=1)
     tone_duration_s: float = Field(0.2, gt=0, le=5)
@@ -80,7 +78,6 @@ class Renderer:
         `speech_error` says why, and SPEECH cues raise CueError with that reason."""
         s = settings
         self.settings = s
-        self.table = TABLES[s.beep_table]
         self.spatial = SpatialRenderer(hrirs or HrirSet.load(s.hrtf_sofa, s.sample_rate_hz), s.tone_level,
                                        s.tone_min_elevation_deg, s.tone_max_elevation_deg,
                                        s.reference_distance_m, s.distance_floor_db)
@@ -125,16 +122,14 @@ class Renderer:
                            cue.text)
 
     def _beep(self, cue: audio_pb2.Cue) -> tuple[np.ndarray, int]:
-        _finite(cue, "azimuth_deg", "distance_m", "duration_s", "frequency_hz")
-        table = self.table.lookup(cue.azimuth_deg, cue.distance_m, self.settings.beep_smooth_rate)
-        has_f, has_r, has_c = cue.frequency_hz > 0, cue.repetitions > 0, cue.channel in (LEFT, RIGHT, BOTH)
-        if table is None and not (has_f and has_r and has_c):
-            raise CueError(f"beep at azimuth {cue.azimuth_deg:.1f} deg, {cue.distance_m:.2f} m is outside "
-                           f"the {self.table.name} grid; give frequency_hz, repetitions and channel")
-        length_s = cue.duration_s if cue.duration_s > 0 else BEEP_S
-        spec = BeepSpec(cue.frequency_hz if has_f else table.frequency_hz, length_s,
-                        cue.repetitions if has_r else table.repetitions, cue.channel if has_c else table.channel,
-                        max(table.interval_s if table else BEEP_INTERVAL_S, 2 * length_s))
+        _finite(cue, "duration_s", "frequency_hz", "interval_s")
+        complete = cue.frequency_hz > 0 and cue.repetitions > 0 and cue.duration_s > 0
+        if not complete or cue.channel not in (LEFT, RIGHT, BOTH):
+            raise CueError(f"beep needs frequency_hz, repetitions, duration_s and a LEFT, RIGHT or BOTH channel "
+                           f"(got {cue.frequency_hz:g} Hz, {cue.repetitions} x {cue.duration_s:g} s, channel "
+                           f"{cue.channel})")
+        spec = BeepSpec(cue.frequency_hz, cue.duration_s, cue.repetitions, cue.channel,
+                        max(cue.interval_s, cue.duration_s) if cue.interval_s > 0 else 2 * cue.duration_s)
         if spec.repetitions > MAX_BEEPS or spec.length_s > MAX_BEEP_S:
             raise CueError(f"beep of {spec.repetitions} x {spec.length_s:.2f} s is too long "
                            f"(at most {MAX_BEEPS} x {MAX_BEEP_S} s)")

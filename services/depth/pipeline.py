@@ -14,7 +14,7 @@ from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_poi
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from services.depth.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
 from wayfinder import registry
-from wayfinder.domain.polar_grid import LAYOUTS, bins_to_announce, sector_centres_deg
+from wayfinder.domain.polar_grid import LAYOUTS, sector_centres_deg
 from wayfinder.domain.rig import STEREO_BASELINE_M
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 
@@ -161,7 +161,6 @@ class Pipeline:
     def _fill_obstacles(self, msg: perception_pb2.ObstacleList, counts: BinCounts, drops: list[hazards.Drop],
                         kind: int) -> None:
         centres = sector_centres_deg(self.layout)
-        announced = set(bins_to_announce(counts.occupied, self.layout))
         for s, b in zip(*np.nonzero(counts.occupied), strict=True):
             rng = float(counts.nearest_m[s, b])
             head = bool(counts.head_only[s, b])
@@ -170,8 +169,7 @@ class Pipeline:
                 label="head-level obstacle" if head else "obstacle", bearing_deg=float(centres[s]), range_m=rng,
                 hazard_level=_hazard(rng, head), urgent=rng < URGENT_M or (head and rng < HIGH_HAZARD_M * 2),
                 height_band=perception_pb2.HEIGHT_BAND_HEAD if head else perception_pb2.HEIGHT_BAND_BODY,
-                seen_by=[kind], confidence=min(1.0, counts.count[s, b] / (4 * counts.threshold)),
-                announce=(int(s), int(b)) in announced)
+                seen_by=[kind], confidence=min(1.0, counts.count[s, b] / (4 * counts.threshold)))
         for i, d in enumerate(drops):
             msg.obstacles.add(
                 id=1000 + i, obstacle_class=perception_pb2.OBSTACLE_CLASS_DROP_OFF if d.depth_m > 0.15 or d.kind ==

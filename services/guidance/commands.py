@@ -57,6 +57,8 @@ class Profile(BaseModel):
     beep_period_s: float = Field(1.0, ge=0.1, le=10)
     urgent_beep_period_s: float = Field(0.5, ge=0.1, le=10)
     lateral_beep_period_s: float = Field(4.0, ge=0.1, le=60)
+    # Seed 002 §6.3, what its users asked for: the repetition rate rising smoothly with nearness.
+    beep_smooth_rate: bool = False
     # Users asked to be told when GNSS accuracy is worse than about 10 m.
     position_warn_m: float = Field(10.0, gt=0, le=100)
     crossing_announce_m: float = Field(10.0, ge=0, le=100)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from services.guidance import commands
+from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Category, Controls, Profile
 from services.guidance.degraded import DEFAULT_INPUTS, InputHealth, InputSpec, Notice
 from services.guidance.fusion import Hazard, Tracker, fuse
@@ -28,7 +29,7 @@ from services.guidance.speech_policy import (
     navigation,
     waypoint_text,
 )
-from wayfinder.domain.polar_grid import LAYOUTS, SEED002_6X2
+from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
 
@@ -37,7 +38,7 @@ class Guidance:
                  start_ns: int = 0) -> None:
         self.profile = profile or Profile()
         self.controls = Controls.of(self.profile)
-        self.layout = SEED002_6X2
+        self.layout = GRID_6X2
         self.hazards: list[Hazard] = []  # as of the last tick
         self._health = InputHealth(inputs, start_ns)
         self._tracker = Tracker(self.profile)
@@ -51,8 +52,8 @@ class Guidance:
         self._crossings_said: set[tuple[int, int]] = set()
 
     # -- inputs (messages with header.valid false carry nothing to trust and do not count as fresh) --------
-    def on_obstacles(self, msg: perception_pb2.ObstacleList, now_ns: int, input_name: str = "camera") -> None:
-        """depth.obstacles as input "camera"; detection.obstacles as input "detection"."""
+    def on_obstacles(self, msg: perception_pb2.ObstacleList, now_ns: int, input_name: str = "depth") -> None:
+        """depth.obstacles as input "depth"; detection.obstacles as input "detection"."""
         if msg.header.valid:
             self._obstacles[input_name] = msg
             self._health.message(input_name, now_ns)
@@ -118,7 +119,7 @@ class Guidance:
         targets = beep_targets([(h, placed[h.track_id].bin) for h in hazards if self.controls.may_beep(h.urgent)],
                                self.layout)
         if self._beeps.due(targets, self.layout, now_ns):
-            cues += beep_cues(targets, placed, self.layout, describe)
+            cues += beep_cues(targets, placed, BEEP_TABLES[self.layout.name], self.profile.beep_smooth_rate, describe)
         said = self._speech.next(self._hazard_utterance(hazards, placed, targets, now_ns), self.controls, now_ns)
         if said is not None:
             cues.append(said.cue())

@@ -2,11 +2,12 @@
 
 An input is down when no message came within its timeout or its service's liveliness token went away; it is
 up again after it has been fresh for `BACK_AFTER_S` (so a flickering link is not announced every second).
-Required inputs (camera, sonar) never seen are down once `STARTUP_GRACE_S` has passed; optional ones
+Required inputs (depth, sonar) never seen are down once `STARTUP_GRACE_S` has passed; optional ones
 (detection, position) are only missed after they have been seen, and position stops being expected on arrival.
-Each change is said once: "camera lost, sonar only", "sonar lost, camera only", "all obstacle sensors lost,
-stop and use your cane" (urgent), "camera back", ...; a position worse than the profile's `position_warn_m` is
-said once too, and when it is good again. These messages pass verbosity and pause; what is left keeps warning.
+Each change is said once, depth as "camera" (what the user knows is on the helmet): "camera lost, sonar only",
+"sonar lost, camera only", "all obstacle sensors lost, stop and use your cane" (urgent), "camera back", ...;
+a position worse than the profile's `position_warn_m` is said once too, and when it is good again. These messages
+pass verbosity and pause; what is left keeps warning.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ from wayfinder.msgs import audio_pb2
 STARTUP_GRACE_S = 5.0
 BACK_AFTER_S = 1.0
 POSITION_GOOD_FRACTION = 0.8  # hysteresis: good again below this share of the warning threshold
-OBSTACLE_SENSORS = ("camera", "sonar")
+OBSTACLE_SENSORS = ("depth", "sonar")
+SPOKEN = {"depth": "camera", "sonar": "sonar"}
 
 
 @dataclass(frozen=True)
@@ -32,7 +34,7 @@ class InputSpec:
 
 # Nominal rates: depth 15 Hz (about 10 frames: its ground plane fails in bursts), sonar 10 Hz, detection 10 Hz,
 # routing's guidance state 5 Hz.
-DEFAULT_INPUTS = (InputSpec("camera", 0.7, True), InputSpec("sonar", 0.5, True),
+DEFAULT_INPUTS = (InputSpec("depth", 0.7, True), InputSpec("sonar", 0.5, True),
                   InputSpec("detection", 1.0, False), InputSpec("position", 2.0, False))
 
 
@@ -143,14 +145,14 @@ def _obstacle_sensor_notices(before: dict[str, bool | None], after: dict[str, bo
     now = tuple(after.get(n) is not False for n in OBSTACLE_SENSORS)
     if was == now:
         return []
-    camera, sonar = now
-    reason = f"camera {'up' if camera else 'down'}, sonar {'up' if sonar else 'down'}"
-    if not camera and not sonar:
+    depth, sonar = now
+    reason = f"depth {'up' if depth else 'down'}, sonar {'up' if sonar else 'down'}"
+    if not depth and not sonar:
         return [Notice("all obstacle sensors lost, stop and use your cane", audio_pb2.CUE_PRIORITY_URGENT, reason)]
-    back = [n for n, w, a in zip(OBSTACLE_SENSORS, was, now, strict=True) if a and not w]
-    if camera and sonar:
+    back = [SPOKEN[n] for n, w, a in zip(OBSTACLE_SENSORS, was, now, strict=True) if a and not w]
+    if depth and sonar:
         return [Notice(f"{' and '.join(back)} back", audio_pb2.CUE_PRIORITY_INFO, reason)]
-    alone, missing = ("sonar", "camera") if sonar else ("camera", "sonar")
+    alone, missing = ("sonar", SPOKEN["depth"]) if sonar else (SPOKEN["depth"], "sonar")
     if back:  # from nothing to one of them
         return [Notice(f"{alone} back, {missing} still lost", audio_pb2.CUE_PRIORITY_WARNING, reason)]
     # Urgent: it must not wait behind (or be dropped under) hazard speech; it is said once.

@@ -1,7 +1,8 @@
 """What to tell first.
 
 Beeps follow seed 002 §5 over the polar grid, whatever the class: only the closest band; in it the most frontal
-sector; two sectors equally frontal on either side both, one beep per ear (services/depth/announce.py, reused).
+sector; two sectors equally frontal on either side both, one beep per ear (wayfinder/domain/polar_grid.py's
+`bins_to_announce`, which depth uses for its grid too).
 Speech follows seed 004's Table 2 across classes: urgent vehicle, urgent bicycle, normal vehicle, urgent people,
 urgent obstruction, normal bicycle, normal people, normal obstruction; head-level obstacles and drop-offs or
 kerbs rank as urgent obstructions even before they are urgent (a cane misses the one and finds the other too
@@ -19,7 +20,7 @@ from services.guidance.fusion import Hazard
 from wayfinder.domain.polar_grid import Layout, bins_to_announce
 
 # Seed 004 Table 2: (family, urgent) -> order of relevance, 1 first.
-TABLE2 = {("vehicle", True): 1, ("bicycle", True): 2, ("vehicle", False): 3, ("person", True): 4,
+SPEECH_RANK = {("vehicle", True): 1, ("bicycle", True): 2, ("vehicle", False): 3, ("person", True): 4,
           ("obstruction", True): 5, ("bicycle", False): 6, ("person", False): 7, ("obstruction", False): 8}
 
 Bin = tuple[int, int]  # (sector index, band index) of a polar grid layout
@@ -27,7 +28,7 @@ Bin = tuple[int, int]  # (sector index, band index) of a polar grid layout
 
 def rank(h: Hazard) -> int:
     urgent = h.urgent or (h.family == "obstruction" and (h.head_level or h.drop))
-    return TABLE2[(h.family, urgent)]
+    return SPEECH_RANK[(h.family, urgent)]
 
 
 def speech_order(hazards: Iterable[Hazard]) -> list[Hazard]:

@@ -4,10 +4,10 @@ Beacon (seed 001 §3.3): a 50 ms BEACON cue every `beacon_period_s` carrying onl
 waypoint relative to the user's heading (spatial channel). When the position error is large next to the
 distance left (users: near a waypoint a beacon on raw GNSS swings wildly) it turns diffuse (both ears, not
 placed in space), then silent.
-Beeps (seed 002 Table 1/5): a BEEP cue per announced bin with its azimuth, distance, ear and priority; the audio
-service maps azimuth and distance to the table's frequency and repetitions. Ears as the table has them: lateral
-sectors on their own side; frontal sectors on both ears except in the farthest band, where their own side. A
-beep sounds at once when there is news (a bin newly announced, except a lateral one back within
+Beeps (seed 002 Table 1/5): a BEEP cue per announced bin with the table's frequency, repetitions and ear for
+the held bin (services/guidance/beep_table.py), and its priority; the audio service only renders it. Ears as the
+table has them: lateral sectors on their own side; frontal sectors on both ears except in the farthest band,
+where their own side. A beep sounds at once when there is news (a bin newly announced, except a lateral one back within
 `lateral_beep_period_s`; or a hazard turned urgent), not when a hazard leaves or calms down. Unchanged, it sounds
 again every `urgent_beep_period_s` (an urgent hazard still closing in), `beep_period_s` (urgent or frontal) or
 `lateral_beep_period_s` (only lateral bins: a wall alongside is not news every second).
@@ -22,16 +22,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.guidance.beep_table import BeepTable
 from services.guidance.commands import Profile
 from services.guidance.fusion import NS, Hazard
 from services.guidance.priority import BeepTarget, Bin
-from wayfinder.domain.polar_grid import Layout
+from wayfinder.domain.polar_grid import Layout, is_frontal
 from wayfinder.msgs import audio_pb2, navigation_pb2
 
 BEACON_DURATION_S = 0.05
 BEACON_DEADLINE_MS = 300
 BEEP_DEADLINE_MS = 400
-_EDGE_EPS = 1e-3  # keeps a clamped value inside its bin (edges belong to the bin on their right)
 
 
 class Clock:
@@ -70,10 +70,6 @@ def beacon_cue(state: navigation_pb2.GuidanceState, profile: Profile) -> audio_p
                          reason=reason)
 
 
-def _frontal(layout: Layout, sector: int) -> bool:
-    return 0.0 in (layout.sector_edges_deg[sector], layout.sector_edges_deg[sector + 1])
-
-
 def _frontal_half_width_deg(layout: Layout) -> float:
     return min(abs(e) for e in layout.sector_edges_deg if e != 0)
 
@@ -82,8 +78,6 @@ def _frontal_half_width_deg(layout: Layout) -> float:
 class Placed:
     bin: Bin | None  # None: outside the grid
     side: str  # "left", "ahead" or "right"
-    azimuth_deg: float  # bearing and range clamped into the held bin, so the audio's table lookup agrees
-    distance_m: float
 
 
 @dataclass
@@ -113,7 +107,7 @@ class BinHold:
             else:
                 self._move(hold, raw, h, layout, now_ns)
                 hold.side = self._side(layout, hold.bin, h.bearing_deg, hold.side)
-            out[h.track_id] = self._placed(hold, h, layout)
+            out[h.track_id] = Placed(hold.bin, hold.side)
         for tid in set(self._holds) - set(out):
             del self._holds[tid]
         return out
@@ -141,37 +135,26 @@ class BinHold:
     def _side(self, layout: Layout, b: Bin | None, bearing_deg: float, previous: str | None) -> str:
         if b is not None:
             centre = sum(layout.sector_edges_deg[b[0]:b[0] + 2]) / 2
-            return "ahead" if _frontal(layout, b[0]) else "right" if centre > 0 else "left"
+            return "ahead" if is_frontal(layout, b[0]) else "right" if centre > 0 else "left"
         half = _frontal_half_width_deg(layout)
         half += self.profile.bearing_hysteresis_deg if previous == "ahead" else \
             -self.profile.bearing_hysteresis_deg if previous in ("left", "right") else 0.0
         return "ahead" if abs(bearing_deg) <= half else "right" if bearing_deg > 0 else "left"
 
-    @staticmethod
-    def _placed(hold: _Hold, h: Hazard, layout: Layout) -> Placed:
-        if hold.bin is None:
-            return Placed(None, hold.side, h.bearing_deg, h.range_m)
-        s, b = hold.bin
-        az = min(max(h.bearing_deg, layout.sector_edges_deg[s]), layout.sector_edges_deg[s + 1] - _EDGE_EPS)
-        rg = min(max(h.range_m, layout.range_edges_m[b]), layout.range_edges_m[b + 1] - _EDGE_EPS)
-        return Placed(hold.bin, hold.side, az, rg)
 
-
-def beep_cues(targets: Sequence[BeepTarget], placed: dict[int, Placed], layout: Layout,
+def beep_cues(targets: Sequence[BeepTarget], placed: dict[int, Placed], table: BeepTable, smooth_rate: bool,
               describe: Callable[[Hazard, str], str]) -> list[audio_pb2.Cue]:
-    """One BEEP per announced bin; two that both go to both ears are one beep (at the nearer)."""
+    """One BEEP per announced bin, as `table` has it; two that both go to both ears are one beep (the nearer)."""
     cues: list[tuple[float, audio_pb2.Cue]] = []
     for t in targets:
-        where = placed[t.hazard.track_id]
-        if _frontal(layout, t.sector) and t.band < layout.ranges - 1:
-            channel = audio_pb2.AUDIO_CHANNEL_BOTH
-        else:
-            channel = audio_pb2.AUDIO_CHANNEL_RIGHT if where.azimuth_deg >= 0 else audio_pb2.AUDIO_CHANNEL_LEFT
-        urgent = t.hazard.urgent
-        cues.append((t.hazard.range_m, audio_pb2.Cue(
-            kind=audio_pb2.CUE_KIND_BEEP, azimuth_deg=where.azimuth_deg, distance_m=where.distance_m,
-            channel=channel, deadline_ms=BEEP_DEADLINE_MS, reason=describe(t.hazard, where.side),
-            priority=audio_pb2.CUE_PRIORITY_URGENT if urgent else audio_pb2.CUE_PRIORITY_WARNING)))
+        h = t.hazard
+        beep = table.beep(t.sector, t.band, h.range_m, smooth_rate)
+        cues.append((h.range_m, audio_pb2.Cue(
+            kind=audio_pb2.CUE_KIND_BEEP, azimuth_deg=h.bearing_deg, distance_m=h.range_m,
+            frequency_hz=beep.frequency_hz, repetitions=beep.repetitions, channel=beep.channel,
+            duration_s=beep.length_s, interval_s=beep.interval_s, deadline_ms=BEEP_DEADLINE_MS,
+            reason=describe(h, placed[h.track_id].side),
+            priority=audio_pb2.CUE_PRIORITY_URGENT if h.urgent else audio_pb2.CUE_PRIORITY_WARNING)))
     both = sorted((c for c in cues if c[1].channel == audio_pb2.AUDIO_CHANNEL_BOTH), key=lambda c: c[0])
     if len(both) > 1:
         keep = both[0][1]
@@ -195,7 +178,7 @@ class BeepRhythm:
         # A lateral bin announced a moment ago (then covered by a nearer or more frontal one) is not news when it
         # returns; anything returning ahead, or urgent, is.
         recent = {b for b, t in self._announced_ns.items()
-                  if now_ns - t < p.lateral_beep_period_s * NS and not _frontal(layout, b[0])}
+                  if now_ns - t < p.lateral_beep_period_s * NS and not is_frontal(layout, b[0])}
         self._urgent_by_bin = now
         self._announced_ns = {b: t for b, t in self._announced_ns.items() if b in recent} | dict.fromkeys(now, now_ns)
         if not now:
@@ -206,7 +189,7 @@ class BeepRhythm:
         # news twice a second.
         closing = any(t.hazard.urgent and t.hazard.approaching for t in targets)
         period_s = p.urgent_beep_period_s if closing else p.beep_period_s \
-            if any(now.values()) or any(_frontal(layout, s) for s, _ in now) else p.lateral_beep_period_s
+            if any(now.values()) or any(is_frontal(layout, s) for s, _ in now) else p.lateral_beep_period_s
         if news or now_ns - self._last_ns >= period_s * NS:
             self._last_ns = now_ns
             return True

@@ -21,7 +21,7 @@ from wayfinder.settings import SettingsError, StrictModel
 
 log = logging.getLogger(__name__)
 # Which guidance input each producing service feeds (the names guidance speaks about).
-INPUT_OF_SERVICE = {"depth": "camera", "sonar": "sonar", "detection": "detection", "routing": "position"}
+INPUT_OF_SERVICE = {"depth": "depth", "sonar": "sonar", "detection": "detection", "routing": "position"}
 
 
 class Settings(StrictModel):

@@ -135,7 +135,7 @@ def hazard_utterance(h: Hazard, where: Placed, immediate: bool) -> Utterance:
     return Utterance(hazard_text(h, where.side), describe(h, where.side),
                      audio_pb2.CUE_PRIORITY_URGENT if h.urgent else audio_pb2.CUE_PRIORITY_WARNING,
                      Category.URGENT_HAZARD if h.urgent else Category.HAZARD, immediate=immediate,
-                     azimuth_deg=where.azimuth_deg, distance_m=where.distance_m, channel=_SIDE_CHANNEL[where.side],
+                     azimuth_deg=h.bearing_deg, distance_m=h.range_m, channel=_SIDE_CHANNEL[where.side],
                      track=(h.track_id, hazard_place(h, where)), rank=rank(h))
 
 

@@ -44,11 +44,16 @@ class Layout:
 
 
 # Seed 002 Fig. 2 / Table 1: four 30-degree sectors, three bands to 4.5 m.
-SEED002_4X3 = Layout("seed002_4x3", (-60.0, -30.0, 0.0, 30.0, 60.0), (0.0, 1.5, 3.0, 4.5))
+GRID_4X3 = Layout("seed002_4x3", (-60.0, -30.0, 0.0, 30.0, 60.0), (0.0, 1.5, 3.0, 4.5))
 # Seed 002 Fig. 11 / Table 6: the redesign users asked for, narrower frontal sectors, two 2 m bands.
-SEED002_6X2 = Layout("seed002_6x2", (-60.0, -50.0, -20.0, 0.0, 20.0, 50.0, 60.0), (0.0, 2.0, 4.0))
-LAYOUTS = {layout.name: layout for layout in (SEED002_4X3, SEED002_6X2)}
+GRID_6X2 = Layout("seed002_6x2", (-60.0, -50.0, -20.0, 0.0, 20.0, 50.0, 60.0), (0.0, 2.0, 4.0))
+LAYOUTS = {layout.name: layout for layout in (GRID_4X3, GRID_6X2)}
 LayoutName = Literal["seed002_4x3", "seed002_6x2"]  # for settings; a test keeps it equal to LAYOUTS
+
+
+def is_frontal(layout: Layout, sector: int) -> bool:
+    """A sector with an edge straight ahead."""
+    return 0.0 in (layout.sector_edges_deg[sector], layout.sector_edges_deg[sector + 1])
 
 
 def sector_centres_deg(layout: Layout) -> np.ndarray:

@@ -79,7 +79,7 @@ VERBOSITY_KEY_PHRASES: Verbosity
 VERBOSITY_ALL: Verbosity
 
 class Cue(_message.Message):
-    __slots__ = ("header", "kind", "priority", "azimuth_deg", "elevation_deg", "distance_m", "text", "repetitions", "channel", "frequency_hz", "duration_s", "deadline_ms", "reason")
+    __slots__ = ("header", "kind", "priority", "azimuth_deg", "elevation_deg", "distance_m", "text", "repetitions", "channel", "frequency_hz", "duration_s", "deadline_ms", "reason", "interval_s")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     KIND_FIELD_NUMBER: _ClassVar[int]
     PRIORITY_FIELD_NUMBER: _ClassVar[int]
@@ -93,6 +93,7 @@ class Cue(_message.Message):
     DURATION_S_FIELD_NUMBER: _ClassVar[int]
     DEADLINE_MS_FIELD_NUMBER: _ClassVar[int]
     REASON_FIELD_NUMBER: _ClassVar[int]
+    INTERVAL_S_FIELD_NUMBER: _ClassVar[int]
     header: _header_pb2.Header
     kind: CueKind
     priority: CuePriority
@@ -106,7 +107,8 @@ class Cue(_message.Message):
     duration_s: float
     deadline_ms: int
     reason: str
-    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., kind: _Optional[_Union[CueKind, str]] = ..., priority: _Optional[_Union[CuePriority, str]] = ..., azimuth_deg: _Optional[float] = ..., elevation_deg: _Optional[float] = ..., distance_m: _Optional[float] = ..., text: _Optional[str] = ..., repetitions: _Optional[int] = ..., channel: _Optional[_Union[AudioChannel, str]] = ..., frequency_hz: _Optional[float] = ..., duration_s: _Optional[float] = ..., deadline_ms: _Optional[int] = ..., reason: _Optional[str] = ...) -> None: ...
+    interval_s: float
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., kind: _Optional[_Union[CueKind, str]] = ..., priority: _Optional[_Union[CuePriority, str]] = ..., azimuth_deg: _Optional[float] = ..., elevation_deg: _Optional[float] = ..., distance_m: _Optional[float] = ..., text: _Optional[str] = ..., repetitions: _Optional[int] = ..., channel: _Optional[_Union[AudioChannel, str]] = ..., frequency_hz: _Optional[float] = ..., duration_s: _Optional[float] = ..., deadline_ms: _Optional[int] = ..., reason: _Optional[str] = ..., interval_s: _Optional[float] = ...) -> None: ...
 
 class UserCommand(_message.Message):
     __slots__ = ("header", "kind", "verbosity", "argument")

@@ -15,6 +15,7 @@ beacon_silent_ratio: 1.0      # ... and silent above this
 beep_period_s: 1.0            # an unchanged hazard beeps again after this long
 urgent_beep_period_s: 0.5
 lateral_beep_period_s: 4.0    # an unchanged hazard in a lateral sector (a wall alongside)
+beep_smooth_rate: false       # seed 002 6.3: repetition rate rising smoothly with nearness, not by band
 position_warn_m: 10.0         # say so when the position is worse than this
 crossing_announce_m: 10.0     # announce a crossing this far before it
 bearing_hysteresis_deg: 5.0   # a hazard leaves its bin only this far past an edge ...
