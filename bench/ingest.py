@@ -27,7 +27,7 @@ from services.camera.service import Framer, Settings
 from services.sonar.protocol import encode_wfson
 from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
-from wayfinder.domain.images import fill_bgr
+from wayfinder.domain.frames import depth_frame
 from wayfinder.msgs import image_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
@@ -58,11 +58,7 @@ def camera_costs(runtime: RuntimeSettings, frames: int) -> dict:
             stereo.put(pair)
             t2 = time.perf_counter()
             k = image_pb2.CameraIntrinsics(width_px=640, height_px=480, fx_px=615.0, fy_px=615.0, cx_px=320, cy_px=240)
-            frame = image_pb2.DepthFrame(
-                depth=image_pb2.Image(width_px=640, height_px=480, format=image_pb2.PIXEL_FORMAT_DEPTH16,
-                                      step_bytes=1280, data=depth.tobytes(), intrinsics=k),
-                intrinsics=k, depth_scale_m=0.001)
-            fill_bgr(frame.color, color, "camera_color", k)
+            frame = depth_frame(depth, color, k, depth_scale_m=0.001, min_range_m=0.2, max_range_m=10.0)
             t3 = time.perf_counter()
             rgbd.put(frame)
             t4 = time.perf_counter()

@@ -24,9 +24,9 @@ from services.depth.stereo import Intrinsics, Matcher
 from services.sim import scenario as scenarios
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
-from wayfinder.domain.images import fill_bgr
+from wayfinder.domain.frames import stereo_pair
 from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2, bins_to_announce
-from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
+from wayfinder.msgs import perception_pb2, sensors_pb2
 
 HEIGHT, PITCH = 1.65, 18.0
 
@@ -449,10 +449,8 @@ def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_i
     sim = Simulation(scenarios.Scenario.model_validate(data), rig)
     head, pole = sim.head(), sim.world.things[0]
     expected_m = float(np.hypot(head.x_m - pole.x_m, head.y_m - pole.y_m)) - pole.length_m / 2
-    k = sim.intrinsics()
-    pair = image_pb2.StereoPair(intrinsics=k)
-    for msg, offset in ((pair.left, -rig.baseline_m / 2), (pair.right, rig.baseline_m / 2)):
-        fill_bgr(msg, sim.render_eye(offset, False).rgb[..., ::-1], "camera", k)
+    left, right = (sim.render_eye(offset, False).rgb[..., ::-1] for offset in (-rig.baseline_m / 2, rig.baseline_m / 2))
+    pair = stereo_pair(left, right, sim.intrinsics())
     sim.close()
     pipe = Pipeline(DepthConfig(num_disparities=96))
     for _ in range(2):  # a new bin needs two frames

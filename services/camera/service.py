@@ -26,6 +26,7 @@ from services.camera.sources import (
 )
 from wayfinder import registry
 from wayfinder.backoff import Backoff
+from wayfinder.domain.frames import CAMERA, depth_frame, stereo_pair
 from wayfinder.domain.images import fill_bgr
 from wayfinder.msgs import image_pb2
 from wayfinder.service import Service
@@ -95,16 +96,10 @@ class Framer:
             fx, fy, cx, cy = source.intrinsics
             k = image_pb2.CameraIntrinsics(width_px=color.shape[1], height_px=color.shape[0], fx_px=fx, fy_px=fy,
                                            cx_px=cx, cy_px=cy)
-            d = np.ascontiguousarray(depth.astype("<u2"))
-            depth_img = image_pb2.Image(width_px=d.shape[1], height_px=d.shape[0], step_bytes=d.shape[1] * 2,
-                                        format=image_pb2.PIXEL_FORMAT_DEPTH16, data=d.tobytes(), intrinsics=k)
-            msg = image_pb2.DepthFrame(depth=depth_img, intrinsics=k, depth_scale_m=source.depth_scale_m,
-                                       min_range_m=0.2, max_range_m=10.0)
-            fill_bgr(msg.color, color, "camera_color", k)
-            msg.header.frame_id = "camera_color"
+            msg = depth_frame(depth, color, k, depth_scale_m=source.depth_scale_m, min_range_m=0.2, max_range_m=10.0)
             return "camera.rgbd", msg, color
         if len(images) == 1:
-            msg = fill_bgr(image_pb2.Image(), images[0], "camera")
+            msg = fill_bgr(image_pb2.Image(), images[0], CAMERA)
             return "camera.color", msg, images[0]
         left, right = images
         if self.rectifier is not None:
@@ -112,11 +107,7 @@ class Framer:
             if (left.shape[1], left.shape[0]) != size:
                 raise BadFrame(f"frame {left.shape[1]}x{left.shape[0]} but calibrated for {size[0]}x{size[1]}")
             left, right = self.rectifier.rectify(left, right)
-        pair = image_pb2.StereoPair(intrinsics=self.intrinsics)
-        fill_bgr(pair.left, left, "camera_left", self.intrinsics)
-        fill_bgr(pair.right, right, "camera_right", self.intrinsics)
-        pair.header.frame_id = "camera_left"
-        return "camera.stereo", pair, left
+        return "camera.stereo", stereo_pair(left, right, self.intrinsics), left
 
     def preview(self, image: np.ndarray) -> image_pb2.CompressedImage:
         scale = self.settings.preview_width_px / image.shape[1]

@@ -17,8 +17,8 @@ from services.sim.scene import LABEL, CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
 from services.sim.world import World, build
 from wayfinder import registry
+from wayfinder.domain.frames import depth_frame, stereo_pair
 from wayfinder.domain.geo import wrap_deg
-from wayfinder.domain.images import fill_bgr
 from wayfinder.domain.polar_grid import LAYOUTS
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M, STEREO_BASELINE_M
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2, truth_pb2
@@ -207,27 +207,16 @@ class Simulation:
         if self.rig.camera in ("stereo", "both"):
             left = self.render_eye(-half, self.rig.labels)
             right = self.render_eye(half, False)
-            k = self.intrinsics()
-            pair = image_pb2.StereoPair(intrinsics=k)
-            fill_bgr(pair.left, left.rgb[..., ::-1], "camera_left", k)
-            fill_bgr(pair.right, right.rgb[..., ::-1], "camera_right", k)
-            pair.header.stamp_ns = stamp
-            pair.header.frame_id = "camera_left"
-            out.append(("camera.stereo", pair))
+            out.append(("camera.stereo", stereo_pair(left.rgb[..., ::-1], right.rgb[..., ::-1], self.intrinsics(),
+                                                     stamp)))
         if self.rig.camera in ("rgbd", "both"):
             centre = self.render_eye(0.0, self.rig.labels and left is None)
             left = left or centre
             depth_mm = np.where(np.isfinite(centre.depth_m) & (centre.depth_m <= DEPTH_MAX_M),
-                                np.round(centre.depth_m * 1000), 0).astype("<u2")
-            h, w = depth_mm.shape
-            depth = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_DEPTH16,
-                                    step_bytes=w * 2, data=depth_mm.tobytes(), intrinsics=self.intrinsics())
-            frame = image_pb2.DepthFrame(depth=depth, intrinsics=self.intrinsics(), depth_scale_m=0.001,
-                                         min_range_m=0.2, max_range_m=DEPTH_MAX_M)
-            fill_bgr(frame.color, centre.rgb[..., ::-1], "camera_color", self.intrinsics())
-            frame.header.stamp_ns = stamp
-            frame.header.frame_id = "camera_color"
-            out.append(("camera.rgbd", frame))
+                                np.round(centre.depth_m * 1000), 0)
+            out.append(("camera.rgbd", depth_frame(depth_mm, centre.rgb[..., ::-1], self.intrinsics(),
+                                                   depth_scale_m=0.001, min_range_m=0.2, max_range_m=DEPTH_MAX_M,
+                                                   stamp_ns=stamp)))
         if left is not None and self.rig.labels:
             visible = {int(i) for i in np.unique(left.thing_ids) if i}
             if (left.labels == LABEL["building"]).any():
