@@ -71,6 +71,10 @@ def _float(text: str | None) -> float | None:
         return None
 
 
+# The simulator reads OSM itself, on purpose, and plans its walk on its own graph (_walk_graph, _plan):
+# it is the truth the system under test is scored against, so it shares no code with services/routing
+# (osm_reader.py, osm_tags.py, the planner). A bug there must show up as a wrong route in the evaluation,
+# not be copied into the world the route is checked against.
 class _Reader(osmium.SimpleHandler):
     def __init__(self, frame: LocalFrame, box: tuple[float, float, float, float]) -> None:
         super().__init__()
