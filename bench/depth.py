@@ -15,7 +15,7 @@ import skimage.data
 
 from bench.common import percentiles_ms, write_results
 from bench.eemd2d import eemd2d_remove_first
-from services.depth import seed000
+from services.depth import disparity_avoidance
 from services.depth.phemd import filter_disparity
 from services.depth.pipeline import DepthConfig, Pipeline
 from services.depth.stereo import Matcher, bin_rows
@@ -40,7 +40,7 @@ def pairs(width: int, height: int, n: int) -> list:
 def stages(frames: list, method: str, num_disparities: int) -> dict:
     pipe = Pipeline(DepthConfig(method=method, num_disparities=num_disparities))
     per_stage: dict[str, list[float]] = {}
-    totals, seed000_ms = [], []
+    totals, avoidance_ms = [], []
     for pair in frames:
         t0 = time.perf_counter()
         out = pipe.stereo(pair)
@@ -49,10 +49,10 @@ def stages(frames: list, method: str, num_disparities: int) -> dict:
             per_stage.setdefault(k, []).append(v)
         if out.plane is not None:  # seed 000's path, as its worker runs it beside the grid
             t0 = time.perf_counter()
-            seed000.decide(out.disparity, out.intrinsics, out.plane, pipe.config.height_limit_m)
-            seed000_ms.append((time.perf_counter() - t0) * 1e3)
+            disparity_avoidance.decide(out.disparity, out.intrinsics, out.plane, pipe.config.height_limit_m)
+            avoidance_ms.append((time.perf_counter() - t0) * 1e3)
     return {"method": method, "num_disparities": num_disparities, "total": percentiles_ms(totals[3:]),
-            "seed000_path": percentiles_ms(seed000_ms[3:]),
+            "disparity_avoidance": percentiles_ms(avoidance_ms[3:]),
             "stages_p50_ms": {k: round(float(np.median(v[3:])), 2) for k, v in per_stage.items()},
             "plane_failures": pipe.plane_failures}
 
@@ -146,7 +146,7 @@ def main() -> None:
             stages_txt = ", ".join(f"{k.removesuffix('_ms')} {v}" for k, v in r["stages_p50_ms"].items())
             print(f"{size:<9}{r['method']:<7}{r['num_disparities']:>5}{r['total']['p50_ms']:>8.1f}"
                   f"{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
-                  f"seed 000 path (own thread) p50 {r['seed000_path'].get('p50_ms', float('nan')):.1f}")
+                  f"seed 000 path (own thread) p50 {r['disparity_avoidance'].get('p50_ms', float('nan')):.1f}")
         for r in (r for r in rows if r["method"] == "sgbm"):
             sgbm = r["total"]["p50_ms"]
             print(f"{size} SGBM ({r['num_disparities']} disparities) pair to grid: {sgbm:.1f} ms "

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import skimage.data
 
-from services.depth import avoidance, hazards, seed000
+from services.depth import avoidance, disparity_avoidance, hazards
 from services.depth.grid import BinCounts, Persistence, accumulate, point_threshold, to_ground
 from services.depth.ground import (
     LEVEL_HOLD_FRAMES,
@@ -391,16 +391,17 @@ def rendered_disparity(panels: list[tuple[float, float, float, float]], fx: floa
     return disp.astype(np.float32), k
 
 
-def test_seed000_path_goes_straight_when_clear_and_round_a_near_obstacle():
+def test_disparity_avoidance_goes_straight_when_clear_and_round_a_near_obstacle():
     clear, k = rendered_disparity([])
-    assert seed000.decide(clear, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_STRAIGHT
+    decide = disparity_avoidance.decide
+    assert decide(clear, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_STRAIGHT
     near_left, k = rendered_disparity([(0.7, -0.7, 0.0, 1.8)])  # a panel 0.7 m ahead across straight and left
-    d = seed000.decide(near_left, k, flat_plane(), 1.9)
+    d = decide(near_left, k, flat_plane(), 1.9)
     nearest_z = k.fx * k.baseline_m / np.nanmax(near_left)  # the layers cut optical depth, as in seed 000
     assert any(r.layer == "critical" and r.nearest_m == pytest.approx(nearest_z, abs=0.15) for r in d.regions)
     assert d.direction == perception_pb2.AVOID_DIRECTION_RIGHT_DIAGONAL and d.bearing_deg > 0
     wall, k = rendered_disparity([(0.8, -3.0, 3.0, 1.5)])
-    assert seed000.decide(wall, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_NONE
+    assert decide(wall, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_NONE
 
 
 def test_unseen_sectors_are_not_free():

@@ -28,7 +28,7 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     scenario.write_text(yaml.safe_dump(SHORT_WALK))
     out = tmp_path / "report.json"
     # Seed 000's path chooses the free direction here, so its worker runs in the real service too.
-    env = {**os.environ, "WF_DEPTH_FREE_DIRECTION": "seed000"}
+    env = {**os.environ, "WF_DEPTH_FREE_DIRECTION": "disparity"}
     result = subprocess.run([*WAYFINDER, "eval", str(scenario), "--speed", "1", "-o", str(out)], cwd=REPO_ROOT,
                             capture_output=True, text=True, timeout=300, env=env)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]

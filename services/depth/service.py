@@ -10,7 +10,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
-from services.depth import seed000
+from services.depth import disparity_avoidance
 from services.depth.pipeline import DepthConfig, Outputs, Pipeline
 from wayfinder import registry
 from wayfinder.domain.polar_grid import LayoutName
@@ -35,10 +35,10 @@ class Settings(StrictModel):
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
     # Which path chooses depth.free_direction: seed 002's points (every frame) or seed 000's PH-EEMD layers
     # (the newest frame, in a worker: 3-10 a second).
-    free_direction: Literal["points", "seed000"] = "points"
-    seed000_size_px: int = Field(128, ge=32, le=256)
+    free_direction: Literal["points", "disparity"] = "points"
+    phemd_size_px: int = Field(128, ge=32, le=256)
 
-    @field_validator("seed000_size_px")
+    @field_validator("phemd_size_px")
     @classmethod
     def _power_of_two(cls, v: int) -> int:
         if v & (v - 1):
@@ -47,7 +47,7 @@ class Settings(StrictModel):
 
 
 def pipeline_config(settings: Settings) -> DepthConfig:
-    return DepthConfig(**settings.model_dump(exclude={"input", "free_direction", "seed000_size_px"}))
+    return DepthConfig(**settings.model_dump(exclude={"input", "free_direction", "phemd_size_px"}))
 
 
 def main(service: Service, settings: Settings) -> None:
@@ -56,19 +56,21 @@ def main(service: Service, settings: Settings) -> None:
             for name in ("depth.grid", "depth.obstacles", "depth.free_direction")}
     lock = threading.Lock()  # frames and IMU samples arrive on different threads
     total = service.latency("frame_to_outputs_ms")
-    seed000_ms = service.latency("seed000_ms")
+    avoidance_ms = service.latency("disparity_avoidance_ms")
 
-    def seed000_direction(job: tuple[Outputs, int]) -> None:
+    def disparity_direction(job: tuple[Outputs, int]) -> None:
         out, stamp_ns = job
         started = time.perf_counter()
-        d = seed000.decide(out.disparity, out.intrinsics, out.plane, settings.height_limit_m, settings.seed000_size_px)
-        seed000_ms.observe_ms((time.perf_counter() - started) * 1e3)
+        d = disparity_avoidance.decide(out.disparity, out.intrinsics, out.plane, settings.height_limit_m,
+                                       settings.phemd_size_px)
+        avoidance_ms.observe_ms((time.perf_counter() - started) * 1e3)
         msg = perception_pb2.FreeDirection(direction=d.direction, bearing_deg=d.bearing_deg,
                                            free_range_m=d.free_range_m)
         msg.header.stamp_ns = stamp_ns
         pubs["depth.free_direction"].put(msg, valid=True)
 
-    worker = LatestWorker("seed000", seed000_direction) if settings.free_direction == "seed000" else None
+    worker = LatestWorker("disparity_avoidance", disparity_direction) \
+        if settings.free_direction == "disparity" else None
 
     def publish(out: Outputs, stamp_ns: int, started: float) -> None:
         msgs = [("depth.grid", out.grid), ("depth.obstacles", out.obstacles)]

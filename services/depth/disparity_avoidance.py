@@ -1,7 +1,13 @@
-"""Seed 000's avoidance path beside seed 002's: the disparity image with the ground (and what is above the height
-limit) taken out using the RANSAC plane, shrunk to a square power of two keeping each block's nearest disparity,
-filtered by Peano-Hilbert EEMD, cut into the critical (1 m) and general (2 m) layers, and turned into one of five
-directions. It costs 60-100 ms at 128 px, so the service runs it on the newest frame in a worker thread."""
+"""The avoidance direction from the disparity image: seed 000's path, beside the one from seed 002's points
+(avoidance.py chooses among the five directions for both). The disparity image with the ground (and what is above
+the height limit) taken out using the RANSAC plane, shrunk to a square power of two keeping each block's nearest
+disparity, filtered by Peano-Hilbert EEMD (phemd.py), cut into the critical (1 m) and general (2 m) layers
+(layers.py), and turned into one of five directions. It costs 60-100 ms at 128 px, so the service runs it on the
+newest frame in a worker thread.
+
+Seed 000: P. Costa, H. Fernandes, J. Barroso, H. Paredes and L. J. Hadjileontiadis, "Obstacle detection and
+avoidance module for the blind" (the Blavigator computer-vision module; ../shared/seeds/000_0c4cfeb095b7ce4d.txt).
+"""
 
 from __future__ import annotations
 
