@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import skimage.data
 
-from services.depth import avoidance, hazards, seed000
+from services.depth import avoidance, disparity_avoidance, hazards
 from services.depth.grid import BinCounts, Persistence, accumulate, point_threshold, to_ground
 from services.depth.ground import (
     LEVEL_HOLD_FRAMES,
@@ -24,9 +24,9 @@ from services.depth.stereo import Intrinsics, Matcher
 from services.sim import scenario as scenarios
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
-from wayfinder.domain.images import fill_bgr
+from wayfinder.domain.frames import stereo_pair
 from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2, bins_to_announce
-from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
+from wayfinder.msgs import perception_pb2, sensors_pb2
 
 HEIGHT, PITCH = 1.65, 18.0
 
@@ -391,16 +391,17 @@ def rendered_disparity(panels: list[tuple[float, float, float, float]], fx: floa
     return disp.astype(np.float32), k
 
 
-def test_seed000_path_goes_straight_when_clear_and_round_a_near_obstacle():
+def test_disparity_avoidance_goes_straight_when_clear_and_round_a_near_obstacle():
     clear, k = rendered_disparity([])
-    assert seed000.decide(clear, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_STRAIGHT
+    decide = disparity_avoidance.decide
+    assert decide(clear, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_STRAIGHT
     near_left, k = rendered_disparity([(0.7, -0.7, 0.0, 1.8)])  # a panel 0.7 m ahead across straight and left
-    d = seed000.decide(near_left, k, flat_plane(), 1.9)
+    d = decide(near_left, k, flat_plane(), 1.9)
     nearest_z = k.fx * k.baseline_m / np.nanmax(near_left)  # the layers cut optical depth, as in seed 000
     assert any(r.layer == "critical" and r.nearest_m == pytest.approx(nearest_z, abs=0.15) for r in d.regions)
     assert d.direction == perception_pb2.AVOID_DIRECTION_RIGHT_DIAGONAL and d.bearing_deg > 0
     wall, k = rendered_disparity([(0.8, -3.0, 3.0, 1.5)])
-    assert seed000.decide(wall, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_NONE
+    assert decide(wall, k, flat_plane(), 1.9).direction == perception_pb2.AVOID_DIRECTION_NONE
 
 
 def test_unseen_sectors_are_not_free():
@@ -449,10 +450,8 @@ def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_i
     sim = Simulation(scenarios.Scenario.model_validate(data), rig)
     head, pole = sim.head(), sim.world.things[0]
     expected_m = float(np.hypot(head.x_m - pole.x_m, head.y_m - pole.y_m)) - pole.length_m / 2
-    k = sim.intrinsics()
-    pair = image_pb2.StereoPair(intrinsics=k)
-    for msg, offset in ((pair.left, -rig.baseline_m / 2), (pair.right, rig.baseline_m / 2)):
-        fill_bgr(msg, sim.render_eye(offset, False).rgb[..., ::-1], "camera", k)
+    left, right = (sim.render_eye(offset, False).rgb[..., ::-1] for offset in (-rig.baseline_m / 2, rig.baseline_m / 2))
+    pair = stereo_pair(left, right, sim.intrinsics())
     sim.close()
     pipe = Pipeline(DepthConfig(num_disparities=96))
     for _ in range(2):  # a new bin needs two frames
