@@ -8,6 +8,7 @@ import json
 import math
 import os
 from collections.abc import Iterator
+from difflib import SequenceMatcher
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ UPDATE_COMMAND = "python -m tests.replay.update"
 TICK_HZ = 50.0  # services/guidance/service.py Settings.tick_hz
 GUIDANCE_DIGITS = 6  # floats are compared rounded to this many decimals (guidance: metres, degrees, seconds)
 DEPTH_DIGITS = 4  # depth: 0.1 mm, 1e-4 of a unit normal
+SHORT = 400  # characters of a record shown whole in a failure
 
 
 def as_dict(msg: Message, digits: int) -> dict[str, Any]:
@@ -148,33 +150,38 @@ ABSENT = _Absent()
 
 def first_difference(what: str, reference: Path, expected: list[dict], got: list[dict], label: str,
                      fields: int = 6) -> str | None:
-    """None when equal; else a few lines: which record first differs, its differing fields, how many differ."""
+    """None when equal; else a few lines: the first record that differs (its differing fields, or that it is
+    missing or extra, the rest shifted), and how many records changed, went missing or came extra."""
     if expected == got:
         return None
-    n = min(len(expected), len(got))
-    i = next((i for i in range(n) if expected[i] != got[i]), n)
-    lines = [f"{what} differ from {reference.name}: {len(expected)} expected, {len(got)} got; "
-             f"first difference at {label} {i}"]
-    if i < n:
-        diffs = list(differences(expected[i], got[i]))
+    exp, out = ([json.dumps(r, sort_keys=True) for r in rs] for rs in (expected, got))
+    ops = [op for op in SequenceMatcher(None, exp, out, autojunk=False).get_opcodes() if op[0] != "equal"]
+    changed = sum(min(i2 - i1, j2 - j1) for tag, i1, i2, j1, j2 in ops if tag == "replace")
+    missing = sum(max(0, (i2 - i1) - (j2 - j1)) for _, i1, i2, j1, j2 in ops)
+    extra = sum(max(0, (j2 - j1) - (i2 - i1)) for _, i1, i2, j1, j2 in ops)
+    tag, i, _, j, _ = ops[0]
+    lines = [f"{what} differ from {reference.name} ({len(expected)} expected, {len(got)} got: {changed} changed, "
+             f"{missing} missing, {extra} extra); first difference at {label} {i} of the reference"]
+    if tag == "replace":
+        diffs = list(differences(expected[i], got[j]))
         lines += [f"  {path}: expected {e!r}, got {g!r}" for path, e, g in diffs[:fields]]
         if len(diffs) > fields:
             lines.append(f"  ... and {len(diffs) - fields} more fields")
-        lines.append(f"  expected {label} {i}: {_short(expected[i])}")
-        lines.append(f"  got      {label} {i}: {_short(got[i])}")
-        differing = sum(a != b for a, b in zip(expected, got, strict=False))
-        lines.append(f"  {differing} of the {n} {label}s in both differ")
+        if len(exp[i]) <= SHORT and len(out[j]) <= SHORT:  # a whole frame is too much to read
+            lines.append(f"  expected {label} {i}: {exp[i]}")
+            lines.append(f"  got      {label} {j}: {out[j]}")
+    elif tag == "delete":
+        lines.append(f"  missing: expected {label} {i}: {_short(expected[i])}")
     else:
-        longer, which = (expected, "expected") if len(expected) > len(got) else (got, "got")
-        lines.append(f"  only {which} has {label} {i}: {_short(longer[i])}")
+        lines.append(f"  extra: got {label} {j}: {_short(got[j])}")
     lines.append(f"A deliberate change of behaviour: `{UPDATE_COMMAND}` (or {UPDATE_ENV}=1), and say why in the "
                  "commit message.")
     return "\n".join(lines)
 
 
-def _short(record: dict, limit: int = 300) -> str:
+def _short(record: dict) -> str:
     text = json.dumps(record, sort_keys=True)
-    return text if len(text) <= limit else text[:limit] + " ..."
+    return text if len(text) <= SHORT else text[:SHORT] + " ..."
 
 
 def check(what: str, reference: Path, got: list[dict], label: str) -> str | None:
