@@ -1,4 +1,5 @@
-"""Shared fixtures: a real zenoh router on a free loopback port, runtime settings pointing at it."""
+"""Shared fixtures: a real zenoh router on a loopback port it chose, runtime settings pointing at it; and the
+check that every test has exactly one tier marker."""
 
 from __future__ import annotations
 
@@ -9,6 +10,20 @@ import zenoh
 
 from wayfinder.bus import free_port, zenoh_config
 from wayfinder.settings import RuntimeSettings
+
+TIERS = ("unit", "process", "realtime", "e2e")
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects: the tiers cover the whole suite whatever is selected
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    wrong = []
+    for item in items:
+        tiers = sorted({m.name for m in item.iter_markers() if m.name in TIERS})
+        if len(tiers) != 1:
+            wrong.append(f"{item.nodeid}: {', '.join(tiers) or 'no tier'}")
+    if wrong:
+        raise pytest.UsageError(f"every test needs exactly one tier marker ({', '.join(TIERS)}):\n  "
+                                + "\n  ".join(wrong))
 
 
 @pytest.fixture

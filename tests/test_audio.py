@@ -111,6 +111,7 @@ def heard_channel(stereo: np.ndarray) -> str:
     ("seed002_table1", beep_cases(SEED_TABLE_1, SEED_TABLE_1_RANGES_M)),
     ("seed002_table5", beep_cases(SEED_TABLE_5, SEED_TABLE_5_RANGES_M)),
 ])
+@pytest.mark.unit
 def test_beep_tables_frequency_repetitions_channel(hrirs: HrirSet, table_name: str, cases: list) -> None:
     r = Renderer(AudioSettings(beep_table=table_name), hrirs=hrirs)
     for azimuth_deg, range_m, f, reps, channel in cases:
@@ -125,6 +126,7 @@ def test_beep_tables_frequency_repetitions_channel(hrirs: HrirSet, table_name: s
             assert peak_hz(mono[start:end + 1]) == pytest.approx(f, abs=2.0), where
 
 
+@pytest.mark.unit
 def test_beeps_have_raised_cosine_ramps(renderer: Renderer) -> None:
     mono = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=10, distance_m=3.0)).samples.max(axis=1)
     ramp = int(0.005 * RATE)
@@ -133,6 +135,7 @@ def test_beeps_have_raised_cosine_ramps(renderer: Renderer) -> None:
     assert envelope_early < 0.2 * np.abs(mono).max()  # still rising after 1.25 ms: no click
 
 
+@pytest.mark.unit
 def test_smooth_rate_rises_with_nearness(hrirs: HrirSet) -> None:
     r = Renderer(AudioSettings(beep_table="seed002_table1", beep_smooth_rate=True), hrirs=hrirs)
     intervals, counts = [], []
@@ -148,6 +151,7 @@ def test_smooth_rate_rises_with_nearness(hrirs: HrirSet) -> None:
     assert len(set(np.round(intervals, 4))) == len(intervals)  # no steps: every distance its own rate
 
 
+@pytest.mark.unit
 def test_table_5_lateral_repetitions_stay_constant_with_smooth_rate(hrirs: HrirSet) -> None:
     r = Renderer(AudioSettings(beep_table="seed002_table5", beep_smooth_rate=True), hrirs=hrirs)
     for range_m in (3.9, 2.0, 0.3):
@@ -155,6 +159,7 @@ def test_table_5_lateral_repetitions_stay_constant_with_smooth_rate(hrirs: HrirS
         assert len(bursts(mono)) == 1
 
 
+@pytest.mark.unit
 def test_cue_fields_override_the_table(renderer: Renderer) -> None:
     stereo = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=90, frequency_hz=1000, repetitions=3,
                                  channel=A.AUDIO_CHANNEL_RIGHT)).samples
@@ -172,6 +177,7 @@ def test_cue_fields_override_the_table(renderer: Renderer) -> None:
     cue(A.CUE_KIND_TONE, duration_s=3600),
     cue(A.CUE_KIND_BEACON, frequency_hz=30000),
 ])
+@pytest.mark.unit
 def test_bad_cues_raise_one_line_cue_error(renderer: Renderer, bad: A.Cue) -> None:
     with pytest.raises(CueError) as err:
         renderer.render(bad)
@@ -180,6 +186,7 @@ def test_bad_cues_raise_one_line_cue_error(renderer: Renderer, bad: A.Cue) -> No
 
 # -- spatial tones and beacon -------------------------------------------------------------------------
 @pytest.mark.parametrize("kind", [A.CUE_KIND_TONE, A.CUE_KIND_BEACON])
+@pytest.mark.unit
 def test_left_sounds_are_louder_and_earlier_in_the_left_ear(renderer: Renderer, kind: int) -> None:
     for azimuth_deg, side in ((-60, 1), (-90, 1), (60, -1), (90, -1)):
         stereo = renderer.render(cue(kind, azimuth_deg=azimuth_deg, elevation_deg=-30, distance_m=1)).samples
@@ -192,6 +199,7 @@ def test_left_sounds_are_louder_and_earlier_in_the_left_ear(renderer: Renderer, 
     assert abs(right_ear_delay_ms(ahead)) < 0.05
 
 
+@pytest.mark.unit
 def test_tone_pitch_follows_elevation(renderer: Renderer) -> None:
     expected = {-40: 250.0, -30: 250.0, 0: (250 * 1492) ** 0.5, 30: 1492.0, 45: 1492.0}
     found = {}
@@ -204,6 +212,7 @@ def test_tone_pitch_follows_elevation(renderer: Renderer) -> None:
     assert all(a < b for a, b in itertools.pairwise(ladder))
 
 
+@pytest.mark.unit
 def test_tone_loudness_falls_6_db_per_doubling_of_distance(renderer: Renderer) -> None:
     def level(distance_m: float) -> float:
         return rms_db(renderer.render(cue(A.CUE_KIND_TONE, azimuth_deg=-20, distance_m=distance_m)).samples)
@@ -214,6 +223,7 @@ def test_tone_loudness_falls_6_db_per_doubling_of_distance(renderer: Renderer) -
     assert level(1.0) - level(500.0) == pytest.approx(30.0, abs=0.05)  # the floor
 
 
+@pytest.mark.unit
 def test_beacon_is_50_ms_and_ignores_distance_and_elevation(renderer: Renderer) -> None:
     plain = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=30)).samples
     other = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=30, distance_m=8, elevation_deg=40)).samples
@@ -222,6 +232,7 @@ def test_beacon_is_50_ms_and_ignores_distance_and_elevation(renderer: Renderer) 
     assert 0.050 <= (end - start) / RATE <= 0.050 + 512 / RATE
 
 
+@pytest.mark.unit
 def test_a_diffuse_beacon_points_nowhere(renderer: Renderer) -> None:
     pointed = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-60)).samples
     assert rms_db(pointed[:, 0]) - rms_db(pointed[:, 1]) > 3
@@ -230,6 +241,7 @@ def test_a_diffuse_beacon_points_nowhere(renderer: Renderer) -> None:
     assert rms_db(diffuse[:, 0]) > -40
 
 
+@pytest.mark.unit
 def test_48k_output_resamples_the_hrirs() -> None:
     r = Renderer(AudioSettings(sample_rate_hz=48000))
     stereo = r.render(cue(A.CUE_KIND_TONE, azimuth_deg=-60, elevation_deg=30)).samples
@@ -240,6 +252,7 @@ def test_48k_output_resamples_the_hrirs() -> None:
 
 # -- speech -----------------------------------------------------------------------------------------
 @needs_espeak
+@pytest.mark.realtime
 def test_speech_is_synthesised_once_then_cached(tmp_path) -> None:
     speech = Speech(EspeakNg(), RATE, cache_dir=tmp_path)
     t0 = time.perf_counter()
@@ -260,6 +273,7 @@ def test_speech_is_synthesised_once_then_cached(tmp_path) -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_speech_settings_change_the_voice() -> None:
     slow = Speech(EspeakNg(words_per_minute=100), RATE).render("normal obstruction")
     fast = Speech(EspeakNg(words_per_minute=300), RATE).render("normal obstruction")
@@ -267,6 +281,7 @@ def test_speech_settings_change_the_voice() -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_speech_routes_by_channel_and_side(renderer: Renderer) -> None:
     def heard(**fields: object) -> str:
         return heard_channel(renderer.render(cue(A.CUE_KIND_SPEECH, text="urgent people", **fields)).samples)
@@ -278,6 +293,7 @@ def test_speech_routes_by_channel_and_side(renderer: Renderer) -> None:
     assert heard(channel=A.AUDIO_CHANNEL_SPATIAL, azimuth_deg=10) == "both"
 
 
+@pytest.mark.unit
 def test_missing_espeak_is_a_clear_error(hrirs: HrirSet, monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(SpeechError, match="apt-get install espeak-ng"):
         EspeakNg(executable="no-such-espeak-ng")
@@ -289,6 +305,7 @@ def test_missing_espeak_is_a_clear_error(hrirs: HrirSet, monkeypatch: pytest.Mon
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_unknown_voice_is_a_clear_error() -> None:
     with pytest.raises(SpeechError, match="voice 'xx-none'"):
         EspeakNg(voice="xx-none").synthesise("hello")
@@ -317,6 +334,7 @@ def mixer_with_clock(**config: object) -> tuple[Mixer, FakeClock]:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     speech = renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
@@ -338,6 +356,7 @@ def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     assert peak_hz(after[:2205, 0]) == pytest.approx(2637, abs=3)
 
 
+@pytest.mark.unit
 def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="urgent obstacle ahead", priority=A.CUE_PRIORITY_URGENT)))
@@ -350,6 +369,7 @@ def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> Non
     assert events[2].frame == 20 * BLOCK
 
 
+@pytest.mark.unit
 def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-40, distance_m=0.5)))  # a long near burst
@@ -361,6 +381,7 @@ def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
     assert events[2].frame == 4 * BLOCK  # no wait for the old burst's remaining beeps
 
 
+@pytest.mark.unit
 def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
@@ -376,6 +397,7 @@ def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(ren
     assert events[1].frame == 10 * BLOCK and events[3].frame == 13 * BLOCK  # each in the very next block
 
 
+@pytest.mark.unit
 def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     old = cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=1, stamp_ns=clock.ns - 2_000_000_000, deadline_ms=500)
@@ -385,6 +407,7 @@ def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="normal vehicle", priority=A.CUE_PRIORITY_WARNING,
@@ -400,6 +423,7 @@ def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: R
     assert mixer.stats.dropped_stale == 1
 
 
+@pytest.mark.unit
 def test_two_beeps_play_one_after_the_other_and_a_newer_beep_replaces_a_queued_one(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     left = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-45, distance_m=3))
@@ -414,6 +438,7 @@ def test_two_beeps_play_one_after_the_other_and_a_newer_beep_replaces_a_queued_o
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_nothing_piles_up_while_nobody_pulls(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(max_queue=4)
     for i in range(30):
@@ -431,6 +456,7 @@ def test_nothing_piles_up_while_nobody_pulls(renderer: Renderer) -> None:
     assert sink.frames_written == int(10 * RATE / BLOCK) * BLOCK
 
 
+@pytest.mark.unit
 def test_beacon_repeats_every_500_ms_and_expires(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(beacon_timeout_s=2.2)
     mixer.submit(renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-30, stamp_ns=clock.ns)))
@@ -441,6 +467,7 @@ def test_beacon_repeats_every_500_ms_and_expires(renderer: Renderer) -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
     beacon = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-30))
     phrase = renderer.render(cue(A.CUE_KIND_SPEECH, text="crossing ahead, the signal sounds", channel=1))
@@ -466,6 +493,7 @@ def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
     assert np.mean(after) == pytest.approx(np.mean(free), abs=0.01)
 
 
+@pytest.mark.unit
 def test_silence_stops_its_channel_only(renderer: Renderer) -> None:
     beacon = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=20))
     long_left = renderer.render(cue(A.CUE_KIND_BEEP, frequency_hz=261, repetitions=8, channel=A.AUDIO_CHANNEL_LEFT))
@@ -487,6 +515,7 @@ def test_silence_stops_its_channel_only(renderer: Renderer) -> None:
     assert mixer.stats.silenced >= 2
 
 
+@pytest.mark.unit
 def test_muted_beacon_is_silent_until_unmuted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(beacon_timeout_s=10.0)
     mixer.submit(renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=20)))
@@ -497,6 +526,7 @@ def test_muted_beacon_is_silent_until_unmuted(renderer: Renderer) -> None:
 
 
 # -- sinks ------------------------------------------------------------------------------------------
+@pytest.mark.unit
 def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_path) -> None:
     mixer, clock = mixer_with_clock()
     path = tmp_path / "out.wav"
@@ -524,6 +554,7 @@ def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_pat
     assert entry["latency_ms"] == pytest.approx(block_ns / 2 / 1e6, abs=0.01)
 
 
+@pytest.mark.realtime
 def test_output_loop_runs_in_real_time(renderer: Renderer, tmp_path) -> None:
     settings = AudioSettings()
     mixer = build_mixer(settings)
@@ -539,6 +570,7 @@ def test_output_loop_runs_in_real_time(renderer: Renderer, tmp_path) -> None:
     assert start.frame == 0 and 0 <= start.latency_ms < 50
 
 
+@pytest.mark.unit
 def test_sounddevice_sink_without_a_device_is_one_clear_line() -> None:
     try:
         sink = SoundDeviceSink(build_mixer(AudioSettings()), RATE, BLOCK)
@@ -548,6 +580,7 @@ def test_sounddevice_sink_without_a_device_is_one_clear_line() -> None:
         sink.close()
 
 
+@pytest.mark.realtime
 def test_render_time_per_cue_is_small(renderer: Renderer) -> None:
     cues = [cue(A.CUE_KIND_BEEP, azimuth_deg=-10, distance_m=d) for d in (0.5, 2.5)] + [
         cue(A.CUE_KIND_TONE, azimuth_deg=a, elevation_deg=e, distance_m=2) for a, e in ((-40, -10), (25, 20))] + [

@@ -8,6 +8,7 @@ import wave
 from pathlib import Path
 
 import numpy as np
+import pytest
 import zenoh
 
 from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
@@ -15,6 +16,8 @@ from wayfinder import registry
 from wayfinder.bus import zenoh_config
 from wayfinder.msgs import audio_pb2
 from wayfinder.settings import RuntimeSettings
+
+pytestmark = pytest.mark.process
 
 
 def cues_played(watch: Watch) -> int:

@@ -49,6 +49,7 @@ def wait_matched(pub, timeout_s: float = 3.0) -> None:
     wait_until(lambda: pub.matched, timeout_s, f"a subscriber on {pub.key}")
 
 
+@pytest.mark.process
 def test_typed_roundtrip_fills_the_header(runtime: RuntimeSettings):
     inbox = Inbox()
     with Service("sonar", runtime) as producer, Service("guidance", runtime) as consumer:
@@ -63,6 +64,7 @@ def test_typed_roundtrip_fills_the_header(runtime: RuntimeSettings):
     assert all(m.header.source == "sonar" and m.header.valid and m.header.stamp_ns > 0 for m in got)
 
 
+@pytest.mark.process
 def test_slow_consumer_gets_the_newest_frame_not_a_backlog(runtime: RuntimeSettings):
     gate = threading.Event()
     inbox = Inbox(gate)
@@ -85,6 +87,7 @@ def test_slow_consumer_gets_the_newest_frame_not_a_backlog(runtime: RuntimeSetti
     assert sub.stats.dropped == 49 - FRAMES.qos.depth
 
 
+@pytest.mark.process
 def test_safety_messages_queue_and_all_arrive_in_order(runtime: RuntimeSettings):
     gate = threading.Event()
     inbox = Inbox(gate)
@@ -100,6 +103,7 @@ def test_safety_messages_queue_and_all_arrive_in_order(runtime: RuntimeSettings)
     assert [m.header.seq for m in got] == list(range(200))
 
 
+@pytest.mark.process
 def test_bad_payloads_are_counted_and_the_stream_goes_on(runtime: RuntimeSettings, session: zenoh.Session):
     inbox = Inbox()
     with Service("guidance", runtime) as consumer:
@@ -119,6 +123,7 @@ def test_bad_payloads_are_counted_and_the_stream_goes_on(runtime: RuntimeSetting
     assert errors["oversized:sonar.ranges"] == 1
 
 
+@pytest.mark.process
 def test_stale_required_input_makes_outputs_invalid_and_health_degraded(runtime: RuntimeSettings):
     inbox = Inbox()
     out = registry.topic("guidance.cue")
@@ -142,6 +147,7 @@ def test_stale_required_input_makes_outputs_invalid_and_health_degraded(runtime:
     assert health.state == health_pb2.SERVICE_STATE_DEGRADED and "sonar.ranges" in health.detail
 
 
+@pytest.mark.process
 def test_health_reports_rates_ages_and_latencies(runtime: RuntimeSettings):
     inbox = Inbox()
     with Service("imu", runtime) as imu, Service("localization", runtime) as loc:
@@ -160,6 +166,7 @@ def test_health_reports_rates_ages_and_latencies(runtime: RuntimeSettings):
     assert out.outputs[0].published == 20
 
 
+@pytest.mark.process
 def test_queries_get_typed_replies_and_bad_requests_a_one_line_error(runtime: RuntimeSettings):
     from wayfinder.bus import QueryError, query
     from wayfinder.msgs import navigation_pb2
@@ -190,6 +197,7 @@ def test_queries_get_typed_replies_and_bad_requests_a_one_line_error(runtime: Ru
         assert server.errors.snapshot().get("bad_request:routing.query") == 1
 
 
+@pytest.mark.unit
 def test_a_fast_input_is_stale_after_its_periods_but_never_sooner_than_the_floor():
     imu = InputStats("imu.sample", 100.0, True)
     imu.arrived(10.0)

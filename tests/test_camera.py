@@ -33,12 +33,14 @@ def calibration(pairs, tmp_path_factory):
     return calib, path
 
 
+@pytest.mark.unit
 def test_stereo_calibration_on_the_shared_chessboards(pairs, calibration):
     calib, _ = calibration
     assert calib.rms_px < 1.0 and calib.pairs_used >= 10
     assert rectified_row_error(Rectifier.from_calibration(calib), *pairs, BOARD) < 1.0
 
 
+@pytest.mark.process
 def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSettings, session: zenoh.Session):
     got = Watch(session, runtime.rig, "camera.color", "camera")
     previews = Watch(session, runtime.rig, "camera.preview", "camera")
@@ -56,6 +58,7 @@ def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSetting
     assert preview.shape == (240, 320, 3)
 
 
+@pytest.mark.realtime
 def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtime: RuntimeSettings,
                                                                           session: zenoh.Session, pairs,
                                                                           calibration, tmp_path):

@@ -9,6 +9,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
 import yaml
 import zenoh
 
@@ -16,6 +17,8 @@ from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
 from wayfinder.bus import zenoh_config
 from wayfinder.msgs import audio_pb2
 from wayfinder.settings import RuntimeSettings
+
+pytestmark = pytest.mark.realtime
 
 HEARD_WITHIN_S = 1.5
 # The straight sidewalk lined with bollards on both sides: the belt's side sensors have one in view all along.

@@ -28,6 +28,8 @@ from wayfinder.domain.images import fill_bgr
 from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2, bins_to_announce
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 
+pytestmark = pytest.mark.unit
+
 HEIGHT, PITCH = 1.65, 18.0
 
 

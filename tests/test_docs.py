@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import re
 
+import pytest
+
 from wayfinder import registry
 from wayfinder.settings import REPO_ROOT
 from wayfinder.tools import compose
+
+pytestmark = pytest.mark.unit
 
 README = (REPO_ROOT / "README.md").read_text()
 

@@ -7,10 +7,13 @@ import os
 import subprocess
 from pathlib import Path
 
+import pytest
 import yaml
 
 from tests.helpers import WAYFINDER
 from wayfinder.settings import REPO_ROOT
+
+pytestmark = pytest.mark.e2e
 
 SHORT_WALK = {
     "name": "short_walk",

@@ -31,6 +31,8 @@ from wayfinder.domain.route_line import RouteLine, initial_bearing_deg
 from wayfinder.msgs import navigation_pb2, sensors_pb2
 from wayfinder.settings import REPO_ROOT
 
+pytestmark = pytest.mark.unit
+
 KORITA = REPO_ROOT.parent / "shared" / "data" / "logs" / "korita-zbevnica.gpx"
 ORIGIN = (43.7384, 7.4246)
 FRAME = LocalFrame(*ORIGIN)

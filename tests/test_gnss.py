@@ -24,6 +24,7 @@ LOGS = REPO_ROOT.parent / "shared" / "data" / "logs"
 GGA = b"$GPGGA,123519.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*5D"
 
 
+@pytest.mark.unit
 def test_parse_the_four_sentences():
     gga = parse(with_checksum("GPGGA,123519.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,").strip())
     assert isinstance(gga, Gga) and gga.latitude_deg == pytest.approx(48.1173) and gga.satellites == 8
@@ -39,6 +40,7 @@ def test_parse_the_four_sentences():
         parse(with_checksum("GPGGA,123519.00,4867.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,").strip())
 
 
+@pytest.mark.unit
 def test_an_epoch_becomes_one_fix_with_gst_accuracy():
     asm = FixAssembler(uere_m=3.0)
     for body in ("GPRMC,101500.00,A,4500.000,N,01400.000,E,1.0,90.0,021026,,,A",
@@ -53,6 +55,7 @@ def test_an_epoch_becomes_one_fix_with_gst_accuracy():
     assert late.h_accuracy_m == pytest.approx(2.4)  # GST 3 s old: HDOP x UERE instead
 
 
+@pytest.mark.unit
 def test_setup_sentences_carry_valid_checksums():
     for line in mtk_10hz():
         parse_body = line.strip()
@@ -65,6 +68,7 @@ def test_setup_sentences_carry_valid_checksums():
 @given(st.one_of(st.binary(max_size=100),
                  st.tuples(st.integers(0, len(GGA) - 1), st.integers(0, 255)).map(
                      lambda pv: GGA[:pv[0]] + bytes([pv[1]]) + GGA[pv[0] + 1:])))
+@pytest.mark.unit
 def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
     try:
         sentence = parse(data)
@@ -77,6 +81,7 @@ def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
 
 
 @pytest.mark.parametrize("track", ["korita-zbevnica.gpx", "around-visnjan-with-car.gpx"])
+@pytest.mark.realtime
 def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path,
                                                      track):
     points = gpx.read(LOGS / track)[:60]

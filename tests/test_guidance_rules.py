@@ -18,6 +18,8 @@ from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import SettingsError
 
+pytestmark = pytest.mark.unit
+
 S, MS = 1_000_000_000, 1_000_000
 P = perception_pb2
 BEEP, SPEECH, BEACON = audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_SPEECH, audio_pb2.CUE_KIND_BEACON

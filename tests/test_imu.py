@@ -18,6 +18,7 @@ from wayfinder.settings import REPO_ROOT, RuntimeSettings
 XSENS = REPO_ROOT.parent / "shared" / "data" / "logs" / "walking_xsens_lowerLeg.txt"
 
 
+@pytest.mark.unit
 def test_register_burst_roundtrip():
     s = bno055.Sample((0.12, -9.81, 1.5), (20.0, -3.5, 41.0), (12.5, -0.75, 300.0), (0.7071, 0.0, 0.7071, 0.0),
                       -5, (3, 2, 1, 0))
@@ -30,6 +31,7 @@ def test_register_burst_roundtrip():
         bno055.decode(b"\x00" * 10)
 
 
+@pytest.mark.realtime
 def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path):
     rate, samples = xsens_samples(XSENS, limit=1200)
     device = PtyDevice(tmp_path / "imu")

@@ -22,6 +22,7 @@ from wayfinder.tools import compose
 TWO = Path(__file__).parent / "data" / "compose-two.yml"
 
 
+@pytest.mark.unit
 def test_profiles_and_replacements_select_services():
     specs = compose.load(TWO, {"WAYFINDER_ROUTER_PORT": "9000", "WAYFINDER_TEST_DIR": "/tmp/x"})  # no socket is opened
     assert [s.name for s in compose.select(specs)] == ["router", "recorder", "helmet_recorder"]
@@ -35,6 +36,7 @@ def test_profiles_and_replacements_select_services():
         compose.select(specs, replace=["camera=sim"])
 
 
+@pytest.mark.unit
 def test_interpolation_follows_compose_rules():
     env = {"SET": "a", "EMPTY": ""}
     assert compose.interpolate("${SET:-b} ${EMPTY:-c} ${EMPTY-d} ${UNSET-e} $$HOME ${UNSET}", env) == \
@@ -61,6 +63,7 @@ class HealthWatch:
         return self.pids[service]
 
 
+@pytest.mark.realtime
 def test_up_starts_restarts_and_stops_services(tmp_path: Path):
     port = free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
@@ -99,6 +102,7 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
     assert list(tmp_path.glob("walk-*.mcap"))
 
 
+@pytest.mark.process
 def test_a_terminated_eval_stops_the_services_it_started():
     env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
     evaluation = start(["eval", "straight_sidewalk"], env)

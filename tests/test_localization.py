@@ -26,6 +26,8 @@ from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import sensors_pb2
 from wayfinder.settings import REPO_ROOT
 
+pytestmark = pytest.mark.unit
+
 XSENS = REPO_ROOT.parent / "shared" / "data" / "logs" / "walking_xsens_lowerLeg.txt"
 MONACO = (43.7384, 7.4246)
 SIM_FIELD = MagneticField()

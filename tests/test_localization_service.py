@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import math
 
+import pytest
 import zenoh
 
 from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
 from wayfinder.bus import zenoh_config
 from wayfinder.domain.geo import EARTH_RADIUS_M, wrap_deg
 from wayfinder.settings import RuntimeSettings
+
+pytestmark = pytest.mark.process
 
 
 def distance_m(a, b) -> float:

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import signal
 
+import pytest
 import zenoh
 
 from tests.helpers import LivelinessWatch, bus_env, start
 from wayfinder.bus import free_port, zenoh_config
 from wayfinder.settings import RuntimeSettings
+
+pytestmark = pytest.mark.realtime
 
 
 def test_service_waits_for_its_router_and_reconnects_after_a_router_restart(tmp_path):

@@ -19,6 +19,8 @@ from wayfinder.msgs import image_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import RuntimeSettings
 
+pytestmark = pytest.mark.realtime
+
 STREAM_S = 5.0
 STREAMS = {  # topic name -> (rate, message factory)
     "sonar.ranges": (20, lambda i: sensors_pb2.SonarRanges(

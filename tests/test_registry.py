@@ -22,6 +22,7 @@ NOT_YET_BUILT = {
 }
 
 
+@pytest.mark.unit
 def test_keys_are_unique_and_under_the_rig_root():
     keys = [t.key("r1", "svc") for t in registry.TOPICS]
     assert len(keys) == len(set(keys))
@@ -29,6 +30,7 @@ def test_keys_are_unique_and_under_the_rig_root():
     assert len({t.name for t in registry.TOPICS}) == len(registry.TOPICS)
 
 
+@pytest.mark.unit
 def test_every_concrete_key_maps_back_to_its_topic():
     for t in registry.TOPICS:
         assert registry.topic_for_key(t.key("r1", "depth")) is t
@@ -36,6 +38,7 @@ def test_every_concrete_key_maps_back_to_its_topic():
     assert registry.topic_for_key("wf/r1/nothing") is None
 
 
+@pytest.mark.unit
 def test_safety_topics_are_real_time_express_block_on_their_own_session():
     for t in registry.TOPICS:
         if t.qos is registry.SAFETY:
@@ -46,6 +49,7 @@ def test_safety_topics_are_real_time_express_block_on_their_own_session():
     assert {"sonar.ranges", "depth.obstacles", "detection.obstacles", "guidance.cue"} <= safety
 
 
+@pytest.mark.unit
 def test_frames_drop_and_are_latest_wins():
     frames = [t for t in registry.TOPICS if t.name.startswith("camera.") and t.name != "camera.preview"]
     assert frames
@@ -54,6 +58,7 @@ def test_frames_drop_and_are_latest_wins():
         assert t.qos.delivery is registry.Delivery.LATEST and t.qos.depth <= 2
 
 
+@pytest.mark.unit
 def test_compose_services_registry_services_and_service_folders_match():
     in_compose = set(compose.load())
     folders = {p.name for p in SERVICES_DIR.iterdir() if p.is_dir() and not p.name.startswith("_")}
@@ -63,6 +68,7 @@ def test_compose_services_registry_services_and_service_folders_match():
         assert (SERVICES_DIR / name / "service.py").is_file(), f"services/{name} has no service.py"
 
 
+@pytest.mark.unit
 def test_every_producer_exists_or_is_scheduled():
     built = set(compose.load())
     for producer in registry.producers():
@@ -70,6 +76,7 @@ def test_every_producer_exists_or_is_scheduled():
     assert not built & set(NOT_YET_BUILT), "remove built services from NOT_YET_BUILT"
 
 
+@pytest.mark.process
 def test_compose_file_validates_against_the_compose_spec():
     result = subprocess.run(
         [sys.executable, "-m", "check_jsonschema", "--builtin-schema", "vendor.compose-spec",
@@ -78,6 +85,7 @@ def test_compose_file_validates_against_the_compose_spec():
     assert result.returncode == 0, result.stdout + result.stderr
 
 
+@pytest.mark.unit
 def test_no_key_strings_outside_the_registry():
     offenders = []
     for path in list((REPO_ROOT / "wayfinder").rglob("*.py")) + list(SERVICES_DIR.rglob("*.py")) + \
@@ -138,6 +146,7 @@ def _tree_sources() -> dict[str, str]:
             for p in paths if "msgs" not in p.parts}
 
 
+@pytest.mark.unit
 def test_imports_run_downward_and_no_service_imports_another():
     assert import_violations(_tree_sources()) == []
 
@@ -150,5 +159,6 @@ def test_imports_run_downward_and_no_service_imports_another():
     ("services.guidance.priority", "from services.depth.grid import accumulate"),
     ("services.audio.render", "from wayfinder.tools.evaluate import run"),
 ])
+@pytest.mark.unit
 def test_the_layer_check_catches_an_upward_or_sideways_import(module, source):
     assert len(import_violations({module: source})) == 1

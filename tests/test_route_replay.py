@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import zenoh
 
 from services.gnss import gpx
@@ -27,6 +28,8 @@ from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import sensors_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
+
+pytestmark = pytest.mark.realtime
 
 KORITA = REPO_ROOT.parent / "shared" / "data" / "logs" / "korita-zbevnica.gpx"
 SPEED_MPS, JUNCTION_M, BRANCH_M = 1.4, 25.0, 120.0

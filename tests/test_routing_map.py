@@ -19,6 +19,8 @@ from services.routing.route_result import InstructionKind as K
 from services.routing.route_result import to_proto
 from services.routing.search import UNREACHABLE, Router
 
+pytestmark = pytest.mark.unit
+
 SMALL = Path(__file__).parent / "data" / "routing_small.osm"
 LAT0, LON0 = 43.73, 7.42  # the map's origin; x east, y north in metres
 M_LAT = math.radians(1) * 6_371_008.8

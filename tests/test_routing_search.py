@@ -18,6 +18,8 @@ from services.routing.mapbuild import build_map
 from services.routing.profile import load_profile
 from services.routing.search import UNREACHABLE, Router
 
+pytestmark = pytest.mark.unit
+
 OSM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "osm"
 MAPS = ("monaco", "helsinki")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import zenoh
 
 from services.routing.mapbuild import build_map
@@ -13,6 +14,8 @@ from wayfinder import registry
 from wayfinder.bus import QueryError, query, zenoh_config
 from wayfinder.msgs import health_pb2, navigation_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
+
+pytestmark = pytest.mark.process
 
 MONACO = REPO_ROOT.parent / "shared" / "data" / "osm" / "monaco.osm.pbf"
 CASINO_SQUARE = (43.7394, 7.4276)

@@ -11,6 +11,8 @@ from wayfinder import registry
 from wayfinder.msgs import audio_pb2, health_pb2, image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.tools import protogen
 
+pytestmark = pytest.mark.unit
+
 MODULES = (audio_pb2, health_pb2, image_pb2, navigation_pb2, perception_pb2, sensors_pb2)
 UNIT_SUFFIX = re.compile(
     r"_(m|deg|s|ms|ns|hz|px|mps|mps2|radps|ut|c|mb|bytes|percent)$"

@@ -11,6 +11,8 @@ import zenoh
 from tests.helpers import LivelinessWatch, bus_env, start
 from wayfinder.settings import RuntimeSettings
 
+pytestmark = pytest.mark.realtime
+
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_service_is_alive_then_exits_cleanly_within_2_s(runtime: RuntimeSettings, session: zenoh.Session,

@@ -24,6 +24,7 @@ def load(environ: dict[str, str], overrides: tuple[str, ...] = ()) -> MapSetting
     return settings.load(MapSettings, "routing", overrides, environ)
 
 
+@pytest.mark.unit
 def test_environment_and_overrides_are_typed(tmp_path: Path):
     graph = tmp_path / "monaco.graph"
     graph.write_bytes(b"")
@@ -45,6 +46,7 @@ def test_environment_and_overrides_are_typed(tmp_path: Path):
         ({"WF_ROUTING_MAP_FILE": "/etc/hostname"}, ("speed_mps",), "speed_mps"),
     ],
 )
+@pytest.mark.unit
 def test_bad_setting_is_one_line_naming_it(environ, overrides, names):
     with pytest.raises(SettingsError) as err:
         load(environ, overrides)
@@ -52,6 +54,7 @@ def test_bad_setting_is_one_line_naming_it(environ, overrides, names):
     assert names in message and "\n" not in message
 
 
+@pytest.mark.unit
 def test_runtime_settings_ignore_service_scopes_but_not_typos():
     env = {"WF_RIG": "helmet2", "WF_ROUTING_MAP_FILE": "x", "WF_HEALTH_PERIOD_S": "0.5"}
     got = settings.load(RuntimeSettings, None, environ=env, known_scopes=["routing"])
@@ -71,6 +74,7 @@ def test_runtime_settings_ignore_service_scopes_but_not_typos():
         ({}, ["--set", "topics=camera.stereo,no.such.topic"], "no.such.topic"),
     ],
 )
+@pytest.mark.process
 def test_service_with_bad_setting_exits_non_zero_with_one_line(extra_env, args, names):
     env = bus_env(RuntimeSettings(zenoh_connect=["tcp/127.0.0.1:1"]), **extra_env)
     result = subprocess.run([*WAYFINDER, "run", "recorder", *args], env=env, capture_output=True,

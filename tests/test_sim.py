@@ -18,6 +18,8 @@ from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2
 from wayfinder.msgs import audio_pb2
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def straight():

@@ -19,6 +19,7 @@ from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import RuntimeSettings
 
 
+@pytest.mark.unit
 def test_wfson_roundtrip_and_rejections():
     line = encode_wfson(7, [1200, 0, 4500, 230]).strip()
     assert parse_wfson(line, 4).ranges_mm == (1200, 0, 4500, 230)
@@ -32,6 +33,7 @@ def test_wfson_roundtrip_and_rejections():
 
 @settings(max_examples=10_000, deadline=None)
 @given(st.binary(max_size=120))
+@pytest.mark.unit
 def test_fuzzed_lines_never_raise_anything_but_parse_errors(data):
     for parse in (lambda b: parse_wfson(b, 4), lambda b: parse_maxsonar(b, True)):
         try:
@@ -48,6 +50,7 @@ def test_fuzzed_lines_never_raise_anything_but_parse_errors(data):
 @settings(max_examples=10_000, deadline=None)
 @given(st.lists(st.integers(0, 10_000), min_size=4, max_size=4), st.integers(0, 2**32 - 1),
        st.integers(0, 40), st.integers(0, 255))
+@pytest.mark.unit
 def test_a_corrupted_byte_is_never_accepted(ranges, seq, position, value):
     line = bytearray(encode_wfson(seq, ranges).strip())
     position %= len(line)
@@ -62,6 +65,7 @@ def test_a_corrupted_byte_is_never_accepted(ranges, seq, position, value):
     assert sweep.ranges_mm == tuple(ranges) and sweep.seq == seq
 
 
+@pytest.mark.unit
 def test_implausible_jumps_and_out_of_range_are_invalid():
     belt = Belt(Settings())
     t = 0.0
@@ -75,6 +79,7 @@ def test_implausible_jumps_and_out_of_range_are_invalid():
     assert sweep([150, 3000, 3000, 3000])[0] is False  # under the 0.2 m minimum
 
 
+@pytest.mark.realtime
 def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings, session: zenoh.Session, tmp_path):
     device = PtyDevice(tmp_path / "belt")
     got = Watch(session, runtime.rig, "sonar.ranges", "sonar")
