@@ -8,10 +8,18 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
+from tests.helpers import realtime_scale
 from wayfinder.bus import free_port, zenoh_config
 from wayfinder.settings import RuntimeSettings
 
 TIERS = ("unit", "process", "realtime", "e2e")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    try:
+        realtime_scale()  # a bad WF_REALTIME_SCALE stops the run before any test
+    except ValueError as exc:
+        raise pytest.UsageError(str(exc)) from None
 
 
 @pytest.hookimpl(tryfirst=True)  # before -m deselects: the tiers cover the whole suite whatever is selected

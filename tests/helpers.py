@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import select
 import subprocess
@@ -18,6 +19,29 @@ from wayfinder import registry
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 WAYFINDER = [sys.executable, "-m", "wayfinder"]
+
+
+def realtime_scale() -> float:
+    """WF_REALTIME_SCALE: the factor on every wall-clock bound of the realtime tests (default 1.0), for a machine
+    slower or busier than the one the bounds were measured on."""
+    raw = os.environ.get("WF_REALTIME_SCALE", "1.0")
+    try:
+        scale = float(raw)
+    except ValueError:
+        scale = math.nan
+    if not (math.isfinite(scale) and scale > 0):
+        raise ValueError(f"WF_REALTIME_SCALE={raw!r}: must be a positive number (1.0 when unset)")
+    return scale
+
+
+def bound_s(seconds: float) -> float:
+    """A realtime test's wall-clock bound in seconds, scaled by WF_REALTIME_SCALE."""
+    return seconds * realtime_scale()
+
+
+def bound_ms(milliseconds: float) -> float:
+    """A realtime test's wall-clock bound in milliseconds, scaled by WF_REALTIME_SCALE."""
+    return milliseconds * realtime_scale()
 
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str) -> None:

@@ -19,6 +19,7 @@ from services.audio.render import AudioSettings, CueError, Renderer, build_mixer
 from services.audio.sinks import AudioDeviceError, NullSink, SoundDeviceSink, WavSink, run_output_loop
 from services.audio.spatial import HrirSet
 from services.audio.speech import EspeakNg, Speech, SpeechError
+from tests.helpers import bound_ms, bound_s
 from wayfinder.msgs import audio_pb2 as A
 from wayfinder.msgs import header_pb2
 
@@ -262,7 +263,7 @@ def test_speech_is_synthesised_once_then_cached(tmp_path) -> None:
     again = speech.render("urgent  vehicle ")
     again_s = time.perf_counter() - t0
     assert again is first and speech.synthesised == 1
-    assert again_s < first_s / 10
+    assert again_s < bound_s(first_s / 10)
     assert 0.4 < len(first) / RATE < 3.0
     assert np.abs(first).max() == pytest.approx(0.7, abs=1e-3)
     voiced = np.mean([np.abs(w).max() > 0.05 for w in np.array_split(first, len(first) // 441)])
@@ -564,10 +565,10 @@ def test_output_loop_runs_in_real_time(renderer: Renderer, tmp_path) -> None:
     with WavSink(tmp_path / "rt.wav", RATE) as sink:
         assert run_output_loop(mixer, sink, BLOCK, threading.Event(), max_blocks=blocks) == blocks
     elapsed_s = time.monotonic() - t0
-    assert (blocks - 1) * BLOCK / RATE - 0.001 <= elapsed_s < blocks * BLOCK / RATE + 0.5
+    assert (blocks - 1) * BLOCK / RATE - 0.001 <= elapsed_s < bound_s(blocks * BLOCK / RATE + 0.5)
     assert sink.frames_written == blocks * BLOCK
     (start,) = sink.cue_starts
-    assert start.frame == 0 and 0 <= start.latency_ms < 50
+    assert start.frame == 0 and 0 <= start.latency_ms < bound_ms(50)
 
 
 @pytest.mark.unit
@@ -591,4 +592,4 @@ def test_render_time_per_cue_is_small(renderer: Renderer) -> None:
             t0 = time.perf_counter()
             renderer.render(c)
             times_ms.append((time.perf_counter() - t0) * 1e3)
-    assert np.median(times_ms) < 1.0
+    assert np.median(times_ms) < bound_ms(1.0)

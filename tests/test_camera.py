@@ -11,7 +11,7 @@ import pytest
 import zenoh
 
 from services.camera.calibration import Rectifier, calibrate, find_corners, rectified_row_error
-from tests.helpers import Watch, bus_env, start, wait_until
+from tests.helpers import Watch, bound_s, bus_env, start, wait_until
 from wayfinder.msgs import health_pb2, image_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
@@ -78,14 +78,14 @@ def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtim
                    "the lost source in health")
         (tmp_path / "gone").rename(folder)
         count, back = got.count(), time.monotonic()
-        wait_until(lambda: got.count() > count, 3, "frames after the source came back")
+        wait_until(lambda: got.count() > count, bound_s(3), "frames after the source came back")
         resumed_s = time.monotonic() - back
         wait_until(lambda: got.health.errors.get("bad_frame", 0) >= 1, 3, "the corrupt image counted")
         errors = dict(got.health.errors)
     finally:
         proc.terminate()
         proc.wait(5)
-    assert resumed_s < 2.0 and errors["source_lost"] >= 1
+    assert resumed_s < bound_s(2.0) and errors["source_lost"] >= 1
     pair = got.items[0]
     k = pair.intrinsics
     assert k.baseline_m == pytest.approx(calib.baseline_m, rel=0.02) and k.fx_px > 400

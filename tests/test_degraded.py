@@ -13,7 +13,7 @@ import pytest
 import yaml
 import zenoh
 
-from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
+from tests.helpers import LivelinessWatch, Watch, bound_s, bus_env, start, wait_until
 from wayfinder.bus import zenoh_config
 from wayfinder.msgs import audio_pb2
 from wayfinder.settings import RuntimeSettings
@@ -63,9 +63,9 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
             killed_ns = time.monotonic_ns()
             procs["depth"].send_signal(signal.SIGKILL)
             procs["depth"].wait(5)
-            wait_until(lambda: said(cues, "camera lost", killed_ns), 5, "the loss said")
+            wait_until(lambda: said(cues, "camera lost", killed_ns), bound_s(5), "the loss said")
             lost = said(cues, "camera lost", killed_ns)[0]
-            assert (lost.header.stamp_ns - killed_ns) / 1e9 < HEARD_WITHIN_S
+            assert (lost.header.stamp_ns - killed_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
             wait_until(lambda: sonar_warnings(cues, lost.header.stamp_ns), 10, "sonar warnings after the loss")
             procs["depth"] = start(["run", "depth"], env)
             wait_until(lambda: said(cues, "camera back", killed_ns), 40, "the return said")
@@ -85,4 +85,4 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
     log = json.loads(wav.with_suffix(".cues.json").read_text())
     heard = [c for c in log["cue_starts"] if c["stamp_ns"] == lost.header.stamp_ns and c["kind"] == "CUE_KIND_SPEECH"]
     assert heard, f"the loss message was never played: {log['cue_starts'][-10:]}"
-    assert (heard[0]["first_sample_ns"] - killed_ns) / 1e9 < HEARD_WITHIN_S
+    assert (heard[0]["first_sample_ns"] - killed_ns) / 1e9 < bound_s(HEARD_WITHIN_S)

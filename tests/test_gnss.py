@@ -15,7 +15,7 @@ from services.gnss import gpx
 from services.gnss.fix import FixAssembler
 from services.gnss.nmea import Gga, NmeaError, parse, with_checksum
 from services.gnss.receiver import mtk_10hz, ublox_10hz
-from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, start, wait_until
 from wayfinder.msgs import health_pb2, sensors_pb2
 from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
@@ -107,7 +107,7 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         wait_until(lambda: got.health.state == health_pb2.SERVICE_STATE_DEGRADED, 5, "the lost receiver in health")
         device.plug()
         back = time.monotonic()
-        while got.count() == len(points) and time.monotonic() - back < 5:
+        while got.count() == len(points) and time.monotonic() - back < bound_s(5):
             device.write(b"".join(epochs[-1]))
             pace.wait(0.1)
         resumed_s = time.monotonic() - back
@@ -117,7 +117,7 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         proc.wait(5)
         device.close()
     assert b"PMTK220,100" in setup
-    assert resumed_s < 2.0
+    assert resumed_s < bound_s(2.0)
     for fix, point in zip(got.items, points, strict=False):
         assert fix.latitude_deg == pytest.approx(point.latitude_deg, abs=1e-6)
         assert fix.longitude_deg == pytest.approx(point.longitude_deg, abs=1e-6)

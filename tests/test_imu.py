@@ -11,7 +11,7 @@ import zenoh
 
 from services.imu import bno055
 from tests.bno055_emulator import Bno055Emulator, xsens_samples
-from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, start, wait_until
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
@@ -54,7 +54,7 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
         device.plug()
         emulator = Bno055Emulator(device.fd, samples, rate)
         back = time.monotonic()
-        wait_until(lambda: watch.count() > count, 2, "samples after the IMU came back")
+        wait_until(lambda: watch.count() > count, bound_s(5), "samples after the IMU came back")
         resumed_s = time.monotonic() - back
     finally:
         proc.terminate()
@@ -62,7 +62,7 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
         emulator.stop()
         device.close()
         watch.close()
-    assert resumed_s < 2.0
+    assert resumed_s < bound_s(2.0)
     errors = watch.health.errors
     assert errors.get("bad_response", 0) + errors.get("timeout", 0) >= 5 and errors["device_lost"] >= 1
     first = got[:100]

@@ -12,7 +12,7 @@ import psutil
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, start
+from tests.helpers import LivelinessWatch, bound_s, start
 from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
 from wayfinder.msgs import health_pb2
@@ -83,7 +83,7 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
             both_alive_s = time.monotonic() - launched
             first = health.wait_pid("recorder")
             os.kill(first, signal.SIGKILL)
-            alive.wait_for("recorder", "delete", timeout_s=2)
+            alive.wait_for("recorder", "delete", timeout_s=bound_s(2))
             alive.wait_for("recorder", "put", count=2, timeout_s=5)
             second = health.wait_pid("recorder", other_than=first)
         launcher.send_signal(signal.SIGINT)
@@ -93,7 +93,7 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
     reader.join(2)
     log = "".join(lines)
     print(f"both alive after {both_alive_s:.2f} s")
-    assert both_alive_s < 3.0, f"both alive only after {both_alive_s:.2f} s"
+    assert both_alive_s < bound_s(3.0), f"both alive only after {both_alive_s:.2f} s"
     assert rc == 0, log
     assert "recorder | exited with -9; restarting" in log
     assert not psutil.pid_exists(second) or psutil.Process(second).status() == psutil.STATUS_ZOMBIE

@@ -7,7 +7,7 @@ import signal
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bus_env, start
+from tests.helpers import LivelinessWatch, bound_s, bus_env, start
 from wayfinder.bus import free_port, zenoh_config
 from wayfinder.settings import RuntimeSettings
 
@@ -35,7 +35,7 @@ def test_service_waits_for_its_router_and_reconnects_after_a_router_restart(tmp_
         # accepts connections, so the recorder is usually back first (negative).
         reconnect_s = watch.times[("recorder", "put", 2)] - watch.times[("router", "put", 2)]
         print(f"recorder back {reconnect_s:.3f} s after the router announced itself")
-        assert reconnect_s < 1.0, f"recorder back {reconnect_s:.2f} s after the router"
+        assert reconnect_s < bound_s(1.0), f"recorder back {reconnect_s:.2f} s after the router"
         recorder.send_signal(signal.SIGTERM)
         assert recorder.wait(timeout=5) == 0
     finally:

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bus_env, start, wait_until
+from tests.helpers import LivelinessWatch, bound_ms, bound_s, bus_env, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import subscribe_raw
 from wayfinder.mcap_log import read
@@ -132,9 +132,9 @@ def test_record_then_replay_reproduces_payloads_order_and_timing(runtime: Runtim
                  for r in recorded]
     # Loose bounds: on an idle machine the median error is about 0.1 ms, but a loaded 2-core CI machine
     # delays processes by tens of ms; a replay that ignored the recorded timing would be off by seconds.
-    assert statistics.median(errors_ms) < 250, f"median timing error {statistics.median(errors_ms):.1f} ms"
+    assert statistics.median(errors_ms) < bound_ms(250), f"median timing error {statistics.median(errors_ms):.1f} ms"
     recorded_span_s = (recorded[-1].log_time_ns - first_log) / 1e9
-    assert got[-1][2] - got[0][2] == pytest.approx(recorded_span_s, rel=0.1)
+    assert got[-1][2] - got[0][2] == pytest.approx(recorded_span_s, abs=bound_s(0.1 * recorded_span_s))
 
 
 def test_replay_flat_out_and_by_topic(runtime: RuntimeSettings, session: zenoh.Session, tmp_path: Path):
@@ -142,6 +142,6 @@ def test_replay_flat_out_and_by_topic(runtime: RuntimeSettings, session: zenoh.S
     sent = by_key([(r.key, r.payload) for r in read(path) if r.topic.name in STREAMS])
     started = time.monotonic()
     got = replay(runtime, session, path, "max", ("sonar.ranges", "camera.color"))
-    assert time.monotonic() - started < STREAM_S
+    assert time.monotonic() - started < bound_s(STREAM_S)
     del sent[registry.topic("imu.sample").key(runtime.rig)]
     assert by_key([(k, p) for k, p, _ in got]) == sent

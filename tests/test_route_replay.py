@@ -21,7 +21,7 @@ from services.gnss import gpx
 from services.localization.declination import MagneticModel
 from services.routing.mapbuild import build_map
 from services.sim.sensors import Imu, MagneticField
-from tests.helpers import LivelinessWatch, PtyDevice, Watch, bus_env, start, wait_until
+from tests.helpers import LivelinessWatch, PtyDevice, Watch, bound_s, bus_env, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import zenoh_config
 from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
@@ -136,7 +136,8 @@ def test_leaving_the_route_on_a_replayed_track_is_noticed_within_10_s_and_a_new_
             first = routes.items[0]
             assert first.found and "Side path" in " ".join(i.text for i in first.instructions)
             left_at = started[0] + junction_m / SPEED_MPS
-            wait_until(lambda: routes.count() >= 2, junction_m / SPEED_MPS + 20, "a new route after leaving")
+            wait_until(lambda: routes.count() >= 2, junction_m / SPEED_MPS + 2 * bound_s(10.0),
+                       "a new route after leaving")
             noticed_s = time.monotonic() - left_at
             second = routes.items[1]
         finally:
@@ -147,6 +148,6 @@ def test_leaving_the_route_on_a_replayed_track_is_noticed_within_10_s_and_a_new_
                 p.terminate()
             outputs = [p.communicate(timeout=15)[0] for p in procs]
             device.close()
-    assert 0 < noticed_s < 10.0, outputs[2][-3000:]
+    assert 0 < noticed_s < bound_s(10.0), outputs[2][-3000:]
     assert second.found and second.route_id != first.route_id and "Side path" in \
         " ".join(i.text for i in second.instructions)

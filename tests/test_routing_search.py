@@ -14,26 +14,35 @@ from scipy.sparse.csgraph import dijkstra
 
 from services.routing.graph import haversine_m, load_graph
 from services.routing.instructions import STAGE_GAP_M
-from services.routing.mapbuild import build_map
+from services.routing.mapbuild import MapBuildReport, build_map
 from services.routing.profile import load_profile
 from services.routing.search import UNREACHABLE, Router
-
-pytestmark = pytest.mark.unit
+from tests.helpers import bound_s
 
 OSM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "osm"
 MAPS = ("monaco", "helsinki")
 
 
 @pytest.fixture(scope="session")
-def routers(tmp_path_factory) -> dict[str, Router]:
+def built_maps(tmp_path_factory) -> dict[str, MapBuildReport]:
     out = tmp_path_factory.mktemp("maps")
+    return {name: build_map(OSM / f"{name}.osm.pbf", out / f"{name}.graph.npz") for name in MAPS}
+
+
+@pytest.fixture(scope="session")
+def routers(built_maps: dict[str, MapBuildReport]) -> dict[str, Router]:
     built = {}
-    for name in MAPS:
-        report = build_map(OSM / f"{name}.osm.pbf", out / f"{name}.graph.npz")
-        assert report.seconds < 20, f"{name} took {report.seconds:.1f} s to build"
+    for name, report in built_maps.items():
         assert report.vertices > 3000 and report.largest_component_share > 0.7
         built[name] = Router(load_graph(report.out))
     return built
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("name", MAPS)
+def test_maps_build_in_reasonable_time(built_maps, name):
+    report = built_maps[name]
+    assert report.seconds < bound_s(20), f"{name} took {report.seconds:.1f} s to build"
 
 
 def dijkstra_matrix(router: Router, cost: np.ndarray) -> csr_matrix:
@@ -48,6 +57,7 @@ def dijkstra_matrix(router: Router, cost: np.ndarray) -> csr_matrix:
 
 
 @pytest.mark.parametrize("name", MAPS)
+@pytest.mark.unit
 def test_astar_equals_dijkstra_on_random_reachable_pairs(routers, name):
     router = routers[name]
     profile = load_profile("default")
@@ -65,6 +75,7 @@ def test_astar_equals_dijkstra_on_random_reachable_pairs(routers, name):
 
 
 @pytest.mark.parametrize("name", MAPS)
+@pytest.mark.unit
 def test_routes_between_points_equal_the_best_of_the_snapped_ends(routers, name):
     router = routers[name]
     g = router.graph
@@ -106,6 +117,7 @@ def test_routes_between_points_equal_the_best_of_the_snapped_ends(routers, name)
 
 
 @pytest.mark.parametrize("name", MAPS)
+@pytest.mark.unit
 def test_nearest_vertex_and_edge_equal_brute_force(routers, name):
     router = routers[name]
     g = router.graph
@@ -128,6 +140,7 @@ def test_nearest_vertex_and_edge_equal_brute_force(routers, name):
         assert router.index.snap(a, b).distance_m == pytest.approx(brute, abs=1e-6)
 
 
+@pytest.mark.unit
 def test_unreachable_pair_gives_found_false(routers):
     router = routers["monaco"]
     g = router.graph

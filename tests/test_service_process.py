@@ -8,7 +8,7 @@ import time
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bus_env, start
+from tests.helpers import LivelinessWatch, bound_s, bus_env, start
 from wayfinder.settings import RuntimeSettings
 
 pytestmark = pytest.mark.realtime
@@ -23,13 +23,13 @@ def test_service_is_alive_then_exits_cleanly_within_2_s(runtime: RuntimeSettings
         watch.wait_for("recorder", "put", timeout_s=10)
         proc.send_signal(sig)
         started = time.monotonic()
-        rc = proc.wait(timeout=5)
+        rc = proc.wait(timeout=bound_s(5))
         took = time.monotonic() - started
     finally:
         proc.kill()
     output = proc.stdout.read()
     assert rc == 0, output
-    assert took < 2.0, f"exit took {took:.2f} s"
+    assert took < bound_s(2.0), f"exit took {took:.2f} s"
     watch.wait_for("recorder", "delete", timeout_s=1)
     assert (tmp_path / "r.mcap").stat().st_size > 0
 
@@ -41,10 +41,10 @@ def test_hung_service_loses_liveliness_within_1_s(runtime: RuntimeSettings, sess
     try:
         watch.wait_for("recorder", "put", timeout_s=10)
         proc.send_signal(signal.SIGSTOP)
-        noticed_s = watch.wait_for("recorder", "delete", timeout_s=3)
+        noticed_s = watch.wait_for("recorder", "delete", timeout_s=bound_s(3))
         proc.send_signal(signal.SIGCONT)
         watch.wait_for("recorder", "put", count=2, timeout_s=5)
     finally:
         proc.kill()
         proc.wait()
-    assert noticed_s < 1.0, f"hang noticed after {noticed_s:.2f} s"
+    assert noticed_s < bound_s(1.0), f"hang noticed after {noticed_s:.2f} s"

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from services.sonar.protocol import ParseError, encode_wfson, parse_maxsonar, parse_wfson
 from services.sonar.service import Belt, Settings
-from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, start, wait_until
 from wayfinder.msgs import health_pb2
 from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import RuntimeSettings
@@ -113,7 +113,7 @@ def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings
         back = time.monotonic()
         before = got.count()
         pace = threading.Event()  # never set: the belt's own 10 Hz pace
-        while got.count() == before and time.monotonic() - back < 5:
+        while got.count() == before and time.monotonic() - back < bound_s(5):
             send(1)
             pace.wait(0.1)
         resumed_s = time.monotonic() - back
@@ -123,7 +123,7 @@ def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings
         proc.terminate()
         proc.wait(5)
         device.close()
-    assert resumed_s < 2.0, f"publishing resumed {resumed_s:.2f} s after the device came back"
+    assert resumed_s < bound_s(2.0), f"publishing resumed {resumed_s:.2f} s after the device came back"
     assert errors["bad_line"] >= 3 and errors["line_too_long"] >= 1 and errors["device_lost"] >= 1
     first = got.items[0]
     assert [r.sensor_id for r in first.readings] == ["left", "centre_left", "centre_right", "right"]
