@@ -13,12 +13,20 @@ import tty
 from collections.abc import Callable
 from pathlib import Path
 
+import pytest
 import zenoh
 
 from wayfinder import registry
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 WAYFINDER = [sys.executable, "-m", "wayfinder"]
+SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
+
+
+def needs_shared(*paths: str) -> pytest.MarkDecorator:
+    """Marks a test that reads ../shared/data/<path> (the shared maps, logs, images): skipped when one is absent."""
+    missing = [path for path in paths if not (SHARED_DATA / path).exists()]
+    return pytest.mark.skipif(bool(missing), reason=f"needs ../shared/data/{', '.join(missing)}: absent")
 
 
 def realtime_scale() -> float:

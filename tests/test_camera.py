@@ -11,7 +11,7 @@ import pytest
 import zenoh
 
 from services.camera.calibration import Rectifier, calibrate, find_corners, rectified_row_error
-from tests.helpers import Watch, bound_s, bus_env, start, wait_until
+from tests.helpers import Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.msgs import health_pb2, image_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
@@ -34,6 +34,7 @@ def calibration(pairs, tmp_path_factory):
 
 
 @pytest.mark.unit
+@needs_shared("stereo_calib")
 def test_stereo_calibration_on_the_shared_chessboards(pairs, calibration):
     calib, _ = calibration
     assert calib.rms_px < 1.0 and calib.pairs_used >= 10
@@ -41,6 +42,7 @@ def test_stereo_calibration_on_the_shared_chessboards(pairs, calibration):
 
 
 @pytest.mark.process
+@needs_shared("video/vtest.avi")
 def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSettings, session: zenoh.Session):
     got = Watch(session, runtime.rig, "camera.color", "camera")
     previews = Watch(session, runtime.rig, "camera.preview", "camera")
@@ -59,6 +61,7 @@ def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSetting
 
 
 @pytest.mark.realtime
+@needs_shared("stereo_calib")
 def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtime: RuntimeSettings,
                                                                           session: zenoh.Session, pairs,
                                                                           calibration, tmp_path):

@@ -13,12 +13,12 @@ import pytest
 import yaml
 import zenoh
 
-from tests.helpers import LivelinessWatch, Watch, bound_s, bus_env, start, wait_until
+from tests.helpers import LivelinessWatch, Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.bus import zenoh_config
 from wayfinder.msgs import audio_pb2
 from wayfinder.settings import RuntimeSettings
 
-pytestmark = pytest.mark.realtime
+pytestmark = [pytest.mark.realtime, needs_shared("osm/monaco.osm.pbf")]
 
 HEARD_WITHIN_S = 1.5
 # The straight sidewalk lined with bollards on both sides: the belt's side sensors have one in view all along.

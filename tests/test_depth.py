@@ -24,6 +24,7 @@ from services.depth.stereo import Intrinsics, Matcher
 from services.sim import scenario as scenarios
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
+from tests.helpers import needs_shared
 from wayfinder.domain.images import fill_bgr
 from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2, bins_to_announce
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
@@ -444,6 +445,7 @@ def test_an_obstacle_last_seen_within_80_cm_is_held_three_frames_when_it_comes_t
         assert all(c.nearest_m[2, 0] == last_seen_m for c in after[:held_frames])
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_its_range():
     data = scenarios.load("straight_sidewalk").model_dump()
     data.update(obstacles=[{"kind": "pole", "along_m": 2.0, "offset_m": 0.0}], agents=[])

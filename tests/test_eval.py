@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tests.helpers import WAYFINDER
+from tests.helpers import WAYFINDER, needs_shared
 from wayfinder.settings import REPO_ROOT
 
-pytestmark = pytest.mark.e2e
+pytestmark = [pytest.mark.e2e, needs_shared("osm/monaco.osm.pbf")]
 
 SHORT_WALK = {
     "name": "short_walk",

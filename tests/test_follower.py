@@ -26,6 +26,7 @@ from services.routing.follower import (
     WaypointReached,
 )
 from services.sim.sensors import Gnss
+from tests.helpers import needs_shared
 from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.domain.route_line import RouteLine, initial_bearing_deg
 from wayfinder.msgs import navigation_pb2, sensors_pb2
@@ -227,6 +228,7 @@ def _along(line: RouteLine, s: float) -> tuple[float, float, float]:
 
 
 @pytest.mark.parametrize("seed", [0, 1])
+@needs_shared("logs/korita-zbevnica.gpx")
 def test_walking_the_real_track_progresses_to_arrival_without_false_alarms(korita, seed):
     out, _ = walk_track(korita, seed)
     events = [e for _, ev, _ in out for e in ev]
@@ -239,6 +241,7 @@ def test_walking_the_real_track_progresses_to_arrival_without_false_alarms(korit
 
 @pytest.mark.parametrize(("seed", "leave_at_m", "speed_mps"), [(0, 300.0, 1.2), (1, 550.0, 1.2), (2, 300.0, 1.2),
                                                                 (3, 450.0, 1.0), (4, 550.0, 1.0)])
+@needs_shared("logs/korita-zbevnica.gpx")
 def test_leaving_the_real_track_is_noticed_within_10_s(korita, seed, leave_at_m, speed_mps):
     out, left_s = walk_track(korita, seed, leave_at_m, speed_mps)
     offs = [t for t, ev, _ in out for e in ev if isinstance(e, OffRoute)]
@@ -247,6 +250,7 @@ def test_leaving_the_real_track_is_noticed_within_10_s(korita, seed, leave_at_m,
 
 
 @pytest.mark.parametrize("seconds", [0.2, 3.0])
+@needs_shared("logs/korita-zbevnica.gpx")
 def test_a_5_m_gnss_jump_on_the_real_track_is_no_reason_to_reroute(korita, seconds):
     for seed in (5, 6):
         out, _ = walk_track(korita, seed, jump=(300.0, seconds))

@@ -15,7 +15,7 @@ from services.gnss import gpx
 from services.gnss.fix import FixAssembler
 from services.gnss.nmea import Gga, NmeaError, parse, with_checksum
 from services.gnss.receiver import mtk_10hz, ublox_10hz
-from tests.helpers import PtyDevice, Watch, bound_s, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.msgs import health_pb2, sensors_pb2
 from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
@@ -82,6 +82,7 @@ def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
 
 @pytest.mark.parametrize("track", ["korita-zbevnica.gpx", "around-visnjan-with-car.gpx"])
 @pytest.mark.realtime
+@needs_shared("logs/korita-zbevnica.gpx", "logs/around-visnjan-with-car.gpx")
 def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path,
                                                      track):
     points = gpx.read(LOGS / track)[:60]

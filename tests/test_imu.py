@@ -11,7 +11,7 @@ import zenoh
 
 from services.imu import bno055
 from tests.bno055_emulator import Bno055Emulator, xsens_samples
-from tests.helpers import PtyDevice, Watch, bound_s, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
@@ -32,6 +32,7 @@ def test_register_burst_roundtrip():
 
 
 @pytest.mark.realtime
+@needs_shared("logs/walking_xsens_lowerLeg.txt")
 def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path):
     rate, samples = xsens_samples(XSENS, limit=1200)
     device = PtyDevice(tmp_path / "imu")

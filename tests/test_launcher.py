@@ -12,7 +12,7 @@ import psutil
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bound_s, start
+from tests.helpers import LivelinessWatch, bound_s, needs_shared, start
 from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
 from wayfinder.msgs import health_pb2
@@ -103,6 +103,7 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
 
 
 @pytest.mark.process
+@needs_shared("osm/monaco.osm.pbf")
 def test_a_terminated_eval_stops_the_services_it_started():
     env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
     evaluation = start(["eval", "straight_sidewalk"], env)

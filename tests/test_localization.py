@@ -21,6 +21,7 @@ from services.localization.position_filter import PositionFilter
 from services.sim.sensors import Gnss, Imu, MagneticField, _world_to_sensor
 from services.sim.simulation import BOB_M, HEAD_NOD_DEG, HEAD_SWAY_DEG, HEAD_SWAY_HZ, STEP_HZ
 from tests.bno055_emulator import xsens_samples
+from tests.helpers import needs_shared
 from wayfinder.domain.geo import LocalFrame, wrap_deg
 from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import sensors_pb2
@@ -217,6 +218,7 @@ def test_no_course_update_while_standing_or_out_of_fix():
 
 
 # -- pedestrian dead reckoning ---------------------------------------------------------------------------------
+@needs_shared("logs/walking_xsens_lowerLeg.txt")
 def test_steps_counted_on_the_real_lower_leg_walking_log():
     rate, samples = xsens_samples(XSENS)
     # The reference: each stride swings the instrumented shank once, a peak of its sagittal rate (gyro z,

@@ -21,7 +21,7 @@ from services.gnss import gpx
 from services.localization.declination import MagneticModel
 from services.routing.mapbuild import build_map
 from services.sim.sensors import Imu, MagneticField
-from tests.helpers import LivelinessWatch, PtyDevice, Watch, bound_s, bus_env, start, wait_until
+from tests.helpers import LivelinessWatch, PtyDevice, Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import zenoh_config
 from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
@@ -29,7 +29,7 @@ from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import sensors_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
-pytestmark = pytest.mark.realtime
+pytestmark = [pytest.mark.realtime, needs_shared("logs/korita-zbevnica.gpx")]
 
 KORITA = REPO_ROOT.parent / "shared" / "data" / "logs" / "korita-zbevnica.gpx"
 SPEED_MPS, JUNCTION_M, BRANCH_M = 1.4, 25.0, 120.0

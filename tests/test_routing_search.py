@@ -17,10 +17,12 @@ from services.routing.instructions import STAGE_GAP_M
 from services.routing.mapbuild import MapBuildReport, build_map
 from services.routing.profile import load_profile
 from services.routing.search import UNREACHABLE, Router
-from tests.helpers import bound_s
+from tests.helpers import bound_s, needs_shared
 
 OSM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "osm"
 MAPS = ("monaco", "helsinki")
+
+pytestmark = needs_shared("osm/monaco.osm.pbf", "osm/helsinki.osm.pbf")
 
 
 @pytest.fixture(scope="session")

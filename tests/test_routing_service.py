@@ -9,7 +9,7 @@ import pytest
 import zenoh
 
 from services.routing.mapbuild import build_map
-from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
+from tests.helpers import LivelinessWatch, Watch, bus_env, needs_shared, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import QueryError, query, zenoh_config
 from wayfinder.msgs import health_pb2, navigation_pb2
@@ -45,6 +45,7 @@ def ask(session: zenoh.Session, rig: str, req: navigation_pb2.RouteRequest) -> n
     return replies[-1]
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_routes_by_query_and_clear_refusals(runtime: RuntimeSettings, tmp_path: Path):
     graph = build_map(MONACO, tmp_path / "monaco.graph.npz").out
     with zenoh.open(zenoh_config(runtime)) as session:

@@ -14,6 +14,7 @@ from services.sim import truth, walker
 from services.sim.sensors import Gnss
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import build
+from tests.helpers import needs_shared
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import SEED002_4X3, SEED002_6X2
 from wayfinder.msgs import audio_pb2
@@ -32,6 +33,7 @@ def with_obstacles(base: scenarios.Scenario, obstacles: list[dict], **changes) -
     return scenarios.Scenario.model_validate(data)
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_every_scenario_builds_a_walk_on_pedestrian_surfaces():
     names = scenarios.all_names()
     assert {"straight_sidewalk", "crossing_car", "crowded_walkway", "head_height_kerb"} <= set(names)
@@ -44,6 +46,7 @@ def test_every_scenario_builds_a_walk_on_pedestrian_surfaces():
         assert world.buildings, name
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_kerb_road_and_crossing_levels(straight):
     world = build(scenarios.load("crossing_car"))
     kinds = {world.surface(*world.walk.point(a)) for a in np.arange(0, world.walk.length_m, 0.5)}
@@ -52,6 +55,7 @@ def test_kerb_road_and_crossing_levels(straight):
     assert world.ground_z(road_pt.x, road_pt.y) == pytest.approx(-0.12)
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_depth_of_a_known_pole_within_2_percent(straight):
     scenario = with_obstacles(straight, [{"kind": "pole", "along_m": 5.0, "offset_m": 0.0}])
     sim = Simulation(scenario, RigConfig(camera_pitch_deg=10.0))
@@ -67,6 +71,7 @@ def test_depth_of_a_known_pole_within_2_percent(straight):
     sim.close()
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_sonar_range_to_a_wall_within_5_cm(straight):
     sim = Simulation(with_obstacles(straight, []), RigConfig())
     world = sim.world
@@ -93,6 +98,7 @@ def test_sonar_range_to_a_wall_within_5_cm(straight):
     pytest.fail("no straight wall found to test against")
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_gnss_error_stays_in_its_band_and_grows_near_walls(straight):
     sigma = straight.gnss_sigma_m
     errors = {}
@@ -111,6 +117,7 @@ def test_polar_grid_edges_and_field_of_view():
     assert band.tolist() == [0, 1, 2, 2, 2, -1, -1, -1]
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_truth_grid_puts_a_pole_ahead_in_both_frontal_bins(straight):
     world = build(with_obstacles(straight, [{"kind": "pole", "along_m": 1.5, "offset_m": 0.0}]))
     w = walker.start(world)
@@ -119,6 +126,7 @@ def test_truth_grid_puts_a_pole_ahead_in_both_frontal_bins(straight):
     assert pole_bins == {(2, 0), (3, 0)}
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_a_pit_is_no_obstacle_from_the_sidewalk_but_its_rim_is_from_inside_it(straight):
     world = build(with_obstacles(straight, [{"kind": "drop_off", "along_m": 3.0, "offset_m": 0.0}]))
     pit = next(t for t in world.things if t.name == "drop_off")
@@ -146,6 +154,7 @@ def run_walker(world, cues=(), seconds=20.0):
     return w, events
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_cane_finds_low_obstacles_but_not_head_level_ones(straight):
     low = build(with_obstacles(straight, [{"kind": "bollard", "along_m": 6, "offset_m": 0}], duration_s=30))
     _, events = run_walker(low)
@@ -156,6 +165,7 @@ def test_cane_finds_low_obstacles_but_not_head_level_ones(straight):
     assert [e.detail for e in events if e.kind == "collision"] == ["sign_board"]
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_warned_of_a_head_level_obstacle_the_walker_raises_a_forearm_and_ducks_under_it(straight):
     # A banner across the whole sidewalk, 0.7 m ahead: no way round it.
     high = build(with_obstacles(straight, [{"kind": "sign_board", "along_m": 6, "offset_m": 0, "width_m": 12}],
@@ -177,6 +187,7 @@ def test_warned_of_a_head_level_obstacle_the_walker_raises_a_forearm_and_ducks_u
     assert not hit and walked_m > 1.0  # under it: there is no way round
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_walker_stops_on_urgent_vehicle_warning_and_sidesteps_frontal_ones(straight):
     world = build(with_obstacles(straight, []))
     vehicle = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT,
@@ -190,6 +201,7 @@ def test_walker_stops_on_urgent_vehicle_warning_and_sidesteps_frontal_ones(strai
     assert stepped.offset_m < -0.5  # stepped to the left, away from the obstruction
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_walker_turns_back_on_the_beacon_but_not_off_the_sidewalk(straight):
     world = build(with_obstacles(straight, []))
     start = walker.start(world)
@@ -205,6 +217,7 @@ def test_walker_turns_back_on_the_beacon_but_not_off_the_sidewalk(straight):
     assert abs(wrap_deg(w.heading_deg - start.heading_deg)) < 30  # a diffuse beacon points nowhere
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_stepping_off_the_kerb_is_a_fall(straight):
     world = build(with_obstacles(straight, []))
     w = walker.start(world)
@@ -218,6 +231,7 @@ def test_stepping_off_the_kerb_is_a_fall(straight):
     assert [e.kind for e in events] == ["fall"]
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_imu_sees_gravity_and_a_compass_heading_off_by_the_declination(straight):
     sim = Simulation(with_obstacles(straight, []), RigConfig())
     imu = sim._imu()
@@ -238,6 +252,7 @@ def test_layout_names_accepted_by_settings_are_the_layouts():
     assert set(typing.get_args(LayoutName)) == set(LAYOUTS)
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_what_holds_up_a_branch_or_a_sign_is_an_obstacle_in_the_truth_and_the_picture(straight):
     scenario = with_obstacles(straight, [{"kind": "branch", "along_m": 6.0, "offset_m": 0.0},
                                          {"kind": "sign_board", "along_m": 12.0, "offset_m": 0.0}])
