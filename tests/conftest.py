@@ -8,8 +8,8 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from tests.helpers import realtime_scale
-from wayfinder.bus import free_port, zenoh_config
+from tests.helpers import listening_port, realtime_scale, router_config
+from wayfinder.bus import zenoh_config
 from wayfinder.settings import RuntimeSettings
 
 TIERS = ("unit", "process", "realtime", "e2e")
@@ -36,11 +36,10 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
 @pytest.fixture
 def router_port() -> Iterator[int]:
-    """A zenoh session in router mode on a free loopback port, as the rig's router is."""
-    port = free_port()
-    runtime = RuntimeSettings(zenoh_mode="router", zenoh_listen=[f"tcp/127.0.0.1:{port}"], zenoh_connect=[])
-    with zenoh.open(zenoh_config(runtime)):
-        yield port
+    """A zenoh session in router mode, as the rig's router is, on the loopback port the system gave it."""
+    runtime = RuntimeSettings(zenoh_mode="router", zenoh_listen=["tcp/127.0.0.1:0"], zenoh_connect=[])
+    with zenoh.open(router_config(runtime)) as router:
+        yield listening_port(router)
 
 
 @pytest.fixture

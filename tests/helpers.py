@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import re
 import select
 import subprocess
 import sys
@@ -17,6 +19,7 @@ import pytest
 import zenoh
 
 from wayfinder import registry
+from wayfinder.bus import zenoh_config
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 WAYFINDER = [sys.executable, "-m", "wayfinder"]
@@ -59,6 +62,61 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str) -> No
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
         threading.Event().wait(0.01)
+
+
+def router_config(runtime: RuntimeSettings) -> zenoh.Config:
+    """A router's zenoh config with its admin space readable, so that listening_port can ask it."""
+    config = zenoh_config(runtime, mode="router")
+    config.insert_json5("adminspace/enabled", "true")
+    return config
+
+
+def listening_port(session: zenoh.Session) -> int:
+    """The TCP port a router session opened with router_config listens on (its endpoint may have said port 0)."""
+    replies = list(session.get(f"@/{session.info.zid()}/router", timeout=5.0))
+    locators = [loc for r in replies if r.ok is not None
+                for loc in json.loads(r.ok.payload.to_string())["locators"] if loc.startswith("tcp/")]
+    assert locators, "the router reported no TCP locator"
+    return int(locators[0].rsplit(":", 1)[1])
+
+
+ZENOH_REACHED_AT = re.compile(r"Zenoh can be reached at: tcp/[^\s:]+:(\d+)")
+# For a Wayfinder process's environment: zenoh logs the endpoints it listens on (ZENOH_REACHED_AT).
+LOG_LISTEN_ENDPOINTS = {"RUST_LOG": "error,zenoh::net::runtime::orchestrator=info"}
+
+
+def logged_port(proc: subprocess.Popen[str], timeout_s: float) -> int:
+    """The TCP port a process started with LOG_LISTEN_ENDPOINTS logs that it listens on."""
+    found: list[int] = []
+    lines: list[str] = []
+    done = threading.Event()
+
+    def read() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.append(line)
+            if match := ZENOH_REACHED_AT.search(line):
+                found.append(int(match.group(1)))
+                break
+        done.set()
+
+    threading.Thread(target=read, daemon=True).start()
+    done.wait(timeout_s)
+    assert found, f"no listening port logged within {timeout_s} s: {''.join(lines)[-2000:]}"
+    return found[0]
+
+
+def known_router_port() -> int:
+    """A port for a router process that others must know before it starts (or that restarts on it): the one a
+    first run of the router on port 0 was given, stopped again at once."""
+    env = bus_env(RuntimeSettings(rig="portprobe", zenoh_connect=[]), WF_ZENOH_LISTEN="tcp/127.0.0.1:0",
+                  **LOG_LISTEN_ENDPOINTS)
+    first = start(["run", "router"], env)
+    try:
+        return logged_port(first, 10)
+    finally:
+        first.kill()
+        first.wait()
 
 
 def bus_env(runtime: RuntimeSettings, **extra: str) -> dict[str, str]:

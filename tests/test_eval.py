@@ -15,6 +15,7 @@ from wayfinder.settings import REPO_ROOT
 
 pytestmark = [pytest.mark.e2e, needs_shared("osm/monaco.osm.pbf")]
 
+EVAL_TIMEOUT_S = 300  # over pyproject's 120 s per test: the test's own timeout mark is above it
 SHORT_WALK = {
     "name": "short_walk",
     "description": "15 m of the straight sidewalk with a pole and a head-height sign.",
@@ -26,6 +27,7 @@ SHORT_WALK = {
 }
 
 
+@pytest.mark.timeout(EVAL_TIMEOUT_S + 60)  # past the subprocess's own limit, so that one reports the overrun
 def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     scenario = tmp_path / "short_walk.yaml"
     scenario.write_text(yaml.safe_dump(SHORT_WALK))
@@ -33,7 +35,7 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     # Seed 000's path chooses the free direction here, so its worker runs in the real service too.
     env = {**os.environ, "WF_DEPTH_FREE_DIRECTION": "seed000"}
     result = subprocess.run([*WAYFINDER, "eval", str(scenario), "--speed", "1", "-o", str(out)], cwd=REPO_ROOT,
-                            capture_output=True, text=True, timeout=300, env=env)
+                            capture_output=True, text=True, timeout=EVAL_TIMEOUT_S, env=env)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     report = json.loads(out.read_text())["scenarios"]["short_walk"]
     for key in ("arrived", "time_s", "path_length_m", "route_length_m", "collisions", "falls",

@@ -12,9 +12,9 @@ import psutil
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bound_s, needs_shared, start
+from tests.helpers import LivelinessWatch, bound_s, known_router_port, needs_shared, start
 from wayfinder import registry
-from wayfinder.bus import free_port, subscribe_raw, zenoh_config
+from wayfinder.bus import subscribe_raw, zenoh_config
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import RuntimeSettings, SettingsError
 from wayfinder.tools import compose
@@ -65,7 +65,7 @@ class HealthWatch:
 
 @pytest.mark.realtime
 def test_up_starts_restarts_and_stops_services(tmp_path: Path):
-    port = free_port()
+    port = known_router_port()  # `up` gives it to every service before the router starts
     env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
     env.update(WAYFINDER_RIG="launch", WAYFINDER_TEST_DIR=str(tmp_path))
     launched = time.monotonic()

@@ -7,15 +7,15 @@ import signal
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bound_s, bus_env, start
-from wayfinder.bus import free_port, zenoh_config
+from tests.helpers import LivelinessWatch, bound_s, bus_env, known_router_port, start
+from wayfinder.bus import zenoh_config
 from wayfinder.settings import RuntimeSettings
 
 pytestmark = pytest.mark.realtime
 
 
 def test_service_waits_for_its_router_and_reconnects_after_a_router_restart(tmp_path):
-    port = free_port()
+    port = known_router_port()  # the restarted router must come back on it
     runtime = RuntimeSettings(rig="reconnect", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
     router_env = bus_env(runtime, WF_ZENOH_CONNECT="", WF_ZENOH_LISTEN=f"tcp/127.0.0.1:{port}")
     recorder = start(["run", "recorder", "--set", f"output={tmp_path}/r.mcap"], bus_env(runtime))
