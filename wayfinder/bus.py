@@ -19,6 +19,7 @@ import zenoh
 from google.protobuf.message import DecodeError, Message
 
 from wayfinder.health import ErrorCounters, InputStats, RateMeter
+from wayfinder.msgs import header_pb2
 from wayfinder.registry import Delivery, Topic, alive_key
 from wayfinder.settings import RuntimeSettings
 
@@ -53,11 +54,17 @@ def _json_list(items: list[str]) -> str:
     return "[" + ",".join(f'"{item}"' for item in items) + "]"
 
 
+def header_of(msg: Message) -> header_pb2.Header | None:
+    """The message's standard header (field 1 of every topic's message), None for a message without one."""
+    header = getattr(msg, "header", None)
+    return header if isinstance(header, header_pb2.Header) else None
+
+
 def stamp_header(msg: Message, source: str, seq: int, valid: bool) -> None:
     """Fill the standard header: capture stamps default to now, seq and source always set."""
-    if "header" not in msg.DESCRIPTOR.fields_by_name:
+    header = header_of(msg)
+    if header is None:
         return
-    header = msg.header
     if not header.stamp_ns:
         header.stamp_ns = time.monotonic_ns()
     if not header.wall_ns:
@@ -101,7 +108,8 @@ class Publisher(Generic[M]):
 
     @property
     def matched(self) -> bool:
-        return bool(self._pub.matching_status.matching)
+        # zenoh's stub says bool, but it is a MatchingStatus, always truthy: its .matching is the answer.
+        return bool(self._pub.matching_status.matching)  # type: ignore[attr-defined]
 
     def close(self) -> None:
         self._pub.undeclare()
@@ -169,8 +177,8 @@ class Subscription(Generic[M]):
             self._bus.errors.add(f"decode_error:{self.topic.name}")
             log.warning("undecodable message on %s: %s", sample.key_expr, exc)
             return None
-        if "header" in msg.DESCRIPTOR.fields_by_name:
-            self.stats.sequence(msg.header.source, msg.header.seq)
+        if (header := header_of(msg)) is not None:
+            self.stats.sequence(header.source, header.seq)
         return msg
 
     def close(self) -> None:
@@ -227,7 +235,8 @@ def query(session: zenoh.Session, rig: str, topic: Topic[M], request: M, timeout
         raise TypeError(f"{topic.name} is not a query")
     for reply in session.get(topic.key(rig), payload=request.SerializeToString(), timeout=timeout_s):
         if reply.ok is None:
-            raise QueryError(f"{topic.name}: {reply.err.payload.to_bytes().decode(errors='replace')}")
+            why = reply.err.payload.to_bytes().decode(errors="replace") if reply.err is not None else "empty reply"
+            raise QueryError(f"{topic.name}: {why}")
         try:
             return topic.reply.FromString(reply.ok.payload.to_bytes())
         except DecodeError as exc:

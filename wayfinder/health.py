@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import collections
 import threading
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -107,8 +108,8 @@ class ErrorCounters:
 
 
 def overall_state(
-    inputs: list[health_pb2.InputHealth], required: set[str], stopping: bool, problems: list[str] = ()
-) -> tuple[int, str]:
+    inputs: list[health_pb2.InputHealth], required: set[str], stopping: bool, problems: Sequence[str] = ()
+) -> tuple[health_pb2.ServiceState, str]:
     """State and a one-line reason, from the freshness of the required inputs and other problems."""
     if stopping:
         return health_pb2.SERVICE_STATE_STOPPING, "stopping"

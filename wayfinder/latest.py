@@ -41,4 +41,5 @@ class LatestWorker(Generic[T]):
                 if self._closed:
                     return
                 item, self._item = self._item, None
+            assert item is not None  # woken with an item, not closed
             self._work(item)

@@ -96,10 +96,11 @@ class SerialLink:
         """Complete lines (terminator stripped) until stop is set, across disconnects."""
         buffer = bytearray()
         while not self.stop.is_set():
-            if not self.ensure_open():
+            ser = self._serial if self._serial is not None else self._open()
+            if ser is None:
                 return
             try:
-                chunk = self._serial.read(max(1, self._serial.in_waiting))
+                chunk = ser.read(max(1, ser.in_waiting))
             except (serial.SerialException, OSError, TypeError) as exc:
                 self._lost(exc)
                 buffer.clear()  # a line cut by the disconnect is not to be trusted

@@ -21,6 +21,7 @@ from types import ModuleType
 from typing import TypeVar
 
 import psutil
+import zenoh
 from google.protobuf.message import Message
 
 from wayfinder import logs, registry, settings
@@ -57,7 +58,7 @@ class Service:
         self._started = time.monotonic()
         self._process = psutil.Process()
         self._process.cpu_percent(None)
-        self._token = None
+        self._token: zenoh.LivelinessToken | None = None
         self._health_pub = self.bus.publisher(registry.topic("health"), name)
         self._health_thread = threading.Thread(target=self._health_loop, name="health", daemon=True)
 

@@ -84,4 +84,5 @@ def main(service: Service, settings: Settings) -> None:
     else:
         service.stop.wait()
         loop.join(timeout=2.0)
-        sink.close()
+        if sink is not None:  # always: the loop ran on a file or null sink
+            sink.close()

@@ -34,6 +34,8 @@ from wayfinder.settings import StrictModel
 log = logging.getLogger(__name__)
 REOPEN_INITIAL_S, REOPEN_MAX_S = 0.2, 2.0
 PREVIEW_QUALITY = 70
+# What a frame from a source becomes: a colour image, a stereo pair, or colour with depth.
+Frame = image_pb2.Image | image_pb2.StereoPair | image_pb2.DepthFrame
 
 
 class Settings(StrictModel):
@@ -88,7 +90,7 @@ class Framer:
                 width_px=rectifier.size[0], height_px=rectifier.size[1], fx_px=p[0, 0], fy_px=p[1, 1],
                 cx_px=p[0, 2], cy_px=p[1, 2], baseline_m=rectifier.baseline_m)
 
-    def messages(self, images: list[np.ndarray], source: Source) -> tuple[str, object, np.ndarray]:
+    def messages(self, images: list[np.ndarray], source: Source) -> tuple[str, Frame, np.ndarray]:
         """(registry topic name, message, the image to preview)."""
         if isinstance(source, RealSense):
             color, depth = images
@@ -104,8 +106,7 @@ class Framer:
             msg.header.frame_id = "camera_color"
             return "camera.rgbd", msg, color
         if len(images) == 1:
-            msg = fill_bgr(image_pb2.Image(), images[0], "camera")
-            return "camera.color", msg, images[0]
+            return "camera.color", fill_bgr(image_pb2.Image(), images[0], "camera"), images[0]
         left, right = images
         if self.rectifier is not None:
             size = self.rectifier.size

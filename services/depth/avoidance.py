@@ -35,7 +35,7 @@ def view_half_deg(width_px: int, cx_px: float, fx_px: float) -> float:
     return float(np.degrees(np.arctan(min(cx_px, width_px - cx_px) / fx_px)))
 
 
-def choose(free: np.ndarray) -> tuple[int, float, float]:
+def choose(free: np.ndarray) -> tuple[perception_pb2.AvoidDirection, float, float]:
     """(direction, bearing, free range): straight while its general layer is clear, else the freest
     sector that clears the critical layer (the nearer to straight on a tie), else stop."""
     straight = 2

@@ -16,13 +16,14 @@ from services.depth.grid import OBSTACLE_HEIGHT_PER_M, OBSTACLE_MIN_HEIGHT_M
 from services.depth.ground import Plane
 from services.depth.layers import GENERAL_M, Region, layers
 from services.depth.stereo import Intrinsics
+from wayfinder.msgs import perception_pb2
 
 SIZE_PX = 128
 
 
 @dataclass(frozen=True)
 class Decision:
-    direction: int
+    direction: perception_pb2.AvoidDirection
     bearing_deg: float
     free_range_m: float
     regions: list[Region]

@@ -15,7 +15,7 @@ from services.depth.pipeline import DepthConfig, Outputs, Pipeline
 from wayfinder import registry
 from wayfinder.domain.polar_grid import LayoutName
 from wayfinder.latest import LatestWorker
-from wayfinder.msgs import perception_pb2
+from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
 
@@ -60,6 +60,8 @@ def main(service: Service, settings: Settings) -> None:
 
     def seed000_direction(job: tuple[Outputs, int]) -> None:
         out, stamp_ns = job
+        if out.disparity is None or out.intrinsics is None or out.plane is None:  # offered only with all three
+            return
         started = time.perf_counter()
         d = seed000.decide(out.disparity, out.intrinsics, out.plane, settings.height_limit_m, settings.seed000_size_px)
         seed000_ms.observe_ms((time.perf_counter() - started) * 1e3)
@@ -71,13 +73,15 @@ def main(service: Service, settings: Settings) -> None:
     worker = LatestWorker("seed000", seed000_direction) if settings.free_direction == "seed000" else None
 
     def publish(out: Outputs, stamp_ns: int, started: float) -> None:
+        msgs: list[tuple[str, perception_pb2.ObstacleGrid | perception_pb2.ObstacleList | perception_pb2.FreeDirection]]
         msgs = [("depth.grid", out.grid), ("depth.obstacles", out.obstacles)]
         if worker is None:
             msgs.append(("depth.free_direction", out.free))
         for name, msg in msgs:
             msg.header.stamp_ns = stamp_ns  # the frame's capture time: latency is measurable downstream
             pubs[name].put(msg, valid=out.grid.ground.valid)
-        if worker is not None and out.grid.ground.valid and out.disparity is not None:
+        if worker is not None and out.grid.ground.valid and out.disparity is not None and out.intrinsics is not None \
+                and out.plane is not None:
             worker.offer((out, stamp_ns))
         for stage, ms in out.timings_ms.items():
             service.latency(stage).observe_ms(ms)
@@ -87,19 +91,19 @@ def main(service: Service, settings: Settings) -> None:
         elif out.plane is not None and out.plane.held:
             service.errors.add("ground_plane_held")
 
-    def on_stereo(pair) -> None:
+    def on_stereo(pair: image_pb2.StereoPair) -> None:
         started = time.perf_counter()
         with lock:
             out = pipeline.stereo(pair)
         publish(out, pair.header.stamp_ns, started)
 
-    def on_rgbd(frame) -> None:
+    def on_rgbd(frame: image_pb2.DepthFrame) -> None:
         started = time.perf_counter()
         with lock:
             out = pipeline.rgbd(frame)
         publish(out, frame.header.stamp_ns, started)
 
-    def on_imu(sample) -> None:
+    def on_imu(sample: sensors_pb2.ImuSample) -> None:
         with lock:
             pipeline.imu(sample)
 

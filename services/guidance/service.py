@@ -8,6 +8,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from typing import Protocol, TypeVar
 
 import zenoh
 from pydantic import Field, field_validator
@@ -15,11 +16,20 @@ from pydantic import Field, field_validator
 from services.guidance.commands import load_profile
 from services.guidance.decide import Guidance
 from wayfinder import registry
-from wayfinder.msgs import audio_pb2
+from wayfinder.msgs import audio_pb2, header_pb2, perception_pb2
 from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel
 
 log = logging.getLogger(__name__)
+
+
+class _Stamped(Protocol):
+    @property
+    def header(self) -> header_pb2.Header: ...
+
+
+H = TypeVar("H", bound=_Stamped)  # an input message: its header's stamp drives the decision tick
+
 # Which guidance input each producing service feeds (the names guidance speaks about).
 INPUT_OF_SERVICE = {"depth": "camera", "sonar": "sonar", "detection": "detection", "routing": "position"}
 
@@ -56,8 +66,8 @@ def main(service: Service, settings: Settings) -> None:
         if out and input_stamp_ns:
             input_to_cue.observe_ms((time.monotonic_ns() - input_stamp_ns) / 1e6)
 
-    def feed(handler: Callable[..., None], warn_now: bool) -> Callable[[object], None]:
-        def on_msg(msg) -> None:
+    def feed(handler: Callable[[H, int], None], warn_now: bool) -> Callable[[H], None]:
+        def on_msg(msg: H) -> None:
             with lock:
                 handler(msg, time.monotonic_ns())
             if warn_now:
@@ -71,10 +81,12 @@ def main(service: Service, settings: Settings) -> None:
             service.errors.add("bad_command")
             log.warning("bad command: %s", error)
 
+    def detected(msg: perception_pb2.ObstacleList, now_ns: int) -> None:
+        guidance.on_obstacles(msg, now_ns, "detection")
+
     service.subscribe(registry.topic("depth.obstacles"), feed(guidance.on_obstacles, True), required=False)
     service.subscribe(registry.topic("depth.grid"), feed(guidance.on_grid, False), required=False)
-    service.subscribe(registry.topic("detection.obstacles"),
-                      feed(lambda m, t: guidance.on_obstacles(m, t, "detection"), True), required=False)
+    service.subscribe(registry.topic("detection.obstacles"), feed(detected, True), required=False)
     service.subscribe(registry.topic("sonar.ranges"), feed(guidance.on_sonar, True), required=False)
     service.subscribe(registry.topic("routing.guidance"), feed(guidance.on_route_state, False), required=False)
     service.subscribe(registry.topic("user.command"), on_command, required=False)

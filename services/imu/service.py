@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from typing import Literal
 
 from pydantic import Field
@@ -94,7 +95,7 @@ class UartBno055:
         return bno055.decode(data)
 
 
-def _i2c_sampler(settings: Settings):
+def _i2c_sampler(settings: Settings) -> Callable[[], bno055.Sample | None]:
     try:
         import adafruit_bno055  # optional: only on a single-board computer with Blinka
         import board
@@ -103,9 +104,10 @@ def _i2c_sampler(settings: Settings):
                             "wayfinder[sbc])") from None
     chip = adafruit_bno055.BNO055_I2C(board.I2C(), address=settings.i2c_address)
 
-    def sample() -> bno055.Sample:
+    def sample() -> bno055.Sample | None:
+        gx, gy, gz = chip.gyro  # rad/s
         return bno055.Sample(tuple(chip.acceleration), tuple(chip.magnetic),
-                             tuple(math.degrees(v) for v in chip.gyro), tuple(chip.quaternion),
+                             (math.degrees(gx), math.degrees(gy), math.degrees(gz)), tuple(chip.quaternion),
                              int(chip.temperature), tuple(chip.calibration_status))
     return sample
 

@@ -8,7 +8,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from services.sonar.protocol import ParseError, parse_maxsonar, parse_wfson
+from services.sonar.protocol import ParseError, Sweep, parse_maxsonar, parse_wfson
 from services.sonar.validity import RangeFilter
 from wayfinder import registry
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
@@ -50,7 +50,7 @@ class Belt:
         self.last_seq: int | None = None
         self.gaps = 0
 
-    def parse(self, line: bytes):
+    def parse(self, line: bytes) -> Sweep:
         s = self.settings
         if s.protocol == "wfson":
             return parse_wfson(line, len(s.sensor_ids))

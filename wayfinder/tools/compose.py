@@ -49,7 +49,11 @@ def interpolate(text: str, variables: Mapping[str, str]) -> str:
 def _environment(raw: object, variables: Mapping[str, str]) -> dict[str, str]:
     if isinstance(raw, list):
         raw = dict(item.split("=", 1) if "=" in item else (item, variables.get(item, "")) for item in raw)
-    return {str(k): interpolate(str(v), variables) for k, v in (raw or {}).items()}
+    if raw is None:
+        return {}
+    if not isinstance(raw, Mapping):
+        raise SettingsError(f"compose environment must be a list or a mapping, not {raw!r}")
+    return {str(k): interpolate(str(v), variables) for k, v in raw.items()}
 
 
 def load(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None) -> dict[str, ServiceSpec]:
