@@ -8,11 +8,9 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from tests.helpers import listening_port, realtime_scale, router_config
+from tests.helpers import TIERS, listening_port, realtime_scale, router_config
 from wayfinder.bus import zenoh_config
 from wayfinder.settings import RuntimeSettings
-
-TIERS = ("unit", "process", "realtime", "e2e")
 
 
 def pytest_configure(config: pytest.Config) -> None:

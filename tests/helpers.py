@@ -23,6 +23,8 @@ from wayfinder.bus import zenoh_config
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 WAYFINDER = [sys.executable, "-m", "wayfinder"]
+# The test tiers, one marker per test (tests/conftest.py checks), in the order .ci/run runs them.
+TIERS = ("unit", "process", "realtime", "e2e")
 SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
 
 
