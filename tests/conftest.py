@@ -1,4 +1,5 @@
-"""Shared fixtures: a real zenoh router on a free loopback port, runtime settings pointing at it."""
+"""Shared fixtures: a real zenoh router on a loopback port it chose, runtime settings pointing at it; and the
+check that every test has exactly one tier marker."""
 
 from __future__ import annotations
 
@@ -7,17 +8,36 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from wayfinder.bus import free_port, zenoh_config
+from tests.helpers import TIERS, listening_port, realtime_scale, router_config
+from wayfinder.bus import zenoh_config
 from wayfinder.settings import RuntimeSettings
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    try:
+        realtime_scale()  # a bad WF_REALTIME_SCALE stops the run before any test
+    except ValueError as exc:
+        raise pytest.UsageError(str(exc)) from None
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects: the tiers cover the whole suite whatever is selected
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    wrong = []
+    for item in items:
+        tiers = sorted({m.name for m in item.iter_markers() if m.name in TIERS})
+        if len(tiers) != 1:
+            wrong.append(f"{item.nodeid}: {', '.join(tiers) or 'no tier'}")
+    if wrong:
+        raise pytest.UsageError(f"every test needs exactly one tier marker ({', '.join(TIERS)}):\n  "
+                                + "\n  ".join(wrong))
 
 
 @pytest.fixture
 def router_port() -> Iterator[int]:
-    """A zenoh session in router mode on a free loopback port, as the rig's router is."""
-    port = free_port()
-    runtime = RuntimeSettings(zenoh_mode="router", zenoh_listen=[f"tcp/127.0.0.1:{port}"], zenoh_connect=[])
-    with zenoh.open(zenoh_config(runtime)):
-        yield port
+    """A zenoh session in router mode, as the rig's router is, on the loopback port the system gave it."""
+    runtime = RuntimeSettings(zenoh_mode="router", zenoh_listen=["tcp/127.0.0.1:0"], zenoh_connect=[])
+    with zenoh.open(router_config(runtime)) as router:
+        yield listening_port(router)
 
 
 @pytest.fixture

@@ -20,6 +20,7 @@ from services.audio.sinks import AudioDeviceError, NullSink, SoundDeviceSink, Wa
 from services.audio.spatial import HrirSet
 from services.audio.speech import EspeakNg, Speech, SpeechError
 from services.guidance.beep_table import BEEP_TABLES, BeepTable
+from tests.helpers import bound_ms, bound_s
 from wayfinder.msgs import audio_pb2 as A
 from wayfinder.msgs import header_pb2
 
@@ -124,6 +125,7 @@ def heard_channel(stereo: np.ndarray) -> str:
     ("seed002_4x3", beep_cases(SEED_TABLE_1, SEED_TABLE_1_RANGES_M)),
     ("seed002_6x2", beep_cases(SEED_TABLE_5, SEED_TABLE_5_RANGES_M)),
 ])
+@pytest.mark.unit
 def test_beep_tables_frequency_repetitions_channel(renderer: Renderer, grid: str, cases: list) -> None:
     """Guidance's decision (its table for the grid) as the audio service renders it, against the seed's tables."""
     for azimuth_deg, range_m, f, reps, channel in cases:
@@ -138,6 +140,7 @@ def test_beep_tables_frequency_repetitions_channel(renderer: Renderer, grid: str
             assert peak_hz(mono[start:end + 1]) == pytest.approx(f, abs=2.0), where
 
 
+@pytest.mark.unit
 def test_beeps_have_raised_cosine_ramps(renderer: Renderer) -> None:
     mono = renderer.render(guidance_beep(10, 3.0)).samples.max(axis=1)
     ramp = int(0.005 * RATE)
@@ -146,6 +149,7 @@ def test_beeps_have_raised_cosine_ramps(renderer: Renderer) -> None:
     assert envelope_early < 0.2 * np.abs(mono).max()  # still rising after 1.25 ms: no click
 
 
+@pytest.mark.unit
 def test_smooth_rate_rises_with_nearness(renderer: Renderer) -> None:
     intervals, counts = [], []
     for range_m in np.linspace(4.4, 0.05, 12):
@@ -161,12 +165,14 @@ def test_smooth_rate_rises_with_nearness(renderer: Renderer) -> None:
     assert len(set(np.round(intervals, 4))) == len(intervals)  # no steps: every distance its own rate
 
 
+@pytest.mark.unit
 def test_table_5_lateral_repetitions_stay_constant_with_smooth_rate(renderer: Renderer) -> None:
     for range_m in (3.9, 2.0, 0.3):
         mono = renderer.render(guidance_beep(45, range_m, smooth_rate=True)).samples.sum(axis=1)
         assert len(bursts(mono)) == 1
 
 
+@pytest.mark.unit
 def test_a_beep_sounds_as_its_cue_says_wherever_it_is(renderer: Renderer) -> None:
     stereo = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-90, frequency_hz=1000, repetitions=3,
                                  duration_s=0.05, channel=A.AUDIO_CHANNEL_RIGHT)).samples
@@ -184,6 +190,7 @@ def test_a_beep_sounds_as_its_cue_says_wherever_it_is(renderer: Renderer) -> Non
     cue(A.CUE_KIND_TONE, duration_s=3600),
     cue(A.CUE_KIND_BEACON, frequency_hz=30000),
 ])
+@pytest.mark.unit
 def test_bad_cues_raise_one_line_cue_error(renderer: Renderer, bad: A.Cue) -> None:
     with pytest.raises(CueError) as err:
         renderer.render(bad)
@@ -192,6 +199,7 @@ def test_bad_cues_raise_one_line_cue_error(renderer: Renderer, bad: A.Cue) -> No
 
 # -- spatial tones and beacon -------------------------------------------------------------------------
 @pytest.mark.parametrize("kind", [A.CUE_KIND_TONE, A.CUE_KIND_BEACON])
+@pytest.mark.unit
 def test_left_sounds_are_louder_and_earlier_in_the_left_ear(renderer: Renderer, kind: int) -> None:
     for azimuth_deg, side in ((-60, 1), (-90, 1), (60, -1), (90, -1)):
         stereo = renderer.render(cue(kind, azimuth_deg=azimuth_deg, elevation_deg=-30, distance_m=1)).samples
@@ -204,6 +212,7 @@ def test_left_sounds_are_louder_and_earlier_in_the_left_ear(renderer: Renderer, 
     assert abs(right_ear_delay_ms(ahead)) < 0.05
 
 
+@pytest.mark.unit
 def test_tone_pitch_follows_elevation(renderer: Renderer) -> None:
     expected = {-40: 250.0, -30: 250.0, 0: (250 * 1492) ** 0.5, 30: 1492.0, 45: 1492.0}
     found = {}
@@ -216,6 +225,7 @@ def test_tone_pitch_follows_elevation(renderer: Renderer) -> None:
     assert all(a < b for a, b in itertools.pairwise(ladder))
 
 
+@pytest.mark.unit
 def test_tone_loudness_falls_6_db_per_doubling_of_distance(renderer: Renderer) -> None:
     def level(distance_m: float) -> float:
         return rms_db(renderer.render(cue(A.CUE_KIND_TONE, azimuth_deg=-20, distance_m=distance_m)).samples)
@@ -226,6 +236,7 @@ def test_tone_loudness_falls_6_db_per_doubling_of_distance(renderer: Renderer) -
     assert level(1.0) - level(500.0) == pytest.approx(30.0, abs=0.05)  # the floor
 
 
+@pytest.mark.unit
 def test_beacon_is_50_ms_and_ignores_distance_and_elevation(renderer: Renderer) -> None:
     plain = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=30)).samples
     other = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=30, distance_m=8, elevation_deg=40)).samples
@@ -234,6 +245,7 @@ def test_beacon_is_50_ms_and_ignores_distance_and_elevation(renderer: Renderer) 
     assert 0.050 <= (end - start) / RATE <= 0.050 + 512 / RATE
 
 
+@pytest.mark.unit
 def test_a_diffuse_beacon_points_nowhere(renderer: Renderer) -> None:
     pointed = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-60)).samples
     assert rms_db(pointed[:, 0]) - rms_db(pointed[:, 1]) > 3
@@ -242,6 +254,7 @@ def test_a_diffuse_beacon_points_nowhere(renderer: Renderer) -> None:
     assert rms_db(diffuse[:, 0]) > -40
 
 
+@pytest.mark.unit
 def test_48k_output_resamples_the_hrirs() -> None:
     r = Renderer(AudioSettings(sample_rate_hz=48000))
     stereo = r.render(cue(A.CUE_KIND_TONE, azimuth_deg=-60, elevation_deg=30)).samples
@@ -252,6 +265,7 @@ def test_48k_output_resamples_the_hrirs() -> None:
 
 # -- speech -----------------------------------------------------------------------------------------
 @needs_espeak
+@pytest.mark.realtime
 def test_speech_is_synthesised_once_then_cached(tmp_path) -> None:
     speech = Speech(EspeakNg(), RATE, cache_dir=tmp_path)
     t0 = time.perf_counter()
@@ -261,7 +275,7 @@ def test_speech_is_synthesised_once_then_cached(tmp_path) -> None:
     again = speech.render("urgent  vehicle ")
     again_s = time.perf_counter() - t0
     assert again is first and speech.synthesised == 1
-    assert again_s < first_s / 10
+    assert again_s < bound_s(first_s / 10)
     assert 0.4 < len(first) / RATE < 3.0
     assert np.abs(first).max() == pytest.approx(0.7, abs=1e-3)
     voiced = np.mean([np.abs(w).max() > 0.05 for w in np.array_split(first, len(first) // 441)])
@@ -272,6 +286,7 @@ def test_speech_is_synthesised_once_then_cached(tmp_path) -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_speech_settings_change_the_voice() -> None:
     slow = Speech(EspeakNg(words_per_minute=100), RATE).render("normal obstruction")
     fast = Speech(EspeakNg(words_per_minute=300), RATE).render("normal obstruction")
@@ -279,6 +294,7 @@ def test_speech_settings_change_the_voice() -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_speech_routes_by_channel_and_side(renderer: Renderer) -> None:
     def heard(**fields: object) -> str:
         return heard_channel(renderer.render(cue(A.CUE_KIND_SPEECH, text="urgent people", **fields)).samples)
@@ -290,6 +306,7 @@ def test_speech_routes_by_channel_and_side(renderer: Renderer) -> None:
     assert heard(channel=A.AUDIO_CHANNEL_SPATIAL, azimuth_deg=10) == "both"
 
 
+@pytest.mark.unit
 def test_missing_espeak_is_a_clear_error(hrirs: HrirSet, monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(SpeechError, match="apt-get install espeak-ng"):
         EspeakNg(executable="no-such-espeak-ng")
@@ -301,6 +318,7 @@ def test_missing_espeak_is_a_clear_error(hrirs: HrirSet, monkeypatch: pytest.Mon
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_unknown_voice_is_a_clear_error() -> None:
     with pytest.raises(SpeechError, match="voice 'xx-none'"):
         EspeakNg(voice="xx-none").synthesise("hello")
@@ -329,6 +347,7 @@ def mixer_with_clock(**config: object) -> tuple[Mixer, FakeClock]:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     speech = renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
@@ -350,6 +369,7 @@ def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     assert peak_hz(after[:2205, 0]) == pytest.approx(2637, abs=3)
 
 
+@pytest.mark.unit
 def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="urgent obstacle ahead", priority=A.CUE_PRIORITY_URGENT)))
@@ -362,6 +382,7 @@ def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> Non
     assert events[2].frame == 20 * BLOCK
 
 
+@pytest.mark.unit
 def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(guidance_beep(-40, 0.5)))  # a long near burst
@@ -373,6 +394,7 @@ def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
     assert events[2].frame == 4 * BLOCK  # no wait for the old burst's remaining beeps
 
 
+@pytest.mark.unit
 def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
@@ -388,6 +410,7 @@ def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(ren
     assert events[1].frame == 10 * BLOCK and events[3].frame == 13 * BLOCK  # each in the very next block
 
 
+@pytest.mark.unit
 def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     old = guidance_beep(-45, 1, stamp_ns=clock.ns - 2_000_000_000, deadline_ms=500)
@@ -397,6 +420,7 @@ def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="normal vehicle", priority=A.CUE_PRIORITY_WARNING,
@@ -412,6 +436,7 @@ def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: R
     assert mixer.stats.dropped_stale == 1
 
 
+@pytest.mark.unit
 def test_two_beeps_play_one_after_the_other_and_a_newer_beep_replaces_a_queued_one(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     left = renderer.render(guidance_beep(-45, 3))
@@ -426,6 +451,7 @@ def test_two_beeps_play_one_after_the_other_and_a_newer_beep_replaces_a_queued_o
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_nothing_piles_up_while_nobody_pulls(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(max_queue=4)
     for i in range(30):
@@ -443,6 +469,7 @@ def test_nothing_piles_up_while_nobody_pulls(renderer: Renderer) -> None:
     assert sink.frames_written == int(10 * RATE / BLOCK) * BLOCK
 
 
+@pytest.mark.unit
 def test_beacon_repeats_every_500_ms_and_expires(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(beacon_timeout_s=2.2)
     mixer.submit(renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-30, stamp_ns=clock.ns)))
@@ -453,6 +480,7 @@ def test_beacon_repeats_every_500_ms_and_expires(renderer: Renderer) -> None:
 
 
 @needs_espeak
+@pytest.mark.unit
 def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
     beacon = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-30))
     phrase = renderer.render(cue(A.CUE_KIND_SPEECH, text="crossing ahead, the signal sounds", channel=1))
@@ -478,6 +506,7 @@ def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
     assert np.mean(after) == pytest.approx(np.mean(free), abs=0.01)
 
 
+@pytest.mark.unit
 def test_silence_stops_its_channel_only(renderer: Renderer) -> None:
     beacon = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=20))
     long_left = renderer.render(cue(A.CUE_KIND_BEEP, frequency_hz=261, repetitions=8, duration_s=0.05,
@@ -500,6 +529,7 @@ def test_silence_stops_its_channel_only(renderer: Renderer) -> None:
     assert mixer.stats.silenced >= 2
 
 
+@pytest.mark.unit
 def test_muted_beacon_is_silent_until_unmuted(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(beacon_timeout_s=10.0)
     mixer.submit(renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=20)))
@@ -510,6 +540,7 @@ def test_muted_beacon_is_silent_until_unmuted(renderer: Renderer) -> None:
 
 
 # -- sinks ------------------------------------------------------------------------------------------
+@pytest.mark.unit
 def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_path) -> None:
     mixer, clock = mixer_with_clock()
     path = tmp_path / "out.wav"
@@ -537,6 +568,7 @@ def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_pat
     assert entry["latency_ms"] == pytest.approx(block_ns / 2 / 1e6, abs=0.01)
 
 
+@pytest.mark.realtime
 def test_output_loop_runs_in_real_time(renderer: Renderer, tmp_path) -> None:
     settings = AudioSettings()
     mixer = build_mixer(settings)
@@ -546,12 +578,13 @@ def test_output_loop_runs_in_real_time(renderer: Renderer, tmp_path) -> None:
     with WavSink(tmp_path / "rt.wav", RATE) as sink:
         assert run_output_loop(mixer, sink, BLOCK, threading.Event(), max_blocks=blocks) == blocks
     elapsed_s = time.monotonic() - t0
-    assert (blocks - 1) * BLOCK / RATE - 0.001 <= elapsed_s < blocks * BLOCK / RATE + 0.5
+    assert (blocks - 1) * BLOCK / RATE - 0.001 <= elapsed_s < bound_s(blocks * BLOCK / RATE + 0.5)
     assert sink.frames_written == blocks * BLOCK
     (start,) = sink.cue_starts
-    assert start.frame == 0 and 0 <= start.latency_ms < 50
+    assert start.frame == 0 and 0 <= start.latency_ms < bound_ms(50)
 
 
+@pytest.mark.unit
 def test_sounddevice_sink_without_a_device_is_one_clear_line() -> None:
     try:
         sink = SoundDeviceSink(build_mixer(AudioSettings()), RATE, BLOCK)
@@ -561,6 +594,7 @@ def test_sounddevice_sink_without_a_device_is_one_clear_line() -> None:
         sink.close()
 
 
+@pytest.mark.realtime
 def test_render_time_per_cue_is_small(renderer: Renderer) -> None:
     cues = [guidance_beep(-10, d) for d in (0.5, 2.5)] + [
         cue(A.CUE_KIND_TONE, azimuth_deg=a, elevation_deg=e, distance_m=2) for a, e in ((-40, -10), (25, 20))] + [
@@ -571,4 +605,4 @@ def test_render_time_per_cue_is_small(renderer: Renderer) -> None:
             t0 = time.perf_counter()
             renderer.render(c)
             times_ms.append((time.perf_counter() - t0) * 1e3)
-    assert np.median(times_ms) < 1.0
+    assert np.median(times_ms) < bound_ms(1.0)

@@ -11,7 +11,7 @@ import pytest
 import zenoh
 
 from services.camera.calibration import Rectifier, calibrate, find_corners, rectified_row_error
-from tests.helpers import Watch, bus_env, start, wait_until
+from tests.helpers import Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.msgs import health_pb2, image_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
@@ -33,12 +33,16 @@ def calibration(pairs, tmp_path_factory):
     return calib, path
 
 
+@pytest.mark.unit
+@needs_shared("stereo_calib")
 def test_stereo_calibration_on_the_shared_chessboards(pairs, calibration):
     calib, _ = calibration
     assert calib.rms_px < 1.0 and calib.pairs_used >= 10
     assert rectified_row_error(Rectifier.from_calibration(calib), *pairs, BOARD) < 1.0
 
 
+@pytest.mark.process
+@needs_shared("video/vtest.avi")
 def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSettings, session: zenoh.Session):
     got = Watch(session, runtime.rig, "camera.color", "camera")
     previews = Watch(session, runtime.rig, "camera.preview", "camera")
@@ -56,6 +60,8 @@ def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSetting
     assert preview.shape == (240, 320, 3)
 
 
+@pytest.mark.realtime
+@needs_shared("stereo_calib")
 def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtime: RuntimeSettings,
                                                                           session: zenoh.Session, pairs,
                                                                           calibration, tmp_path):
@@ -75,14 +81,14 @@ def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtim
                    "the lost source in health")
         (tmp_path / "gone").rename(folder)
         count, back = got.count(), time.monotonic()
-        wait_until(lambda: got.count() > count, 3, "frames after the source came back")
+        wait_until(lambda: got.count() > count, bound_s(3), "frames after the source came back")
         resumed_s = time.monotonic() - back
         wait_until(lambda: got.health.errors.get("bad_frame", 0) >= 1, 3, "the corrupt image counted")
         errors = dict(got.health.errors)
     finally:
         proc.terminate()
         proc.wait(5)
-    assert resumed_s < 2.0 and errors["source_lost"] >= 1
+    assert resumed_s < bound_s(2.0) and errors["source_lost"] >= 1
     pair = got.items[0]
     k = pair.intrinsics
     assert k.baseline_m == pytest.approx(calib.baseline_m, rel=0.02) and k.fx_px > 400

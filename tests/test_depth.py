@@ -24,9 +24,12 @@ from services.depth.stereo import Intrinsics, Matcher
 from services.sim import scenario as scenarios
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
+from tests.helpers import needs_shared
 from wayfinder.domain.frames import stereo_pair
 from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2, bins_to_announce
 from wayfinder.msgs import perception_pb2, sensors_pb2
+
+pytestmark = pytest.mark.unit
 
 HEIGHT, PITCH = 1.65, 18.0
 
@@ -443,6 +446,7 @@ def test_an_obstacle_last_seen_within_80_cm_is_held_three_frames_when_it_comes_t
         assert all(c.nearest_m[2, 0] == last_seen_m for c in after[:held_frames])
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_its_range():
     data = scenarios.load("straight_sidewalk").model_dump()
     data.update(obstacles=[{"kind": "pole", "along_m": 2.0, "offset_m": 0.0}], agents=[])

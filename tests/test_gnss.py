@@ -15,7 +15,7 @@ from services.gnss import gpx
 from services.gnss.fix import FixAssembler
 from services.gnss.nmea import Gga, NmeaError, parse, with_checksum
 from services.gnss.receiver import mtk_10hz, ublox_10hz
-from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.msgs import health_pb2, sensors_pb2
 from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
@@ -24,6 +24,7 @@ LOGS = REPO_ROOT.parent / "shared" / "data" / "logs"
 GGA = b"$GPGGA,123519.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*5D"
 
 
+@pytest.mark.unit
 def test_parse_the_four_sentences():
     gga = parse(with_checksum("GPGGA,123519.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,").strip())
     assert isinstance(gga, Gga) and gga.latitude_deg == pytest.approx(48.1173) and gga.satellites == 8
@@ -39,6 +40,7 @@ def test_parse_the_four_sentences():
         parse(with_checksum("GPGGA,123519.00,4867.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,").strip())
 
 
+@pytest.mark.unit
 def test_an_epoch_becomes_one_fix_with_gst_accuracy():
     asm = FixAssembler(uere_m=3.0)
     for body in ("GPRMC,101500.00,A,4500.000,N,01400.000,E,1.0,90.0,021026,,,A",
@@ -53,6 +55,7 @@ def test_an_epoch_becomes_one_fix_with_gst_accuracy():
     assert late.h_accuracy_m == pytest.approx(2.4)  # GST 3 s old: HDOP x UERE instead
 
 
+@pytest.mark.unit
 def test_setup_sentences_carry_valid_checksums():
     for line in mtk_10hz():
         parse_body = line.strip()
@@ -65,6 +68,7 @@ def test_setup_sentences_carry_valid_checksums():
 @given(st.one_of(st.binary(max_size=100),
                  st.tuples(st.integers(0, len(GGA) - 1), st.integers(0, 255)).map(
                      lambda pv: GGA[:pv[0]] + bytes([pv[1]]) + GGA[pv[0] + 1:])))
+@pytest.mark.unit
 def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
     try:
         sentence = parse(data)
@@ -77,6 +81,8 @@ def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
 
 
 @pytest.mark.parametrize("track", ["korita-zbevnica.gpx", "around-visnjan-with-car.gpx"])
+@pytest.mark.realtime
+@needs_shared("logs/korita-zbevnica.gpx", "logs/around-visnjan-with-car.gpx")
 def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path,
                                                      track):
     points = gpx.read(LOGS / track)[:60]
@@ -102,7 +108,7 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         wait_until(lambda: got.health.state == health_pb2.SERVICE_STATE_DEGRADED, 5, "the lost receiver in health")
         device.plug()
         back = time.monotonic()
-        while got.count() == len(points) and time.monotonic() - back < 5:
+        while got.count() == len(points) and time.monotonic() - back < bound_s(5):
             device.write(b"".join(epochs[-1]))
             pace.wait(0.1)
         resumed_s = time.monotonic() - back
@@ -112,7 +118,7 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         proc.wait(5)
         device.close()
     assert b"PMTK220,100" in setup
-    assert resumed_s < 2.0
+    assert resumed_s < bound_s(2.0)
     for fix, point in zip(got.items, points, strict=False):
         assert fix.latitude_deg == pytest.approx(point.latitude_deg, abs=1e-6)
         assert fix.longitude_deg == pytest.approx(point.longitude_deg, abs=1e-6)

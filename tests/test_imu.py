@@ -11,13 +11,14 @@ import zenoh
 
 from services.imu import bno055
 from tests.bno055_emulator import Bno055Emulator, xsens_samples
-from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 XSENS = REPO_ROOT.parent / "shared" / "data" / "logs" / "walking_xsens_lowerLeg.txt"
 
 
+@pytest.mark.unit
 def test_register_burst_roundtrip():
     s = bno055.Sample((0.12, -9.81, 1.5), (20.0, -3.5, 41.0), (12.5, -0.75, 300.0), (0.7071, 0.0, 0.7071, 0.0),
                       -5, (3, 2, 1, 0))
@@ -30,6 +31,8 @@ def test_register_burst_roundtrip():
         bno055.decode(b"\x00" * 10)
 
 
+@pytest.mark.realtime
+@needs_shared("logs/walking_xsens_lowerLeg.txt")
 def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path):
     rate, samples = xsens_samples(XSENS, limit=1200)
     device = PtyDevice(tmp_path / "imu")
@@ -52,7 +55,7 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
         device.plug()
         emulator = Bno055Emulator(device.fd, samples, rate)
         back = time.monotonic()
-        wait_until(lambda: watch.count() > count, 2, "samples after the IMU came back")
+        wait_until(lambda: watch.count() > count, bound_s(5), "samples after the IMU came back")
         resumed_s = time.monotonic() - back
     finally:
         proc.terminate()
@@ -60,7 +63,7 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
         emulator.stop()
         device.close()
         watch.close()
-    assert resumed_s < 2.0
+    assert resumed_s < bound_s(2.0)
     errors = watch.health.errors
     assert errors.get("bad_response", 0) + errors.get("timeout", 0) >= 5 and errors["device_lost"] >= 1
     first = got[:100]

@@ -12,9 +12,9 @@ import psutil
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, start
+from tests.helpers import LivelinessWatch, bound_s, known_router_port, needs_shared, start
 from wayfinder import registry
-from wayfinder.bus import free_port, subscribe_raw, zenoh_config
+from wayfinder.bus import subscribe_raw, zenoh_config
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import RuntimeSettings, SettingsError
 from wayfinder.tools import compose
@@ -22,6 +22,7 @@ from wayfinder.tools import compose
 TWO = Path(__file__).parent / "data" / "compose-two.yml"
 
 
+@pytest.mark.unit
 def test_profiles_and_replacements_select_services():
     specs = compose.load(TWO, {"WAYFINDER_ROUTER_PORT": "9000", "WAYFINDER_TEST_DIR": "/tmp/x"})  # no socket is opened
     assert [s.name for s in compose.select(specs)] == ["router", "recorder", "helmet_recorder"]
@@ -35,6 +36,7 @@ def test_profiles_and_replacements_select_services():
         compose.select(specs, replace=["camera=sim"])
 
 
+@pytest.mark.unit
 def test_interpolation_follows_compose_rules():
     env = {"SET": "a", "EMPTY": ""}
     assert compose.interpolate("${SET:-b} ${EMPTY:-c} ${EMPTY-d} ${UNSET-e} $$HOME ${UNSET}", env) == \
@@ -61,8 +63,9 @@ class HealthWatch:
         return self.pids[service]
 
 
+@pytest.mark.realtime
 def test_up_starts_restarts_and_stops_services(tmp_path: Path):
-    port = free_port()
+    port = known_router_port()  # `up` gives it to every service before the router starts
     env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
     env.update(WAYFINDER_RIG="launch", WAYFINDER_TEST_DIR=str(tmp_path))
     launched = time.monotonic()
@@ -80,7 +83,7 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
             both_alive_s = time.monotonic() - launched
             first = health.wait_pid("recorder")
             os.kill(first, signal.SIGKILL)
-            alive.wait_for("recorder", "delete", timeout_s=2)
+            alive.wait_for("recorder", "delete", timeout_s=bound_s(2))
             alive.wait_for("recorder", "put", count=2, timeout_s=5)
             second = health.wait_pid("recorder", other_than=first)
         launcher.send_signal(signal.SIGINT)
@@ -90,7 +93,7 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
     reader.join(2)
     log = "".join(lines)
     print(f"both alive after {both_alive_s:.2f} s")
-    assert both_alive_s < 3.0, f"both alive only after {both_alive_s:.2f} s"
+    assert both_alive_s < bound_s(3.0), f"both alive only after {both_alive_s:.2f} s"
     assert rc == 0, log
     assert "recorder | exited with -9; restarting" in log
     assert not psutil.pid_exists(second) or psutil.Process(second).status() == psutil.STATUS_ZOMBIE
@@ -99,6 +102,8 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
     assert list(tmp_path.glob("walk-*.mcap"))
 
 
+@pytest.mark.process
+@needs_shared("osm/monaco.osm.pbf")
 def test_a_terminated_eval_stops_the_services_it_started():
     env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
     evaluation = start(["eval", "straight_sidewalk"], env)

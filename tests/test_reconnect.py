@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import signal
 
+import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bus_env, start
-from wayfinder.bus import free_port, zenoh_config
+from tests.helpers import LivelinessWatch, bound_s, bus_env, known_router_port, start
+from wayfinder.bus import zenoh_config
 from wayfinder.settings import RuntimeSettings
+
+pytestmark = pytest.mark.realtime
 
 
 def test_service_waits_for_its_router_and_reconnects_after_a_router_restart(tmp_path):
-    port = free_port()
+    port = known_router_port()  # the restarted router must come back on it
     runtime = RuntimeSettings(rig="reconnect", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
     router_env = bus_env(runtime, WF_ZENOH_CONNECT="", WF_ZENOH_LISTEN=f"tcp/127.0.0.1:{port}")
     recorder = start(["run", "recorder", "--set", f"output={tmp_path}/r.mcap"], bus_env(runtime))
@@ -32,7 +35,7 @@ def test_service_waits_for_its_router_and_reconnects_after_a_router_restart(tmp_
         # accepts connections, so the recorder is usually back first (negative).
         reconnect_s = watch.times[("recorder", "put", 2)] - watch.times[("router", "put", 2)]
         print(f"recorder back {reconnect_s:.3f} s after the router announced itself")
-        assert reconnect_s < 1.0, f"recorder back {reconnect_s:.2f} s after the router"
+        assert reconnect_s < bound_s(1.0), f"recorder back {reconnect_s:.2f} s after the router"
         recorder.send_signal(signal.SIGTERM)
         assert recorder.wait(timeout=5) == 0
     finally:

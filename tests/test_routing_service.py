@@ -5,14 +5,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import zenoh
 
 from services.routing.mapbuild import build_map
-from tests.helpers import LivelinessWatch, Watch, bus_env, start, wait_until
+from tests.helpers import LivelinessWatch, Watch, bus_env, needs_shared, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import QueryError, query, zenoh_config
 from wayfinder.msgs import health_pb2, navigation_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
+
+pytestmark = pytest.mark.process
 
 MONACO = REPO_ROOT.parent / "shared" / "data" / "osm" / "monaco.osm.pbf"
 CASINO_SQUARE = (43.7394, 7.4276)
@@ -42,6 +45,7 @@ def ask(session: zenoh.Session, rig: str, req: navigation_pb2.RouteRequest) -> n
     return replies[-1]
 
 
+@needs_shared("osm/monaco.osm.pbf")
 def test_routes_by_query_and_clear_refusals(runtime: RuntimeSettings, tmp_path: Path):
     graph = build_map(MONACO, tmp_path / "monaco.graph.npz").out
     with zenoh.open(zenoh_config(runtime)) as session:

@@ -13,12 +13,13 @@ from hypothesis import strategies as st
 
 from services.sonar.protocol import ParseError, encode_wfson, parse_maxsonar, parse_wfson
 from services.sonar.service import Belt, Settings
-from tests.helpers import PtyDevice, Watch, bus_env, start, wait_until
+from tests.helpers import PtyDevice, Watch, bound_s, bus_env, start, wait_until
 from wayfinder.msgs import health_pb2
 from wayfinder.serial_link import xor_checksum
 from wayfinder.settings import RuntimeSettings
 
 
+@pytest.mark.unit
 def test_wfson_roundtrip_and_rejections():
     line = encode_wfson(7, [1200, 0, 4500, 230]).strip()
     assert parse_wfson(line, 4).ranges_mm == (1200, 0, 4500, 230)
@@ -32,6 +33,7 @@ def test_wfson_roundtrip_and_rejections():
 
 @settings(max_examples=10_000, deadline=None)
 @given(st.binary(max_size=120))
+@pytest.mark.unit
 def test_fuzzed_lines_never_raise_anything_but_parse_errors(data):
     for parse in (lambda b: parse_wfson(b, 4), lambda b: parse_maxsonar(b, True)):
         try:
@@ -48,6 +50,7 @@ def test_fuzzed_lines_never_raise_anything_but_parse_errors(data):
 @settings(max_examples=10_000, deadline=None)
 @given(st.lists(st.integers(0, 10_000), min_size=4, max_size=4), st.integers(0, 2**32 - 1),
        st.integers(0, 40), st.integers(0, 255))
+@pytest.mark.unit
 def test_a_corrupted_byte_is_never_accepted(ranges, seq, position, value):
     line = bytearray(encode_wfson(seq, ranges).strip())
     position %= len(line)
@@ -62,6 +65,7 @@ def test_a_corrupted_byte_is_never_accepted(ranges, seq, position, value):
     assert sweep.ranges_mm == tuple(ranges) and sweep.seq == seq
 
 
+@pytest.mark.unit
 def test_implausible_jumps_and_out_of_range_are_invalid():
     belt = Belt(Settings())
     t = 0.0
@@ -75,6 +79,7 @@ def test_implausible_jumps_and_out_of_range_are_invalid():
     assert sweep([150, 3000, 3000, 3000])[0] is False  # under the 0.2 m minimum
 
 
+@pytest.mark.realtime
 def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings, session: zenoh.Session, tmp_path):
     device = PtyDevice(tmp_path / "belt")
     got = Watch(session, runtime.rig, "sonar.ranges", "sonar")
@@ -108,7 +113,7 @@ def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings
         back = time.monotonic()
         before = got.count()
         pace = threading.Event()  # never set: the belt's own 10 Hz pace
-        while got.count() == before and time.monotonic() - back < 5:
+        while got.count() == before and time.monotonic() - back < bound_s(5):
             send(1)
             pace.wait(0.1)
         resumed_s = time.monotonic() - back
@@ -118,7 +123,7 @@ def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings
         proc.terminate()
         proc.wait(5)
         device.close()
-    assert resumed_s < 2.0, f"publishing resumed {resumed_s:.2f} s after the device came back"
+    assert resumed_s < bound_s(2.0), f"publishing resumed {resumed_s:.2f} s after the device came back"
     assert errors["bad_line"] >= 3 and errors["line_too_long"] >= 1 and errors["device_lost"] >= 1
     first = got.items[0]
     assert [r.sensor_id for r in first.readings] == ["left", "centre_left", "centre_right", "right"]
