@@ -23,8 +23,16 @@ from wayfinder.msgs import audio_pb2 as A
 
 # Seed 004 Table 2's sound patterns.
 TABLE = BEEP_TABLES["seed002_6x2"]  # guidance decides the beep; this measures rendering it
-PHRASES = ["urgent vehicle", "urgent bicycle", "normal vehicle", "urgent people", "urgent obstruction",
-           "normal bicycle", "normal people", "normal obstruction"]
+PHRASES = [
+    "urgent vehicle",
+    "urgent bicycle",
+    "normal vehicle",
+    "urgent people",
+    "urgent obstruction",
+    "normal bicycle",
+    "normal people",
+    "normal obstruction",
+]
 
 
 WALL: dict[str, list[float]] = {}
@@ -55,12 +63,22 @@ def main() -> None:
         render_beeps.cache_clear()
         range_m = rng.uniform(0, 4)
         b = TABLE.beep(int(rng.integers(TABLE.layout.sectors)), int(range_m // 2), range_m)
-        beep = A.Cue(kind=A.CUE_KIND_BEEP, frequency_hz=b.frequency_hz, repetitions=b.repetitions, channel=b.channel,
-                     duration_s=b.length_s, interval_s=b.interval_s)
+        beep = A.Cue(
+            kind=A.CUE_KIND_BEEP,
+            frequency_hz=b.frequency_hz,
+            repetitions=b.repetitions,
+            channel=b.channel,
+            duration_s=b.length_s,
+            interval_s=b.interval_s,
+        )
         measure("beep_new_ms", lambda c=beep: renderer.render(c))
         measure("beep_cached_ms", lambda c=beep: renderer.render(c))
-        tone = A.Cue(kind=A.CUE_KIND_TONE, azimuth_deg=rng.uniform(-60, 60), elevation_deg=rng.uniform(-30, 30),
-                     distance_m=rng.uniform(0.5, 6))
+        tone = A.Cue(
+            kind=A.CUE_KIND_TONE,
+            azimuth_deg=rng.uniform(-60, 60),
+            elevation_deg=rng.uniform(-30, 30),
+            distance_m=rng.uniform(0.5, 6),
+        )
         measure("tone_ms", lambda c=tone: renderer.render(c))
         beacon = A.Cue(kind=A.CUE_KIND_BEACON, azimuth_deg=rng.uniform(-180, 180))
         measure("beacon_ms", lambda c=beacon: renderer.render(c))
@@ -82,13 +100,18 @@ def main() -> None:
     results["cpu"] = {key: percentiles_ms(values) for key, values in CPU.items()}
     results["block_period_ms"] = round(settings.block_frames / settings.sample_rate_hz * 1e3, 3)
     results["hrir_load_ms"] = round(load_ms, 1)
-    results["settings"] = {"sample_rate_hz": settings.sample_rate_hz, "block_frames": settings.block_frames,
-                           "speech_voice": settings.speech_voice, "hrirs": str(settings.hrtf_sofa)}
+    results["settings"] = {
+        "sample_rate_hz": settings.sample_rate_hz,
+        "block_frames": settings.block_frames,
+        "speech_voice": settings.speech_voice,
+        "hrirs": str(settings.hrtf_sofa),
+    }
     print(f"{'what':<20}{'p50 ms':>10}{'p95 ms':>10}{'cpu p50':>10}{'cpu p95':>10}{'count':>8}")
     for key in WALL:
         r, c = results[key], results["cpu"][key]
-        print(f"{key:<20}{r['p50_ms']:>10.3f}{r['p95_ms']:>10.3f}{c['p50_ms']:>10.3f}{c['p95_ms']:>10.3f}"
-              f"{r['count']:>8}")
+        print(
+            f"{key:<20}{r['p50_ms']:>10.3f}{r['p95_ms']:>10.3f}{c['p50_ms']:>10.3f}{c['p95_ms']:>10.3f}{r['count']:>8}"
+        )
     print(f"HRIR load {load_ms:.1f} ms; block period {results['block_period_ms']} ms")
     print(f"wrote {write_results('audio_render', results)}")
 

@@ -36,25 +36,36 @@ TARGETS = {"frame_p99_ms": 5.0, "safety_p99_ms": 1.0}
 
 
 def frame() -> image_pb2.Image:
-    return image_pb2.Image(width_px=640, height_px=480, format=image_pb2.PIXEL_FORMAT_BGR8, step_bytes=1920,
-                           data=os.urandom(640 * 480 * 3))
+    return image_pb2.Image(
+        width_px=640, height_px=480, format=image_pb2.PIXEL_FORMAT_BGR8, step_bytes=1920, data=os.urandom(640 * 480 * 3)
+    )
 
 
 def safety_message() -> perception_pb2.ObstacleList:
     """About 1 kB: eight obstacles as the depth service reports them."""
     msg = perception_pb2.ObstacleList()
     for i in range(8):
-        msg.obstacles.add(id=i, obstacle_class=perception_pb2.OBSTACLE_CLASS_OBSTRUCTION, label="bollard" * 8,
-                          hazard_level=perception_pb2.HAZARD_LEVEL_HIGH, bearing_deg=-30 + 8 * i,
-                          range_m=1.0 + i, height_band=perception_pb2.HEIGHT_BAND_BODY, width_m=0.3,
-                          height_m=1.0, urgent=i == 0, ttc_s=2.0,
-                          seen_by=[perception_pb2.SENSOR_KIND_STEREO, perception_pb2.SENSOR_KIND_SONAR])
+        msg.obstacles.add(
+            id=i,
+            obstacle_class=perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
+            label="bollard" * 8,
+            hazard_level=perception_pb2.HAZARD_LEVEL_HIGH,
+            bearing_deg=-30 + 8 * i,
+            range_m=1.0 + i,
+            height_band=perception_pb2.HEIGHT_BAND_BODY,
+            width_m=0.3,
+            height_m=1.0,
+            urgent=i == 0,
+            ttc_s=2.0,
+            seen_by=[perception_pb2.SENSOR_KIND_STEREO, perception_pb2.SENSOR_KIND_SONAR],
+        )
     return msg
 
 
 def runtime_for(port: int, shm: bool) -> RuntimeSettings:
-    return RuntimeSettings(rig="bench", zenoh_connect=[f"tcp/127.0.0.1:{port}"],
-                           zenoh_listen=["tcp/127.0.0.1:0"], zenoh_shm=shm)
+    return RuntimeSettings(
+        rig="bench", zenoh_connect=[f"tcp/127.0.0.1:{port}"], zenoh_listen=["tcp/127.0.0.1:0"], zenoh_shm=shm
+    )
 
 
 def cpu_percent_since(proc: psutil.Process, start_cpu: float, start_wall: float) -> float:
@@ -72,6 +83,7 @@ def role_sub(port: int, shm: bool) -> None:
             now = time.monotonic_ns()
             if now / 1e9 - started > WARMUP_S:
                 lat[name].append((now - msg.header.stamp_ns) / 1e6)
+
         return on_msg
 
     me = psutil.Process()
@@ -120,13 +132,21 @@ def run_case(name: str, port: int, shm: bool, seconds: float, frames: bool, safe
     me = [sys.executable, "-m", "bench.bus", "--port", str(port), "--shm", str(int(shm))]
     sub = subprocess.Popen([*me, "--role", "sub"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert sub.stdout.readline().strip() == "ready"
-    pub = subprocess.run([*me, "--role", "pub", "--seconds", str(seconds), "--frames", str(int(frames)),
-                          "--safety", str(int(safety))], capture_output=True, text=True, check=True)
+    pub = subprocess.run(
+        [*me, "--role", "pub", "--seconds", str(seconds), "--frames", str(int(frames)), "--safety", str(int(safety))],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     out, _ = sub.communicate("", timeout=30)
     got = json.loads(out.strip().splitlines()[-1])
-    result = {"case": name, "shm": shm, "seconds": seconds,
-              "publisher_cpu_percent": round(json.loads(pub.stdout.strip().splitlines()[-1])["cpu_percent"], 1),
-              "subscriber_cpu_percent": round(got["cpu_percent"], 1)}
+    result = {
+        "case": name,
+        "shm": shm,
+        "seconds": seconds,
+        "publisher_cpu_percent": round(json.loads(pub.stdout.strip().splitlines()[-1])["cpu_percent"], 1),
+        "subscriber_cpu_percent": round(got["cpu_percent"], 1),
+    }
     if frames:
         result["frame"] = percentiles_ms(got["latency_ms"][FRAMES.name])
     if safety:
@@ -161,15 +181,19 @@ def main() -> None:
     mixed = results[2]
     summary = {"frame_p99_ms": mixed["frame"]["p99_ms"], "safety_p99_ms": mixed["safety"]["p99_ms"]}
     path = write_results("bus", {"cases": results, "summary": summary, "targets": TARGETS})
-    print(f"{'case':<28}{'stream':<8}{'n':>6}{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}{'max ms':>9}"
-          f"{'pub cpu%':>10}{'sub cpu%':>10}")
+    print(
+        f"{'case':<28}{'stream':<8}{'n':>6}{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}{'max ms':>9}"
+        f"{'pub cpu%':>10}{'sub cpu%':>10}"
+    )
     for r in results:
         for stream in ("frame", "safety"):
             if stream in r:
                 s = r[stream]
-                print(f"{r['case']:<28}{stream:<8}{s['count']:>6}{s['p50_ms']:>9.2f}{s['p95_ms']:>9.2f}"
-                      f"{s['p99_ms']:>9.2f}{s['max_ms']:>9.2f}{r['publisher_cpu_percent']:>10.1f}"
-                      f"{r['subscriber_cpu_percent']:>10.1f}")
+                print(
+                    f"{r['case']:<28}{stream:<8}{s['count']:>6}{s['p50_ms']:>9.2f}{s['p95_ms']:>9.2f}"
+                    f"{s['p99_ms']:>9.2f}{s['max_ms']:>9.2f}{r['publisher_cpu_percent']:>10.1f}"
+                    f"{r['subscriber_cpu_percent']:>10.1f}"
+                )
     for key, target in TARGETS.items():
         print(f"{key}: {summary[key]:.2f} (target <= {target}) {'ok' if summary[key] <= target else 'MISSED'}")
     print(f"wrote {path}")

@@ -51,10 +51,14 @@ def stages(frames: list, method: str, num_disparities: int) -> dict:
             t0 = time.perf_counter()
             disparity_avoidance.decide(out.disparity, out.intrinsics, out.plane, pipe.config.height_limit_m)
             avoidance_ms.append((time.perf_counter() - t0) * 1e3)
-    return {"method": method, "num_disparities": num_disparities, "total": percentiles_ms(totals[3:]),
-            "disparity_avoidance": percentiles_ms(avoidance_ms[3:]),
-            "stages_p50_ms": {k: round(float(np.median(v[3:])), 2) for k, v in per_stage.items()},
-            "plane_failures": pipe.plane_failures}
+    return {
+        "method": method,
+        "num_disparities": num_disparities,
+        "total": percentiles_ms(totals[3:]),
+        "disparity_avoidance": percentiles_ms(avoidance_ms[3:]),
+        "stages_p50_ms": {k: round(float(np.median(v[3:])), 2) for k, v in per_stage.items()},
+        "plane_failures": pipe.plane_failures,
+    }
 
 
 def row_binning(frames: int = 12) -> dict:
@@ -72,17 +76,23 @@ def row_binning(frames: int = 12) -> dict:
         truth = left.depth_m[::4, ::4]
         near = np.isfinite(truth) & (truth < 5.0)
         binned = [bin_rows(g, 2) for g in gray]
-        for key, disp in (("full", matcher.disparity(*gray)[::4, ::4]),
-                          ("binned", matcher.disparity(*binned)[::2, ::4])):
+        for key, disp in (
+            ("full", matcher.disparity(*gray)[::4, ::4]),
+            ("binned", matcher.disparity(*binned)[::2, ::4]),
+        ):
             with np.errstate(divide="ignore", invalid="ignore"):
                 z = k.fx_px * k.baseline_m / disp
                 valid = near & np.isfinite(z)
                 wrong = valid & (np.abs(z - truth) > 0.05 * truth)
             found[key].append((valid.sum() / near.sum(), wrong.sum() / max(1, valid.sum())))
     sim.close()
-    return {key: {"valid_percent": round(100 * float(np.mean([v for v, _ in rows])), 2),
-                  "off_by_5_percent_of_valid": round(100 * float(np.mean([w for _, w in rows])), 3)}
-            for key, rows in found.items()}
+    return {
+        key: {
+            "valid_percent": round(100 * float(np.mean([v for v, _ in rows])), 2),
+            "off_by_5_percent_of_valid": round(100 * float(np.mean([w for _, w in rows])), 3),
+        }
+        for key, rows in found.items()
+    }
 
 
 def middlebury() -> dict:
@@ -95,8 +105,10 @@ def middlebury() -> dict:
         bad = ~np.isfinite(disp) | (np.abs(disp - truth) > 2)
         strip = valid.copy()
         strip[:, :64] = False
-        out[method] = {"bad2_percent": round(100 * float(bad[valid].mean()), 2),
-                       "bad2_outside_left_strip_percent": round(100 * float(bad[strip].mean()), 2)}
+        out[method] = {
+            "bad2_percent": round(100 * float(bad[valid].mean()), 2),
+            "bad2_outside_left_strip_percent": round(100 * float(bad[strip].mean()), 2),
+        }
     return out
 
 
@@ -105,7 +117,7 @@ def table1(sizes: tuple[int, ...] = (64, 128, 256)) -> dict:
     left, right, _ = skimage.data.stereo_motorcycle()
     disp = Matcher("sgbm", 64, 5).disparity(*[cv2.cvtColor(im, cv2.COLOR_RGB2BGR) for im in (left, right)])
     h = disp.shape[0]
-    square = disp[:, (disp.shape[1] - h) // 2:(disp.shape[1] + h) // 2]
+    square = disp[:, (disp.shape[1] - h) // 2 : (disp.shape[1] + h) // 2]
     square = np.where(np.isfinite(square), square, np.nanmedian(square)).astype(np.float32)
     filter_disparity(cv2.resize(square, (32, 32)))  # compile once, outside the timing
     rows = []
@@ -119,10 +131,20 @@ def table1(sizes: tuple[int, ...] = (64, 128, 256)) -> dict:
         t0 = time.perf_counter()
         eemd2d_remove_first(img.astype(float))
         two_d_ms = (time.perf_counter() - t0) * 1e3
-        rows.append({"size_px": n, "ph_eemd_ms": round(float(np.median(ph)), 1), "eemd_2d_ms": round(two_d_ms, 1),
-                     "speedup": round(two_d_ms / float(np.median(ph)), 1)})
-    return {"rows": rows, "seed_claim_speedup": "10-22x", "target_128_ms": 100.0,
-            "method": "8 trials, noise 0.1 std, first 2 IMFs removed, 10 sifting passes, both methods"}
+        rows.append(
+            {
+                "size_px": n,
+                "ph_eemd_ms": round(float(np.median(ph)), 1),
+                "eemd_2d_ms": round(two_d_ms, 1),
+                "speedup": round(two_d_ms / float(np.median(ph)), 1),
+            }
+        )
+    return {
+        "rows": rows,
+        "seed_claim_speedup": "10-22x",
+        "target_128_ms": 100.0,
+        "method": "8 trials, noise 0.1 std, first 2 IMFs removed, 10 sifting passes, both methods",
+    }
 
 
 def main() -> None:
@@ -138,25 +160,41 @@ def main() -> None:
     accuracy = middlebury()
     binning = row_binning()
     ph = table1()
-    path = write_results("depth", {"pipeline": results, "middlebury_motorcycle": accuracy, "targets_ms": TARGETS_MS,
-                                   "row_binning_640x480": binning, "ph_eemd_table1": ph})
+    path = write_results(
+        "depth",
+        {
+            "pipeline": results,
+            "middlebury_motorcycle": accuracy,
+            "targets_ms": TARGETS_MS,
+            "row_binning_640x480": binning,
+            "ph_eemd_table1": ph,
+        },
+    )
     print(f"{'size':<9}{'method':<7}{'disp':>5}{'p50 ms':>8}{'p95 ms':>8}  stages (p50 ms)")
     for size, rows in results.items():
         for r in rows:
             stages_txt = ", ".join(f"{k.removesuffix('_ms')} {v}" for k, v in r["stages_p50_ms"].items())
-            print(f"{size:<9}{r['method']:<7}{r['num_disparities']:>5}{r['total']['p50_ms']:>8.1f}"
-                  f"{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
-                  f"seed 000 path (own thread) p50 {r['disparity_avoidance'].get('p50_ms', float('nan')):.1f}")
+            print(
+                f"{size:<9}{r['method']:<7}{r['num_disparities']:>5}{r['total']['p50_ms']:>8.1f}"
+                f"{r['total']['p95_ms']:>8.1f}  {stages_txt}; "
+                f"seed 000 path (own thread) p50 {r['disparity_avoidance'].get('p50_ms', float('nan')):.1f}"
+            )
         for r in (r for r in rows if r["method"] == "sgbm"):
             sgbm = r["total"]["p50_ms"]
-            print(f"{size} SGBM ({r['num_disparities']} disparities) pair to grid: {sgbm:.1f} ms "
-                  f"(target <= {TARGETS_MS[size]:g}) {'ok' if sgbm <= TARGETS_MS[size] else 'MISSED'}")
+            print(
+                f"{size} SGBM ({r['num_disparities']} disparities) pair to grid: {sgbm:.1f} ms "
+                f"(target <= {TARGETS_MS[size]:g}) {'ok' if sgbm <= TARGETS_MS[size] else 'MISSED'}"
+            )
     for method, a in accuracy.items():
-        print(f"Middlebury motorcycle {method}: bad-2px {a['bad2_percent']}% (outside the left strip "
-              f"{a['bad2_outside_left_strip_percent']}%, target <= 12%)")
+        print(
+            f"Middlebury motorcycle {method}: bad-2px {a['bad2_percent']}% (outside the left strip "
+            f"{a['bad2_outside_left_strip_percent']}%, target <= 12%)"
+        )
     for key, b in binning.items():
-        print(f"640x480 rows {key:<7} within 5 m: {b['valid_percent']}% of points matched, "
-              f"{b['off_by_5_percent_of_valid']}% of them off by over 5% (renderer's depth)")
+        print(
+            f"640x480 rows {key:<7} within 5 m: {b['valid_percent']}% of points matched, "
+            f"{b['off_by_5_percent_of_valid']}% of them off by over 5% (renderer's depth)"
+        )
     print(f"{'PH-EEMD':<9}{'size':>6}{'PH ms':>9}{'2D ms':>11}{'speedup':>9}")
     for r in ph["rows"]:
         print(f"{'':<9}{r['size_px']:>6}{r['ph_eemd_ms']:>9.1f}{r['eemd_2d_ms']:>11.1f}{r['speedup']:>8.1f}x")

@@ -36,7 +36,7 @@ def _imf(img: np.ndarray, grid) -> np.ndarray:
 
 def eemd2d_remove_first(img: np.ndarray, drop: int = 2, trials: int = TRIALS, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    grid = tuple(np.mgrid[0:img.shape[0], 0:img.shape[1]])
+    grid = tuple(np.mgrid[0 : img.shape[0], 0 : img.shape[1]])
     sigma = NOISE_STD * float(np.std(img))
     removed = np.zeros(img.shape)
     for _ in range(trials):

@@ -44,9 +44,15 @@ def sweep(echo_m: float | None) -> sensors_pb2.SonarRanges:
     msg = sensors_pb2.SonarRanges()
     for i, sensor in enumerate(BELT):
         near = echo_m is not None and i == 1
-        msg.readings.add(sensor_id=sensor.sensor_id, range_m=echo_m if near else 0.0, valid=near,
-                         fov_deg=SONAR_FOV_DEG, azimuth_deg=sensor.azimuth_deg, min_range_m=SONAR_MIN_M,
-                         max_range_m=SONAR_MAX_M)
+        msg.readings.add(
+            sensor_id=sensor.sensor_id,
+            range_m=echo_m if near else 0.0,
+            valid=near,
+            fov_deg=SONAR_FOV_DEG,
+            azimuth_deg=sensor.azimuth_deg,
+            min_range_m=SONAR_MIN_M,
+            max_range_m=SONAR_MAX_M,
+        )
     return msg
 
 
@@ -82,21 +88,30 @@ def main() -> None:
     port = free_port()
     runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
     wav = Path(tempfile.mkdtemp(prefix="wayfinder-bench-")) / "heard.wav"
-    env = {"WF_RIG": RIG, "WF_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}", "WF_ZENOH_LISTEN": "tcp/127.0.0.1:0",
-           "PATH": "/usr/bin:/bin"}
+    env = {
+        "WF_RIG": RIG,
+        "WF_ZENOH_CONNECT": f"tcp/127.0.0.1:{port}",
+        "WF_ZENOH_LISTEN": "tcp/127.0.0.1:0",
+        "PATH": "/usr/bin:/bin",
+    }
     router_env = {**env, "WF_ZENOH_CONNECT": "", "WF_ZENOH_LISTEN": f"tcp/127.0.0.1:{port}"}
     run = [sys.executable, "-m", "wayfinder", "run"]
     procs = [subprocess.Popen([*run, "router"], env=router_env)]
     time.sleep(1.0)
-    procs += [subprocess.Popen([*run, name, *extra], env=env) for name, extra in
-              (("depth", []), ("guidance", []), ("audio", ["--set", f"wav_path={wav}"]))]
+    procs += [
+        subprocess.Popen([*run, name, *extra], env=env)
+        for name, extra in (("depth", []), ("guidance", []), ("audio", ["--set", f"wav_path={wav}"]))
+    ]
     log, sent_echo = Log(), []
     try:
         with zenoh.open(zenoh_config(runtime)) as session:
-            subs = [session.declare_subscriber(registry.topic("guidance.cue").key(RIG), log.on_cue),
-                    session.declare_subscriber(registry.topic("depth.obstacles").key(RIG), log.on_obstacles)]
-            sonar_pub = session.declare_publisher(registry.topic("sonar.ranges").key(RIG),
-                                                  priority=zenoh.Priority.REAL_TIME, express=True)
+            subs = [
+                session.declare_subscriber(registry.topic("guidance.cue").key(RIG), log.on_cue),
+                session.declare_subscriber(registry.topic("depth.obstacles").key(RIG), log.on_obstacles),
+            ]
+            sonar_pub = session.declare_publisher(
+                registry.topic("sonar.ranges").key(RIG), priority=zenoh.Priority.REAL_TIME, express=True
+            )
             frame_pub = session.declare_publisher(registry.topic("camera.stereo").key(RIG))
             time.sleep(8.0)  # services up and compiled (numba) before measuring
 
@@ -130,8 +145,14 @@ def main() -> None:
         heard.setdefault(c["stamp_ns"], c)  # the first cue of a tick to start playing
     sonar_cue, sonar_sound, frame_cue, frame_sound = [], [], [], []
     for sent in sent_echo:
-        first = next((c for _, c in log.cues if c.header.stamp_ns >= sent and c.kind == audio_pb2.CUE_KIND_BEEP
-                      and "sonar" in c.reason), None)
+        first = next(
+            (
+                c
+                for _, c in log.cues
+                if c.header.stamp_ns >= sent and c.kind == audio_pb2.CUE_KIND_BEEP and "sonar" in c.reason
+            ),
+            None,
+        )
         if first is not None and first.header.stamp_ns - sent < 1e9:
             sonar_cue.append((first.header.stamp_ns - sent) / 1e6)
             if first.header.stamp_ns in heard:
@@ -149,12 +170,17 @@ def main() -> None:
             frame_cue.append((stamp - made_from[-1]) / 1e6)
             if stamp in heard:
                 frame_sound.append((heard[stamp]["first_sample_ns"] - made_from[-1]) / 1e6)
-    results = {"sonar_to_cue": percentiles_ms(sonar_cue), "sonar_to_sound": percentiles_ms(sonar_sound),
-               "frame_to_cue_320x240": percentiles_ms(frame_cue), "frame_to_sound_320x240": percentiles_ms(frame_sound),
-               "cue_to_first_sample": percentiles_ms([c["latency_ms"] for c in heard.values()]),
-               "cue_to_first_sample_beeps": percentiles_ms([c["latency_ms"] for c in heard.values()
-                                                            if c["kind"] == "CUE_KIND_BEEP"]),
-               "targets_ms": TARGETS_MS}
+    results = {
+        "sonar_to_cue": percentiles_ms(sonar_cue),
+        "sonar_to_sound": percentiles_ms(sonar_sound),
+        "frame_to_cue_320x240": percentiles_ms(frame_cue),
+        "frame_to_sound_320x240": percentiles_ms(frame_sound),
+        "cue_to_first_sample": percentiles_ms([c["latency_ms"] for c in heard.values()]),
+        "cue_to_first_sample_beeps": percentiles_ms(
+            [c["latency_ms"] for c in heard.values() if c["kind"] == "CUE_KIND_BEEP"]
+        ),
+        "targets_ms": TARGETS_MS,
+    }
     path = write_results("guidance_audio", results)
     print(f"{'path':<26}{'count':>6}{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}")
     for name, r in results.items():

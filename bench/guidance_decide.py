@@ -36,10 +36,20 @@ def depth_list(rng: random.Random, t_s: float, bins: int, t_ns: int) -> percepti
     for k, (s, b) in enumerate(cells):
         r = 0.6 + 2.0 * b + (1.2 * t_s + 0.7 * k) % 1.9 + rng.gauss(0, 0.03)  # walking past things
         band = P.HEIGHT_BAND_HEAD if k == 1 else P.HEIGHT_BAND_BODY
-        msg.obstacles.add(id=1 + s * 2 + b, obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION, bearing_deg=CENTRES[s],
-                          range_m=r, height_band=band, seen_by=[P.SENSOR_KIND_STEREO])
-    msg.obstacles.add(id=1000, obstacle_class=P.OBSTACLE_CLASS_KERB, range_m=2.5 + math.sin(t_s / 3),
-                      height_band=P.HEIGHT_BAND_NEGATIVE)
+        msg.obstacles.add(
+            id=1 + s * 2 + b,
+            obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION,
+            bearing_deg=CENTRES[s],
+            range_m=r,
+            height_band=band,
+            seen_by=[P.SENSOR_KIND_STEREO],
+        )
+    msg.obstacles.add(
+        id=1000,
+        obstacle_class=P.OBSTACLE_CLASS_KERB,
+        range_m=2.5 + math.sin(t_s / 3),
+        height_band=P.HEIGHT_BAND_NEGATIVE,
+    )
     return msg
 
 
@@ -49,8 +59,12 @@ def detection_list(rng: random.Random, t_s: float, objects: int, t_ns: int) -> p
     classes = (P.OBSTACLE_CLASS_PERSON, P.OBSTACLE_CLASS_VEHICLE, P.OBSTACLE_CLASS_BICYCLE)
     for k in range(objects):
         bearing = -50 + 100 * ((0.37 * k + 0.02 * t_s) % 1.0) + rng.gauss(0, 1.0)
-        msg.obstacles.add(id=k + 1, obstacle_class=classes[k % 3], bearing_deg=bearing,
-                          range_m=0.0 if k % 2 else 1.0 + (4.0 - 0.8 * t_s + k) % 5.0)
+        msg.obstacles.add(
+            id=k + 1,
+            obstacle_class=classes[k % 3],
+            bearing_deg=bearing,
+            range_m=0.0 if k % 2 else 1.0 + (4.0 - 0.8 * t_s + k) % 5.0,
+        )
     return msg
 
 
@@ -59,16 +73,28 @@ def sweep(rng: random.Random, t_s: float, echoes: int, t_ns: int) -> sensors_pb2
     msg.header.stamp_ns, msg.header.valid = t_ns, True
     for k, m in enumerate(BELT):
         valid = k < echoes or (k == echoes and int(t_s) % 2 == 0)
-        msg.readings.add(sensor_id=m.sensor_id, azimuth_deg=m.azimuth_deg, fov_deg=SONAR_FOV_DEG, valid=valid,
-                         range_m=0.8 + (2.5 - 1.2 * t_s + k) % 3.5 + rng.gauss(0, 0.02) if valid else 0.0,
-                         min_range_m=0.2, max_range_m=4.5)
+        msg.readings.add(
+            sensor_id=m.sensor_id,
+            azimuth_deg=m.azimuth_deg,
+            fov_deg=SONAR_FOV_DEG,
+            valid=valid,
+            range_m=0.8 + (2.5 - 1.2 * t_s + k) % 3.5 + rng.gauss(0, 0.02) if valid else 0.0,
+            min_range_m=0.2,
+            max_range_m=4.5,
+        )
     return msg
 
 
 def route(t_s: float, t_ns: int) -> navigation_pb2.GuidanceState:
-    msg = navigation_pb2.GuidanceState(route_id=1, next_waypoint_index=1 + int(t_s // 15),
-                                       distance_to_waypoint_m=20 - (t_s % 15) * 1.2, relative_bearing_deg=12.0,
-                                       distance_remaining_m=400 - 1.2 * t_s, on_route=True, h_accuracy_m=3.5)
+    msg = navigation_pb2.GuidanceState(
+        route_id=1,
+        next_waypoint_index=1 + int(t_s // 15),
+        distance_to_waypoint_m=20 - (t_s % 15) * 1.2,
+        relative_bearing_deg=12.0,
+        distance_remaining_m=400 - 1.2 * t_s,
+        on_route=True,
+        h_accuracy_m=3.5,
+    )
     msg.header.stamp_ns, msg.header.valid = t_ns, True
     return msg
 
@@ -99,9 +125,17 @@ def run(scene: str, seconds: float, bins: int, objects: int, echoes: int) -> dic
         tick_ms.append((time.perf_counter() - t0) * 1e3)
         for c in cues:
             kinds[audio_pb2.CueKind.Name(c.kind).removeprefix("CUE_KIND_").lower()] += 1
-    return {"scene": scene, "depth_bins": bins, "detected_objects": objects, "sonar_echoes": echoes,
-            "ticks_per_s": 1000 / TICK_MS, "tick": percentiles_ms(tick_ms),
-            "input_handlers": percentiles_ms(handler_ms), "cues": dict(kinds), "hazards_at_end": len(g.hazards)}
+    return {
+        "scene": scene,
+        "depth_bins": bins,
+        "detected_objects": objects,
+        "sonar_echoes": echoes,
+        "ticks_per_s": 1000 / TICK_MS,
+        "tick": percentiles_ms(tick_ms),
+        "input_handlers": percentiles_ms(handler_ms),
+        "cues": dict(kinds),
+        "hazards_at_end": len(g.hazards),
+    }
 
 
 def main() -> None:
@@ -113,8 +147,10 @@ def main() -> None:
     print(f"{'scene':<8}{'ticks':>7}{'tick p50 ms':>13}{'p95':>8}{'p99':>8}{'max':>8}{'handler p50':>13}  cues")
     for r in results:
         t, h = r["tick"], r["input_handlers"]
-        print(f"{r['scene']:<8}{t['count']:>7}{t['p50_ms']:>13.3f}{t['p95_ms']:>8.3f}{t['p99_ms']:>8.3f}"
-              f"{t['max_ms']:>8.3f}{h['p50_ms']:>13.3f}  {r['cues']}")
+        print(
+            f"{r['scene']:<8}{t['count']:>7}{t['p50_ms']:>13.3f}{t['p95_ms']:>8.3f}{t['p99_ms']:>8.3f}"
+            f"{t['max_ms']:>8.3f}{h['p50_ms']:>13.3f}  {r['cues']}"
+        )
     print(f"wrote {path}")
 
 

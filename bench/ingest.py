@@ -42,12 +42,18 @@ def camera_costs(runtime: RuntimeSettings, frames: int) -> dict:
     left, right = cv2.imread(str(SAMPLE / "left01.jpg")), cv2.imread(str(SAMPLE / "right01.jpg"))
     color = left
     depth = (np.random.default_rng(0).random((480, 640)) * 8000).astype(np.uint16)
-    out: dict[str, list[float]] = {"stereo_rectify_build_ms": [], "stereo_publish_ms": [], "rgbd_build_ms": [],
-                                   "rgbd_publish_ms": []}
+    out: dict[str, list[float]] = {
+        "stereo_rectify_build_ms": [],
+        "stereo_publish_ms": [],
+        "rgbd_build_ms": [],
+        "rgbd_publish_ms": [],
+    }
     with Service("camera", runtime) as svc, zenoh.open(zenoh_config(runtime)) as sink:
         got = []
-        subs = [subscribe_raw(sink, registry.topic(n).key(runtime.rig), lambda s: got.append(1))
-                for n in ("camera.stereo", "camera.rgbd")]
+        subs = [
+            subscribe_raw(sink, registry.topic(n).key(runtime.rig), lambda s: got.append(1))
+            for n in ("camera.stereo", "camera.rgbd")
+        ]
         stereo, rgbd = svc.publisher(registry.topic("camera.stereo")), svc.publisher(registry.topic("camera.rgbd"))
         while not (stereo.matched and rgbd.matched):
             time.sleep(0.01)
@@ -62,8 +68,12 @@ def camera_costs(runtime: RuntimeSettings, frames: int) -> dict:
             t3 = time.perf_counter()
             rgbd.put(frame)
             t4 = time.perf_counter()
-            for key, a, b in (("stereo_rectify_build_ms", t0, t1), ("stereo_publish_ms", t1, t2),
-                              ("rgbd_build_ms", t2, t3), ("rgbd_publish_ms", t3, t4)):
+            for key, a, b in (
+                ("stereo_rectify_build_ms", t0, t1),
+                ("stereo_publish_ms", t1, t2),
+                ("rgbd_build_ms", t2, t3),
+                ("rgbd_publish_ms", t3, t4),
+            ):
                 out[key].append((b - a) * 1e3)
             time.sleep(1 / 30)
         for sub in subs:
@@ -82,10 +92,15 @@ def sonar_latency(runtime: RuntimeSettings, lines: int) -> dict:
     link = tmp / "belt"
     link.symlink_to(os.ttyname(slave))
     env = {k: v for k, v in os.environ.items() if not k.startswith("WF_")}
-    env.update(WF_RIG=runtime.rig, WF_ZENOH_CONNECT=",".join(runtime.zenoh_connect or []),
-               WF_ZENOH_LISTEN="tcp/127.0.0.1:0")
-    proc = subprocess.Popen([sys.executable, "-m", "wayfinder", "run", "sonar", "--set", f"port={link}"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env.update(
+        WF_RIG=runtime.rig, WF_ZENOH_CONNECT=",".join(runtime.zenoh_connect or []), WF_ZENOH_LISTEN="tcp/127.0.0.1:0"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wayfinder", "run", "sonar", "--set", f"port={link}"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     sent: dict[int, int] = {}
     latencies: list[float] = []
     arrived = threading.Event()
@@ -133,10 +148,14 @@ def main() -> None:
     for key in ("stereo_rectify_build_ms", "stereo_publish_ms", "rgbd_build_ms", "rgbd_publish_ms"):
         s = camera[key]
         print(f"{'camera ' + key.removesuffix('_ms'):<34}{s['p50_ms']:>9.2f}{s['p95_ms']:>9.2f}{s['p99_ms']:>9.2f}")
-    print(f"{'sonar line to bus':<34}{sonar['p50_ms']:>9.2f}{sonar['p95_ms']:>9.2f}{sonar['p99_ms']:>9.2f}"
-          f"   ({sonar['received']} of {sonar['lines']} lines)")
-    print(f"640x480 stereo pair: {camera['stereo_total_p50_ms']:.2f} ms per frame; RGB-D frame: "
-          f"{camera['rgbd_total_p50_ms']:.2f} ms (medians)")
+    print(
+        f"{'sonar line to bus':<34}{sonar['p50_ms']:>9.2f}{sonar['p95_ms']:>9.2f}{sonar['p99_ms']:>9.2f}"
+        f"   ({sonar['received']} of {sonar['lines']} lines)"
+    )
+    print(
+        f"640x480 stereo pair: {camera['stereo_total_p50_ms']:.2f} ms per frame; RGB-D frame: "
+        f"{camera['rgbd_total_p50_ms']:.2f} ms (medians)"
+    )
     print(f"wrote {path}")
 
 

@@ -67,13 +67,18 @@ def rewalk(recording: Path, scenario: str | None = None) -> dict:
     report = sim.report()
     sim.close()
     frontal = report["frontal_within_2m"] or {}
-    return {"recording": recording.name, "scenario": scenario, "sim_time_s": report["sim_time_s"],
-            "ground_plane_wrong_share": report["ground_plane_wrong_share"],
-            "ground_plane_wrong_spells": report["ground_plane_wrong_spells"],
-            "frontal_object_frames": frontal.get("object_frames"), "frontal_recall": frontal.get("recall"),
-            "false_warning_frames_share": frontal.get("false_warning_frames_share"),
-            "false_warning_spells": frontal.get("false_warning_spells"),
-            "hazards_first_reported_at_m": report["hazards_first_reported_at_m"]}
+    return {
+        "recording": recording.name,
+        "scenario": scenario,
+        "sim_time_s": report["sim_time_s"],
+        "ground_plane_wrong_share": report["ground_plane_wrong_share"],
+        "ground_plane_wrong_spells": report["ground_plane_wrong_spells"],
+        "frontal_object_frames": frontal.get("object_frames"),
+        "frontal_recall": frontal.get("recall"),
+        "false_warning_frames_share": frontal.get("false_warning_frames_share"),
+        "false_warning_spells": frontal.get("false_warning_spells"),
+        "hazards_first_reported_at_m": report["hazards_first_reported_at_m"],
+    }
 
 
 def main() -> None:
@@ -86,9 +91,11 @@ def main() -> None:
     write_results(args.name, {"runs": runs})
     print(f"{'recording':<28}{'scenario':<20}{'plane bad':>10}{'recall':>8}{'objects':>8}{'false':>8}")
     for r in runs:
-        print(f"{r['recording']:<28}{r['scenario']:<20}{pct(r['ground_plane_wrong_share'], '.1%'):>10}"
-              f"{pct(r['frontal_recall'], '.1%'):>8}{r['frontal_object_frames'] or 0:>8}"
-              f"{pct(r['false_warning_frames_share'], '.1%'):>8}")
+        print(
+            f"{r['recording']:<28}{r['scenario']:<20}{pct(r['ground_plane_wrong_share'], '.1%'):>10}"
+            f"{pct(r['frontal_recall'], '.1%'):>8}{r['frontal_object_frames'] or 0:>8}"
+            f"{pct(r['false_warning_frames_share'], '.1%'):>8}"
+        )
 
 
 if __name__ == "__main__":

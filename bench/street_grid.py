@@ -23,9 +23,11 @@ ROAD_TAGS = (
     ({"highway": "footway", "surface": "gravel", "lit": "no"}, 0.05),
     ({"highway": "steps", "step_count": "20"}, 0.01),
 )
-CROSSING_TAGS = ({"highway": "crossing", "crossing": "traffic_signals", "traffic_signals:sound": "yes"},
-                 {"highway": "crossing", "crossing": "traffic_signals"},
-                 {"highway": "crossing", "crossing": "uncontrolled"})
+CROSSING_TAGS = (
+    {"highway": "crossing", "crossing": "traffic_signals", "traffic_signals:sound": "yes"},
+    {"highway": "crossing", "crossing": "traffic_signals"},
+    {"highway": "crossing", "crossing": "uncontrolled"},
+)
 
 
 def write_grid(path: Path, n: int = 316, seed: int = 0) -> Path:
@@ -39,8 +41,11 @@ def write_grid(path: Path, n: int = 316, seed: int = 0) -> Path:
         for j in range(n):
             r = rng.random()
             tags = CROSSING_TAGS[int(r * 15)] if r < 0.2 else {}
-            writer.add_node(osmium.osm.mutable.Node(id=1 + i * n + j, tags=tags, location=(
-                LON0 + xy[i, j, 0] / m_lon, LAT0 + xy[i, j, 1] / m_lat)))
+            writer.add_node(
+                osmium.osm.mutable.Node(
+                    id=1 + i * n + j, tags=tags, location=(LON0 + xy[i, j, 0] / m_lon, LAT0 + xy[i, j, 1] / m_lat)
+                )
+            )
     next_node, next_way = n * n + 1, 1
     kinds = [tags for tags, _ in ROAD_TAGS]
     weights = np.array([w for _, w in ROAD_TAGS]) / sum(w for _, w in ROAD_TAGS)
@@ -58,8 +63,9 @@ def write_grid(path: Path, n: int = 316, seed: int = 0) -> Path:
                     a = xy[(end, line) if axis == 0 else (line, end)]
                     b = xy[(end + 1, line) if axis == 0 else (line, end + 1)]
                     mid = (a + b) / 2 + rng.uniform(-4, 4, 2)
-                    writer.add_node(osmium.osm.mutable.Node(id=next_node, location=(
-                        LON0 + mid[0] / m_lon, LAT0 + mid[1] / m_lat)))
+                    writer.add_node(
+                        osmium.osm.mutable.Node(id=next_node, location=(LON0 + mid[0] / m_lon, LAT0 + mid[1] / m_lat))
+                    )
                     refs += [next_node, corners[end + 1]]
                     next_node, end = next_node + 1, end + 1
                 tags = kinds[rng.choice(len(kinds), p=weights)]
@@ -67,8 +73,11 @@ def write_grid(path: Path, n: int = 316, seed: int = 0) -> Path:
                 next_way, k = next_way + 1, end
     for _ in range(n * n // 30):  # diagonal footpaths across blocks
         i, j = rng.integers(0, n - 1, 2)
-        writer.add_way(osmium.osm.mutable.Way(id=next_way, nodes=[1 + i * n + j, 1 + (i + 1) * n + j + 1],
-                                              tags={"highway": "footway"}))
+        writer.add_way(
+            osmium.osm.mutable.Way(
+                id=next_way, nodes=[1 + i * n + j, 1 + (i + 1) * n + j + 1], tags={"highway": "footway"}
+            )
+        )
         next_way += 1
     writer.close()
     return path

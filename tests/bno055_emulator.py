@@ -27,11 +27,16 @@ def xsens_samples(path: Path, limit: int | None = None) -> tuple[float, list[bno
             header = line.split()
         elif header and line.strip():
             row = dict(zip(header, (float(v) for v in line.split()), strict=False))
-            samples.append(bno055.Sample(
-                (row["Acc_X"], row["Acc_Y"], row["Acc_Z"]),
-                tuple(48.0 * row[f"Mag_{a}"] for a in "XYZ"),
-                tuple(math.degrees(row[f"Gyr_{a}"]) for a in "XYZ"),
-                (1.0, 0.0, 0.0, 0.0), 24, (3, 3, 3, 3)))
+            samples.append(
+                bno055.Sample(
+                    (row["Acc_X"], row["Acc_Y"], row["Acc_Z"]),
+                    tuple(48.0 * row[f"Mag_{a}"] for a in "XYZ"),
+                    tuple(math.degrees(row[f"Gyr_{a}"]) for a in "XYZ"),
+                    (1.0, 0.0, 0.0, 0.0),
+                    24,
+                    (3, 3, 3, 3),
+                )
+            )
             if limit and len(samples) >= limit:
                 break
     return rate, samples

@@ -28,8 +28,9 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         if len(tiers) != 1:
             wrong.append(f"{item.nodeid}: {', '.join(tiers) or 'no tier'}")
     if wrong:
-        raise pytest.UsageError(f"every test needs exactly one tier marker ({', '.join(TIERS)}):\n  "
-                                + "\n  ".join(wrong))
+        raise pytest.UsageError(
+            f"every test needs exactly one tier marker ({', '.join(TIERS)}):\n  " + "\n  ".join(wrong)
+        )
 
 
 @pytest.fixture
@@ -42,8 +43,7 @@ def router_port() -> Iterator[int]:
 
 @pytest.fixture
 def runtime(router_port: int) -> RuntimeSettings:
-    return RuntimeSettings(rig="test", zenoh_connect=[f"tcp/127.0.0.1:{router_port}"],
-                           zenoh_listen=["tcp/127.0.0.1:0"])
+    return RuntimeSettings(rig="test", zenoh_connect=[f"tcp/127.0.0.1:{router_port}"], zenoh_listen=["tcp/127.0.0.1:0"])
 
 
 @pytest.fixture

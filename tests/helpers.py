@@ -76,8 +76,13 @@ def router_config(runtime: RuntimeSettings) -> zenoh.Config:
 def listening_port(session: zenoh.Session) -> int:
     """The TCP port a router session opened with router_config listens on (its endpoint may have said port 0)."""
     replies = list(session.get(f"@/{session.info.zid()}/router", timeout=5.0))
-    locators = [loc for r in replies if r.ok is not None
-                for loc in json.loads(r.ok.payload.to_string())["locators"] if loc.startswith("tcp/")]
+    locators = [
+        loc
+        for r in replies
+        if r.ok is not None
+        for loc in json.loads(r.ok.payload.to_string())["locators"]
+        if loc.startswith("tcp/")
+    ]
     assert locators, "the router reported no TCP locator"
     return int(locators[0].rsplit(":", 1)[1])
 
@@ -111,8 +116,9 @@ def logged_port(proc: subprocess.Popen[str], timeout_s: float) -> int:
 def known_router_port() -> int:
     """A port for a router process that others must know before it starts (or that restarts on it): the one a
     first run of the router on port 0 was given, stopped again at once."""
-    env = bus_env(RuntimeSettings(rig="portprobe", zenoh_connect=[]), WF_ZENOH_LISTEN="tcp/127.0.0.1:0",
-                  **LOG_LISTEN_ENDPOINTS)
+    env = bus_env(
+        RuntimeSettings(rig="portprobe", zenoh_connect=[]), WF_ZENOH_LISTEN="tcp/127.0.0.1:0", **LOG_LISTEN_ENDPOINTS
+    )
     first = start(["run", "router"], env)
     try:
         return logged_port(first, 10)
@@ -124,15 +130,20 @@ def known_router_port() -> int:
 def bus_env(runtime: RuntimeSettings, **extra: str) -> dict[str, str]:
     """Environment for a Wayfinder subprocess on the test router."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("WF_")}
-    env.update(WF_RIG=runtime.rig, WF_ZENOH_CONNECT=",".join(runtime.zenoh_connect or []),
-               WF_ZENOH_LISTEN="tcp/127.0.0.1:0", PYTHONUNBUFFERED="1")
+    env.update(
+        WF_RIG=runtime.rig,
+        WF_ZENOH_CONNECT=",".join(runtime.zenoh_connect or []),
+        WF_ZENOH_LISTEN="tcp/127.0.0.1:0",
+        PYTHONUNBUFFERED="1",
+    )
     env.update(extra)
     return env
 
 
 def start(args: list[str], env: dict[str, str], cwd: Path = REPO_ROOT) -> subprocess.Popen[str]:
-    return subprocess.Popen(WAYFINDER + args, env=env, cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        WAYFINDER + args, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
 
 
 class LivelinessWatch:
@@ -151,8 +162,7 @@ class LivelinessWatch:
                 self.times[(*event, self.events.count(event))] = time.monotonic()
                 self._changed.notify_all()
 
-        self._sub = session.liveliness().declare_subscriber(registry.alive_pattern(rig), on_event,
-                                                            history=True)
+        self._sub = session.liveliness().declare_subscriber(registry.alive_pattern(rig), on_event, history=True)
 
     def wait_for(self, service: str, kind: str, count: int = 1, timeout_s: float = 3.0) -> float:
         """Wait until `service` has had `count` events of `kind`; returns the wait in seconds."""
@@ -225,8 +235,10 @@ class Watch:
         def on_health(sample: zenoh.Sample) -> None:
             self.health = health_type.FromString(sample.payload.to_bytes())
 
-        self._subs = [session.declare_subscriber(key or registry.topic(topic).key(rig), on_item),
-                      session.declare_subscriber(registry.topic("health").key(rig, service), on_health)]
+        self._subs = [
+            session.declare_subscriber(key or registry.topic(topic).key(rig), on_item),
+            session.declare_subscriber(registry.topic("health").key(rig, service), on_health),
+        ]
 
     def count(self) -> int:
         with self._lock:

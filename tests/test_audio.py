@@ -47,13 +47,23 @@ def cue(kind: int, **fields: object) -> A.Cue:
 TABLE_5 = BEEP_TABLES["seed002_6x2"]
 
 
-def guidance_beep(azimuth_deg: float, distance_m: float, table: BeepTable = TABLE_5, smooth_rate: bool = False,
-                  **fields: object) -> A.Cue:
+def guidance_beep(
+    azimuth_deg: float, distance_m: float, table: BeepTable = TABLE_5, smooth_rate: bool = False, **fields: object
+) -> A.Cue:
     """The BEEP cue guidance sends for a hazard held in the bin at this azimuth and range."""
     sector, band = (int(i[0]) for i in table.layout.bin_of(np.array([azimuth_deg]), np.array([distance_m])))
     b = table.beep(sector, band, distance_m, smooth_rate)
-    return cue(A.CUE_KIND_BEEP, azimuth_deg=azimuth_deg, distance_m=distance_m, frequency_hz=b.frequency_hz,
-               repetitions=b.repetitions, channel=b.channel, duration_s=b.length_s, interval_s=b.interval_s, **fields)
+    return cue(
+        A.CUE_KIND_BEEP,
+        azimuth_deg=azimuth_deg,
+        distance_m=distance_m,
+        frequency_hz=b.frequency_hz,
+        repetitions=b.repetitions,
+        channel=b.channel,
+        duration_s=b.length_s,
+        interval_s=b.interval_s,
+        **fields,
+    )
 
 
 def peak_hz(x: np.ndarray) -> float:
@@ -83,7 +93,7 @@ def right_ear_delay_ms(stereo: np.ndarray) -> float:
     max_lag = int(0.001 * RATE)
     n = len(left) - 2 * max_lag
     lags = np.arange(-max_lag, max_lag + 1)
-    scores = [np.dot(left[max_lag:max_lag + n], right[max_lag + d:max_lag + d + n]) for d in lags]
+    scores = [np.dot(left[max_lag : max_lag + n], right[max_lag + d : max_lag + d + n]) for d in lags]
     return float(lags[int(np.argmax(scores))] / RATE * 1000)
 
 
@@ -121,10 +131,13 @@ def heard_channel(stereo: np.ndarray) -> str:
     return "left" if energy[0] > 0 else "right"
 
 
-@pytest.mark.parametrize(("grid", "cases"), [
-    ("seed002_4x3", beep_cases(SEED_TABLE_1, SEED_TABLE_1_RANGES_M)),
-    ("seed002_6x2", beep_cases(SEED_TABLE_5, SEED_TABLE_5_RANGES_M)),
-])
+@pytest.mark.parametrize(
+    ("grid", "cases"),
+    [
+        ("seed002_4x3", beep_cases(SEED_TABLE_1, SEED_TABLE_1_RANGES_M)),
+        ("seed002_6x2", beep_cases(SEED_TABLE_5, SEED_TABLE_5_RANGES_M)),
+    ],
+)
 @pytest.mark.unit
 def test_beep_tables_frequency_repetitions_channel(renderer: Renderer, grid: str, cases: list) -> None:
     """Guidance's decision (its table for the grid) as the audio service renders it, against the seed's tables."""
@@ -137,7 +150,7 @@ def test_beep_tables_frequency_repetitions_channel(renderer: Renderer, grid: str
         assert len(found) == reps, where
         for start, end in found:
             assert (end - start + 1) / RATE == pytest.approx(0.050, abs=0.002), where
-            assert peak_hz(mono[start:end + 1]) == pytest.approx(f, abs=2.0), where
+            assert peak_hz(mono[start : end + 1]) == pytest.approx(f, abs=2.0), where
 
 
 @pytest.mark.unit
@@ -145,7 +158,7 @@ def test_beeps_have_raised_cosine_ramps(renderer: Renderer) -> None:
     mono = renderer.render(guidance_beep(10, 3.0)).samples.max(axis=1)
     ramp = int(0.005 * RATE)
     assert abs(mono[0]) < 1e-3 and abs(mono[len(mono) - 1]) < 1e-2
-    envelope_early = np.abs(mono[:ramp // 4]).max()
+    envelope_early = np.abs(mono[: ramp // 4]).max()
     assert envelope_early < 0.2 * np.abs(mono).max()  # still rising after 1.25 ms: no click
 
 
@@ -174,22 +187,33 @@ def test_table_5_lateral_repetitions_stay_constant_with_smooth_rate(renderer: Re
 
 @pytest.mark.unit
 def test_a_beep_sounds_as_its_cue_says_wherever_it_is(renderer: Renderer) -> None:
-    stereo = renderer.render(cue(A.CUE_KIND_BEEP, azimuth_deg=-90, frequency_hz=1000, repetitions=3,
-                                 duration_s=0.05, channel=A.AUDIO_CHANNEL_RIGHT)).samples
+    stereo = renderer.render(
+        cue(
+            A.CUE_KIND_BEEP,
+            azimuth_deg=-90,
+            frequency_hz=1000,
+            repetitions=3,
+            duration_s=0.05,
+            channel=A.AUDIO_CHANNEL_RIGHT,
+        )
+    ).samples
     assert heard_channel(stereo) == "right" and len(bursts(stereo[:, 1])) == 3
     assert peak_hz(stereo[:, 1]) == pytest.approx(1000, abs=3)
 
 
-@pytest.mark.parametrize("bad", [
-    cue(A.CUE_KIND_BEEP, azimuth_deg=0, distance_m=1.0),  # no sound decided: audio never guesses one
-    cue(A.CUE_KIND_BEEP, frequency_hz=2637, repetitions=4, duration_s=0.05, channel=A.AUDIO_CHANNEL_SPATIAL),
-    cue(A.CUE_KIND_TONE, azimuth_deg=float("nan")),
-    cue(A.CUE_KIND_SPEECH, text="   "),
-    cue(A.CUE_KIND_UNSPECIFIED),
-    cue(A.CUE_KIND_BEEP, frequency_hz=500, repetitions=500, duration_s=0.05, channel=A.AUDIO_CHANNEL_LEFT),
-    cue(A.CUE_KIND_TONE, duration_s=3600),
-    cue(A.CUE_KIND_BEACON, frequency_hz=30000),
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        cue(A.CUE_KIND_BEEP, azimuth_deg=0, distance_m=1.0),  # no sound decided: audio never guesses one
+        cue(A.CUE_KIND_BEEP, frequency_hz=2637, repetitions=4, duration_s=0.05, channel=A.AUDIO_CHANNEL_SPATIAL),
+        cue(A.CUE_KIND_TONE, azimuth_deg=float("nan")),
+        cue(A.CUE_KIND_SPEECH, text="   "),
+        cue(A.CUE_KIND_UNSPECIFIED),
+        cue(A.CUE_KIND_BEEP, frequency_hz=500, repetitions=500, duration_s=0.05, channel=A.AUDIO_CHANNEL_LEFT),
+        cue(A.CUE_KIND_TONE, duration_s=3600),
+        cue(A.CUE_KIND_BEACON, frequency_hz=30000),
+    ],
+)
 @pytest.mark.unit
 def test_bad_cues_raise_one_line_cue_error(renderer: Renderer, bad: A.Cue) -> None:
     with pytest.raises(CueError) as err:
@@ -220,8 +244,9 @@ def test_tone_pitch_follows_elevation(renderer: Renderer) -> None:
         stereo = renderer.render(cue(A.CUE_KIND_TONE, azimuth_deg=20, elevation_deg=elevation_deg)).samples
         found[elevation_deg] = peak_hz(stereo[:, 0])
         assert found[elevation_deg] == pytest.approx(f, rel=0.005), elevation_deg
-    ladder = [peak_hz(renderer.render(cue(A.CUE_KIND_TONE, elevation_deg=e)).samples[:, 0])
-              for e in (-30, -15, 0, 15, 30)]
+    ladder = [
+        peak_hz(renderer.render(cue(A.CUE_KIND_TONE, elevation_deg=e)).samples[:, 0]) for e in (-30, -15, 0, 15, 30)
+    ]
     assert all(a < b for a, b in itertools.pairwise(ladder))
 
 
@@ -241,7 +266,7 @@ def test_beacon_is_50_ms_and_ignores_distance_and_elevation(renderer: Renderer) 
     plain = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=30)).samples
     other = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=30, distance_m=8, elevation_deg=40)).samples
     np.testing.assert_array_equal(plain, other)
-    (start, end), = bursts(plain[:, 1])
+    ((start, end),) = bursts(plain[:, 1])
     assert 0.050 <= (end - start) / RATE <= 0.050 + 512 / RATE
 
 
@@ -350,8 +375,9 @@ def mixer_with_clock(**config: object) -> tuple[Mixer, FakeClock]:
 @pytest.mark.unit
 def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
-    speech = renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
-                                 priority=A.CUE_PRIORITY_INFO))
+    speech = renderer.render(
+        cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street", priority=A.CUE_PRIORITY_INFO)
+    )
     mixer.submit(speech)
     before = pull(mixer, clock, 20)
     assert np.abs(before).max() > 0.1
@@ -362,10 +388,10 @@ def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     assert [e.what for e in events] == ["started", "preempted", "started"]
     assert events[2].frame == 20 * BLOCK  # the urgent beep starts in the very next block
     fade = int(0.005 * RATE) + 1
-    gap = after[2205 + 10:4410 - 10]  # between the urgent burst's first and second beep
+    gap = after[2205 + 10 : 4410 - 10]  # between the urgent burst's first and second beep
     assert np.abs(gap).max() < 1e-6  # the phrase is gone, not just quieter
     assert np.abs(after[fade:2205]).max() == pytest.approx(0.5, abs=0.01)  # only the beep, at its level
-    assert np.abs(after[len(urgent.samples) + 1:]).max() == 0.0  # the phrase does not resume
+    assert np.abs(after[len(urgent.samples) + 1 :]).max() == 0.0  # the phrase does not resume
     assert peak_hz(after[:2205, 0]) == pytest.approx(2637, abs=3)
 
 
@@ -374,8 +400,9 @@ def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> Non
     mixer, clock = mixer_with_clock()
     mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="urgent obstacle ahead", priority=A.CUE_PRIORITY_URGENT)))
     pull(mixer, clock, 20)
-    mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="camera lost, sonar only",
-                                     priority=A.CUE_PRIORITY_URGENT)))
+    mixer.submit(
+        renderer.render(cue(A.CUE_KIND_SPEECH, text="camera lost, sonar only", priority=A.CUE_PRIORITY_URGENT))
+    )
     pull(mixer, clock, 2)
     events = mixer.drain_events()
     assert [e.what for e in events] == ["started", "preempted", "started"]
@@ -397,16 +424,27 @@ def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
 @pytest.mark.unit
 def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
-    mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="in twenty metres turn left onto the high street",
-                                     priority=A.CUE_PRIORITY_NAVIGATION)))
+    mixer.submit(
+        renderer.render(
+            cue(
+                A.CUE_KIND_SPEECH,
+                text="in twenty metres turn left onto the high street",
+                priority=A.CUE_PRIORITY_NAVIGATION,
+            )
+        )
+    )
     pull(mixer, clock, 10)
     mixer.submit(renderer.render(guidance_beep(-40, 0.5)))
     pull(mixer, clock, 3)
     mixer.submit(renderer.render(guidance_beep(5, 1.0)))
     pull(mixer, clock, 3)
     events = mixer.drain_events()
-    assert [(e.what, e.kind) for e in events] == [("started", A.CUE_KIND_SPEECH), ("started", A.CUE_KIND_BEEP),
-                                                  ("superseded", A.CUE_KIND_BEEP), ("started", A.CUE_KIND_BEEP)]
+    assert [(e.what, e.kind) for e in events] == [
+        ("started", A.CUE_KIND_SPEECH),
+        ("started", A.CUE_KIND_BEEP),
+        ("superseded", A.CUE_KIND_BEEP),
+        ("started", A.CUE_KIND_BEEP),
+    ]
     assert events[1].frame == 10 * BLOCK and events[3].frame == 13 * BLOCK  # each in the very next block
 
 
@@ -423,14 +461,17 @@ def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
 @pytest.mark.unit
 def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
-    mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text="normal vehicle", priority=A.CUE_PRIORITY_WARNING,
-                                     stamp_ns=clock.ns)))
-    mixer.submit(renderer.render(guidance_beep(-45, 1, stamp_ns=clock.ns,
-                                     priority=A.CUE_PRIORITY_INFO, deadline_ms=100)))
+    mixer.submit(
+        renderer.render(
+            cue(A.CUE_KIND_SPEECH, text="normal vehicle", priority=A.CUE_PRIORITY_WARNING, stamp_ns=clock.ns)
+        )
+    )
+    mixer.submit(
+        renderer.render(guidance_beep(-45, 1, stamp_ns=clock.ns, priority=A.CUE_PRIORITY_INFO, deadline_ms=100))
+    )
     out = pull(mixer, clock, 400)
     events = mixer.drain_events()
-    assert [(e.what, e.kind) for e in events] == [("started", A.CUE_KIND_SPEECH),
-                                                 ("dropped_stale", A.CUE_KIND_BEEP)]
+    assert [(e.what, e.kind) for e in events] == [("started", A.CUE_KIND_SPEECH), ("dropped_stale", A.CUE_KIND_BEEP)]
     speech_frames = len(renderer.speech.render("normal vehicle"))
     assert np.abs(out[speech_frames:]).max() == 0.0
     assert mixer.stats.dropped_stale == 1
@@ -444,8 +485,8 @@ def test_two_beeps_play_one_after_the_other_and_a_newer_beep_replaces_a_queued_o
     for c in (left, right, right):
         mixer.submit(c)
     out = pull(mixer, clock, 60)
-    (_, l1), = bursts(out[:, 0])
-    (r0, _), = bursts(out[:, 1])
+    ((_, l1),) = bursts(out[:, 0])
+    ((r0, _),) = bursts(out[:, 1])
     assert r0 > l1  # seed 002: the two lateral beeps do not overlap
     assert mixer.stats.superseded == 1
 
@@ -456,8 +497,14 @@ def test_nothing_piles_up_while_nobody_pulls(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(max_queue=4)
     for i in range(30):
         mixer.submit(renderer.render(cue(A.CUE_KIND_TONE, azimuth_deg=i, elevation_deg=0)))
-    for phrase in ("urgent vehicle", "urgent bicycle", "normal vehicle", "urgent people", "urgent obstruction",
-                   "normal bicycle"):
+    for phrase in (
+        "urgent vehicle",
+        "urgent bicycle",
+        "normal vehicle",
+        "urgent people",
+        "urgent obstruction",
+        "normal bicycle",
+    ):
         mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text=phrase, deadline_ms=60_000)))
     sink = NullSink(RATE)
     for _ in range(int(10 * RATE / BLOCK)):
@@ -497,7 +544,7 @@ def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
     speech_start = int(0.6 * RATE / BLOCK) * BLOCK
     speech_end = speech_start + len(phrase.samples)
     starts = range(0, len(beacon_only) - length, period)
-    levels = {s: rms_db(beacon_only[s:s + length]) for s in starts}
+    levels = {s: rms_db(beacon_only[s : s + length]) for s in starts}
     free = [db for s, db in levels.items() if s + length < speech_start]
     ducked = [db for s, db in levels.items() if s > speech_start and s + length < speech_end]
     after = [db for s, db in levels.items() if s > speech_end + BLOCK]
@@ -509,8 +556,9 @@ def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
 @pytest.mark.unit
 def test_silence_stops_its_channel_only(renderer: Renderer) -> None:
     beacon = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=20))
-    long_left = renderer.render(cue(A.CUE_KIND_BEEP, frequency_hz=261, repetitions=8, duration_s=0.05,
-                                    channel=A.AUDIO_CHANNEL_LEFT))
+    long_left = renderer.render(
+        cue(A.CUE_KIND_BEEP, frequency_hz=261, repetitions=8, duration_s=0.05, channel=A.AUDIO_CHANNEL_LEFT)
+    )
     runs = []
     for with_beep in (True, False):
         mixer, clock = mixer_with_clock()
@@ -596,9 +644,11 @@ def test_sounddevice_sink_without_a_device_is_one_clear_line() -> None:
 
 @pytest.mark.realtime
 def test_render_time_per_cue_is_small(renderer: Renderer) -> None:
-    cues = [guidance_beep(-10, d) for d in (0.5, 2.5)] + [
-        cue(A.CUE_KIND_TONE, azimuth_deg=a, elevation_deg=e, distance_m=2) for a, e in ((-40, -10), (25, 20))] + [
-        cue(A.CUE_KIND_BEACON, azimuth_deg=a) for a in (-70, 33)]
+    cues = (
+        [guidance_beep(-10, d) for d in (0.5, 2.5)]
+        + [cue(A.CUE_KIND_TONE, azimuth_deg=a, elevation_deg=e, distance_m=2) for a, e in ((-40, -10), (25, 20))]
+        + [cue(A.CUE_KIND_BEACON, azimuth_deg=a) for a in (-70, 33)]
+    )
     times_ms = []
     for _ in range(15):
         for c in cues:

@@ -37,14 +37,26 @@ def test_cues_become_sound_in_the_wav_and_bad_cues_are_counted(runtime: RuntimeS
             wait_until(lambda: pub.matching_status.matching, 5, "the audio service's subscriber")
             bad = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_TONE, azimuth_deg=math.nan)
             pub.put(bad.SerializeToString())
-            near_front = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEEP, priority=audio_pb2.CUE_PRIORITY_WARNING,
-                                       azimuth_deg=-10.0, distance_m=1.0, frequency_hz=2637.0, repetitions=4,
-                                       channel=audio_pb2.AUDIO_CHANNEL_BOTH, duration_s=0.05, interval_s=0.1,
-                                       deadline_ms=500, reason="test")
+            near_front = audio_pb2.Cue(
+                kind=audio_pb2.CUE_KIND_BEEP,
+                priority=audio_pb2.CUE_PRIORITY_WARNING,
+                azimuth_deg=-10.0,
+                distance_m=1.0,
+                frequency_hz=2637.0,
+                repetitions=4,
+                channel=audio_pb2.AUDIO_CHANNEL_BOTH,
+                duration_s=0.05,
+                interval_s=0.1,
+                deadline_ms=500,
+                reason="test",
+            )
             near_front.header.stamp_ns = time.monotonic_ns()
             pub.put(near_front.SerializeToString())
-            wait_until(lambda: cues_played(health) >= 1 and health.health.errors.get("bad_cue", 0) == 1, 5,
-                       "the beep played and the bad cue counted")
+            wait_until(
+                lambda: cues_played(health) >= 1 and health.health.errors.get("bad_cue", 0) == 1,
+                5,
+                "the beep played and the bad cue counted",
+            )
             assert proc.poll() is None  # a bad cue is an error count, not a crash
         finally:
             proc.terminate()
@@ -56,6 +68,6 @@ def test_cues_become_sound_in_the_wav_and_bad_cues_are_counted(runtime: RuntimeS
     samples = np.frombuffer(frames, "<i2").reshape(-1, 2).astype(float)
     loud = np.nonzero(np.abs(samples).max(axis=1) > 1000)[0]
     assert len(loud), "nothing was played"
-    burst = samples[loud[0]:loud[0] + int(0.05 * rate)]
+    burst = samples[loud[0] : loud[0] + int(0.05 * rate)]
     spectrum = np.abs(np.fft.rfft(burst.sum(axis=1)))
     assert abs(np.fft.rfftfreq(len(burst), 1 / rate)[spectrum.argmax()] - 2637) < 40  # seed 002: frontal

@@ -35,14 +35,14 @@ class Inbox:
 
     def wait_count(self, n: int, timeout_s: float = 3.0) -> list:
         with self._changed:
-            assert self._changed.wait_for(lambda: len(self.items) >= n, timeout_s), \
+            assert self._changed.wait_for(lambda: len(self.items) >= n, timeout_s), (
                 f"got {len(self.items)} of {n} messages"
+            )
             return list(self.items)
 
 
 def sweep(range_m: float) -> sensors_pb2.SonarRanges:
-    return sensors_pb2.SonarRanges(readings=[sensors_pb2.SonarReading(sensor_id="left", range_m=range_m,
-                                                                      valid=True)])
+    return sensors_pb2.SonarRanges(readings=[sensors_pb2.SonarReading(sensor_id="left", range_m=range_m, valid=True)])
 
 
 def wait_matched(pub, timeout_s: float = 3.0) -> None:
@@ -128,8 +128,11 @@ def test_stale_required_input_makes_outputs_invalid_and_health_degraded(runtime:
     inbox = Inbox()
     out = registry.topic("guidance.cue")
     fast_stale = runtime.model_copy(update={"stale_after_periods": 10.0})  # sonar: 0.5 s
-    with Service("sonar", runtime) as sonar, Service("guidance", fast_stale) as guidance, \
-            Service("audio", runtime) as audio:
+    with (
+        Service("sonar", runtime) as sonar,
+        Service("guidance", fast_stale) as guidance,
+        Service("audio", runtime) as audio,
+    ):
         audio.subscribe(out, inbox, required=False)
         sonar_in = guidance.subscribe(SONAR, lambda _msg: None)
         cue = guidance.publisher(out)

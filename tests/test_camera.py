@@ -46,8 +46,19 @@ def test_stereo_calibration_on_the_shared_chessboards(pairs, calibration):
 def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSettings, session: zenoh.Session):
     got = Watch(session, runtime.rig, "camera.color", "camera")
     previews = Watch(session, runtime.rig, "camera.preview", "camera")
-    proc = start(["run", "camera", "--set", "source=file", "--set", f"uri={SHARED / 'video' / 'vtest.avi'}",
-                  "--set", "rate_hz=20"], bus_env(runtime))
+    proc = start(
+        [
+            "run",
+            "camera",
+            "--set",
+            "source=file",
+            "--set",
+            f"uri={SHARED / 'video' / 'vtest.avi'}",
+            "--set",
+            "rate_hz=20",
+        ],
+        bus_env(runtime),
+    )
     try:
         wait_until(lambda: got.count() >= 30 and previews.count() >= 2, 15, "30 frames and 2 previews")
     finally:
@@ -62,9 +73,9 @@ def test_video_file_source_publishes_frames_and_previews(runtime: RuntimeSetting
 
 @pytest.mark.realtime
 @needs_shared("stereo_calib")
-def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtime: RuntimeSettings,
-                                                                          session: zenoh.Session, pairs,
-                                                                          calibration, tmp_path):
+def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(
+    runtime: RuntimeSettings, session: zenoh.Session, pairs, calibration, tmp_path
+):
     calib, calib_path = calibration
     folder = tmp_path / "sbs"
     folder.mkdir()
@@ -72,13 +83,31 @@ def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtim
         cv2.imwrite(str(folder / f"{i:03d}.png"), np.hstack([cv2.imread(str(lp)), cv2.imread(str(rp))]))
     (folder / "005b.png").write_bytes(b"\x89PNG\r\n\x1a\n not really a png")
     got = Watch(session, runtime.rig, "camera.stereo", "camera")
-    proc = start(["run", "camera", "--set", "source=folder", "--set", f"uri={folder}", "--set", "layout=side_by_side",
-                  "--set", f"calibration={calib_path}", "--set", "rate_hz=20"], bus_env(runtime))
+    proc = start(
+        [
+            "run",
+            "camera",
+            "--set",
+            "source=folder",
+            "--set",
+            f"uri={folder}",
+            "--set",
+            "layout=side_by_side",
+            "--set",
+            f"calibration={calib_path}",
+            "--set",
+            "rate_hz=20",
+        ],
+        bus_env(runtime),
+    )
     try:
         wait_until(lambda: got.count() >= 15, 15, "15 stereo pairs")
         folder.rename(tmp_path / "gone")
-        wait_until(lambda: got.health is not None and got.health.state == health_pb2.SERVICE_STATE_DEGRADED, 5,
-                   "the lost source in health")
+        wait_until(
+            lambda: got.health is not None and got.health.state == health_pb2.SERVICE_STATE_DEGRADED,
+            5,
+            "the lost source in health",
+        )
         (tmp_path / "gone").rename(folder)
         count, back = got.count(), time.monotonic()
         wait_until(lambda: got.count() > count, bound_s(3), "frames after the source came back")
@@ -94,8 +123,9 @@ def test_side_by_side_stereo_is_rectified_and_survives_a_vanishing_source(runtim
     assert k.baseline_m == pytest.approx(calib.baseline_m, rel=0.02) and k.fx_px > 400
     dys = []
     for pair in got.items[:13]:
-        left, right = (np.frombuffer(im.data, np.uint8).reshape(im.height_px, im.width_px, 3)
-                       for im in (pair.left, pair.right))
+        left, right = (
+            np.frombuffer(im.data, np.uint8).reshape(im.height_px, im.width_px, 3) for im in (pair.left, pair.right)
+        )
         a, b = find_corners(left, BOARD), find_corners(right, BOARD)
         if a is not None and b is not None:
             dys.append(np.abs(a.reshape(-1, 2)[:, 1] - b.reshape(-1, 2)[:, 1]).mean())

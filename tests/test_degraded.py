@@ -23,25 +23,35 @@ pytestmark = [pytest.mark.realtime, needs_shared("osm/monaco.osm.pbf")]
 HEARD_WITHIN_S = 1.5
 # The straight sidewalk lined with bollards on both sides: the belt's side sensors have one in view all along.
 LINED_WALK = {
-    "name": "bollard_lined_walk", "start": {"lat": 43.7416925, "lon": 7.4281807},
-    "destination": {"lat": 43.7423051, "lon": 7.4285268}, "duration_s": 120,
-    "obstacles": [{"kind": "bollard", "along_m": 2 + 1.5 * i, "offset_m": side * 0.9}
-                  for i in range(40) for side in (-1, 1)],
+    "name": "bollard_lined_walk",
+    "start": {"lat": 43.7416925, "lon": 7.4281807},
+    "destination": {"lat": 43.7423051, "lon": 7.4285268},
+    "duration_s": 120,
+    "obstacles": [
+        {"kind": "bollard", "along_m": 2 + 1.5 * i, "offset_m": side * 0.9} for i in range(40) for side in (-1, 1)
+    ],
 }
 
 
 def said(watch: Watch, words: str, after_ns: int = 0) -> list[audio_pb2.Cue]:
-    return [c for c in watch.snapshot() if c.kind == audio_pb2.CUE_KIND_SPEECH and words in c.text
-            and c.header.stamp_ns >= after_ns]
+    return [
+        c
+        for c in watch.snapshot()
+        if c.kind == audio_pb2.CUE_KIND_SPEECH and words in c.text and c.header.stamp_ns >= after_ns
+    ]
 
 
 def sonar_warnings(watch: Watch, after_ns: int) -> list[audio_pb2.Cue]:
-    return [c for c in watch.snapshot() if c.kind == audio_pb2.CUE_KIND_BEEP and "range from sonar" in c.reason
-            and c.header.stamp_ns >= after_ns]
+    return [
+        c
+        for c in watch.snapshot()
+        if c.kind == audio_pb2.CUE_KIND_BEEP and "range from sonar" in c.reason and c.header.stamp_ns >= after_ns
+    ]
 
 
-def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said(runtime: RuntimeSettings,
-                                                                                  tmp_path: Path):
+def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said(
+    runtime: RuntimeSettings, tmp_path: Path
+):
     wav = tmp_path / "heard.wav"
     scenario = tmp_path / "lined.yaml"
     scenario.write_text(yaml.safe_dump(LINED_WALK))
@@ -57,9 +67,14 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
             procs["audio"] = start(["run", "audio", "--set", f"wav_path={wav}"], env)
             for name in procs:
                 alive.wait_for(name, "put", timeout_s=40)
-            wait_until(lambda: cues.health is not None and any(
-                i.topic == "depth.obstacles" and i.received > 20 for i in cues.health.inputs), 40,
-                "guidance receiving depth obstacles")
+            wait_until(
+                lambda: (
+                    cues.health is not None
+                    and any(i.topic == "depth.obstacles" and i.received > 20 for i in cues.health.inputs)
+                ),
+                40,
+                "guidance receiving depth obstacles",
+            )
             killed_ns = time.monotonic_ns()
             procs["depth"].send_signal(signal.SIGKILL)
             procs["depth"].wait(5)

@@ -50,8 +50,9 @@ def ground_points(rng: np.random.Generator, n: int = 20000, noise: float = 0.01)
 
 
 def box(rng, x: float, y: float, w: float, d: float, z0: float, z1: float, n: int) -> np.ndarray:
-    return np.column_stack([rng.uniform(x - w / 2, x + w / 2, n), rng.uniform(y - d / 2, y + d / 2, n),
-                            rng.uniform(z0, z1, n)])
+    return np.column_stack(
+        [rng.uniform(x - w / 2, x + w / 2, n), rng.uniform(y - d / 2, y + d / 2, n), rng.uniform(z0, z1, n)]
+    )
 
 
 def test_plane_recovered_within_1_degree_and_2_cm():
@@ -69,8 +70,9 @@ def test_plane_recovered_within_1_degree_and_2_cm():
 
 def test_a_wall_filling_the_view_is_not_taken_for_the_ground():
     rng = np.random.default_rng(2)
-    wall = np.column_stack([rng.uniform(-3, 3, 20000), np.full(20000, 2.0) + rng.normal(0, 0.01, 20000),
-                            rng.uniform(0, 3, 20000)])
+    wall = np.column_stack(
+        [rng.uniform(-3, 3, 20000), np.full(20000, 2.0) + rng.normal(0, 0.01, 20000), rng.uniform(0, 3, 20000)]
+    )
     est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
     assert est.estimate(camera_frame(wall)) is None
 
@@ -141,8 +143,9 @@ def test_another_level_ahead_is_not_underfoot_until_walked_onto():
 
 def rolled(normal: np.ndarray, roll_deg: float) -> np.ndarray:
     r = np.radians(roll_deg)
-    return np.array([normal[0] * np.cos(r) - normal[1] * np.sin(r), normal[0] * np.sin(r) + normal[1] * np.cos(r),
-                     normal[2]])
+    return np.array(
+        [normal[0] * np.cos(r) - normal[1] * np.sin(r), normal[0] * np.sin(r) + normal[1] * np.cos(r), normal[2]]
+    )
 
 
 def test_a_kept_level_that_went_wrong_comes_back_to_the_ground():
@@ -177,8 +180,12 @@ def test_the_imu_up_follows_a_nodding_rolling_head_into_the_camera_frame():
         pitch_rate = 3.0 * 2 * np.pi * nod_hz * np.cos(2 * np.pi * nod_hz * t)
         roll_rate = 2.0 * 2 * np.pi * sway_hz * np.cos(2 * np.pi * sway_hz * t)
         accel, gyro, _ = imu.sample(0.0, 0.0, np.zeros(3), pitch, roll, pitch_rate, roll_rate)
-        pipeline.imu(sensors_pb2.ImuSample(accel_mps2=sensors_pb2.Vector3(x=accel[0], y=accel[1], z=accel[2]),
-                                           gyro_radps=sensors_pb2.Vector3(x=gyro[0], y=gyro[1], z=gyro[2])))
+        pipeline.imu(
+            sensors_pb2.ImuSample(
+                accel_mps2=sensors_pb2.Vector3(x=accel[0], y=accel[1], z=accel[2]),
+                gyro_radps=sensors_pb2.Vector3(x=gyro[0], y=gyro[1], z=gyro[2]),
+            )
+        )
         fwd, right, up = HeadPose(0.0, 0.0, HEIGHT, 0.0, 20.0 + pitch, roll).axes()
         true_up = np.array([right[2], -up[2], fwd[2]])  # the world's up in the camera frame (x right, y down)
         errors.append(np.degrees(np.arccos(np.clip(pipeline.ground.up @ true_up, -1, 1))))
@@ -216,14 +223,16 @@ def test_bins_edges_field_of_view_height_limit_and_threshold():
         a = np.radians(az_deg)
         return np.tile([rng_m * np.sin(a), rng_m * np.cos(a), z], (n, 1))
 
-    pts = np.vstack([
-        world_at(0.0, 1.0, 0.5),      # exactly on the 0-degree edge: the right-hand sector (index 2)
-        world_at(-30.0, 2.0, 0.5),    # on the -30 edge: sector 1
-        world_at(-60.5, 2.0, 0.5),    # just outside the field of view: nowhere
-        world_at(59.9, 4.4, 1.0),     # last sector, last band
-        world_at(20.0, 2.0, 1.95),    # above the 1.9 m height limit: ignored
-        world_at(20.0, 3.5, 0.5, 9),  # under the threshold of 10
-    ])
+    pts = np.vstack(
+        [
+            world_at(0.0, 1.0, 0.5),  # exactly on the 0-degree edge: the right-hand sector (index 2)
+            world_at(-30.0, 2.0, 0.5),  # on the -30 edge: sector 1
+            world_at(-60.5, 2.0, 0.5),  # just outside the field of view: nowhere
+            world_at(59.9, 4.4, 1.0),  # last sector, last band
+            world_at(20.0, 2.0, 1.95),  # above the 1.9 m height limit: ignored
+            world_at(20.0, 3.5, 0.5, 9),  # under the threshold of 10
+        ]
+    )
     counts = accumulate(to_ground(camera_frame(pts), plane), layout, 1.9, threshold=10)
     occupied = {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.occupied), strict=True)}
     assert occupied == {(2, 0), (1, 1), (3, 2)}
@@ -249,11 +258,14 @@ def seed_bin(i: int, j: int) -> tuple[int, int]:
     return 6 - j, 1 if i == 1 else 0
 
 
-@pytest.mark.parametrize(("present", "told"), [
-    ([(1, 5), (2, 2)], [(2, 2)]),          # example 1: the closer one
-    ([(1, 5), (1, 1)], [(1, 5)]),          # example 2: the more frontal at the same depth
-    ([(2, 2), (2, 5)], [(2, 2), (2, 5)]),  # example 3: symmetric lateral bins, both ears
-])
+@pytest.mark.parametrize(
+    ("present", "told"),
+    [
+        ([(1, 5), (2, 2)], [(2, 2)]),  # example 1: the closer one
+        ([(1, 5), (1, 1)], [(1, 5)]),  # example 2: the more frontal at the same depth
+        ([(2, 2), (2, 5)], [(2, 2), (2, 5)]),  # example 3: symmetric lateral bins, both ears
+    ],
+)
 def test_seed_002_announcement_examples(present, told):
     occ = occupancy(GRID_6X2, [seed_bin(*b) for b in present])
     assert sorted(bins_to_announce(occ, GRID_6X2)) == sorted(seed_bin(*b) for b in told)
@@ -328,8 +340,10 @@ def test_free_direction_goes_round_a_frontal_obstacle():
     direction, bearing, free_m = avoidance.choose(avoidance.free_ranges(az, rng))
     assert direction in (perception_pb2.AVOID_DIRECTION_LEFT, perception_pb2.AVOID_DIRECTION_LEFT_DIAGONAL)
     assert bearing < 0 and free_m == 4.0
-    assert avoidance.choose(avoidance.free_ranges(np.linspace(-60, 60, 50), np.full(50, 0.6)))[0] == \
-        perception_pb2.AVOID_DIRECTION_NONE
+    assert (
+        avoidance.choose(avoidance.free_ranges(np.linspace(-60, 60, 50), np.full(50, 0.6)))[0]
+        == perception_pb2.AVOID_DIRECTION_NONE
+    )
 
 
 def test_sgbm_on_middlebury_motorcycle_within_12_percent_bad_2px():
@@ -370,8 +384,12 @@ def test_two_layers_at_1_and_2_metres():
     assert {(r.left_px, r.right_px) for r in found if r.layer == "general"} == {(20, 49), (100, 139)}
 
 
-def rendered_disparity(panels: list[tuple[float, float, float, float]], fx: float = 250.0, baseline: float = 0.12,
-                       size: tuple[int, int] = (320, 240)) -> tuple[np.ndarray, Intrinsics]:
+def rendered_disparity(
+    panels: list[tuple[float, float, float, float]],
+    fx: float = 250.0,
+    baseline: float = 0.12,
+    size: tuple[int, int] = (320, 240),
+) -> tuple[np.ndarray, Intrinsics]:
     """Disparity image of flat ground plus upright panels (forward_m, left_m, right_m, top_m) seen by the camera
     of camera_frame(); NaN where the ray meets neither (sky)."""
     w, h = size

@@ -22,7 +22,7 @@ def test_readme_has_the_install_and_test_commands_and_ci_runs_the_same_test_comm
     ci = (REPO_ROOT / ".ci" / "run").read_text().splitlines()
     # CI installs first, then runs the README's test command split by tier: together, every test.
     by_tier = [f"{commands[1]} -m {tier}" for tier in TIERS]
-    assert ci[-len(TIERS):] == by_tier
+    assert ci[-len(TIERS) :] == by_tier
     assert "deploy/setup.sh" in ci and ci.index("deploy/setup.sh") < ci.index(by_tier[0])
 
 

@@ -22,8 +22,10 @@ SHORT_WALK = {
     "start": {"lat": 43.7416925, "lon": 7.4281807},
     "destination": {"lat": 43.7418, "lon": 7.42828},
     "duration_s": 40,
-    "obstacles": [{"kind": "pole", "along_m": 5, "offset_m": 0.1},
-                  {"kind": "sign_board", "along_m": 10, "offset_m": 0.0}],
+    "obstacles": [
+        {"kind": "pole", "along_m": 5, "offset_m": 0.1},
+        {"kind": "sign_board", "along_m": 10, "offset_m": 0.0},
+    ],
 }
 
 
@@ -34,12 +36,28 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     out = tmp_path / "report.json"
     # Seed 000's path chooses the free direction here, so its worker runs in the real service too.
     env = {**os.environ, "WF_DEPTH_FREE_DIRECTION": "disparity"}
-    result = subprocess.run([*WAYFINDER, "eval", str(scenario), "--speed", "1", "-o", str(out)], cwd=REPO_ROOT,
-                            capture_output=True, text=True, timeout=EVAL_TIMEOUT_S, env=env)
+    result = subprocess.run(
+        [*WAYFINDER, "eval", str(scenario), "--speed", "1", "-o", str(out)],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=EVAL_TIMEOUT_S,
+        env=env,
+    )
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     report = json.loads(out.read_text())["scenarios"]["short_walk"]
-    for key in ("arrived", "time_s", "path_length_m", "route_length_m", "collisions", "falls",
-                "pedestrian_surface_share", "warnings_per_minute", "warnings_vs_truth", "cue_latency_ms"):
+    for key in (
+        "arrived",
+        "time_s",
+        "path_length_m",
+        "route_length_m",
+        "collisions",
+        "falls",
+        "pedestrian_surface_share",
+        "warnings_per_minute",
+        "warnings_vs_truth",
+        "cue_latency_ms",
+    ):
         assert key in report, key
     assert report["arrived"] and 10 < report["route_length_m"] < 25
     # The whole loop: guidance warns of the pole and the head-height sign ahead. (Whether the walker then clears

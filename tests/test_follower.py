@@ -52,8 +52,9 @@ def test_eq1_bearing_matches_geodesic_azimuths(lat0, tolerance_deg):
         assert abs(wrap_deg(initial_bearing_deg(lat, lon, end["lat2"], end["lon2"]) - azi)) < tolerance_deg
 
 
-def make_route(xy: list[tuple[float, float]], instructions: list[K.Instruction] = (), frame: LocalFrame = FRAME
-               ) -> K.Route:
+def make_route(
+    xy: list[tuple[float, float]], instructions: list[K.Instruction] = (), frame: LocalFrame = FRAME
+) -> K.Route:
     route = K.Route(found=True, route_id=42)
     line = RouteLine(frame, [frame.to_latlon(x, y) for x, y in xy])
     for (lat, lon), d in zip(line.points, line.cum_m, strict=True):
@@ -73,8 +74,9 @@ def pose_at(x: float, y: float, heading_deg: float, h_accuracy_m: float = 2.0) -
 L_ROUTE = [(0.0, 0.0), (50.0, 0.0), (100.0, 0.0), (100.0, 60.0)]
 L_INSTRUCTIONS = [
     K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
-    K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="traffic_signals",
-                  signal_sound=True),
+    K.Instruction(
+        kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="traffic_signals", signal_sound=True
+    ),
     K.Instruction(kind=K.INSTRUCTION_KIND_TURN_LEFT, waypoint_index=2, turn_deg=-90.0),
     K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=3),
 ]
@@ -114,10 +116,15 @@ def test_waypoints_instructions_and_arrival_along_an_l_shaped_route():
     assert arrivals == [pytest.approx(157.0, abs=0.11)] and state.arrived and state.distance_remaining_m == 0.0
     assert all(b <= a + 1e-6 for a, b in itertools.pairwise(remaining))
     kinds = [(k, stage) for k, stage, *_ in said]
-    assert kinds == [(K.INSTRUCTION_KIND_DEPART, Stage.NOW),
-                     (K.INSTRUCTION_KIND_CROSSING, Stage.AHEAD), (K.INSTRUCTION_KIND_CROSSING, Stage.NOW),
-                     (K.INSTRUCTION_KIND_TURN_LEFT, Stage.AHEAD), (K.INSTRUCTION_KIND_TURN_LEFT, Stage.NOW),
-                     (K.INSTRUCTION_KIND_ARRIVE, Stage.AHEAD), (K.INSTRUCTION_KIND_ARRIVE, Stage.NOW)]
+    assert kinds == [
+        (K.INSTRUCTION_KIND_DEPART, Stage.NOW),
+        (K.INSTRUCTION_KIND_CROSSING, Stage.AHEAD),
+        (K.INSTRUCTION_KIND_CROSSING, Stage.NOW),
+        (K.INSTRUCTION_KIND_TURN_LEFT, Stage.AHEAD),
+        (K.INSTRUCTION_KIND_TURN_LEFT, Stage.NOW),
+        (K.INSTRUCTION_KIND_ARRIVE, Stage.AHEAD),
+        (K.INSTRUCTION_KIND_ARRIVE, Stage.NOW),
+    ]
     at = [s for _, _, s, _, _ in said]
     assert at == pytest.approx([0.0, 20.0, 42.0, 70.0, 92.0, 130.0, 152.0], abs=0.11)
     assert said[1][4] and said[2][3] == pytest.approx(8.0, abs=0.11)
@@ -125,8 +132,11 @@ def test_waypoints_instructions_and_arrival_along_an_l_shaped_route():
 
 def test_waypoint_radius_grows_with_uncertainty_and_a_passed_waypoint_counts():
     follower = RouteFollower(make_route(L_ROUTE))
-    first = next(s for s, _, events in walk_l_route(follower, h_accuracy_m=10.0)
-                 if any(isinstance(e, WaypointReached) and e.index == 1 for e in events))
+    first = next(
+        s
+        for s, _, events in walk_l_route(follower, h_accuracy_m=10.0)
+        if any(isinstance(e, WaypointReached) and e.index == 1 for e in events)
+    )
     assert first == pytest.approx(35.0, abs=0.11)  # 1.5 x 10 m
     follower = RouteFollower(make_route(L_ROUTE))
     events = []
@@ -179,8 +189,9 @@ def korita() -> tuple[K.Route, LocalFrame, RouteLine]:
     return make_route(xy, frame=frame), frame, RouteLine(frame, [(p.latitude_deg, p.longitude_deg) for p in points])
 
 
-def walk_track(korita, seed: int, leave_at_m: float | None = None, speed_mps: float = 1.2,
-               jump: tuple[float, float] | None = None) -> tuple[list[tuple[float, list]], float | None]:
+def walk_track(
+    korita, seed: int, leave_at_m: float | None = None, speed_mps: float = 1.2, jump: tuple[float, float] | None = None
+) -> tuple[list[tuple[float, list]], float | None]:
     """The walker follows the track (optionally turning 90 degrees right at leave_at_m and walking 60 m), seen
     through the simulator's GNSS model at 5 Hz and PDR steps; poses at 5 Hz go to the follower. A jump is
     (start s, seconds) of 5 m to the north. Returns (t, events) and when the walker left the track."""
@@ -207,9 +218,14 @@ def walk_track(korita, seed: int, leave_at_m: float | None = None, speed_mps: fl
             lat, lon, _, _ = gnss.fix(x, y, 0.2, 100.0)
             if jump and jump[0] <= t < jump[0] + jump[1]:
                 lat, lon = frame.to_latlon(frame.to_xy(lat, lon)[0], frame.to_xy(lat, lon)[1] + 5.0)
-            fix = sensors_pb2.GnssFix(latitude_deg=lat, longitude_deg=lon, fix_type=sensors_pb2.FIX_TYPE_3D,
-                                      h_accuracy_m=gnss.sigma_m(100.0) * math.sqrt(2), course_deg=h,
-                                      speed_mps=speed_mps)
+            fix = sensors_pb2.GnssFix(
+                latitude_deg=lat,
+                longitude_deg=lon,
+                fix_type=sensors_pb2.FIX_TYPE_3D,
+                h_accuracy_m=gnss.sigma_m(100.0) * math.sqrt(2),
+                course_deg=h,
+                speed_mps=speed_mps,
+            )
             pf.update_gnss(fix, ns)
             state, events = follower.update(pf.pose(ns, h, 3.0), ns)
             out.append((t, events, state))
@@ -239,8 +255,10 @@ def test_walking_the_real_track_progresses_to_arrival_without_false_alarms(korit
     assert {e.index for e in events if isinstance(e, WaypointReached)} == set(range(len(korita[0].waypoints)))
 
 
-@pytest.mark.parametrize(("seed", "leave_at_m", "speed_mps"), [(0, 300.0, 1.2), (1, 550.0, 1.2), (2, 300.0, 1.2),
-                                                                (3, 450.0, 1.0), (4, 550.0, 1.0)])
+@pytest.mark.parametrize(
+    ("seed", "leave_at_m", "speed_mps"),
+    [(0, 300.0, 1.2), (1, 550.0, 1.2), (2, 300.0, 1.2), (3, 450.0, 1.0), (4, 550.0, 1.0)],
+)
 @needs_shared("logs/korita-zbevnica.gpx")
 def test_leaving_the_real_track_is_noticed_within_10_s(korita, seed, leave_at_m, speed_mps):
     out, left_s = walk_track(korita, seed, leave_at_m, speed_mps)

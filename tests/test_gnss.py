@@ -43,8 +43,10 @@ def test_parse_the_four_sentences():
 @pytest.mark.unit
 def test_an_epoch_becomes_one_fix_with_gst_accuracy():
     asm = FixAssembler(uere_m=3.0)
-    for body in ("GPRMC,101500.00,A,4500.000,N,01400.000,E,1.0,90.0,021026,,,A",
-                 "GPGST,101500.00,1.0,1.0,1.0,0.0,2.4,1.8,3.0"):
+    for body in (
+        "GPRMC,101500.00,A,4500.000,N,01400.000,E,1.0,90.0,021026,,,A",
+        "GPGST,101500.00,1.0,1.0,1.0,0.0,2.4,1.8,3.0",
+    ):
         assert asm.add(parse(with_checksum(body).strip())) is None
     fix = asm.add(parse(with_checksum("GPGGA,101500.00,4500.000,N,01400.000,E,1,10,0.8,12.0,M,46.9,M,,").strip()))
     assert fix.h_accuracy_m == pytest.approx(3.0) and fix.course_deg == 90.0
@@ -59,22 +61,27 @@ def test_an_epoch_becomes_one_fix_with_gst_accuracy():
 def test_setup_sentences_carry_valid_checksums():
     for line in mtk_10hz():
         parse_body = line.strip()
-        assert xor_checksum(parse_body[1:parse_body.index(b"*")]) == int(parse_body[-2:], 16)
+        assert xor_checksum(parse_body[1 : parse_body.index(b"*")]) == int(parse_body[-2:], 16)
     rate = ublox_10hz()[0]
     assert rate.startswith(b"\xb5\x62\x06\x08") and rate[6:8] == (100).to_bytes(2, "little")
 
 
 @settings(max_examples=10_000, deadline=None)
-@given(st.one_of(st.binary(max_size=100),
-                 st.tuples(st.integers(0, len(GGA) - 1), st.integers(0, 255)).map(
-                     lambda pv: GGA[:pv[0]] + bytes([pv[1]]) + GGA[pv[0] + 1:])))
+@given(
+    st.one_of(
+        st.binary(max_size=100),
+        st.tuples(st.integers(0, len(GGA) - 1), st.integers(0, 255)).map(
+            lambda pv: GGA[: pv[0]] + bytes([pv[1]]) + GGA[pv[0] + 1 :]
+        ),
+    )
+)
 @pytest.mark.unit
 def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
     try:
         sentence = parse(data)
     except NmeaError:
         return
-    body = data[1:data.index(b"*")]
+    body = data[1 : data.index(b"*")]
     assert xor_checksum(body) == int(data[-2:], 16)
     if isinstance(sentence, Gga) and sentence.latitude_deg is not None:
         assert -90 <= sentence.latitude_deg <= 90
@@ -83,8 +90,7 @@ def test_fuzzed_sentences_never_raise_and_accept_only_valid_checksums(data):
 @pytest.mark.parametrize("track", ["korita-zbevnica.gpx", "around-visnjan-with-car.gpx"])
 @pytest.mark.realtime
 @needs_shared("logs/korita-zbevnica.gpx", "logs/around-visnjan-with-car.gpx")
-def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path,
-                                                     track):
+def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, session: zenoh.Session, tmp_path, track):
     points = gpx.read(LOGS / track)[:60]
     epochs = list(gpx.sentences(points))
     device = PtyDevice(tmp_path / "gnss")
@@ -124,5 +130,5 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         assert fix.longitude_deg == pytest.approx(point.longitude_deg, abs=1e-6)
         assert fix.header.valid
     # Accuracy from each epoch's GST (sigmas 1.9 m and 1.7 m), not from HDOP (0.9 x 3 m).
-    assert [round(f.h_accuracy_m, 2) for f in got.items[:len(points)]] == [2.55] * len(points)
+    assert [round(f.h_accuracy_m, 2) for f in got.items[: len(points)]] == [2.55] * len(points)
     assert errors["bad_sentence"] + errors.get("bad_checksum", 0) >= 2 and errors["line_too_long"] >= 1

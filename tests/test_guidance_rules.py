@@ -27,8 +27,9 @@ BEEP, SPEECH, BEACON = audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_SPEECH, audio
 URGENT = audio_pb2.CUE_PRIORITY_URGENT
 
 
-def obstacle(bearing_deg: float, range_m: float, cls: int = P.OBSTACLE_CLASS_OBSTRUCTION,
-             band: int = P.HEIGHT_BAND_BODY) -> perception_pb2.Obstacle:
+def obstacle(
+    bearing_deg: float, range_m: float, cls: int = P.OBSTACLE_CLASS_OBSTRUCTION, band: int = P.HEIGHT_BAND_BODY
+) -> perception_pb2.Obstacle:
     return P.Obstacle(bearing_deg=bearing_deg, range_m=range_m, obstacle_class=cls, height_band=band)
 
 
@@ -43,25 +44,57 @@ def sonar(stamp_ns: int, **ranges_m: float) -> sensors_pb2.SonarRanges:
     msg = sensors_pb2.SonarRanges()
     msg.header.stamp_ns, msg.header.valid = stamp_ns, True
     for m in BELT:
-        msg.readings.add(sensor_id=m.sensor_id, azimuth_deg=m.azimuth_deg, fov_deg=SONAR_FOV_DEG,
-                         range_m=ranges_m.get(m.sensor_id, 0.0), valid=m.sensor_id in ranges_m)
+        msg.readings.add(
+            sensor_id=m.sensor_id,
+            azimuth_deg=m.azimuth_deg,
+            fov_deg=SONAR_FOV_DEG,
+            range_m=ranges_m.get(m.sensor_id, 0.0),
+            valid=m.sensor_id in ranges_m,
+        )
     return msg
 
 
 def route_state(**fields: object) -> navigation_pb2.GuidanceState:
-    values = {"route_id": 1, "next_waypoint_index": 1, "distance_to_waypoint_m": 40.0, "relative_bearing_deg": 30.0,
-              "distance_remaining_m": 300.0, "on_route": True, "h_accuracy_m": 3.0} | fields
+    values = {
+        "route_id": 1,
+        "next_waypoint_index": 1,
+        "distance_to_waypoint_m": 40.0,
+        "relative_bearing_deg": 30.0,
+        "distance_remaining_m": 300.0,
+        "on_route": True,
+        "h_accuracy_m": 3.0,
+    } | fields
     msg = navigation_pb2.GuidanceState(**values)  # type: ignore[arg-type]
     msg.header.valid = True
     return msg
 
 
-def hazard(fam: str, urgent: bool, range_m: float = 3.0, bearing_deg: float = 0.0, track_id: int = 0,
-           band: int = P.HEIGHT_BAND_BODY, cls: int | None = None) -> Hazard:
-    classes = {"vehicle": P.OBSTACLE_CLASS_VEHICLE, "bicycle": P.OBSTACLE_CLASS_BICYCLE,
-               "person": P.OBSTACLE_CLASS_PERSON, "obstruction": P.OBSTACLE_CLASS_OBSTRUCTION}
-    return Hazard(classes[fam] if cls is None else cls, fam, bearing_deg, range_m, "vision", 0, band,
-                  track_id=track_id, urgent=urgent)
+def hazard(
+    fam: str,
+    urgent: bool,
+    range_m: float = 3.0,
+    bearing_deg: float = 0.0,
+    track_id: int = 0,
+    band: int = P.HEIGHT_BAND_BODY,
+    cls: int | None = None,
+) -> Hazard:
+    classes = {
+        "vehicle": P.OBSTACLE_CLASS_VEHICLE,
+        "bicycle": P.OBSTACLE_CLASS_BICYCLE,
+        "person": P.OBSTACLE_CLASS_PERSON,
+        "obstruction": P.OBSTACLE_CLASS_OBSTRUCTION,
+    }
+    return Hazard(
+        classes[fam] if cls is None else cls,
+        fam,
+        bearing_deg,
+        range_m,
+        "vision",
+        0,
+        band,
+        track_id=track_id,
+        urgent=urgent,
+    )
 
 
 def command(kind: int, verbosity: int = 0) -> audio_pb2.UserCommand:
@@ -81,9 +114,15 @@ class Walk:
         self.tick_ns = tick_ms * MS
         self.cues: list[tuple[int, audio_pb2.Cue]] = []
 
-    def run(self, seconds: float, depth: Callable[[int], list[perception_pb2.Obstacle]] | None = None,
-            echoes: Callable[[int], dict[str, float]] | None = None, route: Callable[[int], object] | None = None,
-            camera: bool = True, belt: bool = True) -> None:
+    def run(
+        self,
+        seconds: float,
+        depth: Callable[[int], list[perception_pb2.Obstacle]] | None = None,
+        echoes: Callable[[int], dict[str, float]] | None = None,
+        route: Callable[[int], object] | None = None,
+        camera: bool = True,
+        belt: bool = True,
+    ) -> None:
         end = self.t_ns + int(seconds * S)
         while self.t_ns < end:
             t, k = self.t_ns, self.t_ns // self.tick_ns
@@ -107,17 +146,21 @@ class Walk:
 
 # -- seed 002: which bin beeps -------------------------------------------------------------------------------
 
+
 def seed_bin(i: int, j: int) -> tuple[int, int]:
     """The seed's b_ij (i = 1 for 2-4 m, 2 for 0-2 m; j = 1..6 from its [-60,-50], on the right in its
     convention) as this code's (sector, band) of seed002_6x2, positive right."""
     return 6 - j, 1 if i == 1 else 0
 
 
-@pytest.mark.parametrize(("present", "told"), [
-    ([(1, 5), (2, 2)], [(2, 2)]),          # example 1: the closer one
-    ([(1, 5), (1, 1)], [(1, 5)]),          # example 2: the more frontal at the same depth
-    ([(2, 2), (2, 5)], [(2, 2), (2, 5)]),  # example 3: symmetric lateral bins, both
-])
+@pytest.mark.parametrize(
+    ("present", "told"),
+    [
+        ([(1, 5), (2, 2)], [(2, 2)]),  # example 1: the closer one
+        ([(1, 5), (1, 1)], [(1, 5)]),  # example 2: the more frontal at the same depth
+        ([(2, 2), (2, 5)], [(2, 2), (2, 5)]),  # example 3: symmetric lateral bins, both
+    ],
+)
 def test_seed_002_examples_choose_the_beeped_bins(present, told):
     placed = [(hazard("obstruction", False, track_id=n), seed_bin(*b)) for n, b in enumerate(present)]
     assert sorted((t.sector, t.band) for t in beep_targets(placed, GRID_6X2)) == sorted(seed_bin(*b) for b in told)
@@ -143,12 +186,15 @@ def test_frontal_beep_is_on_both_ears_near_and_on_its_side_far():
     assert cue.channel == audio_pb2.AUDIO_CHANNEL_BOTH and cue.distance_m == pytest.approx(1.4)
 
 
-@pytest.mark.parametrize(("bearing_deg", "range_m", "sound"), [
-    (-10.0, 1.5, (2637.0, 4, audio_pb2.AUDIO_CHANNEL_BOTH)),  # Table 5: frontal near, four beeps on both ears
-    (10.0, 3.0, (2637.0, 1, audio_pb2.AUDIO_CHANNEL_RIGHT)),  # frontal far: one, on its own side
-    (-35.0, 1.5, (261.0, 1, audio_pb2.AUDIO_CHANNEL_LEFT)),  # lateral: one low beep on its side, near or far
-    (55.0, 3.5, (261.0, 1, audio_pb2.AUDIO_CHANNEL_RIGHT)),  # the 6x2 grid's outer sector shares Table 5's row
-])
+@pytest.mark.parametrize(
+    ("bearing_deg", "range_m", "sound"),
+    [
+        (-10.0, 1.5, (2637.0, 4, audio_pb2.AUDIO_CHANNEL_BOTH)),  # Table 5: frontal near, four beeps on both ears
+        (10.0, 3.0, (2637.0, 1, audio_pb2.AUDIO_CHANNEL_RIGHT)),  # frontal far: one, on its own side
+        (-35.0, 1.5, (261.0, 1, audio_pb2.AUDIO_CHANNEL_LEFT)),  # lateral: one low beep on its side, near or far
+        (55.0, 3.5, (261.0, 1, audio_pb2.AUDIO_CHANNEL_RIGHT)),  # the 6x2 grid's outer sector shares Table 5's row
+    ],
+)
 def test_guidance_decides_the_whole_beep_from_table_5(bearing_deg, range_m, sound):
     w = Walk()
     w.run(0.3, depth=lambda t: [obstacle(bearing_deg, range_m)])
@@ -163,6 +209,7 @@ def test_smooth_rate_profile_beeps_faster_the_nearer():
         w.run(0.3, depth=lambda t: [obstacle(-10.0, range_m)])
         (_, cue), *_ = w.of(BEEP)
         return cue.repetitions, cue.interval_s
+
     near, nearer = burst(1.9), burst(0.6)
     assert near[0] <= nearer[0] <= 4 and near[1] > nearer[1] > 0.1 - 1e-9
 
@@ -177,9 +224,18 @@ def test_every_beep_table_covers_its_grid():
 
 # -- seed 004: order of relevance ------------------------------------------------------------------------------
 
+
 def test_table_2_full_order():
-    order = [("vehicle", True), ("bicycle", True), ("vehicle", False), ("person", True), ("obstruction", True),
-             ("bicycle", False), ("person", False), ("obstruction", False)]
+    order = [
+        ("vehicle", True),
+        ("bicycle", True),
+        ("vehicle", False),
+        ("person", True),
+        ("obstruction", True),
+        ("bicycle", False),
+        ("person", False),
+        ("obstruction", False),
+    ]
     hazards = [hazard(f, u, track_id=i) for i, (f, u) in enumerate(order)]
     shuffled = hazards[:]
     random.Random(4).shuffle(shuffled)
@@ -200,12 +256,15 @@ def test_head_level_and_drop_offs_rank_as_urgent_obstructions():
 
 
 def test_equal_rank_goes_to_the_nearer_then_the_more_frontal():
-    a, b, c = (hazard("person", False, range_m=r, bearing_deg=az, track_id=i)
-               for i, (r, az) in enumerate(((2.5, 30.0), (2.5, -5.0), (1.8, 40.0))))
+    a, b, c = (
+        hazard("person", False, range_m=r, bearing_deg=az, track_id=i)
+        for i, (r, az) in enumerate(((2.5, 30.0), (2.5, -5.0), (1.8, 40.0)))
+    )
     assert speech_order([a, b, c]) == [c, b, a]
 
 
 # -- fusion ----------------------------------------------------------------------------------------------------
+
 
 def test_sonar_only_obstruction_still_warns():
     (m,) = fuse([], sonar(0, centre_left=1.6))
@@ -249,20 +308,27 @@ def test_an_echo_far_from_visions_range_is_another_object():
 
 
 def test_head_level_and_drop_offs_never_take_a_sonar_range():
-    ms = fuse([obstacles(0, obstacle(-10.0, 1.8, band=P.HEIGHT_BAND_HEAD),
-                         obstacle(0.0, 2.2, P.OBSTACLE_CLASS_KERB, band=P.HEIGHT_BAND_NEGATIVE))],
-              sonar(5, centre_left=1.5))
+    ms = fuse(
+        [
+            obstacles(
+                0,
+                obstacle(-10.0, 1.8, band=P.HEIGHT_BAND_HEAD),
+                obstacle(0.0, 2.2, P.OBSTACLE_CLASS_KERB, band=P.HEIGHT_BAND_NEGATIVE),
+            )
+        ],
+        sonar(5, centre_left=1.5),
+    )
     assert sorted((m.range_m, m.range_source) for m in ms) == [(1.5, "sonar"), (1.8, "vision"), (2.2, "vision")]
 
 
 def test_a_detected_object_takes_the_range_of_its_depth_bin_and_is_not_counted_twice():
-    (m,) = fuse([obstacles(0, obstacle(-10.0, 3.4)), obstacles(0, obstacle(-6.0, 0.0, P.OBSTACLE_CLASS_PERSON))],
-                None)
+    (m,) = fuse([obstacles(0, obstacle(-10.0, 3.4)), obstacles(0, obstacle(-6.0, 0.0, P.OBSTACLE_CLASS_PERSON))], None)
     assert (m.obstacle_class, m.range_m, m.bearing_deg) == (P.OBSTACLE_CLASS_PERSON, 3.4, -6.0)
 
 
-def track(ranges_m: list[float], dt_s: float = 0.1, profile: Profile | None = None,
-          cls: int = P.OBSTACLE_CLASS_PERSON) -> Hazard:
+def track(
+    ranges_m: list[float], dt_s: float = 0.1, profile: Profile | None = None, cls: int = P.OBSTACLE_CLASS_PERSON
+) -> Hazard:
     tracker = Tracker(profile or Profile())
     for i, r in enumerate(ranges_m):
         t = int(i * dt_s * S)
@@ -313,6 +379,7 @@ def test_urgent_approach_through_guidance_is_beeped_and_said_at_once():
 
 # -- rhythm: beacon, speech, repetition, hysteresis ------------------------------------------------------------
 
+
 def test_beacon_every_500_ms_carrying_only_the_azimuth():
     w = Walk()
     w.run(5.0, route=lambda t: route_state(relative_bearing_deg=-25.0))
@@ -326,8 +393,11 @@ def test_beacon_every_500_ms_carrying_only_the_azimuth():
 
 
 def test_beacon_turns_diffuse_then_silent_as_position_error_nears_the_distance_left():
-    for accuracy_m, channels in ((5.0, {audio_pb2.AUDIO_CHANNEL_SPATIAL}), (8.0, {audio_pb2.AUDIO_CHANNEL_BOTH}),
-                                 (25.0, set())):
+    for accuracy_m, channels in (
+        (5.0, {audio_pb2.AUDIO_CHANNEL_SPATIAL}),
+        (8.0, {audio_pb2.AUDIO_CHANNEL_BOTH}),
+        (25.0, set()),
+    ):
         w = Walk()
         w.run(1.0, route=lambda t, a=accuracy_m: route_state(distance_to_waypoint_m=20.0, h_accuracy_m=a))
         assert {c.channel for _, c in w.of(BEACON)} == channels
@@ -415,8 +485,7 @@ def test_an_unchanged_hazard_is_said_once_and_beeps_at_its_period():
 def test_a_hazard_oscillating_across_a_sector_edge_does_not_flap():
     # Depth reports a bin's centre: an object on the 0-degree edge flips between -10 and +10 frame by frame.
     w = Walk(Guidance(Profile(verbosity="all")))
-    w.run(5.0, depth=lambda t: [obstacle(-10.0 if (t // (60 * MS)) % 2 == 0 else 10.0, 3.0,
-                                         P.OBSTACLE_CLASS_PERSON)])
+    w.run(5.0, depth=lambda t: [obstacle(-10.0 if (t // (60 * MS)) % 2 == 0 else 10.0, 3.0, P.OBSTACLE_CLASS_PERSON)])
     beeps = w.of(BEEP)
     assert len(beeps) == 5 and {c.channel for _, c in beeps} == {audio_pb2.AUDIO_CHANNEL_LEFT}
     # The held sector's sound throughout: Table 5's frontal-left far cell, one 2637 Hz beep on the left ear.
@@ -467,31 +536,44 @@ def test_a_hazard_that_really_moves_to_another_sector_follows_after_the_hold():
 
 # -- route phrases -----------------------------------------------------------------------------------------------
 
+
 def test_route_phrases_waypoint_crossing_reroute_arrival():
-    crossing = navigation_pb2.Instruction(kind=navigation_pb2.INSTRUCTION_KIND_CROSSING,
-                                          crossing_type="traffic_signals", signal_sound=True)
+    crossing = navigation_pb2.Instruction(
+        kind=navigation_pb2.INSTRUCTION_KIND_CROSSING, crossing_type="traffic_signals", signal_sound=True
+    )
 
     def route(t: int) -> navigation_pb2.GuidanceState:
         s = t / S
         if s < 3:
             return route_state(relative_bearing_deg=5.0, distance_to_waypoint_m=42.0)
         if s < 6:
-            return route_state(next_waypoint_index=2, relative_bearing_deg=95.0, distance_to_waypoint_m=8.0,
-                               next_instruction=crossing)
+            return route_state(
+                next_waypoint_index=2, relative_bearing_deg=95.0, distance_to_waypoint_m=8.0, next_instruction=crossing
+            )
         if s < 9:
-            return route_state(route_id=2, next_waypoint_index=1, relative_bearing_deg=-170.0,
-                               distance_to_waypoint_m=30.0, distance_remaining_m=120.0)
+            return route_state(
+                route_id=2,
+                next_waypoint_index=1,
+                relative_bearing_deg=-170.0,
+                distance_to_waypoint_m=30.0,
+                distance_remaining_m=120.0,
+            )
         return route_state(route_id=2, arrived=True, distance_to_waypoint_m=0.0)
 
     w = Walk()
     w.run(12.0, route=route)
-    assert w.said() == ["route ready, 300 metres; straight on, 40 metres", "turn right, 8 metres",
-                        "crossing with lights, signal sounds", "new route, 120 metres; turn around, 30 metres",
-                        "you have arrived"]
+    assert w.said() == [
+        "route ready, 300 metres; straight on, 40 metres",
+        "turn right, 8 metres",
+        "crossing with lights, signal sounds",
+        "new route, 120 metres; turn around, 30 metres",
+        "you have arrived",
+    ]
     assert not w.of(BEACON, since_ns=9 * S + 100 * MS)
 
 
 # -- commands ----------------------------------------------------------------------------------------------------
+
 
 def test_repeat_says_the_last_message_again_at_once():
     w = Walk()
@@ -508,16 +590,24 @@ def test_verbosity_levels():
     def run(verbosity: int) -> list[str]:
         w = Walk()
         w.g.on_command(command(audio_pb2.USER_COMMAND_KIND_SET_VERBOSITY, verbosity), 0)
-        w.run(5.0, depth=lambda t: [obstacle(30.0, 3.5, P.OBSTACLE_CLASS_PERSON)],
-              route=lambda t: route_state(next_waypoint_index=1 + int(t > 3 * S)))
+        w.run(
+            5.0,
+            depth=lambda t: [obstacle(30.0, 3.5, P.OBSTACLE_CLASS_PERSON)],
+            route=lambda t: route_state(next_waypoint_index=1 + int(t > 3 * S)),
+        )
         assert w.of(BEEP) and w.of(BEACON)  # beeps and beacon in every mode
         return w.said()[1:]  # after the answer
 
     assert run(audio_pb2.VERBOSITY_BEEPS_ONLY) == []
-    assert run(audio_pb2.VERBOSITY_KEY_PHRASES) == ["route ready, 300 metres; bear right, 40 metres",
-                                                    "bear right, 40 metres"]
-    assert run(audio_pb2.VERBOSITY_ALL) == ["route ready, 300 metres; bear right, 40 metres",
-                                            "person on the right, 4 metres", "bear right, 40 metres"]
+    assert run(audio_pb2.VERBOSITY_KEY_PHRASES) == [
+        "route ready, 300 metres; bear right, 40 metres",
+        "bear right, 40 metres",
+    ]
+    assert run(audio_pb2.VERBOSITY_ALL) == [
+        "route ready, 300 metres; bear right, 40 metres",
+        "person on the right, 4 metres",
+        "bear right, 40 metres",
+    ]
 
 
 def test_a_malformed_command_is_a_one_line_error_and_changes_nothing():
@@ -548,6 +638,7 @@ def test_pause_silences_navigation_but_never_urgent_warnings():
 
 
 # -- degraded modes ----------------------------------------------------------------------------------------------
+
 
 def test_camera_lost_is_said_once_sonar_keeps_warning_and_camera_back_once():
     w = Walk()
@@ -604,18 +695,22 @@ def test_routing_going_quiet_says_position_lost_and_stops_the_beacon():
 
 # -- profiles ----------------------------------------------------------------------------------------------------
 
+
 def test_default_profile_file_is_the_defaults():
     assert load_profile("default") == Profile()
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    ("beep_volume: 3\n", "beep_volume: Extra inputs are not permitted"),
-    ("speech_interval_s: 0.1\n", "speech_interval_s: Input should be greater than or equal to 0.5"),
-    ("verbosity: chatty\n", "verbosity: Input should be 'beeps_only', 'key_phrases' or 'all'"),
-    ("urgent_range_m: 6\n", "need immediate_range_m < urgent_range_m <= warning_range_m"),
-    ("- a\n- b\n", "expected a mapping of settings"),
-    ("a: [\n", "not YAML"),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("beep_volume: 3\n", "beep_volume: Extra inputs are not permitted"),
+        ("speech_interval_s: 0.1\n", "speech_interval_s: Input should be greater than or equal to 0.5"),
+        ("verbosity: chatty\n", "verbosity: Input should be 'beeps_only', 'key_phrases' or 'all'"),
+        ("urgent_range_m: 6\n", "need immediate_range_m < urgent_range_m <= warning_range_m"),
+        ("- a\n- b\n", "expected a mapping of settings"),
+        ("a: [\n", "not YAML"),
+    ],
+)
 def test_bad_profiles_are_one_line_errors(tmp_path, text, expected):
     path = tmp_path / "user.yaml"
     path.write_text(text)

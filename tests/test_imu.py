@@ -20,8 +20,9 @@ XSENS = REPO_ROOT.parent / "shared" / "data" / "logs" / "walking_xsens_lowerLeg.
 
 @pytest.mark.unit
 def test_register_burst_roundtrip():
-    s = bno055.Sample((0.12, -9.81, 1.5), (20.0, -3.5, 41.0), (12.5, -0.75, 300.0), (0.7071, 0.0, 0.7071, 0.0),
-                      -5, (3, 2, 1, 0))
+    s = bno055.Sample(
+        (0.12, -9.81, 1.5), (20.0, -3.5, 41.0), (12.5, -0.75, 300.0), (0.7071, 0.0, 0.7071, 0.0), -5, (3, 2, 1, 0)
+    )
     back = bno055.decode(bno055.encode(s))
     assert back.accel_mps2 == pytest.approx(s.accel_mps2, abs=0.005)
     assert back.gyro_dps == pytest.approx(s.gyro_dps, abs=1 / 32)
@@ -74,5 +75,5 @@ def test_walking_log_through_the_uart_driver(runtime: RuntimeSettings, session: 
     for msg in first:
         assert (round(msg.accel_mps2.x, 2), round(msg.accel_mps2.y, 2), round(msg.accel_mps2.z, 2)) in rows
         assert msg.has_orientation and msg.calib_mag == 3
-    gravity = sum(math.sqrt(m.accel_mps2.x ** 2 + m.accel_mps2.y ** 2 + m.accel_mps2.z ** 2) for m in first) / 100
+    gravity = sum(math.sqrt(m.accel_mps2.x**2 + m.accel_mps2.y**2 + m.accel_mps2.z**2) for m in first) / 100
     assert gravity == pytest.approx(9.8, abs=1.0)

@@ -39,8 +39,7 @@ def test_profiles_and_replacements_select_services():
 @pytest.mark.unit
 def test_interpolation_follows_compose_rules():
     env = {"SET": "a", "EMPTY": ""}
-    assert compose.interpolate("${SET:-b} ${EMPTY:-c} ${EMPTY-d} ${UNSET-e} $$HOME ${UNSET}", env) == \
-        "a c  e $HOME "
+    assert compose.interpolate("${SET:-b} ${EMPTY:-c} ${EMPTY-d} ${UNSET-e} $$HOME ${UNSET}", env) == "a c  e $HOME "
 
 
 class HealthWatch:

@@ -33,8 +33,13 @@ XSENS = REPO_ROOT.parent / "shared" / "data" / "logs" / "walking_xsens_lowerLeg.
 MONACO = (43.7384, 7.4246)
 SIM_FIELD = MagneticField()
 # The simulator's field as the model would give it (the sim has no place: horizontal 24.5 uT, down 38.5 uT).
-SIM_EARTH = EarthField(SIM_FIELD.declination_deg, math.degrees(math.atan2(SIM_FIELD.down_ut, SIM_FIELD.horizontal_ut)),
-                       math.hypot(SIM_FIELD.horizontal_ut, SIM_FIELD.down_ut), SIM_FIELD.horizontal_ut, 0.35)
+SIM_EARTH = EarthField(
+    SIM_FIELD.declination_deg,
+    math.degrees(math.atan2(SIM_FIELD.down_ut, SIM_FIELD.horizontal_ut)),
+    math.hypot(SIM_FIELD.horizontal_ut, SIM_FIELD.down_ut),
+    SIM_FIELD.horizontal_ut,
+    0.35,
+)
 
 
 def _v(a) -> sensors_pb2.Vector3:
@@ -91,13 +96,16 @@ def test_compass_refuses_samples_without_gravity_or_field():
 
 
 # -- declination -----------------------------------------------------------------------------------------------
-@pytest.mark.parametrize(("place", "when", "coefficients"), [
-    ((43.7384, 7.4246), dt.date(2026, 1, 1), "wmm/WMM_2025.COF"),  # Monaco
-    ((60.1699, 24.9384), dt.date(2026, 6, 15), "wmm/WMM_2025.COF"),  # Helsinki
-    ((42.5063, 1.5218), dt.date(2028, 3, 1), "wmm/WMM_2025.COF"),  # Andorra
-    ((45.3806, 14.1445), dt.date(2010, 10, 3), "wmm/WMM_2010.COF"),  # the Korita GPX walk
-    ((-33.87, 151.21), dt.date(2022, 7, 1), "wmm/WMM_2020.COF"),  # Sydney
-])
+@pytest.mark.parametrize(
+    ("place", "when", "coefficients"),
+    [
+        ((43.7384, 7.4246), dt.date(2026, 1, 1), "wmm/WMM_2025.COF"),  # Monaco
+        ((60.1699, 24.9384), dt.date(2026, 6, 15), "wmm/WMM_2025.COF"),  # Helsinki
+        ((42.5063, 1.5218), dt.date(2028, 3, 1), "wmm/WMM_2025.COF"),  # Andorra
+        ((45.3806, 14.1445), dt.date(2010, 10, 3), "wmm/WMM_2010.COF"),  # the Korita GPX walk
+        ((-33.87, 151.21), dt.date(2022, 7, 1), "wmm/WMM_2020.COF"),  # Sydney
+    ],
+)
 def test_declination_matches_the_world_magnetic_model(place, when, coefficients):
     field = MagneticModel().at(*place, when)
     year = when.year + (when.timetuple().tm_yday - 1) / 365.25
@@ -128,9 +136,15 @@ def test_declination_is_cached_per_kilometre_and_day_and_refuses_bad_places():
 
 
 # -- heading filter --------------------------------------------------------------------------------------------
-def head_bob_walk(seed: int, duration_s: float, start_deg: float = 30.0, turns: tuple = ((40.0, 90.0),),
-                  gyro_bias_dps: float = 0.0, disturbance: tuple[float, float, np.ndarray] | None = None,
-                  field: MagneticField = SIM_FIELD) -> Iterator[tuple[int, sensors_pb2.ImuSample, float, float]]:
+def head_bob_walk(
+    seed: int,
+    duration_s: float,
+    start_deg: float = 30.0,
+    turns: tuple = ((40.0, 90.0),),
+    gyro_bias_dps: float = 0.0,
+    disturbance: tuple[float, float, np.ndarray] | None = None,
+    field: MagneticField = SIM_FIELD,
+) -> Iterator[tuple[int, sensors_pb2.ImuSample, float, float]]:
     """(stamp, sample, head heading, body heading) at 100 Hz from the simulator's IMU model, with its head bob,
     nods and sway (as Simulation._imu drives it), 4-second turns, and optionally a constant disturbing field
     (start s, end s, uT in the sensor frame)."""
@@ -144,12 +158,18 @@ def head_bob_walk(seed: int, duration_s: float, start_deg: float = 30.0, turns: 
         head = (body + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * t)) % 360
         h = math.radians(body)
         centripetal = 1.0 * math.radians(yaw_rate)
-        accel_world = np.array([math.cos(h) * centripetal, -math.sin(h) * centripetal,
-                                -BOB_M * (2 * step) ** 2 * math.sin(2 * step * t)])
+        accel_world = np.array(
+            [math.cos(h) * centripetal, -math.sin(h) * centripetal, -BOB_M * (2 * step) ** 2 * math.sin(2 * step * t)]
+        )
         accel, gyro, mag = imu.sample(
-            head, yaw_rate + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(2 * math.pi * HEAD_SWAY_HZ * t),
-            accel_world, HEAD_NOD_DEG * math.sin(2 * step * t), HEAD_NOD_DEG * math.sin(step * t),
-            HEAD_NOD_DEG * 2 * step * math.cos(2 * step * t), HEAD_NOD_DEG * step * math.cos(step * t))
+            head,
+            yaw_rate + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(2 * math.pi * HEAD_SWAY_HZ * t),
+            accel_world,
+            HEAD_NOD_DEG * math.sin(2 * step * t),
+            HEAD_NOD_DEG * math.sin(step * t),
+            HEAD_NOD_DEG * 2 * step * math.cos(2 * step * t),
+            HEAD_NOD_DEG * step * math.cos(step * t),
+        )
         gyro[2] -= math.radians(gyro_bias_dps)
         if disturbance and disturbance[0] <= t < disturbance[1]:
             mag = mag + disturbance[2]
@@ -157,8 +177,14 @@ def head_bob_walk(seed: int, duration_s: float, start_deg: float = 30.0, turns: 
 
 
 def walking_fix(course_deg: float, speed_mps: float = 1.2) -> sensors_pb2.GnssFix:
-    return sensors_pb2.GnssFix(latitude_deg=MONACO[0], longitude_deg=MONACO[1], fix_type=sensors_pb2.FIX_TYPE_3D,
-                               h_accuracy_m=4.0, course_deg=course_deg, speed_mps=speed_mps)
+    return sensors_pb2.GnssFix(
+        latitude_deg=MONACO[0],
+        longitude_deg=MONACO[1],
+        fix_type=sensors_pb2.FIX_TYPE_3D,
+        h_accuracy_m=4.0,
+        course_deg=course_deg,
+        speed_mps=speed_mps,
+    )
 
 
 def test_heading_through_head_bob_and_a_turn_stays_within_two_degrees_with_honest_accuracy():
@@ -226,8 +252,11 @@ def test_steps_counted_on_the_real_lower_leg_walking_log():
     swings, _ = find_peaks(np.radians([s.gyro_dps[2] for s in samples]), height=2.0, distance=int(0.5 * rate))
     assert len(swings) == 20
     detector = StepDetector()
-    steps = [s for i, sample in enumerate(samples)
-             if (s := detector.update(_v(sample.accel_mps2), int(i * 1e9 / rate))) is not None]
+    steps = [
+        s
+        for i, sample in enumerate(samples)
+        if (s := detector.update(_v(sample.accel_mps2), int(i * 1e9 / rate))) is not None
+    ]
     assert abs(len(steps) - 2 * len(swings)) <= 3
     assert steps[0].stamp_ns > 3.5e9  # standing still for the first 3.5 s
     cadence = (len(steps) - 1) / ((steps[-1].stamp_ns - steps[0].stamp_ns) / 1e9)
@@ -237,8 +266,11 @@ def test_steps_counted_on_the_real_lower_leg_walking_log():
 
 def test_steps_through_the_simulators_head_bob_and_none_standing():
     detector = StepDetector()
-    steps = [s for stamp, sample, _, _ in head_bob_walk(6, 30.0, turns=())
-             if (s := detector.update(sample.accel_mps2, stamp))]
+    steps = [
+        s
+        for stamp, sample, _, _ in head_bob_walk(6, 30.0, turns=())
+        if (s := detector.update(sample.accel_mps2, stamp))
+    ]
     assert len(steps) / 30.0 == pytest.approx(STEP_HZ, rel=0.05)
     imu, still = Imu(SIM_FIELD, np.random.default_rng(7)), StepDetector()
     for k in range(3000):
@@ -247,9 +279,14 @@ def test_steps_through_the_simulators_head_bob_and_none_standing():
 
 
 # -- position filter -------------------------------------------------------------------------------------------
-def gnss_walk(seed: int, duration_s: float, jump: tuple[float, float, tuple[float, float]] | None = None,
-              sigma_m: float = 3.5, gnss_hz: float = 10.0, steps: bool = True
-              ) -> tuple[PositionFilter, LocalFrame, list[tuple]]:
+def gnss_walk(
+    seed: int,
+    duration_s: float,
+    jump: tuple[float, float, tuple[float, float]] | None = None,
+    sigma_m: float = 3.5,
+    gnss_hz: float = 10.0,
+    steps: bool = True,
+) -> tuple[PositionFilter, LocalFrame, list[tuple]]:
     """Walk at 1 m/s with two turns; the simulator's GNSS error model (h_accuracy as the driver reports it,
     radial); PDR steps of the cadence model's length (0.71 m, the truth is 0.56 m) along a heading with 3
     degrees of noise; optionally a GNSS jump (start s, duration s, east/north m). Returns the filter and per-fix
@@ -273,9 +310,14 @@ def gnss_walk(seed: int, duration_s: float, jump: tuple[float, float, tuple[floa
             lat, lon, _, _ = gnss.fix(x, y, 1 / gnss_hz, 100.0)
             if jump and jump[0] <= t < jump[0] + jump[1]:
                 lat, lon = frame.to_latlon(*(np.array(frame.to_xy(lat, lon)) + jump[2]))
-            fix = sensors_pb2.GnssFix(latitude_deg=lat, longitude_deg=lon, fix_type=sensors_pb2.FIX_TYPE_3D,
-                                      h_accuracy_m=gnss.sigma_m(100.0) * math.sqrt(2), course_deg=heading,
-                                      speed_mps=1.0)
+            fix = sensors_pb2.GnssFix(
+                latitude_deg=lat,
+                longitude_deg=lon,
+                fix_type=sensors_pb2.FIX_TYPE_3D,
+                h_accuracy_m=gnss.sigma_m(100.0) * math.sqrt(2),
+                course_deg=heading,
+                speed_mps=1.0,
+            )
             assert pf.update_gnss(fix, int(t * 1e9)) == ""
             ex, ey = frame.to_xy(*pf.latlon())
             out.append((t, ex, ey, x, y, pf.h_accuracy_m))
@@ -353,8 +395,9 @@ def test_position_filter_reports_bad_fixes_and_waits_for_the_first():
     assert pf.update_gnss(sensors_pb2.GnssFix(fix_type=sensors_pb2.FIX_TYPE_NONE), 2) == "no fix"
     bad = sensors_pb2.GnssFix(latitude_deg=95.0, fix_type=sensors_pb2.FIX_TYPE_3D)
     assert pf.update_gnss(bad, 3).startswith("position out of range")
-    good = sensors_pb2.GnssFix(latitude_deg=MONACO[0], longitude_deg=MONACO[1], fix_type=sensors_pb2.FIX_TYPE_3D,
-                               hdop=1.2)
+    good = sensors_pb2.GnssFix(
+        latitude_deg=MONACO[0], longitude_deg=MONACO[1], fix_type=sensors_pb2.FIX_TYPE_3D, hdop=1.2
+    )
     assert pf.update_gnss(good, 10) == ""
     assert pf.pose(20).position.latitude_deg == pytest.approx(MONACO[0])
     assert pf.update_gnss(good, 5) == ""  # a few ns late: the receiver's latency, used as of now

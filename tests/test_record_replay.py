@@ -23,20 +23,29 @@ pytestmark = pytest.mark.realtime
 
 STREAM_S = 5.0
 STREAMS = {  # topic name -> (rate, message factory)
-    "sonar.ranges": (20, lambda i: sensors_pb2.SonarRanges(
-        readings=[sensors_pb2.SonarReading(sensor_id="left", range_m=0.2 + i % 40 * 0.1, valid=True)])),
-    "imu.sample": (100, lambda i: sensors_pb2.ImuSample(
-        accel_mps2=sensors_pb2.Vector3(x=0.1 * i, z=9.81))),
-    "camera.color": (15, lambda i: image_pb2.Image(
-        width_px=320, height_px=240, format=image_pb2.PIXEL_FORMAT_BGR8, step_bytes=960,
-        data=bytes([i % 256]) * (320 * 240 * 3))),
+    "sonar.ranges": (
+        20,
+        lambda i: sensors_pb2.SonarRanges(
+            readings=[sensors_pb2.SonarReading(sensor_id="left", range_m=0.2 + i % 40 * 0.1, valid=True)]
+        ),
+    ),
+    "imu.sample": (100, lambda i: sensors_pb2.ImuSample(accel_mps2=sensors_pb2.Vector3(x=0.1 * i, z=9.81))),
+    "camera.color": (
+        15,
+        lambda i: image_pb2.Image(
+            width_px=320,
+            height_px=240,
+            format=image_pb2.PIXEL_FORMAT_BGR8,
+            step_bytes=960,
+            data=bytes([i % 256]) * (320 * 240 * 3),
+        ),
+    ),
 }
 
 
 def publish_stream(runtime: RuntimeSettings) -> dict[str, list[bytes]]:
     """Publish STREAMS for STREAM_S seconds at their rates; returns each key's payloads in order."""
-    schedule = sorted((i / rate, name) for name, (rate, _) in STREAMS.items()
-                      for i in range(int(STREAM_S * rate)))
+    schedule = sorted((i / rate, name) for name, (rate, _) in STREAMS.items() for i in range(int(STREAM_S * rate)))
     sent: dict[str, list[bytes]] = {}
     pacing = threading.Event()  # never set: waits pace the stream
     with Service("synthetic", runtime) as svc:
@@ -90,8 +99,9 @@ def record(runtime: RuntimeSettings, session: zenoh.Session, path: Path) -> dict
     return sent
 
 
-def replay(runtime: RuntimeSettings, session: zenoh.Session, path: Path, rate: str,
-           topics: tuple[str, ...] = tuple(STREAMS)):
+def replay(
+    runtime: RuntimeSettings, session: zenoh.Session, path: Path, rate: str, topics: tuple[str, ...] = tuple(STREAMS)
+):
     got: list[tuple[str, bytes, float]] = []
     lock = threading.Lock()
     wanted = {registry.topic(n).key(runtime.rig) for n in topics}
@@ -113,8 +123,9 @@ def replay(runtime: RuntimeSettings, session: zenoh.Session, path: Path, rate: s
     return got
 
 
-def test_record_then_replay_reproduces_payloads_order_and_timing(runtime: RuntimeSettings,
-                                                                 session: zenoh.Session, tmp_path: Path):
+def test_record_then_replay_reproduces_payloads_order_and_timing(
+    runtime: RuntimeSettings, session: zenoh.Session, tmp_path: Path
+):
     path = tmp_path / "walk.mcap"
     sent = record(runtime, session, path)
     recorded = [r for r in read(path) if r.key in sent]
@@ -128,8 +139,9 @@ def test_record_then_replay_reproduces_payloads_order_and_timing(runtime: Runtim
     # Original timing: each message's offset from the first matches the recording's.
     first_log, first_arrival = recorded[0].log_time_ns, got[0][2]
     arrival = {(k, p): t for k, p, t in got}
-    errors_ms = [abs((arrival[(r.key, r.payload)] - first_arrival) - (r.log_time_ns - first_log) / 1e9) * 1e3
-                 for r in recorded]
+    errors_ms = [
+        abs((arrival[(r.key, r.payload)] - first_arrival) - (r.log_time_ns - first_log) / 1e9) * 1e3 for r in recorded
+    ]
     # Loose bounds: on an idle machine the median error is about 0.1 ms, but a loaded 2-core CI machine
     # delays processes by tens of ms; a replay that ignored the recorded timing would be off by seconds.
     assert statistics.median(errors_ms) < bound_ms(250), f"median timing error {statistics.median(errors_ms):.1f} ms"

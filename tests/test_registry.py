@@ -18,7 +18,9 @@ SERVICES_DIR = REPO_ROOT / "services"
 # Producers the registry already declares whose service a later issue builds. A producer leaves
 # this list in the change that adds its service (the test below fails if it stays).
 NOT_YET_BUILT = {
-    "detection": "not filed yet", "segmentation": "not filed yet", "dashboard": "not filed yet",
+    "detection": "not filed yet",
+    "segmentation": "not filed yet",
+    "dashboard": "not filed yet",
 }
 
 
@@ -79,8 +81,16 @@ def test_every_producer_exists_or_is_scheduled():
 @pytest.mark.process
 def test_compose_file_validates_against_the_compose_spec():
     result = subprocess.run(
-        [sys.executable, "-m", "check_jsonschema", "--builtin-schema", "vendor.compose-spec",
-         str(compose.COMPOSE_FILE)], capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "check_jsonschema",
+            "--builtin-schema",
+            "vendor.compose-spec",
+            str(compose.COMPOSE_FILE),
+        ],
+        capture_output=True,
+        text=True,
     )
     assert result.returncode == 0, result.stdout + result.stderr
 
@@ -88,13 +98,19 @@ def test_compose_file_validates_against_the_compose_spec():
 @pytest.mark.unit
 def test_no_key_strings_outside_the_registry():
     offenders = []
-    for path in list((REPO_ROOT / "wayfinder").rglob("*.py")) + list(SERVICES_DIR.rglob("*.py")) + \
-            list((REPO_ROOT / "bench").rglob("*.py")):
+    for path in (
+        list((REPO_ROOT / "wayfinder").rglob("*.py"))
+        + list(SERVICES_DIR.rglob("*.py"))
+        + list((REPO_ROOT / "bench").rglob("*.py"))
+    ):
         if path.name == "registry.py" or "msgs" in path.parts:
             continue
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and \
-                    node.value.startswith(f"{registry.ROOT}/"):
+            if (
+                isinstance(node, ast.Constant)
+                and isinstance(node.value, str)
+                and node.value.startswith(f"{registry.ROOT}/")
+            ):
                 offenders.append(f"{path.relative_to(REPO_ROOT)}:{node.lineno} {node.value!r}")
     assert offenders == []
 
@@ -142,8 +158,9 @@ def import_violations(sources: dict[str, str]) -> list[str]:
 
 def _tree_sources() -> dict[str, str]:
     paths = list((REPO_ROOT / "wayfinder").rglob("*.py")) + list(SERVICES_DIR.rglob("*.py"))
-    return {".".join(p.relative_to(REPO_ROOT).with_suffix("").parts): p.read_text()
-            for p in paths if "msgs" not in p.parts}
+    return {
+        ".".join(p.relative_to(REPO_ROOT).with_suffix("").parts): p.read_text() for p in paths if "msgs" not in p.parts
+    }
 
 
 @pytest.mark.unit
@@ -151,14 +168,17 @@ def test_imports_run_downward_and_no_service_imports_another():
     assert import_violations(_tree_sources()) == []
 
 
-@pytest.mark.parametrize(("module", "source"), [
-    ("wayfinder.bus", "from services.recorder import service"),
-    ("wayfinder.bus", "def f():\n    from wayfinder.tools import compose"),
-    ("wayfinder.registry", "import wayfinder.domain.geo"),
-    ("wayfinder.domain.geo", "from services.sim.world import World"),
-    ("services.guidance.priority", "from services.depth.grid import accumulate"),
-    ("services.audio.render", "from wayfinder.tools.evaluate import run"),
-])
+@pytest.mark.parametrize(
+    ("module", "source"),
+    [
+        ("wayfinder.bus", "from services.recorder import service"),
+        ("wayfinder.bus", "def f():\n    from wayfinder.tools import compose"),
+        ("wayfinder.registry", "import wayfinder.domain.geo"),
+        ("wayfinder.domain.geo", "from services.sim.world import World"),
+        ("services.guidance.priority", "from services.depth.grid import accumulate"),
+        ("services.audio.render", "from wayfinder.tools.evaluate import run"),
+    ],
+)
 @pytest.mark.unit
 def test_the_layer_check_catches_an_upward_or_sideways_import(module, source):
     assert len(import_violations({module: source})) == 1

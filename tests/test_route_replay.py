@@ -53,10 +53,16 @@ def map_xml(points: list[gpx.TrackPoint], frame: LocalFrame) -> tuple[str, tuple
     nodes += [(1000 + i, lat, lon) for i, (lat, lon) in enumerate(branch)]
     xml = ['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="wayfinder-test">']
     xml += [f'  <node id="{n}" version="1" lat="{lat:.7f}" lon="{lon:.7f}"/>' for n, lat, lon in nodes]
-    xml.append('  <way id="100" version="1">' + "".join(f'<nd ref="{i + 1}"/>' for i in range(len(points)))
-               + '<tag k="highway" v="footway"/><tag k="name" v="Korita trail"/></way>')
-    xml.append(f'  <way id="101" version="1"><nd ref="{j + 1}"/>' + "".join(f'<nd ref="{1000 + i}"/>' for i in range(3))
-               + '<tag k="highway" v="footway"/><tag k="name" v="Side path"/></way>')
+    xml.append(
+        '  <way id="100" version="1">'
+        + "".join(f'<nd ref="{i + 1}"/>' for i in range(len(points)))
+        + '<tag k="highway" v="footway"/><tag k="name" v="Korita trail"/></way>'
+    )
+    xml.append(
+        f'  <way id="101" version="1"><nd ref="{j + 1}"/>'
+        + "".join(f'<nd ref="{1000 + i}"/>' for i in range(3))
+        + '<tag k="highway" v="footway"/><tag k="name" v="Side path"/></way>'
+    )
     xml.append("</osm>")
     return "\n".join(xml) + "\n", branch[-1], float(line.cum_m[j])
 
@@ -77,8 +83,14 @@ class Walk:
         return lat, lon, heading_of(*(b - a))
 
 
-def replay(walk: Walk, device: PtyDevice, imu_pub: zenoh.Publisher, stop: threading.Event, field: MagneticField,
-           started: list[float]) -> None:
+def replay(
+    walk: Walk,
+    device: PtyDevice,
+    imu_pub: zenoh.Publisher,
+    stop: threading.Event,
+    field: MagneticField,
+    started: list[float],
+) -> None:
     """100 Hz IMU samples from the simulator's model and 1 Hz NMEA epochs, paced on the monotonic clock."""
     imu = Imu(field, np.random.default_rng(3))
     t0 = time.monotonic()
@@ -106,28 +118,42 @@ def replay(walk: Walk, device: PtyDevice, imu_pub: zenoh.Publisher, stop: thread
 
 
 def test_leaving_the_route_on_a_replayed_track_is_noticed_within_10_s_and_a_new_route_follows(
-        runtime: RuntimeSettings, tmp_path: Path):
+    runtime: RuntimeSettings, tmp_path: Path
+):
     points = track()
     frame = LocalFrame(points[0].latitude_deg, points[0].longitude_deg)
     xml, destination, junction_m = map_xml(points, frame)
     (tmp_path / "korita.osm").write_text(xml)
     graph = build_map(tmp_path / "korita.osm", tmp_path / "korita.graph.npz").out
     earth = MagneticModel().at(frame.lat0_deg, frame.lon0_deg, dt.date(2010, 6, 1))  # the field there and then
-    field = MagneticField(horizontal_ut=earth.horizontal_ut, declination_deg=earth.declination_deg,
-                          down_ut=earth.total_ut * math.sin(math.radians(earth.inclination_deg)))
+    field = MagneticField(
+        horizontal_ut=earth.horizontal_ut,
+        declination_deg=earth.declination_deg,
+        down_ut=earth.total_ut * math.sin(math.radians(earth.inclination_deg)),
+    )
     device = PtyDevice(tmp_path / "gnss0")
     env = bus_env(runtime)
     stop, started = threading.Event(), []
     with zenoh.open(zenoh_config(runtime)) as session:
         alive = LivelinessWatch(session, runtime.rig)
         routes = Watch(session, runtime.rig, "routing.route", "routing")
-        procs = [start(["run", "gnss", "--set", f"port={device.path}", "--set", "receiver=none"], env),
-                 start(["run", "localization"], env),
-                 start(["run", "routing", "--set", f"map={graph}",
-                        "--set", f"destination={destination[0]:.7f},{destination[1]:.7f}"], env)]
+        procs = [
+            start(["run", "gnss", "--set", f"port={device.path}", "--set", "receiver=none"], env),
+            start(["run", "localization"], env),
+            start(
+                [
+                    "run",
+                    "routing",
+                    "--set",
+                    f"map={graph}",
+                    "--set",
+                    f"destination={destination[0]:.7f},{destination[1]:.7f}",
+                ],
+                env,
+            ),
+        ]
         imu_pub = session.declare_publisher(registry.topic("imu.sample").key(runtime.rig))
-        feeder = threading.Thread(target=replay, args=(Walk(points, frame), device, imu_pub, stop,
-                                                       field, started))
+        feeder = threading.Thread(target=replay, args=(Walk(points, frame), device, imu_pub, stop, field, started))
         try:
             for name in ("gnss", "localization", "routing"):
                 alive.wait_for(name, "put", timeout_s=30)
@@ -136,8 +162,9 @@ def test_leaving_the_route_on_a_replayed_track_is_noticed_within_10_s_and_a_new_
             first = routes.items[0]
             assert first.found and "Side path" in " ".join(i.text for i in first.instructions)
             left_at = started[0] + junction_m / SPEED_MPS
-            wait_until(lambda: routes.count() >= 2, junction_m / SPEED_MPS + 2 * bound_s(10.0),
-                       "a new route after leaving")
+            wait_until(
+                lambda: routes.count() >= 2, junction_m / SPEED_MPS + 2 * bound_s(10.0), "a new route after leaving"
+            )
             noticed_s = time.monotonic() - left_at
             second = routes.items[1]
         finally:
@@ -149,5 +176,8 @@ def test_leaving_the_route_on_a_replayed_track_is_noticed_within_10_s_and_a_new_
             outputs = [p.communicate(timeout=15)[0] for p in procs]
             device.close()
     assert 0 < noticed_s < bound_s(10.0), outputs[2][-3000:]
-    assert second.found and second.route_id != first.route_id and "Side path" in \
-        " ".join(i.text for i in second.instructions)
+    assert (
+        second.found
+        and second.route_id != first.route_id
+        and "Side path" in " ".join(i.text for i in second.instructions)
+    )

@@ -62,8 +62,14 @@ def test_filter_keeps_pedestrian_ways_and_drops_the_rest(built, router):
 def test_way_tags_reach_the_edges(router):
     g = router.graph
     sidewalk = g.edge[edges_of_way(router, 101)[0]]
-    assert (g.text(sidewalk["surface"]), g.text(sidewalk["smoothness"]), sidewalk["lit"], sidewalk["width_m"],
-            sidewalk["paved"], osm_tags.FOOTWAYS[sidewalk["footway"]]) == ("asphalt", "good", 1, 2.5, 1, "sidewalk")
+    assert (
+        g.text(sidewalk["surface"]),
+        g.text(sidewalk["smoothness"]),
+        sidewalk["lit"],
+        sidewalk["width_m"],
+        sidewalk["paved"],
+        osm_tags.FOOTWAYS[sidewalk["footway"]],
+    ) == ("asphalt", "good", 1, 2.5, 1, "sidewalk")
     road = g.edge[edges_of_way(router, 100)[0]]
     assert (road["lanes"], road["maxspeed_kmh"], osm_tags.SIDEWALKS[road["sidewalk"]]) == (3, 50, "separate")
     steps = g.edge[edges_of_way(router, 106)[0]]
@@ -87,9 +93,13 @@ def test_crossing_node_tags_reach_crossing_edges_and_vertices(router):
     assert osm_tags.CROSSINGS[g.vertex[node3]["crossing"]] == "signals"
 
 
-@pytest.mark.parametrize(("profile", "c1", "c2", "c3", "steps", "road"), [
-    ("default", 5 / 2, (5 + 10) / 2, (5 + 10 + 10 + 50) / 2, 2.0, 3.0),
-    ("cautious", 10 / 2, (10 + 60 + 20) / 2, (10 + 40 + 60 + 20 + 300) / 2, 10.0, 3.0)])
+@pytest.mark.parametrize(
+    ("profile", "c1", "c2", "c3", "steps", "road"),
+    [
+        ("default", 5 / 2, (5 + 10) / 2, (5 + 10 + 10 + 50) / 2, 2.0, 3.0),
+        ("cautious", 10 / 2, (10 + 60 + 20) / 2, (10 + 40 + 60 + 20 + 300) / 2, 10.0, 3.0),
+    ],
+)
 def test_costs_per_profile(router, profile, c1, c2, c3, steps, road):
     g = router.graph
     cost = router.costs(load_profile(profile))[0]
@@ -109,14 +119,23 @@ def test_default_route_crosses_with_sound_and_takes_the_steps(router):
     assert kinds == [K.DEPART, K.CROSSING, K.STEPS, K.CONTINUE, K.TURN_RIGHT, K.ARRIVE]
     depart, crossing, steps, _, turn, arrive = result.instructions
     assert depart.text == "Head east along the sidewalk"
-    assert crossing.text == ("Turn left and cross Rue Grimaldi at traffic lights with sound and vibration, "
-                             "tactile paving")
-    assert (crossing.crossing_type, crossing.signal_sound, crossing.signal_vibration, crossing.tactile_paving,
-            crossing.street_name) == ("traffic_signals", True, True, True, "Rue Grimaldi")
+    assert crossing.text == (
+        "Turn left and cross Rue Grimaldi at traffic lights with sound and vibration, tactile paving"
+    )
+    assert (
+        crossing.crossing_type,
+        crossing.signal_sound,
+        crossing.signal_vibration,
+        crossing.tactile_paving,
+        crossing.street_name,
+    ) == ("traffic_signals", True, True, True, "Rue Grimaldi")
     assert crossing.turn_deg == pytest.approx(-90, abs=1)
     assert steps.text == "Steps up, 12 steps, handrail"
-    assert (turn.text, turn.street_name, round(turn.turn_deg)) == ("Turn right onto Allée des Pins",
-                                                                   "Allée des Pins", 90)
+    assert (turn.text, turn.street_name, round(turn.turn_deg)) == (
+        "Turn right onto Allée des Pins",
+        "Allée des Pins",
+        90,
+    )
     assert arrive.waypoint_index == len(result.waypoints) - 1
     assert result.waypoints[crossing.waypoint_index].node_id == 13  # the south end of crossing C1
     assert result.waypoints[0].node_id == 0 and result.waypoints[-1].node_id == 0  # snapped onto edges
@@ -166,10 +185,17 @@ def test_unreachable_and_far_requests_give_errors_not_exceptions(router):
     assert "no destination" in router.route(at(5, -12)).error
 
 
-@pytest.mark.parametrize(("query", "name"), [
-    ("musee oceanographique", "Musée Océanographique"), ("CAFE DE L'OPERA", "Café de l'Opéra"),
-    ("chemin des pecheurs", "Chemin des Pêcheurs"), ("Chemin des Pecheur", "Chemin des Pêcheurs"),
-    ("pins", "Allée des Pins"), ("boulevard albert ier", "Boulevard Albert Ier")])
+@pytest.mark.parametrize(
+    ("query", "name"),
+    [
+        ("musee oceanographique", "Musée Océanographique"),
+        ("CAFE DE L'OPERA", "Café de l'Opéra"),
+        ("chemin des pecheurs", "Chemin des Pêcheurs"),
+        ("Chemin des Pecheur", "Chemin des Pêcheurs"),
+        ("pins", "Allée des Pins"),
+        ("boulevard albert ier", "Boulevard Albert Ier"),
+    ],
+)
 def test_names_forgive_case_accents_and_spelling(router, query, name):
     assert router.names.find(query, near=at(0, 0)).name == name
 
@@ -201,19 +227,25 @@ def test_bad_map_files_give_one_line_map_errors(tmp_path):
     empty.write_text('<osm version="0.6"><node id="1" version="1" lat="1" lon="1"/></osm>')
     broken = tmp_path / "broken.graph.npz"
     broken.write_bytes(b"PK\x03\x04 truncated")
-    for call, words in ((lambda: build_map(tmp_path / "missing.osm.pbf", tmp_path / "x.npz"), "not found"),
-                        (lambda: build_map(garbage, tmp_path / "x.npz"), "cannot read"),
-                        (lambda: build_map(empty, tmp_path / "x.npz"), "no walkable ways"),
-                        (lambda: load_graph(tmp_path / "missing.graph.npz"), "not found"),
-                        (lambda: load_graph(broken), "cannot read")):
+    for call, words in (
+        (lambda: build_map(tmp_path / "missing.osm.pbf", tmp_path / "x.npz"), "not found"),
+        (lambda: build_map(garbage, tmp_path / "x.npz"), "cannot read"),
+        (lambda: build_map(empty, tmp_path / "x.npz"), "no walkable ways"),
+        (lambda: load_graph(tmp_path / "missing.graph.npz"), "not found"),
+        (lambda: load_graph(broken), "cannot read"),
+    ):
         with pytest.raises(MapError, match=words) as info:
             call()
         assert "\n" not in str(info.value)
 
 
 def test_bad_profiles_give_one_line_profile_errors(tmp_path):
-    cases = {"typo.yaml": "stepz_factor: 3\n", "low.yaml": "steps_factor: 0.5\n", "list.yaml": "- 1\n",
-             "bad.yaml": "steps_factor: [\n"}
+    cases = {
+        "typo.yaml": "stepz_factor: 3\n",
+        "low.yaml": "steps_factor: 0.5\n",
+        "list.yaml": "- 1\n",
+        "bad.yaml": "steps_factor: [\n",
+    }
     for name, text in cases.items():
         (tmp_path / name).write_text(text)
         with pytest.raises(ProfileError) as info:

@@ -70,8 +70,9 @@ def test_astar_equals_dijkstra_on_random_reachable_pairs(routers, name):
     for row, source in enumerate(sources):
         reachable = np.flatnonzero(np.isfinite(dist[row]))
         for target in rng.choice(reachable, 20):
-            assert router.vertex_cost(int(source), int(target), profile) == pytest.approx(dist[row, target],
-                                                                                        rel=1e-9, abs=1e-6)
+            assert router.vertex_cost(int(source), int(target), profile) == pytest.approx(
+                dist[row, target], rel=1e-9, abs=1e-6
+            )
             checked += 1
     assert checked == 1000
 
@@ -97,10 +98,11 @@ def test_routes_between_points_equal_the_best_of_the_snapped_ends(routers, name)
         if router.component[g.e_u[start.edge]] != router.component[g.e_u[end.edge]]:  # jitter left the component
             assert not result.found and result.error == UNREACHABLE
             continue
-        expect = min(per_m[start.edge] * a + dist[row[u], w] + per_m[end.edge] * b
-                     for u, a in ((g.e_u[start.edge], start.offset_m), (g.e_v[start.edge], g.e_len[start.edge] -
-                                                                          start.offset_m))
-                     for w, b in ((g.e_u[end.edge], end.offset_m), (g.e_v[end.edge], g.e_len[end.edge] - end.offset_m)))
+        expect = min(
+            per_m[start.edge] * a + dist[row[u], w] + per_m[end.edge] * b
+            for u, a in ((g.e_u[start.edge], start.offset_m), (g.e_v[start.edge], g.e_len[start.edge] - start.offset_m))
+            for w, b in ((g.e_u[end.edge], end.offset_m), (g.e_v[end.edge], g.e_len[end.edge] - end.offset_m))
+        )
         if start.edge == end.edge:
             expect = min(expect, per_m[start.edge] * abs(end.offset_m - start.offset_m))
         assert result.found and result.cost == pytest.approx(expect, rel=1e-9, abs=1e-6)
@@ -136,8 +138,9 @@ def test_nearest_vertex_and_edge_equal_brute_force(routers, name):
         vertex, distance = router.index.nearest_vertex(a, b)
         assert distance == pytest.approx(np.hypot(vx - x, vy - y).min(), abs=1e-6)
         assert np.hypot(vx[vertex] - x, vy[vertex] - y) == pytest.approx(distance, abs=1e-9)
-        t = np.clip(((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / np.maximum((bx - ax) ** 2 + (by - ay) ** 2, 1e-12),
-                    0, 1)
+        t = np.clip(
+            ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / np.maximum((bx - ax) ** 2 + (by - ay) ** 2, 1e-12), 0, 1
+        )
         brute = np.hypot(ax + t * (bx - ax) - x, ay + t * (by - ay) - y).min()
         assert router.index.snap(a, b).distance_m == pytest.approx(brute, abs=1e-6)
 

@@ -22,10 +22,12 @@ CASINO_SQUARE = (43.7394, 7.4276)
 STRAIGHT_SIDEWALK = (43.7416925, 7.4281807)
 
 
-def request(origin: tuple[float, float], destination: tuple[float, float] | None = None, name: str = ""
-            ) -> navigation_pb2.RouteRequest:
-    req = navigation_pb2.RouteRequest(origin=navigation_pb2.LatLon(latitude_deg=origin[0], longitude_deg=origin[1]),
-                                      destination_name=name)
+def request(
+    origin: tuple[float, float], destination: tuple[float, float] | None = None, name: str = ""
+) -> navigation_pb2.RouteRequest:
+    req = navigation_pb2.RouteRequest(
+        origin=navigation_pb2.LatLon(latitude_deg=origin[0], longitude_deg=origin[1]), destination_name=name
+    )
     if destination is not None:
         req.destination.latitude_deg, req.destination.longitude_deg = destination
     return req
@@ -55,8 +57,10 @@ def test_routes_by_query_and_clear_refusals(runtime: RuntimeSettings, tmp_path: 
             alive.wait_for("routing", "put", timeout_s=30)
             route = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, CASINO_SQUARE))
             assert route.found and 300 < route.length_m < 1500 and route.shortest_length_m <= route.length_m + 1e-6
-            assert route.waypoints[0].distance_m == 0 and route.instructions[-1].kind == \
-                navigation_pb2.INSTRUCTION_KIND_ARRIVE
+            assert (
+                route.waypoints[0].distance_m == 0
+                and route.instructions[-1].kind == navigation_pb2.INSTRUCTION_KIND_ARRIVE
+            )
             by_name = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, name="place du casino"))
             assert by_name.found, by_name.error
             far = ask(session, runtime.rig, request(STRAIGHT_SIDEWALK, (43.0, 7.0)))  # at sea

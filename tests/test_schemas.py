@@ -14,13 +14,21 @@ from wayfinder.tools import protogen
 pytestmark = pytest.mark.unit
 
 MODULES = (audio_pb2, health_pb2, image_pb2, navigation_pb2, perception_pb2, sensors_pb2)
-UNIT_SUFFIX = re.compile(
-    r"_(m|deg|s|ms|ns|hz|px|mps|mps2|radps|ut|c|mb|bytes|percent)$"
-)
+UNIT_SUFFIX = re.compile(r"_(m|deg|s|ms|ns|hz|px|mps|mps2|radps|ut|c|mb|bytes|percent)$")
 # Dimensionless quantities and components whose unit is carried by the enclosing field's name.
 DIMENSIONLESS = {
-    "hdop", "confidence", "walkable_fraction", "normal_x", "normal_y", "normal_z",
-    "x", "y", "z", "w", "distortion", "cost",
+    "hdop",
+    "confidence",
+    "walkable_fraction",
+    "normal_x",
+    "normal_y",
+    "normal_z",
+    "x",
+    "y",
+    "z",
+    "w",
+    "distortion",
+    "cost",
 }
 FLOAT_TYPES = {FieldDescriptor.TYPE_DOUBLE, FieldDescriptor.TYPE_FLOAT}
 

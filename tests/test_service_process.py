@@ -15,8 +15,9 @@ pytestmark = pytest.mark.realtime
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_service_is_alive_then_exits_cleanly_within_2_s(runtime: RuntimeSettings, session: zenoh.Session,
-                                                        tmp_path, sig):
+def test_service_is_alive_then_exits_cleanly_within_2_s(
+    runtime: RuntimeSettings, session: zenoh.Session, tmp_path, sig
+):
     watch = LivelinessWatch(session, runtime.rig)
     proc = start(["run", "recorder", "--set", f"output={tmp_path}/r.mcap"], bus_env(runtime))
     try:
@@ -34,8 +35,7 @@ def test_service_is_alive_then_exits_cleanly_within_2_s(runtime: RuntimeSettings
     assert (tmp_path / "r.mcap").stat().st_size > 0
 
 
-def test_hung_service_loses_liveliness_within_1_s(runtime: RuntimeSettings, session: zenoh.Session,
-                                                  tmp_path):
+def test_hung_service_loses_liveliness_within_1_s(runtime: RuntimeSettings, session: zenoh.Session, tmp_path):
     watch = LivelinessWatch(session, runtime.rig)
     proc = start(["run", "recorder", "--set", f"output={tmp_path}/r.mcap"], bus_env(runtime))
     try:

@@ -28,8 +28,7 @@ def load(environ: dict[str, str], overrides: tuple[str, ...] = ()) -> MapSetting
 def test_environment_and_overrides_are_typed(tmp_path: Path):
     graph = tmp_path / "monaco.graph"
     graph.write_bytes(b"")
-    got = load({"WF_ROUTING_MAP_FILE": str(graph), "WF_ROUTING_PROFILES": "default, no_steps"},
-               ("speed_mps=1.4",))
+    got = load({"WF_ROUTING_MAP_FILE": str(graph), "WF_ROUTING_PROFILES": "default, no_steps"}, ("speed_mps=1.4",))
     assert got.map_file == graph and got.speed_mps == 1.4 and got.profiles == ["default", "no_steps"]
     assert settings.load(RuntimeSettings, None, environ={"WF_ZENOH_CONNECT": ""}).zenoh_connect == []
     assert load({"WF_ROUTING_MAP_FILE": str(graph), "WF_ROUTING_REPORT": ""}).report is None
@@ -40,8 +39,7 @@ def test_environment_and_overrides_are_typed(tmp_path: Path):
     [
         ({"WF_ROUTING_MAP_FILE": "/no/such/monaco.graph"}, (), "WF_ROUTING_MAP_FILE"),
         ({"WF_ROUTING_MAP_FLIE": "x"}, (), "WF_ROUTING_MAP_FLIE"),
-        ({"WF_ROUTING_MAP_FILE": "/etc/hostname", "WF_ROUTING_SPEED_MPS": "fast"}, (),
-         "WF_ROUTING_SPEED_MPS"),
+        ({"WF_ROUTING_MAP_FILE": "/etc/hostname", "WF_ROUTING_SPEED_MPS": "fast"}, (), "WF_ROUTING_SPEED_MPS"),
         ({"WF_ROUTING_MAP_FILE": "/etc/hostname"}, ("speed=2",), "'speed'"),
         ({"WF_ROUTING_MAP_FILE": "/etc/hostname"}, ("speed_mps",), "speed_mps"),
     ],
@@ -77,8 +75,7 @@ def test_runtime_settings_ignore_service_scopes_but_not_typos():
 @pytest.mark.process
 def test_service_with_bad_setting_exits_non_zero_with_one_line(extra_env, args, names):
     env = bus_env(RuntimeSettings(zenoh_connect=["tcp/127.0.0.1:1"]), **extra_env)
-    result = subprocess.run([*WAYFINDER, "run", "recorder", *args], env=env, capture_output=True,
-                            text=True, timeout=30)
+    result = subprocess.run([*WAYFINDER, "run", "recorder", *args], env=env, capture_output=True, text=True, timeout=30)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and names in lines[0] and lines[0].startswith("wayfinder recorder:"), lines

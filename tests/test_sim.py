@@ -86,8 +86,9 @@ def test_sonar_range_to_a_wall_within_5_cm(straight):
             if poly.contains(Point(*(mid + normal * 0.1))):
                 normal = -normal
             stand = mid + normal * 2.0
-            if world.surface(*stand) in ("sidewalk", "ground", "footway") and \
-                    world.wall_distance_m(*stand) == pytest.approx(2.0, abs=0.01):
+            if world.surface(*stand) in ("sidewalk", "ground", "footway") and world.wall_distance_m(
+                *stand
+            ) == pytest.approx(2.0, abs=0.01):
                 heading = math.degrees(math.atan2(-normal[0], -normal[1])) % 360
                 readings = {sid: (r, ok) for sid, r, ok in sim.sonar.measure(*stand, heading, 0.0)}
                 for sid in ("centre_left", "centre_right"):
@@ -105,14 +106,15 @@ def test_gnss_error_stays_in_its_band_and_grows_near_walls(straight):
     for walls in (math.inf, 1.0):
         gnss = Gnss(build(straight).frame, sigma, np.random.default_rng(3))
         e = np.array([gnss.fix(0.0, 0.0, 0.1, walls)[2:] for _ in range(20000)])
-        errors[walls] = np.sqrt((e ** 2).sum(1).mean())
+        errors[walls] = np.sqrt((e**2).sum(1).mean())
     assert 0.8 * sigma < errors[math.inf] < 2.0 * sigma, errors
     assert errors[1.0] > 1.8 * errors[math.inf]
 
 
 def test_polar_grid_edges_and_field_of_view():
-    sector, band = GRID_4X3.bin_of(np.array([-60.0, -30.0, 0.0, 59.9, 60.0, 60.1, -61, 10]),
-                                      np.array([0.1, 1.5, 3.0, 4.4, 4.5, 1.0, 1.0, 4.6]))
+    sector, band = GRID_4X3.bin_of(
+        np.array([-60.0, -30.0, 0.0, 59.9, 60.0, 60.1, -61, 10]), np.array([0.1, 1.5, 3.0, 4.4, 4.5, 1.0, 1.0, 4.6])
+    )
     assert sector.tolist() == [0, 1, 2, 3, 3, -1, -1, -1]
     assert band.tolist() == [0, 1, 2, 2, 2, -1, -1, -1]
 
@@ -168,10 +170,17 @@ def test_cane_finds_low_obstacles_but_not_head_level_ones(straight):
 @needs_shared("osm/monaco.osm.pbf")
 def test_warned_of_a_head_level_obstacle_the_walker_raises_a_forearm_and_ducks_under_it(straight):
     # A banner across the whole sidewalk, 0.7 m ahead: no way round it.
-    high = build(with_obstacles(straight, [{"kind": "sign_board", "along_m": 6, "offset_m": 0, "width_m": 12}],
-                                duration_s=30))
-    warning = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT, azimuth_deg=0,
-                            distance_m=0.7, text="urgent head-level obstacle ahead", reason="head-level obstacle ahead")
+    high = build(
+        with_obstacles(straight, [{"kind": "sign_board", "along_m": 6, "offset_m": 0, "width_m": 12}], duration_s=30)
+    )
+    warning = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_SPEECH,
+        priority=audio_pb2.CUE_PRIORITY_URGENT,
+        azimuth_deg=0,
+        distance_m=0.7,
+        text="urgent head-level obstacle ahead",
+        reason="head-level obstacle ahead",
+    )
     outcomes = {}
     for warned in (False, True):
         w = walker.start(high)
@@ -190,13 +199,19 @@ def test_warned_of_a_head_level_obstacle_the_walker_raises_a_forearm_and_ducks_u
 @needs_shared("osm/monaco.osm.pbf")
 def test_walker_stops_on_urgent_vehicle_warning_and_sidesteps_frontal_ones(straight):
     world = build(with_obstacles(straight, []))
-    vehicle = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT,
-                            text="stop, car", azimuth_deg=-40)
+    vehicle = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT, text="stop, car", azimuth_deg=-40
+    )
     stopped, _ = run_walker(world, [(2.0, vehicle)], seconds=3.5)
     free, _ = run_walker(world, seconds=3.5)
     assert stopped.distance_m < free.distance_m - 1.2
-    frontal = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEEP, priority=audio_pb2.CUE_PRIORITY_URGENT,
-                            azimuth_deg=10, distance_m=1.5, reason="obstruction front right")
+    frontal = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_BEEP,
+        priority=audio_pb2.CUE_PRIORITY_URGENT,
+        azimuth_deg=10,
+        distance_m=1.5,
+        reason="obstruction front right",
+    )
     stepped, _ = run_walker(world, [(1.0, frontal)], seconds=2.5)
     assert stepped.offset_m < -0.5  # stepped to the left, away from the obstruction
 
@@ -209,8 +224,9 @@ def test_walker_turns_back_on_the_beacon_but_not_off_the_sidewalk(straight):
     w, _ = run_walker(world, [(0.5, back)], seconds=1.6)
     assert abs(wrap_deg(w.heading_deg - start.heading_deg)) > 60
     for side in (-90, 90):  # the road on one side, the buildings on the other
-        w, events = run_walker(world, [(0.5, audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=side))],
-                               seconds=1.6)
+        w, events = run_walker(
+            world, [(0.5, audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=side))], seconds=1.6
+        )
         assert abs(wrap_deg(w.heading_deg - start.heading_deg)) < 30 and not [e for e in events if e.kind == "fall"]
     diffuse = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=180, channel=audio_pb2.AUDIO_CHANNEL_BOTH)
     w, _ = run_walker(world, [(0.5, diffuse)], seconds=1.6)
@@ -254,8 +270,10 @@ def test_layout_names_accepted_by_settings_are_the_layouts():
 
 @needs_shared("osm/monaco.osm.pbf")
 def test_what_holds_up_a_branch_or_a_sign_is_an_obstacle_in_the_truth_and_the_picture(straight):
-    scenario = with_obstacles(straight, [{"kind": "branch", "along_m": 6.0, "offset_m": 0.0},
-                                         {"kind": "sign_board", "along_m": 12.0, "offset_m": 0.0}])
+    scenario = with_obstacles(
+        straight,
+        [{"kind": "branch", "along_m": 6.0, "offset_m": 0.0}, {"kind": "sign_board", "along_m": 12.0, "offset_m": 0.0}],
+    )
     sim = Simulation(scenario, RigConfig(camera_pitch_deg=10.0))
     supports = {t.name: t for t in sim.world.things if t.name in ("trunk", "post")}
     assert set(supports) == {"trunk", "post"}

@@ -23,8 +23,12 @@ from wayfinder.settings import RuntimeSettings
 def test_wfson_roundtrip_and_rejections():
     line = encode_wfson(7, [1200, 0, 4500, 230]).strip()
     assert parse_wfson(line, 4).ranges_mm == (1200, 0, 4500, 230)
-    for bad, why in [(line.replace(b"1200", b"1300"), "checksum"), (line[:-3], "not a"),
-                     (encode_wfson(7, [1, 2, 3]).strip(), "3 ranges"), (b"$WFSON,1,2,3,4,5*ZZ", "not a")]:
+    for bad, why in [
+        (line.replace(b"1200", b"1300"), "checksum"),
+        (line[:-3], "not a"),
+        (encode_wfson(7, [1, 2, 3]).strip(), "3 ranges"),
+        (b"$WFSON,1,2,3,4,5*ZZ", "not a"),
+    ]:
         with pytest.raises(ParseError, match=why):
             parse_wfson(bad, 4)
     assert parse_maxsonar(b"R047", inches=True).ranges_mm == (1194,)
@@ -42,14 +46,18 @@ def test_fuzzed_lines_never_raise_anything_but_parse_errors(data):
             continue
         # Anything accepted is a well-formed sentence whose checksum matches.
         if sweep.seq is not None:
-            assert data.startswith(b"$WFSON,") and xor_checksum(data[1:data.index(b"*")]) == int(data[-2:], 16)
+            assert data.startswith(b"$WFSON,") and xor_checksum(data[1 : data.index(b"*")]) == int(data[-2:], 16)
         else:
             assert data.startswith(b"R") and data[1:].isdigit()
 
 
 @settings(max_examples=10_000, deadline=None)
-@given(st.lists(st.integers(0, 10_000), min_size=4, max_size=4), st.integers(0, 2**32 - 1),
-       st.integers(0, 40), st.integers(0, 255))
+@given(
+    st.lists(st.integers(0, 10_000), min_size=4, max_size=4),
+    st.integers(0, 2**32 - 1),
+    st.integers(0, 40),
+    st.integers(0, 255),
+)
 @pytest.mark.unit
 def test_a_corrupted_byte_is_never_accepted(ranges, seq, position, value):
     line = bytearray(encode_wfson(seq, ranges).strip())
@@ -69,10 +77,12 @@ def test_a_corrupted_byte_is_never_accepted(ranges, seq, position, value):
 def test_implausible_jumps_and_out_of_range_are_invalid():
     belt = Belt(Settings())
     t = 0.0
+
     def sweep(mm):
         nonlocal t
         t += 0.1
         return [r.valid for r in belt.sweep(encode_wfson(int(t * 10), mm).strip(), t).readings]
+
     assert sweep([3000, 3000, 3000, 3000]) == [True] * 4
     assert sweep([3000, 300, 3000, 0]) == [True, False, True, False]  # 2.7 m in 0.1 s; no echo
     assert sweep([3000, 310, 3000, 5000]) == [True, True, True, False]  # the near reading repeats; beyond 4.5 m
@@ -106,8 +116,11 @@ def test_driver_survives_garbage_and_a_vanishing_device(runtime: RuntimeSettings
         send(5)
         wait_until(lambda: got.count() >= before + 5, 3, "sweeps after the garbage")
         device.unplug()
-        wait_until(lambda: got.health is not None and got.health.state == health_pb2.SERVICE_STATE_DEGRADED,
-                   5, "health to report the lost device")
+        wait_until(
+            lambda: got.health is not None and got.health.state == health_pb2.SERVICE_STATE_DEGRADED,
+            5,
+            "health to report the lost device",
+        )
         assert "belt" in got.health.detail
         device.plug()
         back = time.monotonic()

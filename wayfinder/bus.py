@@ -75,15 +75,15 @@ def stamp_header(msg: Message, source: str, seq: int, valid: bool) -> None:
 
 
 class Publisher(Generic[M]):
-    def __init__(
-        self, bus: Bus, topic: Topic[M], key: str, congestion: zenoh.CongestionControl | None = None
-    ) -> None:
+    def __init__(self, bus: Bus, topic: Topic[M], key: str, congestion: zenoh.CongestionControl | None = None) -> None:
         self.topic = topic
         self.key = key
         self._bus = bus
         qos = topic.qos
         self._pub = bus.session_for(topic).declare_publisher(
-            key, priority=qos.priority, congestion_control=congestion or qos.congestion,
+            key,
+            priority=qos.priority,
+            congestion_control=congestion or qos.congestion,
             express=qos.express,
         )
         self._seq = 0
@@ -168,8 +168,7 @@ class Subscription(Generic[M]):
         payload = sample.payload.to_bytes()
         if len(payload) > self.topic.max_bytes:
             self._bus.errors.add(f"oversized:{self.topic.name}")
-            log.warning("dropped %d-byte message on %s (limit %d)", len(payload), sample.key_expr,
-                        self.topic.max_bytes)
+            log.warning("dropped %d-byte message on %s (limit %d)", len(payload), sample.key_expr, self.topic.max_bytes)
             return None
         try:
             msg = self.topic.msg.FromString(payload)
@@ -275,7 +274,7 @@ class Bus:
                 if self._shm is None:
                     self._shm = zenoh.shm.ShmProvider.default_backend(SHM_POOL_BYTES)
                 buf = self._shm.alloc(len(data), zenoh.shm.GarbageCollect())
-            buf[0:len(data)] = data
+            buf[0 : len(data)] = data
             return buf
         except Exception as exc:  # pool exhausted or SHM unavailable: the plain path still works
             self.errors.add("shm_fallback")
@@ -302,8 +301,6 @@ class Bus:
                 session.close()
 
 
-def subscribe_raw(
-    session: zenoh.Session, key: str, callback: Callable[[zenoh.Sample], None]
-) -> zenoh.Subscriber:
+def subscribe_raw(session: zenoh.Session, key: str, callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber:
     """Every sample on `key`, undecoded (recorder, status). The callback must be quick."""
     return session.declare_subscriber(key, callback)

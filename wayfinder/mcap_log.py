@@ -43,12 +43,15 @@ class McapLog:
             schema = self._schemas.get(topic.msg_name)
             if schema is None:
                 schema = self._writer.register_schema(
-                    name=topic.msg_name, encoding="protobuf",
+                    name=topic.msg_name,
+                    encoding="protobuf",
                     data=build_file_descriptor_set(topic.msg).SerializeToString(),
                 )
                 self._schemas[topic.msg_name] = schema
             channel = self._writer.register_channel(
-                topic=key, message_encoding="protobuf", schema_id=schema,
+                topic=key,
+                message_encoding="protobuf",
+                schema_id=schema,
                 metadata={"registry_topic": topic.name},
             )
             self._channels[key] = channel
@@ -56,8 +59,11 @@ class McapLog:
 
     def write(self, key: str, topic: registry.Topic, payload: bytes, log_time_ns: int) -> None:
         self._writer.add_message(
-            channel_id=self._channel(key, topic), log_time=log_time_ns, data=payload,
-            publish_time=log_time_ns, sequence=self._sequence,
+            channel_id=self._channel(key, topic),
+            log_time=log_time_ns,
+            data=payload,
+            publish_time=log_time_ns,
+            sequence=self._sequence,
         )
         self._sequence += 1
         self.written += 1

@@ -27,8 +27,20 @@ from wayfinder.msgs import (
 ROOT = "wf"
 # Every service, by the name that `wayfinder run <name>` takes (its code is services/<name>/service.py) and that
 # scopes its WF_<NAME>_* settings; docker-compose.yml places each on a host (a test keeps the two equal).
-SERVICES = ("router", "recorder", "sim", "camera", "sonar", "gnss", "imu", "depth", "localization", "routing",
-            "guidance", "audio")
+SERVICES = (
+    "router",
+    "recorder",
+    "sim",
+    "camera",
+    "sonar",
+    "gnss",
+    "imu",
+    "depth",
+    "localization",
+    "routing",
+    "guidance",
+    "audio",
+)
 
 
 class Delivery(enum.Enum):
@@ -88,54 +100,180 @@ class Topic(Generic[M]):
 
 
 TOPICS: tuple[Topic, ...] = (
-    Topic("camera.stereo", "camera/stereo", image_pb2.StereoPair, 15, "camera", FRAME, 8 * MiB,
-          "rectified stereo pair with intrinsics and baseline"),
-    Topic("camera.rgbd", "camera/rgbd", image_pb2.DepthFrame, 30, "camera", FRAME, 8 * MiB,
-          "colour image with aligned depth"),
-    Topic("camera.color", "camera/color", image_pb2.Image, 30, "camera", FRAME, 8 * MiB,
-          "monocular colour image for detection and segmentation"),
-    Topic("camera.preview", "camera/preview", image_pb2.CompressedImage, 2, "camera", DIAGNOSTIC,
-          description="small JPEG for the dashboard"),
-    Topic("sonar.ranges", "sonar/ranges", sensors_pb2.SonarRanges, 10, "sonar", SAFETY, 64 * 1024,
-          "one sweep of the ultrasonic belt"),
+    Topic(
+        "camera.stereo",
+        "camera/stereo",
+        image_pb2.StereoPair,
+        15,
+        "camera",
+        FRAME,
+        8 * MiB,
+        "rectified stereo pair with intrinsics and baseline",
+    ),
+    Topic(
+        "camera.rgbd",
+        "camera/rgbd",
+        image_pb2.DepthFrame,
+        30,
+        "camera",
+        FRAME,
+        8 * MiB,
+        "colour image with aligned depth",
+    ),
+    Topic(
+        "camera.color",
+        "camera/color",
+        image_pb2.Image,
+        30,
+        "camera",
+        FRAME,
+        8 * MiB,
+        "monocular colour image for detection and segmentation",
+    ),
+    Topic(
+        "camera.preview",
+        "camera/preview",
+        image_pb2.CompressedImage,
+        2,
+        "camera",
+        DIAGNOSTIC,
+        description="small JPEG for the dashboard",
+    ),
+    Topic(
+        "sonar.ranges",
+        "sonar/ranges",
+        sensors_pb2.SonarRanges,
+        10,
+        "sonar",
+        SAFETY,
+        64 * 1024,
+        "one sweep of the ultrasonic belt",
+    ),
     Topic("gnss.fix", "gnss/fix", sensors_pb2.GnssFix, 10, "gnss", STREAM, 64 * 1024),
     Topic("imu.sample", "imu/sample", sensors_pb2.ImuSample, 100, "imu", STREAM, 64 * 1024),
-    Topic("depth.grid", "depth/grid", perception_pb2.ObstacleGrid, 15, "depth", SAFETY,
-          description="seed 002 polar cumulative grid and ground plane"),
-    Topic("depth.obstacles", "depth/obstacles", perception_pb2.ObstacleList, 15, "depth", SAFETY,
-          description="positive, head-level and negative obstacles from depth"),
-    Topic("depth.free_direction", "depth/free_direction", perception_pb2.FreeDirection, 15, "depth",
-          SAFETY, description="seed 000 five-way avoidance direction"),
-    Topic("detection.obstacles", "detection/obstacles", perception_pb2.ObstacleList, 10, "detection",
-          SAFETY, description="detected and tracked objects with hazard levels"),
-    Topic("segmentation.walkable", "segmentation/walkable", perception_pb2.WalkableArea, 5,
-          "segmentation", STATE, description="walkable ground and path correction"),
-    Topic("localization.heading", "localization/heading", sensors_pb2.Heading, 20, "localization",
-          STATE),
+    Topic(
+        "depth.grid",
+        "depth/grid",
+        perception_pb2.ObstacleGrid,
+        15,
+        "depth",
+        SAFETY,
+        description="seed 002 polar cumulative grid and ground plane",
+    ),
+    Topic(
+        "depth.obstacles",
+        "depth/obstacles",
+        perception_pb2.ObstacleList,
+        15,
+        "depth",
+        SAFETY,
+        description="positive, head-level and negative obstacles from depth",
+    ),
+    Topic(
+        "depth.free_direction",
+        "depth/free_direction",
+        perception_pb2.FreeDirection,
+        15,
+        "depth",
+        SAFETY,
+        description="seed 000 five-way avoidance direction",
+    ),
+    Topic(
+        "detection.obstacles",
+        "detection/obstacles",
+        perception_pb2.ObstacleList,
+        10,
+        "detection",
+        SAFETY,
+        description="detected and tracked objects with hazard levels",
+    ),
+    Topic(
+        "segmentation.walkable",
+        "segmentation/walkable",
+        perception_pb2.WalkableArea,
+        5,
+        "segmentation",
+        STATE,
+        description="walkable ground and path correction",
+    ),
+    Topic("localization.heading", "localization/heading", sensors_pb2.Heading, 20, "localization", STATE),
     Topic("localization.pose", "localization/pose", navigation_pb2.Pose, 10, "localization", STATE),
-    Topic("routing.route", "routing/route", navigation_pb2.Route, 0, "routing", CONTROL, 8 * MiB,
-          "the active route, on every change"),
+    Topic(
+        "routing.route",
+        "routing/route",
+        navigation_pb2.Route,
+        0,
+        "routing",
+        CONTROL,
+        8 * MiB,
+        "the active route, on every change",
+    ),
     Topic("routing.guidance", "routing/guidance", navigation_pb2.GuidanceState, 5, "routing", STATE),
-    Topic("guidance.cue", "guidance/cue", audio_pb2.Cue, 0, "guidance", SAFETY, 64 * 1024,
-          "what to tell the user, rendered by audio"),
-    Topic("user.command", "user/command", audio_pb2.UserCommand, 0, "dashboard", CONTROL, 64 * 1024,
-          "repeat, verbosity, mute, pause, destination"),
-    Topic("health", "health/{service}", health_pb2.ServiceHealth, 1, EVERY_SERVICE, DIAGNOSTIC,
-          description="every service's health at 1 Hz"),
+    Topic(
+        "guidance.cue",
+        "guidance/cue",
+        audio_pb2.Cue,
+        0,
+        "guidance",
+        SAFETY,
+        64 * 1024,
+        "what to tell the user, rendered by audio",
+    ),
+    Topic(
+        "user.command",
+        "user/command",
+        audio_pb2.UserCommand,
+        0,
+        "dashboard",
+        CONTROL,
+        64 * 1024,
+        "repeat, verbosity, mute, pause, destination",
+    ),
+    Topic(
+        "health",
+        "health/{service}",
+        health_pb2.ServiceHealth,
+        1,
+        EVERY_SERVICE,
+        DIAGNOSTIC,
+        description="every service's health at 1 Hz",
+    ),
     # Ground truth from the simulator: for evaluation and the dashboard, never read by services under test.
     Topic("sim.truth.pose", "sim/truth/pose", truth_pb2.TruePose, 10, "sim", STATE),
     Topic("sim.truth.objects", "sim/truth/objects", truth_pb2.TrueObjects, 10, "sim", STATE),
-    Topic("sim.truth.grid", "sim/truth/grid", truth_pb2.TrueGrid, 10, "sim", STATE,
-          description="objects in each seed-002 polar bin"),
-    Topic("sim.truth.labels", "sim/truth/labels", image_pb2.Image, 15, "sim", FRAME, 8 * MiB,
-          "CamVid class per pixel of the left camera"),
-    Topic("sim.event", "sim/event", truth_pb2.SimEvent, 0, "sim", CONTROL, 64 * 1024,
-          "collisions, falls, arrival"),
+    Topic(
+        "sim.truth.grid",
+        "sim/truth/grid",
+        truth_pb2.TrueGrid,
+        10,
+        "sim",
+        STATE,
+        description="objects in each seed-002 polar bin",
+    ),
+    Topic(
+        "sim.truth.labels",
+        "sim/truth/labels",
+        image_pb2.Image,
+        15,
+        "sim",
+        FRAME,
+        8 * MiB,
+        "CamVid class per pixel of the left camera",
+    ),
+    Topic("sim.event", "sim/event", truth_pb2.SimEvent, 0, "sim", CONTROL, 64 * 1024, "collisions, falls, arrival"),
 )
 
 # Query keys (zenoh queryables): request message in, reply message out.
-ROUTE_QUERY = Topic("routing.query", "routing/query", navigation_pb2.RouteRequest, 0, "routing",
-                    CONTROL, description="route request; the reply is a Route", reply=navigation_pb2.Route)
+ROUTE_QUERY = Topic(
+    "routing.query",
+    "routing/query",
+    navigation_pb2.RouteRequest,
+    0,
+    "routing",
+    CONTROL,
+    description="route request; the reply is a Route",
+    reply=navigation_pb2.Route,
+)
 
 # Liveliness tokens, one per running service.
 ALIVE_PATH = "alive/{service}"
@@ -181,7 +319,7 @@ def topic_for_key(key: str) -> Topic | None:
     for t in TOPICS + _QUERIES:
         if "{service}" in t.path:
             prefix = t.path.split("{service}")[0]
-            rest = path[len(prefix):] if path.startswith(prefix) else ""
+            rest = path[len(prefix) :] if path.startswith(prefix) else ""
             if rest and "/" not in rest:
                 return t
         elif t.path == path:
@@ -199,8 +337,10 @@ def _enum_name(value: object) -> str:
 
 def markdown_table() -> str:
     """The topic table of the README (`wayfinder topics`); a test keeps the two equal."""
-    rows = ["| topic | key under `wf/<rig>/` | message | rate Hz | producer | priority | congestion | delivery |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| topic | key under `wf/<rig>/` | message | rate Hz | producer | priority | congestion | delivery |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for t in (*TOPICS, ROUTE_QUERY):
         delivery = f"{t.qos.delivery.value} {t.qos.depth}" + (", own session" if t.qos.own_session else "")
         rows.append(

@@ -22,8 +22,15 @@ READ_TIMEOUT_S = 0.05
 
 
 class SerialLink:
-    def __init__(self, port: str, baudrate: int, errors: ErrorCounters, stop: threading.Event,
-                 max_line_bytes: int = 512, on_change: Callable[[str | None], None] | None = None) -> None:
+    def __init__(
+        self,
+        port: str,
+        baudrate: int,
+        errors: ErrorCounters,
+        stop: threading.Event,
+        max_line_bytes: int = 512,
+        on_change: Callable[[str | None], None] | None = None,
+    ) -> None:
         """`on_change` gets a one-line problem when the device is missing or lost, None when it is open."""
         self.port, self.baudrate = port, baudrate
         self._on_change = on_change or (lambda problem: None)
@@ -111,7 +118,7 @@ class SerialLink:
                 if end < 0:
                     break
                 line = bytes(buffer[:end]).strip(b"\r\n")
-                del buffer[:end + 1]
+                del buffer[: end + 1]
                 if len(line) > self.max_line_bytes:
                     self.errors.add("line_too_long")
                 elif line:

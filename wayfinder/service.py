@@ -37,7 +37,6 @@ M = TypeVar("M", bound=Message)
 GIL_SWITCH_INTERVAL_S = 0.0005
 
 
-
 class Service:
     """One running service: its bus, inputs, outputs, health and stop signal."""
 
@@ -114,12 +113,19 @@ class Service:
     def health(self) -> health_pb2.ServiceHealth:
         now = time.monotonic()
         inputs = [i.report(now, self.runtime.stale_after_periods, self.runtime.stale_min_s) for i in self._inputs]
-        state, detail = overall_state(inputs, {i.topic for i in self._inputs if i.required},
-                                      self.stop.is_set(), list(self._conditions.values()))
+        state, detail = overall_state(
+            inputs, {i.topic for i in self._inputs if i.required}, self.stop.is_set(), list(self._conditions.values())
+        )
         msg = health_pb2.ServiceHealth(
-            service=self.name, state=state, detail=detail, inputs=inputs,
-            uptime_s=now - self._started, cpu_percent=self._process.cpu_percent(None),
-            rss_mb=self._process.memory_info().rss / 2**20, pid=os.getpid(), host=socket.gethostname(),
+            service=self.name,
+            state=state,
+            detail=detail,
+            inputs=inputs,
+            uptime_s=now - self._started,
+            cpu_percent=self._process.cpu_percent(None),
+            rss_mb=self._process.memory_info().rss / 2**20,
+            pid=os.getpid(),
+            host=socket.gethostname(),
         )
         for pub in self._publishers:
             msg.outputs.add(topic=pub.topic.name, rate_hz=pub.meter.rate_hz(now), published=pub.meter.count)

@@ -114,7 +114,7 @@ def load(
     for var, raw in environ.items():
         if not var.startswith(scope_prefix) or (service is None and var.startswith(foreign)):
             continue
-        field = var[len(scope_prefix):].lower()
+        field = var[len(scope_prefix) :].lower()
         if field not in fields:
             raise SettingsError(f"unknown setting {var} (known: {', '.join(sorted(fields)) or 'none'})")
         values[field] = _coerce(model, field, raw)

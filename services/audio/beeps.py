@@ -36,7 +36,7 @@ def tone(frequency_hz: float, duration_s: float, sample_rate_hz: int, ramp_s: fl
     if ramp > 0:
         rise = 0.5 - 0.5 * np.cos(np.pi * np.arange(ramp) / ramp)
         out[:ramp] *= rise
-        out[n - ramp:] *= rise[::-1]
+        out[n - ramp :] *= rise[::-1]
     return out.astype(np.float32)
 
 
@@ -57,7 +57,7 @@ def render_beeps(spec: BeepSpec, sample_rate_hz: int, level: float) -> np.ndarra
     hop = round(spec.interval_s * sample_rate_hz)
     mono = np.zeros(hop * (spec.repetitions - 1) + len(beep), dtype=np.float32)
     for i in range(spec.repetitions):
-        mono[i * hop:i * hop + len(beep)] = beep
+        mono[i * hop : i * hop + len(beep)] = beep
     stereo = route(mono, spec.channel)
     stereo.flags.writeable = False
     return stereo

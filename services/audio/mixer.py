@@ -119,7 +119,7 @@ class _Voice:
 
     def take(self, n: int) -> np.ndarray:
         k = max(0, min(n, self.end - self.pos))
-        chunk = self.cue.samples[self.pos:self.pos + k]
+        chunk = self.cue.samples[self.pos : self.pos + k]
         if self.fade_from is not None:
             gain = 1.0 - (np.arange(self.pos, self.pos + k) - self.fade_from + 1) / self.fade_frames
             chunk = chunk * np.clip(gain, 0.0, 1.0).astype(np.float32)[:, None]
@@ -128,7 +128,7 @@ class _Voice:
 
     def mix_into(self, out: np.ndarray) -> None:
         chunk = self.take(len(out) - self.delay)
-        out[self.delay:self.delay + len(chunk)] += chunk
+        out[self.delay : self.delay + len(chunk)] += chunk
         self.delay = 0
 
 
@@ -300,8 +300,13 @@ class Mixer:
         if cue.kind == BEEP:
             self._supersede_free_beeps()
         playing = self._current
-        if cue.kind == BEEP and playing is not None and playing.fade_from is None and playing.cue.kind == BEEP \
-                and playing.cue.priority <= cue.priority:
+        if (
+            cue.kind == BEEP
+            and playing is not None
+            and playing.fade_from is None
+            and playing.cue.kind == BEEP
+            and playing.cue.priority <= cue.priority
+        ):
             # The burst playing tells of the grid as it was: the newer beep carries it as it is now (seed 002
             # beeps the current closest obstacle), so it does not wait for the old burst to finish.
             self._stop(playing, "superseded")
@@ -327,7 +332,7 @@ class Mixer:
                     break
             voice = self._current
             chunk = voice.take(len(out) - pos)
-            out[pos:pos + len(chunk)] += chunk
+            out[pos : pos + len(chunk)] += chunk
             speech = speech or voice.cue.kind == SPEECH
             urgent = urgent or voice.cue.priority >= URGENT
             pos += len(chunk)

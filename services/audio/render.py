@@ -72,15 +72,21 @@ def _sound_limits(duration_s: float, frequency_hz: float, sample_rate_hz: int) -
 
 
 class Renderer:
-    def __init__(self, settings: AudioSettings, hrirs: HrirSet | None = None,
-                 speech_engine: SpeechEngine | None = None) -> None:
+    def __init__(
+        self, settings: AudioSettings, hrirs: HrirSet | None = None, speech_engine: SpeechEngine | None = None
+    ) -> None:
         """Loads the HRIRs (HrtfError if they cannot be read). A missing speech engine is not fatal:
         `speech_error` says why, and SPEECH cues raise CueError with that reason."""
         s = settings
         self.settings = s
-        self.spatial = SpatialRenderer(hrirs or HrirSet.load(s.hrtf_sofa, s.sample_rate_hz), s.tone_level,
-                                       s.tone_min_elevation_deg, s.tone_max_elevation_deg,
-                                       s.reference_distance_m, s.distance_floor_db)
+        self.spatial = SpatialRenderer(
+            hrirs or HrirSet.load(s.hrtf_sofa, s.sample_rate_hz),
+            s.tone_level,
+            s.tone_min_elevation_deg,
+            s.tone_max_elevation_deg,
+            s.reference_distance_m,
+            s.distance_floor_db,
+        )
         if self.spatial.hrirs.sample_rate_hz != s.sample_rate_hz:
             raise HrtfError(f"HRIRs at {self.spatial.hrirs.sample_rate_hz} Hz for output at {s.sample_rate_hz} Hz")
         self.speech: Speech | None = None
@@ -99,8 +105,9 @@ class Renderer:
             _finite(cue, "azimuth_deg", "elevation_deg", "distance_m", "duration_s", "frequency_hz")
             duration_s = cue.duration_s if cue.duration_s > 0 else self.settings.tone_duration_s
             _sound_limits(duration_s, cue.frequency_hz, self.settings.sample_rate_hz)
-            samples = self.spatial.tone(cue.azimuth_deg, cue.elevation_deg, cue.distance_m, duration_s,
-                                        max(cue.frequency_hz, 0.0))
+            samples = self.spatial.tone(
+                cue.azimuth_deg, cue.elevation_deg, cue.distance_m, duration_s, max(cue.frequency_hz, 0.0)
+            )
             channel = SPATIAL
         elif kind == audio_pb2.CUE_KIND_BEACON:
             _finite(cue, "azimuth_deg", "duration_s", "frequency_hz")
@@ -118,21 +125,28 @@ class Renderer:
             raise CueError(f"cue kind {name} cannot be rendered")
         samples.flags.writeable = False
         deadline_ms = cue.deadline_ms or self.settings.default_deadline_ms
-        return RenderedCue(kind, cue.priority, channel, samples, cue.header.stamp_ns, deadline_ms, cue.reason,
-                           cue.text)
+        return RenderedCue(kind, cue.priority, channel, samples, cue.header.stamp_ns, deadline_ms, cue.reason, cue.text)
 
     def _beep(self, cue: audio_pb2.Cue) -> tuple[np.ndarray, int]:
         _finite(cue, "duration_s", "frequency_hz", "interval_s")
         complete = cue.frequency_hz > 0 and cue.repetitions > 0 and cue.duration_s > 0
         if not complete or cue.channel not in (LEFT, RIGHT, BOTH):
-            raise CueError(f"beep needs frequency_hz, repetitions, duration_s and a LEFT, RIGHT or BOTH channel "
-                           f"(got {cue.frequency_hz:g} Hz, {cue.repetitions} x {cue.duration_s:g} s, channel "
-                           f"{cue.channel})")
-        spec = BeepSpec(cue.frequency_hz, cue.duration_s, cue.repetitions, cue.channel,
-                        max(cue.interval_s, cue.duration_s) if cue.interval_s > 0 else 2 * cue.duration_s)
+            raise CueError(
+                f"beep needs frequency_hz, repetitions, duration_s and a LEFT, RIGHT or BOTH channel "
+                f"(got {cue.frequency_hz:g} Hz, {cue.repetitions} x {cue.duration_s:g} s, channel "
+                f"{cue.channel})"
+            )
+        spec = BeepSpec(
+            cue.frequency_hz,
+            cue.duration_s,
+            cue.repetitions,
+            cue.channel,
+            max(cue.interval_s, cue.duration_s) if cue.interval_s > 0 else 2 * cue.duration_s,
+        )
         if spec.repetitions > MAX_BEEPS or spec.length_s > MAX_BEEP_S:
-            raise CueError(f"beep of {spec.repetitions} x {spec.length_s:.2f} s is too long "
-                           f"(at most {MAX_BEEPS} x {MAX_BEEP_S} s)")
+            raise CueError(
+                f"beep of {spec.repetitions} x {spec.length_s:.2f} s is too long (at most {MAX_BEEPS} x {MAX_BEEP_S} s)"
+            )
         _sound_limits(spec.length_s, spec.frequency_hz, self.settings.sample_rate_hz)
         return render_beeps(spec, self.settings.sample_rate_hz, self.settings.beep_level), spec.channel
 
@@ -157,5 +171,12 @@ class Renderer:
 
 def build_mixer(settings: AudioSettings) -> Mixer:
     """The mixer for these settings, on CLOCK_MONOTONIC."""
-    return Mixer(MixerConfig(settings.sample_rate_hz, settings.duck_db, settings.beacon_period_s,
-                             settings.beacon_timeout_s, settings.max_queue))
+    return Mixer(
+        MixerConfig(
+            settings.sample_rate_hz,
+            settings.duck_db,
+            settings.beacon_period_s,
+            settings.beacon_timeout_s,
+            settings.max_queue,
+        )
+    )

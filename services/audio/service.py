@@ -66,11 +66,18 @@ def main(service: Service, settings: Settings) -> None:
             log.error("%s", exc)
             service.condition("output", str(exc))
     if device is None:  # a file, or no sound card: the loop still keeps the clock, deadlines and counters
-        sink = WavSink(settings.wav_path, settings.sample_rate_hz) if settings.wav_path else \
-            NullSink(settings.sample_rate_hz)
-        loop = threading.Thread(target=run_output_loop, name="audio-out", daemon=True,
-                                args=(mixer, sink, settings.block_frames, service.stop),
-                                kwargs={"on_events": on_events})
+        sink = (
+            WavSink(settings.wav_path, settings.sample_rate_hz)
+            if settings.wav_path
+            else NullSink(settings.sample_rate_hz)
+        )
+        loop = threading.Thread(
+            target=run_output_loop,
+            name="audio-out",
+            daemon=True,
+            args=(mixer, sink, settings.block_frames, service.stop),
+            kwargs={"on_events": on_events},
+        )
         loop.start()
     else:
         device.start()

@@ -51,8 +51,17 @@ class NullSink:
         self.frames_written += len(block)
         for e in events:
             if e.what == "started":
-                self.cue_starts.append(CueStart(audio_pb2.CueKind.Name(e.kind), e.priority, e.reason,
-                                                e.stamp_ns, e.frame, e.at_ns, round(e.latency_ms, 3)))
+                self.cue_starts.append(
+                    CueStart(
+                        audio_pb2.CueKind.Name(e.kind),
+                        e.priority,
+                        e.reason,
+                        e.stamp_ns,
+                        e.frame,
+                        e.at_ns,
+                        round(e.latency_ms, 3),
+                    )
+                )
             elif e.what == "dropped_stale":
                 self.dropped.append(e)
 
@@ -78,21 +87,32 @@ class WavSink(NullSink):
     def close(self) -> None:
         """Finish the WAV and write the cue log beside it (`.cues.json`)."""
         self._wav.close()
-        doc = {"sample_rate_hz": self.sample_rate_hz, "frames": self.frames_written,
-               "cue_starts": [asdict(c) for c in self.cue_starts], "dropped_stale": len(self.dropped)}
+        doc = {
+            "sample_rate_hz": self.sample_rate_hz,
+            "frames": self.frames_written,
+            "cue_starts": [asdict(c) for c in self.cue_starts],
+            "dropped_stale": len(self.dropped),
+        }
         self.path.with_suffix(".cues.json").write_text(json.dumps(doc, indent=1) + "\n")
 
     def __enter__(self) -> WavSink:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()
 
 
-def run_output_loop(mixer: Mixer, sink: NullSink, block_frames: int, stop: threading.Event,
-                    clock_ns: Callable[[], int] = time.monotonic_ns, max_blocks: int | None = None,
-                    on_events: Callable[[list[PlaybackEvent]], None] | None = None) -> int:
+def run_output_loop(
+    mixer: Mixer,
+    sink: NullSink,
+    block_frames: int,
+    stop: threading.Event,
+    clock_ns: Callable[[], int] = time.monotonic_ns,
+    max_blocks: int | None = None,
+    on_events: Callable[[list[PlaybackEvent]], None] | None = None,
+) -> int:
     """Pull and write one block per block period until `stop` is set (or `max_blocks`); returns blocks written.
 
     Block k is due at start + k periods: a late loop writes back to back until it catches up, so the file's
@@ -115,8 +135,7 @@ def run_output_loop(mixer: Mixer, sink: NullSink, block_frames: int, stop: threa
 
 
 class SoundDeviceSink:
-    def __init__(self, mixer: Mixer, sample_rate_hz: int, block_frames: int,
-                 device: str | int | None = None) -> None:
+    def __init__(self, mixer: Mixer, sample_rate_hz: int, block_frames: int, device: str | int | None = None) -> None:
         """Opens (does not start) an output stream whose callback pulls from `mixer`."""
         try:
             import sounddevice as sd  # imported here: it needs the PortAudio library at import
@@ -124,8 +143,15 @@ class SoundDeviceSink:
             raise AudioDeviceError(f"PortAudio not available ({exc}); apt-get install libportaudio2") from None
         try:
             sd.query_devices(device, "output")
-            self.stream = sd.OutputStream(samplerate=sample_rate_hz, blocksize=block_frames, channels=2,
-                                          dtype="float32", device=device, latency="low", callback=self._callback)
+            self.stream = sd.OutputStream(
+                samplerate=sample_rate_hz,
+                blocksize=block_frames,
+                channels=2,
+                dtype="float32",
+                device=device,
+                latency="low",
+                callback=self._callback,
+            )
         except (ValueError, sd.PortAudioError) as exc:
             message = " ".join(str(exc).split())
             raise AudioDeviceError(f"no audio output device {device or '(default)'}: {message}") from None

@@ -70,8 +70,7 @@ class HrirSet:
         fft_len = 2 * int(2 ** np.ceil(np.log2(hrir_len)))
         spectra = np.fft.rfft(ir, n=fft_len, axis=2).astype(np.complex64)
         loudest = np.abs(spectra).max(axis=(0, 1))
-        return cls(sample_rate_hz, np.column_stack([azimuth, elevation]), units, spectra, loudest, fft_len,
-                   hrir_len)
+        return cls(sample_rate_hz, np.column_stack([azimuth, elevation]), units, spectra, loudest, fft_len, hrir_len)
 
     def tone_gain(self, frequency_hz: float) -> float:
         """Gain that brings a pure tone from its loudest direction and ear back to the source level.
@@ -93,13 +92,13 @@ class HrirSet:
         hop = self.fft_len - self.hrir_len + 1
         blocks = -(-len(mono) // hop)
         padded = np.zeros(blocks * hop, dtype=np.float32)
-        padded[:len(mono)] = mono
+        padded[: len(mono)] = mono
         spectra = np.fft.rfft(padded.reshape(blocks, hop), n=self.fft_len, axis=1)
         pieces = np.fft.irfft(spectra[:, None, :] * self.spectra[index][None], n=self.fft_len, axis=2)
         out = np.zeros((2, (blocks - 1) * hop + self.fft_len), dtype=np.float32)
         for b in range(blocks):
-            out[:, b * hop:b * hop + self.fft_len] += pieces[b]
-        return np.ascontiguousarray(out[:, :len(mono) + self.hrir_len - 1].T)
+            out[:, b * hop : b * hop + self.fft_len] += pieces[b]
+        return np.ascontiguousarray(out[:, : len(mono) + self.hrir_len - 1].T)
 
 
 def tone_frequency_hz(elevation_deg: float, min_elevation_deg: float, max_elevation_deg: float) -> float:
@@ -128,21 +127,24 @@ class SpatialRenderer:
     reference_distance_m: float = 1.0
     distance_floor_db: float = -30.0
 
-    def _placed_tone(self, frequency_hz: float, duration_s: float, gain: float, azimuth_deg: float,
-                     elevation_deg: float) -> np.ndarray:
+    def _placed_tone(
+        self, frequency_hz: float, duration_s: float, gain: float, azimuth_deg: float, elevation_deg: float
+    ) -> np.ndarray:
         h = self.hrirs
         mono = tone(frequency_hz, duration_s, h.sample_rate_hz) * np.float32(gain * h.tone_gain(frequency_hz))
         return h.convolve(mono, h.nearest(azimuth_deg, elevation_deg))
 
-    def tone(self, azimuth_deg: float, elevation_deg: float, distance_m: float, duration_s: float,
-             frequency_hz: float = 0.0) -> np.ndarray:
+    def tone(
+        self, azimuth_deg: float, elevation_deg: float, distance_m: float, duration_s: float, frequency_hz: float = 0.0
+    ) -> np.ndarray:
         """An obstacle's tone: pitch from elevation (unless `frequency_hz` > 0), gain from distance."""
         f = frequency_hz or tone_frequency_hz(elevation_deg, self.min_elevation_deg, self.max_elevation_deg)
         gain = self.level * distance_gain(distance_m, self.reference_distance_m, self.distance_floor_db)
         return self._placed_tone(f, duration_s, gain, azimuth_deg, elevation_deg)
 
-    def beacon(self, azimuth_deg: float, duration_s: float = BEACON_S, frequency_hz: float = 0.0,
-               diffuse: bool = False) -> np.ndarray:
+    def beacon(
+        self, azimuth_deg: float, duration_s: float = BEACON_S, frequency_hz: float = 0.0, diffuse: bool = False
+    ) -> np.ndarray:
         """The direction beacon: azimuth only, at ear level, at the reference loudness. Diffuse (the position is
         too uncertain near a waypoint to point anywhere): the same tone in both ears, from no direction."""
         f = frequency_hz or tone_frequency_hz(0.0, self.min_elevation_deg, self.max_elevation_deg)

@@ -39,8 +39,14 @@ class SpeechEngine(Protocol):
 
 
 class EspeakNg:
-    def __init__(self, voice: str = "en-us", words_per_minute: int = 175, pitch: int = 50,
-                 executable: str = "espeak-ng", timeout_s: float = 10.0) -> None:
+    def __init__(
+        self,
+        voice: str = "en-us",
+        words_per_minute: int = 175,
+        pitch: int = 50,
+        executable: str = "espeak-ng",
+        timeout_s: float = 10.0,
+    ) -> None:
         path = shutil.which(executable)
         if path is None:
             raise SpeechError(f"{executable} not found on PATH (apt-get install espeak-ng)")
@@ -56,11 +62,19 @@ class EspeakNg:
 
     def synthesise(self, text: str) -> tuple[np.ndarray, int]:
         # Text goes in on stdin, so a phrase starting with "-" is never taken for an option.
-        cmd = [self.path, "--stdout", "--stdin", "-v", self.voice, "-s", str(self.words_per_minute),
-               "-p", str(self.pitch)]
+        cmd = [
+            self.path,
+            "--stdout",
+            "--stdin",
+            "-v",
+            self.voice,
+            "-s",
+            str(self.words_per_minute),
+            "-p",
+            str(self.pitch),
+        ]
         try:
-            done = subprocess.run(cmd, input=text.encode(), capture_output=True, timeout=self.timeout_s,
-                                  check=False)
+            done = subprocess.run(cmd, input=text.encode(), capture_output=True, timeout=self.timeout_s, check=False)
         except subprocess.TimeoutExpired:
             raise SpeechError(f"espeak-ng took over {self.timeout_s} s for {text[:40]!r}") from None
         if done.returncode != 0 or not done.stdout:
@@ -76,13 +90,19 @@ def read_wav_mono(data: bytes) -> tuple[np.ndarray, int]:
             raise SpeechError(f"expected 16-bit WAV, got {8 * w.getsampwidth()}-bit")
         channels, rate = w.getnchannels(), w.getframerate()
         pcm = w.readframes(w.getnframes())
-    samples = np.frombuffer(pcm[:len(pcm) - len(pcm) % (2 * channels)], dtype="<i2").reshape(-1, channels)
+    samples = np.frombuffer(pcm[: len(pcm) - len(pcm) % (2 * channels)], dtype="<i2").reshape(-1, channels)
     return (samples.mean(axis=1) / 32768.0).astype(np.float32), rate
 
 
 class Speech:
-    def __init__(self, engine: SpeechEngine, sample_rate_hz: int, level: float = 0.7,
-                 cache_dir: Path | None = None, max_phrases: int = 256) -> None:
+    def __init__(
+        self,
+        engine: SpeechEngine,
+        sample_rate_hz: int,
+        level: float = 0.7,
+        cache_dir: Path | None = None,
+        max_phrases: int = 256,
+    ) -> None:
         self.engine = engine
         self.sample_rate_hz = sample_rate_hz
         self.level = level

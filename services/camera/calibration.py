@@ -33,8 +33,12 @@ class StereoCalibration:
         return float(np.linalg.norm(self.t))
 
     def save(self, path: Path) -> None:
-        doc = {"image_size": list(self.image_size), "rms_px": self.rms_px, "pairs_used": self.pairs_used,
-               **{k: getattr(self, k).tolist() for k in ("k1", "d1", "k2", "d2", "r", "t")}}
+        doc = {
+            "image_size": list(self.image_size),
+            "rms_px": self.rms_px,
+            "pairs_used": self.pairs_used,
+            **{k: getattr(self, k).tolist() for k in ("k1", "d1", "k2", "d2", "r", "t")},
+        }
         path.write_text(json.dumps(doc, indent=2) + "\n")
 
     @classmethod
@@ -60,7 +64,7 @@ def calibrate(lefts: list[Path], rights: list[Path], board: tuple[int, int], squ
     if len(lefts) != len(rights) or not lefts:
         raise CalibrationError(f"{len(lefts)} left and {len(rights)} right images: need equal, non-zero counts")
     grid = np.zeros((board[0] * board[1], 3), np.float32)
-    grid[:, :2] = np.mgrid[0:board[0], 0:board[1]].T.reshape(-1, 2) * square_m
+    grid[:, :2] = np.mgrid[0 : board[0], 0 : board[1]].T.reshape(-1, 2) * square_m
     obj, pts1, pts2, size = [], [], [], None
     for lp, rp in zip(lefts, rights, strict=True):
         left, right = cv2.imread(str(lp)), cv2.imread(str(rp))
@@ -77,7 +81,8 @@ def calibrate(lefts: list[Path], rights: list[Path], board: tuple[int, int], squ
     _, k1, d1, _, _ = cv2.calibrateCamera(obj, pts1, size, None, None)
     _, k2, d2, _, _ = cv2.calibrateCamera(obj, pts2, size, None, None)
     rms, k1, d1, k2, d2, r, t, _, _ = cv2.stereoCalibrate(
-        obj, pts1, pts2, k1, d1, k2, d2, size, criteria=CRITERIA, flags=cv2.CALIB_USE_INTRINSIC_GUESS)
+        obj, pts1, pts2, k1, d1, k2, d2, size, criteria=CRITERIA, flags=cv2.CALIB_USE_INTRINSIC_GUESS
+    )
     return StereoCalibration(size, k1, d1, k2, d2, r, t.ravel(), float(rms), len(obj))
 
 
@@ -93,8 +98,9 @@ class Rectifier:
 
     @classmethod
     def from_calibration(cls, c: StereoCalibration) -> Rectifier:
-        r1, r2, p1, p2, _, _, _ = cv2.stereoRectify(c.k1, c.d1, c.k2, c.d2, c.image_size, c.r, c.t.reshape(3, 1),
-                                                    flags=cv2.CALIB_ZERO_DISPARITY, alpha=0)
+        r1, r2, p1, p2, _, _, _ = cv2.stereoRectify(
+            c.k1, c.d1, c.k2, c.d2, c.image_size, c.r, c.t.reshape(3, 1), flags=cv2.CALIB_ZERO_DISPARITY, alpha=0
+        )
         m1 = cv2.initUndistortRectifyMap(c.k1, c.d1, r1, p1, c.image_size, cv2.CV_16SC2)
         m2 = cv2.initUndistortRectifyMap(c.k2, c.d2, r2, p2, c.image_size, cv2.CV_16SC2)
         return cls(m1, m2, p1, abs(float(p2[0, 3] / p2[0, 0])), c.image_size)

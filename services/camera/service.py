@@ -88,16 +88,23 @@ class Framer:
         if rectifier is not None:
             p = rectifier.p1
             self.intrinsics = image_pb2.CameraIntrinsics(
-                width_px=rectifier.size[0], height_px=rectifier.size[1], fx_px=p[0, 0], fy_px=p[1, 1],
-                cx_px=p[0, 2], cy_px=p[1, 2], baseline_m=rectifier.baseline_m)
+                width_px=rectifier.size[0],
+                height_px=rectifier.size[1],
+                fx_px=p[0, 0],
+                fy_px=p[1, 1],
+                cx_px=p[0, 2],
+                cy_px=p[1, 2],
+                baseline_m=rectifier.baseline_m,
+            )
 
     def messages(self, images: list[np.ndarray], source: Source) -> tuple[str, Frame, np.ndarray]:
         """(registry topic name, message, the image to preview)."""
         if isinstance(source, RealSense):
             color, depth = images
             fx, fy, cx, cy = source.intrinsics
-            k = image_pb2.CameraIntrinsics(width_px=color.shape[1], height_px=color.shape[0], fx_px=fx, fy_px=fy,
-                                           cx_px=cx, cy_px=cy)
+            k = image_pb2.CameraIntrinsics(
+                width_px=color.shape[1], height_px=color.shape[0], fx_px=fx, fy_px=fy, cx_px=cx, cy_px=cy
+            )
             rgbd = depth_frame(depth, color, k, depth_scale_m=source.depth_scale_m, min_range_m=0.2, max_range_m=10.0)
             return "camera.rgbd", rgbd, color
         if len(images) == 1:
@@ -112,11 +119,13 @@ class Framer:
 
     def preview(self, image: np.ndarray) -> image_pb2.CompressedImage:
         scale = self.settings.preview_width_px / image.shape[1]
-        small = cv2.resize(image, (self.settings.preview_width_px, max(1, round(image.shape[0] * scale))),
-                           interpolation=cv2.INTER_AREA)
+        small = cv2.resize(
+            image, (self.settings.preview_width_px, max(1, round(image.shape[0] * scale))), interpolation=cv2.INTER_AREA
+        )
         _, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, PREVIEW_QUALITY])
-        return image_pb2.CompressedImage(format="jpeg", data=jpeg.tobytes(), width_px=small.shape[1],
-                                         height_px=small.shape[0])
+        return image_pb2.CompressedImage(
+            format="jpeg", data=jpeg.tobytes(), width_px=small.shape[1], height_px=small.shape[0]
+        )
 
 
 def _open_with_backoff(service: Service, settings: Settings) -> Source | None:
@@ -138,14 +147,17 @@ def _open_with_backoff(service: Service, settings: Settings) -> Source | None:
 
 def main(service: Service, settings: Settings) -> None:
     try:
-        rectifier = Rectifier.from_calibration(StereoCalibration.load(settings.calibration)) \
-            if settings.calibration else None
+        rectifier = (
+            Rectifier.from_calibration(StereoCalibration.load(settings.calibration)) if settings.calibration else None
+        )
     except CalibrationError as exc:
         service.condition("calibration", str(exc))
         raise
     framer = Framer(settings, rectifier)
-    pubs = {name: service.publisher(registry.topic(name)) for name in
-            ("camera.color", "camera.stereo", "camera.rgbd", "camera.preview")}
+    pubs = {
+        name: service.publisher(registry.topic(name))
+        for name in ("camera.color", "camera.stereo", "camera.rgbd", "camera.preview")
+    }
     publish_cost = service.latency("publish_ms")
     pacer = Pacer(settings.rate_hz) if settings.source in ("file", "folder") else None
     next_preview = 0.0

@@ -94,7 +94,7 @@ class SideBySide:
     def read(self) -> list[np.ndarray]:
         (frame,) = self.inner.read()
         half = frame.shape[1] // 2
-        return [frame[:, :half], frame[:, half:2 * half]]
+        return [frame[:, :half], frame[:, half : 2 * half]]
 
     def close(self) -> None:
         self.inner.close()

@@ -9,9 +9,12 @@ from wayfinder.msgs import perception_pb2
 
 CRITICAL_M, GENERAL_M = 1.0, 2.0
 DIRECTIONS = (  # (direction, centre bearing): five 24-degree sectors across -60..60
-    (perception_pb2.AVOID_DIRECTION_LEFT, -48.0), (perception_pb2.AVOID_DIRECTION_LEFT_DIAGONAL, -24.0),
-    (perception_pb2.AVOID_DIRECTION_STRAIGHT, 0.0), (perception_pb2.AVOID_DIRECTION_RIGHT_DIAGONAL, 24.0),
-    (perception_pb2.AVOID_DIRECTION_RIGHT, 48.0))
+    (perception_pb2.AVOID_DIRECTION_LEFT, -48.0),
+    (perception_pb2.AVOID_DIRECTION_LEFT_DIAGONAL, -24.0),
+    (perception_pb2.AVOID_DIRECTION_STRAIGHT, 0.0),
+    (perception_pb2.AVOID_DIRECTION_RIGHT_DIAGONAL, 24.0),
+    (perception_pb2.AVOID_DIRECTION_RIGHT, 48.0),
+)
 HALF_WIDTH_DEG = 12.0
 HORIZON_M = 4.0
 

@@ -39,7 +39,7 @@ def obstacle_disparity(disp: np.ndarray, k: Intrinsics, plane: Plane, height_lim
     """Disparity of obstacle pixels; ground, sky and what is above the height limit become 0 (infinitely far)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         z = k.fx * k.baseline_m / disp
-    v, u = np.mgrid[0:disp.shape[0], 0:disp.shape[1]]
+    v, u = np.mgrid[0 : disp.shape[0], 0 : disp.shape[1]]
     pts = np.stack([(u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z], axis=-1)
     height = plane.height(pts.reshape(-1, 3)).reshape(disp.shape)
     with np.errstate(invalid="ignore"):
@@ -54,11 +54,18 @@ def shrink(img: np.ndarray, size_px: int) -> np.ndarray:
     return cv2.resize(cv2.dilate(img, kernel), (size_px, size_px), interpolation=cv2.INTER_NEAREST)
 
 
-def decide(disp: np.ndarray, k: Intrinsics, plane: Plane, height_limit_m: float, size_px: int = SIZE_PX,
-           trials: int = phemd.TRIALS) -> Decision:
+def decide(
+    disp: np.ndarray,
+    k: Intrinsics,
+    plane: Plane,
+    height_limit_m: float,
+    size_px: int = SIZE_PX,
+    trials: int = phemd.TRIALS,
+) -> Decision:
     width = disp.shape[1]
-    filtered = phemd.filter_disparity(shrink(obstacle_disparity(disp, k, plane, height_limit_m), size_px),
-                                      trials=trials)
+    filtered = phemd.filter_disparity(
+        shrink(obstacle_disparity(disp, k, plane, height_limit_m), size_px), trials=trials
+    )
     regions = layers(filtered, k.fx, k.baseline_m)
     free = np.full(len(avoidance.DIRECTIONS), GENERAL_M)  # seed 000 looks no farther than its general layer
     half_view = avoidance.view_half_deg(width, k.cx, k.fx)
@@ -66,8 +73,10 @@ def decide(disp: np.ndarray, k: Intrinsics, plane: Plane, height_limit_m: float,
         if abs(centre) > half_view:
             free[i] = 0.0  # unseen is not free
     for r in regions:
-        lo, hi = (math.degrees(math.atan(((c + 0.5) * width / size_px - k.cx) / k.fx))
-                  for c in (r.left_px - 0.5, r.right_px + 0.5))
+        lo, hi = (
+            math.degrees(math.atan(((c + 0.5) * width / size_px - k.cx) / k.fx))
+            for c in (r.left_px - 0.5, r.right_px + 0.5)
+        )
         for i, (_, centre) in enumerate(avoidance.DIRECTIONS):
             if lo < centre + avoidance.HALF_WIDTH_DEG and hi > centre - avoidance.HALF_WIDTH_DEG:
                 free[i] = min(free[i], r.nearest_m)

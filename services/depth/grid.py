@@ -130,8 +130,9 @@ def obstacle_points(g: Ground2D, height_limit_m: float) -> np.ndarray:
     return (g.height_m > floor) & (g.height_m < height_limit_m)
 
 
-def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: int,
-               point_area_m2: np.ndarray | None = None) -> BinCounts:
+def accumulate(
+    g: Ground2D, layout: Layout, height_limit_m: float, threshold: int, point_area_m2: np.ndarray | None = None
+) -> BinCounts:
     """Per-bin counts; `point_area_m2` (one per point: its pixel footprint) adds the area test."""
     keep = obstacle_points(g, height_limit_m)
     sector, band = layout.bin_of(g.azimuth_deg[keep], g.range_m[keep])
@@ -152,6 +153,9 @@ def accumulate(g: Ground2D, layout: Layout, height_limit_m: float, threshold: in
     nearest_low = np.full(layout.sectors, np.inf)
     np.minimum.at(nearest_low, low_sector[low_sector >= 0], g.range_m[low][low_sector >= 0])
     below_seen = nearest_low[:, None] <= nearest + LOW_SEEN_BEYOND_M
-    area = None if point_area_m2 is None else \
-        np.bincount(flat, weights=point_area_m2[keep][inside], minlength=size).reshape(shape)
+    area = (
+        None
+        if point_area_m2 is None
+        else np.bincount(flat, weights=point_area_m2[keep][inside], minlength=size).reshape(shape)
+    )
     return BinCounts(layout, body_counts, head_counts, nearest, threshold, below_seen=below_seen, area_m2=area)

@@ -176,8 +176,11 @@ class GroundEstimator:
                 keep, self._seen_ahead_frames = True, self._seen_ahead_frames + 1
             elif self._share_on_current(span, normal) >= RESUME_SHARE:
                 keep, first = True, span
-            elif (self._seen_ahead_frames >= TRUST_FRAMES and self._other_level_frames < LEVEL_HOLD_FRAMES
-                  and self._off_usual(self.height_m) <= self._off_usual(d)):
+            elif (
+                self._seen_ahead_frames >= TRUST_FRAMES
+                and self._other_level_frames < LEVEL_HOLD_FRAMES
+                and self._off_usual(self.height_m) <= self._off_usual(d)
+            ):
                 hold = True
             else:
                 self._seen_ahead_frames = 0

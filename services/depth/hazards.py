@@ -34,8 +34,9 @@ class Drop:
 
 def drops(g: Ground2D, kerb_m: float, min_points: int = MIN_POINTS) -> list[Drop]:
     """Negative obstacles in the corridor, nearest first (at most one of each kind)."""
-    in_corridor = (np.abs(g.right_m) < CORRIDOR_HALF_WIDTH_M) & (g.forward_m > CORRIDOR_FROM_M) \
-        & (g.forward_m < CORRIDOR_TO_M)
+    in_corridor = (
+        (np.abs(g.right_m) < CORRIDOR_HALF_WIDTH_M) & (g.forward_m > CORRIDOR_FROM_M) & (g.forward_m < CORRIDOR_TO_M)
+    )
     fwd, h = g.forward_m[in_corridor], g.height_m[in_corridor]
     edges = np.arange(CORRIDOR_FROM_M, CORRIDOR_TO_M + BAND_M / 2, BAND_M)
     band = np.digitize(fwd, edges) - 1

@@ -52,8 +52,9 @@ def _envelope(h: np.ndarray, want_max: bool, out: np.ndarray) -> bool:
     idx = np.empty(n, np.int64)
     k = 0
     for i in range(1, n - 1):
-        if (want_max and h[i] > h[i - 1] and h[i] >= h[i + 1]) or \
-                (not want_max and h[i] < h[i - 1] and h[i] <= h[i + 1]):
+        if (want_max and h[i] > h[i - 1] and h[i] >= h[i + 1]) or (
+            not want_max and h[i] < h[i - 1] and h[i] <= h[i + 1]
+        ):
             idx[k] = i
             k += 1
     if k < MIRROR:

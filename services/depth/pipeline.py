@@ -83,8 +83,14 @@ class Pipeline:
             intr = rows_binned(intr, binning)
         disp = self.matcher.disparity(left, right)
         t1 = time.perf_counter()
-        out = self._from_depth(depth_from_disparity(disp, intr), intr, pair.left.width_px, pair.left.height_px,
-                               perception_pb2.SENSOR_KIND_STEREO, binning)
+        out = self._from_depth(
+            depth_from_disparity(disp, intr),
+            intr,
+            pair.left.width_px,
+            pair.left.height_px,
+            perception_pb2.SENSOR_KIND_STEREO,
+            binning,
+        )
         out.timings_ms = {"disparity_ms": (t1 - t0) * 1e3, **out.timings_ms}
         out.disparity, out.intrinsics = disp, intr
         return out
@@ -94,8 +100,9 @@ class Pipeline:
         intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px)
         raw = _image(frame.depth, 1, "<u2")
         depth = np.where(raw > 0, raw * frame.depth_scale_m, np.nan).astype(np.float32)
-        out = self._from_depth(depth, intr, frame.depth.width_px, frame.depth.height_px,
-                               perception_pb2.SENSOR_KIND_RGBD)
+        out = self._from_depth(
+            depth, intr, frame.depth.width_px, frame.depth.height_px, perception_pb2.SENSOR_KIND_RGBD
+        )
         # Seed 000 thinks in disparity: that of a stereo head with the rig's baseline at the same depth.
         out.intrinsics = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px, STEREO_BASELINE_M)
         out.disparity = (k.fx_px * STEREO_BASELINE_M / depth).astype(np.float32)
@@ -104,8 +111,9 @@ class Pipeline:
     def _step(self, width_px: int) -> int:
         return max(1, round(width_px / self.config.point_columns))
 
-    def _from_depth(self, depth: np.ndarray, intr: Intrinsics, width: int, height: int, kind: int,
-                    binning: int = 1) -> Outputs:
+    def _from_depth(
+        self, depth: np.ndarray, intr: Intrinsics, width: int, height: int, kind: int, binning: int = 1
+    ) -> Outputs:
         """`depth` may have its rows binned in groups of `binning` (`intr` is then that image's camera)."""
         cfg = self.config
         t0 = time.perf_counter()
@@ -120,28 +128,44 @@ class Pipeline:
         else:
             self.plane = plane
         t2 = time.perf_counter()
-        grid_msg = perception_pb2.ObstacleGrid(layout=self.layout.name, height_limit_m=cfg.height_limit_m,
-                                               point_threshold=point_threshold(width, height, step))
+        grid_msg = perception_pb2.ObstacleGrid(
+            layout=self.layout.name,
+            height_limit_m=cfg.height_limit_m,
+            point_threshold=point_threshold(width, height, step),
+        )
         obstacles = perception_pb2.ObstacleList()
         free = perception_pb2.FreeDirection(direction=perception_pb2.AVOID_DIRECTION_UNSPECIFIED)
         if self.plane is None:
             return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3})
         g = to_ground(points, self.plane)
         footprint_m2 = points[:, 2] ** 2 * (step / intr.fx) * (row_step / intr.fy)  # what a point's pixel covers
-        counts = self.persistence.confirm(accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold,
-                                                     footprint_m2))
+        counts = self.persistence.confirm(
+            accumulate(g, self.layout, cfg.height_limit_m, grid_msg.point_threshold, footprint_m2)
+        )
         t3 = time.perf_counter()
         drops = hazards.drops(g, cfg.kerb_m)
         above = obstacle_points(g, cfg.height_limit_m)
-        direction, bearing, free_m = avoidance.choose(avoidance.free_ranges(
-            g.azimuth_deg[above], g.range_m[above], avoidance.view_half_deg(width, intr.cx, intr.fx)))
+        direction, bearing, free_m = avoidance.choose(
+            avoidance.free_ranges(
+                g.azimuth_deg[above], g.range_m[above], avoidance.view_half_deg(width, intr.cx, intr.fx)
+            )
+        )
         t4 = time.perf_counter()
         self._fill_grid(grid_msg, counts, plane is not None)
         self._fill_obstacles(obstacles, counts, drops, kind)
         free.direction, free.bearing_deg, free.free_range_m = direction, bearing, free_m
-        return Outputs(grid_msg, obstacles, free, {"points_ms": (t1 - t0) * 1e3, "ground_ms": (t2 - t1) * 1e3,
-                                                   "grid_ms": (t3 - t2) * 1e3, "hazards_ms": (t4 - t3) * 1e3},
-                       plane=self.plane)
+        return Outputs(
+            grid_msg,
+            obstacles,
+            free,
+            {
+                "points_ms": (t1 - t0) * 1e3,
+                "ground_ms": (t2 - t1) * 1e3,
+                "grid_ms": (t3 - t2) * 1e3,
+                "hazards_ms": (t4 - t3) * 1e3,
+            },
+            plane=self.plane,
+        )
 
     def _fill_grid(self, msg: perception_pb2.ObstacleGrid, counts: BinCounts, fresh_plane: bool) -> None:
         p = self.plane
@@ -153,29 +177,51 @@ class Pipeline:
         for s in range(lay.sectors):
             for b in range(lay.ranges):
                 occupied = bool(counts.occupied[s, b])
-                msg.bins.add(azimuth_min_deg=lay.sector_edges_deg[s], azimuth_max_deg=lay.sector_edges_deg[s + 1],
-                             range_min_m=lay.range_edges_m[b], range_max_m=lay.range_edges_m[b + 1],
-                             point_count=int(counts.count[s, b]), occupied=occupied, sector_index=s, range_index=b,
-                             nearest_range_m=float(counts.nearest_m[s, b]) if occupied else 0.0)
+                msg.bins.add(
+                    azimuth_min_deg=lay.sector_edges_deg[s],
+                    azimuth_max_deg=lay.sector_edges_deg[s + 1],
+                    range_min_m=lay.range_edges_m[b],
+                    range_max_m=lay.range_edges_m[b + 1],
+                    point_count=int(counts.count[s, b]),
+                    occupied=occupied,
+                    sector_index=s,
+                    range_index=b,
+                    nearest_range_m=float(counts.nearest_m[s, b]) if occupied else 0.0,
+                )
 
-    def _fill_obstacles(self, msg: perception_pb2.ObstacleList, counts: BinCounts, drops: list[hazards.Drop],
-                        kind: int) -> None:
+    def _fill_obstacles(
+        self, msg: perception_pb2.ObstacleList, counts: BinCounts, drops: list[hazards.Drop], kind: int
+    ) -> None:
         centres = sector_centres_deg(self.layout)
         for s, b in zip(*np.nonzero(counts.occupied), strict=True):
             rng = float(counts.nearest_m[s, b])
             head = bool(counts.head_only[s, b])
             msg.obstacles.add(
-                id=1 + s * self.layout.ranges + b, obstacle_class=perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
-                label="head-level obstacle" if head else "obstacle", bearing_deg=float(centres[s]), range_m=rng,
-                hazard_level=_hazard(rng, head), urgent=rng < URGENT_M or (head and rng < HIGH_HAZARD_M * 2),
+                id=1 + s * self.layout.ranges + b,
+                obstacle_class=perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
+                label="head-level obstacle" if head else "obstacle",
+                bearing_deg=float(centres[s]),
+                range_m=rng,
+                hazard_level=_hazard(rng, head),
+                urgent=rng < URGENT_M or (head and rng < HIGH_HAZARD_M * 2),
                 height_band=perception_pb2.HEIGHT_BAND_HEAD if head else perception_pb2.HEIGHT_BAND_BODY,
-                seen_by=[kind], confidence=min(1.0, counts.count[s, b] / (4 * counts.threshold)))
+                seen_by=[kind],
+                confidence=min(1.0, counts.count[s, b] / (4 * counts.threshold)),
+            )
         for i, d in enumerate(drops):
             msg.obstacles.add(
-                id=1000 + i, obstacle_class=perception_pb2.OBSTACLE_CLASS_DROP_OFF if d.depth_m > 0.15 or d.kind ==
-                "missing" else perception_pb2.OBSTACLE_CLASS_KERB, label=f"{d.kind} {d.depth_m * 100:.0f} cm",
-                bearing_deg=0.0, range_m=d.range_m, hazard_level=_hazard(d.range_m, True), urgent=d.range_m < URGENT_M,
-                height_band=perception_pb2.HEIGHT_BAND_NEGATIVE, seen_by=[kind])
+                id=1000 + i,
+                obstacle_class=perception_pb2.OBSTACLE_CLASS_DROP_OFF
+                if d.depth_m > 0.15 or d.kind == "missing"
+                else perception_pb2.OBSTACLE_CLASS_KERB,
+                label=f"{d.kind} {d.depth_m * 100:.0f} cm",
+                bearing_deg=0.0,
+                range_m=d.range_m,
+                hazard_level=_hazard(d.range_m, True),
+                urgent=d.range_m < URGENT_M,
+                height_band=perception_pb2.HEIGHT_BAND_NEGATIVE,
+                seen_by=[kind],
+            )
 
 
 def _hazard(range_m: float, raise_one: bool) -> int:

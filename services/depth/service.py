@@ -52,8 +52,10 @@ def pipeline_config(settings: Settings) -> DepthConfig:
 
 def main(service: Service, settings: Settings) -> None:
     pipeline = Pipeline(pipeline_config(settings))
-    pubs = {name: service.publisher(registry.topic(name))
-            for name in ("depth.grid", "depth.obstacles", "depth.free_direction")}
+    pubs = {
+        name: service.publisher(registry.topic(name))
+        for name in ("depth.grid", "depth.obstacles", "depth.free_direction")
+    }
     lock = threading.Lock()  # frames and IMU samples arrive on different threads
     total = service.latency("frame_to_outputs_ms")
     avoidance_ms = service.latency("disparity_avoidance_ms")
@@ -63,16 +65,19 @@ def main(service: Service, settings: Settings) -> None:
         if out.disparity is None or out.intrinsics is None or out.plane is None:  # offered only with all three
             return
         started = time.perf_counter()
-        d = disparity_avoidance.decide(out.disparity, out.intrinsics, out.plane, settings.height_limit_m,
-                                       settings.phemd_size_px)
+        d = disparity_avoidance.decide(
+            out.disparity, out.intrinsics, out.plane, settings.height_limit_m, settings.phemd_size_px
+        )
         avoidance_ms.observe_ms((time.perf_counter() - started) * 1e3)
-        msg = perception_pb2.FreeDirection(direction=d.direction, bearing_deg=d.bearing_deg,
-                                           free_range_m=d.free_range_m)
+        msg = perception_pb2.FreeDirection(
+            direction=d.direction, bearing_deg=d.bearing_deg, free_range_m=d.free_range_m
+        )
         msg.header.stamp_ns = stamp_ns
         pubs["depth.free_direction"].put(msg, valid=True)
 
-    worker = LatestWorker("disparity_avoidance", disparity_direction) \
-        if settings.free_direction == "disparity" else None
+    worker = (
+        LatestWorker("disparity_avoidance", disparity_direction) if settings.free_direction == "disparity" else None
+    )
 
     def publish(out: Outputs, stamp_ns: int, started: float) -> None:
         msgs: list[tuple[str, perception_pb2.ObstacleGrid | perception_pb2.ObstacleList | perception_pb2.FreeDirection]]
@@ -82,8 +87,13 @@ def main(service: Service, settings: Settings) -> None:
         for name, msg in msgs:
             msg.header.stamp_ns = stamp_ns  # the frame's capture time: latency is measurable downstream
             pubs[name].put(msg, valid=out.grid.ground.valid)
-        if worker is not None and out.grid.ground.valid and out.disparity is not None and out.intrinsics is not None \
-                and out.plane is not None:
+        if (
+            worker is not None
+            and out.grid.ground.valid
+            and out.disparity is not None
+            and out.intrinsics is not None
+            and out.plane is not None
+        ):
             worker.offer((out, stamp_ns))
         for stage, ms in out.timings_ms.items():
             service.latency(stage).observe_ms(ms)

@@ -30,9 +30,17 @@ class Matcher:
             self._m = cv2.StereoBM_create(numDisparities=self.num_disparities, blockSize=self.BM_BLOCK)
         else:
             self._m = cv2.StereoSGBM_create(
-                minDisparity=0, numDisparities=self.num_disparities, blockSize=block,
-                P1=8 * block * block, P2=32 * block * block, disp12MaxDiff=1, uniquenessRatio=10,
-                speckleWindowSize=100, speckleRange=2, mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY)
+                minDisparity=0,
+                numDisparities=self.num_disparities,
+                blockSize=block,
+                P1=8 * block * block,
+                P2=32 * block * block,
+                disp12MaxDiff=1,
+                uniquenessRatio=10,
+                speckleWindowSize=100,
+                speckleRange=2,
+                mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY,
+            )
 
     def disparity(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
         """Disparity in pixels (float32), NaN where there is no match."""
@@ -52,7 +60,7 @@ def depth_from_disparity(disp: np.ndarray, k: Intrinsics) -> np.ndarray:
 def bin_rows(image: np.ndarray, factor: int) -> np.ndarray:
     """Rows averaged in groups of `factor` (a last, incomplete group is dropped)."""
     rows = image.shape[0] // factor
-    return cv2.resize(image[:rows * factor], (image.shape[1], rows), interpolation=cv2.INTER_AREA)
+    return cv2.resize(image[: rows * factor], (image.shape[1], rows), interpolation=cv2.INTER_AREA)
 
 
 def rows_binned(k: Intrinsics, factor: int) -> Intrinsics:
@@ -65,7 +73,7 @@ def points_from_depth(depth_m: np.ndarray, k: Intrinsics, step: int = 1, row_ste
     `step`)."""
     row_step = step if row_step is None else row_step
     z = depth_m[::row_step, ::step]
-    v, u = np.mgrid[0:depth_m.shape[0]:row_step, 0:depth_m.shape[1]:step]
+    v, u = np.mgrid[0 : depth_m.shape[0] : row_step, 0 : depth_m.shape[1] : step]
     valid = np.isfinite(z) & (z > 0)
     z = z[valid]
     return np.stack([(u[valid] - k.cx) * z / k.fx, (v[valid] - k.cy) * z / k.fy, z], axis=1).astype(np.float32)

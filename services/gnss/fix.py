@@ -10,9 +10,14 @@ import math
 from services.gnss.nmea import Gga, Gsa, Gst, Rmc, Sentence
 from wayfinder.msgs import sensors_pb2
 
-_QUALITY = {0: sensors_pb2.FIX_TYPE_NONE, 1: sensors_pb2.FIX_TYPE_3D, 2: sensors_pb2.FIX_TYPE_DGPS,
-            4: sensors_pb2.FIX_TYPE_RTK_FIXED, 5: sensors_pb2.FIX_TYPE_RTK_FLOAT,
-            6: sensors_pb2.FIX_TYPE_DEAD_RECKONING}
+_QUALITY = {
+    0: sensors_pb2.FIX_TYPE_NONE,
+    1: sensors_pb2.FIX_TYPE_3D,
+    2: sensors_pb2.FIX_TYPE_DGPS,
+    4: sensors_pb2.FIX_TYPE_RTK_FIXED,
+    5: sensors_pb2.FIX_TYPE_RTK_FLOAT,
+    6: sensors_pb2.FIX_TYPE_DEAD_RECKONING,
+}
 
 
 GST_MAX_AGE_S = 2.0
@@ -47,8 +52,9 @@ class FixAssembler:
         return None
 
     def _fix(self, gga: Gga) -> sensors_pb2.GnssFix:
-        fix = sensors_pb2.GnssFix(satellites_used=gga.satellites, hdop=gga.hdop or 0.0,
-                                  altitude_m=gga.altitude_m or 0.0)
+        fix = sensors_pb2.GnssFix(
+            satellites_used=gga.satellites, hdop=gga.hdop or 0.0, altitude_m=gga.altitude_m or 0.0
+        )
         fix.header.frame_id = "wgs84"
         has_position = gga.quality > 0 and gga.latitude_deg is not None and gga.longitude_deg is not None
         fix.fix_type = _QUALITY.get(gga.quality, sensors_pb2.FIX_TYPE_3D) if has_position else sensors_pb2.FIX_TYPE_NONE

@@ -28,8 +28,14 @@ def read(path: Path) -> list[TrackPoint]:
             continue
         ele = next((c.text for c in el if c.tag.endswith("ele")), None)
         when = next((c.text for c in el if c.tag.endswith("time")), None)
-        points.append(TrackPoint(float(el.get("lat")), float(el.get("lon")), float(ele or 0.0),
-                                 dt.datetime.fromisoformat(when.replace("Z", "+00:00")) if when else None))
+        points.append(
+            TrackPoint(
+                float(el.get("lat")),
+                float(el.get("lon")),
+                float(ele or 0.0),
+                dt.datetime.fromisoformat(when.replace("Z", "+00:00")) if when else None,
+            )
+        )
     return points
 
 
@@ -62,9 +68,13 @@ def sentences(points: list[TrackPoint], hdop: float = 0.9, sigma_m: float = 2.5)
         nxt = points[min(i + 1, len(points) - 1)]
         course, speed = _course_and_speed(p, nxt) if nxt is not p else (0.0, 0.0)
         yield [
-            with_checksum(f"GPRMC,{hms},A,{lat},{ns},{lon},{ew},{speed / KNOTS_TO_MPS:.2f},{course:.1f},"
-                          f"{when.strftime('%d%m%y')},,,A"),
-            with_checksum(f"GPGST,{hms},{sigma_m:.1f},{sigma_m:.1f},{sigma_m * 0.7:.1f},0.0,"
-                          f"{sigma_m * 0.75:.1f},{sigma_m * 0.66:.1f},{sigma_m * 1.4:.1f}"),
+            with_checksum(
+                f"GPRMC,{hms},A,{lat},{ns},{lon},{ew},{speed / KNOTS_TO_MPS:.2f},{course:.1f},"
+                f"{when.strftime('%d%m%y')},,,A"
+            ),
+            with_checksum(
+                f"GPGST,{hms},{sigma_m:.1f},{sigma_m:.1f},{sigma_m * 0.7:.1f},0.0,"
+                f"{sigma_m * 0.75:.1f},{sigma_m * 0.66:.1f},{sigma_m * 1.4:.1f}"
+            ),
             with_checksum(f"GPGGA,{hms},{lat},{ns},{lon},{ew},1,09,{hdop:.1f},{p.altitude_m:.1f},M,47.0,M,,"),
         ]

@@ -112,7 +112,7 @@ def parse(line: bytes) -> Sentence:
     match = _SENTENCE.match(line)
     if not match:
         raise NmeaError("not an NMEA sentence")
-    body = line[1:line.index(b"*")]
+    body = line[1 : line.index(b"*")]
     if xor_checksum(body) != int(match.group(4), 16):
         raise NmeaError("bad checksum")
     kind = match.group(2).decode()
@@ -128,8 +128,15 @@ def parse(line: bytes) -> Sentence:
 
 def _gga(f: list[str]) -> Gga:
     quality = _int(f[5], "fix quality") if f[5] else 0
-    return Gga(_time(f[0]), _angle(f[1], f[2], 2, 90), _angle(f[3], f[4], 3, 180), quality,
-               _int(f[6], "satellites") if f[6] else 0, _float(f[7], "hdop"), _float(f[8], "altitude"))
+    return Gga(
+        _time(f[0]),
+        _angle(f[1], f[2], 2, 90),
+        _angle(f[3], f[4], 3, 180),
+        quality,
+        _int(f[6], "satellites") if f[6] else 0,
+        _float(f[7], "hdop"),
+        _float(f[8], "altitude"),
+    )
 
 
 def _rmc(f: list[str]) -> Rmc:
@@ -147,8 +154,15 @@ def _rmc(f: list[str]) -> Rmc:
     course = _float(f[7], "course")
     if (knots is not None and knots < 0) or (course is not None and not 0 <= course <= 360):
         raise NmeaError("bad speed or course")
-    return Rmc(_time(f[0]), f[1] == "A", _angle(f[2], f[3], 2, 90), _angle(f[4], f[5], 3, 180),
-               None if knots is None else knots * KNOTS_TO_MPS, course, date)
+    return Rmc(
+        _time(f[0]),
+        f[1] == "A",
+        _angle(f[2], f[3], 2, 90),
+        _angle(f[4], f[5], 3, 180),
+        None if knots is None else knots * KNOTS_TO_MPS,
+        course,
+        date,
+    )
 
 
 def _gsa(f: list[str]) -> Gsa:
@@ -159,8 +173,9 @@ def _gsa(f: list[str]) -> Gsa:
 
 
 def _gst(f: list[str]) -> Gst:
-    return Gst(_time(f[0]), _float(f[5], "latitude sigma"), _float(f[6], "longitude sigma"),
-               _float(f[7], "altitude sigma"))
+    return Gst(
+        _time(f[0]), _float(f[5], "latitude sigma"), _float(f[6], "longitude sigma"), _float(f[7], "altitude sigma")
+    )
 
 
 _PARSERS = {"GGA": _gga, "RMC": _rmc, "GSA": _gsa, "GST": _gst}

@@ -40,8 +40,14 @@ def main(service: Service, settings: Settings) -> None:
             for sentence in setup:
                 link.write(sentence)
 
-    link = SerialLink(settings.port, settings.baudrate, service.errors, service.stop,
-                      max_line_bytes=MAX_SENTENCE_BYTES * 4, on_change=on_change)
+    link = SerialLink(
+        settings.port,
+        settings.baudrate,
+        service.errors,
+        service.stop,
+        max_line_bytes=MAX_SENTENCE_BYTES * 4,
+        on_change=on_change,
+    )
     service.ready()
     for line in link.lines():
         received_ns = time.monotonic_ns()

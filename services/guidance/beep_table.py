@@ -75,19 +75,32 @@ def _row(frequency_hz: float, *cells: tuple[int, int]) -> tuple[Cell, ...]:
 
 _TABLE_5_LEFT = _row(LATERAL_HZ, (1, LEFT), (1, LEFT))  # seed [20, 60]
 _TABLE_5_RIGHT = _row(LATERAL_HZ, (1, RIGHT), (1, RIGHT))  # seed [-60, -20]
-BEEP_TABLES = {t.layout.name: t for t in (
-    # Table 1 on the 4x3 grid; sectors left to right, bands 0-1.5, 1.5-3, 3-4.5 m.
-    BeepTable("seed002_table1", GRID_4X3, (
-        _row(LATERAL_HZ, (6, LEFT), (2, LEFT), (1, LEFT)),  # seed [30, 60]
-        _row(FRONTAL_HZ, (6, BOTH), (2, BOTH), (1, LEFT)),  # seed [0, 30]
-        _row(FRONTAL_HZ, (6, BOTH), (2, BOTH), (1, RIGHT)),  # seed [-30, 0]
-        _row(LATERAL_HZ, (6, RIGHT), (2, RIGHT), (1, RIGHT)),  # seed [-60, -30]
-    )),
-    # Table 5 on the 6x2 grid; sectors left to right, bands 0-2, 2-4 m.
-    BeepTable("seed002_table5", GRID_6X2, (
-        _TABLE_5_LEFT, _TABLE_5_LEFT,
-        _row(FRONTAL_HZ, (4, BOTH), (1, LEFT)),  # seed [0, 20]
-        _row(FRONTAL_HZ, (4, BOTH), (1, RIGHT)),  # seed [-20, 0]
-        _TABLE_5_RIGHT, _TABLE_5_RIGHT,
-    )),
-)}
+BEEP_TABLES = {
+    t.layout.name: t
+    for t in (
+        # Table 1 on the 4x3 grid; sectors left to right, bands 0-1.5, 1.5-3, 3-4.5 m.
+        BeepTable(
+            "seed002_table1",
+            GRID_4X3,
+            (
+                _row(LATERAL_HZ, (6, LEFT), (2, LEFT), (1, LEFT)),  # seed [30, 60]
+                _row(FRONTAL_HZ, (6, BOTH), (2, BOTH), (1, LEFT)),  # seed [0, 30]
+                _row(FRONTAL_HZ, (6, BOTH), (2, BOTH), (1, RIGHT)),  # seed [-30, 0]
+                _row(LATERAL_HZ, (6, RIGHT), (2, RIGHT), (1, RIGHT)),  # seed [-60, -30]
+            ),
+        ),
+        # Table 5 on the 6x2 grid; sectors left to right, bands 0-2, 2-4 m.
+        BeepTable(
+            "seed002_table5",
+            GRID_6X2,
+            (
+                _TABLE_5_LEFT,
+                _TABLE_5_LEFT,
+                _row(FRONTAL_HZ, (4, BOTH), (1, LEFT)),  # seed [0, 20]
+                _row(FRONTAL_HZ, (4, BOTH), (1, RIGHT)),  # seed [-20, 0]
+                _TABLE_5_RIGHT,
+                _TABLE_5_RIGHT,
+            ),
+        ),
+    )
+}

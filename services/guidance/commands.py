@@ -25,8 +25,11 @@ from wayfinder.msgs import audio_pb2
 from wayfinder.settings import SettingsError
 
 PROFILE_DIR = Path(__file__).parent / "profiles"
-VERBOSITY = {"beeps_only": audio_pb2.VERBOSITY_BEEPS_ONLY, "key_phrases": audio_pb2.VERBOSITY_KEY_PHRASES,
-             "all": audio_pb2.VERBOSITY_ALL}
+VERBOSITY = {
+    "beeps_only": audio_pb2.VERBOSITY_BEEPS_ONLY,
+    "key_phrases": audio_pb2.VERBOSITY_KEY_PHRASES,
+    "all": audio_pb2.VERBOSITY_ALL,
+}
 
 
 class Profile(BaseModel):
@@ -146,8 +149,11 @@ class CommandResult:
     error: str | None = None  # one line, for the log; the command changed nothing
 
 
-_ANSWERS = {audio_pb2.VERBOSITY_BEEPS_ONLY: "beeps only", audio_pb2.VERBOSITY_KEY_PHRASES: "key phrases",
-            audio_pb2.VERBOSITY_ALL: "all messages"}
+_ANSWERS = {
+    audio_pb2.VERBOSITY_BEEPS_ONLY: "beeps only",
+    audio_pb2.VERBOSITY_KEY_PHRASES: "key phrases",
+    audio_pb2.VERBOSITY_ALL: "all messages",
+}
 
 
 def apply(controls: Controls, cmd: audio_pb2.UserCommand) -> CommandResult:

@@ -34,8 +34,9 @@ from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb
 
 
 class Guidance:
-    def __init__(self, profile: Profile | None = None, inputs: Sequence[InputSpec] = DEFAULT_INPUTS,
-                 start_ns: int = 0) -> None:
+    def __init__(
+        self, profile: Profile | None = None, inputs: Sequence[InputSpec] = DEFAULT_INPUTS, start_ns: int = 0
+    ) -> None:
         self.profile = profile or Profile()
         self.controls = Controls.of(self.profile)
         self.layout = GRID_6X2
@@ -87,8 +88,11 @@ class Guidance:
         self.controls = result.controls
         if result.repeat:
             last = self._speech.last
-            self._speech.enqueue(_answer("nothing said yet", "repeat: history empty") if last is None else
-                                 _answer(last.text, f"repeat: {last.reason}"))
+            self._speech.enqueue(
+                _answer("nothing said yet", "repeat: history empty")
+                if last is None
+                else _answer(last.text, f"repeat: {last.reason}")
+            )
         if result.answer:
             self._speech.enqueue(_answer(result.answer, f"command {audio_pb2.UserCommandKind.Name(msg.kind)}"))
         return result.error
@@ -116,8 +120,9 @@ class Guidance:
         placed = self._holds.place(hazards, self.layout, now_ns)
 
         cues: list[audio_pb2.Cue] = []
-        targets = beep_targets([(h, placed[h.track_id].bin) for h in hazards if self.controls.may_beep(h.urgent)],
-                               self.layout)
+        targets = beep_targets(
+            [(h, placed[h.track_id].bin) for h in hazards if self.controls.may_beep(h.urgent)], self.layout
+        )
         if self._beeps.due(targets, self.layout, now_ns):
             cues += beep_cues(targets, placed, BEEP_TABLES[self.layout.name], self.profile.beep_smooth_rate, describe)
         said = self._speech.next(self._hazard_utterance(hazards, placed, targets, now_ns), self.controls, now_ns)
@@ -131,14 +136,16 @@ class Guidance:
             c.header.stamp_ns = now_ns
         return sorted(cues, key=lambda c: -c.priority)
 
-    def _hazard_utterance(self, hazards: list[Hazard], placed: dict[int, Placed], targets: list[BeepTarget],
-                          now_ns: int) -> Utterance | None:
+    def _hazard_utterance(
+        self, hazards: list[Hazard], placed: dict[int, Placed], targets: list[BeepTarget], now_ns: int
+    ) -> Utterance | None:
         """The first hazard in seed 004's order that may be spoken and has changed since it was last said.
         Candidates: urgent ones, the beeped ones, classified objects, head-level obstacles and drop-offs
         (a plain lateral obstruction is a beep, never a sentence)."""
         told = {t.hazard.track_id for t in targets}
-        pool = [h for h in hazards
-                if h.urgent or h.track_id in told or h.family != "obstruction" or h.head_level or h.drop]
+        pool = [
+            h for h in hazards if h.urgent or h.track_id in told or h.family != "obstruction" or h.head_level or h.drop
+        ]
         for h in speech_order(pool):
             if not self.controls.may_speak(Category.URGENT_HAZARD if h.urgent else Category.HAZARD):
                 continue
@@ -155,35 +162,56 @@ class Guidance:
             return None
         return beacon_cue(s, self.profile) if self._beacon.due(now_ns, self.profile.beacon_period_s) else None
 
-    def _route_phrases(self, prev: navigation_pb2.GuidanceState | None, s: navigation_pb2.GuidanceState,
-                       now_ns: int) -> list[Utterance]:
+    def _route_phrases(
+        self, prev: navigation_pb2.GuidanceState | None, s: navigation_pb2.GuidanceState, now_ns: int
+    ) -> list[Utterance]:
         """Seed 001's verbal phrases: a route, each waypoint (turn and distance to the next), crossings
         (type, whether the signal sounds), arrival; and leaving or rejoining the route."""
         out: list[Utterance] = []
         new_route = prev is None or s.route_id != prev.route_id
-        where = f"next waypoint {s.next_waypoint_index} at {s.distance_to_waypoint_m:.0f} m, " \
-                f"{s.relative_bearing_deg:+.0f} deg"
+        where = (
+            f"next waypoint {s.next_waypoint_index} at {s.distance_to_waypoint_m:.0f} m, "
+            f"{s.relative_bearing_deg:+.0f} deg"
+        )
         if s.arrived:
             if prev is None or new_route or not prev.arrived:
                 out.append(navigation("you have arrived", f"route {s.route_id} arrived", "arrival", now_ns))
             return out
         if prev is None or new_route:
             start = "new route" if prev is not None and prev.route_id else "route ready"
-            out.append(navigation(f"{start}, {metres(s.distance_remaining_m)}; {waypoint_text(s)}",
-                                  f"route {s.route_id}: {s.distance_remaining_m:.0f} m; {where}", "route", now_ns))
+            out.append(
+                navigation(
+                    f"{start}, {metres(s.distance_remaining_m)}; {waypoint_text(s)}",
+                    f"route {s.route_id}: {s.distance_remaining_m:.0f} m; {where}",
+                    "route",
+                    now_ns,
+                )
+            )
         else:
             if s.next_waypoint_index > prev.next_waypoint_index:
-                out.append(navigation(waypoint_text(s), f"waypoint {prev.next_waypoint_index} reached; {where}",
-                                      "waypoint", now_ns))
+                out.append(
+                    navigation(
+                        waypoint_text(s), f"waypoint {prev.next_waypoint_index} reached; {where}", "waypoint", now_ns
+                    )
+                )
             if prev.on_route != s.on_route:
                 text = "back on route" if s.on_route else f"off route by {metres(s.off_route_distance_m)}"
                 out.append(navigation(text, f"off route {s.off_route_distance_m:.1f} m", "route status", now_ns))
         crossing = (s.route_id, s.next_waypoint_index)
-        if s.next_instruction.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING and crossing not in \
-                self._crossings_said and s.distance_to_waypoint_m <= self.profile.crossing_announce_m:
+        if (
+            s.next_instruction.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING
+            and crossing not in self._crossings_said
+            and s.distance_to_waypoint_m <= self.profile.crossing_announce_m
+        ):
             self._crossings_said.add(crossing)
-            out.append(navigation(crossing_text(s.next_instruction), f"crossing at waypoint "
-                                  f"{s.next_waypoint_index}, {s.distance_to_waypoint_m:.0f} m", "crossing", now_ns))
+            out.append(
+                navigation(
+                    crossing_text(s.next_instruction),
+                    f"crossing at waypoint {s.next_waypoint_index}, {s.distance_to_waypoint_m:.0f} m",
+                    "crossing",
+                    now_ns,
+                )
+            )
         return out
 
 

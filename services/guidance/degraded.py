@@ -34,8 +34,12 @@ class InputSpec:
 
 # Nominal rates: depth 15 Hz (about 10 frames: its ground plane fails in bursts), sonar 10 Hz, detection 10 Hz,
 # routing's guidance state 5 Hz.
-DEFAULT_INPUTS = (InputSpec("depth", 0.7, True), InputSpec("sonar", 0.5, True),
-                  InputSpec("detection", 1.0, False), InputSpec("position", 2.0, False))
+DEFAULT_INPUTS = (
+    InputSpec("depth", 0.7, True),
+    InputSpec("sonar", 0.5, True),
+    InputSpec("detection", 1.0, False),
+    InputSpec("position", 2.0, False),
+)
 
 
 @dataclass(frozen=True)
@@ -55,8 +59,10 @@ class _Input:
     reported: bool | None = None  # None: not known yet, nothing said
 
 
-_SINGLE = {"detection": ("object recognition lost, obstacles still warned", "object recognition back"),
-           "position": ("position lost, no directions", "position back")}
+_SINGLE = {
+    "detection": ("object recognition lost, obstacles still warned", "object recognition back"),
+    "position": ("position lost, no directions", "position back"),
+}
 
 
 class InputHealth:
@@ -99,22 +105,27 @@ class InputHealth:
                 continue
             if not self.fresh(name, now_ns):
                 i.ok_since_ns = None
-                if i.reported or (i.reported is None and i.spec.required
-                                  and now_ns - self._start_ns >= STARTUP_GRACE_S * NS):
+                if i.reported or (
+                    i.reported is None and i.spec.required and now_ns - self._start_ns >= STARTUP_GRACE_S * NS
+                ):
                     i.reported = False
                 elif i.reported is None and i.last_ns is not None:
                     i.reported = False  # an optional input that was seen, then went
                 continue
             i.ok_since_ns = now_ns if i.ok_since_ns is None else i.ok_since_ns
-            if i.reported is None or (now_ns - i.ok_since_ns >= BACK_AFTER_S * NS
-                                      and not self._partner_returning(name, now_ns)):
+            if i.reported is None or (
+                now_ns - i.ok_since_ns >= BACK_AFTER_S * NS and not self._partner_returning(name, now_ns)
+            ):
                 i.reported = True
         after = {n: i.reported for n, i in self._inputs.items()}
         notices = _obstacle_sensor_notices(before, after)
         for name, (lost_text, back_text) in _SINGLE.items():
             if name in after and before[name] is not None and after[name] != before[name]:
-                notices.append(Notice(back_text, audio_pb2.CUE_PRIORITY_INFO, f"{name} input back") if after[name]
-                               else Notice(lost_text, audio_pb2.CUE_PRIORITY_WARNING, f"{name} input lost"))
+                notices.append(
+                    Notice(back_text, audio_pb2.CUE_PRIORITY_INFO, f"{name} input back")
+                    if after[name]
+                    else Notice(lost_text, audio_pb2.CUE_PRIORITY_WARNING, f"{name} input lost")
+                )
         return notices
 
     def _partner_returning(self, name: str, now_ns: int) -> bool:
@@ -123,19 +134,26 @@ class InputHealth:
         i = self._inputs[name]
         if name not in OBSTACLE_SENSORS or i.ok_since_ns is None or now_ns - i.ok_since_ns >= 2 * BACK_AFTER_S * NS:
             return False
-        return any(o.reported is False and o.ok_since_ns is not None and now_ns - o.ok_since_ns < BACK_AFTER_S * NS
-                   for n, o in self._inputs.items() if n != name and n in OBSTACLE_SENSORS)
+        return any(
+            o.reported is False and o.ok_since_ns is not None and now_ns - o.ok_since_ns < BACK_AFTER_S * NS
+            for n, o in self._inputs.items()
+            if n != name and n in OBSTACLE_SENSORS
+        )
 
     def position_accuracy(self, h_accuracy_m: float, warn_m: float) -> Notice | None:
         """Users want to be told when the position is worse than about 10 m, and when it is good again."""
         if not self._position_poor and h_accuracy_m > warn_m:
             self._position_poor = True
-            return Notice(f"position uncertain, about {h_accuracy_m:.0f} metres", audio_pb2.CUE_PRIORITY_WARNING,
-                          f"horizontal accuracy {h_accuracy_m:.1f} m > {warn_m:.0f} m")
+            return Notice(
+                f"position uncertain, about {h_accuracy_m:.0f} metres",
+                audio_pb2.CUE_PRIORITY_WARNING,
+                f"horizontal accuracy {h_accuracy_m:.1f} m > {warn_m:.0f} m",
+            )
         if self._position_poor and h_accuracy_m < POSITION_GOOD_FRACTION * warn_m:
             self._position_poor = False
-            return Notice("position accurate again", audio_pb2.CUE_PRIORITY_INFO,
-                          f"horizontal accuracy {h_accuracy_m:.1f} m")
+            return Notice(
+                "position accurate again", audio_pb2.CUE_PRIORITY_INFO, f"horizontal accuracy {h_accuracy_m:.1f} m"
+            )
         return None
 
 

@@ -36,13 +36,23 @@ TRACK_KEEP_S = 0.6  # a track outlives a missed detection this long
 SPEED_WINDOW_S, MIN_SPAN_S, MIN_SAMPLES = 1.0, 0.3, 3
 
 NS = 1_000_000_000
-MOVER_CLASSES = frozenset({perception_pb2.OBSTACLE_CLASS_VEHICLE, perception_pb2.OBSTACLE_CLASS_BICYCLE,
-                           perception_pb2.OBSTACLE_CLASS_PERSON, perception_pb2.OBSTACLE_CLASS_ANIMAL})
+MOVER_CLASSES = frozenset(
+    {
+        perception_pb2.OBSTACLE_CLASS_VEHICLE,
+        perception_pb2.OBSTACLE_CLASS_BICYCLE,
+        perception_pb2.OBSTACLE_CLASS_PERSON,
+        perception_pb2.OBSTACLE_CLASS_ANIMAL,
+    }
+)
 SONAR_BLIND_BANDS = frozenset({perception_pb2.HEIGHT_BAND_HEAD, perception_pb2.HEIGHT_BAND_NEGATIVE})
-DROP_CLASSES = frozenset({perception_pb2.OBSTACLE_CLASS_DROP_OFF, perception_pb2.OBSTACLE_CLASS_KERB,
-                          perception_pb2.OBSTACLE_CLASS_STEPS})
-_FAMILY = {perception_pb2.OBSTACLE_CLASS_VEHICLE: "vehicle", perception_pb2.OBSTACLE_CLASS_BICYCLE: "bicycle",
-           perception_pb2.OBSTACLE_CLASS_PERSON: "person"}
+DROP_CLASSES = frozenset(
+    {perception_pb2.OBSTACLE_CLASS_DROP_OFF, perception_pb2.OBSTACLE_CLASS_KERB, perception_pb2.OBSTACLE_CLASS_STEPS}
+)
+_FAMILY = {
+    perception_pb2.OBSTACLE_CLASS_VEHICLE: "vehicle",
+    perception_pb2.OBSTACLE_CLASS_BICYCLE: "bicycle",
+    perception_pb2.OBSTACLE_CLASS_PERSON: "person",
+}
 
 
 def family(obstacle_class: int) -> str:
@@ -94,23 +104,39 @@ def _vision_measurements(lists: Sequence[perception_pb2.ObstacleList]) -> list[M
     out = []
     for lst in lists:
         for o in lst.obstacles:
-            out.append(Measurement(o.obstacle_class, o.label, wrap_deg(o.bearing_deg), o.range_m if o.range_m > 0
-                                   else -1.0, "vision", lst.header.stamp_ns, o.height_band, tuple(o.seen_by),
-                                   o.approaching))
+            out.append(
+                Measurement(
+                    o.obstacle_class,
+                    o.label,
+                    wrap_deg(o.bearing_deg),
+                    o.range_m if o.range_m > 0 else -1.0,
+                    "vision",
+                    lst.header.stamp_ns,
+                    o.height_band,
+                    tuple(o.seen_by),
+                    o.approaching,
+                )
+            )
     return out
 
 
 def _merge_classified(ms: list[Measurement]) -> list[Measurement]:
     """A detected object without range takes the nearest-bearing depth bin's range; bins that are a detected
     object (close in bearing and, where known, in range) are dropped as duplicates."""
-    bins = [i for i, m in enumerate(ms) if _unclassified(m.obstacle_class) and m.range_m > 0
-            and m.height_band not in SONAR_BLIND_BANDS]
+    bins = [
+        i
+        for i, m in enumerate(ms)
+        if _unclassified(m.obstacle_class) and m.range_m > 0 and m.height_band not in SONAR_BLIND_BANDS
+    ]
     absorbed: set[int] = set()
     out: list[Measurement] = []
     for c in (m for m in ms if not _unclassified(m.obstacle_class)):
-        near = [(abs(wrap_deg(ms[i].bearing_deg - c.bearing_deg)), i) for i in bins
-                if abs(wrap_deg(ms[i].bearing_deg - c.bearing_deg)) <= CLASSIFIED_GATE_DEG
-                and (c.range_m < 0 or abs(ms[i].range_m - c.range_m) <= SONAR_MATCH_M)]
+        near = [
+            (abs(wrap_deg(ms[i].bearing_deg - c.bearing_deg)), i)
+            for i in bins
+            if abs(wrap_deg(ms[i].bearing_deg - c.bearing_deg)) <= CLASSIFIED_GATE_DEG
+            and (c.range_m < 0 or abs(ms[i].range_m - c.range_m) <= SONAR_MATCH_M)
+        ]
         if near:
             i = min(near)[1]
             absorbed.add(i)
@@ -123,9 +149,13 @@ def _merge_classified(ms: list[Measurement]) -> list[Measurement]:
 def _echoes_for(m: Measurement, readings: Sequence[sensors_pb2.SonarReading]) -> list[int]:
     """Indices of the valid readings whose beam covers the object and whose echo can be it (any echo for an
     object without range, else one within SONAR_MATCH_M: a farther echo is something else), most central first."""
-    covering = [(abs(wrap_deg(m.bearing_deg - r.azimuth_deg)), i) for i, r in enumerate(readings)
-                if r.valid and abs(wrap_deg(m.bearing_deg - r.azimuth_deg)) <= r.fov_deg / 2
-                and (m.range_m < 0 or abs(r.range_m - m.range_m) <= SONAR_MATCH_M)]
+    covering = [
+        (abs(wrap_deg(m.bearing_deg - r.azimuth_deg)), i)
+        for i, r in enumerate(readings)
+        if r.valid
+        and abs(wrap_deg(m.bearing_deg - r.azimuth_deg)) <= r.fov_deg / 2
+        and (m.range_m < 0 or abs(r.range_m - m.range_m) <= SONAR_MATCH_M)
+    ]
     return [i for _, i in sorted(covering)]
 
 
@@ -134,15 +164,27 @@ def _sonar_only(readings: list[sensors_pb2.SonarReading], stamp_ns: int) -> list
     groups: list[list[sensors_pb2.SonarReading]] = []
     for r in sorted(readings, key=lambda r: r.azimuth_deg):
         last = groups[-1][-1] if groups else None
-        if last is not None and r.azimuth_deg - last.azimuth_deg < (r.fov_deg + last.fov_deg) / 2 \
-                and abs(r.range_m - last.range_m) <= SONAR_SAME_M:
+        if (
+            last is not None
+            and r.azimuth_deg - last.azimuth_deg < (r.fov_deg + last.fov_deg) / 2
+            and abs(r.range_m - last.range_m) <= SONAR_SAME_M
+        ):
             groups[-1].append(r)
         else:
             groups.append([r])
-    return [Measurement(perception_pb2.OBSTACLE_CLASS_OBSTRUCTION, "obstacle",
-                        wrap_deg(sum(r.azimuth_deg for r in g) / len(g)), min(r.range_m for r in g), "sonar",
-                        stamp_ns, perception_pb2.HEIGHT_BAND_BODY, (perception_pb2.SENSOR_KIND_SONAR,))
-            for g in groups]
+    return [
+        Measurement(
+            perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
+            "obstacle",
+            wrap_deg(sum(r.azimuth_deg for r in g) / len(g)),
+            min(r.range_m for r in g),
+            "sonar",
+            stamp_ns,
+            perception_pb2.HEIGHT_BAND_BODY,
+            (perception_pb2.SENSOR_KIND_SONAR,),
+        )
+        for g in groups
+    ]
 
 
 def fuse(vision: Sequence[perception_pb2.ObstacleList], sonar: sensors_pb2.SonarRanges | None) -> list[Measurement]:
@@ -244,8 +286,10 @@ class Tracker:
         elif closing < -p.approach_speed_mps:
             t.approaching = False  # between the two: keep the last verdict (dead band against noise)
         # Movers come into the path; what stands beside it does not.
-        in_path = m.range_m * abs(math.sin(math.radians(m.bearing_deg))) <= p.path_half_width_m \
+        in_path = (
+            m.range_m * abs(math.sin(math.radians(m.bearing_deg))) <= p.path_half_width_m
             or m.obstacle_class in MOVER_CLASSES
+        )
         # A drop-off in the path is urgent below the urgent range however slowly the user nears it: it cannot move
         # away, and the camera never sees it nearer than ~1.4 m (the immediate range is out of its sight).
         near = m.range_m < p.urgent_range_m and (t.approaching or m.drop)
@@ -253,5 +297,12 @@ class Tracker:
             t.urgent_until_ns = now_ns + int(p.min_hold_s * NS)
         ttc = m.range_m / closing if t.approaching and closing is not None and closing > 0 else None
         departing = not t.approaching and closing is not None and closing < -p.approach_speed_mps
-        return Hazard(**vars(m), track_id=t.track_id, closing_mps=closing, approaching=t.approaching,
-                      departing=departing, ttc_s=ttc, urgent=now_ns <= t.urgent_until_ns)
+        return Hazard(
+            **vars(m),
+            track_id=t.track_id,
+            closing_mps=closing,
+            approaching=t.approaching,
+            departing=departing,
+            ttc_s=ttc,
+            urgent=now_ns <= t.urgent_until_ns,
+        )

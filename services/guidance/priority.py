@@ -20,8 +20,16 @@ from services.guidance.fusion import Hazard
 from wayfinder.domain.polar_grid import Layout, bins_to_announce
 
 # Seed 004 Table 2: (family, urgent) -> order of relevance, 1 first.
-SPEECH_RANK = {("vehicle", True): 1, ("bicycle", True): 2, ("vehicle", False): 3, ("person", True): 4,
-          ("obstruction", True): 5, ("bicycle", False): 6, ("person", False): 7, ("obstruction", False): 8}
+SPEECH_RANK = {
+    ("vehicle", True): 1,
+    ("bicycle", True): 2,
+    ("vehicle", False): 3,
+    ("person", True): 4,
+    ("obstruction", True): 5,
+    ("bicycle", False): 6,
+    ("person", False): 7,
+    ("obstruction", False): 8,
+}
 
 Bin = tuple[int, int]  # (sector index, band index) of a polar grid layout
 
@@ -50,5 +58,7 @@ def beep_targets(placed: Sequence[tuple[Hazard, Bin | None]], layout: Layout) ->
         if b is not None:
             occupied[b] = True
             in_bin.setdefault(b, []).append(h)
-    return [BeepTarget(s, b, min(in_bin[(s, b)], key=lambda h: (not h.urgent, h.range_m)))
-            for s, b in sorted(bins_to_announce(occupied, layout))]
+    return [
+        BeepTarget(s, b, min(in_bin[(s, b)], key=lambda h: (not h.urgent, h.range_m)))
+        for s, b in sorted(bins_to_announce(occupied, layout))
+    ]

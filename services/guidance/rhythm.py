@@ -60,14 +60,21 @@ def beacon_cue(state: navigation_pb2.GuidanceState, profile: Profile) -> audio_p
         return None
     diffuse = ratio >= profile.beacon_diffuse_ratio
     rel = state.relative_bearing_deg
-    reason = f"waypoint {state.next_waypoint_index} at {distance_m:.0f} m, {abs(rel):.0f} deg " \
-             f"{'right' if rel > 0 else 'left'}"
+    reason = (
+        f"waypoint {state.next_waypoint_index} at {distance_m:.0f} m, {abs(rel):.0f} deg "
+        f"{'right' if rel > 0 else 'left'}"
+    )
     if diffuse:
         reason += f"; diffuse: position +-{state.h_accuracy_m:.0f} m"
-    return audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, priority=audio_pb2.CUE_PRIORITY_NAVIGATION,
-                         azimuth_deg=rel, duration_s=BEACON_DURATION_S, deadline_ms=BEACON_DEADLINE_MS,
-                         channel=audio_pb2.AUDIO_CHANNEL_BOTH if diffuse else audio_pb2.AUDIO_CHANNEL_SPATIAL,
-                         reason=reason)
+    return audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_BEACON,
+        priority=audio_pb2.CUE_PRIORITY_NAVIGATION,
+        azimuth_deg=rel,
+        duration_s=BEACON_DURATION_S,
+        deadline_ms=BEACON_DEADLINE_MS,
+        channel=audio_pb2.AUDIO_CHANNEL_BOTH if diffuse else audio_pb2.AUDIO_CHANNEL_SPATIAL,
+        reason=reason,
+    )
 
 
 def _frontal_half_width_deg(layout: Layout) -> float:
@@ -96,8 +103,9 @@ class BinHold:
         self._holds: dict[int, _Hold] = {}
 
     def place(self, hazards: Sequence[Hazard], layout: Layout, now_ns: int) -> dict[int, Placed]:
-        sectors, bands = layout.bin_of(np.array([h.bearing_deg for h in hazards]),
-                                       np.array([h.range_m for h in hazards]))
+        sectors, bands = layout.bin_of(
+            np.array([h.bearing_deg for h in hazards]), np.array([h.range_m for h in hazards])
+        )
         out: dict[int, Placed] = {}
         for h, s, b in zip(hazards, sectors.tolist(), bands.tolist(), strict=True):
             raw = None if s < 0 else (s, b)
@@ -129,32 +137,56 @@ class BinHold:
         p = self.profile
         lo, hi = layout.sector_edges_deg[b[0]], layout.sector_edges_deg[b[0] + 1]
         near, far = layout.range_edges_m[b[1]], layout.range_edges_m[b[1] + 1]
-        return (lo - p.bearing_hysteresis_deg <= h.bearing_deg <= hi + p.bearing_hysteresis_deg
-                and near - p.range_hysteresis_m <= h.range_m <= far + p.range_hysteresis_m)
+        return (
+            lo - p.bearing_hysteresis_deg <= h.bearing_deg <= hi + p.bearing_hysteresis_deg
+            and near - p.range_hysteresis_m <= h.range_m <= far + p.range_hysteresis_m
+        )
 
     def _side(self, layout: Layout, b: Bin | None, bearing_deg: float, previous: str | None) -> str:
         if b is not None:
-            centre = sum(layout.sector_edges_deg[b[0]:b[0] + 2]) / 2
+            centre = sum(layout.sector_edges_deg[b[0] : b[0] + 2]) / 2
             return "ahead" if is_frontal(layout, b[0]) else "right" if centre > 0 else "left"
         half = _frontal_half_width_deg(layout)
-        half += self.profile.bearing_hysteresis_deg if previous == "ahead" else \
-            -self.profile.bearing_hysteresis_deg if previous in ("left", "right") else 0.0
+        half += (
+            self.profile.bearing_hysteresis_deg
+            if previous == "ahead"
+            else -self.profile.bearing_hysteresis_deg
+            if previous in ("left", "right")
+            else 0.0
+        )
         return "ahead" if abs(bearing_deg) <= half else "right" if bearing_deg > 0 else "left"
 
 
-def beep_cues(targets: Sequence[BeepTarget], placed: dict[int, Placed], table: BeepTable, smooth_rate: bool,
-              describe: Callable[[Hazard, str], str]) -> list[audio_pb2.Cue]:
+def beep_cues(
+    targets: Sequence[BeepTarget],
+    placed: dict[int, Placed],
+    table: BeepTable,
+    smooth_rate: bool,
+    describe: Callable[[Hazard, str], str],
+) -> list[audio_pb2.Cue]:
     """One BEEP per announced bin, as `table` has it; two that both go to both ears are one beep (the nearer)."""
     cues: list[tuple[float, audio_pb2.Cue]] = []
     for t in targets:
         h = t.hazard
         beep = table.beep(t.sector, t.band, h.range_m, smooth_rate)
-        cues.append((h.range_m, audio_pb2.Cue(
-            kind=audio_pb2.CUE_KIND_BEEP, azimuth_deg=h.bearing_deg, distance_m=h.range_m,
-            frequency_hz=beep.frequency_hz, repetitions=beep.repetitions, channel=beep.channel,
-            duration_s=beep.length_s, interval_s=beep.interval_s, deadline_ms=BEEP_DEADLINE_MS,
-            reason=describe(h, placed[h.track_id].side),
-            priority=audio_pb2.CUE_PRIORITY_URGENT if h.urgent else audio_pb2.CUE_PRIORITY_WARNING)))
+        cues.append(
+            (
+                h.range_m,
+                audio_pb2.Cue(
+                    kind=audio_pb2.CUE_KIND_BEEP,
+                    azimuth_deg=h.bearing_deg,
+                    distance_m=h.range_m,
+                    frequency_hz=beep.frequency_hz,
+                    repetitions=beep.repetitions,
+                    channel=beep.channel,
+                    duration_s=beep.length_s,
+                    interval_s=beep.interval_s,
+                    deadline_ms=BEEP_DEADLINE_MS,
+                    reason=describe(h, placed[h.track_id].side),
+                    priority=audio_pb2.CUE_PRIORITY_URGENT if h.urgent else audio_pb2.CUE_PRIORITY_WARNING,
+                ),
+            )
+        )
     both = sorted((c for c in cues if c[1].channel == audio_pb2.AUDIO_CHANNEL_BOTH), key=lambda c: c[0])
     if len(both) > 1:
         keep = both[0][1]
@@ -177,19 +209,28 @@ class BeepRhythm:
         before, now = self._urgent_by_bin, {(t.sector, t.band): t.hazard.urgent for t in targets}
         # A lateral bin announced a moment ago (then covered by a nearer or more frontal one) is not news when it
         # returns; anything returning ahead, or urgent, is.
-        recent = {b for b, t in self._announced_ns.items()
-                  if now_ns - t < p.lateral_beep_period_s * NS and not is_frontal(layout, b[0])}
+        recent = {
+            b
+            for b, t in self._announced_ns.items()
+            if now_ns - t < p.lateral_beep_period_s * NS and not is_frontal(layout, b[0])
+        }
         self._urgent_by_bin = now
         self._announced_ns = {b: t for b, t in self._announced_ns.items() if b in recent} | dict.fromkeys(now, now_ns)
         if not now:
             return False
-        news = any((b not in before and b not in recent) or (urgent and not before.get(b, False))
-                   for b, urgent in now.items())
+        news = any(
+            (b not in before and b not in recent) or (urgent and not before.get(b, False)) for b, urgent in now.items()
+        )
         # The fast rhythm while an urgent hazard closes in; one the user has stopped at (a kerb being probed) is not
         # news twice a second.
         closing = any(t.hazard.urgent and t.hazard.approaching for t in targets)
-        period_s = p.urgent_beep_period_s if closing else p.beep_period_s \
-            if any(now.values()) or any(is_frontal(layout, s) for s, _ in now) else p.lateral_beep_period_s
+        period_s = (
+            p.urgent_beep_period_s
+            if closing
+            else p.beep_period_s
+            if any(now.values()) or any(is_frontal(layout, s) for s, _ in now)
+            else p.lateral_beep_period_s
+        )
         if news or now_ns - self._last_ns >= period_s * NS:
             self._last_ns = now_ns
             return True

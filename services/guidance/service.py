@@ -72,6 +72,7 @@ def main(service: Service, settings: Settings) -> None:
                 handler(msg, time.monotonic_ns())
             if warn_now:
                 tick(msg.header.stamp_ns)
+
         return on_msg
 
     def on_command(cmd: audio_pb2.UserCommand) -> None:
@@ -103,7 +104,8 @@ def main(service: Service, settings: Settings) -> None:
                 guidance.on_input_back(name)
 
     alive = service.bus.session.liveliness().declare_subscriber(
-        registry.alive_pattern(service.runtime.rig), on_alive, history=True)
+        registry.alive_pattern(service.runtime.rig), on_alive, history=True
+    )
     service.ready()
     period_s = 1.0 / settings.tick_hz
     while not service.stop.wait(period_s):

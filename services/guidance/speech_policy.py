@@ -28,19 +28,38 @@ NAVIGATION_PHRASE_TTL_S = 6.0
 URGENT_GAP_S = 1.0  # about as long as "urgent vehicle ahead" takes to say
 HISTORY_LENGTH = 20
 
-_WORDS = {perception_pb2.OBSTACLE_CLASS_VEHICLE: "vehicle", perception_pb2.OBSTACLE_CLASS_BICYCLE: "bicycle",
-          perception_pb2.OBSTACLE_CLASS_PERSON: "person", perception_pb2.OBSTACLE_CLASS_ANIMAL: "animal",
-          perception_pb2.OBSTACLE_CLASS_POLE: "pole", perception_pb2.OBSTACLE_CLASS_WALL: "wall",
-          perception_pb2.OBSTACLE_CLASS_DROP_OFF: "drop-off", perception_pb2.OBSTACLE_CLASS_KERB: "kerb",
-          perception_pb2.OBSTACLE_CLASS_STEPS: "steps"}
-_SIDE_CHANNEL = {"left": audio_pb2.AUDIO_CHANNEL_LEFT, "right": audio_pb2.AUDIO_CHANNEL_RIGHT,
-                 "ahead": audio_pb2.AUDIO_CHANNEL_BOTH}
+_WORDS = {
+    perception_pb2.OBSTACLE_CLASS_VEHICLE: "vehicle",
+    perception_pb2.OBSTACLE_CLASS_BICYCLE: "bicycle",
+    perception_pb2.OBSTACLE_CLASS_PERSON: "person",
+    perception_pb2.OBSTACLE_CLASS_ANIMAL: "animal",
+    perception_pb2.OBSTACLE_CLASS_POLE: "pole",
+    perception_pb2.OBSTACLE_CLASS_WALL: "wall",
+    perception_pb2.OBSTACLE_CLASS_DROP_OFF: "drop-off",
+    perception_pb2.OBSTACLE_CLASS_KERB: "kerb",
+    perception_pb2.OBSTACLE_CLASS_STEPS: "steps",
+}
+_SIDE_CHANNEL = {
+    "left": audio_pb2.AUDIO_CHANNEL_LEFT,
+    "right": audio_pb2.AUDIO_CHANNEL_RIGHT,
+    "ahead": audio_pb2.AUDIO_CHANNEL_BOTH,
+}
 _RANGE_FROM = {"sonar": "range from sonar", "vision": "range from camera", "default": "no range, taken as 5 m"}
 # Which utterance goes first: a sentence about a non-urgent hazard (it also beeps) waits for navigation's.
-_SELECTION = {Category.URGENT_HAZARD: 4, Category.DEGRADED: 3, Category.ANSWER: 2, Category.NAVIGATION: 1,
-              Category.HAZARD: 0}
-_CROSSINGS = {"traffic_signals": "crossing with lights", "uncontrolled": "uncontrolled crossing, take care",
-              "zebra": "zebra crossing", "marked": "marked crossing", "unmarked": "unmarked crossing, take care"}
+_SELECTION = {
+    Category.URGENT_HAZARD: 4,
+    Category.DEGRADED: 3,
+    Category.ANSWER: 2,
+    Category.NAVIGATION: 1,
+    Category.HAZARD: 0,
+}
+_CROSSINGS = {
+    "traffic_signals": "crossing with lights",
+    "uncontrolled": "uncontrolled crossing, take care",
+    "zebra": "zebra crossing",
+    "marked": "marked crossing",
+    "unmarked": "unmarked crossing, take care",
+}
 
 
 def hazard_word(h: Hazard) -> str:
@@ -86,8 +105,9 @@ def hazard_text(h: Hazard, side: str) -> str:
 
 def waypoint_text(state: navigation_pb2.GuidanceState) -> str:
     street = state.next_instruction.street_name
-    return f"{turn_words(state.relative_bearing_deg)}, {metres(state.distance_to_waypoint_m)}" + \
-        (f", {street}" if street else "")
+    return f"{turn_words(state.relative_bearing_deg)}, {metres(state.distance_to_waypoint_m)}" + (
+        f", {street}" if street else ""
+    )
 
 
 def crossing_text(instruction: navigation_pb2.Instruction) -> str:
@@ -118,10 +138,16 @@ class Utterance:
 
     def cue(self) -> audio_pb2.Cue:
         urgent = self.priority == audio_pb2.CUE_PRIORITY_URGENT
-        return audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=self.priority, text=self.text,
-                             reason=self.reason, azimuth_deg=self.azimuth_deg, distance_m=self.distance_m,
-                             channel=self.channel,
-                             deadline_ms=URGENT_SPEECH_DEADLINE_MS if urgent else SPEECH_DEADLINE_MS)
+        return audio_pb2.Cue(
+            kind=audio_pb2.CUE_KIND_SPEECH,
+            priority=self.priority,
+            text=self.text,
+            reason=self.reason,
+            azimuth_deg=self.azimuth_deg,
+            distance_m=self.distance_m,
+            channel=self.channel,
+            deadline_ms=URGENT_SPEECH_DEADLINE_MS if urgent else SPEECH_DEADLINE_MS,
+        )
 
 
 def hazard_place(h: Hazard, where: Placed) -> tuple[object, ...]:
@@ -132,16 +158,29 @@ def hazard_place(h: Hazard, where: Placed) -> tuple[object, ...]:
 
 def hazard_utterance(h: Hazard, where: Placed, immediate: bool) -> Utterance:
     """Seed 004's phrase, stereo-encoded by side (left ear, right ear, both for ahead)."""
-    return Utterance(hazard_text(h, where.side), describe(h, where.side),
-                     audio_pb2.CUE_PRIORITY_URGENT if h.urgent else audio_pb2.CUE_PRIORITY_WARNING,
-                     Category.URGENT_HAZARD if h.urgent else Category.HAZARD, immediate=immediate,
-                     azimuth_deg=h.bearing_deg, distance_m=h.range_m, channel=_SIDE_CHANNEL[where.side],
-                     track=(h.track_id, hazard_place(h, where)), rank=rank(h))
+    return Utterance(
+        hazard_text(h, where.side),
+        describe(h, where.side),
+        audio_pb2.CUE_PRIORITY_URGENT if h.urgent else audio_pb2.CUE_PRIORITY_WARNING,
+        Category.URGENT_HAZARD if h.urgent else Category.HAZARD,
+        immediate=immediate,
+        azimuth_deg=h.bearing_deg,
+        distance_m=h.range_m,
+        channel=_SIDE_CHANNEL[where.side],
+        track=(h.track_id, hazard_place(h, where)),
+        rank=rank(h),
+    )
 
 
 def navigation(text: str, reason: str, key: str, now_ns: int) -> Utterance:
-    return Utterance(text, reason, audio_pb2.CUE_PRIORITY_NAVIGATION, Category.NAVIGATION, key=key,
-                     expires_ns=now_ns + int(NAVIGATION_PHRASE_TTL_S * NS))
+    return Utterance(
+        text,
+        reason,
+        audio_pb2.CUE_PRIORITY_NAVIGATION,
+        Category.NAVIGATION,
+        key=key,
+        expires_ns=now_ns + int(NAVIGATION_PHRASE_TTL_S * NS),
+    )
 
 
 class SpeechPolicy:
@@ -179,8 +218,11 @@ class SpeechPolicy:
 
     def next(self, hazard: Utterance | None, controls: Controls, now_ns: int) -> Utterance | None:
         """At most one utterance for this tick."""
-        self._queue = [u for u in self._queue if (u.expires_ns is None or now_ns <= u.expires_ns)
-                       and controls.may_speak(u.category)]
+        self._queue = [
+            u
+            for u in self._queue
+            if (u.expires_ns is None or now_ns <= u.expires_ns) and controls.may_speak(u.category)
+        ]
         pool = self._queue + ([hazard] if hazard is not None and controls.may_speak(hazard.category) else [])
         spacing = self._last_ns is not None and now_ns - self._last_ns < self.profile.speech_interval_s * NS
         ready = [u for u in pool if u.immediate] if spacing else pool

@@ -58,9 +58,14 @@ def decode(data: bytes) -> Sample:
     quat = struct.unpack_from("<4h", data, 0x20 - DATA_START)
     temp = struct.unpack_from("<b", data, 0x34 - DATA_START)[0]
     cal = data[0x35 - DATA_START]
-    return Sample(tuple(v / ACCEL_LSB_PER_MPS2 for v in acc), tuple(v / MAG_LSB_PER_UT for v in mag),
-                  tuple(v / GYRO_LSB_PER_DPS for v in gyr), tuple(v / QUAT_LSB for v in quat), temp,
-                  ((cal >> 6) & 3, (cal >> 4) & 3, (cal >> 2) & 3, cal & 3))
+    return Sample(
+        tuple(v / ACCEL_LSB_PER_MPS2 for v in acc),
+        tuple(v / MAG_LSB_PER_UT for v in mag),
+        tuple(v / GYRO_LSB_PER_DPS for v in gyr),
+        tuple(v / QUAT_LSB for v in quat),
+        temp,
+        ((cal >> 6) & 3, (cal >> 4) & 3, (cal >> 2) & 3, cal & 3),
+    )
 
 
 def encode(sample: Sample) -> bytes:

@@ -34,11 +34,15 @@ class Settings(StrictModel):
 def to_message(s: bno055.Sample) -> sensors_pb2.ImuSample:
     msg = sensors_pb2.ImuSample(
         accel_mps2=sensors_pb2.Vector3(x=s.accel_mps2[0], y=s.accel_mps2[1], z=s.accel_mps2[2]),
-        gyro_radps=sensors_pb2.Vector3(x=math.radians(s.gyro_dps[0]), y=math.radians(s.gyro_dps[1]),
-                                       z=math.radians(s.gyro_dps[2])),
+        gyro_radps=sensors_pb2.Vector3(
+            x=math.radians(s.gyro_dps[0]), y=math.radians(s.gyro_dps[1]), z=math.radians(s.gyro_dps[2])
+        ),
         mag_ut=sensors_pb2.Vector3(x=s.mag_ut[0], y=s.mag_ut[1], z=s.mag_ut[2]),
-        temperature_c=s.temperature_c, calib_system=s.calib[0], calib_gyro=s.calib[1],
-        calib_accel=s.calib[2], calib_mag=s.calib[3],
+        temperature_c=s.temperature_c,
+        calib_system=s.calib[0],
+        calib_gyro=s.calib[1],
+        calib_accel=s.calib[2],
+        calib_mag=s.calib[3],
     )
     norm = math.sqrt(sum(q * q for q in s.quaternion))
     if 0.9 < norm < 1.1:  # all zero until the fusion has started
@@ -83,8 +87,11 @@ class UartBno055:
         if chip != bytes([bno055.CHIP_ID]):
             self.service.errors.add("no_chip")
             return False
-        ok = self._write(bno055.OPR_MODE, bno055.MODE_CONFIG) and self._write(bno055.UNIT_SEL, 0x00) \
+        ok = (
+            self._write(bno055.OPR_MODE, bno055.MODE_CONFIG)
+            and self._write(bno055.UNIT_SEL, 0x00)
             and self._write(bno055.OPR_MODE, bno055.MODE_NDOF)
+        )
         self.ready = ok
         return ok
 
@@ -100,15 +107,22 @@ def _i2c_sampler(settings: Settings) -> Callable[[], bno055.Sample | None]:
         import adafruit_bno055  # optional: only on a single-board computer with Blinka
         import board
     except ImportError:
-        raise SettingsError("source=i2c needs adafruit-circuitpython-bno055 and Blinka (pip install "
-                            "wayfinder[sbc])") from None
+        raise SettingsError(
+            "source=i2c needs adafruit-circuitpython-bno055 and Blinka (pip install wayfinder[sbc])"
+        ) from None
     chip = adafruit_bno055.BNO055_I2C(board.I2C(), address=settings.i2c_address)
 
     def sample() -> bno055.Sample | None:
         gx, gy, gz = chip.gyro  # rad/s
-        return bno055.Sample(tuple(chip.acceleration), tuple(chip.magnetic),
-                             (math.degrees(gx), math.degrees(gy), math.degrees(gz)), tuple(chip.quaternion),
-                             int(chip.temperature), tuple(chip.calibration_status))
+        return bno055.Sample(
+            tuple(chip.acceleration),
+            tuple(chip.magnetic),
+            (math.degrees(gx), math.degrees(gy), math.degrees(gz)),
+            tuple(chip.quaternion),
+            int(chip.temperature),
+            tuple(chip.calibration_status),
+        )
+
     return sample
 
 
@@ -119,8 +133,13 @@ def main(service: Service, settings: Settings) -> None:
         sample = _i2c_sampler(settings)
         uart = None
     else:
-        link = SerialLink(settings.port, settings.baudrate, service.errors, service.stop,
-                          on_change=lambda problem: service.condition("device", problem))
+        link = SerialLink(
+            settings.port,
+            settings.baudrate,
+            service.errors,
+            service.stop,
+            on_change=lambda problem: service.condition("device", problem),
+        )
         uart = UartBno055(link, service)
         sample = uart.sample
     service.ready()

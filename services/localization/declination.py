@@ -13,8 +13,7 @@ from pygeomag import GeoMag, decimal_year_from_date
 from pygeomag.geomag import GeoMagUncertaintyResult
 
 # Each model's first year; each is valid for five years. WMM2015v2 replaced WMM2015 in 2019.
-EPOCHS = {2010: "wmm/WMM_2010.COF", 2015: "wmm/WMM_2015v2.COF", 2020: "wmm/WMM_2020.COF",
-          2025: "wmm/WMM_2025.COF"}
+EPOCHS = {2010: "wmm/WMM_2010.COF", 2015: "wmm/WMM_2015v2.COF", 2020: "wmm/WMM_2020.COF", 2025: "wmm/WMM_2025.COF"}
 MODEL_YEARS = 5.0
 CACHE_LIMIT = 4096
 CELL_DEG = 0.01  # ~1.1 km of latitude
@@ -87,4 +86,3 @@ class MagneticModel:
             declination_sigma_deg=sigma,
             extrapolated=extrapolated,
         )
-

@@ -61,9 +61,14 @@ class HeadingEstimate:
     magnetic_disturbance: bool  # the last compass reading was ignored (field or dip off the model's)
 
     def to_msg(self) -> sensors_pb2.Heading:
-        msg = sensors_pb2.Heading(heading_deg=self.heading_deg, accuracy_deg=self.accuracy_deg,
-                                  source=sensors_pb2.HEADING_SOURCE_FUSED, declination_deg=self.declination_deg,
-                                  pitch_deg=self.pitch_deg, roll_deg=self.roll_deg)
+        msg = sensors_pb2.Heading(
+            heading_deg=self.heading_deg,
+            accuracy_deg=self.accuracy_deg,
+            source=sensors_pb2.HEADING_SOURCE_FUSED,
+            declination_deg=self.declination_deg,
+            pitch_deg=self.pitch_deg,
+            roll_deg=self.roll_deg,
+        )
         msg.header.stamp_ns, msg.header.frame_id, msg.header.valid = self.stamp_ns, "helmet", True
         return msg
 
@@ -151,8 +156,10 @@ class HeadingFilter:
     def _field_ok(self, r: CompassReading) -> bool:
         if self.field is None:
             return EARTH_FIELD_UT[0] <= r.field_ut <= EARTH_FIELD_UT[1]
-        return (abs(r.field_ut / self.field.total_ut - 1.0) <= self.cfg.field_tolerance
-                and abs(r.dip_deg - self.field.inclination_deg) <= self.cfg.dip_tolerance_deg)
+        return (
+            abs(r.field_ut / self.field.total_ut - 1.0) <= self.cfg.field_tolerance
+            and abs(r.dip_deg - self.field.inclination_deg) <= self.cfg.dip_tolerance_deg
+        )
 
     def _measure(self, z_deg: float, r: float) -> None:
         if not self._ready:
@@ -183,11 +190,18 @@ class HeadingFilter:
         while stamp_ns - self._courses[0][0] > cfg.course_window_s * 1e9:
             self._courses.popleft()
         window_ns = cfg.course_window_s * 1e9
-        if (stamp_ns - self._walking_ns < window_ns or stamp_ns - self._turning_ns < window_ns
-                or stamp_ns - self._course_ns < cfg.course_period_s * 1e9):
+        if (
+            stamp_ns - self._walking_ns < window_ns
+            or stamp_ns - self._turning_ns < window_ns
+            or stamp_ns - self._course_ns < cfg.course_period_s * 1e9
+        ):
             return False
-        mean = math.degrees(math.atan2(sum(math.sin(math.radians(c)) for _, c in self._courses),
-                                       sum(math.cos(math.radians(c)) for _, c in self._courses)))
+        mean = math.degrees(
+            math.atan2(
+                sum(math.sin(math.radians(c)) for _, c in self._courses),
+                sum(math.cos(math.radians(c)) for _, c in self._courses),
+            )
+        )
         if max(abs(wrap_deg(c - mean)) for _, c in self._courses) > cfg.course_max_spread_deg:
             return False
         self._course_ns = stamp_ns
@@ -203,6 +217,13 @@ class HeadingFilter:
         if self._last_ns - self._compass_used_ns > self.cfg.compass_stale_s * 1e9:
             var += self.cfg.head_body_sigma_deg**2
         r = self._reading
-        return HeadingEstimate(self._last_ns, float(self._x[0]) % 360.0, min(math.sqrt(var), 180.0),
-                               self.declination_deg, r.pitch_deg if r else 0.0, r.roll_deg if r else 0.0,
-                               float(self._x[1]), self._disturbed)
+        return HeadingEstimate(
+            self._last_ns,
+            float(self._x[0]) % 360.0,
+            min(math.sqrt(var), 180.0),
+            self.declination_deg,
+            r.pitch_deg if r else 0.0,
+            r.roll_deg if r else 0.0,
+            float(self._x[1]),
+            self._disturbed,
+        )

@@ -113,10 +113,12 @@ class StepDetector:
             self._cadence_hz += 0.3 * (cadence - self._cadence_hz)
         else:
             self._cadence_hz = cfg.default_cadence_hz
-        self._mean_peak = self._peak if self._mean_peak == 0.0 else self._mean_peak + 0.2 * (
-            self._peak - self._mean_peak)
-        step = Step(self._peak_ns, step_length_m(self._cadence_hz, self._peak - self._valley, cfg),
-                    self._cadence_hz, self._peak)
+        self._mean_peak = (
+            self._peak if self._mean_peak == 0.0 else self._mean_peak + 0.2 * (self._peak - self._mean_peak)
+        )
+        step = Step(
+            self._peak_ns, step_length_m(self._cadence_hz, self._peak - self._valley, cfg), self._cadence_hz, self._peak
+        )
         self._step_ns = self._peak_ns
         self._valley = 0.0
         self.steps += 1

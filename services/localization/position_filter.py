@@ -204,15 +204,20 @@ class PositionFilter:
         radius = max(self.cfg.match_min_m, self.cfg.match_sigmas * self.h_accuracy_m)
         return MapMatch(proj.cross_m <= radius, lat, lon, proj.cross_m, proj.along_m)
 
-    def pose(self, stamp_ns: int, heading_deg: float = 0.0, heading_accuracy_deg: float = 0.0
-             ) -> navigation_pb2.Pose | None:
+    def pose(
+        self, stamp_ns: int, heading_deg: float = 0.0, heading_accuracy_deg: float = 0.0
+    ) -> navigation_pb2.Pose | None:
         """The estimate as a Pose (None before the first fix); heading passed through from the heading filter."""
         if self.frame is None:
             return None
         self._predict_to(stamp_ns)
         lat, lon = self.latlon()
-        msg = navigation_pb2.Pose(h_accuracy_m=self.h_accuracy_m, heading_deg=heading_deg,
-                                  heading_accuracy_deg=heading_accuracy_deg, speed_mps=self.speed_mps)
+        msg = navigation_pb2.Pose(
+            h_accuracy_m=self.h_accuracy_m,
+            heading_deg=heading_deg,
+            heading_accuracy_deg=heading_accuracy_deg,
+            speed_mps=self.speed_mps,
+        )
         msg.header.stamp_ns, msg.header.frame_id, msg.header.valid = stamp_ns, "wgs84", True
         msg.position.latitude_deg, msg.position.longitude_deg = lat, lon
         m = self.match()

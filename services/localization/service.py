@@ -50,12 +50,14 @@ def main(service: Service, settings: Settings) -> None:
         if est is not None and stamp - last_heading_ns >= 1e9 / settings.heading_hz:
             last_heading_ns = stamp
             heading_pub.put(est.to_msg())
-            service.condition("compass", "magnetic disturbance: gyro and course only" if est.magnetic_disturbance
-                              else None)
+            service.condition(
+                "compass", "magnetic disturbance: gyro and course only" if est.magnetic_disturbance else None
+            )
 
     def on_fix(fix: sensors_pb2.GnssFix) -> None:
-        when = dt.datetime.fromtimestamp(fix.gnss_time_ns / 1e9, dt.UTC) if fix.gnss_time_ns else \
-            dt.datetime.now(dt.UTC)
+        when = (
+            dt.datetime.fromtimestamp(fix.gnss_time_ns / 1e9, dt.UTC) if fix.gnss_time_ns else dt.datetime.now(dt.UTC)
+        )
         with lock:
             problem = position.update_gnss(fix, fix.header.stamp_ns)
             if not problem:
@@ -82,7 +84,10 @@ def main(service: Service, settings: Settings) -> None:
         with lock:
             est = heading.estimate()
             # No heading yet (no compass, no course): the position still goes out, its heading marked unknown.
-            pose = position.pose(now, est.heading_deg, est.accuracy_deg) if est is not None else \
-                position.pose(now, 0.0, UNKNOWN_HEADING_ACCURACY_DEG)
+            pose = (
+                position.pose(now, est.heading_deg, est.accuracy_deg)
+                if est is not None
+                else position.pose(now, 0.0, UNKNOWN_HEADING_ACCURACY_DEG)
+            )
         if pose is not None:
             pose_pub.put(pose, valid=position.ready)

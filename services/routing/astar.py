@@ -60,8 +60,26 @@ def _pop(heap_f, heap_v, size):
 
 
 @njit(cache=True)
-def astar(indptr, heads, arc_cost, xyz, target_xyz, sources, source_cost, targets, target_cost, best_cost,
-          g, pred_arc, pred_vertex, seen, closed, stamp, heap_f, heap_v):
+def astar(
+    indptr,
+    heads,
+    arc_cost,
+    xyz,
+    target_xyz,
+    sources,
+    source_cost,
+    targets,
+    target_cost,
+    best_cost,
+    g,
+    pred_arc,
+    pred_vertex,
+    seen,
+    closed,
+    stamp,
+    heap_f,
+    heap_v,
+):
     """Cheapest source -> target cost, the target reached (-1: none cheaper than best_cost), vertices settled."""
     tx, ty, tz = target_xyz[0], target_xyz[1], target_xyz[2]
     size = 0
@@ -112,8 +130,26 @@ def warm_up() -> None:
     indptr, heads, cost = np.array([0, 1, 2]), np.array([1, 0], np.int32), np.ones(2)
     xyz, one, zero = unit_xyz(np.zeros(2), np.array([0.0, 1e-5])), np.array([0]), np.zeros(1)
     w = Workspace(2, 2)
-    astar(indptr, heads, cost, xyz, xyz[1], one, zero, one + 1, zero, np.inf, w.g, w.pred_arc, w.pred_vertex, w.seen,
-          w.closed, w.next_stamp(), w.heap_f, w.heap_v)
+    astar(
+        indptr,
+        heads,
+        cost,
+        xyz,
+        xyz[1],
+        one,
+        zero,
+        one + 1,
+        zero,
+        np.inf,
+        w.g,
+        w.pred_arc,
+        w.pred_vertex,
+        w.seen,
+        w.closed,
+        w.next_stamp(),
+        w.heap_f,
+        w.heap_v,
+    )
     walk_back(w.pred_arc, w.pred_vertex, 1)
 
 

@@ -16,11 +16,30 @@ from services.routing import osm_tags as t
 from services.routing.graph import WalkGraph
 from services.routing.profile import Profile
 
-PEDESTRIAN_SCORE = {"footway": 1.0, "pedestrian": 1.0, "steps": 1.0, "corridor": 1.0, "platform": 1.0,
-                    "living_street": 1.1, "path": 1.2, "track": 1.2, "bridleway": 1.2, "cycleway": 1.3}
+PEDESTRIAN_SCORE = {
+    "footway": 1.0,
+    "pedestrian": 1.0,
+    "steps": 1.0,
+    "corridor": 1.0,
+    "platform": 1.0,
+    "living_street": 1.1,
+    "path": 1.2,
+    "track": 1.2,
+    "bridleway": 1.2,
+    "cycleway": 1.3,
+}
 SIDEWALK_SCORE = {"both": 1.05, "left": 1.15, "right": 1.15}  # one side only: the route may have to cross
-ROAD_SCORE = {"service": 1.4, "residential": 1.5, "unclassified": 1.6, "tertiary": 2.0, "tertiary_link": 2.0,
-              "secondary": 2.5, "secondary_link": 2.5, "primary": 3.0, "primary_link": 3.0}
+ROAD_SCORE = {
+    "service": 1.4,
+    "residential": 1.5,
+    "unclassified": 1.6,
+    "tertiary": 2.0,
+    "tertiary_link": 2.0,
+    "secondary": 2.5,
+    "secondary_link": 2.5,
+    "primary": 3.0,
+    "primary_link": 3.0,
+}
 OTHER_ROAD_SCORE = 2.0
 SPEED_SCORE = ((20.0, 1.2), (30.0, 1.5), (50.0, 2.0), (70.0, 3.0), (np.inf, 4.0))  # (up to km/h, score)
 SEPARATE_SIDEWALK_FACTOR = 1.5  # walking the carriageway of a road whose sidewalks are mapped beside it
@@ -35,14 +54,18 @@ def accessibility_score(graph: WalkGraph) -> np.ndarray:
     edge = graph.edge
     highway, sidewalk = edge["highway"], edge["sidewalk"]
     pedestrian = np.isin(highway, [t.HIGHWAYS.index(h) for h in PEDESTRIAN_SCORE]) | np.isin(
-        edge["footway"], [t.FOOTWAYS.index("sidewalk"), t.FOOTWAYS.index("crossing")])
+        edge["footway"], [t.FOOTWAYS.index("sidewalk"), t.FOOTWAYS.index("crossing")]
+    )
     speed = edge["maxspeed_kmh"]
     speed_score = np.select([speed <= limit for limit, _ in SPEED_SCORE], [s for _, s in SPEED_SCORE], 1.0)
     road = np.maximum(_lookup(t.HIGHWAYS, ROAD_SCORE, OTHER_ROAD_SCORE, highway), speed_score)  # NaN speed: 1.0
     road = np.where(sidewalk == t.SIDEWALKS.index("separate"), road * SEPARATE_SIDEWALK_FACTOR, road)
     with_sidewalk = _lookup(t.SIDEWALKS, SIDEWALK_SCORE, np.nan, sidewalk)
-    return np.where(pedestrian, _lookup(t.HIGHWAYS, PEDESTRIAN_SCORE, 1.0, highway),
-                    np.where(np.isnan(with_sidewalk), road, with_sidewalk))
+    return np.where(
+        pedestrian,
+        _lookup(t.HIGHWAYS, PEDESTRIAN_SCORE, 1.0, highway),
+        np.where(np.isnan(with_sidewalk), road, with_sidewalk),
+    )
 
 
 def crossing_penalty_m(graph: WalkGraph, profile: Profile) -> np.ndarray:
@@ -52,11 +75,15 @@ def crossing_penalty_m(graph: WalkGraph, profile: Profile) -> np.ndarray:
     signals = control == t.CROSSINGS.index("signals")
     uncontrolled = np.isin(control, [t.CROSSINGS.index("uncontrolled"), t.CROSSINGS.index("unmarked")])
     large = (edge["crossed_lanes"] >= profile.large_crossing_lanes) | (
-        edge["crossed_maxspeed_kmh"] > profile.large_crossing_maxspeed_kmh)
-    penalty = (profile.crossing_penalty_m + profile.crossing_without_signals_penalty_m * ~signals
-               + profile.crossing_without_sound_penalty_m * ~(signals & (edge["sound"] == 1))
-               + profile.crossing_without_tactile_penalty_m * (edge["tactile"] != 1)
-               + profile.large_uncontrolled_crossing_penalty_m * (uncontrolled & large))
+        edge["crossed_maxspeed_kmh"] > profile.large_crossing_maxspeed_kmh
+    )
+    penalty = (
+        profile.crossing_penalty_m
+        + profile.crossing_without_signals_penalty_m * ~signals
+        + profile.crossing_without_sound_penalty_m * ~(signals & (edge["sound"] == 1))
+        + profile.crossing_without_tactile_penalty_m * (edge["tactile"] != 1)
+        + profile.large_uncontrolled_crossing_penalty_m * (uncontrolled & large)
+    )
     return np.where(control > 0, penalty * edge["crossing_share"], 0.0)
 
 
@@ -64,8 +91,10 @@ def edge_costs(graph: WalkGraph, profile: Profile) -> np.ndarray:
     """Cost per edge (float64, >= its length): length x score x the profile's factors + crossing penalties."""
     edge = graph.edge
     steps = edge["highway"] == t.HIGHWAYS.index("steps")
-    factor = (np.where(steps, profile.steps_factor, 1.0)
-              * np.where(steps & (edge["handrail"] == 0), profile.steps_without_handrail_factor, 1.0)
-              * np.where(edge["lit"] == 0, profile.unlit_factor, 1.0)
-              * np.where(edge["paved"] == 0, profile.unpaved_factor, 1.0))
+    factor = (
+        np.where(steps, profile.steps_factor, 1.0)
+        * np.where(steps & (edge["handrail"] == 0), profile.steps_without_handrail_factor, 1.0)
+        * np.where(edge["lit"] == 0, profile.unlit_factor, 1.0)
+        * np.where(edge["paved"] == 0, profile.unpaved_factor, 1.0)
+    )
     return graph.e_len * accessibility_score(graph) * factor + crossing_penalty_m(graph, profile)

@@ -178,8 +178,9 @@ class RouteFollower:
         off.facing = (s + k * (math.sin(h) - s), c + k * (math.cos(h) - c))
         return heading_of(*off.facing)
 
-    def _off_route(self, offset_m: float, turned_deg: float, soft: float, hard: float, stamp_ns: int, lat: float,
-                   lon: float) -> list[Event]:
+    def _off_route(
+        self, offset_m: float, turned_deg: float, soft: float, hard: float, stamp_ns: int, lat: float, lon: float
+    ) -> list[Event]:
         cfg, off = self.cfg, self._off
         off.history.append((stamp_ns, offset_m))
         while stamp_ns - off.history[0][0] > cfg.away_window_s * 1e9:
@@ -218,19 +219,28 @@ class RouteFollower:
                 return ins
         return None
 
-    def _state(self, pose: navigation_pb2.Pose, stamp_ns: int, x: float, y: float, cross_m: float
-               ) -> navigation_pb2.GuidanceState:
+    def _state(
+        self, pose: navigation_pb2.Pose, stamp_ns: int, x: float, y: float, cross_m: float
+    ) -> navigation_pb2.GuidanceState:
         wp = self.route.waypoints[self.next_index].position
         wx, wy = self.line.xy[self.next_index]
         distance = math.hypot(wx - x, wy - y)
-        bearing = initial_bearing_deg(pose.position.latitude_deg, pose.position.longitude_deg,
-                                      wp.latitude_deg, wp.longitude_deg)
+        bearing = initial_bearing_deg(
+            pose.position.latitude_deg, pose.position.longitude_deg, wp.latitude_deg, wp.longitude_deg
+        )
         remaining = 0.0 if self.arrived else distance + self.line.length_m - float(self.line.cum_m[self.next_index])
         msg = navigation_pb2.GuidanceState(
-            route_id=self.route.route_id, next_waypoint_index=self.next_index, distance_to_waypoint_m=distance,
-            bearing_to_waypoint_deg=bearing, relative_bearing_deg=wrap_deg(bearing - pose.heading_deg),
-            distance_remaining_m=remaining, on_route=not self._off.off, off_route_distance_m=cross_m,
-            arrived=self.arrived, h_accuracy_m=pose.h_accuracy_m)
+            route_id=self.route.route_id,
+            next_waypoint_index=self.next_index,
+            distance_to_waypoint_m=distance,
+            bearing_to_waypoint_deg=bearing,
+            relative_bearing_deg=wrap_deg(bearing - pose.heading_deg),
+            distance_remaining_m=remaining,
+            on_route=not self._off.off,
+            off_route_distance_m=cross_m,
+            arrived=self.arrived,
+            h_accuracy_m=pose.h_accuracy_m,
+        )
         msg.header.stamp_ns, msg.header.frame_id, msg.header.valid = stamp_ns, "wgs84", True
         upcoming = None if self.arrived else self.upcoming_instruction()
         if upcoming is not None:

@@ -15,8 +15,24 @@ import numpy as np
 from wayfinder.domain.geo import EARTH_RADIUS_M, LocalFrame
 
 FORMAT_VERSION = 1
-ARRAYS = ("v_lat", "v_lon", "v_osm", "vertex", "e_u", "e_v", "e_len", "edge", "g_ptr", "g_lat", "g_lon", "g_osm",
-          "indptr", "heads", "arc_edge", "places")
+ARRAYS = (
+    "v_lat",
+    "v_lon",
+    "v_osm",
+    "vertex",
+    "e_u",
+    "e_v",
+    "e_len",
+    "edge",
+    "g_ptr",
+    "g_lat",
+    "g_lon",
+    "g_osm",
+    "indptr",
+    "heads",
+    "arc_edge",
+    "places",
+)
 
 
 class MapError(Exception):
@@ -88,8 +104,10 @@ def _pack_strings(strings: list[str]) -> np.ndarray:
 
 
 def save_graph(path: Path, graph: WalkGraph) -> None:
-    arrays = {"meta": np.frombuffer(json.dumps({**graph.meta, "version": FORMAT_VERSION}).encode(), np.uint8),
-              "strings": _pack_strings(graph.strings)}
+    arrays = {
+        "meta": np.frombuffer(json.dumps({**graph.meta, "version": FORMAT_VERSION}).encode(), np.uint8),
+        "strings": _pack_strings(graph.strings),
+    }
     for name in ARRAYS:
         arrays[name] = getattr(graph, name)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -108,8 +126,9 @@ def load_graph(path: Path | str) -> WalkGraph:
             arrays = {name: npz[name] for name in npz.files}
         meta = json.loads(arrays.pop("meta").tobytes())
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
-        raise MapError(f"cannot read map file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
-                       ) from None
+        raise MapError(
+            f"cannot read map file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+        ) from None
     if meta.get("version") != FORMAT_VERSION:
         raise MapError(f"map file {path} has format {meta.get('version')}, expected {FORMAT_VERSION}: rebuild it")
     strings = arrays.pop("strings").tobytes().decode().split("\x00")

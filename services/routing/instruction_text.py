@@ -14,11 +14,24 @@ from services.routing.route_result import Instruction, InstructionKind, Leg
 
 BEAR_MAX_DEG = 55.0  # below: bear, above: turn
 COMPASS = ("north", "north-east", "east", "south-east", "south", "south-west", "west", "north-west")
-CROSSING_WORDS = {"traffic_signals": "traffic lights", "uncontrolled": "a marked crossing",
-                  "marked": "a marked crossing", "zebra": "a zebra crossing", "unmarked": "an unmarked crossing",
-                  "informal": "an unmarked crossing", "": "a crossing"}
-WAY_WORDS = {"footway": "the footpath", "pedestrian": "the pedestrian street", "path": "the path", "steps": "the steps",
-             "cycleway": "the cycle path", "track": "the track", "service": "the service road"}
+CROSSING_WORDS = {
+    "traffic_signals": "traffic lights",
+    "uncontrolled": "a marked crossing",
+    "marked": "a marked crossing",
+    "zebra": "a zebra crossing",
+    "unmarked": "an unmarked crossing",
+    "informal": "an unmarked crossing",
+    "": "a crossing",
+}
+WAY_WORDS = {
+    "footway": "the footpath",
+    "pedestrian": "the pedestrian street",
+    "path": "the path",
+    "steps": "the steps",
+    "cycleway": "the cycle path",
+    "track": "the track",
+    "service": "the service road",
+}
 
 
 def street(graph: WalkGraph, edge: int) -> tuple[str, str]:
@@ -47,8 +60,17 @@ def crossing(graph: WalkGraph, index: int, angle: float, attrs: np.void) -> Inst
     kind = graph.text(attrs["crossing_type"])
     if not kind and attrs["crossing"] == t.CROSSINGS.index("signals"):
         kind = "traffic_signals"
-    ins = Instruction(InstructionKind.CROSSING, index, "", angle, kind, bool(attrs["sound"] == 1),
-                      bool(attrs["vibration"] == 1), bool(attrs["tactile"] == 1), graph.text(attrs["crossed_name"]))
+    ins = Instruction(
+        InstructionKind.CROSSING,
+        index,
+        "",
+        angle,
+        kind,
+        bool(attrs["sound"] == 1),
+        bool(attrs["vibration"] == 1),
+        bool(attrs["tactile"] == 1),
+        graph.text(attrs["crossed_name"]),
+    )
     return replace(ins, text=crossing_text(ins, 1, kind == "traffic_signals" and attrs["sound"] == 0))
 
 
@@ -68,16 +90,29 @@ def steps(graph: WalkGraph, index: int, angle: float, leg: Leg) -> Instruction:
 
 def turn(index: int, angle: float, street_words: tuple[str, str]) -> Instruction:
     bear = abs(angle) <= BEAR_MAX_DEG
-    kind = {(True, True): InstructionKind.BEAR_RIGHT, (True, False): InstructionKind.BEAR_LEFT,
-            (False, True): InstructionKind.TURN_RIGHT, (False, False): InstructionKind.TURN_LEFT}[(bear, angle > 0)]
-    return Instruction(kind, index, f"{'Bear' if bear else 'Turn'} {side(angle)} onto {street_words[1]}", angle,
-                       street_name=street_words[0])
+    kind = {
+        (True, True): InstructionKind.BEAR_RIGHT,
+        (True, False): InstructionKind.BEAR_LEFT,
+        (False, True): InstructionKind.TURN_RIGHT,
+        (False, False): InstructionKind.TURN_LEFT,
+    }[(bear, angle > 0)]
+    return Instruction(
+        kind,
+        index,
+        f"{'Bear' if bear else 'Turn'} {side(angle)} onto {street_words[1]}",
+        angle,
+        street_name=street_words[0],
+    )
 
 
 def depart(heading_deg: float, street_words: tuple[str, str]) -> Instruction:
     compass = COMPASS[round(heading_deg / 45) % 8]
-    return Instruction(InstructionKind.DEPART, 0, f"Head {compass} {'on' if street_words[0] else 'along'} "
-                       f"{street_words[1]}", street_name=street_words[0])
+    return Instruction(
+        InstructionKind.DEPART,
+        0,
+        f"Head {compass} {'on' if street_words[0] else 'along'} {street_words[1]}",
+        street_name=street_words[0],
+    )
 
 
 def arrive(index: int, destination_name: str) -> Instruction:
@@ -85,10 +120,15 @@ def arrive(index: int, destination_name: str) -> Instruction:
 
 
 def side_change(index: int, crossed_name: str, street_words: tuple[str, str]) -> Instruction:
-    return Instruction(InstructionKind.SIDE_OF_STREET_CHANGE, index,
-                       f"Continue on the other side of {crossed_name or 'the street'}", street_name=street_words[0])
+    return Instruction(
+        InstructionKind.SIDE_OF_STREET_CHANGE,
+        index,
+        f"Continue on the other side of {crossed_name or 'the street'}",
+        street_name=street_words[0],
+    )
 
 
 def continue_onto(index: int, angle: float, street_words: tuple[str, str]) -> Instruction:
-    return Instruction(InstructionKind.CONTINUE, index, f"Continue onto {street_words[1]}", angle,
-                       street_name=street_words[0])
+    return Instruction(
+        InstructionKind.CONTINUE, index, f"Continue onto {street_words[1]}", angle, street_name=street_words[0]
+    )

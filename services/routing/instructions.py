@@ -24,8 +24,10 @@ WINDOW_M = 8.0
 STRAIGHT_MAX_DEG = 20.0  # below: no instruction
 SIDE_CHANGE_MAX_DEG = 45.0  # crossing then walking on in about the same direction: the other side of the street
 STAGE_GAP_M = 20.0  # crossings closer than this are one crossing in stages
-FOOT_HIGHWAYS = frozenset(t.HIGHWAYS.index(h) for h in ("footway", "pedestrian", "path", "steps", "corridor",
-                                                         "platform", "cycleway", "bridleway", "track"))
+FOOT_HIGHWAYS = frozenset(
+    t.HIGHWAYS.index(h)
+    for h in ("footway", "pedestrian", "path", "steps", "corridor", "platform", "cycleway", "bridleway", "track")
+)
 
 
 class _Route:
@@ -93,10 +95,13 @@ def _merge_stages(out: list[Instruction], dist: np.ndarray) -> list[Instruction]
             merged.pop()
         elif near and prev.kind == ins.kind == InstructionKind.CROSSING:
             stages += 1
-            both = replace(prev, street_name=prev.street_name or ins.street_name,
-                           signal_sound=prev.signal_sound and ins.signal_sound,
-                           signal_vibration=prev.signal_vibration and ins.signal_vibration,
-                           tactile_paving=prev.tactile_paving and ins.tactile_paving)
+            both = replace(
+                prev,
+                street_name=prev.street_name or ins.street_name,
+                signal_sound=prev.signal_sound and ins.signal_sound,
+                signal_vibration=prev.signal_vibration and ins.signal_vibration,
+                tactile_paving=prev.tactile_paving and ins.tactile_paving,
+            )
             merged[-1] = replace(both, text=say.crossing_text(both, stages, False))
             continue
         stages = 1
@@ -104,17 +109,21 @@ def _merge_stages(out: list[Instruction], dist: np.ndarray) -> list[Instruction]
     return merged
 
 
-def build_instructions(graph: WalkGraph, legs: list[Leg], destination_name: str = ""
-                       ) -> tuple[list[Waypoint], list[Instruction]]:
+def build_instructions(
+    graph: WalkGraph, legs: list[Leg], destination_name: str = ""
+) -> tuple[list[Waypoint], list[Instruction]]:
     """Waypoints (every point of the legs) and instructions for a route of at least one leg."""
     route = _Route(graph, legs)
-    waypoints = [Waypoint(float(a), float(b), int(c), float(d))
-                 for a, b, c, d in zip(route.lat, route.lon, route.osm, route.dist, strict=True)]
+    waypoints = [
+        Waypoint(float(a), float(b), int(c), float(d))
+        for a, b, c, d in zip(route.lat, route.lon, route.osm, route.dist, strict=True)
+    ]
     turns = _turns(route)
     turn_at = np.array(list(turns), dtype=np.int64)
     first = say.street(graph, legs[0].edge)
-    heading = next((h for h in (route.heading(0.0, WINDOW_M), route.heading(0.0, float(route.dist[-1])))
-                    if h is not None), 0.0)
+    heading = next(
+        (h for h in (route.heading(0.0, WINDOW_M), route.heading(0.0, float(route.dist[-1]))) if h is not None), 0.0
+    )
     out = [say.depart(heading, first)]
     current_name, crossing_from, crossing_end_m = first[0], 0, -np.inf
     edge, vertex_attrs = graph.edge, graph.vertex

@@ -20,15 +20,38 @@ from services.routing.graph import MapError, WalkGraph, csr_arcs, haversine_m, r
 from services.routing.osm_reader import RawMap, WalkPiece, read_osm
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
-EDGE_DTYPES = {"highway": np.uint8, "footway": np.uint8, "sidewalk": np.uint8, "crossing": np.uint8,
-               "signals": np.int8, "sound": np.int8, "vibration": np.int8, "tactile": np.int8, "lit": np.int8,
-               "handrail": np.int8, "paved": np.int8, "maxspeed_kmh": np.float32, "lanes": np.float32,
-               "width_m": np.float32, "step_count": np.float32, "crossed_lanes": np.float32,
-               "crossed_maxspeed_kmh": np.float32, "crossing_share": np.float32, "way_id": np.int64,
-               **{k: np.int32 for k in ("crossing_type", "crossed_name", *t.EDGE_TEXT_TAGS)}}
-VERTEX_DEFAULTS = {"crossing": (np.uint8, 0), "crossing_type": (np.int32, 0), "signals": (np.int8, -1),
-                   "sound": (np.int8, -1), "vibration": (np.int8, -1), "tactile": (np.int8, -1),
-                   "kerb": (np.int32, 0), "crossed_name": (np.int32, 0)}
+EDGE_DTYPES = {
+    "highway": np.uint8,
+    "footway": np.uint8,
+    "sidewalk": np.uint8,
+    "crossing": np.uint8,
+    "signals": np.int8,
+    "sound": np.int8,
+    "vibration": np.int8,
+    "tactile": np.int8,
+    "lit": np.int8,
+    "handrail": np.int8,
+    "paved": np.int8,
+    "maxspeed_kmh": np.float32,
+    "lanes": np.float32,
+    "width_m": np.float32,
+    "step_count": np.float32,
+    "crossed_lanes": np.float32,
+    "crossed_maxspeed_kmh": np.float32,
+    "crossing_share": np.float32,
+    "way_id": np.int64,
+    **{k: np.int32 for k in ("crossing_type", "crossed_name", *t.EDGE_TEXT_TAGS)},
+}
+VERTEX_DEFAULTS = {
+    "crossing": (np.uint8, 0),
+    "crossing_type": (np.int32, 0),
+    "signals": (np.int8, -1),
+    "sound": (np.int8, -1),
+    "vibration": (np.int8, -1),
+    "tactile": (np.int8, -1),
+    "kerb": (np.int32, 0),
+    "crossed_name": (np.int32, 0),
+}
 
 __all__ = ["MapBuildReport", "MapError", "build_map", "default_output"]
 
@@ -79,26 +102,39 @@ def _crossing_attrs(tags: dict[str, str], crossing: bool, strings: _Strings) -> 
     signals = t.tri(tags.get("crossing:signals"))
     if crossing and signals == -1 and kind:
         signals = int(kind in t.SIGNALISED)
-    return {"crossing": t.code(t.CROSSINGS, t.crossing_control(kind, signals)) if crossing else 0,
-            "crossing_type": strings(kind), "signals": signals if crossing else -1,
-            "sound": t.tri(tags.get("traffic_signals:sound")),
-            "vibration": t.tri(tags.get("traffic_signals:vibration")), "tactile": t.tri(tags.get("tactile_paving")),
-            "kerb": strings(tags.get("kerb"))}
+    return {
+        "crossing": t.code(t.CROSSINGS, t.crossing_control(kind, signals)) if crossing else 0,
+        "crossing_type": strings(kind),
+        "signals": signals if crossing else -1,
+        "sound": t.tri(tags.get("traffic_signals:sound")),
+        "vibration": t.tri(tags.get("traffic_signals:vibration")),
+        "tactile": t.tri(tags.get("tactile_paving")),
+        "kerb": strings(tags.get("kerb")),
+    }
 
 
 def _way_attrs(piece: WalkPiece, raw: RawMap, crossed: dict, strings: _Strings) -> dict[str, float]:
     crossing = t.is_crossing_way(piece.tags)
     tags = _crossing_tags(piece, raw.nodes) if crossing else piece.tags
     hits = [crossed[int(r)] for r in piece.refs if int(r) in crossed] if crossing else []
-    return {**{k: strings(tags.get(k)) for k in t.EDGE_TEXT_TAGS}, **_crossing_attrs(tags, crossing, strings),
-            "highway": t.code(t.HIGHWAYS, tags.get("highway")), "footway": t.code(t.FOOTWAYS, t.footway(tags)),
-            "sidewalk": t.code(t.SIDEWALKS, t.sidewalk(tags)), "lit": t.tri(tags.get("lit")),
-            "handrail": t.handrail(tags), "paved": t.paved(tags.get("surface")),
-            "maxspeed_kmh": t.maxspeed_kmh(tags.get("maxspeed")), "lanes": t.number(tags.get("lanes")),
-            "width_m": t.number(tags.get("width")), "step_count": t.number(tags.get("step_count")),
-            "crossed_lanes": max((h[0] for h in hits), default=np.nan),
-            "crossed_maxspeed_kmh": max((h[1] for h in hits), default=np.nan),
-            "crossed_name": strings(next((h[2] for h in hits if h[2]), "")), "way_id": piece.way_id}
+    return {
+        **{k: strings(tags.get(k)) for k in t.EDGE_TEXT_TAGS},
+        **_crossing_attrs(tags, crossing, strings),
+        "highway": t.code(t.HIGHWAYS, tags.get("highway")),
+        "footway": t.code(t.FOOTWAYS, t.footway(tags)),
+        "sidewalk": t.code(t.SIDEWALKS, t.sidewalk(tags)),
+        "lit": t.tri(tags.get("lit")),
+        "handrail": t.handrail(tags),
+        "paved": t.paved(tags.get("surface")),
+        "maxspeed_kmh": t.maxspeed_kmh(tags.get("maxspeed")),
+        "lanes": t.number(tags.get("lanes")),
+        "width_m": t.number(tags.get("width")),
+        "step_count": t.number(tags.get("step_count")),
+        "crossed_lanes": max((h[0] for h in hits), default=np.nan),
+        "crossed_maxspeed_kmh": max((h[1] for h in hits), default=np.nan),
+        "crossed_name": strings(next((h[2] for h in hits if h[2]), "")),
+        "way_id": piece.way_id,
+    }
 
 
 def _crossed_roads(raw: RawMap, node_ids: np.ndarray) -> dict[int, tuple[float, float, str]]:
@@ -127,12 +163,22 @@ def build_map(pbf: Path, out: Path | None = None, keep_primary: bool = False) ->
     graph = _compress(raw, _Strings())
     graph.meta.update(source=pbf.name, keep_primary=keep_primary)
     save_graph(out, graph)
-    labels = connected_components(coo_matrix((np.ones(graph.n_edges), (graph.e_u, graph.e_v)),
-                                             shape=(graph.n_vertices,) * 2), directed=False)[1]
-    return MapBuildReport(pbf, out, graph.n_vertices, graph.n_edges, len(graph.places),
-                          len({p.way_id for p in raw.pieces}), raw.dropped_ways, float(graph.e_len.sum()) / 1000,
-                          float(np.bincount(labels).max() / graph.n_vertices), time.perf_counter() - start,
-                          out.stat().st_size)
+    labels = connected_components(
+        coo_matrix((np.ones(graph.n_edges), (graph.e_u, graph.e_v)), shape=(graph.n_vertices,) * 2), directed=False
+    )[1]
+    return MapBuildReport(
+        pbf,
+        out,
+        graph.n_vertices,
+        graph.n_edges,
+        len(graph.places),
+        len({p.way_id for p in raw.pieces}),
+        raw.dropped_ways,
+        float(graph.e_len.sum()) / 1000,
+        float(np.bincount(labels).max() / graph.n_vertices),
+        time.perf_counter() - start,
+        out.stat().st_size,
+    )
 
 
 def _compress(raw: RawMap, strings: _Strings) -> WalkGraph:
@@ -146,17 +192,25 @@ def _compress(raw: RawMap, strings: _Strings) -> WalkGraph:
     edges: dict[str, list] = {k: [] for k in ("u", "v", "len", "lat", "lon", "osm", *EDGE_DTYPES)}
     for piece in raw.pieces:
         attrs = _way_attrs(piece, raw, crossed, strings)
-        cum = np.concatenate([[0.0], np.cumsum(haversine_m(piece.lat[:-1], piece.lon[:-1], piece.lat[1:],
-                                                           piece.lon[1:]))])
+        cum = np.concatenate(
+            [[0.0], np.cumsum(haversine_m(piece.lat[:-1], piece.lon[:-1], piece.lat[1:], piece.lon[1:]))]
+        )
         splits = np.flatnonzero(_member(vertex_ids, piece.refs))
-        loops = [(i + j) // 2 for i, j in itertools.pairwise(splits)
-                 if piece.refs[i] == piece.refs[j]]  # a loop with no vertex inside gets one in its middle
+        loops = [
+            (i + j) // 2 for i, j in itertools.pairwise(splits) if piece.refs[i] == piece.refs[j]
+        ]  # a loop with no vertex inside gets one in its middle
         if loops:
             splits = np.union1d(splits, loops)
             vertex_ids = np.union1d(vertex_ids, piece.refs[loops])
         for i, j in itertools.pairwise(splits):
-            for key, value in (("u", piece.refs[i]), ("v", piece.refs[j]), ("len", cum[j] - cum[i]),
-                               ("lat", piece.lat[i:j + 1]), ("lon", piece.lon[i:j + 1]), ("osm", piece.refs[i:j + 1])):
+            for key, value in (
+                ("u", piece.refs[i]),
+                ("v", piece.refs[j]),
+                ("len", cum[j] - cum[i]),
+                ("lat", piece.lat[i : j + 1]),
+                ("lon", piece.lon[i : j + 1]),
+                ("osm", piece.refs[i : j + 1]),
+            ):
                 edges[key].append(value)
             for key, value in attrs.items():
                 edges[key].append(value)
@@ -164,8 +218,15 @@ def _compress(raw: RawMap, strings: _Strings) -> WalkGraph:
     return _assemble(raw, strings, edges, vertex_ids, uniq, first, crossed)
 
 
-def _assemble(raw: RawMap, strings: _Strings, edges: dict[str, list], vertex_ids: np.ndarray,
-              uniq: np.ndarray, first: np.ndarray, crossed: dict) -> WalkGraph:
+def _assemble(
+    raw: RawMap,
+    strings: _Strings,
+    edges: dict[str, list],
+    vertex_ids: np.ndarray,
+    uniq: np.ndarray,
+    first: np.ndarray,
+    crossed: dict,
+) -> WalkGraph:
     lat = np.concatenate([p.lat for p in raw.pieces])[first[np.searchsorted(uniq, vertex_ids)]]
     lon = np.concatenate([p.lon for p in raw.pieces])[first[np.searchsorted(uniq, vertex_ids)]]
     e_u = np.searchsorted(vertex_ids, np.array(edges["u"], np.int64)).astype(np.int32)
@@ -179,17 +240,32 @@ def _assemble(raw: RawMap, strings: _Strings, edges: dict[str, list], vertex_ids
             vertex["crossed_name"][i] = strings(crossed.get(ref, (np.nan, np.nan, ""))[2])
     sizes = np.array([len(g) for g in edges["lat"]])
     frame = ((float(lat.min()) + float(lat.max())) / 2, (float(lon.min()) + float(lon.max())) / 2)
-    places = records({"name": np.array([strings(p[0]) for p in raw.places], np.int32),
-                      "kind": np.array([strings(p[1]) for p in raw.places], np.int32),
-                      "lat": np.array([p[2] for p in raw.places], np.float64),
-                      "lon": np.array([p[3] for p in raw.places], np.float64)})
+    places = records(
+        {
+            "name": np.array([strings(p[0]) for p in raw.places], np.int32),
+            "kind": np.array([strings(p[1]) for p in raw.places], np.int32),
+            "lat": np.array([p[2] for p in raw.places], np.float64),
+            "lon": np.array([p[3] for p in raw.places], np.float64),
+        }
+    )
     return WalkGraph(
-        meta={"frame": frame, "tables": {"highway": t.HIGHWAYS, "sidewalk": t.SIDEWALKS, "footway": t.FOOTWAYS,
-                                         "crossing": t.CROSSINGS}},
-        v_lat=lat, v_lon=lon, v_osm=vertex_ids, vertex=records(vertex), e_u=e_u, e_v=e_v,
+        meta={
+            "frame": frame,
+            "tables": {"highway": t.HIGHWAYS, "sidewalk": t.SIDEWALKS, "footway": t.FOOTWAYS, "crossing": t.CROSSINGS},
+        },
+        v_lat=lat,
+        v_lon=lon,
+        v_osm=vertex_ids,
+        vertex=records(vertex),
+        e_u=e_u,
+        e_v=e_v,
         e_len=np.array(edges["len"], np.float64),
         edge=records({k: np.array(edges[k], dtype) for k, dtype in EDGE_DTYPES.items()}),
         g_ptr=np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
-        g_lat=np.concatenate(edges["lat"]), g_lon=np.concatenate(edges["lon"]), g_osm=np.concatenate(edges["osm"]),
+        g_lat=np.concatenate(edges["lat"]),
+        g_lon=np.concatenate(edges["lon"]),
+        g_osm=np.concatenate(edges["osm"]),
         **dict(zip(("indptr", "heads", "arc_edge"), csr_arcs(len(vertex_ids), e_u, e_v), strict=True)),
-        places=places, strings=list(strings.ids))
+        places=places,
+        strings=list(strings.ids),
+    )

@@ -68,14 +68,22 @@ class NameIndex:
         words = _words(wanted)
         containing = [k for k, w in self._words.items() if words <= w]
         if not containing:
-            close = [{w, *difflib.get_close_matches(w, self._vocabulary, n=5, cutoff=CLOSE_MATCH_CUTOFF)}
-                     for w in words]
+            close = [
+                {w, *difflib.get_close_matches(w, self._vocabulary, n=5, cutoff=CLOSE_MATCH_CUTOFF)} for w in words
+            ]
             containing = [k for k, w in self._words.items() if all(c & w for c in close)]
         if not containing:
             return None
         # the fewest extra words, then the closest spelling, then the shortest name
-        return min(containing, key=lambda k: (len(self._words[k]) - len(words),
-                                              -difflib.SequenceMatcher(None, wanted, k).ratio(), len(k), k))
+        return min(
+            containing,
+            key=lambda k: (
+                len(self._words[k]) - len(words),
+                -difflib.SequenceMatcher(None, wanted, k).ratio(),
+                len(k),
+                k,
+            ),
+        )
 
     def suggestions(self, query: str, limit: int = 3) -> list[str]:
         """Mapped names that look like the query (for "did you mean")."""
@@ -96,5 +104,10 @@ class NameIndex:
             best = int(np.argmin(d))
             distance = float(d[best])
         place = places[best]
-        return NameMatch(self.graph.text(place["name"]), self.graph.text(place["kind"]), float(place["lat"]),
-                         float(place["lon"]), distance)
+        return NameMatch(
+            self.graph.text(place["name"]),
+            self.graph.text(place["kind"]),
+            float(place["lat"]),
+            float(place["lon"]),
+            distance,
+        )

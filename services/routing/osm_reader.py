@@ -17,10 +17,37 @@ from services.routing.graph import MapError
 
 POI_KEYS = ("amenity", "shop", "tourism", "leisure", "public_transport", "historic", "office", "healthcare", "craft")
 STATION_RAILWAYS = frozenset({"station", "halt", "tram_stop", "subway_entrance"})
-WAY_TAGS = ("highway", "footway", "sidewalk", "sidewalk:both", "sidewalk:left", "sidewalk:right", "maxspeed", "lanes",
-            "surface", "smoothness", "incline", "width", "step_count", "handrail", "handrail:left", "handrail:right",
-            "handrail:center", "lit", "crossing", "crossing:signals", "crossing_ref", "crossing:markings",
-            "traffic_signals:sound", "traffic_signals:vibration", "tactile_paving", "kerb", "name", "foot", "access")
+WAY_TAGS = (
+    "highway",
+    "footway",
+    "sidewalk",
+    "sidewalk:both",
+    "sidewalk:left",
+    "sidewalk:right",
+    "maxspeed",
+    "lanes",
+    "surface",
+    "smoothness",
+    "incline",
+    "width",
+    "step_count",
+    "handrail",
+    "handrail:left",
+    "handrail:right",
+    "handrail:center",
+    "lit",
+    "crossing",
+    "crossing:signals",
+    "crossing_ref",
+    "crossing:markings",
+    "traffic_signals:sound",
+    "traffic_signals:vibration",
+    "tactile_paving",
+    "kerb",
+    "name",
+    "foot",
+    "access",
+)
 
 
 @dataclass
@@ -123,8 +150,9 @@ def _read_way(raw: RawMap, way: osmium.osm.Way, keep_primary: bool) -> None:
     refs, lat, lon = _way_coords(way)
     name = tags.get("name", "")
     if highway in osm_tags.ROAD_HIGHWAYS:
-        raw.roads.append(Road(refs, osm_tags.number(tags.get("lanes")), osm_tags.maxspeed_kmh(tags.get("maxspeed")),
-                              name))
+        raw.roads.append(
+            Road(refs, osm_tags.number(tags.get("lanes")), osm_tags.maxspeed_kmh(tags.get("maxspeed")), name)
+        )
     if name and highway not in osm_tags.NEVER_HIGHWAYS:
         ok = ~np.isnan(lat)
         raw.places.extend((name, "street", float(a), float(b)) for a, b in zip(lat[ok], lon[ok], strict=True))

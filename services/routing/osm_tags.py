@@ -14,29 +14,103 @@ import re
 from collections.abc import Mapping
 
 # Index = code stored in the map file; 0 is anything else.
-HIGHWAYS = ("other", "footway", "pedestrian", "path", "steps", "living_street", "residential", "service",
-            "unclassified", "tertiary", "secondary", "primary", "track", "bridleway", "cycleway", "corridor",
-            "platform", "tertiary_link", "secondary_link", "primary_link")
+HIGHWAYS = (
+    "other",
+    "footway",
+    "pedestrian",
+    "path",
+    "steps",
+    "living_street",
+    "residential",
+    "service",
+    "unclassified",
+    "tertiary",
+    "secondary",
+    "primary",
+    "track",
+    "bridleway",
+    "cycleway",
+    "corridor",
+    "platform",
+    "tertiary_link",
+    "secondary_link",
+    "primary_link",
+)
 SIDEWALKS = ("unknown", "no", "left", "right", "both", "separate")
 FOOTWAYS = ("none", "sidewalk", "crossing", "other")
 # Crossing control: what the cost and the announcements need from crossing=* and crossing:signals=*.
 CROSSINGS = ("none", "signals", "uncontrolled", "unmarked", "unknown")
 
-SEED_HIGHWAYS = frozenset({"secondary", "tertiary", "pedestrian", "service", "residential", "footway", "steps",
-                           "bridleway", "path"})
-EXTRA_HIGHWAYS = frozenset({"living_street", "unclassified", "track", "platform", "corridor", "secondary_link",
-                            "tertiary_link"})
+SEED_HIGHWAYS = frozenset(
+    {"secondary", "tertiary", "pedestrian", "service", "residential", "footway", "steps", "bridleway", "path"}
+)
+EXTRA_HIGHWAYS = frozenset(
+    {"living_street", "unclassified", "track", "platform", "corridor", "secondary_link", "tertiary_link"}
+)
 NEVER_HIGHWAYS = frozenset({"motorway", "motorway_link", "trunk", "trunk_link"})
 # Ways cars drive on: their lanes, speed and name describe what a crossing crosses.
-ROAD_HIGHWAYS = frozenset({"residential", "service", "unclassified", "tertiary", "secondary", "primary",
-                           "living_street", "tertiary_link", "secondary_link", "primary_link", "trunk", "trunk_link",
-                           "motorway", "motorway_link", "road", "busway"})
+ROAD_HIGHWAYS = frozenset(
+    {
+        "residential",
+        "service",
+        "unclassified",
+        "tertiary",
+        "secondary",
+        "primary",
+        "living_street",
+        "tertiary_link",
+        "secondary_link",
+        "primary_link",
+        "trunk",
+        "trunk_link",
+        "motorway",
+        "motorway_link",
+        "road",
+        "busway",
+    }
+)
 FOOT_ALLOWED = frozenset({"yes", "designated", "permissive"})
 FOOT_FORBIDDEN = frozenset({"no", "private", "use_sidepath"})
-UNPAVED = frozenset({"unpaved", "gravel", "fine_gravel", "compacted", "dirt", "earth", "ground", "grass", "sand",
-                     "mud", "pebblestone", "rock", "woodchips", "grass_paver", "stone", "snow", "ice"})
-PAVED = frozenset({"paved", "asphalt", "concrete", "concrete:plates", "concrete:lanes", "paving_stones", "sett",
-                   "cobblestone", "unhewn_cobblestone", "bricks", "metal", "wood", "tartan", "rubber", "granite"})
+UNPAVED = frozenset(
+    {
+        "unpaved",
+        "gravel",
+        "fine_gravel",
+        "compacted",
+        "dirt",
+        "earth",
+        "ground",
+        "grass",
+        "sand",
+        "mud",
+        "pebblestone",
+        "rock",
+        "woodchips",
+        "grass_paver",
+        "stone",
+        "snow",
+        "ice",
+    }
+)
+PAVED = frozenset(
+    {
+        "paved",
+        "asphalt",
+        "concrete",
+        "concrete:plates",
+        "concrete:lanes",
+        "paving_stones",
+        "sett",
+        "cobblestone",
+        "unhewn_cobblestone",
+        "bricks",
+        "metal",
+        "wood",
+        "tartan",
+        "rubber",
+        "granite",
+    }
+)
 SIGNALISED = frozenset({"traffic_signals", "pelican", "toucan", "puffin", "pegasus"})
 UNCONTROLLED = frozenset({"uncontrolled", "marked", "zebra"})
 UNMARKED = frozenset({"unmarked", "informal"})
@@ -46,8 +120,18 @@ NO = frozenset({"no", "false", "0", "none", "incorrect", "disused", "locate"})
 # Way tags copied to every edge (as strings in the map file's table; numbers parsed below).
 EDGE_TEXT_TAGS = ("name", "surface", "smoothness", "incline", "kerb")
 # Node tags a crossing (or kerb) node passes on to the crossing way that goes through it.
-NODE_TAGS = ("highway", "crossing", "crossing:signals", "crossing_ref", "crossing:markings", "traffic_signals:sound",
-             "traffic_signals:vibration", "tactile_paving", "kerb", "name")
+NODE_TAGS = (
+    "highway",
+    "crossing",
+    "crossing:signals",
+    "crossing_ref",
+    "crossing:markings",
+    "traffic_signals:sound",
+    "traffic_signals:vibration",
+    "tactile_paving",
+    "kerb",
+    "name",
+)
 
 _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?")
 _ZONE_SPEEDS_KMH = {"urban": 50.0, "rural": 80.0, "living_street": 20.0, "walk": 7.0, "motorway": 130.0}
@@ -119,8 +203,13 @@ def walkable(tags: Mapping[str, str], keep_primary: bool = False) -> bool:
         return False
     if keep_primary and highway in ("primary", "primary_link"):
         return True
-    return (highway in SEED_HIGHWAYS or highway in EXTRA_HIGHWAYS or tags.get("footway") in ("sidewalk", "crossing")
-            or sidewalk(tags) in ("left", "right", "both") or foot in FOOT_ALLOWED)
+    return (
+        highway in SEED_HIGHWAYS
+        or highway in EXTRA_HIGHWAYS
+        or tags.get("footway") in ("sidewalk", "crossing")
+        or sidewalk(tags) in ("left", "right", "both")
+        or foot in FOOT_ALLOWED
+    )
 
 
 def footway(tags: Mapping[str, str]) -> str:
@@ -129,8 +218,11 @@ def footway(tags: Mapping[str, str]) -> str:
 
 
 def is_crossing_way(tags: Mapping[str, str]) -> bool:
-    return tags.get("footway") == "crossing" or tags.get("highway") == "crossing" or (
-        "crossing" in tags and tags.get("highway") in ("footway", "path", "cycleway"))
+    return (
+        tags.get("footway") == "crossing"
+        or tags.get("highway") == "crossing"
+        or ("crossing" in tags and tags.get("highway") in ("footway", "path", "cycleway"))
+    )
 
 
 def is_crossing_node(tags: Mapping[str, str]) -> bool:

@@ -69,8 +69,9 @@ class Planner:
         result = self.router.route(origin, destination, request.destination_name, profile)
         return to_proto(result, next(self._ids))
 
-    def go_to(self, origin: navigation_pb2.LatLon, place: tuple[tuple[float, float] | None, str]
-              ) -> navigation_pb2.Route:
+    def go_to(
+        self, origin: navigation_pb2.LatLon, place: tuple[tuple[float, float] | None, str]
+    ) -> navigation_pb2.Route:
         """Plan from origin to the place and make it the active route (when found)."""
         self.destination = place
         point, name = place
@@ -89,8 +90,9 @@ class Planner:
                 self.follower, self.route = None, route
         return route
 
-    def follow(self, pose: navigation_pb2.Pose, stamp_ns: int
-               ) -> tuple[navigation_pb2.GuidanceState | None, list[Event], navigation_pb2.Route | None]:
+    def follow(
+        self, pose: navigation_pb2.Pose, stamp_ns: int
+    ) -> tuple[navigation_pb2.GuidanceState | None, list[Event], navigation_pb2.Route | None]:
         """The guidance state for a pose, its events, and a new route when leaving the old one made one."""
         if self.follower is None:
             return None, [], None

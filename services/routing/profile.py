@@ -30,10 +30,12 @@ class Profile(BaseModel):
     crossing_penalty_m: float = Field(5.0, ge=0.0, description="every crossing")
     crossing_without_signals_penalty_m: float = Field(10.0, ge=0.0, description="not known to be signalised")
     crossing_without_sound_penalty_m: float = Field(
-        10.0, ge=0.0, description="every crossing but a signalised one with traffic_signals:sound=yes")
+        10.0, ge=0.0, description="every crossing but a signalised one with traffic_signals:sound=yes"
+    )
     crossing_without_tactile_penalty_m: float = Field(0.0, ge=0.0, description="no tactile_paving=yes")
     large_uncontrolled_crossing_penalty_m: float = Field(
-        50.0, ge=0.0, description="uncontrolled or unmarked crossing of a large or fast road")
+        50.0, ge=0.0, description="uncontrolled or unmarked crossing of a large or fast road"
+    )
     large_crossing_lanes: int = Field(3, ge=1, description="a road this wide (lanes) is large")
     large_crossing_maxspeed_kmh: float = Field(50.0, ge=0.0, description="a road faster than this is fast")
 

@@ -77,14 +77,30 @@ class RouteResult:
 
 def to_proto(result: RouteResult, route_id: int = 0) -> navigation_pb2.Route:
     """The protobuf Route (header left for the caller to stamp)."""
-    msg = navigation_pb2.Route(found=result.found, error=result.error, length_m=result.length_m,
-                               shortest_length_m=result.shortest_length_m, cost=result.cost, route_id=route_id)
+    msg = navigation_pb2.Route(
+        found=result.found,
+        error=result.error,
+        length_m=result.length_m,
+        shortest_length_m=result.shortest_length_m,
+        cost=result.cost,
+        route_id=route_id,
+    )
     for w in result.waypoints:
-        msg.waypoints.add(position=navigation_pb2.LatLon(latitude_deg=w.lat_deg, longitude_deg=w.lon_deg),
-                          node_id=w.node_id, distance_m=w.distance_m)
+        msg.waypoints.add(
+            position=navigation_pb2.LatLon(latitude_deg=w.lat_deg, longitude_deg=w.lon_deg),
+            node_id=w.node_id,
+            distance_m=w.distance_m,
+        )
     for i in result.instructions:
-        msg.instructions.add(kind=int(i.kind), waypoint_index=i.waypoint_index, text=i.text, turn_deg=i.turn_deg,
-                             crossing_type=i.crossing_type, signal_sound=i.signal_sound,
-                             signal_vibration=i.signal_vibration, tactile_paving=i.tactile_paving,
-                             street_name=i.street_name)
+        msg.instructions.add(
+            kind=int(i.kind),
+            waypoint_index=i.waypoint_index,
+            text=i.text,
+            turn_deg=i.turn_deg,
+            crossing_type=i.crossing_type,
+            signal_sound=i.signal_sound,
+            signal_vibration=i.signal_vibration,
+            tactile_paving=i.tactile_paving,
+            street_name=i.street_name,
+        )
     return msg

@@ -31,8 +31,9 @@ class Router:
         self.index = SpatialIndex(graph)
         self.names = NameIndex(graph)
         self._xyz = astar.unit_xyz(graph.v_lat, graph.v_lon)
-        self.component = connected_components(coo_matrix((np.ones(graph.n_edges), (graph.e_u, graph.e_v)),
-                                                          shape=(graph.n_vertices,) * 2), directed=False)[1]
+        self.component = connected_components(
+            coo_matrix((np.ones(graph.n_edges), (graph.e_u, graph.e_v)), shape=(graph.n_vertices,) * 2), directed=False
+        )[1]
         self._work = astar.Workspace(graph.n_vertices, len(graph.heads))
         self._length = (graph.e_len, graph.e_len[graph.arc_edge])
         self._costs: dict[str, tuple[np.ndarray, np.ndarray]] = {}
@@ -46,8 +47,13 @@ class Router:
             self._costs[key] = (cost, cost[self.graph.arc_edge])
         return self._costs[key]
 
-    def route(self, origin: LatLonDeg, destination: LatLonDeg | None = None, destination_name: str = "",
-              profile: Profile | None = None) -> RouteResult:
+    def route(
+        self,
+        origin: LatLonDeg,
+        destination: LatLonDeg | None = None,
+        destination_name: str = "",
+        profile: Profile | None = None,
+    ) -> RouteResult:
         """The accessible route from origin to a destination point, or to the place a name matches nearest origin."""
         profile = profile or Profile()
         place = ""
@@ -61,8 +67,11 @@ class Router:
         start, end = self.index.snap(*origin), self.index.snap(*destination)
         for what, snap in (("origin", start), ("destination", end)):
             if snap.distance_m > self.max_snap_m:
-                return RouteResult(False, f"no route: {what} is {snap.distance_m:.0f} m from the nearest walkable way "
-                                          f"(limit {self.max_snap_m:.0f} m)")
+                return RouteResult(
+                    False,
+                    f"no route: {what} is {snap.distance_m:.0f} m from the nearest walkable way "
+                    f"(limit {self.max_snap_m:.0f} m)",
+                )
         if self.component[self.graph.e_u[start.edge]] != self.component[self.graph.e_u[end.edge]]:
             return RouteResult(False, UNREACHABLE)
         found = self.search(start, end, *self.costs(profile))
@@ -75,12 +84,24 @@ class Router:
         else:  # already there
             waypoints = [Waypoint(end.lat_deg, end.lon_deg, 0, 0.0)]
             instructions = [arrive(0, place)]
-        return RouteResult(True, "", waypoints, instructions, sum(leg.length_m for leg in legs),
-                           shortest[0] if shortest else np.nan, cost, start.distance_m, end.distance_m, place,
-                           profile.name, legs)
+        return RouteResult(
+            True,
+            "",
+            waypoints,
+            instructions,
+            sum(leg.length_m for leg in legs),
+            shortest[0] if shortest else np.nan,
+            cost,
+            start.distance_m,
+            end.distance_m,
+            place,
+            profile.name,
+            legs,
+        )
 
-    def search(self, start: EdgeSnap, end: EdgeSnap, edge_cost: np.ndarray, arc_cost: np.ndarray
-               ) -> tuple[float, list[Leg]] | None:
+    def search(
+        self, start: EdgeSnap, end: EdgeSnap, edge_cost: np.ndarray, arc_cost: np.ndarray
+    ) -> tuple[float, list[Leg]] | None:
         """Cheapest cost and legs between two snapped points, None when unreachable."""
         g = self.graph
         so, sd = (edge_cost[e] / max(g.e_len[e], 1e-9) for e in (start.edge, end.edge))  # cost per metre
@@ -89,8 +110,9 @@ class Router:
         source_cost = np.array([so * start.offset_m, so * (g.e_len[start.edge] - start.offset_m)])
         target_cost = np.array([sd * end.offset_m, sd * (g.e_len[end.edge] - end.offset_m)])
         direct = so * abs(end.offset_m - start.offset_m) if start.edge == end.edge else np.inf
-        best, target = self._astar(sources, source_cost, targets, target_cost, (end.lat_deg, end.lon_deg), direct,
-                                   arc_cost)
+        best, target = self._astar(
+            sources, source_cost, targets, target_cost, (end.lat_deg, end.lon_deg), direct, arc_cost
+        )
         if not np.isfinite(best):
             return None
         if target < 0:
@@ -104,20 +126,52 @@ class Router:
         legs.append(self._partial(end, to_v=target == g.e_v[end.edge], reverse=True))
         return float(best), [leg for leg in legs if leg.length_m > 0]
 
-    def _astar(self, sources: np.ndarray, source_cost: np.ndarray, targets: np.ndarray, target_cost: np.ndarray,
-               target: LatLonDeg, bound: float, arc_cost: np.ndarray) -> tuple[float, int]:
+    def _astar(
+        self,
+        sources: np.ndarray,
+        source_cost: np.ndarray,
+        targets: np.ndarray,
+        target_cost: np.ndarray,
+        target: LatLonDeg,
+        bound: float,
+        arc_cost: np.ndarray,
+    ) -> tuple[float, int]:
         g, w = self.graph, self._work
-        best, reached, _ = astar.astar(g.indptr, g.heads, arc_cost, self._xyz, astar.unit_xyz(*target), sources,
-                                       source_cost, targets, target_cost, bound, w.g, w.pred_arc, w.pred_vertex,
-                                       w.seen, w.closed, w.next_stamp(), w.heap_f, w.heap_v)
+        best, reached, _ = astar.astar(
+            g.indptr,
+            g.heads,
+            arc_cost,
+            self._xyz,
+            astar.unit_xyz(*target),
+            sources,
+            source_cost,
+            targets,
+            target_cost,
+            bound,
+            w.g,
+            w.pred_arc,
+            w.pred_vertex,
+            w.seen,
+            w.closed,
+            w.next_stamp(),
+            w.heap_f,
+            w.heap_v,
+        )
         return float(best), int(reached)
 
     def vertex_cost(self, source: int, target: int, profile: Profile | None = None) -> float:
         """Cheapest cost between two vertices (by length alone without a profile), inf when unreachable."""
         arc_cost = self._length[1] if profile is None else self.costs(profile)[1]
         one = np.zeros(1)
-        return self._astar(np.array([source]), one, np.array([target]), one,
-                           (self.graph.v_lat[target], self.graph.v_lon[target]), np.inf, arc_cost)[0]
+        return self._astar(
+            np.array([source]),
+            one,
+            np.array([target]),
+            one,
+            (self.graph.v_lat[target], self.graph.v_lon[target]),
+            np.inf,
+            arc_cost,
+        )[0]
 
     def _geometry(self, edge: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a, b = self.graph.g_ptr[edge], self.graph.g_ptr[edge + 1]
@@ -144,7 +198,9 @@ class Router:
         forward = end.offset_m >= start.offset_m
         a, b = (start, end) if forward else (end, start)
         inner = slice(a.segment + 1, b.segment + 1)
-        pts = [np.concatenate([[pa], arr[inner], [pb]]) for pa, pb, arr in
-               ((a.lat_deg, b.lat_deg, lat), (a.lon_deg, b.lon_deg, lon), (0, 0, osm))]
+        pts = [
+            np.concatenate([[pa], arr[inner], [pb]])
+            for pa, pb, arr in ((a.lat_deg, b.lat_deg, lat), (a.lon_deg, b.lon_deg, lon), (0, 0, osm))
+        ]
         step = 1 if forward else -1
         return Leg(start.edge, forward, *(p[::step] for p in pts), abs(end.offset_m - start.offset_m))

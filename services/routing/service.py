@@ -42,8 +42,14 @@ def main(service: Service, settings: Settings) -> None:
 
     def publish_route(route: navigation_pb2.Route, why: str) -> None:
         if route.found:
-            log.info("route %d (%s): %.0f m (shortest %.0f m), %d instructions", route.route_id, why, route.length_m,
-                     route.shortest_length_m, len(route.instructions))
+            log.info(
+                "route %d (%s): %.0f m (shortest %.0f m), %d instructions",
+                route.route_id,
+                why,
+                route.length_m,
+                route.shortest_length_m,
+                len(route.instructions),
+            )
         else:
             service.errors.add("no_route")
             log.warning("no route (%s): %s", why, route.error)

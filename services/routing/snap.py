@@ -48,8 +48,9 @@ class SpatialIndex:
         pieces = np.maximum(1, np.ceil(np.hypot(self._dx, self._dy) / SAMPLE_SPACING_M)).astype(np.int64)
         owner = np.repeat(np.arange(len(s)), pieces)
         frac = (np.arange(len(owner)) - np.repeat(np.cumsum(pieces) - pieces, pieces) + 0.5) / pieces[owner]
-        self._samples = cKDTree(np.column_stack([self._ax[owner] + frac * self._dx[owner],
-                                                 self._ay[owner] + frac * self._dy[owner]]))
+        self._samples = cKDTree(
+            np.column_stack([self._ax[owner] + frac * self._dx[owner], self._ay[owner] + frac * self._dy[owner]])
+        )
         self._sample_seg = owner
 
     def nearest_vertex(self, lat_deg: float, lon_deg: float) -> tuple[int, float]:
@@ -61,8 +62,9 @@ class SpatialIndex:
     def _closest(self, segs: np.ndarray, x: float, y: float) -> tuple[int, float, float]:
         """Among segments, the closest one, the fraction along it and the distance."""
         dx, dy = self._dx[segs], self._dy[segs]
-        frac = np.clip(((x - self._ax[segs]) * dx + (y - self._ay[segs]) * dy) / np.maximum(dx * dx + dy * dy, 1e-12),
-                       0.0, 1.0)
+        frac = np.clip(
+            ((x - self._ax[segs]) * dx + (y - self._ay[segs]) * dy) / np.maximum(dx * dx + dy * dy, 1e-12), 0.0, 1.0
+        )
         dist = np.hypot(self._ax[segs] + frac * dx - x, self._ay[segs] + frac * dy - y)
         i = int(np.argmin(dist))
         return int(segs[i]), float(frac[i]), float(dist[i])
@@ -74,8 +76,9 @@ class SpatialIndex:
         seg, frac, dist = self._closest(np.unique(self._sample_seg[np.atleast_1d(idx)]), x, y)
         radius = dist + SAMPLE_SPACING_M / 2
         if np.atleast_1d(near)[-1] <= radius:
-            seg, frac, dist = self._closest(np.unique(self._sample_seg[self._samples.query_ball_point((x, y), radius)]),
-                                            x, y)
+            seg, frac, dist = self._closest(
+                np.unique(self._sample_seg[self._samples.query_ball_point((x, y), radius)]), x, y
+            )
         px, py = self._ax[seg] + frac * self._dx[seg], self._ay[seg] + frac * self._dy[seg]
         lat, lon = self.graph.frame.to_latlon(px, py)
         p = self._start[seg]

@@ -65,15 +65,21 @@ class BinTable:
             active = self.warned / max(self.frames, 1)
         rows = []
         for s in range(self.layout.sectors):
-            rows.append({
-                "sector_deg": [self.layout.sector_edges_deg[s], self.layout.sector_edges_deg[s + 1]],
-                "truth_share": [round(v / max(self.frames, 1), 4) for v in self.occupied[s]],
-                "active_share": [round(float(v), 4) for v in active[s]],
-                "recall": [None if math.isnan(v) else round(float(v), 4) for v in recall[s]],
-                "false_warning_rate": [None if math.isnan(v) else round(float(v), 4) for v in false_rate[s]],
-            })
-        return {"layout": self.layout.name, "range_bands_m": list(self.layout.range_edges_m),
-                "frames": self.frames, "bins": rows}
+            rows.append(
+                {
+                    "sector_deg": [self.layout.sector_edges_deg[s], self.layout.sector_edges_deg[s + 1]],
+                    "truth_share": [round(v / max(self.frames, 1), 4) for v in self.occupied[s]],
+                    "active_share": [round(float(v), 4) for v in active[s]],
+                    "recall": [None if math.isnan(v) else round(float(v), 4) for v in recall[s]],
+                    "false_warning_rate": [None if math.isnan(v) else round(float(v), 4) for v in false_rate[s]],
+                }
+            )
+        return {
+            "layout": self.layout.name,
+            "range_bands_m": list(self.layout.range_edges_m),
+            "frames": self.frames,
+            "bins": rows,
+        }
 
 
 class Evaluation:
@@ -131,8 +137,15 @@ class Evaluation:
             if sector[0] >= 0:
                 self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
 
-    def frame(self, stamp_ns: int, truth: FrameTruth, t_s: float, camera_height_m: float,
-              camera_pitch_deg: float, height_over_ahead_m: float) -> None:
+    def frame(
+        self,
+        stamp_ns: int,
+        truth: FrameTruth,
+        t_s: float,
+        camera_height_m: float,
+        camera_pitch_deg: float,
+        height_over_ahead_m: float,
+    ) -> None:
         """The truth when a camera frame was captured, to score the grid made from that frame: the camera's
         height above the ground underfoot and above the ground PLANE_AHEAD_M ahead, and its pitch."""
         self._frames[stamp_ns] = (t_s, truth, (camera_height_m, height_over_ahead_m), camera_pitch_deg)
@@ -155,16 +168,23 @@ class Evaluation:
         pitch_wrong = abs(g.pitch_deg - pitch_deg) > PLANE_PITCH_TOLERANCE_DEG
         off_underfoot = not g.valid or pitch_wrong or abs(g.camera_height_m - underfoot_m) > PLANE_HEIGHT_TOLERANCE_M
         self.planes_wrong_underfoot += off_underfoot
-        if off_underfoot and (not g.valid or pitch_wrong
-                              or abs(g.camera_height_m - over_ahead_m) > PLANE_HEIGHT_TOLERANCE_M):
+        if off_underfoot and (
+            not g.valid or pitch_wrong or abs(g.camera_height_m - over_ahead_m) > PLANE_HEIGHT_TOLERANCE_M
+        ):
             self.planes_wrong += 1
-            self.plane_errors.append((t_s, g.camera_height_m - underfoot_m if g.valid else math.nan,
-                                      g.pitch_deg - pitch_deg if g.valid else math.nan))
+            self.plane_errors.append(
+                (
+                    t_s,
+                    g.camera_height_m - underfoot_m if g.valid else math.nan,
+                    g.pitch_deg - pitch_deg if g.valid else math.nan,
+                )
+            )
 
     def _score(self, truth: FrameTruth, detected: set[tuple[int, int]], t_s: float) -> None:
         occupied = set().union(*truth.strict.values()) if truth.strict else set()
-        seen = set().union(*(bins for obj, bins in truth.strict.items()
-                             if truth.visible is not None and obj in truth.visible))
+        seen = set().union(
+            *(bins for obj, bins in truth.strict.items() if truth.visible is not None and obj in truth.visible)
+        )
         self.grid_table.add(occupied, detected)
         self.visible_grid_table.add(seen, detected)
         self.frontal.add(truth, detected, t_s)
@@ -178,11 +198,17 @@ class Evaluation:
             self.hazards_first_m.setdefault(key, None)
             if self.hazards_first_m[key] is not None:
                 continue
-            wanted = perception_pb2.HEIGHT_BAND_NEGATIVE if obj.true_class == truth_pb2.TRUE_CLASS_DROP_OFF \
+            wanted = (
+                perception_pb2.HEIGHT_BAND_NEGATIVE
+                if obj.true_class == truth_pb2.TRUE_CLASS_DROP_OFF
                 else perception_pb2.HEIGHT_BAND_HEAD
+            )
             for o in msg.obstacles:
-                if o.height_band == wanted and abs(o.range_m - obj.range_m) < MATCH_RANGE_M \
-                        and abs(o.bearing_deg - obj.bearing_deg) < MATCH_BEARING_DEG:
+                if (
+                    o.height_band == wanted
+                    and abs(o.range_m - obj.range_m) < MATCH_RANGE_M
+                    and abs(o.bearing_deg - obj.bearing_deg) < MATCH_BEARING_DEG
+                ):
                     self.hazards_first_m[key] = round(obj.range_m, 2)
                     break
 
@@ -212,8 +238,15 @@ class Evaluation:
             "surface_shares": {k: round(v / max(self.time_s, 1e-9), 4) for k, v in sorted(self.surface_s.items())},
             "warnings_per_minute": round(self.warnings / minutes, 2),
             "cues": dict(self.cues),
-            "cue_latency_ms": ({"count": len(lat), "p50": round(float(np.percentile(lat, 50)), 2),
-                                "p95": round(float(np.percentile(lat, 95)), 2)} if len(lat) else {"count": 0}),
+            "cue_latency_ms": (
+                {
+                    "count": len(lat),
+                    "p50": round(float(np.percentile(lat, 50)), 2),
+                    "p95": round(float(np.percentile(lat, 95)), 2),
+                }
+                if len(lat)
+                else {"count": 0}
+            ),
             "warnings_vs_truth": self.cue_table.report(),
             "grid_vs_truth": self.grid_table.report() if self.grids_seen else None,
             "grid_vs_visible_truth": self.visible_grid_table.report() if self.grids_seen else None,
@@ -221,17 +254,23 @@ class Evaluation:
             "ground_plane_wrong_share": round(self.planes_wrong / self.planes, 4) if self.planes else None,
             "ground_plane_wrong_spells": _spells(self.plane_errors),
             "ground_plane_off_underfoot_share": round(self.planes_wrong_underfoot / self.planes, 4)
-            if self.planes else None,
+            if self.planes
+            else None,
             "hazards_first_reported_at_m": dict(self.hazards_first_m),
-            "hazards_reported_early": (all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())
-                                       if self.hazards_first_m else None),
+            "hazards_reported_early": (
+                all(v is not None and v >= HAZARD_EARLY_M for v in self.hazards_first_m.values())
+                if self.hazards_first_m
+                else None
+            ),
         }
 
 
 def format_table(reports: dict[str, dict]) -> str:
     """One line per scenario, then each scenario's per-bin recall and false-warning table."""
-    head = (f"{'scenario':<24}{'arrived':>8}{'time s':>8}{'path/route':>11}{'collis.':>8}{'falls':>6}"
-            f"{'on foot':>8}{'warn/min':>9}{'cue p50 ms':>11}{'plane bad':>10}")
+    head = (
+        f"{'scenario':<24}{'arrived':>8}{'time s':>8}{'path/route':>11}{'collis.':>8}{'falls':>6}"
+        f"{'on foot':>8}{'warn/min':>9}{'cue p50 ms':>11}{'plane bad':>10}"
+    )
     lines = [head, "-" * len(head)]
     for name, r in reports.items():
         p50 = r["cue_latency_ms"].get("p50")
@@ -243,40 +282,58 @@ def format_table(reports: dict[str, dict]) -> str:
         )
         front = r.get("frontal_within_2m")
         if front:
-            lines.append(f"{'':<4}frontal (+-{front['frontal_deg']:g} deg) within {front['within_m']:g} m: recall "
-                         f"{pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
-                         f"{pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames")
+            lines.append(
+                f"{'':<4}frontal (+-{front['frontal_deg']:g} deg) within {front['within_m']:g} m: recall "
+                f"{pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
+                f"{pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames"
+            )
         if r.get("ground_plane_off_underfoot_share") is not None:
-            lines.append(f"{'':<4}ground plane wrong in {pct(r['ground_plane_wrong_share'], '.1%')} of frames; "
-                         f"off the ground underfoot in {pct(r['ground_plane_off_underfoot_share'], '.1%')} (at kerbs)")
+            lines.append(
+                f"{'':<4}ground plane wrong in {pct(r['ground_plane_wrong_share'], '.1%')} of frames; "
+                f"off the ground underfoot in {pct(r['ground_plane_off_underfoot_share'], '.1%')} (at kerbs)"
+            )
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
     for name, r in reports.items():
-        for key, title in (("warnings_vs_truth", "cues"), ("grid_vs_truth", "depth grid"),
-                           ("grid_vs_visible_truth", "depth grid (objects in the camera view)")):
+        for key, title in (
+            ("warnings_vs_truth", "cues"),
+            ("grid_vs_truth", "depth grid"),
+            ("grid_vs_visible_truth", "depth grid (objects in the camera view)"),
+        ):
             table = r.get(key)
             if not table:
                 continue
             bands = table["range_bands_m"]
-            lines.append(f"\n{name}: {title} vs truth, {table['layout']} ({table['frames']} frames): "
-                         "truth share / recall / false-warning rate")
+            lines.append(
+                f"\n{name}: {title} vs truth, {table['layout']} ({table['frames']} frames): "
+                "truth share / recall / false-warning rate"
+            )
             lines.append(f"{'sector':<14}" + "".join(f"{f'{a:g}-{b:g} m':>22}" for a, b in itertools.pairwise(bands)))
             for row in table["bins"]:
                 cells = "".join(
                     f"{pct(t):>7}{pct(rc):>7}{pct(fw):>8}"
-                    for t, rc, fw in zip(row["truth_share"], row["recall"], row["false_warning_rate"], strict=True))
+                    for t, rc, fw in zip(row["truth_share"], row["recall"], row["false_warning_rate"], strict=True)
+                )
                 lines.append(f"{row['sector_deg'][0]:>5g}..{row['sector_deg'][1]:<6g}" + cells)
     return "\n".join(lines)
 
 
 def _spells(errors: list[tuple[float, float, float]]) -> list[dict]:
     """Wrong-plane frames grouped into spells: when, how long, and the worst height and pitch errors."""
+
     def worst(values: list[float]) -> float | None:
         finite = [v for v in values if math.isfinite(v)]
         return round(max(finite, key=abs), 3) if finite else None
 
-    return [{"from_s": round(errors[g[0]][0], 2), "frames": len(g), "worst_height_m": worst([errors[i][1] for i in g]),
-             "worst_pitch_deg": worst([errors[i][2] for i in g])} for g in spells([e[0] for e in errors])]
+    return [
+        {
+            "from_s": round(errors[g[0]][0], 2),
+            "frames": len(g),
+            "worst_height_m": worst([errors[i][1] for i in g]),
+            "worst_pitch_deg": worst([errors[i][2] for i in g]),
+        }
+        for g in spells([e[0] for e in errors])
+    ]
 
 
 def pct(value: float | None, spec: str = ".0%") -> str:

@@ -54,8 +54,12 @@ class FrameTruth:
 class FrontalScore:
     def __init__(self, layout: Layout) -> None:
         edges, bands = layout.sector_edges_deg, layout.range_edges_m
-        self.zone = frozenset((s, b) for s in range(layout.sectors) for b in range(layout.ranges)
-                              if edges[s] >= -FRONTAL_DEG and edges[s + 1] <= FRONTAL_DEG and bands[b + 1] <= NEAR_M)
+        self.zone = frozenset(
+            (s, b)
+            for s in range(layout.sectors)
+            for b in range(layout.ranges)
+            if edges[s] >= -FRONTAL_DEG and edges[s + 1] <= FRONTAL_DEG and bands[b + 1] <= NEAR_M
+        )
         self.objects = self.recalled = self.frames = 0
         self.false_at_s: list[float] = []
 
@@ -71,9 +75,15 @@ class FrontalScore:
             self.false_at_s.append(t_s)
 
     def report(self) -> dict:
-        return {"frontal_deg": FRONTAL_DEG, "within_m": NEAR_M, "margin_m": MARGIN_M, "object_frames": self.objects,
-                "recall": round(self.recalled / self.objects, 4) if self.objects else None,
-                "frames": self.frames,
-                "false_warning_frames_share": round(len(self.false_at_s) / self.frames, 4) if self.frames else None,
-                "false_warning_spells": [{"from_s": round(self.false_at_s[g[0]], 2), "frames": len(g)}
-                                         for g in spells(self.false_at_s)]}
+        return {
+            "frontal_deg": FRONTAL_DEG,
+            "within_m": NEAR_M,
+            "margin_m": MARGIN_M,
+            "object_frames": self.objects,
+            "recall": round(self.recalled / self.objects, 4) if self.objects else None,
+            "frames": self.frames,
+            "false_warning_frames_share": round(len(self.false_at_s) / self.frames, 4) if self.frames else None,
+            "false_warning_spells": [
+                {"from_s": round(self.false_at_s[g[0]], 2), "frames": len(g)} for g in spells(self.false_at_s)
+            ],
+        }

@@ -22,19 +22,45 @@ NEAR_M, FAR_M = 0.1, 60.0
 TILE_M = 4.0
 
 # CamVid class ids of the label images (11 classes + void).
-CAMVID = ("sky", "building", "pole", "road", "pavement", "tree", "sign", "fence", "car", "pedestrian",
-          "bicyclist", "void")
+CAMVID = (
+    "sky",
+    "building",
+    "pole",
+    "road",
+    "pavement",
+    "tree",
+    "sign",
+    "fence",
+    "car",
+    "pedestrian",
+    "bicyclist",
+    "void",
+)
 LABEL = {name: i for i, name in enumerate(CAMVID)}
 THING_LABEL = {
-    truth_pb2.TRUE_CLASS_POLE: "pole", truth_pb2.TRUE_CLASS_BOLLARD: "pole", truth_pb2.TRUE_CLASS_TREE: "tree",
-    truth_pb2.TRUE_CLASS_BENCH: "fence", truth_pb2.TRUE_CLASS_BIN: "fence",
-    truth_pb2.TRUE_CLASS_PARKED_CAR: "car", truth_pb2.TRUE_CLASS_SIGN_BOARD: "sign",
-    truth_pb2.TRUE_CLASS_BRANCH: "tree", truth_pb2.TRUE_CLASS_DROP_OFF: "pavement",
-    truth_pb2.TRUE_CLASS_PEDESTRIAN: "pedestrian", truth_pb2.TRUE_CLASS_CAR: "car",
+    truth_pb2.TRUE_CLASS_POLE: "pole",
+    truth_pb2.TRUE_CLASS_BOLLARD: "pole",
+    truth_pb2.TRUE_CLASS_TREE: "tree",
+    truth_pb2.TRUE_CLASS_BENCH: "fence",
+    truth_pb2.TRUE_CLASS_BIN: "fence",
+    truth_pb2.TRUE_CLASS_PARKED_CAR: "car",
+    truth_pb2.TRUE_CLASS_SIGN_BOARD: "sign",
+    truth_pb2.TRUE_CLASS_BRANCH: "tree",
+    truth_pb2.TRUE_CLASS_DROP_OFF: "pavement",
+    truth_pb2.TRUE_CLASS_PEDESTRIAN: "pedestrian",
+    truth_pb2.TRUE_CLASS_CAR: "car",
     truth_pb2.TRUE_CLASS_BICYCLE: "bicyclist",
 }
-THING_TEXTURE = {"pole": "metal", "tree": "bark", "fence": "wood", "car": "paint", "sign": "sign",
-                 "pedestrian": "cloth", "bicyclist": "metal", "pavement": "pavement"}
+THING_TEXTURE = {
+    "pole": "metal",
+    "tree": "bark",
+    "fence": "wood",
+    "car": "paint",
+    "sign": "sign",
+    "pedestrian": "cloth",
+    "bicyclist": "metal",
+    "pavement": "pavement",
+}
 
 
 @dataclass(frozen=True)
@@ -75,16 +101,19 @@ def _triangles(poly: shapely.Geometry) -> tuple[np.ndarray, np.ndarray]:
     camera is rasterised over a huge bounding box. Small tiles keep each frame cheap.
     """
     x0, y0, x1, y1 = poly.bounds
-    cells = shapely.box(*np.meshgrid(np.arange(x0, x1, TILE_M), np.arange(y0, y1, TILE_M)),
-                        *np.meshgrid(np.arange(x0, x1, TILE_M) + TILE_M, np.arange(y0, y1, TILE_M) + TILE_M))
+    cells = shapely.box(
+        *np.meshgrid(np.arange(x0, x1, TILE_M), np.arange(y0, y1, TILE_M)),
+        *np.meshgrid(np.arange(x0, x1, TILE_M) + TILE_M, np.arange(y0, y1, TILE_M) + TILE_M),
+    )
     pieces = [g for g in shapely.intersection(cells.ravel(), poly) if not g.is_empty]
     tris = [t for piece in pieces for t in shapely.constrained_delaunay_triangles(piece).geoms if t.area > 1e-6]
     coords = np.array([t.exterior.coords[:3] for t in tris]).reshape(-1, 2)
     return coords, np.arange(len(coords)).reshape(-1, 3)
 
 
-def _prism(poly: shapely.Geometry, z0: float, z1: float, top: bool = True,
-           tile_m: float = 2.0) -> tuple[list, list, list, list]:
+def _prism(
+    poly: shapely.Geometry, z0: float, z1: float, top: bool = True, tile_m: float = 2.0
+) -> tuple[list, list, list, list]:
     """Mesh of a polygon extruded from z0 to z1: top face and side walls, with normals and UVs (the texture
     repeating every `tile_m`)."""
     verts: list[list[float]] = []
@@ -129,8 +158,9 @@ class Scene:
     def __init__(self, world: World) -> None:
         self.world = world
         self.client = pb.connect(pb.DIRECT)
-        self._tex = {name: pb.loadTexture(str(path), physicsClientId=self.client)
-                     for name, path in textures.build().items()}
+        self._tex = {
+            name: pb.loadTexture(str(path), physicsClientId=self.client) for name, path in textures.build().items()
+        }
         self._label_of_uid: dict[int, int] = {}
         self._thing_of_uid: dict[int, int] = {}
         self._moving: dict[int, list[int]] = {}
@@ -144,16 +174,23 @@ class Scene:
             self._uid_thing[uid] = self._thing_of_uid.get(uid, 0)
 
     # -- building -------------------------------------------------------------------------------
-    def _mesh_body(self, mesh: tuple[list, list, list, list], texture: str, label: str,
-                   collide: bool = True) -> int | None:
+    def _mesh_body(
+        self, mesh: tuple[list, list, list, list], texture: str, label: str, collide: bool = True
+    ) -> int | None:
         verts, idx, normals, uvs = mesh
         if not idx:
             return None
         c = self.client
-        visual = pb.createVisualShape(pb.GEOM_MESH, vertices=verts, indices=idx, normals=normals, uvs=uvs,
-                                      physicsClientId=c)
-        collision = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, indices=idx,
-                                            flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c) if collide else -1
+        visual = pb.createVisualShape(
+            pb.GEOM_MESH, vertices=verts, indices=idx, normals=normals, uvs=uvs, physicsClientId=c
+        )
+        collision = (
+            pb.createCollisionShape(
+                pb.GEOM_MESH, vertices=verts, indices=idx, flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c
+            )
+            if collide
+            else -1
+        )
         uid = pb.createMultiBody(0, collision, visual, physicsClientId=c)
         pb.changeVisualShape(uid, -1, textureUniqueId=self._tex[texture], physicsClientId=c)
         self._label_of_uid[uid] = LABEL[label]
@@ -177,13 +214,18 @@ class Scene:
                 if thing.moving:
                     self._moving.setdefault(thing.id, []).append(uid)
 
-    def _primitive(self, shape: str, size: tuple[float, float, float], centre: tuple[float, float, float],
-                   yaw_deg: float, label: str) -> int:
+    def _primitive(
+        self,
+        shape: str,
+        size: tuple[float, float, float],
+        centre: tuple[float, float, float],
+        yaw_deg: float,
+        label: str,
+    ) -> int:
         c = self.client
         if shape == "cylinder":
             visual = pb.createVisualShape(pb.GEOM_CYLINDER, radius=size[0] / 2, length=size[2], physicsClientId=c)
-            collision = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=size[0] / 2, height=size[2],
-                                                physicsClientId=c)
+            collision = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=size[0] / 2, height=size[2], physicsClientId=c)
         elif shape == "sphere":
             visual = pb.createVisualShape(pb.GEOM_SPHERE, radius=size[0] / 2, physicsClientId=c)
             collision = pb.createCollisionShape(pb.GEOM_SPHERE, radius=size[0] / 2, physicsClientId=c)
@@ -193,8 +235,7 @@ class Scene:
             collision = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
         orn = pb.getQuaternionFromEuler([0, 0, math.radians(yaw_deg)])
         uid = pb.createMultiBody(0, collision, visual, basePosition=centre, baseOrientation=orn, physicsClientId=c)
-        pb.changeVisualShape(uid, -1, textureUniqueId=self._tex[THING_TEXTURE.get(label, "metal")],
-                             physicsClientId=c)
+        pb.changeVisualShape(uid, -1, textureUniqueId=self._tex[THING_TEXTURE.get(label, "metal")], physicsClientId=c)
         self._label_of_uid[uid] = LABEL[label]
         if shape == "cylinder" and size[0] < 0.15:
             self._thin_uids.add(uid)
@@ -223,14 +264,22 @@ class Scene:
                 orn = pb.getQuaternionFromEuler([0, 0, math.radians(thing.yaw_deg)])
                 pb.resetBasePositionAndOrientation(uid, (thing.x_m, thing.y_m, z), orn, physicsClientId=self.client)
 
-    def render(self, eye: np.ndarray, forward: np.ndarray, up: np.ndarray, camera: CameraModel,
-               with_labels: bool = True) -> Rendered:
+    def render(
+        self, eye: np.ndarray, forward: np.ndarray, up: np.ndarray, camera: CameraModel, with_labels: bool = True
+    ) -> Rendered:
         view = pb.computeViewMatrix(eye.tolist(), (eye + forward).tolist(), up.tolist())
         proj = pb.computeProjectionMatrixFOV(camera.vfov_deg, camera.width_px / camera.height_px, NEAR_M, FAR_M)
         flags = 0 if with_labels else pb.ER_NO_SEGMENTATION_MASK
-        _, _, rgba, zbuf, seg = pb.getCameraImage(camera.width_px, camera.height_px, view, proj, shadow=0,
-                                                  renderer=pb.ER_TINY_RENDERER, flags=flags,
-                                                  physicsClientId=self.client)
+        _, _, rgba, zbuf, seg = pb.getCameraImage(
+            camera.width_px,
+            camera.height_px,
+            view,
+            proj,
+            shadow=0,
+            renderer=pb.ER_TINY_RENDERER,
+            flags=flags,
+            physicsClientId=self.client,
+        )
         rgba = np.asarray(rgba, np.uint8).reshape(camera.height_px, camera.width_px, 4)
         zbuf = np.asarray(zbuf, np.float32).reshape(camera.height_px, camera.width_px)
         ndc = 2.0 * zbuf - 1.0

@@ -147,16 +147,25 @@ class Imu:
     def __init__(self, field: MagneticField, rng: np.random.Generator) -> None:
         self.field, self.rng = field, rng
 
-    def sample(self, heading_deg: float, yaw_rate_dps: float, accel_world: np.ndarray, pitch_deg: float,
-               roll_deg: float, pitch_rate_dps: float, roll_rate_dps: float):
+    def sample(
+        self,
+        heading_deg: float,
+        yaw_rate_dps: float,
+        accel_world: np.ndarray,
+        pitch_deg: float,
+        roll_deg: float,
+        pitch_rate_dps: float,
+        roll_rate_dps: float,
+    ):
         """accel_world: the helmet's acceleration in (east, north, up). Returns accel, gyro, mag arrays."""
         r = _world_to_sensor(heading_deg, pitch_deg, roll_deg)
         specific = accel_world + np.array([0, 0, GRAVITY_MPS2])
         accel = r @ specific + self.rng.normal(0, self.ACCEL_NOISE, 3)
         gyro = np.radians([roll_rate_dps, pitch_rate_dps, -yaw_rate_dps]) + self.rng.normal(0, self.GYRO_NOISE, 3)
         d = math.radians(self.field.declination_deg)
-        b_world = np.array([self.field.horizontal_ut * math.sin(d), self.field.horizontal_ut * math.cos(d),
-                            -self.field.down_ut])
+        b_world = np.array(
+            [self.field.horizontal_ut * math.sin(d), self.field.horizontal_ut * math.cos(d), -self.field.down_ut]
+        )
         mag = r @ b_world + self.rng.normal(0, self.MAG_NOISE, 3)
         return accel, gyro, mag
 

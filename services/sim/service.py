@@ -21,8 +21,18 @@ from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel
 
 log = logging.getLogger(__name__)
-OUTPUTS = ("imu.sample", "sonar.ranges", "gnss.fix", "camera.stereo", "camera.rgbd", "sim.truth.pose",
-           "sim.truth.objects", "sim.truth.grid", "sim.truth.labels", "sim.event")
+OUTPUTS = (
+    "imu.sample",
+    "sonar.ranges",
+    "gnss.fix",
+    "camera.stereo",
+    "camera.rgbd",
+    "sim.truth.pose",
+    "sim.truth.objects",
+    "sim.truth.grid",
+    "sim.truth.labels",
+    "sim.event",
+)
 
 
 class Settings(StrictModel):
@@ -51,21 +61,31 @@ class Settings(StrictModel):
 
 def main(service: Service, settings: Settings) -> None:
     scenario = scenarios.load(settings.scenario)
-    rig = RigConfig(camera=settings.camera, width_px=settings.width_px, height_px=settings.height_px,
-                    camera_rate_hz=settings.camera_rate_hz, camera_pitch_deg=settings.camera_pitch_deg,
-                    labels=settings.labels, layout=settings.layout)
+    rig = RigConfig(
+        camera=settings.camera,
+        width_px=settings.width_px,
+        height_px=settings.height_px,
+        camera_rate_hz=settings.camera_rate_hz,
+        camera_pitch_deg=settings.camera_pitch_deg,
+        labels=settings.labels,
+        layout=settings.layout,
+    )
     sim = Simulation(scenario, rig)
     pubs = {name: service.publisher(registry.topic(name)) for name in OUTPUTS}
     heard: queue.SimpleQueue[tuple[audio_pb2.Cue, int]] = queue.SimpleQueue()
     grids: queue.SimpleQueue[perception_pb2.ObstacleGrid] = queue.SimpleQueue()
-    service.subscribe(registry.topic("guidance.cue"), lambda cue: heard.put((cue, time.monotonic_ns())),
-                      required=False)
+    service.subscribe(registry.topic("guidance.cue"), lambda cue: heard.put((cue, time.monotonic_ns())), required=False)
     service.subscribe(registry.topic("depth.grid"), grids.put, required=False)
     obstacles: queue.SimpleQueue[perception_pb2.ObstacleList] = queue.SimpleQueue()
     service.subscribe(registry.topic("depth.obstacles"), obstacles.put, required=False)
     service.ready()
-    log.info("walking %s: %.0f m, %d obstacles and agents, speed %s", scenario.name, sim.world.walk.length_m,
-             len(sim.world.things), settings.speed or "max")
+    log.info(
+        "walking %s: %.0f m, %d obstacles and agents, speed %s",
+        scenario.name,
+        sim.world.walk.length_m,
+        len(sim.world.things),
+        settings.speed or "max",
+    )
     started = time.monotonic()
     behind = service.latency("sim_behind_ms")
     tick = service.latency("tick_ms")
@@ -91,8 +111,15 @@ def main(service: Service, settings: Settings) -> None:
     report["wall_time_s"] = round(time.monotonic() - started, 2)
     outcome = "arrived" if report["arrived"] else ("stopped" if service.stop.is_set() else "timeout")
     pubs["sim.event"].put(registry.topic("sim.event").msg(kind=outcome, detail=scenario.name))
-    log.info("%s: %s after %.1f s sim (%.1f s wall), %d collisions, %d falls", scenario.name, outcome, sim.t_s,
-             report["wall_time_s"], report["collisions"], report["falls"])
+    log.info(
+        "%s: %s after %.1f s sim (%.1f s wall), %d collisions, %d falls",
+        scenario.name,
+        outcome,
+        sim.t_s,
+        report["wall_time_s"],
+        report["collisions"],
+        report["falls"],
+    )
     if settings.report:
         settings.report.parent.mkdir(parents=True, exist_ok=True)
         settings.report.write_text(json.dumps(report, indent=2) + "\n")

@@ -79,18 +79,23 @@ class Simulation:
     def saw_obstacles(self, obstacles: perception_pb2.ObstacleList) -> None:
         head = self.head()
         w = self.walker
-        self.evaluation.hazards(obstacles, truth.objects(self.world, self.world.things, self.t_s, w.x_m, w.y_m,
-                                                         head.heading_deg))
+        self.evaluation.hazards(
+            obstacles, truth.objects(self.world, self.world.things, self.t_s, w.x_m, w.y_m, head.heading_deg)
+        )
 
     # -- stepping ---------------------------------------------------------------------------------
     def head(self) -> HeadPose:
         w = self.walker
         phase = 2 * math.pi * STEP_HZ * self.t_s
         moving = min(1.0, w.speed_mps / walker.WALK_SPEED_MPS)
-        return HeadPose(w.x_m, w.y_m, self.rig.camera_height_m + BOB_M * moving * math.sin(2 * phase),
-                        (w.heading_deg + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * self.t_s)) % 360,
-                        self.rig.camera_pitch_deg + HEAD_NOD_DEG * moving * math.sin(2 * phase),
-                        HEAD_NOD_DEG * moving * math.sin(phase))
+        return HeadPose(
+            w.x_m,
+            w.y_m,
+            self.rig.camera_height_m + BOB_M * moving * math.sin(2 * phase),
+            (w.heading_deg + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * self.t_s)) % 360,
+            self.rig.camera_pitch_deg + HEAD_NOD_DEG * moving * math.sin(2 * phase),
+            HEAD_NOD_DEG * moving * math.sin(phase),
+        )
 
     def tick(self) -> list[tuple[str, object]]:
         """Advance IMU_DT_S; the (registry topic name, message) pairs due now."""
@@ -102,8 +107,11 @@ class Simulation:
         for ev in self.walker.step(self.world, things, t, IMU_DT_S):
             self.evaluation.event(ev.kind, ev.detail, t, self.walker.x_m, self.walker.y_m)
             if ev.kind != "cane":
-                self.events.append(truth_pb2.SimEvent(kind=ev.kind, detail=ev.detail, object_id=ev.thing_id,
-                                                      x_m=self.walker.x_m, y_m=self.walker.y_m))
+                self.events.append(
+                    truth_pb2.SimEvent(
+                        kind=ev.kind, detail=ev.detail, object_id=ev.thing_id, x_m=self.walker.x_m, y_m=self.walker.y_m
+                    )
+                )
         self.evaluation.step(IMU_DT_S, self.world.surface(self.walker.x_m, self.walker.y_m))
         self.evaluation.distance_m = self.walker.distance_m
         out: list[tuple[str, object]] = [("imu.sample", self._imu())]
@@ -134,29 +142,50 @@ class Simulation:
         moving = min(1.0, w.speed_mps / walker.WALK_SPEED_MPS)
         h = math.radians(w.heading_deg)
         centripetal = w.speed_mps * math.radians(w.yaw_rate_dps)
-        accel_world = np.array([math.cos(h) * centripetal, -math.sin(h) * centripetal,
-                                -BOB_M * moving * (2 * step) ** 2 * math.sin(2 * step * self.t_s)])
+        accel_world = np.array(
+            [
+                math.cos(h) * centripetal,
+                -math.sin(h) * centripetal,
+                -BOB_M * moving * (2 * step) ** 2 * math.sin(2 * step * self.t_s),
+            ]
+        )
         pitch_rate = HEAD_NOD_DEG * moving * 2 * step * math.cos(2 * step * self.t_s)
         roll_rate = HEAD_NOD_DEG * moving * step * math.cos(step * self.t_s)
         yaw_rate = w.yaw_rate_dps + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(
-            2 * math.pi * HEAD_SWAY_HZ * self.t_s)
-        accel, gyro, mag = self.imu.sample(head.heading_deg, yaw_rate, accel_world,
-                                           head.pitch_deg - self.rig.camera_pitch_deg, head.roll_deg,
-                                           pitch_rate, roll_rate)
+            2 * math.pi * HEAD_SWAY_HZ * self.t_s
+        )
+        accel, gyro, mag = self.imu.sample(
+            head.heading_deg,
+            yaw_rate,
+            accel_world,
+            head.pitch_deg - self.rig.camera_pitch_deg,
+            head.roll_deg,
+            pitch_rate,
+            roll_rate,
+        )
         return sensors_pb2.ImuSample(
             accel_mps2=sensors_pb2.Vector3(x=accel[0], y=accel[1], z=accel[2]),
             gyro_radps=sensors_pb2.Vector3(x=gyro[0], y=gyro[1], z=gyro[2]),
-            mag_ut=sensors_pb2.Vector3(x=mag[0], y=mag[1], z=mag[2]), temperature_c=22.0,
+            mag_ut=sensors_pb2.Vector3(x=mag[0], y=mag[1], z=mag[2]),
+            temperature_c=22.0,
         )
 
     def _sonar(self) -> sensors_pb2.SonarRanges:
         w = self.walker
         msg = sensors_pb2.SonarRanges()
         ground = self.world.ground_z(w.x_m, w.y_m)
-        for (sensor_id, range_m, valid), sensor in zip(self.sonar.measure(w.x_m, w.y_m, w.heading_deg, ground),
-                                                       BELT, strict=True):
-            msg.readings.add(sensor_id=sensor_id, range_m=range_m, valid=valid, fov_deg=SONAR_FOV_DEG,
-                             azimuth_deg=sensor.azimuth_deg, min_range_m=SONAR_MIN_M, max_range_m=SONAR_MAX_M)
+        for (sensor_id, range_m, valid), sensor in zip(
+            self.sonar.measure(w.x_m, w.y_m, w.heading_deg, ground), BELT, strict=True
+        ):
+            msg.readings.add(
+                sensor_id=sensor_id,
+                range_m=range_m,
+                valid=valid,
+                fov_deg=SONAR_FOV_DEG,
+                azimuth_deg=sensor.azimuth_deg,
+                min_range_m=SONAR_MIN_M,
+                max_range_m=SONAR_MAX_M,
+            )
         msg.header.frame_id = "belt"
         return msg
 
@@ -165,19 +194,34 @@ class Simulation:
         walls = self.world.wall_distance_m(w.x_m, w.y_m)
         lat, lon, _, _ = self.gnss.fix(w.x_m, w.y_m, GNSS_PERIOD_S, walls)
         sigma = self.gnss.sigma_m(walls)  # per axis; h_accuracy_m is the horizontal error, as receivers report it
-        return sensors_pb2.GnssFix(latitude_deg=lat, longitude_deg=lon, altitude_m=40.0,
-                                   fix_type=sensors_pb2.FIX_TYPE_3D, satellites_used=9, hdop=round(sigma / 2.5, 1),
-                                   h_accuracy_m=sigma * math.sqrt(2), v_accuracy_m=sigma * 1.5,
-                                   course_deg=w.heading_deg, speed_mps=w.speed_mps, gnss_time_ns=time.time_ns())
+        return sensors_pb2.GnssFix(
+            latitude_deg=lat,
+            longitude_deg=lon,
+            altitude_m=40.0,
+            fix_type=sensors_pb2.FIX_TYPE_3D,
+            satellites_used=9,
+            hdop=round(sigma / 2.5, 1),
+            h_accuracy_m=sigma * math.sqrt(2),
+            v_accuracy_m=sigma * 1.5,
+            course_deg=w.heading_deg,
+            speed_mps=w.speed_mps,
+            gnss_time_ns=time.time_ns(),
+        )
 
     # -- truth ------------------------------------------------------------------------------------
     def _truth(self) -> list[tuple[str, object]]:
         w, head = self.walker, self.head()
         lat, lon = self.world.frame.to_latlon(w.x_m, w.y_m)
-        pose = truth_pb2.TruePose(x_m=w.x_m, y_m=w.y_m, z_m=self.world.ground_z(w.x_m, w.y_m),
-                                  heading_deg=w.heading_deg, head_yaw_deg=wrap_deg(head.heading_deg - w.heading_deg),
-                                  speed_mps=w.speed_mps, surface=self.world.surface(w.x_m, w.y_m),
-                                  distance_walked_m=w.distance_m)
+        pose = truth_pb2.TruePose(
+            x_m=w.x_m,
+            y_m=w.y_m,
+            z_m=self.world.ground_z(w.x_m, w.y_m),
+            heading_deg=w.heading_deg,
+            head_yaw_deg=wrap_deg(head.heading_deg - w.heading_deg),
+            speed_mps=w.speed_mps,
+            surface=self.world.surface(w.x_m, w.y_m),
+            distance_walked_m=w.distance_m,
+        )
         pose.position.latitude_deg, pose.position.longitude_deg = lat, lon
         things = self.world.things
         objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
@@ -188,8 +232,15 @@ class Simulation:
     # -- cameras ----------------------------------------------------------------------------------
     def intrinsics(self) -> image_pb2.CameraIntrinsics:
         c = self.camera
-        return image_pb2.CameraIntrinsics(width_px=c.width_px, height_px=c.height_px, fx_px=c.fx_px, fy_px=c.fy_px,
-                                          cx_px=c.cx_px, cy_px=c.cy_px, baseline_m=self.rig.baseline_m)
+        return image_pb2.CameraIntrinsics(
+            width_px=c.width_px,
+            height_px=c.height_px,
+            fx_px=c.fx_px,
+            fy_px=c.fy_px,
+            cx_px=c.cx_px,
+            cy_px=c.cy_px,
+            baseline_m=self.rig.baseline_m,
+        )
 
     def render_eye(self, offset_m: float, with_labels: bool) -> Rendered:
         head = self.head()
@@ -197,7 +248,6 @@ class Simulation:
         ground = self.world.ground_z(head.x_m, head.y_m)
         eye = head.eye + np.array([0, 0, ground]) + right * offset_m
         return self.scene.render(eye, fwd, up, self.camera, with_labels)
-
 
     def _frames(self) -> list[tuple[str, object]]:
         out: list[tuple[str, object]] = []
@@ -207,16 +257,29 @@ class Simulation:
         if self.rig.camera in ("stereo", "both"):
             left = self.render_eye(-half, self.rig.labels)
             right = self.render_eye(half, False)
-            out.append(("camera.stereo", stereo_pair(left.rgb[..., ::-1], right.rgb[..., ::-1], self.intrinsics(),
-                                                     stamp)))
+            out.append(
+                ("camera.stereo", stereo_pair(left.rgb[..., ::-1], right.rgb[..., ::-1], self.intrinsics(), stamp))
+            )
         if self.rig.camera in ("rgbd", "both"):
             centre = self.render_eye(0.0, self.rig.labels and left is None)
             left = left or centre
-            depth_mm = np.where(np.isfinite(centre.depth_m) & (centre.depth_m <= DEPTH_MAX_M),
-                                np.round(centre.depth_m * 1000), 0)
-            out.append(("camera.rgbd", depth_frame(depth_mm, centre.rgb[..., ::-1], self.intrinsics(),
-                                                   depth_scale_m=0.001, min_range_m=0.2, max_range_m=DEPTH_MAX_M,
-                                                   stamp_ns=stamp)))
+            depth_mm = np.where(
+                np.isfinite(centre.depth_m) & (centre.depth_m <= DEPTH_MAX_M), np.round(centre.depth_m * 1000), 0
+            )
+            out.append(
+                (
+                    "camera.rgbd",
+                    depth_frame(
+                        depth_mm,
+                        centre.rgb[..., ::-1],
+                        self.intrinsics(),
+                        depth_scale_m=0.001,
+                        min_range_m=0.2,
+                        max_range_m=DEPTH_MAX_M,
+                        stamp_ns=stamp,
+                    ),
+                )
+            )
         if left is not None and self.rig.labels:
             visible = {int(i) for i in np.unique(left.thing_ids) if i}
             if (left.labels == LABEL["building"]).any():
@@ -232,8 +295,14 @@ class Simulation:
         self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg, over_ahead_m)
         if self.rig.labels and left is not None:
             h, w = left.labels.shape
-            labels = image_pb2.Image(width_px=w, height_px=h, format=image_pb2.PIXEL_FORMAT_LABEL8, step_bytes=w,
-                                     data=left.labels.tobytes(), intrinsics=self.intrinsics())
+            labels = image_pb2.Image(
+                width_px=w,
+                height_px=h,
+                format=image_pb2.PIXEL_FORMAT_LABEL8,
+                step_bytes=w,
+                data=left.labels.tobytes(),
+                intrinsics=self.intrinsics(),
+            )
             labels.header.stamp_ns = stamp
             out.append(("sim.truth.labels", labels))
         return out

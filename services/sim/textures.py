@@ -16,8 +16,9 @@ WALL_TILE_M, WALL_SIZE = 8.0, 1024
 _CACHE = Path(tempfile.gettempdir()) / "wayfinder-sim-textures-v3"
 
 
-def _noise(rng: np.random.Generator, base: tuple[int, int, int], spread: float, blur: float,
-           size: int = SIZE) -> np.ndarray:
+def _noise(
+    rng: np.random.Generator, base: tuple[int, int, int], spread: float, blur: float, size: int = SIZE
+) -> np.ndarray:
     """Coloured noise: blurred blobs for structure plus fine grain."""
     blobs = rng.normal(0, spread, (size, size, 3))
     if blur:
@@ -36,7 +37,7 @@ def _tiles(img: np.ndarray, step: int, shade: int) -> np.ndarray:
 def _stripes(img: np.ndarray) -> np.ndarray:
     img = img.copy()
     for x0 in range(0, SIZE, 64):
-        img[:, x0:x0 + 32] = np.clip(img[:, x0:x0 + 32].astype(int) + 150, 0, 255)
+        img[:, x0 : x0 + 32] = np.clip(img[:, x0 : x0 + 32].astype(int) + 150, 0, 255)
     return img
 
 
@@ -46,7 +47,7 @@ def _bricks(img: np.ndarray) -> np.ndarray:
     for row, y in enumerate(range(0, size, 16)):
         img[y, :] = 90
         for x in range((row % 2) * 16, size, 32):
-            img[y:y + 16, x] = 90
+            img[y : y + 16, x] = 90
     return img
 
 

@@ -29,17 +29,31 @@ def relative(thing: Thing, x: float, y: float, heading_deg: float) -> tuple[floa
     return wrap_deg(heading_of(nearest.x - x, nearest.y - y) - heading_deg), rng
 
 
-def objects(world: World, things: list[Thing], t_s: float, x: float, y: float, heading_deg: float
-            ) -> truth_pb2.TrueObjects:
+def objects(
+    world: World, things: list[Thing], t_s: float, x: float, y: float, heading_deg: float
+) -> truth_pb2.TrueObjects:
     msg = truth_pb2.TrueObjects()
     for t in things:
         if not t.present(t_s):
             continue
         bearing, rng = relative(t, x, y, heading_deg)
-        msg.objects.add(id=t.id, true_class=t.true_class, name=t.name, x_m=t.x_m, y_m=t.y_m,
-                        bottom_m=t.bottom_m, top_m=t.top_m, length_m=t.length_m, width_m=t.width_m,
-                        yaw_deg=t.yaw_deg, velocity_x_mps=t.velocity[0], velocity_y_mps=t.velocity[1],
-                        bearing_deg=bearing, range_m=rng, head_level=t.bottom_m >= HEAD_LEVEL_M - 0.3)
+        msg.objects.add(
+            id=t.id,
+            true_class=t.true_class,
+            name=t.name,
+            x_m=t.x_m,
+            y_m=t.y_m,
+            bottom_m=t.bottom_m,
+            top_m=t.top_m,
+            length_m=t.length_m,
+            width_m=t.width_m,
+            yaw_deg=t.yaw_deg,
+            velocity_x_mps=t.velocity[0],
+            velocity_y_mps=t.velocity[1],
+            bearing_deg=bearing,
+            range_m=rng,
+            head_level=t.bottom_m >= HEAD_LEVEL_M - 0.3,
+        )
     return msg
 
 
@@ -50,8 +64,16 @@ def _sample_points(thing: Thing, margin_m: float) -> np.ndarray:
     return np.array([ring.interpolate(i / n, normalized=True).coords[0] for i in range(n)])
 
 
-def grid(world: World, things: list[Thing], t_s: float, x: float, y: float, heading_deg: float,
-         layout: Layout, margin_m: float = 0.0) -> truth_pb2.TrueGrid:
+def grid(
+    world: World,
+    things: list[Thing],
+    t_s: float,
+    x: float,
+    y: float,
+    heading_deg: float,
+    layout: Layout,
+    margin_m: float = 0.0,
+) -> truth_pb2.TrueGrid:
     """Objects in each bin: any part of an obstacle between the ground underfoot and the height limit (or within
     `margin_m` of one). Heights count from the walker's ground: from inside a pit its rim is a step up."""
     reach = layout.range_edges_m[-1]
@@ -69,8 +91,12 @@ def grid(world: World, things: list[Thing], t_s: float, x: float, y: float, head
                 found[key][obj_id] = min(found[key].get(obj_id, math.inf), float(r))
 
     for t in things:
-        if t.present(t_s) and t.top_m - underfoot_z > 0.05 and t.bottom_m - underfoot_z < HEIGHT_LIMIT_M \
-                and t.footprint().distance(Point(x, y)) <= reach:
+        if (
+            t.present(t_s)
+            and t.top_m - underfoot_z > 0.05
+            and t.bottom_m - underfoot_z < HEIGHT_LIMIT_M
+            and t.footprint().distance(Point(x, y)) <= reach
+        ):
             add(t.id, _sample_points(t, margin_m))
     me = Point(x, y).buffer(reach)
     for poly, _ in world.buildings:

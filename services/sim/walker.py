@@ -117,8 +117,11 @@ class Walker:
                 away = -1.0 if cue.azimuth_deg > 0 else 1.0
                 ahead = along + max(cue.distance_m, 0.5)
                 base, right = np.array(world.walk.point(ahead)), world.walk.frame_at(ahead)[1]
-                sides = [self.offset_m + sign * step for step in (WARNING_STEP_M, WARNING_STEP_M * 0.6)
-                         for sign in (away, -away)]
+                sides = [
+                    self.offset_m + sign * step
+                    for step in (WARNING_STEP_M, WARNING_STEP_M * 0.6)
+                    for sign in (away, -away)
+                ]
                 room = [o for o in sides if world.surface(*(base + right * o)) in PEDESTRIAN_SURFACES]
                 if room:
                     self._detour(room[0], until)
@@ -164,8 +167,10 @@ class Walker:
             # (a turn, a wrong way): its waypoints lie on the map's lines, not on this sidewalk.
             # It never steps off the kerb for it: the cane finds the edge, and only a pedestrian surface is taken.
             beacon = self._beacon_bearing_deg
-            ahead = (self.x_m + BEACON_PROBE_M * math.sin(math.radians(beacon)),
-                     self.y_m + BEACON_PROBE_M * math.cos(math.radians(beacon)))
+            ahead = (
+                self.x_m + BEACON_PROBE_M * math.sin(math.radians(beacon)),
+                self.y_m + BEACON_PROBE_M * math.cos(math.radians(beacon)),
+            )
             if abs(wrap_deg(beacon - desired)) > BEACON_DISAGREE_DEG and world.surface(*ahead) in PEDESTRIAN_SURFACES:
                 desired = beacon
         turn = max(-TURN_RATE_DPS * dt_s, min(TURN_RATE_DPS * dt_s, wrap_deg(desired - self.heading_deg)))
@@ -192,8 +197,9 @@ class Walker:
         h = math.radians(self.heading_deg)
         fwd, right = np.array([math.sin(h), math.cos(h)]), np.array([math.cos(h), -math.sin(h)])
         me, half = np.array([self.x_m, self.y_m]), BODY_RADIUS_M + 0.05
-        return Polygon([me - right * half, me + right * half, me + right * half + fwd * reach_m,
-                        me - right * half + fwd * reach_m])
+        return Polygon(
+            [me - right * half, me + right * half, me + right * half + fwd * reach_m, me - right * half + fwd * reach_m]
+        )
 
     def _cane(self, world: World, things: list[Thing], t_s: float, along: float) -> str:
         """Sweep the cane through the walking corridor; plan a detour around what it finds."""
@@ -233,9 +239,11 @@ class Walker:
         base, right = np.array(walk.point(ref_along)), walk.frame_at(ref_along)[1]
         lateral = (pts - base) @ right
         options = [lateral.min() - BODY_RADIUS_M - CLEARANCE_M, lateral.max() + BODY_RADIUS_M + CLEARANCE_M]
+
         def room(offset: float) -> bool:
             x, y = base + right * offset
             return world.surface(x, y) not in UNSAFE_SURFACES | {"building"}
+
         fits = [o for o in options if room(o)]
         self._detour(min(fits or options, key=lambda o: abs(o - self.offset_m)), alongs.max() + BODY_RADIUS_M + 0.4)
         return bool(fits)
@@ -256,8 +264,7 @@ class Walker:
                 if distance_m > DUCK_NEAR_M:
                     self._ducking_under.discard(thing.id)
                 continue
-            if distance_m < BODY_RADIUS_M and thing.bottom_m >= DUCKED_HEIGHT_M \
-                    and self._hand_up(t_s):
+            if distance_m < BODY_RADIUS_M and thing.bottom_m >= DUCKED_HEIGHT_M and self._hand_up(t_s):
                 self._ducking_under.add(thing.id)  # met from the side: the raised forearm takes it, the walker ducks
                 continue
             if distance_m < BODY_RADIUS_M:

@@ -23,11 +23,22 @@ from wayfinder.domain.geo import LocalFrame
 from wayfinder.msgs import truth_pb2
 
 KERB_HEIGHT_M = 0.12
-ROAD_TYPES = {"primary", "secondary", "tertiary", "residential", "unclassified", "service", "living_street",
-              "primary_link", "secondary_link", "tertiary_link", "trunk", "trunk_link"}
+ROAD_TYPES = {
+    "primary",
+    "secondary",
+    "tertiary",
+    "residential",
+    "unclassified",
+    "service",
+    "living_street",
+    "primary_link",
+    "secondary_link",
+    "tertiary_link",
+    "trunk",
+    "trunk_link",
+}
 FOOT_TYPES = {"footway", "pedestrian", "path", "steps", "cycleway", "track", "bridleway"}
-NOT_WALKABLE = {"motorway", "motorway_link", "construction", "raceway", "proposed", "escape", "trunk",
-                "trunk_link"}
+NOT_WALKABLE = {"motorway", "motorway_link", "construction", "raceway", "proposed", "escape", "trunk", "trunk_link"}
 NO_SIDEWALK = {"no", "none", "separate"}
 MARGIN_M = 60.0
 SIDEWALK_WIDTH_M = 2.2
@@ -111,10 +122,15 @@ class _Reader(osmium.SimpleHandler):
                     levels = _float(tags.get("building:levels")) or 3
                     self.buildings.append((poly, _float(tags.get("height")) or 3.0 * levels))
             return
-        underground = tags.get("tunnel") not in (None, "no") or (tags.get("layer", "0").lstrip("-").isdigit() \
-            and int(tags.get("layer", "0")) < 0)
-        if tags.get("access") in ("no", "private") or tags.get("highway") in NOT_WALKABLE \
-                or tags.get("area") == "yes" or underground:
+        underground = tags.get("tunnel") not in (None, "no") or (
+            tags.get("layer", "0").lstrip("-").isdigit() and int(tags.get("layer", "0")) < 0
+        )
+        if (
+            tags.get("access") in ("no", "private")
+            or tags.get("highway") in NOT_WALKABLE
+            or tags.get("area") == "yes"
+            or underground
+        ):
             return
         for ref, xy in pts:
             self.node_xy[ref] = xy
@@ -153,8 +169,10 @@ class Thing:
             return Point(self.x_m, self.y_m).buffer(self.length_m / 2, quad_segs=8)
         c, s = math.cos(math.radians(self.yaw_deg)), math.sin(math.radians(self.yaw_deg))
         hl, hw = self.length_m / 2, self.width_m / 2
-        corners = [(self.x_m + c * dx - s * dy, self.y_m + s * dx + c * dy)
-                   for dx, dy in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))]
+        corners = [
+            (self.x_m + c * dx - s * dy, self.y_m + s * dx + c * dy)
+            for dx, dy in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
+        ]
         return Polygon(corners)
 
     def present(self, t_s: float) -> bool:
@@ -269,8 +287,9 @@ class World:
         s = self.surface(x, y)
         if s == "drop":
             p = Point(x, y)
-            return min((t.bottom_m for t in self.things if t.name == "drop_off" and t.footprint().contains(p)),
-                       default=0.0)
+            return min(
+                (t.bottom_m for t in self.things if t.name == "drop_off" and t.footprint().contains(p)), default=0.0
+            )
         return -KERB_HEIGHT_M if s in ("road", "crossing") else 0.0
 
     def wall_distance_m(self, x: float, y: float) -> float:
@@ -349,8 +368,9 @@ def build(scenario: Scenario) -> World:
     walk = _plan(_walk_graph(reader.ways, reader.node_xy), reader.node_xy, points, crossings, scenario.keep_side)
 
     road_area = unary_union([w.line.buffer(w.half_width_m, cap_style="flat") for w in roads]) if roads else Polygon()
-    buildings = _buildings_clear_of(reader.buildings, walk.line.buffer(MARGIN_M),
-                                    road_area.union(walk.line.buffer(WALK_CLEARANCE_M)))
+    buildings = _buildings_clear_of(
+        reader.buildings, walk.line.buffer(MARGIN_M), road_area.union(walk.line.buffer(WALK_CLEARANCE_M))
+    )
     building_area = unary_union([poly for poly, _ in buildings]) if buildings else Polygon()
     kerbed = unary_union([w.line.buffer(w.half_width_m + SIDEWALK_WIDTH_M) for w in roads if w.has_sidewalk])
     foot_area = unary_union([w.line.buffer(w.half_width_m) for w in footways if w.highway != "steps"])
@@ -359,8 +379,9 @@ def build(scenario: Scenario) -> World:
     crossing_area = crossing_area.intersection(road_area)
     foot_area = foot_area.difference(road_area).difference(building_area)
     sidewalk_area = kerbed.difference(road_area).difference(building_area)
-    world = World(frame, roads, footways, buildings, road_area, sidewalk_area, foot_area, crossing_area,
-                  Polygon(), walk)
+    world = World(
+        frame, roads, footways, buildings, road_area, sidewalk_area, foot_area, crossing_area, Polygon(), walk
+    )
     _place(world, scenario)
     return world
 
@@ -409,8 +430,9 @@ def _place(world: World, scenario: Scenario) -> None:
         top = bottom + height if height else top
         if ob.kind == "drop_off" and height:  # a drop-off's height is its depth below the sidewalk
             bottom, top = -height, 0.0
-        thing = Thing(i, cls, ob.kind, float(x), float(y), ob.length_m or length, ob.width_m or width,
-                      bottom, top, yaw, shape)
+        thing = Thing(
+            i, cls, ob.kind, float(x), float(y), ob.length_m or length, ob.width_m or width, bottom, top, yaw, shape
+        )
         world.things.append(thing)
         if ob.kind == "drop_off":
             drops.append(thing.footprint())
@@ -418,8 +440,21 @@ def _place(world: World, scenario: Scenario) -> None:
     for held in [t for t in world.things if t.name in SUPPORTS]:
         kind, cls, diameter, gap, top = SUPPORTS[held.name]
         x, y = held.beside(held.width_m / 2 + gap)
-        world.things.append(Thing(len(world.things) + 1, cls, kind, x, y, diameter, diameter, 0.0,
-                                  held.top_m if top is None else top, 0.0, "cylinder"))
+        world.things.append(
+            Thing(
+                len(world.things) + 1,
+                cls,
+                kind,
+                x,
+                y,
+                diameter,
+                diameter,
+                0.0,
+                held.top_m if top is None else top,
+                0.0,
+                "cylinder",
+            )
+        )
     first = len(world.things) + 1
     for j, ag in enumerate(scenario.agents):
         cls, shape, length, width, bottom, top = KINDS[ag.kind]
@@ -427,7 +462,24 @@ def _place(world: World, scenario: Scenario) -> None:
         start = np.array(walk.point(ag.along_m)) + ag.offset_m * right
         velocity = ag.velocity_mps[0] * fwd + ag.velocity_mps[1] * right
         yaw = math.degrees(math.atan2(velocity[1], velocity[0]))
-        world.things.append(Thing(first + j, cls, ag.kind, float(start[0]), float(start[1]), length, width,
-                                  bottom, top, yaw, shape, (float(velocity[0]), float(velocity[1])),
-                                  ag.start_s, ag.travel_m, (float(start[0]), float(start[1])), True,
-                                  ag.yields))
+        world.things.append(
+            Thing(
+                first + j,
+                cls,
+                ag.kind,
+                float(start[0]),
+                float(start[1]),
+                length,
+                width,
+                bottom,
+                top,
+                yaw,
+                shape,
+                (float(velocity[0]), float(velocity[1])),
+                ag.start_s,
+                ag.travel_m,
+                (float(start[0]), float(start[1])),
+                True,
+                ag.yields,
+            )
+        )

@@ -40,7 +40,7 @@ def parse_wfson(line: bytes, sensors: int) -> Sweep:
     match = _WFSON.match(line)
     if not match:
         raise ParseError("not a $WFSON sentence")
-    body = line[1:line.index(b"*")]
+    body = line[1 : line.index(b"*")]
     if xor_checksum(body) != int(match.group(3), 16):
         raise ParseError("bad checksum")
     seq = int(match.group(1))

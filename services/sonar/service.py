@@ -65,21 +65,33 @@ class Belt:
             self.last_seq = sweep.seq
         msg = sensors_pb2.SonarRanges()
         msg.header.frame_id = "belt"
-        for sensor_id, azimuth, mm, filt in zip(self.settings.sensor_ids, self.settings.azimuths_deg,
-                                                sweep.ranges_mm, self.filters, strict=True):
+        for sensor_id, azimuth, mm, filt in zip(
+            self.settings.sensor_ids, self.settings.azimuths_deg, sweep.ranges_mm, self.filters, strict=True
+        ):
             range_m = mm / 1000 if mm else None
             valid = filt.update(range_m, t_s)
-            msg.readings.add(sensor_id=sensor_id, range_m=range_m or 0.0, valid=valid, fov_deg=self.settings.fov_deg,
-                             azimuth_deg=azimuth, min_range_m=self.settings.min_range_m,
-                             max_range_m=self.settings.max_range_m)
+            msg.readings.add(
+                sensor_id=sensor_id,
+                range_m=range_m or 0.0,
+                valid=valid,
+                fov_deg=self.settings.fov_deg,
+                azimuth_deg=azimuth,
+                min_range_m=self.settings.min_range_m,
+                max_range_m=self.settings.max_range_m,
+            )
         return msg
 
 
 def main(service: Service, settings: Settings) -> None:
     pub = service.publisher(TOPIC)
     belt = Belt(settings)
-    link = SerialLink(settings.port, settings.baudrate, service.errors, service.stop,
-                      on_change=lambda problem: service.condition("device", problem))
+    link = SerialLink(
+        settings.port,
+        settings.baudrate,
+        service.errors,
+        service.stop,
+        on_change=lambda problem: service.condition("device", problem),
+    )
     service.ready()
     for line in link.lines():
         received_ns = time.monotonic_ns()

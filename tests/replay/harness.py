@@ -71,10 +71,14 @@ def guidance_cues(path: Path = GUIDANCE_INPUTS, profile: str = "default") -> lis
     offset = monotonic_offset_ns(messages)
     start = messages[0][0].log_time_ns - offset
     g = Guidance(load_profile(profile), start_ns=start)
-    handlers = {"depth.obstacles": (g.on_obstacles, True), "depth.grid": (g.on_grid, False),
-                "detection.obstacles": (lambda m, t: g.on_obstacles(m, t, "detection"), True),
-                "sonar.ranges": (g.on_sonar, True), "routing.guidance": (g.on_route_state, False),
-                "user.command": (g.on_command, False)}
+    handlers = {
+        "depth.obstacles": (g.on_obstacles, True),
+        "depth.grid": (g.on_grid, False),
+        "detection.obstacles": (lambda m, t: g.on_obstacles(m, t, "detection"), True),
+        "sonar.ranges": (g.on_sonar, True),
+        "routing.guidance": (g.on_route_state, False),
+        "user.command": (g.on_command, False),
+    }
     period = round(1e9 / TICK_HZ)
     out: list[dict[str, Any]] = []
 
@@ -108,9 +112,15 @@ def depth_outputs(path: Path = DEPTH_FRAMES) -> list[dict[str, Any]]:
             pipeline.imu(msg)
             continue
         o = pipeline.stereo(msg)
-        out.append({"frame": len(out), "stamp_ns": msg.header.stamp_ns,
-                    "grid": as_dict(o.grid, DEPTH_DIGITS), "obstacles": as_dict(o.obstacles, DEPTH_DIGITS),
-                    "free_direction": as_dict(o.free, DEPTH_DIGITS)})
+        out.append(
+            {
+                "frame": len(out),
+                "stamp_ns": msg.header.stamp_ns,
+                "grid": as_dict(o.grid, DEPTH_DIGITS),
+                "obstacles": as_dict(o.obstacles, DEPTH_DIGITS),
+                "free_direction": as_dict(o.free, DEPTH_DIGITS),
+            }
+        )
     return out
 
 
@@ -134,8 +144,9 @@ def differences(expected: Any, got: Any, where: str = "") -> Iterator[tuple[str,
             yield from differences(expected.get(k, ABSENT), got.get(k, ABSENT), f"{where}.{k}" if where else k)
     elif isinstance(expected, list) and isinstance(got, list):
         for i in range(max(len(expected), len(got))):
-            yield from differences(expected[i] if i < len(expected) else ABSENT,
-                                   got[i] if i < len(got) else ABSENT, f"{where}[{i}]")
+            yield from differences(
+                expected[i] if i < len(expected) else ABSENT, got[i] if i < len(got) else ABSENT, f"{where}[{i}]"
+            )
     elif expected != got:
         yield where, expected, got
 
@@ -148,8 +159,9 @@ class _Absent:
 ABSENT = _Absent()
 
 
-def first_difference(what: str, reference: Path, expected: list[dict], got: list[dict], label: str,
-                     fields: int = 6) -> str | None:
+def first_difference(
+    what: str, reference: Path, expected: list[dict], got: list[dict], label: str, fields: int = 6
+) -> str | None:
     """None when equal; else a few lines: the first record that differs (its differing fields, or that it is
     missing or extra, the rest shifted), and how many records changed, went missing or came extra."""
     if expected == got:
@@ -160,8 +172,10 @@ def first_difference(what: str, reference: Path, expected: list[dict], got: list
     missing = sum(max(0, (i2 - i1) - (j2 - j1)) for _, i1, i2, j1, j2 in ops)
     extra = sum(max(0, (j2 - j1) - (i2 - i1)) for _, i1, i2, j1, j2 in ops)
     tag, i, _, j, _ = ops[0]
-    lines = [f"{what} differ from {reference.name} ({len(expected)} expected, {len(got)} got: {changed} changed, "
-             f"{missing} missing, {extra} extra); first difference at {label} {i} of the reference"]
+    lines = [
+        f"{what} differ from {reference.name} ({len(expected)} expected, {len(got)} got: {changed} changed, "
+        f"{missing} missing, {extra} extra); first difference at {label} {i} of the reference"
+    ]
     if tag == "replace":
         diffs = list(differences(expected[i], got[j]))
         lines += [f"  {path}: expected {e!r}, got {g!r}" for path, e, g in diffs[:fields]]
@@ -174,8 +188,9 @@ def first_difference(what: str, reference: Path, expected: list[dict], got: list
         lines.append(f"  missing: expected {label} {i}: {_short(expected[i])}")
     else:
         lines.append(f"  extra: got {label} {j}: {_short(got[j])}")
-    lines.append(f"A deliberate change of behaviour: `{UPDATE_COMMAND}` (or {UPDATE_ENV}=1), and say why in the "
-                 "commit message.")
+    lines.append(
+        f"A deliberate change of behaviour: `{UPDATE_COMMAND}` (or {UPDATE_ENV}=1), and say why in the commit message."
+    )
     return "\n".join(lines)
 
 

@@ -24,8 +24,14 @@ DATA = Path(__file__).parent / "data"
 GUIDANCE_FILE = DATA / "guidance_inputs.mcap"
 DEPTH_FILE = DATA / "depth_frames.mcap"
 # What services/guidance/service.py subscribes to (detection.obstacles: none in the simulator's stack).
-GUIDANCE_TOPICS = ("depth.obstacles", "depth.grid", "detection.obstacles", "sonar.ranges", "routing.guidance",
-                   "user.command")
+GUIDANCE_TOPICS = (
+    "depth.obstacles",
+    "depth.grid",
+    "detection.obstacles",
+    "sonar.ranges",
+    "routing.guidance",
+    "user.command",
+)
 DEPTH_TOPICS = ("camera.stereo", "imu.sample")
 # The recorder keeps these (and the cues, to look at; the test computes its own).
 RECORDED = (*GUIDANCE_TOPICS, *DEPTH_TOPICS, "guidance.cue")
@@ -37,12 +43,15 @@ START_S, DURATION_S = 8.0, 45.0
 # samples from IMU_LEAD_S before the first one (the gravity filter settles in about 0.5 s) up to the last.
 FRAMES_AT_S, FRAMES, IMU_LEAD_S = 64.0, 5, 1.0
 # The simulated walk has no user; these are what a user might press, at these seconds into the stretch.
-COMMANDS = ((15.0, audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_REPEAT_LAST)),
-            (22.0, audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_SET_VERBOSITY,
-                                         verbosity=audio_pb2.VERBOSITY_ALL)),
-            (30.0, audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_REPEAT_LAST)),
-            (36.0, audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_SET_VERBOSITY,
-                                         verbosity=audio_pb2.VERBOSITY_BEEPS_ONLY)))
+COMMANDS = (
+    (15.0, audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_REPEAT_LAST)),
+    (22.0, audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_SET_VERBOSITY, verbosity=audio_pb2.VERBOSITY_ALL)),
+    (30.0, audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_REPEAT_LAST)),
+    (
+        36.0,
+        audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_SET_VERBOSITY, verbosity=audio_pb2.VERBOSITY_BEEPS_ONLY),
+    ),
+)
 
 
 def run_walk(scenario: str) -> Path:

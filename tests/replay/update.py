@@ -9,13 +9,17 @@ from tests.replay import harness
 
 
 def main() -> int:
-    for reference, records in ((harness.GUIDANCE_CUES, harness.guidance_cues()),
-                               (harness.DEPTH_OUTPUTS, harness.depth_outputs())):
+    for reference, records in (
+        (harness.GUIDANCE_CUES, harness.guidance_cues()),
+        (harness.DEPTH_OUTPUTS, harness.depth_outputs()),
+    ):
         old = harness.load(reference) if reference.is_file() else []
         harness.save(reference, records)
         change = harness.first_difference(reference.stem, reference, old, records, "record")
-        print(f"{reference}: {len(records)} records" + (", unchanged" if change is None else
-                                                        f" (was {len(old)}; {change.splitlines()[0]})"))
+        print(
+            f"{reference}: {len(records)} records"
+            + (", unchanged" if change is None else f" (was {len(old)}; {change.splitlines()[0]})")
+        )
     return 0
 
 

@@ -7,8 +7,9 @@ import numpy as np
 from wayfinder.msgs import image_pb2
 
 
-def fill_bgr(img: image_pb2.Image, frame: np.ndarray, frame_id: str,
-             intrinsics: image_pb2.CameraIntrinsics | None = None) -> image_pb2.Image:
+def fill_bgr(
+    img: image_pb2.Image, frame: np.ndarray, frame_id: str, intrinsics: image_pb2.CameraIntrinsics | None = None
+) -> image_pb2.Image:
     """Fill `img` in place with an HxWx3 BGR frame; an image nested in a pair is filled where it lies,
     so the pixels are not copied again into the pair."""
     frame = np.ascontiguousarray(frame)

@@ -13,8 +13,12 @@ class SonarMount:
 
 
 # Seed 004's belt: four MaxSonar LV-EZ0 at waist height, left to right.
-BELT = (SonarMount("left", -45.0, -0.15), SonarMount("centre_left", -15.0, -0.06),
-        SonarMount("centre_right", 15.0, 0.06), SonarMount("right", 45.0, 0.15))
+BELT = (
+    SonarMount("left", -45.0, -0.15),
+    SonarMount("centre_left", -15.0, -0.06),
+    SonarMount("centre_right", 15.0, 0.06),
+    SonarMount("right", 45.0, 0.15),
+)
 BELT_HEIGHT_M = 1.0
 SONAR_FOV_DEG = 60.0  # LV-EZ0: the widest beam of the EZ range
 SONAR_MIN_M, SONAR_MAX_M = 0.2, 4.5  # reported range limits used on the belt (the EZ0 reads to 6.45 m)

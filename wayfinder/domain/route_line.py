@@ -50,7 +50,7 @@ class RouteLine:
         """The nearest point on segments first..last (inclusive; segment i runs from point i to i + 1)."""
         last = len(self.xy) - 2 if last is None else min(last, len(self.xy) - 2)
         first = max(0, min(first, last))
-        a, b = self.xy[first:last + 1], self.xy[first + 1:last + 2]
+        a, b = self.xy[first : last + 1], self.xy[first + 1 : last + 2]
         d = b - a
         seg_len2 = np.maximum((d * d).sum(axis=1), 1e-12)
         t = np.clip(((np.array([x_m, y_m]) - a) * d).sum(axis=1) / seg_len2, 0.0, 1.0)
@@ -62,5 +62,11 @@ class RouteLine:
         seg = first + i
         along = self.cum_m[seg] + t[i] * math.sqrt(seg_len2[i])
         left = d[i, 0] * (y_m - foot[i, 1]) - d[i, 1] * (x_m - foot[i, 0]) > 0
-        return Projection(seg, float(foot[i, 0]), float(foot[i, 1]), float(along), float(dist[i]),
-                          -float(dist[i]) if left else float(dist[i]))
+        return Projection(
+            seg,
+            float(foot[i, 0]),
+            float(foot[i, 1]),
+            float(along),
+            float(dist[i]),
+            -float(dist[i]) if left else float(dist[i]),
+        )

@@ -74,8 +74,14 @@ def cmd_status(args: argparse.Namespace) -> int:
             return 0 if args.check in alive_services(session, runtime.rig) else 1
         views = collect(session, runtime.rig, args.wait)
     if args.json:
-        print(json.dumps([{"service": v.name, "alive": v.alive,
-                           "health": MessageToDict(v.health) if v.health else None} for v in views]))
+        print(
+            json.dumps(
+                [
+                    {"service": v.name, "alive": v.alive, "health": MessageToDict(v.health) if v.health else None}
+                    for v in views
+                ]
+            )
+        )
     else:
         print(format_table(views) if views else f"no services alive on rig {runtime.rig}")
     return 0
@@ -146,8 +152,10 @@ def cmd_calibrate_stereo(args: argparse.Namespace) -> int:
         raise SettingsError(str(exc)) from None
     calib.save(args.output)
     dy = rectified_row_error(Rectifier.from_calibration(calib), lefts, rights, board)
-    print(f"{calib.pairs_used} of {len(lefts)} pairs, RMS reprojection {calib.rms_px:.3f} px, baseline "
-          f"{calib.baseline_m * 1000:.1f} mm, rectified rows mean |dy| {dy:.3f} px; wrote {args.output}")
+    print(
+        f"{calib.pairs_used} of {len(lefts)} pairs, RMS reprojection {calib.rms_px:.3f} px, baseline "
+        f"{calib.baseline_m * 1000:.1f} mm, rectified rows mean |dy| {dy:.3f} px; wrote {args.output}"
+    )
     return 0
 
 
@@ -159,9 +167,11 @@ def cmd_map_build(args: argparse.Namespace) -> int:
         r = build_map(args.pbf, args.output, keep_primary=args.keep_primary)
     except MapError as exc:
         raise SettingsError(str(exc)) from None
-    print(f"{r.source}: {r.walkable_ways} walkable ways kept, {r.dropped_ways} dropped; {r.vertices} vertices, "
-          f"{r.edges} edges, {r.length_km:.1f} km, {r.places} named places, largest component "
-          f"{r.largest_component_share:.0%}; {r.seconds:.2f} s; wrote {r.out} ({r.size_bytes / 1e6:.1f} MB)")
+    print(
+        f"{r.source}: {r.walkable_ways} walkable ways kept, {r.dropped_ways} dropped; {r.vertices} vertices, "
+        f"{r.edges} edges, {r.length_km:.1f} km, {r.places} named places, largest component "
+        f"{r.largest_component_share:.0%}; {r.seconds:.2f} s; wrote {r.out} ({r.size_bytes / 1e6:.1f} MB)"
+    )
     return 0
 
 
@@ -206,8 +216,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("file", type=Path)
     p.add_argument("--rate", default="1", help="1 for real time, 2 for twice as fast, max for flat out")
     p.add_argument("--topics", default="", help="comma-separated registry topic names")
-    p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
-                   help="wait up to S seconds for a subscriber on every recorded key")
+    p.add_argument(
+        "--wait-subscribers",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds for a subscriber on every recorded key",
+    )
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("topics", help="print the registry's topics as a markdown table")
@@ -237,8 +252,11 @@ def parser() -> argparse.ArgumentParser:
     b = maps.add_parser("build", help="an OpenStreetMap extract to the walking graph (maps/<name>.graph.npz)")
     b.add_argument("pbf", type=Path, help="an .osm.pbf (or .osm) file")
     b.add_argument("-o", "--output", type=Path, help="where to write the graph (default maps/<name>.graph.npz)")
-    b.add_argument("--keep-primary", action="store_true",
-                   help="keep primary roads without sidewalk tags (seed 001 drops them as unsafe)")
+    b.add_argument(
+        "--keep-primary",
+        action="store_true",
+        help="keep primary roads without sidewalk tags (seed 001 drops them as unsafe)",
+    )
     b.set_defaults(func=cmd_map_build)
 
     p = sub.add_parser("gen-proto", help="regenerate wayfinder/msgs from proto/")

@@ -48,8 +48,14 @@ def _describe(cue: audio_pb2.Cue) -> str:
     return f"cue {kind}{words} azimuth {cue.azimuth_deg:+.0f} deg, {cue.distance_m:.1f} m ({cue.reason})"
 
 
-def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[str], None] = print,
-                 report_dir: Path | None = None, wav: Path | None = None) -> dict:
+def run_scenario(
+    name: str,
+    speed: float,
+    record: bool = False,
+    emit: Callable[[str], None] = print,
+    report_dir: Path | None = None,
+    wav: Path | None = None,
+) -> dict:
     """Run one scenario through the whole stack and return the simulator's report."""
     path = scenarios.resolve(name)
     scenario = scenarios.load(path)
@@ -57,11 +63,20 @@ def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[
     report_path = report_dir / f"{scenario.name}.json"
     report_path.unlink(missing_ok=True)
     port = free_port()
-    variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(port), "WAYFINDER_BIND": "127.0.0.1",
-                 "WAYFINDER_RIG": RIG, "WAYFINDER_SCENARIO": str(path), "WAYFINDER_SIM_SPEED": str(speed),
-                 "WAYFINDER_SIM_REPORT": str(report_path), "WAYFINDER_AUDIO_WAV": str(wav or "")}
-    variables.update(WAYFINDER_MAP=str(_graph_for(scenario.map_path)),
-                     WAYFINDER_DESTINATION=f"{scenario.destination.lat},{scenario.destination.lon}")
+    variables = {
+        **os.environ,
+        "WAYFINDER_ROUTER_PORT": str(port),
+        "WAYFINDER_BIND": "127.0.0.1",
+        "WAYFINDER_RIG": RIG,
+        "WAYFINDER_SCENARIO": str(path),
+        "WAYFINDER_SIM_SPEED": str(speed),
+        "WAYFINDER_SIM_REPORT": str(report_path),
+        "WAYFINDER_AUDIO_WAV": str(wav or ""),
+    }
+    variables.update(
+        WAYFINDER_MAP=str(_graph_for(scenario.map_path)),
+        WAYFINDER_DESTINATION=f"{scenario.destination.lat},{scenario.destination.lon}",
+    )
     specs = _specs(variables, record)
     env = dict(os.environ)
     if record:
@@ -73,10 +88,16 @@ def run_scenario(name: str, speed: float, record: bool = False, emit: Callable[[
     launcher.start()
     try:
         with zenoh.open(zenoh_config(runtime)) as session:
-            cues = subscribe_raw(session, registry.topic("guidance.cue").key(RIG),
-                                 lambda s: emit(_describe(audio_pb2.Cue.FromString(s.payload.to_bytes()))))
-            events = subscribe_raw(session, registry.topic("sim.event").key(RIG),
-                                   lambda s: emit(_event(truth_pb2.SimEvent.FromString(s.payload.to_bytes()))))
+            cues = subscribe_raw(
+                session,
+                registry.topic("guidance.cue").key(RIG),
+                lambda s: emit(_describe(audio_pb2.Cue.FromString(s.payload.to_bytes()))),
+            )
+            events = subscribe_raw(
+                session,
+                registry.topic("sim.event").key(RIG),
+                lambda s: emit(_event(truth_pb2.SimEvent.FromString(s.payload.to_bytes()))),
+            )
             wall_budget = scenario.duration_s / (speed or 4) + 120
             if not launcher.services[SIM].finished.wait(wall_budget):
                 raise SettingsError(f"{scenario.name}: the simulator did not finish within {wall_budget:.0f} s")
@@ -129,6 +150,8 @@ def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
     newest = max(Path("recordings").glob(f"{RIG}-*.mcap"), key=lambda p: p.stat().st_mtime, default=None)
     if newest is not None:
         counts = Counter(r.topic.name for r in read(newest))
-        locked(f"recording {newest} ({newest.stat().st_size / 1e6:.1f} MB): "
-               + ", ".join(f"{k} x{n}" for k, n in sorted(counts.items())))
+        locked(
+            f"recording {newest} ({newest.stat().st_size / 1e6:.1f} MB): "
+            + ", ".join(f"{k} x{n}" for k, n in sorted(counts.items()))
+        )
     return 0

@@ -37,8 +37,9 @@ def local_argv(command: Sequence[str]) -> list[str]:
 class Supervised:
     """One service: started, watched, restarted with backoff, stopped."""
 
-    def __init__(self, spec: ServiceSpec, base_env: Mapping[str, str], emit: Callable[[str], None],
-                 stopping: threading.Event) -> None:
+    def __init__(
+        self, spec: ServiceSpec, base_env: Mapping[str, str], emit: Callable[[str], None], stopping: threading.Event
+    ) -> None:
         self.spec = spec
         self.restarts = 0
         self.exit_code: int | None = None
@@ -54,8 +55,13 @@ class Supervised:
 
     def _spawn(self) -> subprocess.Popen[str]:
         return subprocess.Popen(
-            local_argv(self.spec.command), env=self._env, stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True,
+            local_argv(self.spec.command),
+            env=self._env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            bufsize=1,
+            start_new_session=True,
         )
 
     def _watch(self) -> None:
@@ -106,8 +112,12 @@ class Supervised:
 
 
 class Launcher:
-    def __init__(self, specs: Sequence[ServiceSpec], base_env: Mapping[str, str] | None = None,
-                 emit: Callable[[str], None] = print) -> None:
+    def __init__(
+        self,
+        specs: Sequence[ServiceSpec],
+        base_env: Mapping[str, str] | None = None,
+        emit: Callable[[str], None] = print,
+    ) -> None:
         self.stopping = threading.Event()
         lock = threading.Lock()
 

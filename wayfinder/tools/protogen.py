@@ -35,5 +35,8 @@ def stale_files() -> list[str]:
         fresh = {p.name: p for p in generate(Path(tmp))}
         committed = {p.name: p for p in (GENERATED_ROOT / GENERATED_DIR).glob("*_pb2.py*")}
         names = set(fresh) | set(committed)
-        return sorted(n for n in names if n not in fresh or n not in committed
-                      or not filecmp.cmp(fresh[n], committed[n], shallow=False))
+        return sorted(
+            n
+            for n in names
+            if n not in fresh or n not in committed or not filecmp.cmp(fresh[n], committed[n], shallow=False)
+        )

@@ -42,8 +42,9 @@ def replay(
     for rec in messages:
         if rec.key not in publishers:
             # A replay must reproduce the recording: frames wait for a full queue instead of being dropped.
-            publishers[rec.key] = Publisher(bus, rec.topic, retarget(rec.key, bus.runtime.rig),
-                                            zenoh.CongestionControl.BLOCK)
+            publishers[rec.key] = Publisher(
+                bus, rec.topic, retarget(rec.key, bus.runtime.rig), zenoh.CongestionControl.BLOCK
+            )
     _wait_matched(list(publishers.values()), wait_subscribers_s)
     start = time.monotonic()
     first_ns = messages[0].log_time_ns if messages else 0

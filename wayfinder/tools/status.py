@@ -52,8 +52,7 @@ def _age(seconds: float) -> str:
 
 def format_table(views: list[ServiceView]) -> str:
     state_name = health_pb2.ServiceState.Name
-    lines = [f"{'service':<14}{'alive':<7}{'state':<10}{'pid':>8}{'uptime':>9}{'cpu%':>7}{'rss MB':>8}"
-             "  detail"]
+    lines = [f"{'service':<14}{'alive':<7}{'state':<10}{'pid':>8}{'uptime':>9}{'cpu%':>7}{'rss MB':>8}  detail"]
     for v in views:
         h = v.health
         if h is None:
@@ -65,8 +64,10 @@ def format_table(views: list[ServiceView]) -> str:
             f"{h.cpu_percent:>7.1f}{h.rss_mb:>8.1f}  {h.detail}"
         )
         for i in h.inputs:
-            lines.append(f"{'':<4}in  {i.topic:<24}{i.rate_hz:>7.1f} Hz (nominal {i.nominal_rate_hz:g})"
-                         f"  age {_age(i.age_s)}  dropped {i.dropped}{'' if i.fresh else '  STALE'}")
+            lines.append(
+                f"{'':<4}in  {i.topic:<24}{i.rate_hz:>7.1f} Hz (nominal {i.nominal_rate_hz:g})"
+                f"  age {_age(i.age_s)}  dropped {i.dropped}{'' if i.fresh else '  STALE'}"
+            )
         for o in h.outputs:
             lines.append(f"{'':<4}out {o.topic:<24}{o.rate_hz:>7.1f} Hz  published {o.published}")
         for lat in h.latencies:
@@ -74,4 +75,3 @@ def format_table(views: list[ServiceView]) -> str:
         if h.errors:
             lines.append(f"{'':<4}errors " + ", ".join(f"{k}={n}" for k, n in sorted(h.errors.items())))
     return "\n".join(lines)
-
