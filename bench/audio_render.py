@@ -62,7 +62,8 @@ def main() -> None:
     for _ in range(args.n):
         render_beeps.cache_clear()
         range_m = rng.uniform(0, 4)
-        b = TABLE.beep(int(rng.integers(TABLE.layout.sectors)), int(range_m // 2), range_m)
+        sector, band = TABLE.layout.bin_of(np.array([rng.uniform(-60, 60)]), np.array([range_m]))
+        b = TABLE.beep(int(sector[0]), int(band[0]), range_m)
         beep = A.Cue(
             kind=A.CUE_KIND_BEEP,
             frequency_hz=b.frequency_hz,

@@ -311,7 +311,7 @@ def test_speech_is_synthesised_once_then_cached(tmp_path) -> None:
 
 
 @needs_espeak
-@pytest.mark.unit
+@pytest.mark.process  # espeak-ng runs as a subprocess
 def test_speech_settings_change_the_voice() -> None:
     slow = Speech(EspeakNg(words_per_minute=100), RATE).render("normal obstruction")
     fast = Speech(EspeakNg(words_per_minute=300), RATE).render("normal obstruction")
@@ -319,7 +319,7 @@ def test_speech_settings_change_the_voice() -> None:
 
 
 @needs_espeak
-@pytest.mark.unit
+@pytest.mark.process  # espeak-ng runs as a subprocess
 def test_speech_routes_by_channel_and_side(renderer: Renderer) -> None:
     def heard(**fields: object) -> str:
         return heard_channel(renderer.render(cue(A.CUE_KIND_SPEECH, text="urgent people", **fields)).samples)
@@ -343,7 +343,7 @@ def test_missing_espeak_is_a_clear_error(hrirs: HrirSet, monkeypatch: pytest.Mon
 
 
 @needs_espeak
-@pytest.mark.unit
+@pytest.mark.process  # espeak-ng runs as a subprocess
 def test_unknown_voice_is_a_clear_error() -> None:
     with pytest.raises(SpeechError, match="voice 'xx-none'"):
         EspeakNg(voice="xx-none").synthesise("hello")
@@ -372,7 +372,7 @@ def mixer_with_clock(**config: object) -> tuple[Mixer, FakeClock]:
 
 
 @needs_espeak
-@pytest.mark.unit
+@pytest.mark.process  # espeak-ng runs as a subprocess
 def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     speech = renderer.render(
@@ -458,7 +458,7 @@ def test_stale_cue_is_dropped_at_submit_and_counted(renderer: Renderer) -> None:
 
 
 @needs_espeak
-@pytest.mark.unit
+@pytest.mark.process  # espeak-ng runs as a subprocess
 def test_queued_cue_whose_deadline_passes_is_dropped_not_played_late(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock()
     mixer.submit(
@@ -492,7 +492,7 @@ def test_two_beeps_play_one_after_the_other_and_a_newer_beep_replaces_a_queued_o
 
 
 @needs_espeak
-@pytest.mark.unit
+@pytest.mark.process  # espeak-ng runs as a subprocess
 def test_nothing_piles_up_while_nobody_pulls(renderer: Renderer) -> None:
     mixer, clock = mixer_with_clock(max_queue=4)
     for i in range(30):
@@ -527,7 +527,7 @@ def test_beacon_repeats_every_500_ms_and_expires(renderer: Renderer) -> None:
 
 
 @needs_espeak
-@pytest.mark.unit
+@pytest.mark.process  # espeak-ng runs as a subprocess
 def test_speech_ducks_the_beacon_by_12_db(renderer: Renderer) -> None:
     beacon = renderer.render(cue(A.CUE_KIND_BEACON, azimuth_deg=-30))
     phrase = renderer.render(cue(A.CUE_KIND_SPEECH, text="crossing ahead, the signal sounds", channel=1))

@@ -203,6 +203,23 @@ def test_guidance_decides_the_whole_beep_from_table_5(bearing_deg, range_m, soun
     assert (cue.duration_s, cue.interval_s) == (0.05, pytest.approx(0.1))
 
 
+@pytest.mark.parametrize(
+    ("bearing_deg", "range_m", "sound"),
+    [
+        (-10.0, 1.0, (2637.0, 6, audio_pb2.AUDIO_CHANNEL_BOTH)),  # Table 1: frontal, nearest band
+        (10.0, 2.2, (2637.0, 2, audio_pb2.AUDIO_CHANNEL_BOTH)),  # frontal, middle band
+        (-10.0, 3.5, (2637.0, 1, audio_pb2.AUDIO_CHANNEL_LEFT)),  # frontal, far band: its own side
+        (40.0, 1.0, (261.0, 6, audio_pb2.AUDIO_CHANNEL_RIGHT)),  # lateral: repetitions by band too
+    ],
+)
+def test_with_the_4x3_grid_guidance_beeps_by_table_1(bearing_deg, range_m, sound):
+    w = Walk()
+    w.g.on_grid(perception_pb2.ObstacleGrid(layout="seed002_4x3"), 0)
+    w.run(0.3, depth=lambda t: [obstacle(bearing_deg, range_m)])
+    (_, cue), *_ = w.of(BEEP)
+    assert (cue.frequency_hz, cue.repetitions, cue.channel) == sound
+
+
 def test_smooth_rate_profile_beeps_faster_the_nearer():
     def burst(range_m: float) -> tuple[int, float]:
         w = Walk(Guidance(Profile(beep_smooth_rate=True)))

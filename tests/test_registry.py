@@ -116,7 +116,8 @@ def test_no_key_strings_outside_the_registry():
 
 
 # Layers, lowest first: an import may only run to its own layer or one below; tests and bench stand above them all.
-LAYERS = ("core", "domain", "service", "tool")
+LAYERS = ("core", "domain", "service", "tool", "test")
+DYNAMIC_IMPORTS = {"import_module", "__import__"}  # importlib.import_module(name), __import__(name)
 
 
 def layer_of(module: str) -> str | None:
@@ -126,28 +127,47 @@ def layer_of(module: str) -> str | None:
         return "domain"
     if module == "wayfinder" or module.startswith("wayfinder."):
         return "core"
-    return "service" if module.startswith("services.") else None
+    if module == "services" or module.startswith("services."):
+        return "service"
+    return "test" if module.split(".")[0] in ("tests", "bench") else None
 
 
-def imported_modules(source: str) -> list[tuple[int, str]]:
-    """(line, module) of every import in `source`, at any depth (function-local imports count too)."""
+def imported_modules(module: str, source: str) -> list[tuple[int, str]]:
+    """(line, module) of every import in `source` (the code of `module`), at any depth: function-local imports
+    count, relative ones are resolved, and a dynamic import (importlib) is reported as the target `<dynamic>`."""
+    package = module.removesuffix(".__init__").split(".")
+    if not module.endswith(".__init__"):
+        package = package[:-1]
     found = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
             found += [(node.lineno, alias.name) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            found += [(node.lineno, f"{node.module}.{alias.name}") for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            prefix = ".".join([*base, *([node.module] if node.module else [])])
+            found += [(node.lineno, f"{prefix}.{alias.name}") for alias in node.names]
+        elif isinstance(node, ast.Call):
+            name = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", None)
+            if name in DYNAMIC_IMPORTS:
+                found.append((node.lineno, "<dynamic>"))
     return found
 
 
 def import_violations(sources: dict[str, str]) -> list[str]:
-    """Imports from a lower layer to a higher one, and from one service into another, in {module: source}."""
+    """Imports from a lower layer to a higher one, from one service into another, and dynamic imports below the
+    tools (the check cannot follow them), in {module: source}."""
     out = []
     for module, source in sources.items():
         here = layer_of(module)
-        for line, target in imported_modules(source):
+        if here is None:
+            continue
+        for line, target in imported_modules(module, source):
+            if target == "<dynamic>":
+                if LAYERS.index(here) < LAYERS.index("tool"):
+                    out.append(f"{module}:{line} ({here}) imports a module by name")
+                continue
             there = layer_of(target)
-            if here is None or there is None:
+            if there is None:
                 continue
             if LAYERS.index(there) > LAYERS.index(here):
                 out.append(f"{module}:{line} ({here}) imports {target} ({there})")
@@ -177,8 +197,19 @@ def test_imports_run_downward_and_no_service_imports_another():
         ("wayfinder.domain.geo", "from services.sim.world import World"),
         ("services.guidance.priority", "from services.depth.grid import accumulate"),
         ("services.audio.render", "from wayfinder.tools.evaluate import run"),
+        ("services.audio.render", "from ..depth import grid"),  # relative, resolved to services.depth
+        ("services.sim.world", "from tests.helpers import start"),
+        ("services.depth.stereo", "from bench import common"),
+        ("wayfinder.service", "import importlib\nm = importlib.import_module(name)"),
+        ("services.guidance.service", "m = __import__('services.depth')"),
     ],
 )
 @pytest.mark.unit
 def test_the_layer_check_catches_an_upward_or_sideways_import(module, source):
     assert len(import_violations({module: source})) == 1
+
+
+@pytest.mark.unit
+def test_the_layer_check_lets_a_relative_import_within_a_service_through():
+    assert import_violations({"services.depth.pipeline": "from .grid import accumulate\nfrom . import stereo"}) == []
+    assert import_violations({"wayfinder.tools.cli": "import importlib\nimportlib.import_module(name)"}) == []

@@ -141,7 +141,7 @@ class Renderer:
             cue.duration_s,
             cue.repetitions,
             cue.channel,
-            max(cue.interval_s, cue.duration_s) if cue.interval_s > 0 else 2 * cue.duration_s,
+            max(cue.interval_s, 2 * cue.duration_s),
         )
         if spec.repetitions > MAX_BEEPS or spec.length_s > MAX_BEEP_S:
             raise CueError(

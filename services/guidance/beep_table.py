@@ -44,7 +44,6 @@ class Beep:
 
 @dataclass(frozen=True)
 class BeepTable:
-    name: str
     layout: Layout
     cells: tuple[tuple[Cell, ...], ...]  # [sector][band] of the layout, bands from near to far
 
@@ -80,7 +79,6 @@ BEEP_TABLES = {
     for t in (
         # Table 1 on the 4x3 grid; sectors left to right, bands 0-1.5, 1.5-3, 3-4.5 m.
         BeepTable(
-            "seed002_table1",
             GRID_4X3,
             (
                 _row(LATERAL_HZ, (6, LEFT), (2, LEFT), (1, LEFT)),  # seed [30, 60]
@@ -91,7 +89,6 @@ BEEP_TABLES = {
         ),
         # Table 5 on the 6x2 grid; sectors left to right, bands 0-2, 2-4 m.
         BeepTable(
-            "seed002_table5",
             GRID_6X2,
             (
                 _TABLE_5_LEFT,

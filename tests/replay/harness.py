@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from collections.abc import Iterator
 from difflib import SequenceMatcher
 from pathlib import Path
@@ -17,6 +16,7 @@ from google.protobuf.message import Message
 
 from services.depth import service as depth_service
 from services.depth.pipeline import Pipeline
+from services.guidance import service as guidance_service
 from services.guidance.commands import load_profile
 from services.guidance.decide import Guidance
 from wayfinder.mcap_log import Recorded, read
@@ -26,9 +26,8 @@ GUIDANCE_INPUTS = DATA / "guidance_inputs.mcap"
 GUIDANCE_CUES = DATA / "guidance_cues.jsonl"
 DEPTH_FRAMES = DATA / "depth_frames.mcap"
 DEPTH_OUTPUTS = DATA / "depth_outputs.jsonl"
-UPDATE_ENV = "WF_UPDATE_REPLAY"
 UPDATE_COMMAND = "python -m tests.replay.update"
-TICK_HZ = 50.0  # services/guidance/service.py Settings.tick_hz
+TICK_HZ = guidance_service.Settings().tick_hz
 GUIDANCE_DIGITS = 6  # floats are compared rounded to this many decimals (guidance: metres, degrees, seconds)
 DEPTH_DIGITS = 4  # depth: 0.1 mm, 1e-4 of a unit normal
 SHORT = 400  # characters of a record shown whole in a failure
@@ -133,10 +132,6 @@ def load(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def updating() -> bool:
-    return os.environ.get(UPDATE_ENV, "") not in ("", "0")
-
-
 def differences(expected: Any, got: Any, where: str = "") -> Iterator[tuple[str, Any, Any]]:
     """(field path, expected, got) for each leaf that differs; `<absent>` for a missing key or list item."""
     if isinstance(expected, dict) and isinstance(got, dict):
@@ -188,9 +183,7 @@ def first_difference(
         lines.append(f"  missing: expected {label} {i}: {_short(expected[i])}")
     else:
         lines.append(f"  extra: got {label} {j}: {_short(got[j])}")
-    lines.append(
-        f"A deliberate change of behaviour: `{UPDATE_COMMAND}` (or {UPDATE_ENV}=1), and say why in the commit message."
-    )
+    lines.append(f"A deliberate change of behaviour: `{UPDATE_COMMAND}`, and say why in the commit message.")
     return "\n".join(lines)
 
 
@@ -200,10 +193,8 @@ def _short(record: dict) -> str:
 
 
 def check(what: str, reference: Path, got: list[dict], label: str) -> str | None:
-    """Compare with the reference (or rewrite it, with WF_UPDATE_REPLAY=1); the failure message or None."""
-    if updating() or not reference.is_file():
-        if not updating():
-            return f"no reference {reference}: make it with `{UPDATE_COMMAND}`"
-        save(reference, got)
-        return None
+    """Compare with the reference; the failure message or None. Only `UPDATE_COMMAND` rewrites a reference, never
+    a test run, so no setting can make these tests pass without comparing."""
+    if not reference.is_file():
+        return f"no reference {reference}: make it with `{UPDATE_COMMAND}`"
     return first_difference(what, reference, load(reference), got, label)
