@@ -61,7 +61,10 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
         alive = LivelinessWatch(session, runtime.rig)
         cues = Watch(session, runtime.rig, "guidance.cue", "guidance")
         try:
-            procs["sim"] = start(["run", "sim", "--set", f"scenario={scenario}"], env)
+            # At 15 Hz the 80 bollards' renders and depth fill both cores: the lock-step simulator falls to 0.2-0.5 of
+            # real time, its sonar to 2 Hz, and every input flaps stale on the wall clock this test is about. At 5 Hz
+            # it keeps real time (depth's 0.7 s timeout is still 3.5 frames).
+            procs["sim"] = start(["run", "sim", "--set", f"scenario={scenario}", "--set", "camera_rate_hz=5"], env)
             procs["depth"] = start(["run", "depth"], env)
             procs["guidance"] = start(["run", "guidance"], env)
             procs["audio"] = start(["run", "audio", "--set", f"wav_path={wav}"], env)
