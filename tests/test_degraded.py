@@ -3,6 +3,7 @@ on, and the recovery is said after the restart. Real processes on the bus, the a
 
 from __future__ import annotations
 
+import contextlib
 import json
 import signal
 import subprocess
@@ -95,9 +96,12 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
                 try:
                     outputs[name] = p.communicate(timeout=15)[0]
                 except subprocess.TimeoutExpired:
+                    p.send_signal(signal.SIGUSR1)  # every thread's stack into its output: where it hangs
+                    with contextlib.suppress(subprocess.TimeoutExpired):
+                        p.wait(1)
                     p.kill()
                     outputs[name] = p.communicate()[0]
-                    raise AssertionError(f"{name} did not stop on SIGTERM: {outputs[name][-3000:]}") from None
+                    raise AssertionError(f"{name} did not stop on SIGTERM: {outputs[name][-8000:]}") from None
     assert procs["audio"].returncode == 0, outputs["audio"][-2000:]
     # What the user heard: the speech cue's first sample in the WAV, on the same monotonic clock.
     log = json.loads(wav.with_suffix(".cues.json").read_text())

@@ -8,6 +8,7 @@ stops cleanly on SIGTERM or SIGINT.
 
 from __future__ import annotations
 
+import faulthandler
 import logging
 import os
 import signal
@@ -187,6 +188,9 @@ def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
         print(f"wayfinder {name}: {exc}", file=sys.stderr)
         return 2
     logs.setup(name, runtime.log_format, runtime.log_level)
+    # `kill -USR1 <pid>` prints every thread's stack to stderr: how to see where a service hangs (a stop that
+    # never ends) without stopping it.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     mode = getattr(module, "ZENOH_MODE", None)
     with Service(name, runtime, mode) as svc, stop_on_signals(svc.stop):
         module.main(svc, own)
