@@ -161,6 +161,18 @@ class Service:
         self.bus.close()
 
 
+# The kernel may hand SIGTERM to any thread (zenoh's, audio's); the C handler then only flags the Python one,
+# which runs when the main thread next executes bytecode. A main thread blocked on a lock with no timeout never
+# does, so the service would never stop: waking every SIGNAL_POLL_S lets the handler run.
+SIGNAL_POLL_S = 0.2
+
+
+def wait_stopped(stop: threading.Event) -> None:
+    """Blocks the main thread until `stop` is set, by a signal handler or another thread."""
+    while not stop.wait(SIGNAL_POLL_S):
+        pass
+
+
 @contextmanager
 def stop_on_signals(stop: threading.Event) -> Iterator[None]:
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}

@@ -13,7 +13,7 @@ from services.audio.render import AudioSettings, CueError, Renderer, build_mixer
 from services.audio.sinks import AudioDeviceError, NullSink, SoundDeviceSink, WavSink, run_output_loop
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2
-from wayfinder.service import Service
+from wayfinder.service import Service, wait_stopped
 
 log = logging.getLogger(__name__)
 EVENT_POLL_S = 0.1
@@ -89,7 +89,7 @@ def main(service: Service, settings: Settings) -> None:
             on_events(mixer.drain_events())
         device.close()
     else:
-        service.stop.wait()
+        wait_stopped(service.stop)
         loop.join(timeout=2.0)
         if sink is not None:  # always: the loop ran on a file or null sink
             sink.close()

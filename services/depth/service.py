@@ -16,7 +16,7 @@ from wayfinder import registry
 from wayfinder.domain.polar_grid import LayoutName
 from wayfinder.latest import LatestWorker
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
-from wayfinder.service import Service
+from wayfinder.service import Service, wait_stopped
 from wayfinder.settings import StrictModel
 
 log = logging.getLogger(__name__)
@@ -125,6 +125,6 @@ def main(service: Service, settings: Settings) -> None:
         service.subscribe(registry.topic("camera.rgbd"), on_rgbd)
     service.subscribe(registry.topic("imu.sample"), on_imu, required=False)
     service.ready()
-    service.stop.wait()
+    wait_stopped(service.stop)
     if worker is not None:
         worker.close()

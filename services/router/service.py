@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from wayfinder.service import Service
+from wayfinder.service import Service, wait_stopped
 from wayfinder.settings import NoSettings as Settings
 
 ZENOH_MODE = "router"
@@ -12,4 +12,4 @@ __all__ = ["ZENOH_MODE", "Settings", "main"]
 
 def main(service: Service, settings: Settings) -> None:
     service.ready()
-    service.stop.wait()
+    wait_stopped(service.stop)

@@ -14,7 +14,7 @@ from services.routing.follower import OffRoute
 from services.routing.planner import Planner, parse_place
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2, navigation_pb2
-from wayfinder.service import Service
+from wayfinder.service import Service, wait_stopped
 from wayfinder.settings import REPO_ROOT, StrictModel
 
 log = logging.getLogger(__name__)
@@ -86,4 +86,4 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("localization.pose"), on_pose)
     service.subscribe(registry.topic("user.command"), on_command, required=False)
     service.ready()
-    service.stop.wait()
+    wait_stopped(service.stop)

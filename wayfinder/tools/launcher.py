@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 
 from wayfinder.backoff import Backoff
+from wayfinder.service import wait_stopped
 from wayfinder.tools.compose import ServiceSpec
 
 log = logging.getLogger(__name__)
@@ -147,6 +148,6 @@ class Launcher:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
         self.start()
-        stop.wait()
+        wait_stopped(stop)
         self.stop()
         return 0
