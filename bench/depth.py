@@ -18,9 +18,9 @@ from bench.eemd2d import eemd2d_remove_first
 from services.depth import disparity_avoidance
 from services.depth.phemd import filter_disparity
 from services.depth.pipeline import DepthConfig, Pipeline
-from services.depth.stereo import Matcher, bin_rows
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
+from wayfinder.domain.stereo import Matcher, bin_rows
 
 TARGETS_MS = {"320x240": 15.0, "640x480": 40.0}
 

@@ -20,13 +20,13 @@ from services.depth.ground import (
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
 from services.depth.pipeline import DepthConfig, Pipeline
-from services.depth.stereo import Intrinsics, Matcher
 from services.sim import scenario as scenarios
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
 from tests.helpers import needs_shared
 from wayfinder.domain.frames import stereo_pair
 from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2, bins_to_announce
+from wayfinder.domain.stereo import Intrinsics, Matcher
 from wayfinder.msgs import perception_pb2, sensors_pb2
 
 pytestmark = pytest.mark.unit

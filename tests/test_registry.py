@@ -199,7 +199,7 @@ def test_imports_run_downward_and_no_service_imports_another():
         ("services.audio.render", "from wayfinder.tools.evaluate import run"),
         ("services.audio.render", "from ..depth import grid"),  # relative, resolved to services.depth
         ("services.sim.world", "from tests.helpers import start"),
-        ("services.depth.stereo", "from bench import common"),
+        ("services.depth.pipeline", "from bench import common"),
         ("wayfinder.service", "import importlib\nm = importlib.import_module(name)"),
         ("services.guidance.service", "m = __import__('services.depth')"),
     ],

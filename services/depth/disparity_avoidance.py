@@ -21,7 +21,7 @@ from services.depth import avoidance, phemd
 from services.depth.grid import OBSTACLE_HEIGHT_PER_M, OBSTACLE_MIN_HEIGHT_M
 from services.depth.ground import Plane
 from services.depth.layers import GENERAL_M, Region, layers
-from services.depth.stereo import Intrinsics
+from wayfinder.domain.stereo import Intrinsics
 from wayfinder.msgs import perception_pb2
 
 SIZE_PX = 128

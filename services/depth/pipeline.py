@@ -12,10 +12,10 @@ from services.depth import avoidance, hazards
 from services.depth.attitude import UpFilter, camera_up
 from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_points, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
-from services.depth.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
 from wayfinder import registry
 from wayfinder.domain.polar_grid import LAYOUTS, sector_centres_deg
 from wayfinder.domain.rig import STEREO_BASELINE_M
+from wayfinder.domain.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 
 URGENT_M = 2.0
