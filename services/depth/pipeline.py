@@ -13,11 +13,13 @@ from services.depth.attitude import UpFilter, camera_up
 from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_points, point_threshold, to_ground
 from services.depth.ground import GroundEstimator, Plane, up_from_pitch
 from wayfinder import registry
+from wayfinder.domain.images import image_array
 from wayfinder.domain.polar_grid import LAYOUTS, sector_centres_deg
 from wayfinder.domain.rig import STEREO_BASELINE_M
 from wayfinder.domain.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 
+BGR8 = image_pb2.PIXEL_FORMAT_BGR8
 URGENT_M = 2.0
 HIGH_HAZARD_M, MEDIUM_HAZARD_M = 1.5, 3.0
 
@@ -47,11 +49,6 @@ class Outputs:
     plane: Plane | None = None
 
 
-def _image(img: image_pb2.Image, channels: int, dtype: str) -> np.ndarray:
-    a = np.frombuffer(img.data, dtype=dtype)
-    return a.reshape(img.height_px, img.width_px, channels) if channels > 1 else a.reshape(img.height_px, img.width_px)
-
-
 class Pipeline:
     def __init__(self, config: DepthConfig) -> None:
         self.config = config
@@ -74,7 +71,7 @@ class Pipeline:
         t0 = time.perf_counter()
         k = pair.intrinsics
         intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px, k.baseline_m)
-        left, right = _image(pair.left, 3, "u1"), _image(pair.right, 3, "u1")
+        left, right = image_array(pair.left, BGR8), image_array(pair.right, BGR8)
         # Depth precision comes from the width; the points take only every step-th row, so matching rows averaged in
         # pairs (or more at higher resolutions) costs half the time and loses nothing measured (bench/depth.py).
         binning = max(1, self._step(pair.left.width_px) // 2)
@@ -98,7 +95,7 @@ class Pipeline:
     def rgbd(self, frame: image_pb2.DepthFrame) -> Outputs:
         k = frame.intrinsics
         intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px)
-        raw = _image(frame.depth, 1, "<u2")
+        raw = image_array(frame.depth, image_pb2.PIXEL_FORMAT_DEPTH16)
         depth = np.where(raw > 0, raw * frame.depth_scale_m, np.nan).astype(np.float32)
         out = self._from_depth(
             depth, intr, frame.depth.width_px, frame.depth.height_px, perception_pb2.SENSOR_KIND_RGBD

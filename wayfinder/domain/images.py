@@ -20,3 +20,30 @@ def fill_bgr(
     if intrinsics is not None:
         img.intrinsics.CopyFrom(intrinsics)
     return img
+
+
+class FrameError(ValueError):
+    """An image message whose size, format or data cannot be the frame it claims to be."""
+
+
+_FORMATS = {
+    image_pb2.PIXEL_FORMAT_BGR8: (3, "u1"),
+    image_pb2.PIXEL_FORMAT_DEPTH16: (1, "<u2"),
+    image_pb2.PIXEL_FORMAT_DISPARITY16: (1, "<u2"),
+}
+
+
+def image_array(img: image_pb2.Image, expected_format: int) -> np.ndarray:
+    """The pixels of `img` as an HxW(x3) array (a view on the message's bytes); FrameError on a format other than
+    `expected_format` or data that does not fill width x height."""
+    if img.format != expected_format or expected_format not in _FORMATS:
+        raise FrameError(
+            f"frame format {image_pb2.PixelFormat.Name(img.format)}, expected "
+            f"{image_pb2.PixelFormat.Name(expected_format)}"
+        )
+    channels, dtype = _FORMATS[expected_format]
+    need = img.width_px * img.height_px * channels * np.dtype(dtype).itemsize
+    if img.width_px == 0 or img.height_px == 0 or len(img.data) != need:
+        raise FrameError(f"frame {img.width_px}x{img.height_px} has {len(img.data)} bytes, expected {need}")
+    a = np.frombuffer(img.data, dtype=dtype)
+    return a.reshape(img.height_px, img.width_px, channels) if channels > 1 else a.reshape(img.height_px, img.width_px)

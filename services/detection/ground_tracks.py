@@ -1,0 +1,231 @@
+"""Tracks over the ground in a frame fixed to the world, so that what stands still keeps no velocity when the walker
+walks or turns their head, and what moves has its velocity over ground (issue 15: the walker's own motion
+subtracted).
+
+The world frame is odometry: x east, y north, metres, from an arbitrary origin; the walker's position integrates
+localization's speed along its course, the camera's direction is the helmet IMU's heading. Each track is a
+constant-velocity Kalman filter on (x, y, vx, vy) with white-acceleration process noise; class-agnostic tracks
+(depth's obstacles, moving image regions) are associated by Hungarian assignment on the distance between
+prediction and measurement, gated.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.detection.sort import assign
+
+NS = 1_000_000_000
+GATE_M = 1.5  # a measurement farther than this (plus the track's uncertainty) from a track's prediction is another
+MIN_HITS = 3
+MAX_AGE_S = 0.6
+ACCEL_MPS2 = 3.0  # a car braking or a walker turning: the process noise
+MOVING_MPS = 0.6  # slower over ground than this is standing (a walker's steps and stereo noise stay below)
+# Stereo range noise grows with the square of the range (sigma_z = z^2 sigma_d / (f B)); 0.25 px of disparity.
+DISPARITY_SIGMA_PX = 0.25
+
+
+@dataclass
+class Odometry:
+    """The walker in the world frame: position (east, north), velocity, and the camera's heading."""
+
+    x_m: float = 0.0
+    y_m: float = 0.0
+    vx_mps: float = 0.0
+    vy_mps: float = 0.0
+    camera_heading_deg: float = 0.0
+    stamp_ns: int = 0
+    has_heading: bool = False
+    has_motion: bool = False
+
+    def motion(self, stamp_ns: int, speed_mps: float, course_deg: float) -> None:
+        self._advance(stamp_ns)
+        c = math.radians(course_deg)
+        self.vx_mps, self.vy_mps = speed_mps * math.sin(c), speed_mps * math.cos(c)
+        self.has_motion = True
+
+    def heading(self, stamp_ns: int, heading_deg: float) -> None:
+        self._advance(stamp_ns)
+        self.camera_heading_deg = heading_deg
+        self.has_heading = True
+
+    def _advance(self, stamp_ns: int) -> None:
+        if self.stamp_ns and stamp_ns > self.stamp_ns:
+            dt = (stamp_ns - self.stamp_ns) / NS
+            self.x_m += self.vx_mps * dt
+            self.y_m += self.vy_mps * dt
+        self.stamp_ns = max(self.stamp_ns, stamp_ns)
+
+    def position_at(self, stamp_ns: int) -> tuple[float, float]:
+        dt = (stamp_ns - self.stamp_ns) / NS if self.stamp_ns else 0.0
+        return self.x_m + self.vx_mps * dt, self.y_m + self.vy_mps * dt
+
+    def to_world(self, bearing_deg: float, range_m: float, stamp_ns: int) -> tuple[float, float]:
+        """A camera-relative bearing (positive right) and ground range, in the world frame."""
+        x, y = self.position_at(stamp_ns)
+        a = math.radians(self.camera_heading_deg + bearing_deg)
+        return x + range_m * math.sin(a), y + range_m * math.cos(a)
+
+    def to_camera(self, dx_m: float, dy_m: float) -> tuple[float, float]:
+        """A world-frame vector in the camera's frame: (right, forward)."""
+        a = math.radians(self.camera_heading_deg)
+        return dx_m * math.cos(a) - dy_m * math.sin(a), dx_m * math.sin(a) + dy_m * math.cos(a)
+
+
+def range_sigma_m(range_m: float, f_b_px_m: float) -> float:
+    """1-sigma of a stereo range: 5 cm at least, growing as z^2 / (f B)."""
+    return max(0.05, range_m * range_m * DISPARITY_SIGMA_PX / max(f_b_px_m, 1e-6))
+
+
+class GroundFilter:
+    """Constant-velocity Kalman filter on (x, y, vx, vy) in the world frame."""
+
+    def __init__(self, x_m: float, y_m: float, sigma_m: float, stamp_ns: int) -> None:
+        self.x = np.array([x_m, y_m, 0.0, 0.0])
+        self.p = np.diag([sigma_m**2, sigma_m**2, 25.0, 25.0])  # no velocity known: up to ~5 m/s either way
+        self.stamp_ns = stamp_ns
+
+    def predicted(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
+        dt = max(0.0, (stamp_ns - self.stamp_ns) / NS)
+        f = np.eye(4)
+        f[0, 2] = f[1, 3] = dt
+        g = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
+        return f @ self.x, f @ self.p @ f.T + (ACCEL_MPS2**2) * (g @ g.T)
+
+    def update(self, x_m: float, y_m: float, sigma_m: float, stamp_ns: int) -> None:
+        self.x, self.p = self.predicted(stamp_ns)
+        self.stamp_ns = max(self.stamp_ns, stamp_ns)
+        h = np.eye(2, 4)
+        s = h @ self.p @ h.T + np.eye(2) * sigma_m**2
+        k = self.p @ h.T @ np.linalg.inv(s)
+        self.x = self.x + k @ (np.array([x_m, y_m]) - h @ self.x)
+        self.p = (np.eye(4) - k @ h) @ self.p
+
+    @property
+    def speed_mps(self) -> float:
+        return float(math.hypot(self.x[2], self.x[3]))
+
+    def speed_sigma_mps(self) -> float:
+        return float(math.sqrt(max(self.p[2, 2], self.p[3, 3])))
+
+
+@dataclass(frozen=True)
+class Relative:
+    """An object relative to the walker: where it is and how it moves, in the camera's frame."""
+
+    right_m: float
+    forward_m: float
+    velocity_right_mps: float  # relative to the walker
+    velocity_forward_mps: float
+    closest_s: float  # time to closest approach (0 when it is not closing in)
+    closest_m: float  # distance at closest approach
+    approaching: bool
+
+    @property
+    def range_m(self) -> float:
+        return math.hypot(self.right_m, self.forward_m)
+
+    @property
+    def bearing_deg(self) -> float:
+        return math.degrees(math.atan2(self.right_m, self.forward_m))
+
+
+APPROACH_MPS = 0.3  # closing faster than this is approaching
+
+
+def relative(odo: Odometry, f: GroundFilter, stamp_ns: int) -> Relative:
+    """Constant-velocity closest approach of the object to the walker (seed 004's time to collision, made to hold
+    for an object that will pass beside as well)."""
+    x, _ = f.predicted(stamp_ns)
+    wx, wy = odo.position_at(stamp_ns)
+    px, py = x[0] - wx, x[1] - wy
+    vx, vy = x[2] - odo.vx_mps, x[3] - odo.vy_mps
+    v2 = vx * vx + vy * vy
+    dist = math.hypot(px, py)
+    closing = -(px * vx + py * vy) / max(dist, 1e-6)
+    t = max(0.0, -(px * vx + py * vy) / v2) if v2 > 1e-6 else 0.0
+    right, fwd = odo.to_camera(px, py)
+    v_right, v_fwd = odo.to_camera(vx, vy)
+    approaching = closing > APPROACH_MPS
+    return Relative(
+        right,
+        fwd,
+        v_right,
+        v_fwd,
+        t if approaching else 0.0,
+        math.hypot(px + vx * t, py + vy * t) if approaching else dist,
+        approaching,
+    )
+
+
+@dataclass(frozen=True)
+class Fix:
+    """One class-agnostic measurement: where the camera saw something, and when."""
+
+    bearing_deg: float
+    range_m: float
+    stamp_ns: int
+    sigma_m: float
+    source: int = 0  # index in the caller's list
+
+
+@dataclass
+class GroundTrack:
+    track_id: int
+    filter: GroundFilter
+    hits: int = 1
+    last_ns: int = 0
+    source: int = -1  # this step's matched fix, -1 when coasting
+
+    @property
+    def confirmed(self) -> bool:
+        return self.hits >= MIN_HITS
+
+    @property
+    def moving(self) -> bool:
+        """Faster over ground than a standing thing, beyond the filter's own doubt."""
+        f = self.filter
+        return self.confirmed and f.speed_mps > max(MOVING_MPS, 2.0 * f.speed_sigma_mps())
+
+
+class PointTracker:
+    """Class-agnostic tracks of ground positions; `step` with one frame's fixes."""
+
+    def __init__(self, odometry: Odometry) -> None:
+        self.odometry = odometry
+        self.tracks: list[GroundTrack] = []
+        self._next_id = 1
+
+    def step(self, fixes: Sequence[Fix], stamp_ns: int) -> list[GroundTrack]:
+        points = [self.odometry.to_world(f.bearing_deg, f.range_m, f.stamp_ns) for f in fixes]
+        cost = np.full((len(fixes), len(self.tracks)), np.inf)
+        for j, t in enumerate(self.tracks):
+            x, p = t.filter.predicted(stamp_ns)
+            spread = math.sqrt(max(p[0, 0], p[1, 1]))
+            for i, (fx, fy) in enumerate(points):
+                d = math.hypot(fx - x[0], fy - x[1])
+                if d <= GATE_M + 2.0 * spread + 2.0 * fixes[i].sigma_m:
+                    cost[i, j] = d
+        pairs = assign(np.where(np.isfinite(cost), cost, 1e9), 1e8)
+        for t in self.tracks:
+            t.source = -1
+        for i, j in pairs:
+            t = self.tracks[j]
+            t.filter.update(*points[i], fixes[i].sigma_m, fixes[i].stamp_ns)
+            t.hits += 1
+            t.last_ns = fixes[i].stamp_ns
+            t.source = fixes[i].source
+        for i in set(range(len(fixes))) - {i for i, _ in pairs}:
+            f = fixes[i]
+            self.tracks.append(
+                GroundTrack(
+                    self._next_id, GroundFilter(*points[i], f.sigma_m, f.stamp_ns), last_ns=f.stamp_ns, source=f.source
+                )
+            )
+            self._next_id += 1
+        self.tracks = [t for t in self.tracks if stamp_ns - t.last_ns <= MAX_AGE_S * NS]
+        return [t for t in self.tracks if t.confirmed]

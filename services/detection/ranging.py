@@ -1,0 +1,97 @@
+"""Where a box is: bearing, range, width and height from the camera's calibration and the depth under the box.
+
+The range is a robust statistic (median) over the box's lower middle part, not its centre: the centre of a person
+or a bicycle is often background, and the bottom rows are ground. From a stereo pair only that strip is matched
+(SGBM on the rows and columns it spans, plus the disparity search to its left), so ranging a handful of boxes
+costs a fraction of a full disparity image.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from wayfinder.domain.stereo import Intrinsics, Matcher
+
+# The lower middle part of a box, as fractions of its width and height.
+ROI_X = (0.25, 0.75)
+ROI_Y = (0.45, 0.9)
+MIN_VALID_SHARE = 0.15  # fewer valid pixels than this in the strip: no range
+BLOCK_PAD_PX = 4
+
+
+@dataclass(frozen=True)
+class Placed:
+    bearing_deg: float  # positive right of the camera's forward direction
+    range_m: float  # over the ground, from the camera; 0 when unknown
+    width_m: float
+    height_m: float
+    forward_m: float  # depth along the optical axis; 0 when unknown
+
+
+def roi(box: tuple[float, float, float, float], width_px: int, height_px: int) -> tuple[int, int, int, int]:
+    """Pixel bounds (x0, y0, x1, y1) of the box's lower middle part, clipped to the image, at least 2x2."""
+    x0, y0, x1, y1 = box
+    w, h = x1 - x0, y1 - y0
+    a = int(np.clip(math.floor(x0 + ROI_X[0] * w), 0, width_px - 2))
+    b = int(np.clip(math.ceil(x0 + ROI_X[1] * w), a + 2, width_px))
+    c = int(np.clip(math.floor(y0 + ROI_Y[0] * h), 0, height_px - 2))
+    d = int(np.clip(math.ceil(y0 + ROI_Y[1] * h), c + 2, height_px))
+    return a, c, b, d
+
+
+def place(box: tuple[float, float, float, float], forward_m: float, k: Intrinsics) -> Placed:
+    """Bearing of the box's centre column; range, width and height at the given depth (0: unknown)."""
+    x0, y0, x1, y1 = box
+    u = (x0 + x1) / 2
+    bearing = math.degrees(math.atan2(u - k.cx, k.fx))
+    if forward_m <= 0 or not math.isfinite(forward_m):
+        return Placed(bearing, 0.0, 0.0, 0.0, 0.0)
+    lateral = (u - k.cx) * forward_m / k.fx
+    return Placed(
+        bearing,
+        math.hypot(lateral, forward_m),
+        (x1 - x0) * forward_m / k.fx,
+        (y1 - y0) * forward_m / k.fy,
+        forward_m,
+    )
+
+
+def depth_from_image(box: tuple[float, float, float, float], depth_m: np.ndarray) -> float:
+    """Median depth (m) over the box's lower middle part of a depth image (NaN or 0 = no measurement); 0 when
+    too little of it is measured."""
+    a, c, b, d = roi(box, depth_m.shape[1], depth_m.shape[0])
+    patch = depth_m[c:d, a:b]
+    valid = patch[np.isfinite(patch) & (patch > 0)]
+    if valid.size < MIN_VALID_SHARE * patch.size:
+        return 0.0
+    return float(np.median(valid))
+
+
+class StereoRanger:
+    """Depth of boxes from a rectified pair, matching only each box's strip."""
+
+    def __init__(self, k: Intrinsics, num_disparities: int, block: int = 5) -> None:
+        self.k = k
+        self.matcher = Matcher("sgbm", num_disparities, block)
+
+    def forward_m(self, box: tuple[float, float, float, float], left: np.ndarray, right: np.ndarray) -> float:
+        """Median depth over the box's lower middle part; 0 when too little of it matches."""
+        h, w = left.shape[:2]
+        a, c, b, d = roi(box, w, h)
+        pad = self.matcher.num_disparities + BLOCK_PAD_PX
+        lo = max(0, a - pad)
+        top, bottom = max(0, c - BLOCK_PAD_PX), min(h, d + BLOCK_PAD_PX)
+        # SGBM needs a strip wider than its search (narrower ones crash OpenCV): widen to the right.
+        end = min(w, max(b, lo + pad + BLOCK_PAD_PX))
+        if end - lo <= pad:
+            return 0.0
+        disp = self.matcher.disparity(left[top:bottom, lo:end], right[top:bottom, lo:end])
+        # Columns nearer the strip's left edge than the search range cannot see their whole match: only the ROI.
+        patch = disp[c - top : d - top, a - lo : b - lo]
+        valid = patch[np.isfinite(patch) & (patch > 0)]
+        if valid.size < MIN_VALID_SHARE * patch.size or self.k.baseline_m <= 0:
+            return 0.0
+        return float(self.k.fx * self.k.baseline_m / np.median(valid))
