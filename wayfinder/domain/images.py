@@ -26,7 +26,7 @@ class FrameError(ValueError):
     """An image message whose size, format or data cannot be the frame it claims to be."""
 
 
-_FORMATS = {
+_FORMATS: dict[int, tuple[int, str]] = {
     image_pb2.PIXEL_FORMAT_BGR8: (3, "u1"),
     image_pb2.PIXEL_FORMAT_DEPTH16: (1, "<u2"),
     image_pb2.PIXEL_FORMAT_DISPARITY16: (1, "<u2"),

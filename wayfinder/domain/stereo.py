@@ -26,10 +26,11 @@ class Matcher:
 
     def __init__(self, method: str = "sgbm", num_disparities: int = 64, block: int = 5) -> None:
         self.num_disparities = max(16, int(np.ceil(num_disparities / 16)) * 16)
+        self._m: cv2.StereoMatcher
         if method == "bm":
-            self._m = cv2.StereoBM_create(numDisparities=self.num_disparities, blockSize=self.BM_BLOCK)
+            self._m = cv2.StereoBM.create(numDisparities=self.num_disparities, blockSize=self.BM_BLOCK)
         else:
-            self._m = cv2.StereoSGBM_create(
+            self._m = cv2.StereoSGBM.create(
                 minDisparity=0,
                 numDisparities=self.num_disparities,
                 blockSize=block,
