@@ -582,7 +582,7 @@ def test_route_phrases_waypoint_crossing_reroute_arrival():
     assert w.said() == [
         "route ready, 300 metres; straight on, 40 metres",
         "turn right, 8 metres",
-        "crossing with lights, signal sounds",
+        "crossing with lights, signal sounds: stop at the kerb, then look left and right",
         "new route, 120 metres; turn around, 30 metres",
         "you have arrived",
     ]

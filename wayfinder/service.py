@@ -192,8 +192,12 @@ def load_settings(name: str, module: ModuleType, overrides: Iterable[str]) -> tu
     return runtime, own
 
 
+class StartupError(Exception):
+    """A service that cannot start (a missing or corrupt model file): it exits 2 with this one-line message."""
+
+
 def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
-    """Runs service `name` from its `module`: exit 0 on a clean stop, 2 on a bad setting."""
+    """Runs service `name` from its `module`: exit 0 on a clean stop, 2 on a bad setting or a failed start."""
     try:
         runtime, own = load_settings(name, module, overrides)
     except SettingsError as exc:
@@ -204,7 +208,11 @@ def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
     # never ends) without stopping it.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     mode = getattr(module, "ZENOH_MODE", None)
-    with Service(name, runtime, mode) as svc, stop_on_signals(svc.stop):
-        module.main(svc, own)
+    try:
+        with Service(name, runtime, mode) as svc, stop_on_signals(svc.stop):
+            module.main(svc, own)
+    except StartupError as exc:
+        print(f"wayfinder {name}: {exc}", file=sys.stderr)
+        return 2
     log.info("stopped")
     return 0

@@ -65,6 +65,12 @@ class Profile(BaseModel):
     # Users asked to be told when GNSS accuracy is worse than about 10 m.
     position_warn_m: float = Field(10.0, gt=0, le=100)
     crossing_announce_m: float = Field(10.0, ge=0, le=100)
+    # A mover (vehicle, cyclist, person) whose closest approach is nearer than mover_pass_m and sooner than
+    # mover_warn_s is urgent at any range: a car at 10 m/s must be told 3 s or more before it arrives.
+    mover_warn_s: float = Field(5.0, ge=1, le=15)
+    mover_pass_m: float = Field(1.5, gt=0, le=5)
+    # At a crossing's kerb, "no vehicle seen" once this long has passed with no vehicle approaching (the scan).
+    crossing_scan_s: float = Field(6.0, ge=2, le=30)
     # Bin-edge hysteresis: a hazard leaves its bin only this far past an edge and after min_hold_s there.
     bearing_hysteresis_deg: float = Field(5.0, ge=0, le=20)
     range_hysteresis_m: float = Field(0.25, ge=0, le=2)

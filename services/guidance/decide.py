@@ -9,6 +9,7 @@ so a walk replays identically. Call `tick` every 20-50 ms: the beacon is late by
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 from services.guidance import commands
 from services.guidance.beep_table import BEEP_TABLES
@@ -32,6 +33,10 @@ from services.guidance.speech_policy import (
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
+NS = 1_000_000_000
+CROSSING_ADVICE = "stop at the kerb, then look left and right"
+AT_KERB_M = 3.0  # the crossing's waypoint this near: the user is at its kerb (position error included)
+
 
 class Guidance:
     def __init__(
@@ -51,6 +56,7 @@ class Guidance:
         self._sonar: sensors_pb2.SonarRanges | None = None
         self._state: navigation_pb2.GuidanceState | None = None
         self._crossings_said: set[tuple[int, int]] = set()
+        self._scan: CrossingScan | None = None
 
     # -- inputs (messages with header.valid false carry nothing to trust and do not count as fresh) --------
     def on_obstacles(self, msg: perception_pb2.ObstacleList, now_ns: int, input_name: str = "depth") -> None:
@@ -116,7 +122,8 @@ class Guidance:
         vision = [m for name, m in self._obstacles.items() if self._health.fresh(name, now_ns)]
         sonar = self._sonar if self._health.fresh("sonar", now_ns) else None
         tracked = self._tracker.update(fuse(vision, sonar), now_ns)
-        hazards = self.hazards = [h for h in tracked if h.range_m <= self.profile.warning_range_m]
+        hazards = self.hazards = [h for h in tracked if h.range_m <= self.profile.warning_range_m or h.urgent]
+        self._crossing_scan(hazards, now_ns)
         placed = self._holds.place(hazards, self.layout, now_ns)
 
         cues: list[audio_pb2.Cue] = []
@@ -204,15 +211,51 @@ class Guidance:
             and s.distance_to_waypoint_m <= self.profile.crossing_announce_m
         ):
             self._crossings_said.add(crossing)
+            self._scan = CrossingScan(crossing)
             out.append(
                 navigation(
-                    crossing_text(s.next_instruction),
+                    f"{crossing_text(s.next_instruction)}: {CROSSING_ADVICE}",
                     f"crossing at waypoint {s.next_waypoint_index}, {s.distance_to_waypoint_m:.0f} m",
                     "crossing",
                     now_ns,
                 )
             )
         return out
+
+    def _crossing_scan(self, hazards: list[Hazard], now_ns: int) -> None:
+        """At the kerb of an announced crossing: once `crossing_scan_s` has passed there with no vehicle or cyclist
+        approaching, "no vehicle seen" (what the system saw, never that it is safe)."""
+        scan, s = self._scan, self._state
+        if scan is None or s is None:
+            return
+        if (s.route_id, s.next_waypoint_index) != scan.crossing:
+            self._scan = None  # crossed, re-routed or turned back
+            return
+        if s.distance_to_waypoint_m > AT_KERB_M:
+            return
+        if scan.at_kerb_ns is None:
+            scan.at_kerb_ns = now_ns
+        if any(h.approaching and h.family in ("vehicle", "bicycle") for h in hazards):
+            scan.vehicle_ns = now_ns
+        quiet_since = max(scan.at_kerb_ns, scan.vehicle_ns)
+        if now_ns - quiet_since >= self.profile.crossing_scan_s * NS:
+            self._speech.enqueue(
+                Utterance(
+                    "no vehicle seen",
+                    f"crossing {s.next_waypoint_index}: none approaching in {self.profile.crossing_scan_s:g} s",
+                    audio_pb2.CUE_PRIORITY_NAVIGATION,
+                    Category.NAVIGATION,
+                    immediate=True,
+                )
+            )
+            self._scan = None
+
+
+@dataclass
+class CrossingScan:
+    crossing: tuple[int, int]  # route id, waypoint index
+    at_kerb_ns: int | None = None
+    vehicle_ns: int = 0
 
 
 def _degraded(n: Notice) -> Utterance:

@@ -34,6 +34,7 @@ CLASSIFIED_GATE_DEG = 15.0  # a detected object and a depth bin this close in be
 GATE_DEG, GATE_M = 25.0, 1.0  # association of a measurement with a track (a depth bin is 20-30 degrees wide)
 TRACK_KEEP_S = 0.6  # a track outlives a missed detection this long
 SPEED_WINDOW_S, MIN_SPAN_S, MIN_SAMPLES = 1.0, 0.3, 3
+VEHICLE_SPEED_MPS = 3.0  # faster over the ground than a running person
 
 NS = 1_000_000_000
 MOVER_CLASSES = frozenset(
@@ -75,6 +76,10 @@ class Measurement:
     height_band: int = perception_pb2.HEIGHT_BAND_BODY
     seen_by: tuple[int, ...] = ()
     approaching_hint: bool = False  # the producer's own tracker says so; used while our history is too short
+    # The producer's ground track (detection): moving over the ground, and its constant-velocity closest approach.
+    moving: bool = False
+    closest_s: float | None = None
+    closest_m: float | None = None
 
     @property
     def drop(self) -> bool:
@@ -104,10 +109,16 @@ def _vision_measurements(lists: Sequence[perception_pb2.ObstacleList]) -> list[M
     out = []
     for lst in lists:
         for o in lst.obstacles:
+            obstacle_class, label = o.obstacle_class, o.label
+            if o.moving and _unclassified(o.obstacle_class):
+                # Something no detector named, moving over the ground as fast as only a vehicle or a cyclist
+                # does: seed 004's top rank is for it.
+                if math.hypot(o.ground_velocity_x_mps, o.ground_velocity_z_mps) >= VEHICLE_SPEED_MPS:
+                    obstacle_class, label = perception_pb2.OBSTACLE_CLASS_VEHICLE, "vehicle"
             out.append(
                 Measurement(
-                    o.obstacle_class,
-                    o.label,
+                    obstacle_class,
+                    label,
                     wrap_deg(o.bearing_deg),
                     o.range_m if o.range_m > 0 else -1.0,
                     "vision",
@@ -115,6 +126,9 @@ def _vision_measurements(lists: Sequence[perception_pb2.ObstacleList]) -> list[M
                     o.height_band,
                     tuple(o.seen_by),
                     o.approaching,
+                    o.moving,
+                    o.closest_approach_s if o.moving and o.approaching else None,
+                    o.closest_distance_m if o.moving and o.approaching else None,
                 )
             )
     return out
@@ -126,11 +140,11 @@ def _merge_classified(ms: list[Measurement]) -> list[Measurement]:
     bins = [
         i
         for i, m in enumerate(ms)
-        if _unclassified(m.obstacle_class) and m.range_m > 0 and m.height_band not in SONAR_BLIND_BANDS
+        if _unclassified(m.obstacle_class) and not m.moving and m.range_m > 0 and m.height_band not in SONAR_BLIND_BANDS
     ]
     absorbed: set[int] = set()
     out: list[Measurement] = []
-    for c in (m for m in ms if not _unclassified(m.obstacle_class)):
+    for c in (m for m in ms if not _unclassified(m.obstacle_class) or m.moving):
         near = [
             (abs(wrap_deg(ms[i].bearing_deg - c.bearing_deg)), i)
             for i in bins
@@ -143,7 +157,7 @@ def _merge_classified(ms: list[Measurement]) -> list[Measurement]:
             if c.range_m < 0:
                 c = replace(c, range_m=ms[i].range_m, stamp_ns=ms[i].stamp_ns, seen_by=(*c.seen_by, *ms[i].seen_by))
         out.append(c)
-    return out + [m for i, m in enumerate(ms) if _unclassified(m.obstacle_class) and i not in absorbed]
+    return out + [m for i, m in enumerate(ms) if _unclassified(m.obstacle_class) and not m.moving and i not in absorbed]
 
 
 def _echoes_for(m: Measurement, readings: Sequence[sensors_pb2.SonarReading]) -> list[int]:
@@ -296,6 +310,13 @@ class Tracker:
         if in_path and (near or m.range_m < p.immediate_range_m):
             t.urgent_until_ns = now_ns + int(p.min_hold_s * NS)
         ttc = m.range_m / closing if t.approaching and closing is not None and closing > 0 else None
+        if m.closest_s is not None and m.closest_m is not None:
+            # The producer tracked it over the ground: its closest approach, not a range slope, says whether
+            # and when it comes (a car passing the kerb closes in fast but never meets the user).
+            t.approaching = True
+            ttc = m.closest_s if m.closest_m <= p.mover_pass_m else None
+            if ttc is not None and ttc <= p.mover_warn_s:
+                t.urgent_until_ns = now_ns + int(p.min_hold_s * NS)
         departing = not t.approaching and closing is not None and closing < -p.approach_speed_mps
         return Hazard(
             **vars(m),

@@ -99,6 +99,9 @@ def turn_words(relative_deg: float) -> str:
 
 
 def hazard_text(h: Hazard, side: str) -> str:
+    if h.urgent and h.ttc_s is not None and h.closest_s is not None:
+        # A mover on a collision course: where it comes from and what to do; never "safe" when it has gone.
+        return f"{hazard_word(h)} approaching {'ahead' if side == 'ahead' else f'from the {side}'}, wait"
     where = "ahead" if side == "ahead" else f"on the {side}"
     return f"urgent {hazard_word(h)} {where}" if h.urgent else f"{hazard_word(h)} {where}, {metres(h.range_m)}"
 

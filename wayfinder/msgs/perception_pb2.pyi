@@ -152,7 +152,7 @@ class ObstacleGrid(_message.Message):
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., bins: _Optional[_Iterable[_Union[PolarBin, _Mapping]]] = ..., ground: _Optional[_Union[GroundPlane, _Mapping]] = ..., camera_height_m: _Optional[float] = ..., height_limit_m: _Optional[float] = ..., point_threshold: _Optional[int] = ..., layout: _Optional[str] = ...) -> None: ...
 
 class Obstacle(_message.Message):
-    __slots__ = ("id", "obstacle_class", "label", "hazard_level", "bearing_deg", "range_m", "height_band", "width_m", "height_m", "velocity_x_mps", "velocity_z_mps", "approaching", "urgent", "ttc_s", "seen_by", "confidence")
+    __slots__ = ("id", "obstacle_class", "label", "hazard_level", "bearing_deg", "range_m", "height_band", "width_m", "height_m", "velocity_x_mps", "velocity_z_mps", "approaching", "urgent", "ttc_s", "seen_by", "confidence", "closest_approach_s", "closest_distance_m", "moving", "ground_velocity_x_mps", "ground_velocity_z_mps")
     ID_FIELD_NUMBER: _ClassVar[int]
     OBSTACLE_CLASS_FIELD_NUMBER: _ClassVar[int]
     LABEL_FIELD_NUMBER: _ClassVar[int]
@@ -169,6 +169,11 @@ class Obstacle(_message.Message):
     TTC_S_FIELD_NUMBER: _ClassVar[int]
     SEEN_BY_FIELD_NUMBER: _ClassVar[int]
     CONFIDENCE_FIELD_NUMBER: _ClassVar[int]
+    CLOSEST_APPROACH_S_FIELD_NUMBER: _ClassVar[int]
+    CLOSEST_DISTANCE_M_FIELD_NUMBER: _ClassVar[int]
+    MOVING_FIELD_NUMBER: _ClassVar[int]
+    GROUND_VELOCITY_X_MPS_FIELD_NUMBER: _ClassVar[int]
+    GROUND_VELOCITY_Z_MPS_FIELD_NUMBER: _ClassVar[int]
     id: int
     obstacle_class: ObstacleClass
     label: str
@@ -185,7 +190,12 @@ class Obstacle(_message.Message):
     ttc_s: float
     seen_by: _containers.RepeatedScalarFieldContainer[SensorKind]
     confidence: float
-    def __init__(self, id: _Optional[int] = ..., obstacle_class: _Optional[_Union[ObstacleClass, str]] = ..., label: _Optional[str] = ..., hazard_level: _Optional[_Union[HazardLevel, str]] = ..., bearing_deg: _Optional[float] = ..., range_m: _Optional[float] = ..., height_band: _Optional[_Union[HeightBand, str]] = ..., width_m: _Optional[float] = ..., height_m: _Optional[float] = ..., velocity_x_mps: _Optional[float] = ..., velocity_z_mps: _Optional[float] = ..., approaching: _Optional[bool] = ..., urgent: _Optional[bool] = ..., ttc_s: _Optional[float] = ..., seen_by: _Optional[_Iterable[_Union[SensorKind, str]]] = ..., confidence: _Optional[float] = ...) -> None: ...
+    closest_approach_s: float
+    closest_distance_m: float
+    moving: bool
+    ground_velocity_x_mps: float
+    ground_velocity_z_mps: float
+    def __init__(self, id: _Optional[int] = ..., obstacle_class: _Optional[_Union[ObstacleClass, str]] = ..., label: _Optional[str] = ..., hazard_level: _Optional[_Union[HazardLevel, str]] = ..., bearing_deg: _Optional[float] = ..., range_m: _Optional[float] = ..., height_band: _Optional[_Union[HeightBand, str]] = ..., width_m: _Optional[float] = ..., height_m: _Optional[float] = ..., velocity_x_mps: _Optional[float] = ..., velocity_z_mps: _Optional[float] = ..., approaching: _Optional[bool] = ..., urgent: _Optional[bool] = ..., ttc_s: _Optional[float] = ..., seen_by: _Optional[_Iterable[_Union[SensorKind, str]]] = ..., confidence: _Optional[float] = ..., closest_approach_s: _Optional[float] = ..., closest_distance_m: _Optional[float] = ..., moving: _Optional[bool] = ..., ground_velocity_x_mps: _Optional[float] = ..., ground_velocity_z_mps: _Optional[float] = ...) -> None: ...
 
 class ObstacleList(_message.Message):
     __slots__ = ("header", "obstacles")

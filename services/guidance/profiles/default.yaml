@@ -18,6 +18,9 @@ lateral_beep_period_s: 4.0    # an unchanged hazard in a lateral sector (a wall 
 beep_smooth_rate: false       # seed 002 6.3: repetition rate rising smoothly with nearness, not by band
 position_warn_m: 10.0         # say so when the position is worse than this
 crossing_announce_m: 10.0     # announce a crossing this far before it
+mover_warn_s: 5.0             # a mover passing nearer than mover_pass_m sooner than this is urgent, at any range
+mover_pass_m: 1.5
+crossing_scan_s: 6.0          # at a crossing's kerb: "no vehicle seen" after this long with none approaching
 bearing_hysteresis_deg: 5.0   # a hazard leaves its bin only this far past an edge ...
 range_hysteresis_m: 0.25
 min_hold_s: 0.5               # ... and after this long there (closer bands at once)

@@ -1,0 +1,98 @@
+"""Guidance with detection's ground tracks: movers on a collision course are urgent at any range, named, and the
+crossing's kerb ends in "no vehicle seen" only after a quiet scan."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from services.guidance.decide import Guidance
+from tests.test_guidance_rules import obstacles, route_state, sonar
+from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2
+
+pytestmark = pytest.mark.unit
+
+S, MS = 1_000_000_000, 1_000_000
+P = perception_pb2
+CROSSING = navigation_pb2.Instruction(kind=navigation_pb2.INSTRUCTION_KIND_CROSSING, crossing_type="zebra")
+
+
+def mover(t_ns: int, x0_m: float, speed_mps: float, z_m: float, start_ns: int = 0) -> P.Obstacle:
+    """Something crossing in front of a standing user from the left at `speed_mps`, `z_m` ahead."""
+    x = x0_m + speed_mps * (t_ns - start_ns) / S
+    closing = -x * speed_mps > 0
+    return P.Obstacle(
+        id=1_000_001,
+        obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION,
+        label="moving object",
+        bearing_deg=math.degrees(math.atan2(x, z_m)),
+        range_m=math.hypot(x, z_m),
+        height_band=P.HEIGHT_BAND_BODY,
+        moving=True,
+        approaching=closing,
+        closest_approach_s=-x / speed_mps if closing else 0.0,
+        closest_distance_m=z_m if closing else math.hypot(x, z_m),
+        ground_velocity_x_mps=speed_mps,
+        velocity_x_mps=speed_mps,
+    )
+
+
+def walk(seconds: float, g: Guidance, movers, route=None, start_ns: int = 0) -> list[tuple[int, audio_pb2.Cue]]:
+    cues = []
+    for k in range(int(seconds * 50)):
+        t = start_ns + k * 20 * MS
+        if k % 3 == 0:
+            g.on_obstacles(obstacles(t), t, "depth")
+            g.on_obstacles(obstacles(t, *movers(t)), t, "detection")
+        if k % 5 == 0:
+            g.on_sonar(sonar(t), t)
+        if route is not None and k % 10 == 0:
+            g.on_route_state(route(t), t)
+        cues += [(t, c) for c in g.tick(t)]
+    return cues
+
+
+def spoken(cues) -> list[tuple[float, str]]:
+    return [(t / S, c.text) for t, c in cues if c.kind == audio_pb2.CUE_KIND_SPEECH]
+
+
+def test_a_car_from_the_left_is_told_urgent_with_its_side_at_least_3_s_before_it_arrives():
+    # 10 m/s, 40 m to the left, passing 1 m ahead of the user: it arrives at 4 s.
+    cues = walk(5.0, Guidance(), lambda t: [mover(t, -40.0, 10.0, 1.0)])
+    said = spoken(cues)
+    warned = [(t, text) for t, text in said if text == "vehicle approaching from the left, wait"]
+    assert warned, said
+    first_s = warned[0][0]
+    assert 4.0 - first_s >= 3.0
+    urgent = [c for _, c in cues if c.kind == audio_pb2.CUE_KIND_SPEECH and "approaching" in c.text]
+    assert all(c.priority == audio_pb2.CUE_PRIORITY_URGENT for c in urgent)
+
+
+def test_a_car_passing_far_in_front_or_going_away_is_no_alarm():
+    passing = spoken(walk(4.0, Guidance(), lambda t: [mover(t, -30.0, 10.0, 6.0)]))  # 6 m ahead: passes by
+    assert not [text for _, text in passing if "wait" in text or "urgent" in text], passing
+    going = spoken(walk(3.0, Guidance(), lambda t: [mover(t, 2.0, 10.0, 1.0)]))  # already past, going away
+    assert not [text for _, text in going if "wait" in text], going
+
+
+def kerb(t_ns: int) -> navigation_pb2.GuidanceState:
+    return route_state(next_waypoint_index=2, distance_to_waypoint_m=1.0, next_instruction=CROSSING)
+
+
+def test_at_the_kerb_no_vehicle_seen_comes_after_a_quiet_scan_and_never_while_one_approaches():
+    g = Guidance()
+    quiet = spoken(walk(8.0, g, lambda t: [], route=kerb))
+    texts = [text for _, text in quiet]
+    assert "zebra crossing: stop at the kerb, then look left and right" in texts
+    (seen_s,) = [t for t, text in quiet if text == "no vehicle seen"]
+    assert seen_s >= 6.0
+    assert not any("safe" in text for text in texts)
+
+    g = Guidance()
+    # A car approaching from the left during the whole scan: no "no vehicle seen" until it has passed + 6 s.
+    busy = spoken(walk(14.0, g, lambda t: [mover(t, -50.0, 10.0, 1.0)] if t < 5 * S else [], route=kerb))
+    texts = [text for _, text in busy]
+    assert "vehicle approaching from the left, wait" in texts
+    (seen_s,) = [t for t, text in busy if text == "no vehicle seen"]
+    assert seen_s >= 5.0 + 6.0 - 0.1
