@@ -165,14 +165,17 @@ def as_boxes(found: list[Detection]) -> np.ndarray:
 
 
 def timing(data: list, size_px: int, threads: int) -> dict:
-    """detect() per frame at the service's score_min, whole call (letterbox, inference, decode, NMS)."""
+    """detect() per frame at the service's score_min, whole call (letterbox, inference, decode, NMS): wall time,
+    and the process's CPU time, which other load on the machine barely changes (with 1 thread, the time the call
+    needs on an idle core; with 2, both threads' time together)."""
     detector = load_detector(MODEL, size_px, intra_op_threads=threads)
-    per_frame_ms = []
+    wall_ms, cpu_ms = [], []
     for _, bgr, _ in data[:3] + data:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         detector.detect(bgr, score_min=SCORE_MIN_SERVICE)
-        per_frame_ms.append((time.perf_counter() - t0) * 1e3)
-    return percentiles_ms(per_frame_ms[3:])
+        wall_ms.append((time.perf_counter() - t0) * 1e3)
+        cpu_ms.append((time.process_time() - c0) * 1e3)
+    return {**percentiles_ms(wall_ms[3:]), "cpu_p50_ms": round(float(np.median(cpu_ms[3:])), 3)}
 
 
 def main() -> None:
@@ -195,12 +198,12 @@ def main() -> None:
         }
     results["load_avg_after"] = [round(v, 2) for v in os.getloadavg()]
     path = write_results("detector_camvid", results)
-    print(f"{len(data)} CamVid val frames; AP50 (floor) | ms per frame p50 / p95, 1 and 2 intra-op threads")
+    print(f"{len(data)} CamVid val frames; AP50 (floor) | ms per frame p50 / p95 wall (p50 CPU), 1 and 2 threads")
     print("size | " + " | ".join(CLASSES) + " | 1 thread | 2 threads")
     strict_aps = {s: {n: r["ap50"][n]["ap50_strict"] for n in CLASSES} for s, r in results["sizes"].items()}
     for size, r in results["sizes"].items():
         aps = [f"{r['ap50'][n]['ap50']:.3f} ({CLASSES[n].floor})" for n in CLASSES]
-        ms = [f"{m['p50_ms']:.1f} / {m['p95_ms']:.1f}" for m in r["ms_per_frame"].values()]
+        ms = [f"{m['p50_ms']:.1f} / {m['p95_ms']:.1f} ({m['cpu_p50_ms']:.1f})" for m in r["ms_per_frame"].values()]
         print(f"{size} | " + " | ".join(aps + ms))
     print(f"AP50 strict (a detection inside an object's component that does not match it is false): {strict_aps}")
     print(f"wrote {path}")
