@@ -146,6 +146,17 @@ services:
       <<: *bus
       WF_DEPTH_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
 
+  # Beside depth on the backpack: the detector and the box strips share its frames and its GPU, if any.
+  detection:
+    <<: *service
+    profiles: [backpack]
+    command: ["wayfinder", "run", "detection"]
+    environment:
+      <<: *bus
+      WF_DETECTION_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
+      # false: class-agnostic tracks only (the simulator's plain shapes are nothing a COCO detector knows).
+      WF_DETECTION_DETECT_OBJECTS: ${WAYFINDER_DETECT_OBJECTS:-true}
+
   audio:
     <<: *service
     profiles: [helmet]

@@ -18,9 +18,8 @@ SERVICES_DIR = REPO_ROOT / "services"
 # Producers the registry already declares whose service a later issue builds. A producer leaves
 # this list in the change that adds its service (the test below fails if it stays).
 NOT_YET_BUILT = {
-    "detection": "not filed yet",
-    "segmentation": "not filed yet",
-    "dashboard": "not filed yet",
+    "segmentation": "issue 18",
+    "dashboard": "issue 19",
 }
 
 

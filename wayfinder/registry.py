@@ -36,6 +36,7 @@ SERVICES = (
     "gnss",
     "imu",
     "depth",
+    "detection",
     "localization",
     "routing",
     "guidance",

@@ -112,6 +112,11 @@ class GroundFilter:
     def speed_sigma_mps(self) -> float:
         return float(math.sqrt(max(self.p[2, 2], self.p[3, 3])))
 
+    @property
+    def moving(self) -> bool:
+        """Faster over ground than a standing thing, beyond the filter's own doubt."""
+        return self.speed_mps > max(MOVING_MPS, 2.0 * self.speed_sigma_mps())
+
 
 @dataclass(frozen=True)
 class Relative:
@@ -187,9 +192,7 @@ class GroundTrack:
 
     @property
     def moving(self) -> bool:
-        """Faster over ground than a standing thing, beyond the filter's own doubt."""
-        f = self.filter
-        return self.confirmed and f.speed_mps > max(MOVING_MPS, 2.0 * f.speed_sigma_mps())
+        return self.confirmed and self.filter.moving
 
 
 class PointTracker:

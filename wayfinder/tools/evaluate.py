@@ -72,6 +72,8 @@ def run_scenario(
         "WAYFINDER_SIM_SPEED": str(speed),
         "WAYFINDER_SIM_REPORT": str(report_path),
         "WAYFINDER_AUDIO_WAV": str(wav or ""),
+        # The simulator's objects are plain shapes no COCO detector knows: the class-agnostic tracks must win.
+        "WAYFINDER_DETECT_OBJECTS": os.environ.get("WAYFINDER_DETECT_OBJECTS", "false"),
     }
     variables.update(
         WAYFINDER_MAP=str(_graph_for(scenario.map_path)),

@@ -1,0 +1,225 @@
+"""Frames, depth's obstacles and the walker's own motion in; `detection.obstacles` out. Pure: every stamp comes
+from the messages, no clock is read, so a recording replays identically.
+
+Two paths meet here. Classified: the detector's boxes, tracked by SORT, ranged from the depth under each box and
+given a ground track each. Class-agnostic: depth's obstacles tracked over the ground, so whatever moves toward the
+user is known to move although no detector knows its class. Only what the user needs leaves: classified objects
+(Low hazards only when near), and class-agnostic tracks only while they move (a standing one is already in depth's
+own list).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.detection.coco_hazards import COCO_HAZARDS, reported
+from services.detection.detector import Detection, Detector
+from services.detection.ground_tracks import (
+    Fix,
+    GroundFilter,
+    GroundTrack,
+    Odometry,
+    PointTracker,
+    range_sigma_m,
+    relative,
+)
+from services.detection.ranging import Placed, StereoRanger, depth_from_image, place
+from services.detection.sort import Sort
+from wayfinder.domain.images import FrameError, image_array
+from wayfinder.domain.rig import STEREO_BASELINE_M
+from wayfinder.domain.stereo import Intrinsics
+from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
+
+BGR8 = image_pb2.PIXEL_FORMAT_BGR8
+CLASS_AGNOSTIC_ID0 = 1_000_000  # ids of class-agnostic tracks start here, so they never meet the detector's
+DEFAULT_F_B_PX_M = 208.0 * STEREO_BASELINE_M  # the simulator's 320x240 camera, 60 degrees vertical
+NO_BASELINE_SIGMA_M = 0.3  # an RGB-D range: a D435's error at a few metres
+FRESH_NS = 300_000_000  # a class-agnostic track not measured for this long is not published
+# A track passing farther than this from the user is not on a collision course: no time to collision.
+COLLISION_M = 1.5
+# Depth's bins that are not for tracking: drop-offs and head-level hazards are static by nature.
+_TRACKED_BANDS = (perception_pb2.HEIGHT_BAND_BODY, perception_pb2.HEIGHT_BAND_FULL)
+
+
+@dataclass(frozen=True)
+class Config:
+    score_min: float = 0.35
+    num_disparities: int = 48
+    max_ranged: int = 8  # boxes ranged per frame, largest first (each strip costs a few ms)
+
+
+@dataclass(frozen=True)
+class Seen:
+    """One frame's detections, each placed (bearing, range) with its range's 1-sigma."""
+
+    stamp_ns: int
+    boxes: Sequence[Detection]
+    placed: Sequence[Placed]
+    sigma_m: Sequence[float]
+    f_b_px_m: float  # the camera's focal length x baseline; 0 for a mono camera
+
+
+@dataclass
+class _Classified:
+    label: str
+    score: float
+    placed: Placed
+    box: tuple[float, float, float, float]
+    ground: GroundFilter | None = None
+    stamp_ns: int = 0
+
+
+class Perception:
+    def __init__(self, config: Config, detector: Detector | None) -> None:
+        self.config = config
+        self.detector = detector
+        self.odometry = Odometry()
+        self.sort = Sort()
+        self.depth_tracks = PointTracker(self.odometry)
+        self._classified: dict[int, _Classified] = {}
+        self._rangers: dict[tuple[float, float, float], StereoRanger] = {}
+        self._f_b_px_m = DEFAULT_F_B_PX_M  # the stereo camera's, once a pair has come
+
+    def heading(self, msg: sensors_pb2.Heading) -> None:
+        self.odometry.heading(msg.header.stamp_ns, msg.heading_deg)
+
+    def pose(self, msg: navigation_pb2.Pose) -> None:
+        self.odometry.motion(msg.header.stamp_ns, msg.speed_mps, msg.heading_deg)
+
+    def depth_obstacles(self, msg: perception_pb2.ObstacleList) -> None:
+        fixes = [
+            Fix(o.bearing_deg, o.range_m, msg.header.stamp_ns, range_sigma_m(o.range_m, self._f_b_px_m), i)
+            for i, o in enumerate(msg.obstacles)
+            if o.range_m > 0
+            and o.height_band in _TRACKED_BANDS
+            and o.obstacle_class
+            in (perception_pb2.OBSTACLE_CLASS_UNSPECIFIED, perception_pb2.OBSTACLE_CLASS_OBSTRUCTION)
+        ]
+        self.depth_tracks.step(fixes, msg.header.stamp_ns)
+
+    # Measuring a frame (detection, ranging) touches no track, so it may run beside `depth_obstacles`; `track`
+    # then takes the result.
+    def stereo(self, pair: image_pb2.StereoPair) -> Seen:
+        left, right = image_array(pair.left, BGR8), image_array(pair.right, BGR8)
+        k = _intrinsics(pair.intrinsics)
+        key = (k.fx, k.baseline_m, float(left.shape[1]))
+        ranger = self._rangers.get(key) or self._rangers.setdefault(key, StereoRanger(k, self.config.num_disparities))
+        return self._measure(left, k, pair.header.stamp_ns, lambda box: ranger.forward_m(box, left, right))
+
+    def rgbd(self, frame: image_pb2.DepthFrame) -> Seen:
+        color = image_array(frame.color, BGR8)
+        depth_m = image_array(frame.depth, image_pb2.PIXEL_FORMAT_DEPTH16).astype(np.float32) * frame.depth_scale_m
+        if depth_m.shape != color.shape[:2]:
+            raise FrameError(f"depth {depth_m.shape[1]}x{depth_m.shape[0]} is not aligned with its colour image")
+        k = _intrinsics(frame.intrinsics)
+        return self._measure(color, k, frame.header.stamp_ns, lambda b: depth_from_image(b, depth_m))
+
+    def color(self, img: image_pb2.Image) -> Seen:
+        """A mono camera: bearings and classes; ranges come from depth's bins and the sonar in guidance."""
+        return self._measure(image_array(img, BGR8), _intrinsics(img.intrinsics), img.header.stamp_ns, lambda _: 0.0)
+
+    def _measure(
+        self,
+        bgr: np.ndarray,
+        k: Intrinsics,
+        stamp_ns: int,
+        forward_of: Callable[[tuple[float, float, float, float]], float],
+    ) -> Seen:
+        boxes = [] if self.detector is None else self.detector.detect(bgr, self.config.score_min)
+        kept = [b for b in boxes if b.label in COCO_HAZARDS]
+        kept.sort(key=lambda b: -(b.x1_px - b.x0_px) * (b.y1_px - b.y0_px))
+        placed = []
+        for i, b in enumerate(kept):
+            box = (b.x0_px, b.y0_px, b.x1_px, b.y1_px)
+            placed.append(place(box, forward_of(box) if i < self.config.max_ranged else 0.0, k))
+        sigma_m = [
+            range_sigma_m(p.range_m, k.fx * k.baseline_m) if k.baseline_m > 0 else NO_BASELINE_SIGMA_M for p in placed
+        ]
+        return Seen(stamp_ns, kept, placed, sigma_m, k.fx * k.baseline_m)
+
+    def track(self, seen: Seen) -> None:
+        if seen.f_b_px_m > 0:
+            self._f_b_px_m = seen.f_b_px_m
+        tracks = self.sort.step([(b.x0_px, b.y0_px, b.x1_px, b.y1_px) for b in seen.boxes])
+        alive = set()
+        for t in tracks:
+            b, placed = seen.boxes[t.detection], seen.placed[t.detection]
+            box = (b.x0_px, b.y0_px, b.x1_px, b.y1_px)
+            c = self._classified.get(t.track_id)
+            if c is None:
+                c = self._classified[t.track_id] = _Classified(b.label, b.score, placed, box)
+            c.label, c.score, c.placed, c.box, c.stamp_ns = b.label, b.score, placed, box, seen.stamp_ns
+            if placed.range_m > 0:
+                x, y = self.odometry.to_world(placed.bearing_deg, placed.range_m, seen.stamp_ns)
+                sigma = seen.sigma_m[t.detection]
+                if c.ground is None:
+                    c.ground = GroundFilter(x, y, sigma, seen.stamp_ns)
+                else:
+                    c.ground.update(x, y, sigma, seen.stamp_ns)
+            alive.add(t.track_id)
+        self._classified = {tid: c for tid, c in self._classified.items() if tid in alive}
+
+    def obstacles(self, stamp_ns: int) -> perception_pb2.ObstacleList:
+        out = perception_pb2.ObstacleList()
+        out.header.stamp_ns = stamp_ns
+        for tid, c in self._classified.items():
+            hazard = COCO_HAZARDS[c.label]
+            coming = (
+                c.ground is not None and c.ground.moving and relative(self.odometry, c.ground, stamp_ns).approaching
+            )
+            # Seed 001: High at every range, the others when near; and whatever comes toward the user.
+            if not (reported(hazard, c.placed.range_m) or coming):
+                continue
+            o = out.obstacles.add(
+                id=tid,
+                obstacle_class=hazard.obstacle_class,
+                label=c.label,
+                hazard_level=hazard.hazard_level,
+                bearing_deg=c.placed.bearing_deg,
+                range_m=c.placed.range_m,
+                height_band=perception_pb2.HEIGHT_BAND_BODY,
+                width_m=c.placed.width_m,
+                height_m=c.placed.height_m,
+                confidence=c.score,
+            )
+            o.seen_by.append(perception_pb2.SENSOR_KIND_DETECTOR)
+            if c.ground is not None:
+                self._motion(o, c.ground, stamp_ns)
+        for t in self.depth_tracks.tracks:
+            if t.moving and stamp_ns - t.last_ns <= FRESH_NS:
+                self._class_agnostic(out, t, stamp_ns)
+        return out
+
+    def _class_agnostic(self, out: perception_pb2.ObstacleList, t: GroundTrack, stamp_ns: int) -> None:
+        rel = relative(self.odometry, t.filter, stamp_ns)
+        o = out.obstacles.add(
+            id=CLASS_AGNOSTIC_ID0 + t.track_id,
+            obstacle_class=perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
+            label="moving object",
+            hazard_level=perception_pb2.HAZARD_LEVEL_MEDIUM,
+            bearing_deg=rel.bearing_deg,
+            range_m=rel.range_m,
+            height_band=perception_pb2.HEIGHT_BAND_BODY,
+        )
+        o.seen_by.append(perception_pb2.SENSOR_KIND_STEREO)
+        self._motion(o, t.filter, stamp_ns)
+
+    def _motion(self, o: perception_pb2.Obstacle, f: GroundFilter, stamp_ns: int) -> None:
+        rel = relative(self.odometry, f, stamp_ns)
+        o.velocity_x_mps, o.velocity_z_mps = rel.velocity_right_mps, rel.velocity_forward_mps
+        x, _ = f.predicted(stamp_ns)
+        o.ground_velocity_x_mps, o.ground_velocity_z_mps = self.odometry.to_camera(float(x[2]), float(x[3]))
+        o.moving = f.moving
+        o.approaching = rel.approaching
+        o.closest_approach_s, o.closest_distance_m = rel.closest_s, rel.closest_m
+        if rel.approaching and rel.closest_m <= COLLISION_M:
+            o.ttc_s = rel.closest_s
+
+
+def _intrinsics(k: image_pb2.CameraIntrinsics) -> Intrinsics:
+    if k.fx_px <= 0 or k.fy_px <= 0:
+        raise FrameError("frame without camera intrinsics (fx, fy)")
+    return Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px, k.baseline_m)

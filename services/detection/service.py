@@ -1,0 +1,99 @@
+"""The detection service: moves frames, depth's obstacles and the walker's motion into the pipeline and its
+obstacle list onto the bus. Frames are latest-wins (a slow detector drops frames, never lags); the list is
+published after every frame and every depth obstacle list, so a moving track is as fresh as depth."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field
+
+from services.detection.detector import ModelError, load_detector
+from services.detection.pipeline import Config, Perception, Seen
+from wayfinder import registry
+from wayfinder.domain.images import FrameError
+from wayfinder.latest import LatestWorker
+from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
+from wayfinder.service import Service, StartupError, wait_stopped
+from wayfinder.settings import REPO_ROOT, StrictModel
+
+log = logging.getLogger(__name__)
+Frame = image_pb2.StereoPair | image_pb2.DepthFrame | image_pb2.Image
+
+
+class Settings(StrictModel):
+    input: Literal["stereo", "rgbd", "color"] = "stereo"
+    model: Path = REPO_ROOT / "models" / "nanodet_g" / "nanodet_g.onnx"
+    # Off: class-agnostic tracks only (the simulator's plain shapes are nothing a COCO detector knows).
+    detect_objects: bool = True
+    input_size_px: int = Field(320, ge=160, le=640)
+    intra_op_threads: int = Field(1, ge=1, le=8)  # one: depth's matcher keeps the other core
+    score_min: float = Field(0.35, gt=0, lt=1)
+    num_disparities: int = Field(48, ge=16, le=256)
+
+
+def main(service: Service, settings: Settings) -> None:
+    detector = None
+    if settings.detect_objects:
+        try:
+            detector = load_detector(settings.model, settings.input_size_px, settings.intra_op_threads)
+        except ModelError as exc:
+            raise StartupError(str(exc)) from None
+    perception = Perception(Config(settings.score_min, settings.num_disparities), detector)
+    pub = service.publisher(registry.topic("detection.obstacles"))
+    lock = threading.Lock()  # frames, depth lists and motion arrive on different threads
+    frame_ms = service.latency("frame_ms")
+    # Each takes the message of the topic subscribed for its input below.
+    measures: dict[str, Callable[[Any], Seen]] = {
+        "stereo": perception.stereo,
+        "rgbd": perception.rgbd,
+        "color": perception.color,
+    }
+    measure = measures[settings.input]
+
+    def publish(stamp_ns: int) -> None:
+        with lock:
+            msg = perception.obstacles(stamp_ns)
+        pub.put(msg)
+
+    def on_frame(frame: Frame) -> None:
+        started = time.perf_counter()
+        try:
+            seen = measure(frame)
+        except FrameError as exc:
+            service.errors.add("bad_frame")
+            log.warning("bad frame: %s", exc)
+            return
+        with lock:
+            perception.track(seen)
+        frame_ms.observe_ms((time.perf_counter() - started) * 1e3)
+        publish(frame.header.stamp_ns)
+
+    frames = LatestWorker("detection_frames", on_frame)
+
+    def on_depth(msg: perception_pb2.ObstacleList) -> None:
+        with lock:
+            perception.depth_obstacles(msg)
+        publish(msg.header.stamp_ns)
+
+    def on_heading(msg: sensors_pb2.Heading) -> None:
+        with lock:
+            perception.heading(msg)
+
+    def on_pose(msg: navigation_pb2.Pose) -> None:
+        with lock:
+            perception.pose(msg)
+
+    topic = {"stereo": "camera.stereo", "rgbd": "camera.rgbd", "color": "camera.color"}[settings.input]
+    service.subscribe(registry.topic(topic), frames.offer)
+    service.subscribe(registry.topic("depth.obstacles"), on_depth, required=False)
+    service.subscribe(registry.topic("localization.heading"), on_heading, required=False)
+    service.subscribe(registry.topic("localization.pose"), on_pose, required=False)
+    service.ready()
+    wait_stopped(service.stop)
+    frames.close()
