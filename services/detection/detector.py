@@ -16,6 +16,8 @@ import cv2
 import numpy as np
 import onnxruntime as ort  # type: ignore[import-untyped]
 
+from wayfinder.domain.images import FrameError
+
 # The model's 80 classes in output order (COCO's categories without the 11 unused ids); coco_id indexes this.
 COCO_LABELS: tuple[str, ...] = (
     "person", "bicycle", "car", "motorcycle", "airplane", "bus", "train", "truck", "boat", "traffic light",
@@ -43,10 +45,6 @@ DETECTIONS_MAX = 100
 
 class ModelError(Exception):
     """The model file is missing, is not ONNX, or is not this detector's model; str() is one line naming it."""
-
-
-class FrameError(ValueError):
-    """A frame that is not an HxWx3 uint8 BGR image."""
 
 
 @dataclass(frozen=True)
