@@ -80,11 +80,10 @@ def pace(period_s: float, until: float, send) -> None:
         time.sleep(max(0.0, t0 + k * period_s - time.monotonic()))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--seconds", type=float, default=20.0)
-    args = parser.parse_args()
-    frames = pairs(320, 240, int(FRAME_HZ * args.seconds / 2))  # a walk along the straight sidewalk, rendered
+def measure(seconds: float, with_detection: bool = False) -> dict:
+    """The latencies of one run, `seconds` long (half sonar, half frames); with the detection service (its detector
+    on) beside depth when asked."""
+    frames = pairs(320, 240, int(FRAME_HZ * seconds / 2))  # a walk along the straight sidewalk, rendered
     port = free_port()
     runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
     wav = Path(tempfile.mkdtemp(prefix="wayfinder-bench-")) / "heard.wav"
@@ -100,7 +99,12 @@ def main() -> None:
     time.sleep(1.0)
     procs += [
         subprocess.Popen([*run, name, *extra], env=env)
-        for name, extra in (("depth", []), ("guidance", []), ("audio", ["--set", f"wav_path={wav}"]))
+        for name, extra in (
+            ("depth", []),
+            ("guidance", []),
+            ("audio", ["--set", f"wav_path={wav}"]),
+            *([("detection", [])] if with_detection else []),
+        )
     ]
     log, sent_echo = Log(), []
     try:
@@ -123,7 +127,7 @@ def main() -> None:
                     sent_echo.append(msg.header.stamp_ns)
                 sonar_pub.put(msg.SerializeToString())
 
-            pace(1 / SWEEP_HZ, time.monotonic() + args.seconds / 2, send_sweep)
+            pace(1 / SWEEP_HZ, time.monotonic() + seconds / 2, send_sweep)
 
             def send_frame(k: int) -> None:
                 pair: image_pb2.StereoPair = frames[k % len(frames)]
@@ -131,7 +135,7 @@ def main() -> None:
                 frame_pub.put(pair.SerializeToString())
 
             frames_from = time.monotonic_ns()
-            pace(1 / FRAME_HZ, time.monotonic() + args.seconds / 2, send_frame)
+            pace(1 / FRAME_HZ, time.monotonic() + seconds / 2, send_frame)
             time.sleep(1.0)
             for s in subs:
                 s.undeclare()
@@ -170,7 +174,7 @@ def main() -> None:
             frame_cue.append((stamp - made_from[-1]) / 1e6)
             if stamp in heard:
                 frame_sound.append((heard[stamp]["first_sample_ns"] - made_from[-1]) / 1e6)
-    results = {
+    return {
         "sonar_to_cue": percentiles_ms(sonar_cue),
         "sonar_to_sound": percentiles_ms(sonar_sound),
         "frame_to_cue_320x240": percentiles_ms(frame_cue),
@@ -181,7 +185,19 @@ def main() -> None:
         ),
         "targets_ms": TARGETS_MS,
     }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seconds", type=float, default=20.0)
+    args = parser.parse_args()
+    results = measure(args.seconds)
     path = write_results("guidance_audio", results)
+    print_table(results)
+    print(f"wrote {path}")
+
+
+def print_table(results: dict) -> None:
     print(f"{'path':<26}{'count':>6}{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}")
     for name, r in results.items():
         if name != "targets_ms" and r.get("count"):
@@ -189,7 +205,6 @@ def main() -> None:
     for key, target in TARGETS_MS.items():
         got = results[key.removesuffix("_p95") + ("_320x240" if key.startswith("frame") else "")].get("p95_ms")
         print(f"{key}: {got} ms (target <= {target:g}) {'ok' if got is not None and got <= target else 'MISSED'}")
-    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
