@@ -67,7 +67,7 @@ class MovingRegion:
 @dataclass(frozen=True)
 class StepStats:
     tracked: int  # points that passed the forward-backward check
-    foreground: int  # of those, off all four homographies
+    foreground: int  # of those, off all four homographies and moving like 2 neighbours (coherent)
     homographies: int  # quadrants with a homography (of 4)
     regions: int
 
