@@ -1,14 +1,17 @@
-"""The detection pipeline's class-agnostic path: depth's obstacles tracked over the ground, published only while
-they move, with the walker's own motion taken out."""
+"""The detection pipeline's class-agnostic paths: depth's obstacles and seed 004's moving regions tracked over
+the ground, published only while they move, with the walker's own motion taken out."""
 
 from __future__ import annotations
 
 import math
 
+import cv2
+import numpy as np
 import pytest
 
-from services.detection.pipeline import CLASS_AGNOSTIC_ID0, Config, Perception
-from wayfinder.msgs import navigation_pb2, perception_pb2, sensors_pb2
+from services.detection.pipeline import DEPTH_ID0, MOTION_ID0, Config, Perception
+from wayfinder.domain.frames import stereo_pair
+from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
 pytestmark = pytest.mark.unit
 
@@ -51,7 +54,7 @@ def test_a_person_walking_toward_the_walker_is_published_moving_and_approaching_
         p.depth_obstacles(depth_list(t, (0.3, person_fwd), (-1.5, post_fwd)))
         out = p.obstacles(t)
     (o,) = out.obstacles
-    assert o.id > CLASS_AGNOSTIC_ID0
+    assert o.id > DEPTH_ID0
     assert o.moving and o.approaching
     assert o.ground_velocity_z_mps == pytest.approx(-1.2, abs=0.4)
     assert o.velocity_z_mps == pytest.approx(-2.2, abs=0.5)  # relative: both close in
@@ -80,3 +83,31 @@ def test_drop_offs_and_head_level_bins_are_not_tracked():
         msg.obstacles[0].height_band = P.HEIGHT_BAND_HEAD
         p.depth_obstacles(msg)
     assert not p.depth_tracks.tracks
+
+
+def test_a_textured_box_moving_in_front_of_a_wall_is_found_by_the_motion_path_ranged_and_moving():
+    rng = np.random.default_rng(3)
+    wall = cv2.GaussianBlur((rng.random((240, 400)) * 255).astype(np.uint8), (0, 0), 1.2)
+    box = cv2.GaussianBlur((rng.random((90, 60)) * 255).astype(np.uint8), (0, 0), 1.2)
+    k = image_pb2.CameraIntrinsics(
+        width_px=320, height_px=240, fx_px=228, fy_px=228, cx_px=160, cy_px=120, baseline_m=0.12
+    )
+    p = Perception(Config(), detector=None)
+    wall_d, box_d = 4, 10  # disparities: the wall 6.8 m away, the box 2.7 m
+    found = []
+    for i in range(14):
+        t = i * S // 15
+        motion(p, t, 0.0, 0.0)
+        x = 60 + 8 * i  # 8 px a frame to the right: about 1.4 m/s at 2.7 m
+        left = wall[:, 40:360].copy()
+        right = wall[:, 40 + wall_d : 360 + wall_d].copy()
+        left[100:190, x : x + 60] = box
+        right[100:190, x - box_d : x - box_d + 60] = box
+        pair = stereo_pair(cv2.cvtColor(left, cv2.COLOR_GRAY2BGR), cv2.cvtColor(right, cv2.COLOR_GRAY2BGR), k, t)
+        p.track(p.stereo(pair))
+        found = [o for o in p.obstacles(t).obstacles if o.id > MOTION_ID0]
+    assert len(found) == 1
+    (o,) = found
+    assert o.moving
+    assert o.range_m == pytest.approx(228 * 0.12 / box_d, rel=0.25)
+    assert o.ground_velocity_x_mps == pytest.approx(8 * 15 * 2.74 / 228, rel=0.4)

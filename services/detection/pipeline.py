@@ -10,9 +10,11 @@ own list).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from services.detection.coco_hazards import COCO_HAZARDS, reported
@@ -26,6 +28,7 @@ from services.detection.ground_tracks import (
     range_sigma_m,
     relative,
 )
+from services.detection.motion import MotionConfig, MotionPath
 from services.detection.ranging import Placed, StereoRanger, depth_from_image, place
 from services.detection.sort import Sort
 from wayfinder.domain.images import FrameError, image_array
@@ -34,9 +37,11 @@ from wayfinder.domain.stereo import Intrinsics
 from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
 BGR8 = image_pb2.PIXEL_FORMAT_BGR8
-CLASS_AGNOSTIC_ID0 = 1_000_000  # ids of class-agnostic tracks start here, so they never meet the detector's
+# Ids of class-agnostic tracks start here, so they never meet the detector's: depth's obstacles, moving regions.
+DEPTH_ID0, MOTION_ID0 = 1_000_000, 2_000_000
 DEFAULT_F_B_PX_M = 208.0 * STEREO_BASELINE_M  # the simulator's 320x240 camera, 60 degrees vertical
 NO_BASELINE_SIGMA_M = 0.3  # an RGB-D range: a D435's error at a few metres
+SAME_OBJECT_M = 1.5
 FRESH_NS = 300_000_000  # a class-agnostic track not measured for this long is not published
 # A track passing farther than this from the user is not on a collision course: no time to collision.
 COLLISION_M = 1.5
@@ -49,6 +54,7 @@ class Config:
     score_min: float = 0.35
     num_disparities: int = 48
     max_ranged: int = 8  # boxes ranged per frame, largest first (each strip costs a few ms)
+    motion_path: bool = True  # seed 004's moving regions, ranged and tracked over the ground
 
 
 @dataclass(frozen=True)
@@ -60,6 +66,7 @@ class Seen:
     placed: Sequence[Placed]
     sigma_m: Sequence[float]
     f_b_px_m: float  # the camera's focal length x baseline; 0 for a mono camera
+    moving: Sequence[Fix] = ()  # seed 004's moving regions that have a range
 
 
 @dataclass
@@ -79,6 +86,8 @@ class Perception:
         self.odometry = Odometry()
         self.sort = Sort()
         self.depth_tracks = PointTracker(self.odometry)
+        self.motion_tracks = PointTracker(self.odometry)
+        self._motion_path: MotionPath | None = None
         self._classified: dict[int, _Classified] = {}
         self._rangers: dict[tuple[float, float, float], StereoRanger] = {}
         self._f_b_px_m = DEFAULT_F_B_PX_M  # the stereo camera's, once a pair has come
@@ -135,14 +144,45 @@ class Perception:
         for i, b in enumerate(kept):
             box = (b.x0_px, b.y0_px, b.x1_px, b.y1_px)
             placed.append(place(box, forward_of(box) if i < self.config.max_ranged else 0.0, k))
-        sigma_m = [
-            range_sigma_m(p.range_m, k.fx * k.baseline_m) if k.baseline_m > 0 else NO_BASELINE_SIGMA_M for p in placed
-        ]
-        return Seen(stamp_ns, kept, placed, sigma_m, k.fx * k.baseline_m)
+        sigma_m = [self._sigma_m(p.range_m, k) for p in placed]
+        moving = self._moving_regions(bgr, k, stamp_ns, forward_of) if self.config.motion_path else []
+        return Seen(stamp_ns, kept, placed, sigma_m, k.fx * k.baseline_m, moving)
+
+    @staticmethod
+    def _sigma_m(range_m: float, k: Intrinsics) -> float:
+        return range_sigma_m(range_m, k.fx * k.baseline_m) if k.baseline_m > 0 else NO_BASELINE_SIGMA_M
+
+    def _moving_regions(
+        self,
+        bgr: np.ndarray,
+        k: Intrinsics,
+        stamp_ns: int,
+        forward_of: Callable[[tuple[float, float, float, float]], float],
+    ) -> list[Fix]:
+        """Seed 004's regions that move against the background, at 320x240, each ranged by the depth under it in
+        the full frame; a region without a range is left out (it cannot be placed on the ground)."""
+        c = MotionConfig()
+        if self._motion_path is None:
+            self._motion_path = MotionPath(c)
+        h, w = bgr.shape[:2]
+        gray = cv2.cvtColor(
+            cv2.resize(bgr, (c.width_px, c.height_px), interpolation=cv2.INTER_AREA), cv2.COLOR_BGR2GRAY
+        )
+        sx, sy = w / c.width_px, h / c.height_px
+        fixes = []
+        for i, r in enumerate(self._motion_path.step(gray, stamp_ns)):
+            x0, y0, x1, y1 = r.box_px
+            box = (x0 * sx, y0 * sy, x1 * sx, y1 * sy)
+            p = place(box, forward_of(box), k)
+            if p.range_m > 0:
+                fixes.append(Fix(p.bearing_deg, p.range_m, stamp_ns, self._sigma_m(p.range_m, k), i))
+        return fixes
 
     def track(self, seen: Seen) -> None:
         if seen.f_b_px_m > 0:
             self._f_b_px_m = seen.f_b_px_m
+        if self.config.motion_path:
+            self.motion_tracks.step(seen.moving, seen.stamp_ns)
         tracks = self.sort.step([(b.x0_px, b.y0_px, b.x1_px, b.y1_px) for b in seen.boxes])
         alive = set()
         for t in tracks:
@@ -187,16 +227,19 @@ class Perception:
             )
             o.seen_by.append(perception_pb2.SENSOR_KIND_DETECTOR)
             if c.ground is not None:
-                self._motion(o, c.ground, stamp_ns)
+                self._fill_motion(o, c.ground, stamp_ns)
+        moving = [t for t in self.motion_tracks.tracks if t.moving and stamp_ns - t.last_ns <= FRESH_NS]
+        for t in moving:
+            self._class_agnostic(out, t, MOTION_ID0, stamp_ns)
         for t in self.depth_tracks.tracks:
-            if t.moving and stamp_ns - t.last_ns <= FRESH_NS:
-                self._class_agnostic(out, t, stamp_ns)
+            if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
+                self._class_agnostic(out, t, DEPTH_ID0, stamp_ns)
         return out
 
-    def _class_agnostic(self, out: perception_pb2.ObstacleList, t: GroundTrack, stamp_ns: int) -> None:
+    def _class_agnostic(self, out: perception_pb2.ObstacleList, t: GroundTrack, id0: int, stamp_ns: int) -> None:
         rel = relative(self.odometry, t.filter, stamp_ns)
         o = out.obstacles.add(
-            id=CLASS_AGNOSTIC_ID0 + t.track_id,
+            id=id0 + t.track_id,
             obstacle_class=perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
             label="moving object",
             hazard_level=perception_pb2.HAZARD_LEVEL_MEDIUM,
@@ -205,9 +248,9 @@ class Perception:
             height_band=perception_pb2.HEIGHT_BAND_BODY,
         )
         o.seen_by.append(perception_pb2.SENSOR_KIND_STEREO)
-        self._motion(o, t.filter, stamp_ns)
+        self._fill_motion(o, t.filter, stamp_ns)
 
-    def _motion(self, o: perception_pb2.Obstacle, f: GroundFilter, stamp_ns: int) -> None:
+    def _fill_motion(self, o: perception_pb2.Obstacle, f: GroundFilter, stamp_ns: int) -> None:
         rel = relative(self.odometry, f, stamp_ns)
         o.velocity_x_mps, o.velocity_z_mps = rel.velocity_right_mps, rel.velocity_forward_mps
         x, _ = f.predicted(stamp_ns)
@@ -217,6 +260,12 @@ class Perception:
         o.closest_approach_s, o.closest_distance_m = rel.closest_s, rel.closest_m
         if rel.approaching and rel.closest_m <= COLLISION_M:
             o.ttc_s = rel.closest_s
+
+
+def _near_any(t: GroundTrack, others: Sequence[GroundTrack], stamp_ns: int) -> bool:
+    """Whether another track is at about the same place: one object seen by two paths is published once."""
+    x, _ = t.filter.predicted(stamp_ns)
+    return any(math.hypot(*(o.filter.predicted(stamp_ns)[0][:2] - x[:2])) <= SAME_OBJECT_M for o in others)
 
 
 def _intrinsics(k: image_pb2.CameraIntrinsics) -> Intrinsics:

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
+import cv2
 from pydantic import Field
 
 from services.detection.detector import ModelError, load_detector
@@ -35,6 +36,7 @@ class Settings(StrictModel):
     intra_op_threads: int = Field(1, ge=1, le=8)  # one: depth's matcher keeps the other core
     score_min: float = Field(0.35, gt=0, lt=1)
     num_disparities: int = Field(48, ge=16, le=256)
+    motion_path: bool = True  # seed 004's moving regions (any texture, any class), ranged and tracked
 
 
 def main(service: Service, settings: Settings) -> None:
@@ -44,7 +46,9 @@ def main(service: Service, settings: Settings) -> None:
             detector = load_detector(settings.model, settings.input_size_px, settings.intra_op_threads)
         except ModelError as exc:
             raise StartupError(str(exc)) from None
-    perception = Perception(Config(settings.score_min, settings.num_disparities), detector)
+    cv2.setNumThreads(1)  # OpenCV's second thread costs more than it gives here, and depth needs the other core
+    config = Config(settings.score_min, settings.num_disparities, motion_path=settings.motion_path)
+    perception = Perception(config, detector)
     pub = service.publisher(registry.topic("detection.obstacles"))
     lock = threading.Lock()  # frames, depth lists and motion arrive on different threads
     frame_ms = service.latency("frame_ms")
