@@ -96,3 +96,17 @@ def test_at_the_kerb_no_vehicle_seen_comes_after_a_quiet_scan_and_never_while_on
     assert "vehicle approaching from the left, wait" in texts
     (seen_s,) = [t for t, text in busy if text == "no vehicle seen"]
     assert seen_s >= 5.0 + 6.0 - 0.1
+
+
+def test_a_fast_mover_keeps_one_guidance_track_by_the_producers_id_though_its_range_jumps():
+    g = Guidance()
+    track_ids = set()
+    for k in range(60):
+        t = k * 60 * MS
+        o = mover(t, -30.0, 10.0, 1.0)
+        o.range_m += 1.5 if k % 2 else -1.5  # stereo range noise at 25 m: beyond guidance's own gate
+        g.on_obstacles(obstacles(t, o), t, "detection")
+        g.on_sonar(sonar(t), t)
+        g.tick(t)
+        track_ids |= {h.track_id for h in g.hazards if h.family == "vehicle"}
+    assert len(track_ids) == 1

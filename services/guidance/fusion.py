@@ -80,6 +80,7 @@ class Measurement:
     moving: bool = False
     closest_s: float | None = None
     closest_m: float | None = None
+    producer_id: int = 0  # the producer's own track id when it tracks (detection), else 0
 
     @property
     def drop(self) -> bool:
@@ -129,6 +130,7 @@ def _vision_measurements(lists: Sequence[perception_pb2.ObstacleList]) -> list[M
                     o.moving,
                     o.closest_approach_s if o.moving and o.approaching else None,
                     o.closest_distance_m if o.moving and o.approaching else None,
+                    o.id if o.moving or perception_pb2.SENSOR_KIND_DETECTOR in o.seen_by else 0,
                 )
             )
     return out
@@ -262,6 +264,9 @@ class Tracker:
         pairs = []
         for mi, m in enumerate(ms):
             for t in self._tracks.values():
+                if m.producer_id and m.producer_id == t.last.producer_id:
+                    pairs.append((-1.0, mi, t.track_id))  # the producer says it is the same object: first
+                    continue
                 d_deg = abs(wrap_deg(m.bearing_deg - t.last.bearing_deg))
                 d_m = abs(m.range_m - t.last.range_m)
                 if family(m.obstacle_class) == family(t.last.obstacle_class) and d_deg <= GATE_DEG and d_m <= GATE_M:
