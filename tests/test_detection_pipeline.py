@@ -45,7 +45,7 @@ def motion(p: Perception, t_ns: int, speed_mps: float, heading_deg: float) -> No
 def test_a_person_walking_toward_the_walker_is_published_moving_and_approaching_a_post_is_not():
     p = Perception(Config(), detector=None)
     out = P.ObstacleList()
-    for i in range(20):
+    for i in range(36):  # 2.4 s: from 8 m to 2.7 m
         t = i * S // 15
         motion(p, t, 1.0, 0.0)  # the walker walks north at 1 m/s
         walked = i / 15
@@ -60,7 +60,7 @@ def test_a_person_walking_toward_the_walker_is_published_moving_and_approaching_
     assert o.velocity_z_mps == pytest.approx(-2.2, abs=0.5)  # relative: both close in
     assert o.closest_distance_m < 0.8
     assert o.ttc_s == pytest.approx(o.closest_approach_s)
-    assert o.range_m == pytest.approx(8.0 - 2.2 * 19 / 15, abs=0.3)
+    assert o.range_m == pytest.approx(8.0 - 2.2 * 35 / 15, abs=0.3)
 
 
 def test_a_standing_object_is_not_published_while_the_walker_turns_its_head():

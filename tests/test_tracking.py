@@ -99,9 +99,10 @@ def test_a_car_from_the_left_is_moving_approaching_with_its_time_to_closest_appr
 
 def test_a_departing_object_is_not_approaching():
     odo = Odometry()
-    f = GroundFilter(0.0, 5.0, 0.1, 0)
+    cov = np.eye(2) * 0.01
+    f = GroundFilter(0.0, 5.0, cov, 0)
     for i in range(1, 10):
-        f.update(0.0, 5.0 + 0.2 * i, 0.1, i * NS // 10)
+        f.update(0.0, 5.0 + 0.2 * i, cov, i * NS // 10)
     rel = relative(odo, f, 9 * NS // 10)
     assert not rel.approaching and rel.closest_s == 0.0
 
@@ -152,3 +153,17 @@ def test_image_array_refuses_a_frame_of_the_wrong_size_or_format():
         image_array(image_pb2.Image(width_px=4, height_px=2, format=1, data=bytes(23)), image_pb2.PIXEL_FORMAT_BGR8)
     with pytest.raises(FrameError, match="expected PIXEL_FORMAT_BGR8"):
         image_array(image_pb2.Image(width_px=4, height_px=2, format=4, data=bytes(16)), image_pb2.PIXEL_FORMAT_BGR8)
+
+
+def test_a_standing_object_whose_depth_bin_flips_between_sector_centres_is_not_moving():
+    odo = Odometry()
+    odo.heading(0, 0.0)
+    odo.motion(0, 1.0, 0.0)  # walking toward it
+    tracker = PointTracker(odo)
+    for i in range(30):
+        t = i * NS // 15
+        fwd = 4.0 - i / 15
+        bearing = -12.5 if (i // 3) % 2 else 12.5  # depth's sectors either side of 0: the centres jump
+        tracks = tracker.step([Fix(bearing, fwd, t, 0.05, bearing_sigma_deg=8.0)], t)
+    assert len(tracks) == 1
+    assert not tracks[0].moving, tracks[0].filter.speed_mps

@@ -25,6 +25,7 @@ MIN_HITS = 3
 MAX_AGE_S = 0.6
 ACCEL_MPS2 = 3.0  # a car braking or a walker turning: the process noise
 MOVING_MPS = 0.6  # slower over ground than this is standing (a walker's steps and stereo noise stay below)
+MOVING_CHI2 = 9.21  # chi-square, 2 degrees of freedom, 99 %: a standing thing is called moving 1 time in 100
 # Stereo range noise grows with the square of the range (sigma_z = z^2 sigma_d / (f B)); 0.25 px of disparity.
 DISPARITY_SIGMA_PX = 0.25
 
@@ -38,30 +39,26 @@ class Odometry:
     vx_mps: float = 0.0
     vy_mps: float = 0.0
     camera_heading_deg: float = 0.0
-    stamp_ns: int = 0
-    has_heading: bool = False
-    has_motion: bool = False
+    stamp_ns: int | None = None  # of the last motion or heading taken
 
     def motion(self, stamp_ns: int, speed_mps: float, course_deg: float) -> None:
         self._advance(stamp_ns)
         c = math.radians(course_deg)
         self.vx_mps, self.vy_mps = speed_mps * math.sin(c), speed_mps * math.cos(c)
-        self.has_motion = True
 
     def heading(self, stamp_ns: int, heading_deg: float) -> None:
         self._advance(stamp_ns)
         self.camera_heading_deg = heading_deg
-        self.has_heading = True
 
     def _advance(self, stamp_ns: int) -> None:
-        if self.stamp_ns and stamp_ns > self.stamp_ns:
+        if self.stamp_ns is not None and stamp_ns > self.stamp_ns:
             dt = (stamp_ns - self.stamp_ns) / NS
             self.x_m += self.vx_mps * dt
             self.y_m += self.vy_mps * dt
-        self.stamp_ns = max(self.stamp_ns, stamp_ns)
+        self.stamp_ns = stamp_ns if self.stamp_ns is None else max(self.stamp_ns, stamp_ns)
 
     def position_at(self, stamp_ns: int) -> tuple[float, float]:
-        dt = (stamp_ns - self.stamp_ns) / NS if self.stamp_ns else 0.0
+        dt = 0.0 if self.stamp_ns is None else (stamp_ns - self.stamp_ns) / NS
         return self.x_m + self.vx_mps * dt, self.y_m + self.vy_mps * dt
 
     def to_world(self, bearing_deg: float, range_m: float, stamp_ns: int) -> tuple[float, float]:
@@ -69,6 +66,13 @@ class Odometry:
         x, y = self.position_at(stamp_ns)
         a = math.radians(self.camera_heading_deg + bearing_deg)
         return x + range_m * math.sin(a), y + range_m * math.cos(a)
+
+    def covariance(self, bearing_deg: float, range_sigma_m: float, lateral_sigma_m: float) -> np.ndarray:
+        """The world-frame covariance of a fix at `bearing_deg` from the camera: `range_sigma_m` along the line of
+        sight, `lateral_sigma_m` across it."""
+        a = math.radians(self.camera_heading_deg + bearing_deg)
+        along, across = np.array([math.sin(a), math.cos(a)]), np.array([math.cos(a), -math.sin(a)])
+        return range_sigma_m**2 * np.outer(along, along) + lateral_sigma_m**2 * np.outer(across, across)
 
     def to_camera(self, dx_m: float, dy_m: float) -> tuple[float, float]:
         """A world-frame vector in the camera's frame: (right, forward)."""
@@ -84,9 +88,10 @@ def range_sigma_m(range_m: float, f_b_px_m: float) -> float:
 class GroundFilter:
     """Constant-velocity Kalman filter on (x, y, vx, vy) in the world frame."""
 
-    def __init__(self, x_m: float, y_m: float, sigma_m: float, stamp_ns: int) -> None:
+    def __init__(self, x_m: float, y_m: float, cov: np.ndarray, stamp_ns: int) -> None:
         self.x = np.array([x_m, y_m, 0.0, 0.0])
-        self.p = np.diag([sigma_m**2, sigma_m**2, 25.0, 25.0])  # no velocity known: up to ~5 m/s either way
+        self.p = np.diag([0.0, 0.0, 25.0, 25.0])  # no velocity known: up to ~5 m/s either way
+        self.p[:2, :2] = cov
         self.stamp_ns = stamp_ns
 
     def predicted(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -96,11 +101,12 @@ class GroundFilter:
         g = np.array([[dt * dt / 2, 0], [0, dt * dt / 2], [dt, 0], [0, dt]])
         return f @ self.x, f @ self.p @ f.T + (ACCEL_MPS2**2) * (g @ g.T)
 
-    def update(self, x_m: float, y_m: float, sigma_m: float, stamp_ns: int) -> None:
+    def update(self, x_m: float, y_m: float, cov: np.ndarray, stamp_ns: int) -> None:
+        """A measured position with its 2x2 covariance (east, north)."""
         self.x, self.p = self.predicted(stamp_ns)
         self.stamp_ns = max(self.stamp_ns, stamp_ns)
         h = np.eye(2, 4)
-        s = h @ self.p @ h.T + np.eye(2) * sigma_m**2
+        s = h @ self.p @ h.T + cov
         k = self.p @ h.T @ np.linalg.inv(s)
         self.x = self.x + k @ (np.array([x_m, y_m]) - h @ self.x)
         self.p = (np.eye(4) - k @ h) @ self.p
@@ -109,13 +115,12 @@ class GroundFilter:
     def speed_mps(self) -> float:
         return float(math.hypot(self.x[2], self.x[3]))
 
-    def speed_sigma_mps(self) -> float:
-        return float(math.sqrt(max(self.p[2, 2], self.p[3, 3])))
-
     @property
     def moving(self) -> bool:
-        """Faster over ground than a standing thing, beyond the filter's own doubt."""
-        return self.speed_mps > max(MOVING_MPS, 2.0 * self.speed_sigma_mps())
+        """Faster over ground than a standing thing, and beyond the filter's own doubt (the velocity's
+        Mahalanobis distance from zero: a range rate is well measured when the bearing is not, and vice versa)."""
+        v = self.x[2:]
+        return self.speed_mps > MOVING_MPS and float(v @ np.linalg.solve(self.p[2:, 2:], v)) > MOVING_CHI2
 
 
 @dataclass(frozen=True)
@@ -174,8 +179,14 @@ class Fix:
     bearing_deg: float
     range_m: float
     stamp_ns: int
-    sigma_m: float
+    sigma_m: float  # of the range
     source: int = 0  # index in the caller's list
+    # Of the bearing: a box's or region's centre column is good to about a degree; depth's bins report their
+    # sector's centre, 20-30 degrees wide, so an object moving across them would seem to jump sideways.
+    bearing_sigma_deg: float = 1.0
+
+    def lateral_sigma_m(self) -> float:
+        return max(0.05, self.range_m * math.radians(self.bearing_sigma_deg))
 
 
 @dataclass
@@ -205,20 +216,21 @@ class PointTracker:
 
     def step(self, fixes: Sequence[Fix], stamp_ns: int) -> list[GroundTrack]:
         points = [self.odometry.to_world(f.bearing_deg, f.range_m, f.stamp_ns) for f in fixes]
+        covs = [self.odometry.covariance(f.bearing_deg, f.sigma_m, f.lateral_sigma_m()) for f in fixes]
         cost = np.full((len(fixes), len(self.tracks)), np.inf)
         for j, t in enumerate(self.tracks):
             x, p = t.filter.predicted(stamp_ns)
             spread = math.sqrt(max(p[0, 0], p[1, 1]))
             for i, (fx, fy) in enumerate(points):
                 d = math.hypot(fx - x[0], fy - x[1])
-                if d <= GATE_M + 2.0 * spread + 2.0 * fixes[i].sigma_m:
+                if d <= GATE_M + 2.0 * spread + 2.0 * max(fixes[i].sigma_m, fixes[i].lateral_sigma_m()):
                     cost[i, j] = d
         pairs = assign(np.where(np.isfinite(cost), cost, 1e9), 1e8)
         for t in self.tracks:
             t.source = -1
         for i, j in pairs:
             t = self.tracks[j]
-            t.filter.update(*points[i], fixes[i].sigma_m, fixes[i].stamp_ns)
+            t.filter.update(*points[i], covs[i], fixes[i].stamp_ns)
             t.hits += 1
             t.last_ns = fixes[i].stamp_ns
             t.source = fixes[i].source
@@ -226,7 +238,7 @@ class PointTracker:
             f = fixes[i]
             self.tracks.append(
                 GroundTrack(
-                    self._next_id, GroundFilter(*points[i], f.sigma_m, f.stamp_ns), last_ns=f.stamp_ns, source=f.source
+                    self._next_id, GroundFilter(*points[i], covs[i], f.stamp_ns), last_ns=f.stamp_ns, source=f.source
                 )
             )
             self._next_id += 1

@@ -42,6 +42,7 @@ DEPTH_ID0, MOTION_ID0 = 1_000_000, 2_000_000
 DEFAULT_F_B_PX_M = 208.0 * STEREO_BASELINE_M  # the simulator's 320x240 camera, 60 degrees vertical
 NO_BASELINE_SIGMA_M = 0.3  # an RGB-D range: a D435's error at a few metres
 SAME_OBJECT_M = 1.5
+DEPTH_BIN_BEARING_SIGMA_DEG = 8.0  # a 25-degree sector's centre: its width / sqrt(12)
 FRESH_NS = 300_000_000  # a class-agnostic track not measured for this long is not published
 # A track passing farther than this from the user is not on a collision course: no time to collision.
 COLLISION_M = 1.5
@@ -100,7 +101,14 @@ class Perception:
 
     def depth_obstacles(self, msg: perception_pb2.ObstacleList) -> None:
         fixes = [
-            Fix(o.bearing_deg, o.range_m, msg.header.stamp_ns, range_sigma_m(o.range_m, self._f_b_px_m), i)
+            Fix(
+                o.bearing_deg,
+                o.range_m,
+                msg.header.stamp_ns,
+                range_sigma_m(o.range_m, self._f_b_px_m),
+                i,
+                DEPTH_BIN_BEARING_SIGMA_DEG,
+            )
             for i, o in enumerate(msg.obstacles)
             if o.range_m > 0
             and o.height_band in _TRACKED_BANDS
@@ -194,11 +202,12 @@ class Perception:
             c.label, c.score, c.placed, c.box, c.stamp_ns = b.label, b.score, placed, box, seen.stamp_ns
             if placed.range_m > 0:
                 x, y = self.odometry.to_world(placed.bearing_deg, placed.range_m, seen.stamp_ns)
-                sigma = seen.sigma_m[t.detection]
+                fix = Fix(placed.bearing_deg, placed.range_m, seen.stamp_ns, seen.sigma_m[t.detection])
+                cov = self.odometry.covariance(fix.bearing_deg, fix.sigma_m, fix.lateral_sigma_m())
                 if c.ground is None:
-                    c.ground = GroundFilter(x, y, sigma, seen.stamp_ns)
+                    c.ground = GroundFilter(x, y, cov, seen.stamp_ns)
                 else:
-                    c.ground.update(x, y, sigma, seen.stamp_ns)
+                    c.ground.update(x, y, cov, seen.stamp_ns)
             alive.add(t.track_id)
         self._classified = {tid: c for tid, c in self._classified.items() if tid in alive}
 
