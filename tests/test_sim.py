@@ -36,7 +36,16 @@ def with_obstacles(base: scenarios.Scenario, obstacles: list[dict], **changes) -
 @needs_shared("osm/monaco.osm.pbf")
 def test_every_scenario_builds_a_walk_on_pedestrian_surfaces():
     names = scenarios.all_names()
-    assert {"straight_sidewalk", "crossing_car", "crowded_walkway", "head_height_kerb"} <= set(names)
+    assert {
+        "straight_sidewalk",
+        "crossing_car",
+        "crowded_walkway",
+        "head_height_kerb",
+        "crossing_car_left",
+        "crossing_car_right",
+        "cyclist_overtaking",
+        "person_crossing_path",
+    } <= set(names)
     for name in names:
         world = build(scenarios.load(name))
         assert world.walk.length_m > 30, name

@@ -10,4 +10,4 @@ destination: {lat: 43.7325052, lon: 7.4252469}
 duration_s: 180
 agents:
   # 10 m/s in the near lane, reaching the crossing about when the walker steps onto it.
-  - {kind: car, along_m: 2, offset_m: -2.7, velocity_mps: [10.0, 0.0], start_s: 43.5, travel_m: 90}
+  - {kind: car, along_m: 2, offset_m: -2.7, velocity_mps: [10.0, 0.0], start_s: 45.5, travel_m: 90, follow_road: true}

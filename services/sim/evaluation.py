@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from services.sim.frontal import FrameTruth, FrontalScore, spells
+from services.sim.movers import MotFrame, Movers, mot_score
 from services.sim.world import PEDESTRIAN_SURFACES
 from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import audio_pb2, perception_pb2, truth_pb2
@@ -110,16 +111,18 @@ class Evaluation:
         # Truth at each rendered frame's capture stamp, until the grid computed from that frame arrives:
         # stamp -> (sim time, truth, camera height, camera pitch).
         self._frames: dict[int, tuple[float, FrameTruth, float, float]] = {}
+        self.movers = Movers()
 
     # -- inputs -----------------------------------------------------------------------------------
     def step(self, dt_s: float, surface: str) -> None:
         self.time_s += dt_s
         self.surface_s[surface] += dt_s
 
-    def event(self, kind: str, detail: str, t_s: float, x: float, y: float) -> None:
+    def event(self, kind: str, detail: str, t_s: float, x: float, y: float, thing_id: int = 0) -> None:
         entry = {"t_s": round(t_s, 2), "what": detail, "x_m": round(x, 2), "y_m": round(y, 2)}
         if kind == "collision":
             self.collisions.append(entry)
+            self.movers.hit(thing_id)
         elif kind == "fall":
             self.falls.append(entry)
         elif kind == "cane":
@@ -129,6 +132,7 @@ class Evaluation:
 
     def cue(self, cue: audio_pb2.Cue, t_s: float, latency_ms: float | None) -> None:
         self.cues[audio_pb2.CueKind.Name(cue.kind).removeprefix("CUE_KIND_").lower()] += 1
+        self.movers.cue(cue, t_s)
         if latency_ms is not None:
             self.latency_ms.append(latency_ms)
         if is_warning(cue):
@@ -212,6 +216,10 @@ class Evaluation:
                     self.hazards_first_m[key] = round(obj.range_m, 2)
                     break
 
+    def tracks(self, stamp_ns: int, ids: list[int], xz_m: np.ndarray) -> None:
+        """A tracker's moving tracks from the frame captured at `stamp_ns`: head frame, x right, z forward (m)."""
+        self.movers.track_frames.append(MotFrame(stamp_ns, tuple(ids), np.asarray(xz_m, float).reshape(-1, 2)))
+
     def truth_frame(self, truth: truth_pb2.TrueGrid, t_s: float) -> None:
         """Score the warnings the user heard against the truth, once per evaluation frame."""
         occupied = {(b.sector_index, b.range_index) for b in truth.bins}
@@ -262,6 +270,11 @@ class Evaluation:
                 if self.hazards_first_m
                 else None
             ),
+            "moving_objects": self.movers.report(),
+            "tracking": mot_score(self.movers.truth_frames, self.movers.track_frames)
+            if self.movers.track_frames
+            else None,
+            "tracking_truth": self.movers.truth_report(),
         }
 
 
@@ -294,6 +307,13 @@ def format_table(reports: dict[str, dict]) -> str:
             )
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
+        lines += [f"{'':<4}{mover_line(m)}" for m in r.get("moving_objects", [])]
+        if r.get("tracking"):
+            t = r["tracking"]
+            lines.append(
+                f"{'':<4}tracking (moving, within 10 m): MOTA {t['mota']:.3f}, IDF1 {t['idf1']:.3f}, "
+                f"{t['num_switches']:.0f} id switches, {t['num_frames']:.0f} frames"
+            )
     for name, r in reports.items():
         for key, title in (
             ("warnings_vs_truth", "cues"),
@@ -316,6 +336,29 @@ def format_table(reports: dict[str, dict]) -> str:
                 )
                 lines.append(f"{row['sector_deg'][0]:>5g}..{row['sector_deg'][1]:<6g}" + cells)
     return "\n".join(lines)
+
+
+def mover_line(m: dict) -> str:
+    """One moving object: when first announced, the time to closest approach then, how near it came."""
+    if m["first_announced_s"] is None:
+        told = "never announced"
+    else:
+        ttca = m["ttca_when_announced_s"]
+        told = (
+            f"first announced at {m['first_announced_s']:.1f} s ({m['range_when_announced_m']:.1f} m, "
+            f"TTCA {'-' if ttca is None else f'{ttca:.1f} s'}) by {m['announced_by']}"
+        )
+    closest = "-" if m["min_distance_m"] is None else f"{m['min_distance_m']:.2f} m at {m['min_distance_at_s']:.1f} s"
+    return f"{m['kind']} {m['id']}: {told}; closest {closest}; {'HIT' if m['hit'] else 'not hit'}"
+
+
+def format_series(series: dict[str, dict]) -> str:
+    """One line per scenario run with several seeds: how many runs hit, arrived."""
+    return "\n".join(
+        f"{name}: {s['runs']} runs (seeds {s['seeds'][0]}..{s['seeds'][-1]}): hit by a moving object in {s['hit']}, "
+        f"any collision in {s['collided']}, arrived in {s['arrived']}"
+        for name, s in series.items()
+    )
 
 
 def _spells(errors: list[tuple[float, float, float]]) -> list[dict]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
@@ -48,7 +49,8 @@ class StaticObstacle(_Strict):
 
 class MovingAgent(_Strict):
     """Starts at `along_m`/`offset_m` of the walk at `start_s`, moving with `velocity_mps` given as
-    (forward, right) in the walk's frame at that point; it disappears after `travel_m`."""
+    (forward, right) in the walk's frame at that point; it disappears after `travel_m`. It moves in a straight
+    line, or with `follow_road` along the nearest road at its start's distance from the centreline (its lane)."""
 
     kind: MovingKind
     along_m: float = Field(ge=0)
@@ -58,6 +60,7 @@ class MovingAgent(_Strict):
     travel_m: float = Field(60.0, gt=0)
     # Steps aside when the walker is in its way (most pedestrians do); set false for a distracted one.
     yields: bool = False
+    follow_road: bool = False
 
 
 class Scenario(_Strict):
@@ -74,6 +77,8 @@ class Scenario(_Strict):
     obstacles: list[StaticObstacle] = []
     agents: list[MovingAgent] = []
     seed: int = 1
+    # Run `seed` of a series starts each agent up to this many seconds early or late (see `for_seed`).
+    agent_start_jitter_s: float = Field(0.0, ge=0)
     # Local magnetic declination (east positive); Monaco 2026: about +2.9 degrees.
     declination_deg: float = 2.9
     gnss_sigma_m: float = Field(3.5, gt=0)
@@ -82,6 +87,17 @@ class Scenario(_Strict):
     def map_path(self) -> Path:
         path = Path(self.map)
         return path if path.is_absolute() else OSM_DIR / path
+
+
+def for_seed(scenario: Scenario, seed: int) -> Scenario:
+    """The scenario as run `seed` of a series: that seed for the sensor noise, and each agent's start shifted by
+    a value in [-agent_start_jitter_s, +agent_start_jitter_s] drawn from the seed (never before 0 s)."""
+    shifts = np.random.default_rng(seed).uniform(-1.0, 1.0, len(scenario.agents)) * scenario.agent_start_jitter_s
+    agents = [
+        a.model_copy(update={"start_s": max(0.0, a.start_s + float(d))})
+        for a, d in zip(scenario.agents, shifts, strict=True)
+    ]
+    return scenario.model_copy(update={"seed": seed, "agents": agents})
 
 
 def resolve(name_or_path: str | Path) -> Path:

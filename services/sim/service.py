@@ -48,6 +48,8 @@ class Settings(StrictModel):
     layout: LayoutName = "seed002_6x2"
     # Where to write the evaluation report when the walk ends (JSON); none if empty.
     report: Path | None = None
+    # Run this seed of a series: sensor noise and the scenario's agent start jitter drawn from it (none: as written).
+    seed: int | None = Field(None, ge=0)
 
     @field_validator("scenario")
     @classmethod
@@ -61,6 +63,8 @@ class Settings(StrictModel):
 
 def main(service: Service, settings: Settings) -> None:
     scenario = scenarios.load(settings.scenario)
+    if settings.seed is not None:
+        scenario = scenarios.for_seed(scenario, settings.seed)
     rig = RigConfig(
         camera=settings.camera,
         width_px=settings.width_px,
@@ -108,6 +112,7 @@ def main(service: Service, settings: Settings) -> None:
                 service.stop.wait(-lag)
     report = sim.report()
     report["speed"] = settings.speed
+    report["seed"] = settings.seed
     report["wall_time_s"] = round(time.monotonic() - started, 2)
     outcome = "arrived" if report["arrived"] else ("stopped" if service.stop.is_set() else "timeout")
     pubs["sim.event"].put(registry.topic("sim.event").msg(kind=outcome, detail=scenario.name))

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.sim import frontal, truth, walker
+from services.sim import frontal, movers, truth, walker
 from services.sim.evaluation import PLANE_AHEAD_M, Evaluation
 from services.sim.frontal import FrameTruth
 from services.sim.scenario import Scenario
@@ -92,7 +92,7 @@ class Simulation:
             w.x_m,
             w.y_m,
             self.rig.camera_height_m + BOB_M * moving * math.sin(2 * phase),
-            (w.heading_deg + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * self.t_s)) % 360,
+            (w.heading_deg + w.head_yaw_deg + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * self.t_s)) % 360,
             self.rig.camera_pitch_deg + HEAD_NOD_DEG * moving * math.sin(2 * phase),
             HEAD_NOD_DEG * moving * math.sin(phase),
         )
@@ -105,7 +105,7 @@ class Simulation:
         for thing in things:
             thing.advance(t, (self.walker.x_m, self.walker.y_m), IMU_DT_S)
         for ev in self.walker.step(self.world, things, t, IMU_DT_S):
-            self.evaluation.event(ev.kind, ev.detail, t, self.walker.x_m, self.walker.y_m)
+            self.evaluation.event(ev.kind, ev.detail, t, self.walker.x_m, self.walker.y_m, ev.thing_id)
             if ev.kind != "cane":
                 self.events.append(
                     truth_pb2.SimEvent(
@@ -151,8 +151,10 @@ class Simulation:
         )
         pitch_rate = HEAD_NOD_DEG * moving * 2 * step * math.cos(2 * step * self.t_s)
         roll_rate = HEAD_NOD_DEG * moving * step * math.cos(step * self.t_s)
-        yaw_rate = w.yaw_rate_dps + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(
-            2 * math.pi * HEAD_SWAY_HZ * self.t_s
+        yaw_rate = (
+            w.yaw_rate_dps
+            + w.head_yaw_rate_dps
+            + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(2 * math.pi * HEAD_SWAY_HZ * self.t_s)
         )
         accel, gyro, mag = self.imu.sample(
             head.heading_deg,
@@ -227,7 +229,14 @@ class Simulation:
         objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
         grid = truth.grid(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
         self.evaluation.truth_frame(grid, self.t_s)
+        self.evaluation.movers.observe(time.monotonic_ns(), self.t_s, self.moving_truth(head)[0])
         return [("sim.truth.pose", pose), ("sim.truth.objects", objects), ("sim.truth.grid", grid)]
+
+    def moving_truth(self, head: HeadPose) -> tuple[list[movers.MoverState], list[tuple[float, float]]]:
+        w = self.walker
+        h = math.radians(w.heading_deg)
+        velocity = (math.sin(h) * w.speed_mps, math.cos(h) * w.speed_mps)
+        return movers.states(self.world.things, self.t_s, (w.x_m, w.y_m), velocity, w.heading_deg, head.heading_deg)
 
     # -- cameras ----------------------------------------------------------------------------------
     def intrinsics(self) -> image_pb2.CameraIntrinsics:
@@ -293,6 +302,7 @@ class Simulation:
         ahead_z = self.world.ground_z(head.x_m + PLANE_AHEAD_M * math.sin(h), head.y_m + PLANE_AHEAD_M * math.cos(h))
         over_ahead_m = head.z_m + self.world.ground_z(head.x_m, head.y_m) - ahead_z
         self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg, over_ahead_m)
+        self.evaluation.movers.frame(stamp, *self.moving_truth(head))
         if self.rig.labels and left is not None:
             h, w = left.labels.shape
             labels = image_pb2.Image(

@@ -5,7 +5,8 @@ Steering aims at a point a little ahead on the planned walk, shifted sideways by
 The cane finds what lies low in the walking corridor and kerb edges; the walker then detours around
 it on the side that has room. Warned of something at head height, it raises a forearm, which finds what
 hangs, and ducks under it. Urgent frontal warnings make it slow and step aside, an urgent vehicle
-warning makes it stop, the direction beacon replaces its own sense of direction.
+warning makes it stop, the direction beacon replaces its own sense of direction. Told a crossing is ahead,
+it stops at the kerb its cane finds, turns its head left and right, and crosses when told no vehicle was seen.
 """
 
 from __future__ import annotations
@@ -49,8 +50,18 @@ BEACON_DISAGREE_DEG = 60.0
 BEACON_PROBE_M = 1.5
 VEHICLE_STOP_S = 2.0
 UNSAFE_SURFACES = {"road", "drop"}
+ROAD_LEVEL = {"road", "crossing"}
 VEHICLE_WORDS = ("vehicle", "car", "bicycle", "bike", "bus")
 DROP_WORDS = ("drop", "kerb", "step", "hole")
+# At a crossing (guidance's phrases, matched by key words in what is said): stop at the kerb, scan, wait while a
+# vehicle is announced approaching, cross on the all-clear, or when no vehicle was announced for CROSS_QUIET_S.
+CROSSING_KEY, CLEAR_KEY, WAIT_KEYS = "look left and right", "no vehicle seen", ("approaching", "wait")
+SCAN_YAWS_DEG, SCAN_RATE_DPS = (-80.0, 80.0, 0.0), 60.0
+CROSS_QUIET_S = 15.0
+KERB_PROBE_M = 0.5  # the cane tip finds the step down to the crossing this far ahead: the walker stops there
+KERB_DROP_M = 0.05
+KERB_SEARCH_M = 20.0  # told of a crossing, it looks for its kerb for this far, then forgets
+HURRY_SPEED_MPS = 1.4  # warned of a vehicle while on the road: across, quickly
 
 
 @dataclass
@@ -86,6 +97,18 @@ class Walker:
     _hand_up_until_m: float = -math.inf  # distance walked
     _ducking_under: set[int] = field(default_factory=set)
     _heard: dict[tuple[str, ...], float] = field(default_factory=dict)
+    head_yaw_deg: float = 0.0  # head turned relative to the body, positive right
+    head_yaw_rate_dps: float = 0.0
+    # The crossing drill: "" (none), "kerb" (looking for it), "scan", "wait", "cross" (stepping across).
+    crossing: str = ""
+    _crossing_told_m: float = 0.0
+    _scan_left: list[float] = field(default_factory=list)
+    _scan_from_s: float = math.inf
+    _scan_done_s: float = math.inf
+    _vehicle_heard_s: float = -math.inf
+    _clear_heard_s: float = -math.inf
+    _stepped_down: bool = False
+    _hurry: bool = False
 
     # -- cues -------------------------------------------------------------------------------------
     def hear(self, cue: audio_pb2.Cue, t_s: float, world: World) -> None:
@@ -93,16 +116,27 @@ class Walker:
             if cue.channel != audio_pb2.AUDIO_CHANNEL_BOTH:  # a diffuse beacon points nowhere: not steered by
                 self._beacon_bearing_deg, self._beacon_at_s = (self.heading_deg + cue.azimuth_deg) % 360, t_s
             return
-        words = f"{cue.text} {cue.reason}".lower()
+        said, words = cue.text.lower(), f"{cue.text} {cue.reason}".lower()
+        if CROSSING_KEY in said:  # before the kerb and drop words: "stop at the kerb" is no drop-off warning
+            if not self.crossing and world.surface(self.x_m, self.y_m) not in ROAD_LEVEL:
+                self.crossing, self._crossing_told_m = "kerb", self.distance_m
+            return
+        if CLEAR_KEY in said:  # before the vehicle words: "no vehicle seen" is no vehicle warning
+            self._clear_heard_s = t_s
+            return
+        wait = all(k in said for k in WAIT_KEYS)
+        if wait or (cue.priority >= audio_pb2.CUE_PRIORITY_URGENT and any(w in words for w in VEHICLE_WORDS)):
+            self._vehicle(t_s, world)
+            return
+        if self.crossing in ("scan", "wait"):
+            return  # standing at the kerb it found: the road ahead is no obstacle to step round
         if "head-level" in words and cue.priority >= audio_pb2.CUE_PRIORITY_WARNING and abs(cue.azimuth_deg) <= 60:
             # Any head-level warning raises the forearm: it costs nothing.
             self._hand_up_until_s = t_s + HAND_UP_S
             self._hand_up_until_m = max(self._hand_up_until_m, self.distance_m + cue.distance_m + HAND_PAST_M)
         if cue.priority < audio_pb2.CUE_PRIORITY_URGENT:
             return  # lateral and normal warnings: a reference to walk by, not a reason to stop
-        if any(w in words for w in VEHICLE_WORDS):
-            self._stop_until_s = t_s + VEHICLE_STOP_S
-        elif any(w in words for w in DROP_WORDS):
+        if any(w in words for w in DROP_WORDS):
             if t_s > self._drop_warned_at_s + DROP_CHECKED_S:  # probed a moment ago: the cane knows where it is
                 self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
             self._drop_warned_at_s = t_s
@@ -131,6 +165,55 @@ class Walker:
             else:  # never wider, and never longer than MAX_DETOUR_M: past that, the warning is about the detour
                 self._offset_until_m = max(self._offset_until_m, min(until, self._detour_from_m + MAX_DETOUR_M))
 
+    def _vehicle(self, t_s: float, world: World) -> None:
+        """A vehicle announced: on the road, hurry across (never stop in a lane); at a crossing's kerb, wait for
+        the all-clear; elsewhere, stop a moment."""
+        self._vehicle_heard_s = t_s
+        if world.surface(self.x_m, self.y_m) in ROAD_LEVEL:
+            self._hurry = True
+        elif self.crossing == "cross":
+            self.crossing = "wait"  # not off the kerb yet: back to waiting
+        elif self.crossing not in ("scan", "wait"):
+            self._stop_until_s = t_s + VEHICLE_STOP_S
+
+    def _crossing_drill(self, world: World, t_s: float, dt_s: float) -> None:
+        """Advance the crossing drill: find the kerb, scan, wait, cross; and turn the head."""
+        surface = world.surface(self.x_m, self.y_m)
+        if self.crossing == "kerb":
+            if surface in ROAD_LEVEL:
+                self.crossing = "cross"  # told too late: already on it
+            elif self.distance_m - self._crossing_told_m > KERB_SEARCH_M:
+                self.crossing = ""
+            elif self._kerb_ahead(world):
+                self.crossing, self._scan_left, self._scan_from_s = "scan", list(SCAN_YAWS_DEG), t_s
+        elif self.crossing == "scan" and not self._scan_left:
+            self.crossing, self._scan_done_s = "wait", t_s
+        elif self.crossing == "wait":
+            clear = self._clear_heard_s >= self._scan_from_s and self._clear_heard_s > self._vehicle_heard_s
+            quiet = t_s - max(self._scan_done_s, self._vehicle_heard_s) >= CROSS_QUIET_S
+            if clear or quiet:
+                self.crossing, self._stepped_down = "cross", False
+        elif self.crossing == "cross":
+            if surface in ROAD_LEVEL:
+                self._stepped_down = True
+            elif self._stepped_down:
+                self.crossing = ""  # up on the other side
+        target = self._scan_left[0] if self.crossing == "scan" else 0.0
+        turn = max(-SCAN_RATE_DPS * dt_s, min(SCAN_RATE_DPS * dt_s, target - self.head_yaw_deg))
+        self.head_yaw_deg += turn
+        self.head_yaw_rate_dps = turn / dt_s
+        if self.crossing == "scan" and abs(target - self.head_yaw_deg) < 1e-6:
+            self._scan_left.pop(0)
+
+    def _kerb_ahead(self, world: World) -> bool:
+        """The cane tip, KERB_PROBE_M ahead, finds the step down onto the crossing."""
+        h = math.radians(self.heading_deg)
+        tip = (self.x_m + math.sin(h) * KERB_PROBE_M, self.y_m + math.cos(h) * KERB_PROBE_M)
+        return (
+            world.surface(*tip) == "crossing"
+            and world.ground_z(*tip) < world.ground_z(self.x_m, self.y_m) - KERB_DROP_M
+        )
+
     def _hand_up(self, t_s: float) -> bool:
         return t_s < self._hand_up_until_s and self.distance_m < self._hand_up_until_m
 
@@ -148,6 +231,7 @@ class Walker:
             self.arrived = True
             return [WalkerEvent("arrived", f"after {self.distance_m:.1f} m")]
         events: list[WalkerEvent] = []
+        self._crossing_drill(world, t_s, dt_s)
         along = walk.project(self.x_m, self.y_m)
         if along > self._offset_until_m:
             self.offset_m -= math.copysign(min(abs(self.offset_m), OFFSET_RATE_MPS * dt_s), self.offset_m)
@@ -177,7 +261,13 @@ class Walker:
         self.heading_deg = (self.heading_deg + turn) % 360
         self.yaw_rate_dps = turn / dt_s
         speed = WALK_SPEED_MPS
-        if t_s < self._stop_until_s:
+        on_road = world.surface(self.x_m, self.y_m) in ROAD_LEVEL
+        self._hurry = self._hurry and on_road
+        if self.crossing in ("scan", "wait"):
+            speed = 0.0
+        elif self._hurry:
+            speed = HURRY_SPEED_MPS
+        elif t_s < self._stop_until_s and not on_road:
             speed = 0.0
         elif t_s < self._careful_until_s:
             speed = CAREFUL_SPEED_MPS

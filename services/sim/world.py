@@ -152,12 +152,14 @@ class Thing:
     top_m: float
     yaw_deg: float = 0.0
     shape: str = "box"  # or "cylinder" (length = diameter)
-    velocity: tuple[float, float] = (0.0, 0.0)
+    velocity: tuple[float, float] = (0.0, 0.0)  # over ground now, local frame (east, north)
     start_s: float = 0.0
     travel_m: float = math.inf
-    origin: tuple[float, float] = (0.0, 0.0)
     moving: bool = False
     yields: bool = False  # steps aside for the walker, as most passers-by do for a cane user
+    speed_mps: float = 0.0
+    course: LineString | None = None  # the line a moving thing follows from its start, at speed_mps
+    shift: tuple[float, float] = (0.0, 0.0)  # how far it has stepped aside off its course
 
     def beside(self, distance_m: float) -> tuple[float, float]:
         """A point `distance_m` to the thing's side (along its width axis)."""
@@ -178,29 +180,44 @@ class Thing:
     def present(self, t_s: float) -> bool:
         if not self.moving:
             return True
-        travelled = math.hypot(*self.velocity) * (t_s - self.start_s)
-        return t_s >= self.start_s and travelled <= self.travel_m
+        return t_s >= self.start_s and self.speed_mps * (t_s - self.start_s) <= self.travel_m
 
     def advance(self, t_s: float, walker_xy: tuple[float, float] | None = None, dt_s: float = 0.0) -> None:
-        if not self.moving:
+        """Move to where the course puts it at `t_s` (plus its steps aside); `velocity` is its motion now."""
+        if not self.moving or self.course is None:
             return
-        if self.yields and walker_xy is not None and self.present(t_s):
-            self._yield(walker_xy, dt_s)
-        dt = max(0.0, t_s - self.start_s)
-        self.x_m = self.origin[0] + self.velocity[0] * dt
-        self.y_m = self.origin[1] + self.velocity[1] * dt
+        travelled = self.speed_mps * max(0.0, t_s - self.start_s)
+        fwd = _direction(self.course, travelled)
+        aside = np.zeros(2)
+        if self.yields and walker_xy is not None and self.present(t_s) and dt_s > 0:
+            aside = self._yield(walker_xy, fwd) * YIELD_SPEED_MPS
+            self.shift = (self.shift[0] + aside[0] * dt_s, self.shift[1] + aside[1] * dt_s)
+        p = self.course.interpolate(travelled)
+        self.x_m, self.y_m = p.x + self.shift[0], p.y + self.shift[1]
+        moving = self.speed_mps * fwd + aside if t_s >= self.start_s else np.zeros(2)
+        self.velocity = (float(moving[0]), float(moving[1]))
+        if self.speed_mps > 0:
+            self.yaw_deg = math.degrees(math.atan2(fwd[1], fwd[0]))
 
-    def _yield(self, walker_xy: tuple[float, float], dt_s: float) -> None:
-        speed = math.hypot(*self.velocity)
-        if speed < 1e-6:
-            return
-        fwd = np.array(self.velocity) / speed
+    def _yield(self, walker_xy: tuple[float, float], fwd: np.ndarray) -> np.ndarray:
+        """The unit sideways direction it steps in to let the walker by (zero when not in its way)."""
+        if self.speed_mps < 1e-6:
+            return np.zeros(2)
         rel = np.array(walker_xy) - np.array([self.x_m, self.y_m])
-        ahead, side = float(rel @ fwd), float(rel @ np.array([fwd[1], -fwd[0]]))
+        right = np.array([fwd[1], -fwd[0]])
+        ahead, side = float(rel @ fwd), float(rel @ right)
         if 0 < ahead < YIELD_AHEAD_M and abs(side) < YIELD_LATERAL_M:
-            away = -1.0 if side > 0 else 1.0
-            shift = np.array([fwd[1], -fwd[0]]) * away * YIELD_SPEED_MPS * dt_s
-            self.origin = (self.origin[0] + shift[0], self.origin[1] + shift[1])
+            return right * (-1.0 if side > 0 else 1.0)
+        return np.zeros(2)
+
+
+def _direction(line: LineString, along_m: float) -> np.ndarray:
+    """Unit direction of `line` at `along_m` (its last segment's beyond the end)."""
+    end = min(max(along_m, 0.0), line.length)
+    a, b = line.interpolate(max(end - 0.5, 0.0)), line.interpolate(min(end + 0.5, line.length))
+    d = np.array([b.x - a.x, b.y - a.y])
+    n = float(np.linalg.norm(d))
+    return d / n if n > 1e-9 else np.array([1.0, 0.0])
 
 
 # Default sizes: (class, shape, length, width, bottom, top, camvid label name)
@@ -461,25 +478,63 @@ def _place(world: World, scenario: Scenario) -> None:
         fwd, right = walk.frame_at(ag.along_m)
         start = np.array(walk.point(ag.along_m)) + ag.offset_m * right
         velocity = ag.velocity_mps[0] * fwd + ag.velocity_mps[1] * right
-        yaw = math.degrees(math.atan2(velocity[1], velocity[0]))
-        world.things.append(
-            Thing(
-                first + j,
-                cls,
-                ag.kind,
-                float(start[0]),
-                float(start[1]),
-                length,
-                width,
-                bottom,
-                top,
-                yaw,
-                shape,
-                (float(velocity[0]), float(velocity[1])),
-                ag.start_s,
-                ag.travel_m,
-                (float(start[0]), float(start[1])),
-                True,
-                ag.yields,
-            )
+        speed = float(np.linalg.norm(velocity))
+        if ag.follow_road and world.roads:
+            course = _lane_course(world.roads, start, velocity, ag.travel_m)
+        else:
+            heading = velocity / speed if speed > 1e-9 else np.array([1.0, 0.0])
+            course = LineString([start, start + heading * max(ag.travel_m, 1.0)])
+        thing = Thing(
+            first + j,
+            cls,
+            ag.kind,
+            float(start[0]),
+            float(start[1]),
+            length,
+            width,
+            bottom,
+            top,
+            math.degrees(math.atan2(velocity[1], velocity[0])),
+            shape,
+            start_s=ag.start_s,
+            travel_m=ag.travel_m,
+            moving=True,
+            yields=ag.yields,
+            speed_mps=speed,
+            course=course,
         )
+        thing.advance(0.0)
+        world.things.append(thing)
+
+
+LANE_STEP_M = 1.0
+
+
+def _lane_course(roads: list[Way], start: np.ndarray, velocity: np.ndarray, travel_m: float) -> LineString:
+    """The line a vehicle follows from `start`: the nearest road's centreline at the start's distance from it,
+    in the direction of `velocity`, for `travel_m` (straight on past the road's end)."""
+    here = Point(*start)
+    road = min(roads, key=lambda w: w.line.distance(here)).line
+    s0 = road.project(here)
+
+    def frame(s: float) -> tuple[np.ndarray, np.ndarray]:
+        a, b = road.interpolate(max(s - LANE_STEP_M, 0.0)), road.interpolate(min(s + LANE_STEP_M, road.length))
+        d = np.array([b.x - a.x, b.y - a.y])
+        d /= max(float(np.linalg.norm(d)), 1e-9)
+        return np.array(road.interpolate(s).coords[0]), np.array([-d[1], d[0]])  # point, left normal
+
+    base, left = frame(s0)
+    lateral = float((start - base) @ left)
+    sign = 1.0 if float(velocity @ np.array([left[1], -left[0]])) >= 0 else -1.0
+    pts = [start]
+    for i in range(1, math.ceil(travel_m / LANE_STEP_M) + 1):
+        s = s0 + sign * i * LANE_STEP_M
+        if not 0.0 <= s <= road.length:
+            break
+        p, n = frame(s)
+        pts.append(p + n * lateral)
+    if len(pts) < 2 or LineString(pts).length < travel_m:  # the road ends: straight on
+        d = pts[-1] - pts[-2] if len(pts) >= 2 else velocity
+        d = d / max(float(np.linalg.norm(d)), 1e-9)
+        pts.append(pts[-1] + d * max(travel_m - (LineString(pts).length if len(pts) >= 2 else 0.0), 1.0))
+    return LineString(pts)

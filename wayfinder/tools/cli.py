@@ -134,7 +134,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from services.sim import scenario
     from wayfinder.tools import evaluate
 
-    evaluate.run(args.scenarios or scenario.all_names(), args.speed, args.output)
+    evaluate.run(args.scenarios or scenario.all_names(), args.speed, args.output, runs=args.runs)
     return 0
 
 
@@ -237,6 +237,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("scenarios", nargs="*", help="names under maps/scenarios/ or YAML files (default: all)")
     p.add_argument("-o", "--output", type=Path, help="report JSON")
     p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second; 0 for flat out")
+    p.add_argument(
+        "--runs", type=int, help="run each scenario as seeds 1..RUNS (noise and agent start jitter) and count hits"
+    )
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser("calibrate-stereo", help="stereo calibration from chessboard pairs")

@@ -16,7 +16,7 @@ import zenoh
 
 from services.routing.mapbuild import build_map, default_output
 from services.sim import scenario as scenarios
-from services.sim.evaluation import format_table
+from services.sim.evaluation import format_series, format_table
 from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
 from wayfinder.mcap_log import read
@@ -55,8 +55,10 @@ def run_scenario(
     emit: Callable[[str], None] = print,
     report_dir: Path | None = None,
     wav: Path | None = None,
+    seed: int | None = None,
 ) -> dict:
-    """Run one scenario through the whole stack and return the simulator's report."""
+    """Run one scenario through the whole stack and return the simulator's report; with `seed`, as that run of a
+    series (the seed's sensor noise and agent start jitter)."""
     path = scenarios.resolve(name)
     scenario = scenarios.load(path)
     report_dir = report_dir or Path(tempfile.mkdtemp(prefix="wayfinder-eval-"))
@@ -79,12 +81,17 @@ def run_scenario(
     )
     specs = _specs(variables, record)
     env = dict(os.environ)
+    if seed is not None:
+        env["WF_SIM_SEED"] = str(seed)
     if record:
         env["WF_RECORDER_EXCLUDE"] = DEMO_RECORDING_EXCLUDES
     launcher = Launcher(specs, env, emit=lambda line: None if "| " in line and " INFO " in line else emit(line))
     runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
     emit(f"{scenario.name}: {scenario.description.strip()}")
-    emit(f"{scenario.name}: running {', '.join(s.name for s in specs)} at speed {speed:g}")
+    emit(
+        f"{scenario.name}: running {', '.join(s.name for s in specs)} at speed {speed:g}"
+        + ("" if seed is None else f", seed {seed}")
+    )
     launcher.start()
     try:
         with zenoh.open(zenoh_config(runtime)) as session:
@@ -122,16 +129,45 @@ def _event(ev: truth_pb2.SimEvent) -> str:
     return f"sim: {ev.kind} {ev.detail}".strip()
 
 
-def run(names: list[str], speed: float, output: Path | None, emit: Callable[[str], None] = print) -> dict:
-    reports = {}
+def run(
+    names: list[str],
+    speed: float,
+    output: Path | None,
+    emit: Callable[[str], None] = print,
+    runs: int | None = None,
+) -> dict:
+    """Each scenario once as written, or with `runs` as seeds 1..runs (reports keyed "name#seed", and per
+    scenario how many runs a moving object hit the walker and how many arrived)."""
+    reports: dict[str, dict] = {}
+    series: dict[str, dict] = {}
     for name in names:
-        report = run_scenario(name, speed, emit=emit)
-        reports[report["scenario"]] = report
+        if runs is None:
+            report = run_scenario(name, speed, emit=emit)
+            reports[report["scenario"]] = report
+            continue
+        done = [run_scenario(name, speed, emit=emit, seed=seed) for seed in range(1, runs + 1)]
+        for r in done:
+            reports[f"{r['scenario']}#{r['seed']}"] = r
+        series[done[0]["scenario"]] = series_summary(done)
     if output:
         output.parent.mkdir(parents=True, exist_ok=True)
-        output.write_text(json.dumps({"scenarios": reports}, indent=2) + "\n")
+        body = {"scenarios": reports, **({"series": series} if series else {})}
+        output.write_text(json.dumps(body, indent=2) + "\n")
     emit(format_table(reports))
+    if series:
+        emit(format_series(series))
     return reports
+
+
+def series_summary(reports: list[dict]) -> dict:
+    """How a scenario's seeded runs went: runs in which a moving object hit the walker, any collision, arrival."""
+    return {
+        "runs": len(reports),
+        "seeds": [r["seed"] for r in reports],
+        "hit": sum(any(m["hit"] for m in r.get("moving_objects", [])) for r in reports),
+        "collided": sum(r["collisions"] > 0 for r in reports),
+        "arrived": sum(bool(r["arrived"]) for r in reports),
+    }
 
 
 def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
