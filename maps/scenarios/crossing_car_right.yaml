@@ -1,16 +1,15 @@
 name: crossing_car_right
 description: >
-  Boulevard Princesse Charlotte, Monaco (one way westbound, two lanes, 50 km/h): walk west on the south
-  sidewalk, cross north at the marked crossing while a car comes from the right in the near lane, and go on
-  along the north sidewalk.
+  Avenue de Monte-Carlo, Monaco (one way, one lane, 30 km/h; the route knows its zebra crossing): walk west on
+  the north sidewalk, cross south at the zebra while a car comes from the right (from Avenue d'Ostende) in the lane,
+  and go on along the south sidewalk.
 map: monaco.osm.pbf
-start: {lat: 43.7416314, lon: 7.4265807}
+start: {lat: 43.7380587, lon: 7.4272994}
 via:
-  - {lat: 43.7416674, lon: 7.4259085, cross: true}
-destination: {lat: 43.7415595, lon: 7.4255849}
-keep_side: left
-duration_s: 180
+  - {lat: 43.7379149, lon: 7.4269136, cross: true}
+destination: {lat: 43.7377800, lon: 7.4262414}
+duration_s: 150
 agent_start_jitter_s: 2.0
 agents:
-  # 10 m/s in the near (south) lane, following the road; reaching the crossing about when the walker steps onto it.
-  - {kind: car, along_m: 0, offset_m: 2.7, velocity_mps: [10.0, 0.0], start_s: 52.8, travel_m: 110, follow_road: true}
+  # 8 m/s in the eastbound lane, following the road; reaching the crossing about when the walker steps onto it.
+  - {kind: car, along_m: 100, offset_m: 5.2, velocity_mps: [-8.0, 0.0], start_s: 35.2, travel_m: 100, follow_road: true}

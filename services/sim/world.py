@@ -384,7 +384,11 @@ def build(scenario: Scenario) -> World:
     footways = [w for w in reader.ways if w.highway not in ROAD_TYPES]
     walk = _plan(_walk_graph(reader.ways, reader.node_xy), reader.node_xy, points, crossings, scenario.keep_side)
 
-    road_area = unary_union([w.line.buffer(w.half_width_m, cap_style="flat") for w in roads]) if roads else Polygon()
+    road_area = (
+        unary_union([w.line.buffer(w.half_width_m, cap_style="flat") for w in roads] + _junctions(roads))
+        if roads
+        else Polygon()
+    )
     buildings = _buildings_clear_of(
         reader.buildings, walk.line.buffer(MARGIN_M), road_area.union(walk.line.buffer(WALK_CLEARANCE_M))
     )
@@ -401,6 +405,18 @@ def build(scenario: Scenario) -> World:
     )
     _place(world, scenario)
     return world
+
+
+def _junctions(roads: list[Way]) -> list[Polygon]:
+    """Discs where road ways meet, as wide as the narrowest of them: flat-capped buffers of two ways meeting at an
+    angle leave a wedge out of the road on the outside of the bend."""
+    discs = []
+    for way in roads:
+        for end in (Point(way.line.coords[0]), Point(way.line.coords[-1])):
+            meeting = [o for o in roads if o is not way and o.line.distance(end) < 0.5]
+            if meeting:
+                discs.append(end.buffer(min(o.half_width_m for o in [way, *meeting])))
+    return discs
 
 
 def _zebra(node: Point, roads: list[Way]) -> shapely.Geometry:
@@ -479,7 +495,7 @@ def _place(world: World, scenario: Scenario) -> None:
         start = np.array(walk.point(ag.along_m)) + ag.offset_m * right
         velocity = ag.velocity_mps[0] * fwd + ag.velocity_mps[1] * right
         speed = float(np.linalg.norm(velocity))
-        if ag.follow_road and world.roads:
+        if ag.follow_road and world.roads and speed > 1e-9:
             course = _lane_course(world.roads, start, velocity, ag.travel_m)
         else:
             heading = velocity / speed if speed > 1e-9 else np.array([1.0, 0.0])
@@ -508,33 +524,57 @@ def _place(world: World, scenario: Scenario) -> None:
 
 
 LANE_STEP_M = 1.0
+JOIN_M = 1.0  # road ways whose ends lie this near go on from each other
+STRAIGHT_ON_DEG = 45.0
+LANE_EASE_M = 8.0  # where the road changes width, a road user drifts to its new line over this far
 
 
 def _lane_course(roads: list[Way], start: np.ndarray, velocity: np.ndarray, travel_m: float) -> LineString:
-    """The line a vehicle follows from `start`: the nearest road's centreline at the start's distance from it,
-    in the direction of `velocity`, for `travel_m` (straight on past the road's end)."""
+    """The line a road user follows from `start` in the direction of `velocity` for `travel_m`: along the nearest
+    road, keeping its distance from the road's edge on its side (a lane; a line along the sidewalk), where a way ends
+    onto the one that goes on most nearly straight, and straight on where none does."""
     here = Point(*start)
-    road = min(roads, key=lambda w: w.line.distance(here)).line
-    s0 = road.project(here)
-
-    def frame(s: float) -> tuple[np.ndarray, np.ndarray]:
-        a, b = road.interpolate(max(s - LANE_STEP_M, 0.0)), road.interpolate(min(s + LANE_STEP_M, road.length))
-        d = np.array([b.x - a.x, b.y - a.y])
-        d /= max(float(np.linalg.norm(d)), 1e-9)
-        return np.array(road.interpolate(s).coords[0]), np.array([-d[1], d[0]])  # point, left normal
-
-    base, left = frame(s0)
-    lateral = float((start - base) @ left)
-    sign = 1.0 if float(velocity @ np.array([left[1], -left[0]])) >= 0 else -1.0
-    pts = [start]
-    for i in range(1, math.ceil(travel_m / LANE_STEP_M) + 1):
-        s = s0 + sign * i * LANE_STEP_M
-        if not 0.0 <= s <= road.length:
+    way = min(roads, key=lambda w: w.line.distance(here))
+    line, s0 = way.line, way.line.project(here)
+    if float(velocity @ _direction(line, s0)) < 0:
+        line, s0 = LineString(line.coords[::-1]), line.length - s0
+    fwd = _direction(line, s0)
+    lateral = float((start - np.array(line.interpolate(s0).coords[0])) @ np.array([fwd[1], -fwd[0]]))
+    side, edge_gap = (1.0 if lateral >= 0 else -1.0), way.half_width_m - abs(lateral)
+    coords = list(substring(line, s0, line.length).coords)
+    laterals, joins = [lateral], [0.0]  # the line it keeps on each way, from where that way starts
+    used = {id(way)}
+    while (length := LineString(coords).length if len(coords) > 1 else 0.0) < travel_m and len(coords) > 1:
+        heading = _direction(LineString(coords), length)
+        best: tuple[float, Way, list] | None = None
+        for w in roads:
+            if id(w) in used:
+                continue
+            for ordered in (list(w.line.coords), list(w.line.coords)[::-1]):
+                if math.dist(ordered[0], coords[-1]) > JOIN_M:
+                    continue
+                straight = float(_direction(LineString(ordered), 0.0) @ heading)
+                if straight > math.cos(math.radians(STRAIGHT_ON_DEG)) and (best is None or straight > best[0]):
+                    best = (straight, w, ordered)
+        if best is None:
             break
-        p, n = frame(s)
-        pts.append(p + n * lateral)
-    if len(pts) < 2 or LineString(pts).length < travel_m:  # the road ends: straight on
-        d = pts[-1] - pts[-2] if len(pts) >= 2 else velocity
-        d = d / max(float(np.linalg.norm(d)), 1e-9)
-        pts.append(pts[-1] + d * max(travel_m - (LineString(pts).length if len(pts) >= 2 else 0.0), 1.0))
+        _, w, ordered = best
+        used.add(id(w))
+        coords += ordered[1:]
+        laterals.append(side * (w.half_width_m - edge_gap))
+        joins.append(length)
+    if len(coords) < 2 or LineString(coords).length < travel_m:  # straight on past the road's end
+        end = np.array(coords[-1])
+        d = _direction(LineString(coords), math.inf) if len(coords) > 1 else velocity / np.linalg.norm(velocity)
+        coords.append(tuple(end + d * (travel_m + 1.0)))
+    centre = LineString(coords)
+    pts = []
+    for at in np.arange(0.0, min(travel_m, centre.length) + LANE_STEP_M, LANE_STEP_M):
+        d = _direction(centre, at)
+        lat = laterals[0] + sum(
+            (b - a) * min(1.0, max(0.0, (at - j) / LANE_EASE_M))
+            for a, b, j in zip(laterals, laterals[1:], joins[1:], strict=False)
+        )
+        pts.append(np.array(centre.interpolate(at).coords[0]) + np.array([d[1], -d[0]]) * lat)
+    pts[0] = start
     return LineString(pts)
