@@ -309,3 +309,24 @@ def test_tracks_are_scored_against_the_moving_truth_within_10_m():
     assert scores["num_switches"] == 1 and scores["mota"] == pytest.approx(1 - 1 / 20)
     assert scores["motp_m"] == pytest.approx(0.2 * math.sqrt(2), abs=0.01)
     assert movers.mot_score(evaluation.movers.truth_frames, [])["mota"] == 0.0
+
+
+def test_a_seeded_series_counts_the_runs_hit_and_arrived():
+    from wayfinder.tools.cli import parser
+    from wayfinder.tools.evaluate import series_summary
+
+    def run(seed: int, hit: bool, arrived: bool, collisions: int) -> dict:
+        return {"seed": seed, "arrived": arrived, "collisions": collisions, "moving_objects": [{"hit": hit}]}
+
+    summary = series_summary([run(1, True, False, 1), run(2, False, True, 1), run(3, False, True, 0)])
+    assert summary == {"runs": 3, "seeds": [1, 2, 3], "hit": 1, "collided": 2, "arrived": 2}
+    args = parser().parse_args(["eval", "crossing_car", "--runs", "10"])
+    assert args.runs == 10 and args.scenarios == ["crossing_car"]
+    assert parser().parse_args(["eval"]).runs is None  # each scenario once, as written
+
+
+def test_the_report_says_when_the_walker_was_on_the_road():
+    evaluation = Evaluation(100.0, GRID_6X2)
+    for surface in ["sidewalk"] * 3 + ["crossing"] * 4 + ["sidewalk"] * 2 + ["road"] * 2:
+        evaluation.step(1.0, surface)
+    assert evaluation.report()["on_road_spells"] == [{"from_s": 4.0, "to_s": 8.0}, {"from_s": 10.0, "to_s": None}]

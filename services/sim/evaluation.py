@@ -16,6 +16,7 @@ from services.sim.world import PEDESTRIAN_SURFACES
 from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import audio_pb2, perception_pb2, truth_pb2
 
+ROAD_LEVEL = {"road", "crossing"}
 WARNING_KINDS = {audio_pb2.CUE_KIND_BEEP, audio_pb2.CUE_KIND_TONE, audio_pb2.CUE_KIND_SPEECH}
 WARNING_HOLD_S = 1.0  # a warning covers its bin for this long
 GRID_HOLD_S = 0.5  # a frame whose grid has not come within this was not seen by the depth service
@@ -112,11 +113,17 @@ class Evaluation:
         # stamp -> (sim time, truth, camera height, camera pitch).
         self._frames: dict[int, tuple[float, FrameTruth, float, float]] = {}
         self.movers = Movers()
+        self.road_spells: list[tuple[float, float | None]] = []  # (on, off) sim times on the road or a crossing
 
     # -- inputs -----------------------------------------------------------------------------------
     def step(self, dt_s: float, surface: str) -> None:
         self.time_s += dt_s
         self.surface_s[surface] += dt_s
+        on_road, open_spell = surface in ROAD_LEVEL, bool(self.road_spells) and self.road_spells[-1][1] is None
+        if on_road and not open_spell:
+            self.road_spells.append((self.time_s, None))
+        elif not on_road and open_spell:
+            self.road_spells[-1] = (self.road_spells[-1][0], self.time_s)
 
     def event(self, kind: str, detail: str, t_s: float, x: float, y: float, thing_id: int = 0) -> None:
         entry = {"t_s": round(t_s, 2), "what": detail, "x_m": round(x, 2), "y_m": round(y, 2)}
@@ -270,6 +277,9 @@ class Evaluation:
                 if self.hazards_first_m
                 else None
             ),
+            "on_road_spells": [
+                {"from_s": round(a, 2), "to_s": None if b is None else round(b, 2)} for a, b in self.road_spells
+            ],
             "moving_objects": self.movers.report(),
             "tracking": mot_score(self.movers.truth_frames, self.movers.track_frames)
             if self.movers.track_frames
@@ -307,6 +317,9 @@ def format_table(reports: dict[str, dict]) -> str:
             )
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
+        if r.get("on_road_spells"):
+            spells = ", ".join(_spell_text(sp["from_s"], sp["to_s"]) for sp in r["on_road_spells"])
+            lines.append(f"{'':<4}on the road or a crossing: {spells}")
         lines += [f"{'':<4}{mover_line(m)}" for m in r.get("moving_objects", [])]
         if r.get("tracking"):
             t = r["tracking"]
@@ -336,6 +349,10 @@ def format_table(reports: dict[str, dict]) -> str:
                 )
                 lines.append(f"{row['sector_deg'][0]:>5g}..{row['sector_deg'][1]:<6g}" + cells)
     return "\n".join(lines)
+
+
+def _spell_text(from_s: float, to_s: float | None) -> str:
+    return f"{from_s:.1f}-{'end' if to_s is None else f'{to_s:.1f}'} s"
 
 
 def mover_line(m: dict) -> str:

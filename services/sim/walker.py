@@ -118,8 +118,8 @@ class Walker:
             return
         said, words = cue.text.lower(), f"{cue.text} {cue.reason}".lower()
         if CROSSING_KEY in said:  # before the kerb and drop words: "stop at the kerb" is no drop-off warning
-            if not self.crossing and world.surface(self.x_m, self.y_m) not in ROAD_LEVEL:
-                self.crossing, self._crossing_told_m = "kerb", self.distance_m
+            if self.crossing in ("", "kerb") and world.surface(self.x_m, self.y_m) not in ROAD_LEVEL:
+                self.crossing, self._crossing_told_m = "kerb", self.distance_m  # told again: looks on from here
             return
         if CLEAR_KEY in said:  # before the vehicle words: "no vehicle seen" is no vehicle warning
             self._clear_heard_s = t_s
