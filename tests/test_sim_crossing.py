@@ -265,6 +265,7 @@ def test_announcement_time_to_closest_approach_and_hits_from_a_hand_built_run():
     heard(wrong_side, 0.1, 0.2)
     heard(speech("car approaching from the right, wait"), 0.1, 0.2)
     heard(speech("no vehicle seen"), 0.1, 0.2)
+    heard(speech("bear left, 13 metres, Avenue de Monte-Carlo"), 0.1, 0.2)  # no car in Monte-Carlo
     observe(0.2)
     report = {m["kind"]: m for m in evaluation.report()["moving_objects"]}
     assert report["car"]["first_announced_s"] is None and report["pedestrian"]["first_announced_s"] is None
@@ -330,3 +331,10 @@ def test_the_report_says_when_the_walker_was_on_the_road():
     for surface in ["sidewalk"] * 3 + ["crossing"] * 4 + ["sidewalk"] * 2 + ["road"] * 2:
         evaluation.step(1.0, surface)
     assert evaluation.report()["on_road_spells"] == [{"from_s": 4.0, "to_s": 8.0}, {"from_s": 10.0, "to_s": None}]
+
+
+def test_vehicle_words_are_whole_words():
+    assert walker.names("Two cars approaching", walker.VEHICLE_WORDS) and walker.names("BUSES", walker.VEHICLE_WORDS)
+    assert walker.names("urgent bus ahead", walker.VEHICLE_WORDS)
+    assert not walker.names("bear left, Avenue de Monte-Carlo", walker.VEHICLE_WORDS)
+    assert not walker.names("business district", walker.VEHICLE_WORDS)

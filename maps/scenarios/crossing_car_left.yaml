@@ -12,4 +12,4 @@ duration_s: 150
 agent_start_jitter_s: 2.0
 agents:
   # 8 m/s in the eastbound lane, following the road; reaching the crossing about when the walker steps onto it.
-  - {kind: car, along_m: 0, offset_m: -4.8, velocity_mps: [8.0, 0.0], start_s: 56.4, travel_m: 100, follow_road: true}
+  - {kind: car, along_m: 0, offset_m: -4.8, velocity_mps: [8.0, 0.0], start_s: 63.7, travel_m: 100, follow_road: true}

@@ -12,4 +12,4 @@ duration_s: 150
 agent_start_jitter_s: 2.0
 agents:
   # 8 m/s in the eastbound lane, following the road; reaching the crossing about when the walker steps onto it.
-  - {kind: car, along_m: 100, offset_m: 5.2, velocity_mps: [-8.0, 0.0], start_s: 35.2, travel_m: 100, follow_road: true}
+  - {kind: car, along_m: 100, offset_m: 5.2, velocity_mps: [-8.0, 0.0], start_s: 41.8, travel_m: 100, follow_road: true}

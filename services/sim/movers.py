@@ -23,6 +23,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from shapely.geometry import Point
 
+from services.sim.walker import names
 from services.sim.world import Thing
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.msgs import audio_pb2, truth_pb2
@@ -116,7 +117,7 @@ def points_at(cue: audio_pb2.Cue, s: MoverState) -> bool:
     said = cue.text.lower()
     if cue.kind != audio_pb2.CUE_KIND_SPEECH or ALL_CLEAR in said:
         return False
-    if not any(w in said for w in CLASS_WORDS.get(s.true_class, ())):
+    if not names(said, CLASS_WORDS.get(s.true_class, ())):
         return False
     sides = {
         "left": lambda b: b < 0,
@@ -124,7 +125,7 @@ def points_at(cue: audio_pb2.Cue, s: MoverState) -> bool:
         "ahead": lambda b: abs(b) <= 45,
         "behind": lambda b: abs(b) >= 135,
     }
-    named = [test for word, test in sides.items() if word in said]
+    named = [test for word, test in sides.items() if names(said, (word,))]
     return not named or any(test(b) for test in named for b in (s.bearing_deg, s.body_bearing_deg))
 
 

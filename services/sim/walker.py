@@ -12,6 +12,7 @@ it stops at the kerb its cane finds, turns its head left and right, and crosses 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +63,12 @@ KERB_PROBE_M = 0.5  # the cane tip finds the step down to the crossing this far 
 KERB_DROP_M = 0.05
 KERB_SEARCH_M = 20.0  # told of a crossing, it looks for its kerb for this far, then forgets
 HURRY_SPEED_MPS = 1.4  # warned of a vehicle while on the road: across, quickly
+
+
+def names(text: str, words: tuple[str, ...]) -> bool:
+    """`text` says one of `words` (or its plural) as a whole word: "cars", not the car in "Monte-Carlo"."""
+    said = set(re.findall(r"[a-z]+", text.lower()))
+    return any(w in said or f"{w}s" in said or f"{w}es" in said for w in words)
 
 
 @dataclass
@@ -125,7 +132,7 @@ class Walker:
             self._clear_heard_s = t_s
             return
         wait = all(k in said for k in WAIT_KEYS)
-        if wait or (cue.priority >= audio_pb2.CUE_PRIORITY_URGENT and any(w in words for w in VEHICLE_WORDS)):
+        if wait or (cue.priority >= audio_pb2.CUE_PRIORITY_URGENT and names(words, VEHICLE_WORDS)):
             self._vehicle(t_s, world)
             return
         if self.crossing in ("scan", "wait"):

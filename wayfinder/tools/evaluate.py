@@ -149,10 +149,16 @@ def run(
         for r in done:
             reports[f"{r['scenario']}#{r['seed']}"] = r
         series[done[0]["scenario"]] = series_summary(done)
+    # The tracking truth (per camera frame) is bulky: beside the report, not in it.
+    tracking = {name: r.pop("tracking_truth") for name, r in reports.items() if "tracking_truth" in r}
     if output:
         output.parent.mkdir(parents=True, exist_ok=True)
         body = {"scenarios": reports, **({"series": series} if series else {})}
         output.write_text(json.dumps(body, indent=2) + "\n")
+        if tracking:
+            beside = output.with_name(f"{output.stem}.tracking.json")
+            beside.write_text(json.dumps({"scenarios": tracking}) + "\n")
+            emit(f"tracking truth (moving objects within 10 m, per camera frame): {beside}")
     emit(format_table(reports))
     if series:
         emit(format_series(series))
