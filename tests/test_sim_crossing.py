@@ -338,3 +338,19 @@ def test_vehicle_words_are_whole_words():
     assert walker.names("urgent bus ahead", walker.VEHICLE_WORDS)
     assert not walker.names("bear left, Avenue de Monte-Carlo", walker.VEHICLE_WORDS)
     assert not walker.names("business district", walker.VEHICLE_WORDS)
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_an_agent_timed_to_the_walker_sets_off_when_the_walker_gets_there():
+    world = build(scenarios.load("person_crossing_path"))
+    person = next(t for t in world.things if t.moving)
+    assert person.after_walked_m == 24.0 and person.delay_s == 2.4
+    present = []
+    for i in range(1, 6000):
+        t_s = i / 100
+        person.arm(t_s, walked_m=t_s / 2)  # a slow walker: half a metre a second
+        present.append(person.present(t_s))
+    first = present.index(True) / 100 + 0.01
+    assert first == pytest.approx(48.0 + 2.4, abs=0.02)
+    scenario = scenarios.for_seed(scenarios.load("person_crossing_path"), 4)
+    assert build(scenario).things[-1].delay_s == scenario.agents[0].start_s != 2.4  # the jitter moves the delay

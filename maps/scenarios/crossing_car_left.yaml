@@ -11,5 +11,6 @@ destination: {lat: 43.7380587, lon: 7.4272994}
 duration_s: 150
 agent_start_jitter_s: 2.0
 agents:
-  # 8 m/s in the eastbound lane, following the road; reaching the crossing about when the walker steps onto it.
-  - {kind: car, along_m: 0, offset_m: -4.8, velocity_mps: [8.0, 0.0], start_s: 63.7, travel_m: 100, follow_road: true}
+  # 8 m/s in the eastbound lane, 55 m off, following the road; it sets off when the walker is 10 m from the
+  # crossing, to reach the crossing about when the walker steps onto it.
+  - {kind: car, along_m: 0, offset_m: -4.8, velocity_mps: [8.0, 0.0], start_s: 6.0, after_walked_m: 50.5, travel_m: 100, follow_road: true}

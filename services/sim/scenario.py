@@ -61,6 +61,9 @@ class MovingAgent(_Strict):
     # Steps aside when the walker is in its way (most pedestrians do); set false for a distracted one.
     yields: bool = False
     follow_road: bool = False
+    # With it, `start_s` counts from when the walker has come this far along the walk (not from the walk's start):
+    # a car timed to a crossing meets the walker there however long the walk before it took.
+    after_walked_m: float | None = Field(None, ge=0)
 
 
 class Scenario(_Strict):

@@ -102,7 +102,9 @@ class Simulation:
         self.t_s += IMU_DT_S
         t = self.t_s
         things = self.world.things
+        walked_m = self.world.walk.project(self.walker.x_m, self.walker.y_m)
         for thing in things:
+            thing.arm(t, walked_m)
             thing.advance(t, (self.walker.x_m, self.walker.y_m), IMU_DT_S)
         for ev in self.walker.step(self.world, things, t, IMU_DT_S):
             self.evaluation.event(ev.kind, ev.detail, t, self.walker.x_m, self.walker.y_m, ev.thing_id)

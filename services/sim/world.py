@@ -160,6 +160,8 @@ class Thing:
     speed_mps: float = 0.0
     course: LineString | None = None  # the line a moving thing follows from its start, at speed_mps
     shift: tuple[float, float] = (0.0, 0.0)  # how far it has stepped aside off its course
+    after_walked_m: float | None = None  # it starts delay_s after the walker has come this far along the walk
+    delay_s: float = 0.0
 
     def beside(self, distance_m: float) -> tuple[float, float]:
         """A point `distance_m` to the thing's side (along its width axis)."""
@@ -181,6 +183,11 @@ class Thing:
         if not self.moving:
             return True
         return t_s >= self.start_s and self.speed_mps * (t_s - self.start_s) <= self.travel_m
+
+    def arm(self, t_s: float, walked_m: float) -> None:
+        """Set off the thing that waits for the walker to come `after_walked_m` along the walk."""
+        if self.after_walked_m is not None and math.isinf(self.start_s) and walked_m >= self.after_walked_m:
+            self.start_s = t_s + self.delay_s
 
     def advance(self, t_s: float, walker_xy: tuple[float, float] | None = None, dt_s: float = 0.0) -> None:
         """Move to where the course puts it at `t_s` (plus its steps aside); `velocity` is its motion now."""
@@ -512,7 +519,9 @@ def _place(world: World, scenario: Scenario) -> None:
             top,
             math.degrees(math.atan2(velocity[1], velocity[0])),
             shape,
-            start_s=ag.start_s,
+            start_s=ag.start_s if ag.after_walked_m is None else math.inf,
+            after_walked_m=ag.after_walked_m,
+            delay_s=ag.start_s,
             travel_m=ag.travel_m,
             moving=True,
             yields=ag.yields,
