@@ -12,5 +12,6 @@ duration_s: 150
 agent_start_jitter_s: 2.0
 agents:
   # 8 m/s in the eastbound lane, 55 m off, following the road; it sets off when the walker is 10 m from the
-  # crossing, to reach the crossing about when the walker steps onto it.
-  - {kind: car, along_m: 0, offset_m: -4.8, velocity_mps: [8.0, 0.0], start_s: 6.0, after_walked_m: 50.5, travel_m: 100, follow_road: true}
+  # crossing, to reach the crossing about when the walker steps onto it in the closed loop (slower at the kerb than
+  # alone: it is warned of the kerb).
+  - {kind: car, along_m: 0, offset_m: -4.8, velocity_mps: [8.0, 0.0], start_s: 10.0, after_walked_m: 50.5, travel_m: 100, follow_road: true}

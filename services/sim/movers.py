@@ -37,7 +37,7 @@ MOT_RANGE_M = 10.0  # the tracking truth: moving objects this near (nearest poin
 MOT_MATCH_M = 1.5
 CLASS_WORDS: dict[int, tuple[str, ...]] = {
     truth_pb2.TRUE_CLASS_CAR: ("car", "vehicle", "truck", "bus"),
-    truth_pb2.TRUE_CLASS_BICYCLE: ("bicycle", "bike", "cyclist"),
+    truth_pb2.TRUE_CLASS_BICYCLE: ("bicycle", "bike", "cyclist", "vehicle"),  # a fast mover of no known class
     truth_pb2.TRUE_CLASS_PEDESTRIAN: ("person", "pedestrian", "people"),
 }
 ALL_CLEAR = "no vehicle seen"
