@@ -5,7 +5,7 @@ description: >
 map: monaco.osm.pbf
 start: {lat: 43.7416925, lon: 7.4281807}
 destination: {lat: 43.7423051, lon: 7.4285268}
-duration_s: 120
+duration_s: 150
 agent_start_jitter_s: 2.0
 agents:
   # 0.9 m left of the walker's line: 0.35 m between the bicycle's side and the walker's body. It sets off from the
