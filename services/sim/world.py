@@ -152,12 +152,16 @@ class Thing:
     top_m: float
     yaw_deg: float = 0.0
     shape: str = "box"  # or "cylinder" (length = diameter)
-    velocity: tuple[float, float] = (0.0, 0.0)
+    velocity: tuple[float, float] = (0.0, 0.0)  # over ground now, local frame (east, north)
     start_s: float = 0.0
     travel_m: float = math.inf
-    origin: tuple[float, float] = (0.0, 0.0)
     moving: bool = False
     yields: bool = False  # steps aside for the walker, as most passers-by do for a cane user
+    speed_mps: float = 0.0
+    course: LineString | None = None  # the line a moving thing follows from its start, at speed_mps
+    shift: tuple[float, float] = (0.0, 0.0)  # how far it has stepped aside off its course
+    after_walked_m: float | None = None  # it starts delay_s after the walker has come this far along the walk
+    delay_s: float = 0.0
 
     def beside(self, distance_m: float) -> tuple[float, float]:
         """A point `distance_m` to the thing's side (along its width axis)."""
@@ -178,29 +182,49 @@ class Thing:
     def present(self, t_s: float) -> bool:
         if not self.moving:
             return True
-        travelled = math.hypot(*self.velocity) * (t_s - self.start_s)
-        return t_s >= self.start_s and travelled <= self.travel_m
+        return t_s >= self.start_s and self.speed_mps * (t_s - self.start_s) <= self.travel_m
+
+    def arm(self, t_s: float, walked_m: float) -> None:
+        """Set off the thing that waits for the walker to come `after_walked_m` along the walk."""
+        if self.after_walked_m is not None and math.isinf(self.start_s) and walked_m >= self.after_walked_m:
+            self.start_s = t_s + self.delay_s
 
     def advance(self, t_s: float, walker_xy: tuple[float, float] | None = None, dt_s: float = 0.0) -> None:
-        if not self.moving:
+        """Move to where the course puts it at `t_s` (plus its steps aside); `velocity` is its motion now."""
+        if not self.moving or self.course is None:
             return
-        if self.yields and walker_xy is not None and self.present(t_s):
-            self._yield(walker_xy, dt_s)
-        dt = max(0.0, t_s - self.start_s)
-        self.x_m = self.origin[0] + self.velocity[0] * dt
-        self.y_m = self.origin[1] + self.velocity[1] * dt
+        travelled = self.speed_mps * max(0.0, t_s - self.start_s)
+        fwd = _direction(self.course, travelled)
+        aside = np.zeros(2)
+        if self.yields and walker_xy is not None and self.present(t_s) and dt_s > 0:
+            aside = self._yield(walker_xy, fwd) * YIELD_SPEED_MPS
+            self.shift = (self.shift[0] + aside[0] * dt_s, self.shift[1] + aside[1] * dt_s)
+        p = self.course.interpolate(travelled)
+        self.x_m, self.y_m = p.x + self.shift[0], p.y + self.shift[1]
+        moving = self.speed_mps * fwd + aside if t_s >= self.start_s else np.zeros(2)
+        self.velocity = (float(moving[0]), float(moving[1]))
+        if self.speed_mps > 0:
+            self.yaw_deg = math.degrees(math.atan2(fwd[1], fwd[0]))
 
-    def _yield(self, walker_xy: tuple[float, float], dt_s: float) -> None:
-        speed = math.hypot(*self.velocity)
-        if speed < 1e-6:
-            return
-        fwd = np.array(self.velocity) / speed
+    def _yield(self, walker_xy: tuple[float, float], fwd: np.ndarray) -> np.ndarray:
+        """The unit sideways direction it steps in to let the walker by (zero when not in its way)."""
+        if self.speed_mps < 1e-6:
+            return np.zeros(2)
         rel = np.array(walker_xy) - np.array([self.x_m, self.y_m])
-        ahead, side = float(rel @ fwd), float(rel @ np.array([fwd[1], -fwd[0]]))
+        right = np.array([fwd[1], -fwd[0]])
+        ahead, side = float(rel @ fwd), float(rel @ right)
         if 0 < ahead < YIELD_AHEAD_M and abs(side) < YIELD_LATERAL_M:
-            away = -1.0 if side > 0 else 1.0
-            shift = np.array([fwd[1], -fwd[0]]) * away * YIELD_SPEED_MPS * dt_s
-            self.origin = (self.origin[0] + shift[0], self.origin[1] + shift[1])
+            return right * (-1.0 if side > 0 else 1.0)
+        return np.zeros(2)
+
+
+def _direction(line: LineString, along_m: float) -> np.ndarray:
+    """Unit direction of `line` at `along_m` (its last segment's beyond the end)."""
+    end = min(max(along_m, 0.0), line.length)
+    a, b = line.interpolate(max(end - 0.5, 0.0)), line.interpolate(min(end + 0.5, line.length))
+    d = np.array([b.x - a.x, b.y - a.y])
+    n = float(np.linalg.norm(d))
+    return d / n if n > 1e-9 else np.array([1.0, 0.0])
 
 
 # Default sizes: (class, shape, length, width, bottom, top, camvid label name)
@@ -367,7 +391,11 @@ def build(scenario: Scenario) -> World:
     footways = [w for w in reader.ways if w.highway not in ROAD_TYPES]
     walk = _plan(_walk_graph(reader.ways, reader.node_xy), reader.node_xy, points, crossings, scenario.keep_side)
 
-    road_area = unary_union([w.line.buffer(w.half_width_m, cap_style="flat") for w in roads]) if roads else Polygon()
+    road_area = (
+        unary_union([w.line.buffer(w.half_width_m, cap_style="flat") for w in roads] + _junctions(roads))
+        if roads
+        else Polygon()
+    )
     buildings = _buildings_clear_of(
         reader.buildings, walk.line.buffer(MARGIN_M), road_area.union(walk.line.buffer(WALK_CLEARANCE_M))
     )
@@ -384,6 +412,18 @@ def build(scenario: Scenario) -> World:
     )
     _place(world, scenario)
     return world
+
+
+def _junctions(roads: list[Way]) -> list[Polygon]:
+    """Discs where road ways meet, as wide as the narrowest of them: flat-capped buffers of two ways meeting at an
+    angle leave a wedge out of the road on the outside of the bend."""
+    discs = []
+    for way in roads:
+        for end in (Point(way.line.coords[0]), Point(way.line.coords[-1])):
+            meeting = [o for o in roads if o is not way and o.line.distance(end) < 0.5]
+            if meeting:
+                discs.append(end.buffer(min(o.half_width_m for o in [way, *meeting])))
+    return discs
 
 
 def _zebra(node: Point, roads: list[Way]) -> shapely.Geometry:
@@ -461,25 +501,89 @@ def _place(world: World, scenario: Scenario) -> None:
         fwd, right = walk.frame_at(ag.along_m)
         start = np.array(walk.point(ag.along_m)) + ag.offset_m * right
         velocity = ag.velocity_mps[0] * fwd + ag.velocity_mps[1] * right
-        yaw = math.degrees(math.atan2(velocity[1], velocity[0]))
-        world.things.append(
-            Thing(
-                first + j,
-                cls,
-                ag.kind,
-                float(start[0]),
-                float(start[1]),
-                length,
-                width,
-                bottom,
-                top,
-                yaw,
-                shape,
-                (float(velocity[0]), float(velocity[1])),
-                ag.start_s,
-                ag.travel_m,
-                (float(start[0]), float(start[1])),
-                True,
-                ag.yields,
-            )
+        speed = float(np.linalg.norm(velocity))
+        if ag.follow_road and world.roads and speed > 1e-9:
+            course = _lane_course(world.roads, start, velocity, ag.travel_m)
+        else:
+            heading = velocity / speed if speed > 1e-9 else np.array([1.0, 0.0])
+            course = LineString([start, start + heading * max(ag.travel_m, 1.0)])
+        thing = Thing(
+            first + j,
+            cls,
+            ag.kind,
+            float(start[0]),
+            float(start[1]),
+            length,
+            width,
+            bottom,
+            top,
+            math.degrees(math.atan2(velocity[1], velocity[0])),
+            shape,
+            start_s=ag.start_s if ag.after_walked_m is None else math.inf,
+            after_walked_m=ag.after_walked_m,
+            delay_s=ag.start_s,
+            travel_m=ag.travel_m,
+            moving=True,
+            yields=ag.yields,
+            speed_mps=speed,
+            course=course,
         )
+        thing.advance(0.0)
+        world.things.append(thing)
+
+
+LANE_STEP_M = 1.0
+JOIN_M = 1.0  # road ways whose ends lie this near go on from each other
+STRAIGHT_ON_DEG = 45.0
+LANE_EASE_M = 8.0  # where the road changes width, a road user drifts to its new line over this far
+
+
+def _lane_course(roads: list[Way], start: np.ndarray, velocity: np.ndarray, travel_m: float) -> LineString:
+    """The line a road user follows from `start` in the direction of `velocity` for `travel_m`: along the nearest
+    road, keeping its distance from the road's edge on its side (a lane; a line along the sidewalk), where a way ends
+    onto the one that goes on most nearly straight, and straight on where none does."""
+    here = Point(*start)
+    way = min(roads, key=lambda w: w.line.distance(here))
+    line, s0 = way.line, way.line.project(here)
+    if float(velocity @ _direction(line, s0)) < 0:
+        line, s0 = LineString(line.coords[::-1]), line.length - s0
+    fwd = _direction(line, s0)
+    lateral = float((start - np.array(line.interpolate(s0).coords[0])) @ np.array([fwd[1], -fwd[0]]))
+    side, edge_gap = (1.0 if lateral >= 0 else -1.0), way.half_width_m - abs(lateral)
+    coords = list(substring(line, s0, line.length).coords)
+    laterals, joins = [lateral], [0.0]  # the line it keeps on each way, from where that way starts
+    used = {id(way)}
+    while (length := LineString(coords).length if len(coords) > 1 else 0.0) < travel_m and len(coords) > 1:
+        heading = _direction(LineString(coords), length)
+        best: tuple[float, Way, list] | None = None
+        for w in roads:
+            if id(w) in used:
+                continue
+            for ordered in (list(w.line.coords), list(w.line.coords)[::-1]):
+                if math.dist(ordered[0], coords[-1]) > JOIN_M:
+                    continue
+                straight = float(_direction(LineString(ordered), 0.0) @ heading)
+                if straight > math.cos(math.radians(STRAIGHT_ON_DEG)) and (best is None or straight > best[0]):
+                    best = (straight, w, ordered)
+        if best is None:
+            break
+        _, w, ordered = best
+        used.add(id(w))
+        coords += ordered[1:]
+        laterals.append(side * (w.half_width_m - edge_gap))
+        joins.append(length)
+    if len(coords) < 2 or LineString(coords).length < travel_m:  # straight on past the road's end
+        end = np.array(coords[-1])
+        d = _direction(LineString(coords), math.inf) if len(coords) > 1 else velocity / np.linalg.norm(velocity)
+        coords.append(tuple(end + d * (travel_m + 1.0)))
+    centre = LineString(coords)
+    pts = []
+    for at in np.arange(0.0, min(travel_m, centre.length) + LANE_STEP_M, LANE_STEP_M):
+        d = _direction(centre, at)
+        lat = laterals[0] + sum(
+            (b - a) * min(1.0, max(0.0, (at - j) / LANE_EASE_M))
+            for a, b, j in zip(laterals, laterals[1:], joins[1:], strict=False)
+        )
+        pts.append(np.array(centre.interpolate(at).coords[0]) + np.array([d[1], -d[0]]) * lat)
+    pts[0] = start
+    return LineString(pts)

@@ -1,0 +1,17 @@
+name: crossing_car_right
+description: >
+  Avenue de Monte-Carlo, Monaco (one way, one lane, 30 km/h; the route knows its zebra crossing): walk west on
+  the north sidewalk, cross south at the zebra while a car comes from the right (from Avenue d'Ostende) in the lane,
+  and go on along the south sidewalk.
+map: monaco.osm.pbf
+start: {lat: 43.7380587, lon: 7.4272994}
+via:
+  - {lat: 43.7379149, lon: 7.4269136, cross: true}
+destination: {lat: 43.7377800, lon: 7.4262414}
+duration_s: 150
+agent_start_jitter_s: 2.0
+agents:
+  # 8 m/s in the eastbound lane, 55 m off, following the road; it sets off when the walker is 10 m from the
+  # crossing, to reach the crossing about when the walker steps onto it in the closed loop (slower at the kerb than
+  # alone: it is warned of the kerb).
+  - {kind: car, along_m: 100, offset_m: 5.2, velocity_mps: [-8.0, 0.0], start_s: 9.5, after_walked_m: 28.6, travel_m: 100, follow_road: true}
