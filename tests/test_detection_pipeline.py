@@ -43,7 +43,7 @@ def motion(p: Perception, t_ns: int, speed_mps: float, heading_deg: float) -> No
 
 
 def test_a_person_walking_toward_the_walker_is_published_moving_and_approaching_a_post_is_not():
-    p = Perception(Config(), detector=None)
+    p = Perception(Config(depth_tracks=True), detector=None)
     out = P.ObstacleList()
     for i in range(36):  # 2.4 s: from 8 m to 2.7 m
         t = i * S // 15
@@ -64,7 +64,7 @@ def test_a_person_walking_toward_the_walker_is_published_moving_and_approaching_
 
 
 def test_a_standing_object_is_not_published_while_the_walker_turns_its_head():
-    p = Perception(Config(), detector=None)
+    p = Perception(Config(depth_tracks=True), detector=None)
     for i in range(30):
         t = i * S // 15
         yaw = 40.0 * math.sin(i / 4)
@@ -76,7 +76,7 @@ def test_a_standing_object_is_not_published_while_the_walker_turns_its_head():
 
 
 def test_drop_offs_and_head_level_bins_are_not_tracked():
-    p = Perception(Config(), detector=None)
+    p = Perception(Config(depth_tracks=True), detector=None)
     for i in range(10):
         t = i * S // 15
         msg = depth_list(t, (0.0, 5.0 - i * 0.3))
@@ -95,10 +95,10 @@ def test_a_textured_box_moving_in_front_of_a_wall_is_found_by_the_motion_path_ra
     p = Perception(Config(), detector=None)
     wall_d, box_d = 4, 10  # disparities: the wall 6.8 m away, the box 2.7 m
     found = []
-    for i in range(14):
+    for i in range(18):
         t = i * S // 15
         motion(p, t, 0.0, 0.0)
-        x = 60 + 8 * i  # 8 px a frame to the right: about 1.4 m/s at 2.7 m
+        x = 30 + 8 * i  # 8 px a frame to the right: about 1.4 m/s at 2.7 m
         left = wall[:, 40:360].copy()
         right = wall[:, 40 + wall_d : 360 + wall_d].copy()
         left[100:190, x : x + 60] = box

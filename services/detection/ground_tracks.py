@@ -21,7 +21,9 @@ from services.detection.sort import assign
 
 NS = 1_000_000_000
 GATE_M = 1.5  # a measurement farther than this (plus the track's uncertainty) from a track's prediction is another
-MIN_HITS = 3
+# Matched this many times before it counts: on a static street, seed 004's regions come and go for a few frames
+# (moving regions in 54 of 200 frames with 3, in 4 with 10).
+MIN_HITS = 10
 MAX_AGE_S = 0.6
 ACCEL_MPS2 = 3.0  # a car braking or a walker turning: the process noise
 MOVING_MPS = 0.6  # slower over ground than this is standing (a walker's steps and stereo noise stay below)

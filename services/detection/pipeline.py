@@ -56,6 +56,10 @@ class Config:
     num_disparities: int = 48
     max_ranged: int = 8  # boxes ranged per frame, largest first (each strip costs a few ms)
     motion_path: bool = True  # seed 004's moving regions, ranged and tracked over the ground
+    # Depth's bins tracked as objects: off, because a bin is not an object. Its nearest point slides along a wall
+    # or a row of parked cars as the walker passes, which reads as something moving at the walker's speed (on the
+    # static straight_sidewalk walk, a "mover" in half of the frames).
+    depth_tracks: bool = False
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,8 @@ class Perception:
         self.odometry.motion(msg.header.stamp_ns, msg.speed_mps, msg.heading_deg)
 
     def depth_obstacles(self, msg: perception_pb2.ObstacleList) -> None:
+        if not self.config.depth_tracks:
+            return
         fixes = [
             Fix(
                 o.bearing_deg,

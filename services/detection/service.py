@@ -37,6 +37,7 @@ class Settings(StrictModel):
     score_min: float = Field(0.35, gt=0, lt=1)
     num_disparities: int = Field(48, ge=16, le=256)
     motion_path: bool = True  # seed 004's moving regions (any texture, any class), ranged and tracked
+    depth_tracks: bool = False  # depth's bins tracked as objects (a bin is not one: see pipeline.Config)
 
 
 def main(service: Service, settings: Settings) -> None:
@@ -47,7 +48,12 @@ def main(service: Service, settings: Settings) -> None:
         except ModelError as exc:
             raise StartupError(str(exc)) from None
     cv2.setNumThreads(1)  # OpenCV's second thread costs more than it gives here, and depth needs the other core
-    config = Config(settings.score_min, settings.num_disparities, motion_path=settings.motion_path)
+    config = Config(
+        settings.score_min,
+        settings.num_disparities,
+        motion_path=settings.motion_path,
+        depth_tracks=settings.depth_tracks,
+    )
     perception = Perception(config, detector)
     pub = service.publisher(registry.topic("detection.obstacles"))
     lock = threading.Lock()  # frames, depth lists and motion arrive on different threads
@@ -95,7 +101,8 @@ def main(service: Service, settings: Settings) -> None:
 
     topic = {"stereo": "camera.stereo", "rgbd": "camera.rgbd", "color": "camera.color"}[settings.input]
     service.subscribe(registry.topic(topic), frames.offer)
-    service.subscribe(registry.topic("depth.obstacles"), on_depth, required=False)
+    if settings.depth_tracks:
+        service.subscribe(registry.topic("depth.obstacles"), on_depth, required=False)
     service.subscribe(registry.topic("localization.heading"), on_heading, required=False)
     service.subscribe(registry.topic("localization.pose"), on_pose, required=False)
     service.ready()
