@@ -25,6 +25,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from services.detection.detector import ModelError
+
 CATEGORIES = ("vehicle", "bicycle", "pedestrian", "static")
 UNKNOWN = "unknown"
 MAX_PIXELS = 12_000
@@ -33,10 +35,6 @@ FORMAT_VERSION = 1
 # ORB drops keypoints within its patch radius of the border: the grey image is padded by reflection so that
 # every FAST point of the patch keeps its descriptor.
 _PAD_PX = 32
-
-
-class ModelError(Exception):
-    """The recogniser's model file is missing or unusable; str() is one line naming the file."""
 
 
 @dataclass(frozen=True)
