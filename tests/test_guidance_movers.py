@@ -15,7 +15,9 @@ pytestmark = pytest.mark.unit
 
 S, MS = 1_000_000_000, 1_000_000
 P = perception_pb2
-CROSSING = navigation_pb2.Instruction(kind=navigation_pb2.INSTRUCTION_KIND_CROSSING, crossing_type="zebra")
+CROSSING = navigation_pb2.Instruction(
+    kind=navigation_pb2.INSTRUCTION_KIND_CROSSING, waypoint_index=7, crossing_type="zebra"
+)
 
 
 def mover(t_ns: int, x0_m: float, speed_mps: float, z_m: float, start_ns: int = 0) -> P.Obstacle:
@@ -77,7 +79,30 @@ def test_a_car_passing_far_in_front_or_going_away_is_no_alarm():
 
 
 def kerb(t_ns: int) -> navigation_pb2.GuidanceState:
-    return route_state(next_waypoint_index=2, distance_to_waypoint_m=1.0, next_instruction=CROSSING)
+    # The crossing's waypoint counts as reached at the kerb: the next one is across the road.
+    return route_state(
+        next_waypoint_index=8, distance_to_waypoint_m=7.0, next_instruction=CROSSING, distance_to_instruction_m=1.0
+    )
+
+
+def test_a_crossing_beyond_several_waypoints_is_announced_once_and_scanned_at_its_kerb():
+    def approach(t_ns: int) -> navigation_pb2.GuidanceState:
+        # Waypoints 4..7 every 3 s, 12 m to the crossing at waypoint 7 at first, then standing at its kerb.
+        s = t_ns / S
+        if s >= 9.0:
+            return kerb(t_ns)
+        return route_state(
+            next_waypoint_index=4 + int(s // 3),
+            distance_to_waypoint_m=3.0,
+            next_instruction=CROSSING,
+            distance_to_instruction_m=12.0 - s,
+        )
+
+    said = spoken(walk(18.0, Guidance(), lambda t: [], route=approach))
+    crossings = [t for t, text in said if "look left and right" in text]
+    assert len(crossings) == 1 and 2.0 <= crossings[0] < 9.0, said
+    (seen_s,) = [t for t, text in said if text == "no vehicle seen"]
+    assert seen_s >= 9.0 + 6.0 - 0.1
 
 
 def test_at_the_kerb_no_vehicle_seen_comes_after_a_quiet_scan_and_never_while_one_approaches():

@@ -556,7 +556,10 @@ def test_a_hazard_that_really_moves_to_another_sector_follows_after_the_hold():
 
 def test_route_phrases_waypoint_crossing_reroute_arrival():
     crossing = navigation_pb2.Instruction(
-        kind=navigation_pb2.INSTRUCTION_KIND_CROSSING, crossing_type="traffic_signals", signal_sound=True
+        kind=navigation_pb2.INSTRUCTION_KIND_CROSSING,
+        waypoint_index=2,
+        crossing_type="traffic_signals",
+        signal_sound=True,
     )
 
     def route(t: int) -> navigation_pb2.GuidanceState:
@@ -565,7 +568,11 @@ def test_route_phrases_waypoint_crossing_reroute_arrival():
             return route_state(relative_bearing_deg=5.0, distance_to_waypoint_m=42.0)
         if s < 6:
             return route_state(
-                next_waypoint_index=2, relative_bearing_deg=95.0, distance_to_waypoint_m=8.0, next_instruction=crossing
+                next_waypoint_index=2,
+                relative_bearing_deg=95.0,
+                distance_to_waypoint_m=8.0,
+                next_instruction=crossing,
+                distance_to_instruction_m=8.0,
             )
         if s < 9:
             return route_state(

@@ -3,6 +3,7 @@ helmet camera and IMU, the true ids and velocities of agents, seeded start jitte
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -95,12 +96,17 @@ def test_told_of_the_crossing_it_stops_at_the_kerb_scans_and_waits_while_a_car_i
     at_kerb = [s for s in before_clear if s.t_s >= stop.t_s]
     assert all(s.speed_mps == 0.0 for s in at_kerb)
     yaws = [s.head_yaw_deg for s in at_kerb]
-    assert min(yaws) == pytest.approx(-80.0) and max(yaws) == pytest.approx(80.0) and yaws[-1] == 0.0
+    assert min(yaws) == pytest.approx(-70.0) and max(yaws) == pytest.approx(70.0)
     scan_s = first(at_kerb, lambda s: s.drill == "wait").t_s - stop.t_s
-    assert scan_s == pytest.approx(320 / walker.SCAN_RATE_DPS, abs=0.1)  # -80, +80, forward at 60 deg/s
-    assert all(s.drill == "wait" for s in at_kerb if s.t_s > stop.t_s + scan_s + 0.1)  # the repeats hold it
+    legs = [0.0, *(yaw for yaw, _ in walker.SCAN_DEG_S)]
+    turning_s = sum(abs(b - a) for a, b in itertools.pairwise(legs)) / walker.SCAN_RATE_DPS
+    assert scan_s == pytest.approx(turning_s + sum(dwell for _, dwell in walker.SCAN_DEG_S), abs=0.1)
+    waiting = [s for s in at_kerb if s.t_s > stop.t_s + scan_s + 0.1]
+    assert all(s.drill == "wait" for s in waiting)  # the repeats hold it ...
+    assert min(s.head_yaw_deg for s in waiting) == pytest.approx(-70.0)  # ... and it scans on
     on_road = first(samples, lambda s: s.surface == "crossing")
     assert 44.0 < on_road.t_s < 46.0  # the all-clear: across
+    assert all(s.head_yaw_deg == 0.0 for s in samples if s.t_s > on_road.t_s + 2.5)  # looking ahead
     assert samples[-1].surface == "sidewalk" and samples[-1].along_m > crossing_starts_m + 6
 
 
@@ -354,3 +360,13 @@ def test_an_agent_timed_to_the_walker_sets_off_when_the_walker_gets_there():
     assert first == pytest.approx(48.0 + 2.4, abs=0.02)
     scenario = scenarios.for_seed(scenarios.load("person_crossing_path"), 4)
     assert build(scenario).things[-1].delay_s == scenario.agents[0].start_s != 2.4  # the jitter moves the delay
+
+
+def test_a_tracker_that_skips_frames_is_scored_on_its_last_output_for_a_while():
+    frame_ns = 66_000_000
+    truth = [movers.MotFrame(k * frame_ns, (1,), np.array([[0.0, 5.0]])) for k in range(10)]
+    every_other = [movers.MotFrame(k * frame_ns, (7,), np.array([[0.1, 5.0]])) for k in range(0, 10, 2)]
+    assert movers.mot_score(truth, every_other)["num_misses"] == 0
+    first_only = every_other[:1]  # then silent: its last output is stale after TRACKS_HELD_NS
+    held = movers.TRACKS_HELD_NS // frame_ns + 1
+    assert movers.mot_score(truth, first_only)["num_misses"] == 10 - held

@@ -167,3 +167,41 @@ def test_a_standing_object_whose_depth_bin_flips_between_sector_centres_is_not_m
         tracks = tracker.step([Fix(bearing, fwd, t, 0.05, bearing_sigma_deg=8.0)], t)
     assert len(tracks) == 1
     assert not tracks[0].moving, tracks[0].filter.speed_mps
+
+
+def test_regions_that_come_and_go_on_a_static_street_are_strung_into_no_moving_track():
+    """Standing at a kerb: each frame, seed 004's path may find a spurious region anywhere 2-4 m ahead. The tracker
+    strings some into tracks whose speed is real enough, but whose fixes no constant velocity explains."""
+    odo = Odometry()
+    odo.heading(0, 0.0)
+    odo.motion(0, 0.0, 0.0)
+    tracker = PointTracker(odo)
+    rng = np.random.default_rng(3)
+    moving, confirmed = 0, 0
+    for i in range(300):  # 20 s at 15 frames a second
+        t = i * NS // 15
+        fixes = [Fix(float(rng.uniform(-20, 20)), float(rng.uniform(2.0, 4.0)), t, 0.05) for _ in range(2)]
+        tracks = tracker.step(fixes, t)
+        confirmed += len(tracks)
+        moving += sum(tr.moving for tr in tracks)
+    assert confirmed > 0  # the tracker is fooled that far ...
+    assert moving == 0  # ... and no further
+
+
+def test_a_frame_is_placed_with_the_heading_at_its_capture_while_the_head_turns():
+    """Scanning at 60 deg/s, headings at 20 Hz arrive 100 ms ahead of the frame being placed: the newest one would
+    put a post 3 m ahead 6 degrees (0.3 m) off."""
+    odo = Odometry()
+    odo.motion(0, 0.0, 0.0)
+    tracker = PointTracker(odo)
+    sent = 0
+    for i in range(40):
+        t = i * NS // 15
+        while sent * NS // 20 <= t + NS // 10:
+            odo.heading(sent * NS // 20, (-80.0 + 60.0 * sent / 20) % 360)  # through north, wrapping at 360
+            sent += 1
+        facing = -80.0 + 60.0 * t / NS
+        tracks = tracker.step([Fix(-facing, 3.0, t, 0.05)], t)  # the post, due north
+    (track,) = tracks
+    assert track.filter.x[:2] == pytest.approx([0.0, 3.0], abs=0.05)
+    assert not track.moving

@@ -12,12 +12,14 @@ prediction and measurement, gated.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from services.detection.sort import assign
+from wayfinder.domain.geo import wrap_deg
 
 NS = 1_000_000_000
 GATE_M = 1.5  # a measurement farther than this (plus the track's uncertainty) from a track's prediction is another
@@ -27,6 +29,12 @@ MIN_HITS = 10
 MAX_AGE_S = 0.6
 ACCEL_MPS2 = 3.0  # a car braking or a walker turning: the process noise
 MOVING_MPS = 0.6  # slower over ground than this is standing (a walker's steps and stereo noise stay below)
+HEADING_HISTORY = 64  # 3 s of localization's heading at 20 Hz
+NIS_WEIGHT = 0.2
+# A track whose fixes the constant-velocity model does not explain (their normalised innovation squared, 2 on average
+# when it does) is no moving thing: seed 004's regions that come and go on a static street, strung into one track,
+# run at 20-57 while standing at a kerb; a car passing there at 2-8.
+MOVING_NIS_MAX = 12.0
 MOVING_CHI2 = 9.21  # chi-square, 2 degrees of freedom, 99 %: a standing thing is called moving 1 time in 100
 # Stereo range noise grows with the square of the range (sigma_z = z^2 sigma_d / (f B)); 0.25 px of disparity.
 DISPARITY_SIGMA_PX = 0.25
@@ -40,8 +48,11 @@ class Odometry:
     y_m: float = 0.0
     vx_mps: float = 0.0
     vy_mps: float = 0.0
-    camera_heading_deg: float = 0.0
+    camera_heading_deg: float = 0.0  # the latest
     stamp_ns: int | None = None  # of the last motion or heading taken
+    # (stamp, unwrapped heading) of the last second or so: a frame is placed with the heading when it was captured,
+    # not the newest (at 60 deg/s of head scan, 100 ms late is 6 degrees, 0.3 m sideways at 3 m).
+    _headings: deque[tuple[int, float]] = field(default_factory=lambda: deque(maxlen=HEADING_HISTORY))
 
     def motion(self, stamp_ns: int, speed_mps: float, course_deg: float) -> None:
         self._advance(stamp_ns)
@@ -51,6 +62,19 @@ class Odometry:
     def heading(self, stamp_ns: int, heading_deg: float) -> None:
         self._advance(stamp_ns)
         self.camera_heading_deg = heading_deg
+        if self._headings:
+            last_ns, last_deg = self._headings[-1]
+            if stamp_ns <= last_ns:
+                return  # late or repeated: the history stays in order
+            heading_deg = last_deg + wrap_deg(heading_deg - last_deg)
+        self._headings.append((stamp_ns, heading_deg))
+
+    def heading_at(self, stamp_ns: int) -> float:
+        """The camera's heading at `stamp_ns`, interpolated; the oldest or newest one outside the history."""
+        if not self._headings:
+            return self.camera_heading_deg
+        stamps, values = zip(*self._headings, strict=True)
+        return float(np.interp(stamp_ns, stamps, values))
 
     def _advance(self, stamp_ns: int) -> None:
         if self.stamp_ns is not None and stamp_ns > self.stamp_ns:
@@ -66,19 +90,19 @@ class Odometry:
     def to_world(self, bearing_deg: float, range_m: float, stamp_ns: int) -> tuple[float, float]:
         """A camera-relative bearing (positive right) and ground range, in the world frame."""
         x, y = self.position_at(stamp_ns)
-        a = math.radians(self.camera_heading_deg + bearing_deg)
+        a = math.radians(self.heading_at(stamp_ns) + bearing_deg)
         return x + range_m * math.sin(a), y + range_m * math.cos(a)
 
-    def covariance(self, bearing_deg: float, range_sigma_m: float, lateral_sigma_m: float) -> np.ndarray:
+    def covariance(self, bearing_deg: float, range_sigma_m: float, lateral_sigma_m: float, stamp_ns: int) -> np.ndarray:
         """The world-frame covariance of a fix at `bearing_deg` from the camera: `range_sigma_m` along the line of
         sight, `lateral_sigma_m` across it."""
-        a = math.radians(self.camera_heading_deg + bearing_deg)
+        a = math.radians(self.heading_at(stamp_ns) + bearing_deg)
         along, across = np.array([math.sin(a), math.cos(a)]), np.array([math.cos(a), -math.sin(a)])
         return range_sigma_m**2 * np.outer(along, along) + lateral_sigma_m**2 * np.outer(across, across)
 
-    def to_camera(self, dx_m: float, dy_m: float) -> tuple[float, float]:
-        """A world-frame vector in the camera's frame: (right, forward)."""
-        a = math.radians(self.camera_heading_deg)
+    def to_camera(self, dx_m: float, dy_m: float, stamp_ns: int) -> tuple[float, float]:
+        """A world-frame vector in the camera's frame at `stamp_ns`: (right, forward)."""
+        a = math.radians(self.heading_at(stamp_ns))
         return dx_m * math.cos(a) - dy_m * math.sin(a), dx_m * math.sin(a) + dy_m * math.cos(a)
 
 
@@ -95,6 +119,8 @@ class GroundFilter:
         self.p = np.diag([0.0, 0.0, 25.0, 25.0])  # no velocity known: up to ~5 m/s either way
         self.p[:2, :2] = cov
         self.stamp_ns = stamp_ns
+        self.nis: float | None = None  # running mean of the normalised innovation squared (2 on average if the
+        # measurements fit the model)
 
     def predicted(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
         dt = max(0.0, (stamp_ns - self.stamp_ns) / NS)
@@ -109,8 +135,12 @@ class GroundFilter:
         self.stamp_ns = max(self.stamp_ns, stamp_ns)
         h = np.eye(2, 4)
         s = h @ self.p @ h.T + cov
-        k = self.p @ h.T @ np.linalg.inv(s)
-        self.x = self.x + k @ (np.array([x_m, y_m]) - h @ self.x)
+        s_inv = np.linalg.inv(s)
+        innovation = np.array([x_m, y_m]) - h @ self.x
+        nis = float(innovation @ s_inv @ innovation)
+        self.nis = nis if self.nis is None else self.nis + NIS_WEIGHT * (nis - self.nis)
+        k = self.p @ h.T @ s_inv
+        self.x = self.x + k @ innovation
         self.p = (np.eye(4) - k @ h) @ self.p
 
     @property
@@ -119,10 +149,12 @@ class GroundFilter:
 
     @property
     def moving(self) -> bool:
-        """Faster over ground than a standing thing, and beyond the filter's own doubt (the velocity's
-        Mahalanobis distance from zero: a range rate is well measured when the bearing is not, and vice versa)."""
+        """Faster over ground than a standing thing, beyond the filter's own doubt (the velocity's Mahalanobis
+        distance from zero: a range rate is well measured when the bearing is not, and vice versa), and with fixes
+        that fit its motion."""
         v = self.x[2:]
-        return self.speed_mps > MOVING_MPS and float(v @ np.linalg.solve(self.p[2:, 2:], v)) > MOVING_CHI2
+        fits = self.nis is None or self.nis <= MOVING_NIS_MAX
+        return fits and self.speed_mps > MOVING_MPS and float(v @ np.linalg.solve(self.p[2:, 2:], v)) > MOVING_CHI2
 
 
 @dataclass(frozen=True)
@@ -160,8 +192,8 @@ def relative(odo: Odometry, f: GroundFilter, stamp_ns: int) -> Relative:
     dist = math.hypot(px, py)
     closing = -(px * vx + py * vy) / max(dist, 1e-6)
     t = max(0.0, -(px * vx + py * vy) / v2) if v2 > 1e-6 else 0.0
-    right, fwd = odo.to_camera(px, py)
-    v_right, v_fwd = odo.to_camera(vx, vy)
+    right, fwd = odo.to_camera(px, py, stamp_ns)
+    v_right, v_fwd = odo.to_camera(vx, vy, stamp_ns)
     approaching = closing > APPROACH_MPS
     return Relative(
         right,
@@ -218,7 +250,7 @@ class PointTracker:
 
     def step(self, fixes: Sequence[Fix], stamp_ns: int) -> list[GroundTrack]:
         points = [self.odometry.to_world(f.bearing_deg, f.range_m, f.stamp_ns) for f in fixes]
-        covs = [self.odometry.covariance(f.bearing_deg, f.sigma_m, f.lateral_sigma_m()) for f in fixes]
+        covs = [self.odometry.covariance(f.bearing_deg, f.sigma_m, f.lateral_sigma_m(), f.stamp_ns) for f in fixes]
         cost = np.full((len(fixes), len(self.tracks)), np.inf)
         for j, t in enumerate(self.tracks):
             x, p = t.filter.predicted(stamp_ns)

@@ -209,7 +209,7 @@ class Perception:
             if placed.range_m > 0:
                 x, y = self.odometry.to_world(placed.bearing_deg, placed.range_m, seen.stamp_ns)
                 fix = Fix(placed.bearing_deg, placed.range_m, seen.stamp_ns, seen.sigma_m[t.detection])
-                cov = self.odometry.covariance(fix.bearing_deg, fix.sigma_m, fix.lateral_sigma_m())
+                cov = self.odometry.covariance(fix.bearing_deg, fix.sigma_m, fix.lateral_sigma_m(), seen.stamp_ns)
                 if c.ground is None:
                     c.ground = GroundFilter(x, y, cov, seen.stamp_ns)
                 else:
@@ -269,7 +269,7 @@ class Perception:
         rel = relative(self.odometry, f, stamp_ns)
         o.velocity_x_mps, o.velocity_z_mps = rel.velocity_right_mps, rel.velocity_forward_mps
         x, _ = f.predicted(stamp_ns)
-        o.ground_velocity_x_mps, o.ground_velocity_z_mps = self.odometry.to_camera(float(x[2]), float(x[3]))
+        o.ground_velocity_x_mps, o.ground_velocity_z_mps = self.odometry.to_camera(float(x[2]), float(x[3]), stamp_ns)
         o.moving = f.moving
         o.approaching = rel.approaching
         o.closest_approach_s, o.closest_distance_m = rel.closest_s, rel.closest_m

@@ -35,7 +35,7 @@ from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb
 
 NS = 1_000_000_000
 CROSSING_ADVICE = "stop at the kerb, then look left and right"
-AT_KERB_M = 3.0  # the crossing's waypoint this near: the user is at its kerb (position error included)
+AT_KERB_M = 3.0  # the crossing's waypoint this near, or within the position's uncertainty: the user is at its kerb
 
 
 class Guidance:
@@ -204,18 +204,18 @@ class Guidance:
             if prev.on_route != s.on_route:
                 text = "back on route" if s.on_route else f"off route by {metres(s.off_route_distance_m)}"
                 out.append(navigation(text, f"off route {s.off_route_distance_m:.1f} m", "route status", now_ns))
-        crossing = (s.route_id, s.next_waypoint_index)
+        crossing = (s.route_id, s.next_instruction.waypoint_index)
         if (
             s.next_instruction.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING
             and crossing not in self._crossings_said
-            and s.distance_to_waypoint_m <= self.profile.crossing_announce_m
+            and s.distance_to_instruction_m <= self.profile.crossing_announce_m
         ):
             self._crossings_said.add(crossing)
             self._scan = CrossingScan(crossing)
             out.append(
                 navigation(
                     f"{crossing_text(s.next_instruction)}: {CROSSING_ADVICE}",
-                    f"crossing at waypoint {s.next_waypoint_index}, {s.distance_to_waypoint_m:.0f} m",
+                    f"crossing at waypoint {crossing[1]}, {s.distance_to_instruction_m:.0f} m",
                     "crossing",
                     now_ns,
                 )
@@ -228,10 +228,10 @@ class Guidance:
         scan, s = self._scan, self._state
         if scan is None or s is None:
             return
-        if (s.route_id, s.next_waypoint_index) != scan.crossing:
-            self._scan = None  # crossed, re-routed or turned back
+        if (s.route_id, s.next_instruction.waypoint_index) != scan.crossing:
+            self._scan = None  # crossed or re-routed
             return
-        if s.distance_to_waypoint_m > AT_KERB_M:
+        if s.distance_to_instruction_m > max(AT_KERB_M, s.h_accuracy_m):
             return
         if scan.at_kerb_ns is None:
             scan.at_kerb_ns = now_ns
@@ -242,7 +242,7 @@ class Guidance:
             self._speech.enqueue(
                 Utterance(
                     "no vehicle seen",
-                    f"crossing {s.next_waypoint_index}: none approaching in {self.profile.crossing_scan_s:g} s",
+                    f"crossing {scan.crossing[1]}: none approaching in {self.profile.crossing_scan_s:g} s",
                     audio_pb2.CUE_PRIORITY_NAVIGATION,
                     Category.NAVIGATION,
                     immediate=True,

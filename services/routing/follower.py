@@ -245,4 +245,6 @@ class RouteFollower:
         upcoming = None if self.arrived else self.upcoming_instruction()
         if upcoming is not None:
             msg.next_instruction.CopyFrom(upcoming)
+            ix, iy = self.line.xy[upcoming.waypoint_index]
+            msg.distance_to_instruction_m = math.hypot(ix - x, iy - y)
         return msg

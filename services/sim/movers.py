@@ -14,6 +14,7 @@ not closing.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -35,6 +36,7 @@ STAMP_MATCH_S = 0.5  # a cue's capture stamp takes the truth sampled nearest to 
 HISTORY_S = 3.0
 MOT_RANGE_M = 10.0  # the tracking truth: moving objects this near (nearest point)
 MOT_MATCH_M = 1.5
+TRACKS_HELD_NS = 200_000_000  # a tracker's last output stands for the frames it skipped, this long
 CLASS_WORDS: dict[int, tuple[str, ...]] = {
     truth_pb2.TRUE_CLASS_CAR: ("car", "vehicle", "truck", "bus"),
     truth_pb2.TRUE_CLASS_BICYCLE: ("bicycle", "bike", "cyclist", "vehicle"),  # a fast mover of no known class
@@ -141,14 +143,19 @@ class MotFrame:
 
 
 def mot_score(truth: list[MotFrame], tracks: list[MotFrame], max_distance_m: float = MOT_MATCH_M) -> dict:
-    """CLEAR-MOT and identity scores of `tracks` against `truth` frames (matched by stamp; a truth frame with no
-    tracks frame is all misses; a track within `max_distance_m` of a static thing that no moving object takes is
-    left out: tracking a pole is not wrong)."""
-    by_stamp = {f.stamp_ns: f for f in tracks}
+    """CLEAR-MOT and identity scores of `tracks` against `truth` frames (each against the latest tracks from a
+    frame captured at or before it, within TRACKS_HELD_NS: a tracker that skips a frame leaves the user its last
+    picture; a truth frame with none is all misses; a track within `max_distance_m` of a static thing that no
+    moving object takes is left out: tracking a pole is not wrong)."""
+    ordered = sorted(tracks, key=lambda f: f.stamp_ns)
+    stamps = [f.stamp_ns for f in ordered]
     acc = mm.MOTAccumulator(auto_id=True)
     max_d2 = max_distance_m**2
+    none = np.zeros((0, 2))
     for gt in truth:
-        hyp = by_stamp.get(gt.stamp_ns, MotFrame(gt.stamp_ns, (), np.zeros((0, 2))))
+        k = bisect.bisect_right(stamps, gt.stamp_ns) - 1
+        held = k >= 0 and gt.stamp_ns - stamps[k] <= TRACKS_HELD_NS
+        hyp = ordered[k] if held else MotFrame(gt.stamp_ns, (), none)
         keep = _not_static(hyp.xz_m, gt.xz_m, gt.ignore_xz_m, max_d2)
         ids = [i for i, k in zip(hyp.ids, keep, strict=True) if k]
         d = mm.distances.norm2squared_matrix(gt.xz_m.reshape(-1, 2), hyp.xz_m[keep].reshape(-1, 2), max_d2=max_d2)

@@ -82,6 +82,8 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("depth.grid"), grids.put, required=False)
     obstacles: queue.SimpleQueue[perception_pb2.ObstacleList] = queue.SimpleQueue()
     service.subscribe(registry.topic("depth.obstacles"), obstacles.put, required=False)
+    tracks: queue.SimpleQueue[perception_pb2.ObstacleList] = queue.SimpleQueue()
+    service.subscribe(registry.topic("detection.obstacles"), tracks.put, required=False)
     service.ready()
     log.info(
         "walking %s: %.0f m, %d obstacles and agents, speed %s",
@@ -101,6 +103,8 @@ def main(service: Service, settings: Settings) -> None:
             sim.saw_grid(grids.get())
         while not obstacles.empty():
             sim.saw_obstacles(obstacles.get())
+        while not tracks.empty():
+            sim.saw_tracks(tracks.get())
         t0 = time.perf_counter()
         for name, msg in sim.tick():
             pubs[name].put(msg)

@@ -83,6 +83,13 @@ class Simulation:
             obstacles, truth.objects(self.world, self.world.things, self.t_s, w.x_m, w.y_m, head.heading_deg)
         )
 
+    def saw_tracks(self, tracks: perception_pb2.ObstacleList) -> None:
+        """The detection service's tracks (head frame, from the frame captured at their stamp), for MOT scores."""
+        rad = np.radians([o.bearing_deg for o in tracks.obstacles])
+        r = np.array([o.range_m for o in tracks.obstacles])
+        xz = np.stack([r * np.sin(rad), r * np.cos(rad)], axis=1) if len(r) else np.zeros((0, 2))
+        self.evaluation.tracks(tracks.header.stamp_ns, [o.id for o in tracks.obstacles], xz)
+
     # -- stepping ---------------------------------------------------------------------------------
     def head(self) -> HeadPose:
         w = self.walker

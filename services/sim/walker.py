@@ -57,7 +57,10 @@ DROP_WORDS = ("drop", "kerb", "step", "hole")
 # At a crossing (guidance's phrases, matched by key words in what is said): stop at the kerb, scan, wait while a
 # vehicle is announced approaching, cross on the all-clear, or when no vehicle was announced for CROSS_QUIET_S.
 CROSSING_KEY, CLEAR_KEY, WAIT_KEYS = "look left and right", "no vehicle seen", ("approaching", "wait")
-SCAN_YAWS_DEG, SCAN_RATE_DPS = (-80.0, 80.0, 0.0), 60.0
+# Left, right, left again (the near lane's side, as cane users are taught), a second at each: the camera needs
+# that long to tell a car's motion. Waiting, the walker scans again and again; crossing, it looks ahead.
+SCAN_DEG_S: tuple[tuple[float, float], ...] = ((-70.0, 1.0), (70.0, 1.0), (-70.0, 1.0), (0.0, 0.0))
+SCAN_RATE_DPS = 60.0
 CROSS_QUIET_S = 15.0
 KERB_PROBE_M = 0.5  # the cane tip finds the step down to the crossing this far ahead: the walker stops there
 KERB_DROP_M = 0.05
@@ -109,7 +112,8 @@ class Walker:
     # The crossing drill: "" (none), "kerb" (looking for it), "scan", "wait", "cross" (stepping across).
     crossing: str = ""
     _crossing_told_m: float = 0.0
-    _scan_left: list[float] = field(default_factory=list)
+    _scan_left: list[tuple[float, float]] = field(default_factory=list)  # (yaw, dwell) still to look at
+    _dwell_until_s: float | None = None
     _scan_from_s: float = math.inf
     _scan_done_s: float = math.inf
     _vehicle_heard_s: float = -math.inf
@@ -192,7 +196,8 @@ class Walker:
             elif self.distance_m - self._crossing_told_m > KERB_SEARCH_M:
                 self.crossing = ""
             elif self._kerb_ahead(world):
-                self.crossing, self._scan_left, self._scan_from_s = "scan", list(SCAN_YAWS_DEG), t_s
+                self.crossing, self._scan_left, self._scan_from_s = "scan", list(SCAN_DEG_S), t_s
+                self._dwell_until_s = None
         elif self.crossing == "scan" and not self._scan_left:
             self.crossing, self._scan_done_s = "wait", t_s
         elif self.crossing == "wait":
@@ -205,12 +210,19 @@ class Walker:
                 self._stepped_down = True
             elif self._stepped_down:
                 self.crossing = ""  # up on the other side
-        target = self._scan_left[0] if self.crossing == "scan" else 0.0
+        if self.crossing == "wait" and not self._scan_left:
+            self._scan_left = list(SCAN_DEG_S)
+        scanning = self.crossing in ("scan", "wait") and self._scan_left
+        target = self._scan_left[0][0] if scanning else 0.0
         turn = max(-SCAN_RATE_DPS * dt_s, min(SCAN_RATE_DPS * dt_s, target - self.head_yaw_deg))
         self.head_yaw_deg += turn
         self.head_yaw_rate_dps = turn / dt_s
-        if self.crossing == "scan" and abs(target - self.head_yaw_deg) < 1e-6:
-            self._scan_left.pop(0)
+        if scanning and abs(target - self.head_yaw_deg) < 1e-6:
+            if self._dwell_until_s is None:
+                self._dwell_until_s = t_s + self._scan_left[0][1]
+            if t_s >= self._dwell_until_s:
+                self._scan_left.pop(0)
+                self._dwell_until_s = None
 
     def _kerb_ahead(self, world: World) -> bool:
         """The cane tip, KERB_PROBE_M ahead, finds the step down onto the crossing."""

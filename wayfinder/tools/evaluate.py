@@ -30,6 +30,8 @@ SENSOR_SERVICES = ("camera", "sonar", "gnss", "imu")
 # Frames are the bulk of a recording (7 MB/s at 320x240 stereo); the demo keeps everything else.
 DEMO_RECORDING_EXCLUDES = "camera.stereo,camera.rgbd,camera.color,sim.truth.labels"
 RIG = "eval"
+# The simulator renders both eyes in software; beside the whole stack on 2 cores it runs at about half speed.
+SIM_SLOWDOWN = 2.5
 
 
 def _specs(variables: dict[str, str], record: bool) -> list[compose.ServiceSpec]:
@@ -107,7 +109,7 @@ def run_scenario(
                 registry.topic("sim.event").key(RIG),
                 lambda s: emit(_event(truth_pb2.SimEvent.FromString(s.payload.to_bytes()))),
             )
-            wall_budget = scenario.duration_s / (speed or 4) + 120
+            wall_budget = scenario.duration_s / (speed or 4) * SIM_SLOWDOWN + 120
             if not launcher.services[SIM].finished.wait(wall_budget):
                 raise SettingsError(f"{scenario.name}: the simulator did not finish within {wall_budget:.0f} s")
             cues.undeclare()
