@@ -78,11 +78,24 @@ def test_a_car_passing_far_in_front_or_going_away_is_no_alarm():
     assert not [text for _, text in going if "wait" in text], going
 
 
-def kerb(t_ns: int) -> navigation_pb2.GuidanceState:
-    # The crossing's waypoint counts as reached at the kerb: the next one is across the road.
+def kerb(t_ns: int, scan_deg: float = 70.0) -> navigation_pb2.GuidanceState:
+    """Standing at the kerb, the head turning left and right (a 5 s cycle). The crossing's waypoint counts as
+    reached there: the next one is across the road, due north."""
+    head_deg = scan_deg * math.sin(2 * math.pi * t_ns / (5 * S))
     return route_state(
-        next_waypoint_index=8, distance_to_waypoint_m=7.0, next_instruction=CROSSING, distance_to_instruction_m=1.0
+        next_waypoint_index=8,
+        distance_to_waypoint_m=7.0,
+        bearing_to_waypoint_deg=0.0,
+        relative_bearing_deg=-head_deg,
+        next_instruction=CROSSING,
+        distance_to_instruction_m=1.0,
     )
+
+
+def test_no_vehicle_seen_is_never_said_to_a_user_who_does_not_look_both_ways():
+    for scan_deg in (0.0, 30.0):
+        said = spoken(walk(20.0, Guidance(), lambda t, d=scan_deg: [], route=lambda t, d=scan_deg: kerb(t, d)))
+        assert "no vehicle seen" not in [text for _, text in said], scan_deg
 
 
 def test_a_crossing_beyond_several_waypoints_is_announced_once_and_scanned_at_its_kerb():

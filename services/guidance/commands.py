@@ -69,7 +69,8 @@ class Profile(BaseModel):
     # mover_warn_s is urgent at any range: a car at 10 m/s must be told 3 s or more before it arrives.
     mover_warn_s: float = Field(5.0, ge=1, le=15)
     mover_pass_m: float = Field(1.5, gt=0, le=5)
-    # At a crossing's kerb, "no vehicle seen" once this long has passed with no vehicle approaching (the scan).
+    # At a crossing's kerb, "no vehicle seen" once this long has passed with no vehicle approaching, the head having
+    # looked both ways within it (the scan).
     crossing_scan_s: float = Field(6.0, ge=2, le=30)
     # Bin-edge hysteresis: a hazard leaves its bin only this far past an edge and after min_hold_s there.
     bearing_hysteresis_deg: float = Field(5.0, ge=0, le=20)

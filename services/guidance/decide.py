@@ -8,8 +8,9 @@ so a walk replays identically. Call `tick` every 20-50 ms: the beacon is late by
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from services.guidance import commands
 from services.guidance.beep_table import BEEP_TABLES
@@ -30,11 +31,15 @@ from services.guidance.speech_policy import (
     navigation,
     waypoint_text,
 )
+from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
 NS = 1_000_000_000
 CROSSING_ADVICE = "stop at the kerb, then look left and right"
+# The head swept twice this far within the scan's window: it looked both ways along the road, the camera (75 deg
+# wide) seeing along it each way when the sweep is centred across the road.
+LOOKED_ASIDE_DEG = 45.0
 AT_KERB_M = 3.0  # the crossing's waypoint this near, or within the position's uncertainty: the user is at its kerb
 
 
@@ -223,8 +228,9 @@ class Guidance:
         return out
 
     def _crossing_scan(self, hazards: list[Hazard], now_ns: int) -> None:
-        """At the kerb of an announced crossing: once `crossing_scan_s` has passed there with no vehicle or cyclist
-        approaching, "no vehicle seen" (what the system saw, never that it is safe)."""
+        """At the kerb of an announced crossing: once the head has swept both ways within `crossing_scan_s` and
+        nothing (vehicle or cyclist) has approached for that long, "no vehicle seen" (what the system saw, never
+        that it is safe). A user who does not turn their head is never told it."""
         scan, s = self._scan, self._state
         if scan is None or s is None:
             return
@@ -233,16 +239,25 @@ class Guidance:
             return
         if s.distance_to_instruction_m > max(AT_KERB_M, s.h_accuracy_m):
             return
+        heading = s.bearing_to_waypoint_deg - s.relative_bearing_deg  # the head's, as localization gives it
         if scan.at_kerb_ns is None:
             scan.at_kerb_ns = now_ns
+        window_ns = self.profile.crossing_scan_s * NS
+        if scan.headings:
+            heading = scan.headings[-1][1] + wrap_deg(heading - scan.headings[-1][1])
+        scan.headings.append((now_ns, heading))
+        while now_ns - scan.headings[0][0] > window_ns:
+            scan.headings.popleft()
         if any(h.approaching and h.family in ("vehicle", "bicycle") for h in hazards):
             scan.vehicle_ns = now_ns
-        quiet_since = max(scan.at_kerb_ns, scan.vehicle_ns)
-        if now_ns - quiet_since >= self.profile.crossing_scan_s * NS:
+        quiet = now_ns - max(scan.at_kerb_ns, scan.vehicle_ns) >= window_ns
+        turns = [h for _, h in scan.headings]
+        looked = max(turns) - min(turns) >= 2 * LOOKED_ASIDE_DEG
+        if quiet and looked:
             self._speech.enqueue(
                 Utterance(
                     "no vehicle seen",
-                    f"crossing {scan.crossing[1]}: none approaching in {self.profile.crossing_scan_s:g} s",
+                    f"crossing {scan.crossing[1]}: looked both ways, none approaching in {window_ns / NS:g} s",
                     audio_pb2.CUE_PRIORITY_NAVIGATION,
                     Category.NAVIGATION,
                     immediate=True,
@@ -255,6 +270,7 @@ class Guidance:
 class CrossingScan:
     crossing: tuple[int, int]  # route id, waypoint index
     at_kerb_ns: int | None = None
+    headings: deque[tuple[int, float]] = field(default_factory=deque)  # the head's (unwrapped) in the window
     vehicle_ns: int = 0
 
 
