@@ -109,11 +109,13 @@ def test_a_crossing_beyond_several_waypoints_is_announced_once_and_scanned_at_it
             distance_to_waypoint_m=3.0,
             next_instruction=CROSSING,
             distance_to_instruction_m=12.0 - s,
+            h_accuracy_m=1.0,
         )
 
-    said = spoken(walk(18.0, Guidance(), lambda t: [], route=approach))
-    crossings = [t for t, text in said if "look left and right" in text]
-    assert len(crossings) == 1 and 2.0 <= crossings[0] < 9.0, said
+    cues = walk(18.0, Guidance(), lambda t: [], route=approach)
+    said = spoken(cues)
+    crossings = [c.reason for _, c in cues if "look left and right" in c.text]
+    assert crossings == ["crossing at waypoint 7, 11 m"], said  # 10 m plus the position's 1 m accuracy
     (seen_s,) = [t for t, text in said if text == "no vehicle seen"]
     assert seen_s >= 9.0 + 6.0 - 0.1
 

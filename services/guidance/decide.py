@@ -213,7 +213,8 @@ class Guidance:
         if (
             s.next_instruction.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING
             and crossing not in self._crossings_said
-            and s.distance_to_instruction_m <= self.profile.crossing_announce_m
+            # Within the announcement distance, or possibly so: a position 8 m behind would tell it at the kerb.
+            and s.distance_to_instruction_m <= self.profile.crossing_announce_m + s.h_accuracy_m
         ):
             self._crossings_said.add(crossing)
             self._scan = CrossingScan(crossing)

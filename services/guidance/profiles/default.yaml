@@ -17,7 +17,7 @@ urgent_beep_period_s: 0.5
 lateral_beep_period_s: 4.0    # an unchanged hazard in a lateral sector (a wall alongside)
 beep_smooth_rate: false       # seed 002 6.3: repetition rate rising smoothly with nearness, not by band
 position_warn_m: 10.0         # say so when the position is worse than this
-crossing_announce_m: 10.0     # announce a crossing this far before it
+crossing_announce_m: 10.0     # announce a crossing this far before it (plus the position's accuracy)
 mover_warn_s: 5.0             # a mover passing nearer than mover_pass_m sooner than this is urgent, at any range
 mover_pass_m: 1.5
 crossing_scan_s: 6.0          # at a crossing's kerb: "no vehicle seen" after this long with none approaching
