@@ -370,3 +370,14 @@ def test_a_tracker_that_skips_frames_is_scored_on_its_last_output_for_a_while():
     first_only = every_other[:1]  # then silent: its last output is stale after TRACKS_HELD_NS
     held = movers.TRACKS_HELD_NS // frame_ns + 1
     assert movers.mot_score(truth, first_only)["num_misses"] == 10 - held
+
+
+def test_the_tracking_truth_is_what_the_camera_sees():
+    evaluation = Evaluation(100.0, GRID_6X2)
+    seen = thing(1, truth_pb2.TRUE_CLASS_CAR, "car", -3.0, 5.0, (1.0, 0.0))
+    behind = thing(2, truth_pb2.TRUE_CLASS_BICYCLE, "bicycle", 0.0, -4.0, (0.0, 1.0))
+    movers_now, static = movers.states([seen, behind], 0.0, (0.0, 0.0), (0.0, 0.0), 0.0, 0.0)
+    evaluation.movers.frame(0, movers_now, static, in_view={1})
+    truth = evaluation.report()["tracking_truth"]
+    assert [[i for i, *_ in f[1]] for f in truth["frames"]] == [[1]]
+    assert truth["out_of_view_object_frames"] == 1

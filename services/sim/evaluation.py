@@ -324,7 +324,7 @@ def format_table(reports: dict[str, dict]) -> str:
         if r.get("tracking"):
             t = r["tracking"]
             lines.append(
-                f"{'':<4}tracking (moving, within 10 m): MOTA {t['mota']:.3f}, IDF1 {t['idf1']:.3f}, "
+                f"{'':<4}tracking (moving, within 10 m, in view): MOTA {t['mota']:.3f}, IDF1 {t['idf1']:.3f}, "
                 f"{t['num_switches']:.0f} id switches, {t['num_frames']:.0f} frames"
             )
     for name, r in reports.items():

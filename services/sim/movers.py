@@ -36,6 +36,9 @@ STAMP_MATCH_S = 0.5  # a cue's capture stamp takes the truth sampled nearest to 
 HISTORY_S = 3.0
 MOT_RANGE_M = 10.0  # the tracking truth: moving objects this near (nearest point)
 MOT_MATCH_M = 1.5
+# A camera tracks what it sees: the tracking truth is the movers with this many pixels in the left image (a car
+# behind the walker, or beside it while the head looks the other way, is the announcement scores' business).
+MOT_VISIBLE_PX = 100
 TRACKS_HELD_NS = 200_000_000  # a tracker's last output stands for the frames it skipped, this long
 CLASS_WORDS: dict[int, tuple[str, ...]] = {
     truth_pb2.TRUE_CLASS_CAR: ("car", "vehicle", "truck", "bus"),
@@ -238,6 +241,7 @@ class Movers:
         self._history: deque[tuple[int, float, list[MoverState]]] = deque()
         self.truth_frames: list[MotFrame] = []
         self.track_frames: list[MotFrame] = []
+        self.out_of_view_frames = 0  # object-frames within MOT_RANGE_M the camera did not see: not scored
 
     def observe(self, stamp_ns: int, t_s: float, movers: list[MoverState]) -> None:
         """The moving truth at `t_s` (captured at monotonic `stamp_ns`)."""
@@ -249,9 +253,19 @@ class Movers:
         while self._history and t_s - self._history[0][1] > HISTORY_S:
             self._history.popleft()
 
-    def frame(self, stamp_ns: int, movers: list[MoverState], static_xz_m: list[tuple[float, float]]) -> None:
-        """The tracking truth of one camera frame: moving objects within MOT_RANGE_M (nearest points)."""
-        near = [s for s in movers if s.range_m <= MOT_RANGE_M]
+    def frame(
+        self,
+        stamp_ns: int,
+        movers: list[MoverState],
+        static_xz_m: list[tuple[float, float]],
+        in_view: set[int] | None = None,
+    ) -> None:
+        """The tracking truth of one camera frame: moving objects within MOT_RANGE_M (nearest points) that the
+        camera sees (`in_view`, ids with MOT_VISIBLE_PX or more in the left image; all when unknown)."""
+        near = [s for s in movers if s.range_m <= MOT_RANGE_M and (in_view is None or s.object_id in in_view)]
+        self.out_of_view_frames += sum(
+            1 for s in movers if s.range_m <= MOT_RANGE_M and in_view is not None and s.object_id not in in_view
+        )
         self.truth_frames.append(
             MotFrame(
                 stamp_ns,
@@ -289,6 +303,8 @@ class Movers:
         return {
             "frame": "head, level: x right, z forward (m); nearest points",
             "within_m": MOT_RANGE_M,
+            "in_view_px": MOT_VISIBLE_PX,
+            "out_of_view_object_frames": self.out_of_view_frames,
             "frames": [
                 [
                     f.stamp_ns,

@@ -299,11 +299,13 @@ class Simulation:
                 )
             )
         if left is not None and self.rig.labels:
-            visible = {int(i) for i in np.unique(left.thing_ids) if i}
+            ids, pixels = np.unique(left.thing_ids, return_counts=True)
+            visible = {int(i) for i in ids if i}
+            in_view = {int(i) for i, n in zip(ids, pixels, strict=True) if i and n >= movers.MOT_VISIBLE_PX}
             if (left.labels == LABEL["building"]).any():
                 visible.add(truth.WALL_ID)
         else:
-            visible = None
+            visible = in_view = None
         head, w = self.head(), self.walker
         at = (self.world, self.world.things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
         truth_now = FrameTruth.of(truth.grid(*at), truth.grid(*at, margin_m=frontal.MARGIN_M), visible)
@@ -311,7 +313,7 @@ class Simulation:
         ahead_z = self.world.ground_z(head.x_m + PLANE_AHEAD_M * math.sin(h), head.y_m + PLANE_AHEAD_M * math.cos(h))
         over_ahead_m = head.z_m + self.world.ground_z(head.x_m, head.y_m) - ahead_z
         self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg, over_ahead_m)
-        self.evaluation.movers.frame(stamp, *self.moving_truth(head))
+        self.evaluation.movers.frame(stamp, *self.moving_truth(head), in_view)
         if self.rig.labels and left is not None:
             h, w = left.labels.shape
             labels = image_pb2.Image(
