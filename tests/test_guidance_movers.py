@@ -150,3 +150,14 @@ def test_a_fast_mover_keeps_one_guidance_track_by_the_producers_id_though_its_ra
         g.tick(t)
         track_ids |= {h.track_id for h in g.hazards if h.family == "vehicle"}
     assert len(track_ids) == 1
+
+
+def test_at_the_kerb_the_kerb_is_said_once_though_the_scan_takes_it_out_of_view_and_back():
+    def kerb_ahead(t_ns: int) -> list[P.Obstacle]:
+        in_view = (t_ns // (S // 2)) % 5 < 3  # the head scans: seen 1.5 s in each 2.5 s
+        return [P.Obstacle(bearing_deg=0.0, range_m=1.7, obstacle_class=P.OBSTACLE_CLASS_KERB)] if in_view else []
+
+    said = [text for _, text in spoken(walk(20.0, Guidance(), kerb_ahead, route=kerb))]
+    assert said.count("urgent kerb ahead") == 1, said
+    away = [text for _, text in spoken(walk(20.0, Guidance(), kerb_ahead))]  # no crossing: each return is news
+    assert away.count("urgent kerb ahead") > 1, away

@@ -140,6 +140,9 @@ class Guidance:
         said = self._speech.next(self._hazard_utterance(hazards, placed, targets, now_ns), self.controls, now_ns)
         if said is not None:
             cues.append(said.cue())
+            kerb = self._kerb_scan()
+            if kerb is not None and said.track is not None:
+                kerb.kerb_said |= any(h.drop and h.track_id == said.track[0] for h in hazards)
         self._speech.forget_except({h.track_id for h in hazards})
         beacon = self._beacon_cue(now_ns)
         if beacon is not None:
@@ -158,9 +161,12 @@ class Guidance:
         pool = [
             h for h in hazards if h.urgent or h.track_id in told or h.family != "obstruction" or h.head_level or h.drop
         ]
+        kerb = self._kerb_scan()
         for h in speech_order(pool):
             if not self.controls.may_speak(Category.URGENT_HAZARD if h.urgent else Category.HAZARD):
                 continue
+            if h.drop and kerb is not None and kerb.kerb_said:
+                continue  # standing at the kerb the user was told to stop at: said once, then only beeped
             where = placed[h.track_id]
             if not self._speech.changed(h.track_id, hazard_place(h, where)):
                 continue
@@ -228,6 +234,11 @@ class Guidance:
             )
         return out
 
+    def _kerb_scan(self) -> CrossingScan | None:
+        """The scan of the crossing at whose kerb the user stands, if any."""
+        scan = self._scan
+        return scan if scan is not None and scan.at_kerb_ns is not None else None
+
     def _crossing_scan(self, hazards: list[Hazard], now_ns: int) -> None:
         """At the kerb of an announced crossing: once the head has swept both ways within `crossing_scan_s` and
         nothing (vehicle or cyclist) has approached for that long, "no vehicle seen" (what the system saw, never
@@ -250,11 +261,11 @@ class Guidance:
         while now_ns - scan.headings[0][0] > window_ns:
             scan.headings.popleft()
         if any(h.approaching and h.family in ("vehicle", "bicycle") for h in hazards):
-            scan.vehicle_ns = now_ns
+            scan.vehicle_ns, scan.cleared = now_ns, False  # a clear said before this one no longer holds
         quiet = now_ns - max(scan.at_kerb_ns, scan.vehicle_ns) >= window_ns
         turns = [h for _, h in scan.headings]
         looked = max(turns) - min(turns) >= 2 * LOOKED_ASIDE_DEG
-        if quiet and looked:
+        if quiet and looked and not scan.cleared:
             self._speech.enqueue(
                 Utterance(
                     "no vehicle seen",
@@ -264,7 +275,7 @@ class Guidance:
                     immediate=True,
                 )
             )
-            self._scan = None
+            scan.cleared = True  # once; the scan stays until the crossing is behind (the kerb said once)
 
 
 @dataclass
@@ -273,6 +284,9 @@ class CrossingScan:
     at_kerb_ns: int | None = None
     headings: deque[tuple[int, float]] = field(default_factory=deque)  # the head's (unwrapped) in the window
     vehicle_ns: int = 0
+    cleared: bool = False  # "no vehicle seen" said, and no vehicle approaching since
+    kerb_said: bool = False  # a kerb or drop ahead was said while standing here
+    # (the head's scan takes it out of view and back: a new track each time, not news)
 
 
 def _degraded(n: Notice) -> Utterance:
