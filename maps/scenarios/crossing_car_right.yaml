@@ -8,7 +8,7 @@ start: {lat: 43.7380587, lon: 7.4272994}
 via:
   - {lat: 43.7379149, lon: 7.4269136, cross: true}
 destination: {lat: 43.7377800, lon: 7.4262414}
-duration_s: 150
+duration_s: 200
 agent_start_jitter_s: 2.0
 agents:
   # 8 m/s in the eastbound lane, 55 m off, following the road; it sets off when the walker is 10 m from the
