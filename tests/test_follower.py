@@ -104,6 +104,10 @@ def test_waypoints_instructions_and_arrival_along_an_l_shaped_route():
             assert state.distance_to_instruction_m == pytest.approx(30.0, abs=0.01)
         if s == 60.0:  # the next waypoint is 2, the next instruction the turn there
             assert state.distance_to_instruction_m == pytest.approx(40.0, abs=0.01)
+        if s == 51.5:  # 1.5 m past the crossing: within the position's 2 m accuracy, not yet behind
+            assert state.next_instruction.kind == K.INSTRUCTION_KIND_CROSSING
+        if s == 52.5:
+            assert state.next_instruction.kind == K.INSTRUCTION_KIND_TURN_LEFT
         if s == 20.0:
             assert state.route_id == 42 and state.h_accuracy_m == 2.0
         for e in events:

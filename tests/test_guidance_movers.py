@@ -161,3 +161,20 @@ def test_at_the_kerb_the_kerb_is_said_once_though_the_scan_takes_it_out_of_view_
     assert said.count("urgent kerb ahead") == 1, said
     away = [text for _, text in spoken(walk(20.0, Guidance(), kerb_ahead))]  # no crossing: each return is news
     assert away.count("urgent kerb ahead") > 1, away
+
+
+def test_a_kerb_seen_ahead_near_the_crossing_is_its_kerb_when_the_position_lags():
+    """The estimate 9 m from the crossing (4 m accuracy) while the user stands at its kerb, which depth sees."""
+
+    def lagging(t_ns: int) -> navigation_pb2.GuidanceState:
+        s = kerb(t_ns)
+        s.distance_to_instruction_m, s.h_accuracy_m = 9.0, 4.0
+        return s
+
+    def kerb_ahead(t_ns: int) -> list[P.Obstacle]:
+        return [P.Obstacle(bearing_deg=0.0, range_m=1.7, obstacle_class=P.OBSTACLE_CLASS_KERB)]
+
+    said = [text for _, text in spoken(walk(14.0, Guidance(), kerb_ahead, route=lagging))]
+    assert "no vehicle seen" in said, said
+    nothing_seen = [text for _, text in spoken(walk(14.0, Guidance(), lambda t: [], route=lagging))]
+    assert "no vehicle seen" not in nothing_seen  # 9 m off and no kerb in sight: not at it

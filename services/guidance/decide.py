@@ -40,6 +40,7 @@ CROSSING_ADVICE = "stop at the kerb, then look left and right"
 # The head swept twice this far within the scan's window: it looked both ways along the road, the camera (75 deg
 # wide) seeing along it each way when the sweep is centred across the road.
 LOOKED_ASIDE_DEG = 45.0
+KERB_SEEN_M, KERB_SEEN_DEG = 2.5, 30.0  # a kerb or step down this near ahead: the user stands at it
 AT_KERB_M = 3.0  # the crossing's waypoint this near, or within the position's uncertainty: the user is at its kerb
 
 
@@ -234,6 +235,17 @@ class Guidance:
             )
         return out
 
+    def _reached_kerb(self, s: navigation_pb2.GuidanceState, hazards: list[Hazard]) -> bool:
+        """At the announced crossing's kerb: its waypoint within AT_KERB_M or the position's accuracy, or a kerb
+        seen just ahead while the crossing may be near (a position 10 m behind the truth, its accuracy saying 4 m,
+        was seen at a zebra's kerb)."""
+        if s.distance_to_instruction_m <= max(AT_KERB_M, s.h_accuracy_m):
+            return True
+        near = s.distance_to_instruction_m <= self.profile.crossing_announce_m + s.h_accuracy_m
+        return near and any(
+            h.drop and h.range_m <= KERB_SEEN_M and abs(h.bearing_deg) <= KERB_SEEN_DEG for h in hazards
+        )
+
     def _kerb_scan(self) -> CrossingScan | None:
         """The scan of the crossing at whose kerb the user stands, if any."""
         scan = self._scan
@@ -249,11 +261,11 @@ class Guidance:
         if (s.route_id, s.next_instruction.waypoint_index) != scan.crossing:
             self._scan = None  # crossed or re-routed
             return
-        if s.distance_to_instruction_m > max(AT_KERB_M, s.h_accuracy_m):
-            return
-        heading = s.bearing_to_waypoint_deg - s.relative_bearing_deg  # the head's, as localization gives it
         if scan.at_kerb_ns is None:
-            scan.at_kerb_ns = now_ns
+            if not self._reached_kerb(s, hazards):
+                return
+            scan.at_kerb_ns = now_ns  # from here until the crossing is behind: the scan takes the kerb out of view
+        heading = s.bearing_to_waypoint_deg - s.relative_bearing_deg  # the head's, as localization gives it
         window_ns = self.profile.crossing_scan_s * NS
         if scan.headings:
             heading = scan.headings[-1][1] + wrap_deg(heading - scan.headings[-1][1])

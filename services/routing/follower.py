@@ -212,10 +212,11 @@ class RouteFollower:
         req.destination.CopyFrom(self.route.waypoints[-1].position)
         return req
 
-    def upcoming_instruction(self) -> navigation_pb2.Instruction | None:
-        """The first instruction not yet behind the user."""
+    def upcoming_instruction(self, h_accuracy_m: float = 0.0) -> navigation_pb2.Instruction | None:
+        """The first instruction not yet behind the user: passed by more than the position's accuracy (1 m at
+        least), as a user waiting at a crossing's kerb is while the estimate wanders."""
         for ins in self.instructions:
-            if self.line.cum_m[ins.waypoint_index] >= self.along_m - 1.0:
+            if self.line.cum_m[ins.waypoint_index] >= self.along_m - max(1.0, h_accuracy_m):
                 return ins
         return None
 
@@ -242,7 +243,7 @@ class RouteFollower:
             h_accuracy_m=pose.h_accuracy_m,
         )
         msg.header.stamp_ns, msg.header.frame_id, msg.header.valid = stamp_ns, "wgs84", True
-        upcoming = None if self.arrived else self.upcoming_instruction()
+        upcoming = None if self.arrived else self.upcoming_instruction(pose.h_accuracy_m)
         if upcoming is not None:
             msg.next_instruction.CopyFrom(upcoming)
             ix, iy = self.line.xy[upcoming.waypoint_index]
