@@ -32,9 +32,6 @@ class MotionConfig:
     other_quadrants_share: float = 0.25  # of the other quadrants' points, in each quadrant's homography
     ransac_px: float = 1.0  # Th_1: error under a homography above this is off that homography
     min_homography_points: int = 12
-    # Beyond the seed: a fifth background model, one homography over all points. A person filling a quadrant
-    # takes its homography over, and that quadrant's background then fits none of the four.
-    global_homography: bool = True
     # A foreground point needs this many foreground neighbours (within two grid cells) moving like it, within
     # coherence_px: lone mismatches (repeated or aliased texture fools LK both ways) are dropped before k-means.
     coherent_neighbours: int = 2
@@ -155,9 +152,8 @@ class MotionPath:
         return p1[good], p2[good]
 
     def _off_background(self, p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, int]:
-        """Points off all four quadrant homographies and the global one (True = foreground), and how many quadrants
-        had one. Each quadrant's homography is fitted by RANSAC to its points and a random share of the other
-        quadrants'."""
+        """Points off all four quadrant homographies (True = foreground), and how many quadrants had one. Each
+        quadrant's homography is fitted by RANSAC to its points and a random share of the other quadrants'."""
         c = self.config
         quadrant = (p1[:, 0] >= c.width_px / 2).astype(np.intp) + 2 * (p1[:, 1] >= c.height_px / 2)
         moving = np.ones(len(p1), bool)
@@ -174,16 +170,9 @@ class MotionPath:
             if h is None:
                 continue
             fitted += 1
-            moving &= self._off(h, p1, p2)
-        if fitted and c.global_homography and len(p1) >= c.min_homography_points:
-            h, _ = cv2.findHomography(p1, p2, cv2.RANSAC, c.ransac_px)
-            if h is not None:
-                moving &= self._off(h, p1, p2)
+            projected = cv2.perspectiveTransform(p1.reshape(-1, 1, 2), h).reshape(-1, 2)
+            moving &= np.hypot(*(projected - p2).T) > c.ransac_px
         return moving, fitted
-
-    def _off(self, h: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
-        projected = cv2.perspectiveTransform(p1.reshape(-1, 1, 2), h).reshape(-1, 2)
-        return np.hypot(*(projected - p2).T) > self.config.ransac_px
 
     def _coherent(self, points: np.ndarray, flow: np.ndarray, moving: np.ndarray) -> np.ndarray:
         c = self.config
