@@ -8,13 +8,12 @@ so a walk replays identically. Call `tick` every 20-50 ms: the beacon is late by
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 from services.guidance import commands
 from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Category, Controls, Profile
+from services.guidance.crossing import CROSSING_ADVICE, CrossingDrill
 from services.guidance.degraded import DEFAULT_INPUTS, InputHealth, InputSpec, Notice
 from services.guidance.fusion import Hazard, Tracker, fuse
 from services.guidance.priority import BeepTarget, beep_targets, speech_order
@@ -31,17 +30,8 @@ from services.guidance.speech_policy import (
     navigation,
     waypoint_text,
 )
-from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
-
-NS = 1_000_000_000
-CROSSING_ADVICE = "stop at the kerb, then look left and right"
-# The head swept twice this far within the scan's window: it looked both ways along the road, the camera (75 deg
-# wide) seeing along it each way when the sweep is centred across the road.
-LOOKED_ASIDE_DEG = 45.0
-KERB_SEEN_M, KERB_SEEN_DEG = 2.5, 30.0  # a kerb or step down this near ahead: the user stands at it
-AT_KERB_M = 3.0  # the crossing's waypoint this near, or within the position's uncertainty: the user is at its kerb
 
 
 class Guidance:
@@ -61,8 +51,7 @@ class Guidance:
         self._obstacles: dict[str, perception_pb2.ObstacleList] = {}
         self._sonar: sensors_pb2.SonarRanges | None = None
         self._state: navigation_pb2.GuidanceState | None = None
-        self._crossings_said: set[tuple[int, int]] = set()
-        self._scan: CrossingScan | None = None
+        self._crossing = CrossingDrill(self.profile)
 
     # -- inputs (messages with header.valid false carry nothing to trust and do not count as fresh) --------
     def on_obstacles(self, msg: perception_pb2.ObstacleList, now_ns: int, input_name: str = "depth") -> None:
@@ -129,7 +118,13 @@ class Guidance:
         sonar = self._sonar if self._health.fresh("sonar", now_ns) else None
         tracked = self._tracker.update(fuse(vision, sonar), now_ns)
         hazards = self.hazards = [h for h in tracked if h.range_m <= self.profile.warning_range_m or h.urgent]
-        self._crossing_scan(hazards, now_ns)
+        clear = self._crossing.update(self._state, hazards, now_ns)
+        if clear is not None:
+            self._speech.enqueue(
+                Utterance(
+                    "no vehicle seen", clear, audio_pb2.CUE_PRIORITY_NAVIGATION, Category.NAVIGATION, immediate=True
+                )
+            )
         placed = self._holds.place(hazards, self.layout, now_ns)
 
         cues: list[audio_pb2.Cue] = []
@@ -141,9 +136,9 @@ class Guidance:
         said = self._speech.next(self._hazard_utterance(hazards, placed, targets, now_ns), self.controls, now_ns)
         if said is not None:
             cues.append(said.cue())
-            kerb = self._kerb_scan()
-            if kerb is not None and said.track is not None:
-                kerb.kerb_said |= any(h.drop and h.track_id == said.track[0] for h in hazards)
+            for h in hazards:
+                if said.track is not None and h.track_id == said.track[0]:
+                    self._crossing.said(h)
         self._speech.forget_except({h.track_id for h in hazards})
         beacon = self._beacon_cue(now_ns)
         if beacon is not None:
@@ -162,11 +157,11 @@ class Guidance:
         pool = [
             h for h in hazards if h.urgent or h.track_id in told or h.family != "obstruction" or h.head_level or h.drop
         ]
-        kerb = self._kerb_scan()
+        kerb_known = self._crossing.kerb_known()
         for h in speech_order(pool):
             if not self.controls.may_speak(Category.URGENT_HAZARD if h.urgent else Category.HAZARD):
                 continue
-            if h.drop and kerb is not None and kerb.kerb_said:
+            if h.drop and kerb_known:
                 continue  # standing at the kerb the user was told to stop at: said once, then only beeped
             where = placed[h.track_id]
             if not self._speech.changed(h.track_id, hazard_place(h, where)):
@@ -216,89 +211,16 @@ class Guidance:
             if prev.on_route != s.on_route:
                 text = "back on route" if s.on_route else f"off route by {metres(s.off_route_distance_m)}"
                 out.append(navigation(text, f"off route {s.off_route_distance_m:.1f} m", "route status", now_ns))
-        crossing = (s.route_id, s.next_instruction.waypoint_index)
-        if (
-            s.next_instruction.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING
-            and crossing not in self._crossings_said
-            # Within the announcement distance, or possibly so: a position 8 m behind would tell it at the kerb.
-            and s.distance_to_instruction_m <= self.profile.crossing_announce_m + s.h_accuracy_m
-        ):
-            self._crossings_said.add(crossing)
-            self._scan = CrossingScan(crossing)
+        if self._crossing.announce_due(s):
             out.append(
                 navigation(
                     f"{crossing_text(s.next_instruction)}: {CROSSING_ADVICE}",
-                    f"crossing at waypoint {crossing[1]}, {s.distance_to_instruction_m:.0f} m",
+                    f"crossing at waypoint {s.next_instruction.waypoint_index}, {s.distance_to_instruction_m:.0f} m",
                     "crossing",
                     now_ns,
                 )
             )
         return out
-
-    def _reached_kerb(self, s: navigation_pb2.GuidanceState, hazards: list[Hazard]) -> bool:
-        """At the announced crossing's kerb: its waypoint within AT_KERB_M or the position's accuracy, or a kerb
-        seen just ahead while the crossing may be near (a position 10 m behind the truth, its accuracy saying 4 m,
-        was seen at a zebra's kerb)."""
-        if s.distance_to_instruction_m <= max(AT_KERB_M, s.h_accuracy_m):
-            return True
-        near = s.distance_to_instruction_m <= self.profile.crossing_announce_m + s.h_accuracy_m
-        return near and any(
-            h.drop and h.range_m <= KERB_SEEN_M and abs(h.bearing_deg) <= KERB_SEEN_DEG for h in hazards
-        )
-
-    def _kerb_scan(self) -> CrossingScan | None:
-        """The scan of the crossing at whose kerb the user stands, if any."""
-        scan = self._scan
-        return scan if scan is not None and scan.at_kerb_ns is not None else None
-
-    def _crossing_scan(self, hazards: list[Hazard], now_ns: int) -> None:
-        """At the kerb of an announced crossing: once the head has swept both ways within `crossing_scan_s` and
-        nothing (vehicle or cyclist) has approached for that long, "no vehicle seen" (what the system saw, never
-        that it is safe). A user who does not turn their head is never told it."""
-        scan, s = self._scan, self._state
-        if scan is None or s is None:
-            return
-        if (s.route_id, s.next_instruction.waypoint_index) != scan.crossing:
-            self._scan = None  # crossed or re-routed
-            return
-        if scan.at_kerb_ns is None:
-            if not self._reached_kerb(s, hazards):
-                return
-            scan.at_kerb_ns = now_ns  # from here until the crossing is behind: the scan takes the kerb out of view
-        heading = s.bearing_to_waypoint_deg - s.relative_bearing_deg  # the head's, as localization gives it
-        window_ns = self.profile.crossing_scan_s * NS
-        if scan.headings:
-            heading = scan.headings[-1][1] + wrap_deg(heading - scan.headings[-1][1])
-        scan.headings.append((now_ns, heading))
-        while now_ns - scan.headings[0][0] > window_ns:
-            scan.headings.popleft()
-        if any(h.approaching and h.family in ("vehicle", "bicycle") for h in hazards):
-            scan.vehicle_ns, scan.cleared = now_ns, False  # a clear said before this one no longer holds
-        quiet = now_ns - max(scan.at_kerb_ns, scan.vehicle_ns) >= window_ns
-        turns = [h for _, h in scan.headings]
-        looked = max(turns) - min(turns) >= 2 * LOOKED_ASIDE_DEG
-        if quiet and looked and not scan.cleared:
-            self._speech.enqueue(
-                Utterance(
-                    "no vehicle seen",
-                    f"crossing {scan.crossing[1]}: looked both ways, none approaching in {window_ns / NS:g} s",
-                    audio_pb2.CUE_PRIORITY_NAVIGATION,
-                    Category.NAVIGATION,
-                    immediate=True,
-                )
-            )
-            scan.cleared = True  # once; the scan stays until the crossing is behind (the kerb said once)
-
-
-@dataclass
-class CrossingScan:
-    crossing: tuple[int, int]  # route id, waypoint index
-    at_kerb_ns: int | None = None
-    headings: deque[tuple[int, float]] = field(default_factory=deque)  # the head's (unwrapped) in the window
-    vehicle_ns: int = 0
-    cleared: bool = False  # "no vehicle seen" said, and no vehicle approaching since
-    kerb_said: bool = False  # a kerb or drop ahead was said while standing here
-    # (the head's scan takes it out of view and back: a new track each time, not news)
 
 
 def _degraded(n: Notice) -> Utterance:

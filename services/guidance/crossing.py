@@ -1,0 +1,111 @@
+"""A crossing the route knows (issue 15 item 7): announced with "stop at the kerb, then look left and right"; at its
+kerb, "no vehicle seen" once the head has swept both ways and nothing has approached for `crossing_scan_s`: what
+the system saw, never that it is safe. The kerb ahead is said once there; the scan takes it out of view and back."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from services.guidance.commands import Profile
+from services.guidance.fusion import NS, Hazard
+from wayfinder.domain.geo import wrap_deg
+from wayfinder.msgs import navigation_pb2
+
+CROSSING_ADVICE = "stop at the kerb, then look left and right"
+# The head swept twice this far within the scan's window: it looked both ways along the road, the camera (75 deg
+# wide) seeing along it each way when the sweep is centred across the road.
+LOOKED_ASIDE_DEG = 45.0
+KERB_SEEN_M, KERB_SEEN_DEG = 2.5, 30.0  # a kerb or step down this near ahead: the user stands at it
+AT_KERB_M = 3.0  # the crossing's waypoint this near, or within the position's uncertainty: the user is at its kerb
+
+
+@dataclass
+class CrossingScan:
+    crossing: tuple[int, int]  # route id, the crossing instruction's waypoint index
+    at_kerb_ns: int | None = None
+    headings: deque[tuple[int, float]] = field(default_factory=deque)  # the head's (unwrapped) in the window
+    vehicle_ns: int = 0
+    cleared: bool = False  # "no vehicle seen" said, and no vehicle approaching since
+    kerb_said: bool = False  # a kerb or drop ahead was said while standing here
+
+
+def crossing_key(s: navigation_pb2.GuidanceState) -> tuple[int, int]:
+    return s.route_id, s.next_instruction.waypoint_index
+
+
+class CrossingDrill:
+    def __init__(self, profile: Profile) -> None:
+        self.profile = profile
+        self._said: set[tuple[int, int]] = set()
+        self.scan: CrossingScan | None = None
+
+    def announce_due(self, s: navigation_pb2.GuidanceState) -> bool:
+        """A crossing instruction next, not yet announced, and within the announcement distance or possibly so (a
+        position 8 m behind would tell it at the kerb): True once, and its scan starts."""
+        key = crossing_key(s)
+        due = (
+            s.next_instruction.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING
+            and key not in self._said
+            and s.distance_to_instruction_m <= self.profile.crossing_announce_m + s.h_accuracy_m
+        )
+        if due:
+            self._said.add(key)
+            self.scan = CrossingScan(key)
+        return due
+
+    @property
+    def at_kerb(self) -> CrossingScan | None:
+        """The scan of the crossing at whose kerb the user stands, if any."""
+        scan = self.scan
+        return scan if scan is not None and scan.at_kerb_ns is not None else None
+
+    def kerb_known(self) -> bool:
+        """Standing at the kerb and told of it already: a kerb or drop ahead is beeped, not said again."""
+        scan = self.at_kerb
+        return scan is not None and scan.kerb_said
+
+    def said(self, hazard: Hazard) -> None:
+        scan = self.at_kerb
+        if scan is not None and hazard.drop:
+            scan.kerb_said = True
+
+    def update(self, s: navigation_pb2.GuidanceState | None, hazards: list[Hazard], now_ns: int) -> str | None:
+        """The reason for "no vehicle seen" when it is due now, else None."""
+        scan = self.scan
+        if scan is None or s is None:
+            return None
+        if crossing_key(s) != scan.crossing:
+            self.scan = None  # crossed or re-routed
+            return None
+        if scan.at_kerb_ns is None:
+            if not self._reached_kerb(s, hazards):
+                return None
+            scan.at_kerb_ns = now_ns  # from here until the crossing is behind: the scan takes the kerb out of view
+        window_ns = self.profile.crossing_scan_s * NS
+        heading = s.bearing_to_waypoint_deg - s.relative_bearing_deg  # the head's, as localization gives it
+        if scan.headings:
+            heading = scan.headings[-1][1] + wrap_deg(heading - scan.headings[-1][1])
+        scan.headings.append((now_ns, heading))
+        while now_ns - scan.headings[0][0] > window_ns:
+            scan.headings.popleft()
+        if any(h.approaching and h.family in ("vehicle", "bicycle") for h in hazards):
+            scan.vehicle_ns, scan.cleared = now_ns, False  # a clear said before this one no longer holds
+        quiet = now_ns - max(scan.at_kerb_ns, scan.vehicle_ns) >= window_ns
+        turns = [h for _, h in scan.headings]
+        looked = max(turns) - min(turns) >= 2 * LOOKED_ASIDE_DEG
+        if not (quiet and looked) or scan.cleared:
+            return None
+        scan.cleared = True  # once; the scan stays until the crossing is behind
+        return f"crossing {scan.crossing[1]}: looked both ways, none approaching in {window_ns / NS:g} s"
+
+    def _reached_kerb(self, s: navigation_pb2.GuidanceState, hazards: list[Hazard]) -> bool:
+        """At the announced crossing's kerb: its waypoint within AT_KERB_M or the position's accuracy, or a kerb
+        seen just ahead while the crossing may be near (a position 10 m behind the truth, its accuracy saying 4 m,
+        was seen at a zebra's kerb)."""
+        if s.distance_to_instruction_m <= max(AT_KERB_M, s.h_accuracy_m):
+            return True
+        near = s.distance_to_instruction_m <= self.profile.crossing_announce_m + s.h_accuracy_m
+        return near and any(
+            h.drop and h.range_m <= KERB_SEEN_M and abs(h.bearing_deg) <= KERB_SEEN_DEG for h in hazards
+        )
