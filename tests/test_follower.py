@@ -281,3 +281,22 @@ def test_a_5_m_gnss_jump_on_the_real_track_is_no_reason_to_reroute(korita, secon
     for seed in (5, 6):
         out, _ = walk_track(korita, seed, jump=(300.0, seconds))
         assert not [e for _, ev, _ in out for e in ev if isinstance(e, OffRoute)]
+
+
+def test_a_crossing_stays_next_until_its_far_kerb_is_behind():
+    """Waiting at a zebra's kerb with the estimate wandering 4 m ahead: the crossing is still the next instruction
+    until the far kerb (7 m on) is passed by the accuracy too."""
+    route = [(0.0, 0.0), (40.0, 0.0), (40.0, 7.0), (80.0, 7.0)]
+    instructions = [
+        K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
+        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="zebra"),
+        K.Instruction(kind=K.INSTRUCTION_KIND_TURN_RIGHT, waypoint_index=2, turn_deg=90.0),
+        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=3),
+    ]
+    follower = RouteFollower(make_route(route, instructions))
+    for k, (x, y) in enumerate([(30.0, 0.0), (40.0, 4.0), (40.0, 9.0), (40.0, 7.0), (47.0, 7.0)]):
+        state, _ = follower.update(pose_at(x, y, 0.0, 4.0), k * 1_000_000_000)
+        kind = state.next_instruction.kind
+        if k < 4:
+            assert kind == K.INSTRUCTION_KIND_CROSSING, (k, state)
+    assert kind == K.INSTRUCTION_KIND_ARRIVE  # 7 m past the far kerb, over the 4 m accuracy: the turn is behind too

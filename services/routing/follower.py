@@ -19,6 +19,8 @@ from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.domain.route_line import RouteLine, initial_bearing_deg
 from wayfinder.msgs import navigation_pb2
 
+CROSSING_SPAN_MAX_M = 30.0  # a crossing's waypoint and the next one this near: its near and far kerbs
+
 
 class FollowerError(ValueError):
     """A route that cannot be followed (not found, too short, bad instruction index)."""
@@ -214,11 +216,19 @@ class RouteFollower:
 
     def upcoming_instruction(self, h_accuracy_m: float = 0.0) -> navigation_pb2.Instruction | None:
         """The first instruction not yet behind the user: passed by more than the position's accuracy (1 m at
-        least), as a user waiting at a crossing's kerb is while the estimate wanders."""
+        least), as a user waiting at a crossing's kerb is while the estimate wanders. A crossing is behind only
+        past its far end (the next waypoint, when within CROSSING_SPAN_MAX_M)."""
         for ins in self.instructions:
-            if self.line.cum_m[ins.waypoint_index] >= self.along_m - max(1.0, h_accuracy_m):
+            if self._end_m(ins) >= self.along_m - max(1.0, h_accuracy_m):
                 return ins
         return None
+
+    def _end_m(self, ins: navigation_pb2.Instruction) -> float:
+        at = float(self.line.cum_m[ins.waypoint_index])
+        if ins.kind != navigation_pb2.INSTRUCTION_KIND_CROSSING or ins.waypoint_index + 1 >= len(self.line.cum_m):
+            return at
+        far = float(self.line.cum_m[ins.waypoint_index + 1])
+        return far if far - at <= CROSSING_SPAN_MAX_M else at
 
     def _state(
         self, pose: navigation_pb2.Pose, stamp_ns: int, x: float, y: float, cross_m: float
