@@ -64,7 +64,9 @@ SCAN_RATE_DPS = 60.0
 CROSS_QUIET_S = 15.0
 KERB_PROBE_M = 0.5  # the cane tip finds the step down to the crossing this far ahead: the walker stops there
 KERB_DROP_M = 0.05
-KERB_SEARCH_M = 20.0  # told of a crossing, it looks for its kerb for this far, then forgets
+# Told of a crossing, it looks for its kerb for this far, then forgets: the announcement comes 10 m before the
+# crossing plus the position's accuracy, and an estimate 8 m ahead of the truth tells it 22 m or more before.
+KERB_SEARCH_M = 40.0
 HURRY_SPEED_MPS = 1.4  # warned of a vehicle while on the road: across, quickly
 
 
