@@ -14,7 +14,7 @@ from shapely.geometry import Point
 from services.sim import movers, walker
 from services.sim import scenario as scenarios
 from services.sim import truth as sim_truth
-from services.sim.evaluation import Evaluation
+from services.sim.evaluation import Evaluation, format_table
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import Thing, World, build
 from tests.helpers import needs_shared
@@ -381,3 +381,12 @@ def test_the_tracking_truth_is_what_the_camera_sees():
     truth = evaluation.report()["tracking_truth"]
     assert [[i for i, *_ in f[1]] for f in truth["frames"]] == [[1]]
     assert truth["out_of_view_object_frames"] == 1
+
+
+def test_the_table_says_tracking_is_undefined_with_no_mover_in_view():
+    evaluation = Evaluation(100.0, GRID_6X2)
+    evaluation.movers.frame(0, [], [])
+    evaluation.tracks(0, [5], np.array([[0.0, 3.0]]))  # a false track, and nothing to match
+    report = evaluation.report()
+    assert report["tracking"]["mota"] is None
+    assert "MOTA n/a, IDF1 0.000, 0 id switches, 1 false" in format_table({"walk": report})

@@ -323,9 +323,12 @@ def format_table(reports: dict[str, dict]) -> str:
         lines += [f"{'':<4}{mover_line(m)}" for m in r.get("moving_objects", [])]
         if r.get("tracking"):
             t = r["tracking"]
+            # No moving object in view leaves MOTA and IDF1 undefined (None); false tracks still count.
+            mota, idf1 = (f"{v:.3f}" if v is not None else "n/a" for v in (t["mota"], t["idf1"]))
             lines.append(
-                f"{'':<4}tracking (moving, within 10 m, in view): MOTA {t['mota']:.3f}, IDF1 {t['idf1']:.3f}, "
-                f"{t['num_switches']:.0f} id switches, {t['num_frames']:.0f} frames"
+                f"{'':<4}tracking (moving, within 10 m, in view): MOTA {mota}, IDF1 {idf1}, "
+                f"{t['num_switches']:.0f} id switches, {t['num_false_positives']:.0f} false, "
+                f"{t['num_frames']:.0f} frames"
             )
     for name, r in reports.items():
         for key, title in (
