@@ -65,9 +65,10 @@ class CrossingDrill:
         scan = self.at_kerb
         return scan is not None and scan.kerb_said
 
-    def said(self, hazard: Hazard) -> None:
+    def said(self, hazards: list[Hazard]) -> None:
+        """The hazards an utterance was about: a kerb or drop among them, at the kerb, is told."""
         scan = self.at_kerb
-        if scan is not None and hazard.drop:
+        if scan is not None and any(h.drop for h in hazards):
             scan.kerb_said = True
 
     def update(self, s: navigation_pb2.GuidanceState | None, hazards: list[Hazard], now_ns: int) -> str | None:

@@ -136,9 +136,8 @@ class Guidance:
         said = self._speech.next(self._hazard_utterance(hazards, placed, targets, now_ns), self.controls, now_ns)
         if said is not None:
             cues.append(said.cue())
-            for h in hazards:
-                if said.track is not None and h.track_id == said.track[0]:
-                    self._crossing.said(h)
+            if said.track is not None:
+                self._crossing.said([h for h in hazards if h.track_id == said.track[0]])
         self._speech.forget_except({h.track_id for h in hazards})
         beacon = self._beacon_cue(now_ns)
         if beacon is not None:
