@@ -22,6 +22,12 @@ def distance_m(a, b) -> float:
     return EARTH_RADIUS_M * math.hypot(dlat, dlon)
 
 
+def truth_at(truth: Watch, stamp_ns: int):
+    """The truth nearest in time to an estimate: the newest of each lags by a different delivery delay, and the
+    head turns at up to 60 deg/s."""
+    return min(truth.snapshot(), key=lambda t: abs(t.header.stamp_ns - stamp_ns))
+
+
 def test_pose_and_heading_follow_the_simulated_walk(runtime: RuntimeSettings):
     env = bus_env(runtime)
     with zenoh.open(zenoh_config(runtime)) as session:
@@ -33,9 +39,12 @@ def test_pose_and_heading_follow_the_simulated_walk(runtime: RuntimeSettings):
         try:
             alive.wait_for("localization", "put", timeout_s=30)
             wait_until(lambda: poses.count() >= 150 and truth.count() > 0, 60, "15 s of poses")
-            pose, now, head = poses.snapshot()[-1], truth.snapshot()[-1], headings.snapshot()[-1]
+            pose, head = poses.snapshot()[-1], headings.snapshot()[-1]
             assert pose.header.valid and 0 < pose.h_accuracy_m < 10
-            assert distance_m(pose.position, now.position) < max(5.0, 3 * pose.h_accuracy_m)
+            assert distance_m(pose.position, truth_at(truth, pose.header.stamp_ns).position) < max(
+                5.0, 3 * pose.h_accuracy_m
+            )
+            now = truth_at(truth, head.header.stamp_ns)
             true_head = (now.heading_deg + now.head_yaw_deg) % 360
             assert abs(wrap_deg(head.heading_deg - true_head)) < max(10.0, 3 * head.accuracy_deg)
             assert 0 < head.accuracy_deg < 10 and abs(head.declination_deg - 3.2) < 0.5  # Monaco, WMM2025

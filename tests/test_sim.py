@@ -109,6 +109,28 @@ def test_sonar_range_to_a_wall_within_5_cm(straight):
 
 
 @needs_shared("osm/monaco.osm.pbf")
+def test_everything_is_stamped_on_the_simulated_clock_so_the_gyro_integrates_to_the_turns(straight):
+    """Stamped as sent, a walk rendered slower than real time would stretch the gyro's 10 ms steps."""
+    sim = Simulation(straight, RigConfig(camera_rate_hz=1.0))
+    last_ns = None
+    turned_deg = gyro_deg = widest_deg = worst_deg = 0.0
+    previous = sim.head().heading_deg
+    while sim.t_s < 14.0:  # the walk turns by 20 degrees after 11 s, and back
+        for name, msg in sim.tick():
+            if hasattr(msg, "header"):
+                assert msg.header.stamp_ns == sim.origin_ns + round(sim.t_s * 1e9), name
+            if name == "imu.sample":
+                if last_ns is not None:
+                    gyro_deg -= math.degrees(msg.gyro_radps.z) * (msg.header.stamp_ns - last_ns) / 1e9
+                last_ns = msg.header.stamp_ns
+        turned_deg += wrap_deg(sim.head().heading_deg - previous)
+        previous = sim.head().heading_deg
+        widest_deg, worst_deg = max(widest_deg, abs(turned_deg)), max(worst_deg, abs(gyro_deg - turned_deg))
+    sim.close()
+    assert widest_deg > 15.0 and worst_deg < 1.0
+
+
+@needs_shared("osm/monaco.osm.pbf")
 def test_gnss_error_stays_in_its_band_and_grows_near_walls(straight):
     sigma = straight.gnss_sigma_m
     errors = {}

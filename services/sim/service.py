@@ -93,6 +93,7 @@ def main(service: Service, settings: Settings) -> None:
         settings.speed or "max",
     )
     started = time.monotonic()
+    sim.origin_ns = time.monotonic_ns()
     behind = service.latency("sim_behind_ms")
     tick = service.latency("tick_ms")
     while not sim.done and not service.stop.is_set():

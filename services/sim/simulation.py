@@ -8,6 +8,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from google.protobuf.message import Message
 
 from services.sim import frontal, movers, truth, walker
 from services.sim.evaluation import PLANE_AHEAD_M, Evaluation
@@ -17,6 +18,7 @@ from services.sim.scene import LABEL, CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
 from services.sim.world import World, build
 from wayfinder import registry
+from wayfinder.bus import header_of
 from wayfinder.domain.frames import depth_frame, stereo_pair
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import LAYOUTS
@@ -61,8 +63,16 @@ class Simulation:
         self.layout = LAYOUTS[rig.layout]
         self.evaluation = Evaluation(self.world.walk.length_m, self.layout)
         self.t_s = 0.0
+        # The simulator's clock, which stamps everything it sends: the host's monotonic time at the start plus the
+        # simulated time. Stamped as sent instead, a walk the machine renders at half speed would tell the IMU's
+        # consumers that each 10 ms of turning took 20 ms, and a tracker that a car drove at half its speed.
+        self.origin_ns = time.monotonic_ns()
         self._next = {"sonar": 0.0, "gnss": 0.0, "camera": 0.0, "truth": 0.0}
         self.events: list[truth_pb2.SimEvent] = []
+
+    def stamp_ns(self) -> int:
+        """Now on the simulator's clock."""
+        return self.origin_ns + round(self.t_s * 1e9)
 
     @property
     def done(self) -> bool:
@@ -135,6 +145,11 @@ class Simulation:
             out += self._frames()
         out += [("sim.event", e) for e in self.events]
         self.events.clear()
+        stamp = self.stamp_ns()
+        for _, msg in out:
+            header = header_of(msg) if isinstance(msg, Message) else None
+            if header is not None and not header.stamp_ns:
+                header.stamp_ns = stamp
         return out
 
     def _due(self, name: str, period_s: float) -> bool:
@@ -238,7 +253,7 @@ class Simulation:
         objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
         grid = truth.grid(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
         self.evaluation.truth_frame(grid, self.t_s)
-        self.evaluation.movers.observe(time.monotonic_ns(), self.t_s, self.moving_truth(head)[0])
+        self.evaluation.movers.observe(self.stamp_ns(), self.t_s, self.moving_truth(head)[0])
         return [("sim.truth.pose", pose), ("sim.truth.objects", objects), ("sim.truth.grid", grid)]
 
     def moving_truth(self, head: HeadPose) -> tuple[list[movers.MoverState], list[tuple[float, float]]]:
@@ -269,7 +284,7 @@ class Simulation:
 
     def _frames(self) -> list[tuple[str, object]]:
         out: list[tuple[str, object]] = []
-        stamp = time.monotonic_ns()
+        stamp = self.stamp_ns()
         half = self.rig.baseline_m / 2
         left = None
         if self.rig.camera in ("stereo", "both"):
