@@ -6,6 +6,8 @@
 #   WAYFINDER_ROUTER_HOST  host whose router the services connect to
 #   WAYFINDER_ROUTER_PORT  router port (7447)
 #   WAYFINDER_BIND         address the router and peers listen on (0.0.0.0 on a rig)
+#   WAYFINDER_CLOCK        host (a rig), or sim: every service takes its time from the simulator (`wayfinder eval`,
+#                          `wayfinder demo`, and `wayfinder up` with the sim set it)
 name: wayfinder
 
 x-service: &service
@@ -23,6 +25,7 @@ x-bus: &bus
   WF_RIG: ${WAYFINDER_RIG:-rig0}
   WF_ZENOH_CONNECT: tcp/${WAYFINDER_ROUTER_HOST:-127.0.0.1}:${WAYFINDER_ROUTER_PORT:-7447}
   WF_ZENOH_LISTEN: tcp/${WAYFINDER_BIND:-0.0.0.0}:0
+  WF_CLOCK: ${WAYFINDER_CLOCK:-host}
 
 services:
   router:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 import zenoh
@@ -209,3 +210,36 @@ def test_a_fast_input_is_stale_after_its_periods_but_never_sooner_than_the_floor
     sonar = InputStats("sonar.ranges", 10.0, True)
     sonar.arrived(10.0)
     assert sonar.fresh(10.25, 3, 0.2) and not sonar.fresh(10.35, 3, 0.2)  # its own 3 periods are longer
+
+
+@pytest.mark.process
+def test_with_clock_sim_a_service_takes_its_time_and_its_inputs_ages_from_the_simulator(runtime: RuntimeSettings):
+    """A simulator stepping slower than real time is slow motion to its consumers: an input it sends every
+    simulated 100 ms never goes stale however long the machine takes between steps, and stamps are on its clock."""
+    inbox, heard = Inbox(), Inbox()
+    clock_topic = registry.topic("sim.clock")
+    sim_runtime = runtime.model_copy(update={"clock": "sim"})
+    with Service("sim", runtime) as sim, Service("guidance", sim_runtime) as guidance:
+        sonar_in = guidance.subscribe(SONAR, inbox)
+        cue = guidance.publisher(registry.topic("guidance.cue"))
+        sim.subscribe(cue.topic, heard, required=False)
+        ticks, sonar_pub = sim.publisher(clock_topic), sim.publisher(SONAR)
+        wait_matched(sonar_pub)
+        wait_until(lambda: ticks.matched, 3, "the guidance following the clock")
+        start_ns = time.monotonic_ns() + 10**10  # 10 s ahead of the host's clock: no host time could pass for it
+        for step in range(4):
+            now_ns = start_ns + step * 100_000_000
+            ticks.put(clock_topic.msg(sim_time_s=step * 0.1, header={"stamp_ns": now_ns}))
+            wait_until(lambda now_ns=now_ns: guidance.clock.now_ns() == now_ns, 3, "the clock to follow")
+            sonar_pub.put(sweep(1.0 + step), valid=True)
+            inbox.wait_count(step + 1)
+            threading.Event().wait(0.4)  # the machine is slow: 0.4 s of host time per simulated 0.1 s
+            assert guidance.inputs_fresh(), f"sonar stale at step {step}"
+        wait_matched(cue)
+        cue.put(cue.topic.msg(text="now"))
+        said = heard.wait_count(1)[0]
+        got = inbox.wait_count(4)
+        assert sonar_in.stats.meter.count == 4 and guidance.clock.now_ns() == start_ns + 300_000_000
+    assert said.header.stamp_ns == start_ns + 300_000_000  # stamped on the simulator's clock
+    assert all(m.header.stamp_ns < start_ns for m in got)  # the sim service itself keeps the host's clock
+    assert guidance.clock.simulated and not sim.clock.simulated

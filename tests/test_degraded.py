@@ -1,5 +1,8 @@
 """Killing the depth service while the simulator walks: the user hears the loss within 1.5 s, sonar warnings go
-on, and the recovery is said after the restart. Real processes on the bus, the audio into a WAV."""
+on, and the recovery is said after the restart. Real processes on the bus, the audio into a WAV. Every service
+keeps the simulator's clock (WF_CLOCK=sim): the 80 bollards' renders and depth fill both cores, the lock-step
+simulator falls behind real time, and on the host's clock its inputs would flap stale (camera lost, back, lost...)
+until nothing was left to say at the kill. The loss is timed on both clocks."""
 
 from __future__ import annotations
 
@@ -56,15 +59,14 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
     wav = tmp_path / "heard.wav"
     scenario = tmp_path / "lined.yaml"
     scenario.write_text(yaml.safe_dump(LINED_WALK))
-    env = bus_env(runtime)
+    env = bus_env(runtime, WF_CLOCK="sim")
     procs = {}
     with zenoh.open(zenoh_config(runtime)) as session:
         alive = LivelinessWatch(session, runtime.rig)
         cues = Watch(session, runtime.rig, "guidance.cue", "guidance")
+        ticks = Watch(session, runtime.rig, "sim.clock", "sim")
         try:
-            # At 15 Hz the 80 bollards' renders and depth fill both cores: the lock-step simulator falls to 0.2-0.5 of
-            # real time, its sonar to 2 Hz, and every input flaps stale on the wall clock this test is about. At 5 Hz
-            # it keeps real time (depth's 0.7 s timeout is still 3.5 frames).
+            # At 15 Hz the lock-step simulator falls to 0.2-0.5 of real time; at 5 Hz it keeps closer to it.
             procs["sim"] = start(["run", "sim", "--set", f"scenario={scenario}", "--set", "camera_rate_hz=5"], env)
             procs["depth"] = start(["run", "depth"], env)
             procs["guidance"] = start(["run", "guidance"], env)
@@ -79,12 +81,17 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
                 40,
                 "guidance receiving depth obstacles",
             )
-            killed_ns = time.monotonic_ns()
+            killed_ns, killed_wall_ns = ticks.snapshot()[-1].header.stamp_ns, time.time_ns()
             procs["depth"].send_signal(signal.SIGKILL)
             procs["depth"].wait(5)
-            wait_until(lambda: said(cues, "camera lost", killed_ns), bound_s(5), "the loss said")
+            try:
+                wait_until(lambda: said(cues, "camera lost", killed_ns), bound_s(5), "the loss said")
+            except AssertionError as exc:
+                spoken = [f"{(c.header.stamp_ns - killed_ns) / 1e9:+.1f} s {c.text}" for c in cues.snapshot() if c.text]
+                raise AssertionError(f"{exc}; said (time from the kill): {spoken[-25:]}") from None
             lost = said(cues, "camera lost", killed_ns)[0]
             assert (lost.header.stamp_ns - killed_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
+            assert (lost.header.wall_ns - killed_wall_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
             wait_until(lambda: sonar_warnings(cues, lost.header.stamp_ns), 10, "sonar warnings after the loss")
             procs["depth"] = start(["run", "depth"], env)
             wait_until(lambda: said(cues, "camera back", killed_ns), 40, "the return said")
@@ -103,7 +110,7 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
                     outputs[name] = p.communicate()[0]
                     raise AssertionError(f"{name} did not stop on SIGTERM: {outputs[name][-8000:]}") from None
     assert procs["audio"].returncode == 0, outputs["audio"][-2000:]
-    # What the user heard: the speech cue's first sample in the WAV, on the same monotonic clock.
+    # What the user heard: the speech cue's first sample in the WAV, on the same (simulated) clock.
     log = json.loads(wav.with_suffix(".cues.json").read_text())
     heard = [c for c in log["cue_starts"] if c["stamp_ns"] == lost.header.stamp_ns and c["kind"] == "CUE_KIND_SPEECH"]
     assert heard, f"the loss message was never played: {log['cue_starts'][-10:]}"

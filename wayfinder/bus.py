@@ -18,6 +18,8 @@ from typing import Generic, TypeVar
 import zenoh
 from google.protobuf.message import DecodeError, Message
 
+from wayfinder import registry
+from wayfinder.clock import Clock
 from wayfinder.health import ErrorCounters, InputStats, RateMeter
 from wayfinder.msgs import header_pb2
 from wayfinder.registry import Delivery, Topic, alive_key
@@ -60,13 +62,13 @@ def header_of(msg: Message) -> header_pb2.Header | None:
     return header if isinstance(header, header_pb2.Header) else None
 
 
-def stamp_header(msg: Message, source: str, seq: int, valid: bool) -> None:
+def stamp_header(msg: Message, source: str, seq: int, valid: bool, now_ns: int) -> None:
     """Fill the standard header: capture stamps default to now, seq and source always set."""
     header = header_of(msg)
     if header is None:
         return
     if not header.stamp_ns:
-        header.stamp_ns = time.monotonic_ns()
+        header.stamp_ns = now_ns
     if not header.wall_ns:
         header.wall_ns = time.time_ns()
     header.seq = seq
@@ -95,16 +97,18 @@ class Publisher(Generic[M]):
         if not isinstance(msg, self.topic.msg):
             raise TypeError(f"{self.topic.name} carries {self.topic.msg_name}, not {type(msg).__name__}")
         with self._lock:
-            stamp_header(msg, self._bus.service, self._seq, valid and self._bus.inputs_fresh())
+            stamp_header(
+                msg, self._bus.service, self._seq, valid and self._bus.inputs_fresh(), self._bus.clock.now_ns()
+            )
             self._seq += 1
             self._pub.put(self._bus.payload(msg.SerializeToString()))
-            self.meter.mark(time.monotonic())
+            self.meter.mark(self._bus.clock.now_s())
 
     def put_bytes(self, payload: bytes) -> None:
         """Publish an already-serialised message unchanged (replay)."""
         with self._lock:
             self._pub.put(self._bus.payload(payload))
-            self.meter.mark(time.monotonic())
+            self.meter.mark(self._bus.clock.now_s())
 
     @property
     def matched(self) -> bool:
@@ -140,7 +144,7 @@ class Subscription(Generic[M]):
         self._sub = bus.session_for(topic).declare_subscriber(key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        self.stats.arrived(time.monotonic())
+        self.stats.arrived(self._bus.clock.now_s())
         with self._ready:
             if len(self._slot) == self._slot.maxlen and not self._latest_wins:
                 self._bus.errors.add(f"queue_full:{self.topic.name}")
@@ -221,7 +225,7 @@ class Queryable(Generic[M]):
             return
         reply = self._handler(request)
         if "header" in reply.DESCRIPTOR.fields_by_name:
-            stamp_header(reply, self._bus.service, 0, True)
+            stamp_header(reply, self._bus.service, 0, True, self._bus.clock.now_ns())
         query.reply(query.key_expr, reply.SerializeToString())
 
     def close(self) -> None:
@@ -256,6 +260,19 @@ class Bus:
         self._safety_session: zenoh.Session | None = None
         self._shm: zenoh.shm.ShmProvider | None = None
         self._lock = threading.Lock()
+        self.clock = Clock()
+        self._clock_sub = self._follow_sim_clock() if runtime.clock == "sim" else None
+
+    def _follow_sim_clock(self) -> zenoh.Subscriber:
+        topic = registry.topic("sim.clock")
+
+        def on_step(sample: zenoh.Sample) -> None:
+            try:
+                self.clock.follow(topic.msg.FromString(sample.payload.to_bytes()).header.stamp_ns)
+            except DecodeError:
+                self.errors.add("decode_error:sim.clock")
+
+        return self.session_for(topic).declare_subscriber(topic.key(self.runtime.rig), on_step)
 
     def session_for(self, topic: Topic) -> zenoh.Session:
         if not topic.qos.own_session:
@@ -296,6 +313,8 @@ class Bus:
         return self.session.liveliness().declare_token(alive_key(self.runtime.rig, self.service))
 
     def close(self) -> None:
+        if self._clock_sub is not None:
+            self._clock_sub.undeclare()
         for session in (self._safety_session, self.session):
             if session is not None:
                 session.close()

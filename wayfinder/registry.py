@@ -68,6 +68,8 @@ SAFETY = Qos(zenoh.Priority.REAL_TIME, zenoh.CongestionControl.BLOCK, True, Deli
 STREAM = Qos(zenoh.Priority.DATA_HIGH, zenoh.CongestionControl.BLOCK, False, Delivery.QUEUE, 1024)
 STATE = Qos(zenoh.Priority.DATA, zenoh.CongestionControl.DROP, False, Delivery.LATEST, 4)
 CONTROL = Qos(zenoh.Priority.INTERACTIVE_HIGH, zenoh.CongestionControl.BLOCK, True, Delivery.QUEUE, 256)
+# The simulator's clock: only the newest step matters, and frames must not hold it back.
+CLOCK = Qos(zenoh.Priority.REAL_TIME, zenoh.CongestionControl.DROP, True, Delivery.LATEST, 1, True)
 DIAGNOSTIC = Qos(zenoh.Priority.BACKGROUND, zenoh.CongestionControl.DROP, False, Delivery.QUEUE, 256)
 
 M = TypeVar("M", bound=Message)
@@ -260,6 +262,15 @@ TOPICS: tuple[Topic, ...] = (
         FRAME,
         8 * MiB,
         "CamVid class per pixel of the left camera",
+    ),
+    Topic(
+        "sim.clock",
+        "sim/clock",
+        truth_pb2.SimClock,
+        100,
+        "sim",
+        CLOCK,
+        description="the simulator's time at each step; services run with clock=sim follow it",
     ),
     Topic("sim.event", "sim/event", truth_pb2.SimEvent, 0, "sim", CONTROL, 64 * 1024, "collisions, falls, arrival"),
 )

@@ -48,6 +48,7 @@ class Service:
         self.stop = threading.Event()
         self.bus = Bus(runtime, name, mode)
         self.bus.inputs_fresh = self.inputs_fresh
+        self.clock = self.bus.clock
         self.errors: ErrorCounters = self.bus.errors
         self._inputs: list[InputStats] = []
         self._subscriptions: list[Subscription] = []
@@ -106,13 +107,13 @@ class Service:
             self._conditions[name] = problem
 
     def inputs_fresh(self) -> bool:
-        now = time.monotonic()
+        now = self.clock.now_s()
         r = self.runtime
         return all(i.fresh(now, r.stale_after_periods, r.stale_min_s) for i in self._inputs if i.required)
 
     # -- health -----------------------------------------------------------------------------------
     def health(self) -> health_pb2.ServiceHealth:
-        now = time.monotonic()
+        now = self.clock.now_s()
         inputs = [i.report(now, self.runtime.stale_after_periods, self.runtime.stale_min_s) for i in self._inputs]
         state, detail = overall_state(
             inputs, {i.topic for i in self._inputs if i.required}, self.stop.is_set(), list(self._conditions.values())
@@ -122,7 +123,7 @@ class Service:
             state=state,
             detail=detail,
             inputs=inputs,
-            uptime_s=now - self._started,
+            uptime_s=time.monotonic() - self._started,
             cpu_percent=self._process.cpu_percent(None),
             rss_mb=self._process.memory_info().rss / 2**20,
             pid=os.getpid(),

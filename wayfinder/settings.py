@@ -46,6 +46,8 @@ class RuntimeSettings(StrictModel):
     stale_after_periods: float = Field(3.0, ge=1)
     stale_min_s: float = Field(0.2, ge=0, le=10)
     log_format: Literal["text", "json"] = "text"
+    # "sim": take the time from the simulator's sim.clock (set for every service of a simulated walk).
+    clock: Literal["host", "sim"] = "host"
     log_level: Literal["debug", "info", "warning", "error"] = "info"
 
 

@@ -29,6 +29,7 @@ def main(service: Service, settings: Settings) -> None:
         log.error("speech unavailable, beeps and tones only: %s", renderer.speech_error)
         service.condition("speech", renderer.speech_error)
     mixer = build_mixer(settings)
+    mixer.clock_ns = service.clock.now_ns  # cue deadlines are on the stamps' clock (the simulator's, in a simulation)
     first_sample = service.latency("cue_to_first_sample_ms")
     render_ms = service.latency("render_ms")
 

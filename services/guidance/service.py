@@ -49,7 +49,7 @@ class Settings(StrictModel):
 
 
 def main(service: Service, settings: Settings) -> None:
-    guidance = Guidance(load_profile(settings.profile), start_ns=time.monotonic_ns())
+    guidance = Guidance(load_profile(settings.profile), start_ns=service.clock.now_ns())
     lock = threading.Lock()
     cues = service.publisher(registry.topic("guidance.cue"))
     decide_ms = service.latency("tick_ms")
@@ -58,18 +58,18 @@ def main(service: Service, settings: Settings) -> None:
     def tick(input_stamp_ns: int = 0) -> None:
         started = time.perf_counter()
         with lock:
-            now = time.monotonic_ns()
+            now = service.clock.now_ns()
             out = guidance.tick(now)
         decide_ms.observe_ms((time.perf_counter() - started) * 1e3)
         for cue in out:
             cues.put(cue)
         if out and input_stamp_ns:
-            input_to_cue.observe_ms((time.monotonic_ns() - input_stamp_ns) / 1e6)
+            input_to_cue.observe_ms((service.clock.now_ns() - input_stamp_ns) / 1e6)
 
     def feed(handler: Callable[[H, int], None], warn_now: bool) -> Callable[[H], None]:
         def on_msg(msg: H) -> None:
             with lock:
-                handler(msg, time.monotonic_ns())
+                handler(msg, service.clock.now_ns())
             if warn_now:
                 tick(msg.header.stamp_ns)
 
@@ -77,7 +77,7 @@ def main(service: Service, settings: Settings) -> None:
 
     def on_command(cmd: audio_pb2.UserCommand) -> None:
         with lock:
-            error = guidance.on_command(cmd, time.monotonic_ns())
+            error = guidance.on_command(cmd, service.clock.now_ns())
         if error:
             service.errors.add("bad_command")
             log.warning("bad command: %s", error)

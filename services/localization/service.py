@@ -6,7 +6,6 @@ from __future__ import annotations
 import datetime as dt
 import logging
 import threading
-import time
 
 from pydantic import Field
 
@@ -80,7 +79,7 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("routing.route"), on_route, required=False)
     service.ready()
     while not service.stop.wait(1.0 / settings.pose_hz):
-        now = time.monotonic_ns()
+        now = service.clock.now_ns()
         with lock:
             est = heading.estimate()
             # No heading yet (no compass, no course): the position still goes out, its heading marked unknown.

@@ -64,7 +64,7 @@ def main(service: Service, settings: Settings) -> None:
 
     def on_pose(pose: navigation_pb2.Pose) -> None:
         nonlocal last_state_ns
-        now = time.monotonic_ns()
+        now = service.clock.now_ns()
         with lock:
             if pending:
                 publish_route(planner.go_to(pose.position, pending.pop()), "destination")

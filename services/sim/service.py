@@ -32,6 +32,7 @@ OUTPUTS = (
     "sim.truth.grid",
     "sim.truth.labels",
     "sim.event",
+    "sim.clock",
 )
 
 
@@ -78,7 +79,7 @@ def main(service: Service, settings: Settings) -> None:
     pubs = {name: service.publisher(registry.topic(name)) for name in OUTPUTS}
     heard: queue.SimpleQueue[tuple[audio_pb2.Cue, int]] = queue.SimpleQueue()
     grids: queue.SimpleQueue[perception_pb2.ObstacleGrid] = queue.SimpleQueue()
-    service.subscribe(registry.topic("guidance.cue"), lambda cue: heard.put((cue, time.monotonic_ns())), required=False)
+    service.subscribe(registry.topic("guidance.cue"), lambda cue: heard.put((cue, time.time_ns())), required=False)
     service.subscribe(registry.topic("depth.grid"), grids.put, required=False)
     obstacles: queue.SimpleQueue[perception_pb2.ObstacleList] = queue.SimpleQueue()
     service.subscribe(registry.topic("depth.obstacles"), obstacles.put, required=False)
@@ -99,7 +100,8 @@ def main(service: Service, settings: Settings) -> None:
     while not sim.done and not service.stop.is_set():
         while not heard.empty():
             cue, received_ns = heard.get()
-            sim.hear(cue, (received_ns - cue.header.stamp_ns) / 1e6 if cue.header.stamp_ns else None)
+            # Delivery from guidance, on the wall clock: stamps are on the simulated one.
+            sim.hear(cue, (received_ns - cue.header.wall_ns) / 1e6 if cue.header.wall_ns else None)
         while not grids.empty():
             sim.saw_grid(grids.get())
         while not obstacles.empty():

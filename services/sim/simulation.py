@@ -133,7 +133,7 @@ class Simulation:
                 )
         self.evaluation.step(IMU_DT_S, self.world.surface(self.walker.x_m, self.walker.y_m))
         self.evaluation.distance_m = self.walker.distance_m
-        out: list[tuple[str, object]] = [("imu.sample", self._imu())]
+        out: list[tuple[str, object]] = [("sim.clock", truth_pb2.SimClock(sim_time_s=t)), ("imu.sample", self._imu())]
         if self._due("sonar", SONAR_PERIOD_S):
             out.append(("sonar.ranges", self._sonar()))
         if self._due("gnss", GNSS_PERIOD_S):

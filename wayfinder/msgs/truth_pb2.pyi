@@ -145,3 +145,11 @@ class SimEvent(_message.Message):
     x_m: float
     y_m: float
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., kind: _Optional[str] = ..., detail: _Optional[str] = ..., object_id: _Optional[int] = ..., x_m: _Optional[float] = ..., y_m: _Optional[float] = ...) -> None: ...
+
+class SimClock(_message.Message):
+    __slots__ = ("header", "sim_time_s")
+    HEADER_FIELD_NUMBER: _ClassVar[int]
+    SIM_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    header: _header_pb2.Header
+    sim_time_s: float
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., sim_time_s: _Optional[float] = ...) -> None: ...

@@ -47,6 +47,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     from wayfinder.tools.launcher import Launcher
 
     variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(args.port), "WAYFINDER_BIND": "127.0.0.1"}
+    if "sim" in args.profile or any(item.partition("=")[2] == "sim" for item in args.replace):
+        variables["WAYFINDER_CLOCK"] = "sim"  # the simulator stands in: its clock is everyone's
     specs = compose.select(compose.load(args.compose, variables), args.profile, args.replace)
     if not specs:
         raise SettingsError("no services selected")

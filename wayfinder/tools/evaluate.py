@@ -71,6 +71,7 @@ def run_scenario(
         **os.environ,
         "WAYFINDER_ROUTER_PORT": str(port),
         "WAYFINDER_BIND": "127.0.0.1",
+        "WAYFINDER_CLOCK": "sim",
         "WAYFINDER_RIG": RIG,
         "WAYFINDER_SCENARIO": str(path),
         "WAYFINDER_SIM_SPEED": str(speed),
