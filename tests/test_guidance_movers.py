@@ -157,10 +157,15 @@ def test_at_the_kerb_the_kerb_is_said_once_though_the_scan_takes_it_out_of_view_
         in_view = (t_ns // (S // 2)) % 5 < 3  # the head scans: seen 1.5 s in each 2.5 s
         return [P.Obstacle(bearing_deg=0.0, range_m=1.7, obstacle_class=P.OBSTACLE_CLASS_KERB)] if in_view else []
 
-    said = [text for _, text in spoken(walk(20.0, Guidance(), kerb_ahead, route=kerb))]
+    at_crossing = walk(20.0, Guidance(), kerb_ahead, route=kerb)
+    said = [text for _, text in spoken(at_crossing)]
     assert said.count("urgent kerb ahead") == 1, said
-    away = [text for _, text in spoken(walk(20.0, Guidance(), kerb_ahead))]  # no crossing: each return is news
-    assert away.count("urgent kerb ahead") > 1, away
+    told_s = next(t for t, text in spoken(at_crossing) if text == "urgent kerb ahead")
+    kerb_beeps = [t / S for t, c in at_crossing if c.kind == audio_pb2.CUE_KIND_BEEP and "kerb" in c.reason]
+    assert kerb_beeps and max(kerb_beeps) <= told_s + 0.5, kerb_beeps  # then quiet: the user listens for traffic
+    away = walk(20.0, Guidance(), kerb_ahead)  # no crossing: each return is news, and beeped
+    assert [text for _, text in spoken(away)].count("urgent kerb ahead") > 1
+    assert max(t / S for t, c in away if c.kind == audio_pb2.CUE_KIND_BEEP and "kerb" in c.reason) > 15.0
 
 
 def test_a_kerb_seen_ahead_near_the_crossing_is_its_kerb_when_the_position_lags():

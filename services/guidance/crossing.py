@@ -1,6 +1,7 @@
 """A crossing the route knows (issue 15 item 7): announced with "stop at the kerb, then look left and right"; at its
 kerb, "no vehicle seen" once the head has swept both ways and nothing has approached for `crossing_scan_s`: what
-the system saw, never that it is safe. The kerb ahead is said once there; the scan takes it out of view and back."""
+the system saw, never that it is safe. The kerb ahead is said once there, then neither said nor beeped while the user
+stands at it (the scan takes it out of view and back; the user listens for traffic)."""
 
 from __future__ import annotations
 
@@ -61,7 +62,7 @@ class CrossingDrill:
         return scan if scan is not None and scan.at_kerb_ns is not None else None
 
     def kerb_known(self) -> bool:
-        """Standing at the kerb and told of it already: a kerb or drop ahead is beeped, not said again."""
+        """Standing at the kerb and told of it already: a kerb or drop ahead is neither said nor beeped again."""
         scan = self.at_kerb
         return scan is not None and scan.kerb_said
 

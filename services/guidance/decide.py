@@ -128,8 +128,16 @@ class Guidance:
         placed = self._holds.place(hazards, self.layout, now_ns)
 
         cues: list[audio_pb2.Cue] = []
+        # At the crossing's kerb, once it has been said, the kerb is not beeped either: the user stands there on
+        # purpose and listens for traffic, which a beep every second for as long as they wait would mask.
+        kerb_known = self._crossing.kerb_known()
         targets = beep_targets(
-            [(h, placed[h.track_id].bin) for h in hazards if self.controls.may_beep(h.urgent)], self.layout
+            [
+                (h, placed[h.track_id].bin)
+                for h in hazards
+                if self.controls.may_beep(h.urgent) and not (h.drop and kerb_known)
+            ],
+            self.layout,
         )
         if self._beeps.due(targets, self.layout, now_ns):
             cues += beep_cues(targets, placed, BEEP_TABLES[self.layout.name], self.profile.beep_smooth_rate, describe)
