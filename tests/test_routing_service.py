@@ -3,6 +3,7 @@ instead of stopping it."""
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import pytest
@@ -88,3 +89,53 @@ def test_a_missing_map_degrades_the_service_and_every_reply_says_why(runtime: Ru
             proc.terminate()
             out, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0 and "no map" in out
+
+
+def pose_at(lat_lon: tuple[float, float], accuracy_m: float) -> navigation_pb2.Pose:
+    pose = navigation_pb2.Pose(h_accuracy_m=accuracy_m)
+    pose.position.latitude_deg, pose.position.longitude_deg = lat_lon
+    return pose
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_the_destination_waits_for_an_accurate_position_but_not_forever(runtime: RuntimeSettings, tmp_path: Path):
+    graph = build_map(MONACO, tmp_path / "monaco.graph.npz").out
+    destination = f"--set=destination={CASINO_SQUARE[0]},{CASINO_SQUARE[1]}"
+    with zenoh.open(zenoh_config(runtime)) as session:
+        alive = LivelinessWatch(session, runtime.rig)
+        routes = Watch(session, runtime.rig, "routing.route", "routing")
+        poses = session.declare_publisher(registry.topic("localization.pose").key(runtime.rig))
+        procs = [
+            start(
+                ["run", "routing", "--set", f"map={graph}", destination, "--set", "plan_wait_s=300"], bus_env(runtime)
+            )
+        ]
+        try:
+            alive.wait_for("routing", "put", timeout_s=30)
+            for _ in range(20):  # 2 s of a cold start's poses, 13 m off: no route from those
+                poses.put(pose_at(STRAIGHT_SIDEWALK, 13.0).SerializeToString())
+                threading.Event().wait(0.1)
+            assert routes.count() == 0
+            wait_until(
+                lambda: poses.put(pose_at(STRAIGHT_SIDEWALK, 4.0).SerializeToString()) or routes.count() > 0,
+                10,
+                "a route once the position is accurate",
+            )
+            assert routes.items[0].found
+            procs[0].terminate()
+            procs[0].communicate(timeout=15)
+            # A position that never gets better: planned from it after plan_wait_s, not never.
+            alive.wait_for("routing", "delete", timeout_s=15)
+            procs[0] = start(
+                ["run", "routing", "--set", f"map={graph}", destination, "--set", "plan_wait_s=1"], bus_env(runtime)
+            )
+            alive.wait_for("routing", "put", count=2, timeout_s=30)
+            wait_until(
+                lambda: poses.put(pose_at(STRAIGHT_SIDEWALK, 13.0).SerializeToString()) or routes.count() > 1,
+                10,
+                "a route from the poor position after the wait",
+            )
+            assert routes.items[1].found
+        finally:
+            procs[0].terminate()
+            procs[0].communicate(timeout=15)

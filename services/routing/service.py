@@ -25,6 +25,10 @@ class Settings(StrictModel):
     profile: str = ""  # under maps/profiles/ or a YAML path; empty: default
     destination: str = ""  # "lat,lon" or a place name, routed from the first pose; empty: wait for a command
     guidance_hz: float = Field(5.0, gt=0, le=20)
+    # The destination is planned from the first pose this accurate, or from whatever comes after plan_wait_s: a
+    # cold start's first fix 13 m off put crossing_car_left's walker (seed 3) on a 260 m route starting "turn around".
+    plan_accuracy_m: float = Field(10.0, gt=0, le=100)
+    plan_wait_s: float = Field(20.0, ge=0, le=300)
 
 
 def main(service: Service, settings: Settings) -> None:
@@ -39,6 +43,7 @@ def main(service: Service, settings: Settings) -> None:
     query_ms = service.latency("route_ms")
     pending = [parse_place(settings.destination)] if settings.destination else []
     last_state_ns = 0
+    first_pose_ns: int | None = None
 
     def publish_route(route: navigation_pb2.Route, why: str) -> None:
         if route.found:
@@ -63,11 +68,15 @@ def main(service: Service, settings: Settings) -> None:
         return reply
 
     def on_pose(pose: navigation_pb2.Pose) -> None:
-        nonlocal last_state_ns
+        nonlocal last_state_ns, first_pose_ns
         now = service.clock.now_ns()
+        first_pose_ns = now if first_pose_ns is None else first_pose_ns
+        accurate = 0 < pose.h_accuracy_m <= settings.plan_accuracy_m
+        waited = now - first_pose_ns >= settings.plan_wait_s * 1e9
         with lock:
-            if pending:
-                publish_route(planner.go_to(pose.position, pending.pop()), "destination")
+            if pending and (accurate or waited):
+                why = "destination" if accurate else f"destination, position only +-{pose.h_accuracy_m:.0f} m"
+                publish_route(planner.go_to(pose.position, pending.pop()), why)
             state, events, rerouted = planner.follow(pose, now)
         if rerouted is not None:
             publish_route(rerouted, "off route")
