@@ -97,12 +97,11 @@ class Publisher(Generic[M]):
         if not isinstance(msg, self.topic.msg):
             raise TypeError(f"{self.topic.name} carries {self.topic.msg_name}, not {type(msg).__name__}")
         with self._lock:
-            stamp_header(
-                msg, self._bus.service, self._seq, valid and self._bus.inputs_fresh(), self._bus.clock.now_ns()
-            )
+            now_ns = self._bus.clock.now_ns()
+            stamp_header(msg, self._bus.service, self._seq, valid and self._bus.inputs_fresh(), now_ns)
             self._seq += 1
             self._pub.put(self._bus.payload(msg.SerializeToString()))
-            self.meter.mark(self._bus.clock.now_s())
+            self.meter.mark(now_ns / 1e9)
 
     def put_bytes(self, payload: bytes) -> None:
         """Publish an already-serialised message unchanged (replay)."""

@@ -141,7 +141,9 @@ class Guidance:
         )
         if self._beeps.due(targets, self.layout, now_ns):
             cues += beep_cues(targets, placed, BEEP_TABLES[self.layout.name], self.profile.beep_smooth_rate, describe)
-        said = self._speech.next(self._hazard_utterance(hazards, placed, targets, now_ns), self.controls, now_ns)
+        said = self._speech.next(
+            self._hazard_utterance(hazards, placed, targets, kerb_known, now_ns), self.controls, now_ns
+        )
         if said is not None:
             cues.append(said.cue())
             if said.track is not None:
@@ -155,7 +157,12 @@ class Guidance:
         return sorted(cues, key=lambda c: -c.priority)
 
     def _hazard_utterance(
-        self, hazards: list[Hazard], placed: dict[int, Placed], targets: list[BeepTarget], now_ns: int
+        self,
+        hazards: list[Hazard],
+        placed: dict[int, Placed],
+        targets: list[BeepTarget],
+        kerb_known: bool,
+        now_ns: int,
     ) -> Utterance | None:
         """The first hazard in seed 004's order that may be spoken and has changed since it was last said.
         Candidates: urgent ones, the beeped ones, classified objects, head-level obstacles and drop-offs
@@ -164,7 +171,6 @@ class Guidance:
         pool = [
             h for h in hazards if h.urgent or h.track_id in told or h.family != "obstruction" or h.head_level or h.drop
         ]
-        kerb_known = self._crossing.kerb_known()
         for h in speech_order(pool):
             if not self.controls.may_speak(Category.URGENT_HAZARD if h.urgent else Category.HAZARD):
                 continue
