@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from services.gnss import gpx
 from services.gnss.fix import FixAssembler
-from services.gnss.nmea import Gga, NmeaError, parse, with_checksum
+from services.gnss.nmea import Gga, Gsa, Gst, NmeaError, Rmc, Sentence, parse, with_checksum
 from services.gnss.receiver import mtk_10hz, ublox_10hz
 from tests.helpers import PtyDevice, Watch, bound_s, bus_env, needs_shared, start, wait_until
 from wayfinder.msgs import health_pb2, sensors_pb2
@@ -22,6 +22,15 @@ from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 LOGS = REPO_ROOT.parent / "shared" / "data" / "logs"
 GGA = b"$GPGGA,123519.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*5D"
+BODIES = (
+    "GPGGA,123519.00,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,",
+    "GNRMC,123519.00,A,4807.038,N,01131.000,W,022.4,084.4,230394,003.1,W,A",
+    "GPGSA,A,3,04,05,,09,12,,,24,,,,,2.5,1.3,2.1",
+    "GPGST,123519.00,1.2,1.9,1.3,45.0,1.8,1.5,2.6",
+)
+# Text that float() or int() would take but NMEA does not write, and values just out of a field's range.
+TRICKY = ("1_0", "1e308", "1e3", " 1", "1 ", "+inf", "inf", "nan", "0x10", "+1", "--1", "1.2.3", ".", "-", "")
+TRICKY += ("-2.7", "-0", "4294967296", "100", "99.99", "361", "1001", "9" * 40, "N", "S", "E", "W", "NS", "M", "A")
 
 
 @pytest.mark.unit
@@ -36,8 +45,127 @@ def test_parse_the_four_sentences():
     assert gsa.fix_dim == 3 and gsa.hdop == 1.3
     with pytest.raises(NmeaError, match="checksum"):
         parse(GGA.replace(b"*5D", b"*5E"))
-    with pytest.raises(NmeaError, match="position"):
+    with pytest.raises(NmeaError, match="latitude"):
         parse(with_checksum("GPGGA,123519.00,4867.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,").strip())
+
+
+def _crafted(body: int, field: int, text: str) -> bytes:
+    fields = BODIES[body].split(",")
+    fields[field] = text
+    return with_checksum(",".join(fields)).strip()
+
+
+@pytest.mark.parametrize(
+    ("body", "field", "text", "name"),
+    [
+        (0, 7, "4294967296", "satellites"),  # once killed the service: out of the fix message's uint32
+        (0, 7, "100", "satellites"),
+        (0, 8, "-2.7", "hdop"),
+        (0, 8, "1e308", "hdop"),
+        (0, 8, "1_0", "hdop"),
+        (0, 8, "100.0", "hdop"),
+        (0, 8, "0x10", "hdop"),
+        (0, 9, " 1", "altitude"),
+        (0, 9, "+inf", "altitude"),
+        (0, 9, "nan", "altitude"),
+        (0, 9, "+545.4", "altitude"),
+        (0, 9, "25000.0", "altitude"),
+        (0, 10, "F", "altitude unit"),
+        (0, 11, "-300.0", "geoid separation"),
+        (0, 13, "-2.0", "differential age"),
+        (0, 14, "1024", "station"),
+        (0, 6, "9", "fix quality"),
+        (0, 1, "246000.00", "time"),
+        (0, 1, "12351.900", "time"),
+        (0, 3, "NS", "latitude"),
+        (0, 3, "E", "latitude"),
+        (0, 3, "", "latitude"),
+        (0, 5, "N", "longitude"),
+        (0, 4, "01131.0e0", "longitude"),
+        (1, 7, "-1.0", "speed"),
+        (1, 7, "1001.0", "speed"),
+        (1, 8, "360.1", "course"),
+        (1, 8, "1e2", "course"),
+        (1, 9, "310294", "date"),
+        (1, 10, "181.0", "magnetic variation"),
+        (1, 11, "N", "magnetic variation"),
+        (1, 2, "X", "status"),
+        (2, 2, "4", "fix type"),
+        (2, 3, "0", "satellite"),
+        (2, 3, "1000", "satellite"),
+        (2, 15, "-2.5", "pdop"),
+        (2, 16, "1.3.0", "hdop"),
+        (2, 17, "inf", "vdop"),
+        (3, 2, "-1.2", "range rms"),
+        (3, 5, "361.0", "orientation"),
+        (3, 6, "-1.8", "latitude sigma"),
+        (3, 7, "1e1", "longitude sigma"),
+        (3, 8, "nan", "altitude sigma"),
+    ],
+)
+@pytest.mark.unit
+def test_a_field_outside_its_nmea_meaning_drops_the_sentence_naming_the_field(body, field, text, name):
+    with pytest.raises(NmeaError, match=name):
+        parse(_crafted(body, field, text))
+
+
+@pytest.mark.unit
+def test_a_sentence_with_too_many_or_too_few_fields_is_dropped():
+    for body in BODIES:
+        for fields in (f"{body},0,0", body.rsplit(",", 2)[0]):
+            with pytest.raises(NmeaError, match="fields"):
+                parse(with_checksum(fields).strip())
+
+
+def _assert_within_nmea_meaning(sentence: Sentence) -> None:
+    if isinstance(sentence, Gga | Rmc):
+        assert sentence.latitude_deg is None or -90 <= sentence.latitude_deg <= 90
+        assert sentence.longitude_deg is None or -180 <= sentence.longitude_deg <= 180
+    if isinstance(sentence, Gga):
+        assert 0 <= sentence.quality <= 8 and 0 <= sentence.satellites <= 99
+        assert sentence.hdop is None or 0 <= sentence.hdop <= 99.99
+        assert sentence.altitude_m is None or -1000 <= sentence.altitude_m <= 20_000
+    elif isinstance(sentence, Rmc):
+        assert sentence.speed_mps is None or 0 <= sentence.speed_mps <= 1000 * 1852 / 3600
+        assert sentence.course_deg is None or 0 <= sentence.course_deg <= 360
+    elif isinstance(sentence, Gsa):
+        assert sentence.fix_dim in (1, 2, 3)
+        assert all(dop is None or 0 <= dop <= 99.99 for dop in (sentence.pdop, sentence.hdop, sentence.vdop))
+    else:
+        assert isinstance(sentence, Gst)
+        sigmas = (sentence.lat_sigma_m, sentence.lon_sigma_m, sentence.alt_sigma_m)
+        assert all(sigma is None or 0 <= sigma < 1e7 for sigma in sigmas)
+
+
+def _checksummed(body: bytes) -> bytes:
+    return b"$" + body + b"*" + b"%02X" % xor_checksum(body)
+
+
+@st.composite
+def _crafted_sentences(draw: st.DrawFn) -> bytes:
+    """One of the four sentences with one to three fields replaced by tricky or random text, or a field more or
+    less; checksummed, so that only the fields can make it invalid."""
+    fields = draw(st.sampled_from(BODIES)).split(",")
+    text = st.one_of(
+        st.sampled_from(TRICKY), st.text(st.characters(min_codepoint=0x20, max_codepoint=0x7E), max_size=12)
+    )
+    for _ in range(draw(st.integers(1, 3))):
+        fields[draw(st.integers(1, len(fields) - 1))] = draw(text)
+    extra = draw(st.sampled_from((0, 0, 0, 1, -1)))  # mostly as many fields as a receiver sends
+    fields = [*fields, draw(text)] if extra > 0 else fields[: len(fields) + extra]
+    return _checksummed(",".join(fields).encode())
+
+
+@settings(max_examples=2_000, deadline=None)
+@given(st.one_of(_crafted_sentences(), st.binary(max_size=90).map(_checksummed)))
+@pytest.mark.unit
+def test_checksummed_crafted_sentences_are_dropped_or_within_their_nmea_meaning(line):
+    try:
+        sentence = parse(line)
+    except NmeaError:
+        return
+    _assert_within_nmea_meaning(sentence)
+    FixAssembler(uere_m=3.0).add(sentence)  # a parsed sentence always makes a fix
 
 
 @pytest.mark.unit
@@ -108,6 +236,7 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
                 device.write(epochs[0][2][:30] + b"\r\n")
                 device.write(epochs[0][2].replace(b"*", b"*F")[:-3] + b"\r\n")
                 device.write(b"$GPGGA," + b"9" * 10_000 + b"\r\n")
+                device.write(_crafted(0, 7, "4294967296") + b"\r\n")  # checksummed, once fatal
             pace.wait(0.02)
         wait_until(lambda: got.count() >= len(points), 5, f"{len(points)} fixes")
         device.unplug()
@@ -131,4 +260,5 @@ def test_real_gpx_tracks_replayed_through_the_driver(runtime: RuntimeSettings, s
         assert fix.header.valid
     # Accuracy from each epoch's GST (sigmas 1.9 m and 1.7 m), not from HDOP (0.9 x 3 m).
     assert [round(f.h_accuracy_m, 2) for f in got.items[: len(points)]] == [2.55] * len(points)
-    assert errors["bad_sentence"] + errors.get("bad_checksum", 0) >= 2 and errors["line_too_long"] >= 1
+    # The random bytes, the cut GGA, the wrong checksum and the crafted GGA.
+    assert errors["bad_sentence"] + errors.get("bad_checksum", 0) >= 4 and errors["line_too_long"] >= 1
