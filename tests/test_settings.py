@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+import importlib
 import subprocess
+import types
+import typing
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Literal
 
 import pytest
-from pydantic import FilePath
+from pydantic import BaseModel, FilePath, ValidationError
+from pydantic.types import PathType
 
 from tests.helpers import WAYFINDER, bus_env
-from wayfinder import settings
+from wayfinder import registry, settings
 from wayfinder.settings import RuntimeSettings, SettingsError, StrictModel
 
 
@@ -50,6 +56,72 @@ def test_bad_setting_is_one_line_naming_it(environ, overrides, names):
         load(environ, overrides)
     message = str(err.value)
     assert names in message and "\n" not in message
+
+
+def _options(annotation: object) -> tuple[object, ...]:
+    union = typing.get_origin(annotation) in (typing.Union, types.UnionType)
+    return typing.get_args(annotation) if union else (annotation,)
+
+
+def _text(value: object) -> str:
+    """A value as it is written in WF_* or --set: lists comma-separated, None as nothing."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list):
+        return ",".join(_text(item) for item in value)
+    return "" if value is None else str(value)
+
+
+def _valid_alone(model: type[BaseModel], field: str, value: object) -> bool:
+    """Whether `value` is a valid setting with every other at its default (a stereo layout needs a calibration)."""
+    try:
+        model.model_validate({field: value})
+    except ValidationError:
+        return False
+    return True
+
+
+def _values(model: type[BaseModel]) -> Iterator[tuple[str, object]]:
+    """Per field: its default, and one other choice of a Literal that is valid alone. An existing file stands in for
+    a file's default (it may not be on this machine), and [] for a list's None (nothing written is the empty list)."""
+    for field, info in model.model_fields.items():
+        options = _options(info.annotation)
+        if any(isinstance(m, PathType) and m.path_type == "file" for m in info.metadata):
+            yield field, Path(__file__)
+        elif info.default is None and any(typing.get_origin(o) is list for o in options):
+            yield field, []
+        else:
+            yield field, info.default
+        choices = [c for o in options if typing.get_origin(o) is Literal for c in typing.get_args(o)]
+        yield from [(field, c) for c in choices if c != info.default and _valid_alone(model, field, c)][:1]
+
+
+@pytest.mark.parametrize("scope", [None, *registry.SERVICES])
+@pytest.mark.unit
+def test_every_setting_of_every_service_can_be_set_from_text(scope):
+    model = RuntimeSettings if scope is None else importlib.import_module(f"services.{scope}.service").Settings
+    for field, value in _values(model):
+        text = _text(value)
+        from_env = settings.load(model, scope, environ={settings.env_name(scope, field): text})
+        from_set = settings.load(model, scope, [f"{field}={text}"], environ={})
+        for got in (getattr(from_env, field), getattr(from_set, field)):
+            assert (got, type(got)) == (value, type(value)), f"{field}={text!r}"
+
+
+class SerialSettings(StrictModel):
+    baudrate: Literal[9600, 115200] = 9600
+
+
+@pytest.mark.parametrize(
+    ("environ", "overrides", "names"),
+    [({"WF_GNSS_BAUDRATE": "115201"}, (), "WF_GNSS_BAUDRATE"), ({}, ("baudrate=fast",), "--set baudrate")],
+)
+@pytest.mark.unit
+def test_a_choice_outside_its_literal_is_one_line_naming_it_and_the_choices(environ, overrides, names):
+    with pytest.raises(SettingsError) as err:
+        settings.load(SerialSettings, "gnss", overrides, environ)
+    message = str(err.value)
+    assert names in message and "9600 or 115200" in message and "\n" not in message
 
 
 @pytest.mark.unit

@@ -75,13 +75,21 @@ def _optional(model: type[BaseModel], field: str) -> bool:
     return type(None) in _options(model, field)
 
 
+def _choice(model: type[BaseModel], field: str, raw: str) -> object:
+    """The choice of a Literal that is written `raw`, else `raw`. Pydantic matches a Literal strictly, even in lax
+    mode: the text "115200" is not the choice 115200, so no int choice could be set from text."""
+    choices = (c for a in _options(model, field) if typing.get_origin(a) is Literal for c in typing.get_args(a))
+    return next((c for c in choices if str(c) == raw), raw)
+
+
 def _coerce(model: type[BaseModel], field: str, raw: str) -> object:
-    """Lists are comma-separated ("" is an empty list); "" leaves any other optional setting unset."""
+    """Lists are comma-separated ("" is an empty list); "" leaves any other optional setting unset; a Literal's
+    choices are their text."""
     if _is_list(model, field) and not raw.lstrip().startswith("["):
         return [part.strip() for part in raw.split(",") if part.strip()]
     if raw == "" and _optional(model, field):
         return None  # compose's ${VAR:-} for a setting that is not given
-    return raw
+    return _choice(model, field, raw)
 
 
 def _validate(model: type[M], values: dict[str, object], names: dict[str, str]) -> M:
