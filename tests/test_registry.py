@@ -37,6 +37,7 @@ def test_every_concrete_key_maps_back_to_its_topic():
         assert registry.topic_for_key(t.key("r1", "depth")) is t
     assert registry.topic_for_key("wf/r1/health/a/b") is None
     assert registry.topic_for_key("wf/r1/nothing") is None
+    assert registry.topic_for_key("/camera/image_raw") is None  # another system's recording
 
 
 @pytest.mark.unit

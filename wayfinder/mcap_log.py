@@ -3,19 +3,29 @@
 from __future__ import annotations
 
 import logging
+import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
+from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
+from zstandard import ZstdError
 
 from wayfinder import registry
 
 log = logging.getLogger(__name__)
 PROFILE = "wayfinder"
+# mcap's reader raises its own errors for some damage only: a cut or corrupted file also surfaces as the zstd
+# decoder's, struct's or plain Python errors (seen fuzzing a recording: OverflowError, KeyError, UnicodeDecodeError).
+UNREADABLE = (McapError, ZstdError, struct.error, OSError, ValueError, OverflowError, KeyError)
+
+
+class RecordingError(Exception):
+    """A recording that is missing or cannot be read as MCAP; the message is one line naming the file."""
 
 
 @dataclass(frozen=True)
@@ -73,17 +83,32 @@ class McapLog:
 
 
 def read(path: Path, topics: Iterable[str] = ()) -> Iterator[Recorded]:
-    """Messages of a recording in log-time order, limited to registry topic names in `topics`."""
+    """Messages of a recording in log-time order, limited to registry topic names in `topics`; RecordingError
+    when the file is missing, empty or not MCAP (raised as far as it could be read)."""
+    if not path.is_file():
+        raise RecordingError(f"no recording at {path}")
+    if path.stat().st_size == 0:
+        raise RecordingError(f"recording {path} is empty")
     wanted = set(topics)
     skipped: set[str] = set()
-    with path.open("rb") as stream:
-        for _schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
-            topic = registry.topic_for_key(channel.topic)
-            if topic is None:
-                if channel.topic not in skipped:
-                    skipped.add(channel.topic)
-                    log.warning("skipping channel %s: not in the registry", channel.topic)
-                continue
-            if wanted and topic.name not in wanted:
-                continue
-            yield Recorded(channel.topic, topic, message.data, message.log_time)
+    try:
+        with path.open("rb") as stream:
+            for _schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
+                topic = registry.topic_for_key(channel.topic)
+                if topic is None:
+                    if channel.topic not in skipped:
+                        skipped.add(channel.topic)
+                        log.warning("skipping channel %s: not in the registry", channel.topic)
+                    continue
+                if wanted and topic.name not in wanted:
+                    continue
+                yield Recorded(channel.topic, topic, message.data, message.log_time)
+    except UNREADABLE as exc:
+        raise RecordingError(f"cannot read {path} as MCAP: {_why(exc)}") from None
+
+
+def _why(exc: Exception) -> str:
+    if isinstance(exc, EndOfFile):
+        return "it ends early (cut short?)"
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__

@@ -326,8 +326,11 @@ def split_key(key: str) -> tuple[str, str]:
 
 
 def topic_for_key(key: str) -> Topic | None:
-    """The registry topic a concrete key belongs to, or None."""
-    _, path = split_key(key)
+    """The registry topic a concrete key belongs to, or None (also for a key outside the Wayfinder tree)."""
+    try:
+        _, path = split_key(key)
+    except ValueError:
+        return None
     for t in TOPICS + _QUERIES:
         if "{service}" in t.path:
             prefix = t.path.split("{service}")[0]

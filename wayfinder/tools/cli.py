@@ -6,6 +6,7 @@ import argparse
 import glob
 import importlib
 import json
+import math
 import os
 import signal
 import sys
@@ -94,25 +95,46 @@ def cmd_record(args: argparse.Namespace) -> int:
     return run_service("recorder", overrides)
 
 
+def _rate(text: str) -> float | None:
+    """--rate: a positive factor on real time, or None for 'max'."""
+    try:
+        rate = None if text == "max" else float(text)
+    except ValueError:
+        rate = math.nan
+    if rate is not None and not (math.isfinite(rate) and rate > 0):
+        raise SettingsError(f"bad --rate {text!r}: a positive number or 'max'")
+    return rate
+
+
+def _topic_names(text: str) -> list[str]:
+    from wayfinder import registry
+
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    unknown = [n for n in names if n not in {t.name for t in registry.TOPICS}]
+    if unknown:
+        raise SettingsError(f"bad --topics: no topic named {', '.join(unknown)} in the registry (wayfinder topics)")
+    return names
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     from wayfinder import logs
     from wayfinder.bus import Bus
+    from wayfinder.mcap_log import RecordingError
     from wayfinder.service import stop_on_signals
-    from wayfinder.tools.replay import replay
+    from wayfinder.tools.replay import recorded, replay
 
     runtime = _runtime()
     logs.setup("replay", runtime.log_format, runtime.log_level)
-    if not args.file.is_file():
-        raise SettingsError(f"no recording at {args.file}")
-    rate = None if args.rate == "max" else float(args.rate)
-    if rate is not None and rate <= 0:
-        raise SettingsError(f"bad --rate {args.rate!r}: a positive number or 'max'")
-    topics = [t for t in args.topics.split(",") if t] if args.topics else []
+    rate = _rate(args.rate)
+    try:
+        messages = recorded(args.file, _topic_names(args.topics))
+    except RecordingError as exc:
+        raise SettingsError(str(exc)) from None
     bus = Bus(runtime, "replay")
     stop = threading.Event()
     try:
         with stop_on_signals(stop):
-            count = replay(bus, args.file, rate, topics, args.wait_subscribers, stop)
+            count = replay(bus, messages, rate, args.wait_subscribers, stop)
     finally:
         bus.close()
     print(f"replayed {count} messages")

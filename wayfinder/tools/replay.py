@@ -5,14 +5,14 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Sequence
 from pathlib import Path
 
 import zenoh
 
 from wayfinder import registry
 from wayfinder.bus import Bus, Publisher
-from wayfinder.mcap_log import read
+from wayfinder.mcap_log import Recorded, RecordingError, read
 
 log = logging.getLogger(__name__)
 HEALTH = registry.topic("health")
@@ -24,20 +24,26 @@ def retarget(key: str, rig: str) -> str:
     return f"{registry.ROOT}/{rig}/{path}"
 
 
-def replay(
-    bus: Bus,
-    path: Path,
-    rate: float | None,
-    topics: Iterable[str] = (),
-    wait_subscribers_s: float = 0.0,
-    stop: threading.Event | None = None,
-) -> int:
-    """Publish the recorded messages of `topics` (default: all but health) at `rate` times real time
-    (None: as fast as possible). Returns how many were published."""
-    stop = stop or threading.Event()
+def recorded(path: Path, topics: Sequence[str] = ()) -> list[Recorded]:
+    """The recorded messages of `topics` (default: all but health), all read before any is put on the bus;
+    RecordingError for a file that cannot be read, or that holds nothing to replay."""
     messages = list(read(path, topics))
     if not topics:  # health of the recorded services would make them look alive now
         messages = [m for m in messages if m.topic is not HEALTH]
+    if not messages:
+        raise RecordingError(f"nothing to replay in {path}" + (f" on {', '.join(topics)}" if topics else ""))
+    return messages
+
+
+def replay(
+    bus: Bus,
+    messages: list[Recorded],
+    rate: float | None,
+    wait_subscribers_s: float = 0.0,
+    stop: threading.Event | None = None,
+) -> int:
+    """Publish `messages` at `rate` times real time (None: as fast as possible). Returns how many were published."""
+    stop = stop or threading.Event()
     publishers: dict[str, Publisher] = {}
     for rec in messages:
         if rec.key not in publishers:
@@ -56,7 +62,7 @@ def replay(
         elif stop.is_set():
             return count
         publishers[rec.key].put_bytes(rec.payload)
-    log.info("replayed %d messages from %s", len(messages), path)
+    log.info("replayed %d messages", len(messages))
     return len(messages)
 
 
