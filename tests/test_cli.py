@@ -1,5 +1,5 @@
-"""A mistake on the command line (a bad file, a bad value) ends in one line naming it and exit 2, never a
-traceback."""
+"""A mistake on the command line (a bad file, a bad value) ends in one line naming it and exit 2,
+never a traceback, and leaves no stray files."""
 
 from __future__ import annotations
 
@@ -10,12 +10,14 @@ from pathlib import Path
 import pytest
 from mcap.writer import Writer
 
-from tests.helpers import WAYFINDER, bus_env
+from tests.helpers import SHARED_DATA, WAYFINDER, bus_env, needs_shared
 from wayfinder.settings import RuntimeSettings
 
 pytestmark = pytest.mark.process
 
+SMALL_OSM = Path(__file__).parent / "data" / "routing_small.osm"
 RECORDING = Path(__file__).parent / "replay" / "data" / "guidance_inputs.mcap"
+MONACO = SHARED_DATA / "osm" / "monaco.osm.pbf"
 
 
 def one_line_failure(*args: str) -> str:
@@ -77,3 +79,50 @@ def test_replay_of_another_systems_recording_says_there_is_nothing_to_replay(tmp
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr[-2000:]
     assert "skipping channel /camera/image_raw" in lines[0] and lines[-1].endswith(f"nothing to replay in {path}")
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (lambda d: written(d / "x.pbf", os.urandom(100)), ["x.pbf", "cannot read", "as OSM"]),
+        (lambda d: written(d / "zeros.osm.pbf", bytes(100)), ["zeros.osm.pbf", "cannot read", "as OSM"]),
+        (lambda d: written(d / "empty.osm.pbf", b""), ["empty.osm.pbf", "cannot read", "as OSM"]),
+        (lambda d: written(d / "cut.osm", SMALL_OSM.read_bytes()[:300]), ["cut.osm", "cannot read", "as OSM"]),
+        (lambda d: d / "missing.osm.pbf", ["missing.osm.pbf", "not found"]),
+    ],
+    ids=["random", "zeros", "empty", "cut-xml", "missing"],
+)
+def test_map_build_of_a_broken_extract_says_it_cannot_be_read(tmp_path: Path, make, words):
+    line = one_line_failure("map", "build", str(make(tmp_path)), "-o", str(tmp_path / "out.graph.npz"))
+    assert line.startswith("wayfinder map:") and all(w in line for w in words), line
+    assert "walkable" not in line and not (tmp_path / "out.graph.npz").exists()
+
+
+@needs_shared("osm/monaco.osm.pbf")
+@pytest.mark.parametrize("size", [100, 200_000])
+def test_map_build_of_a_truncated_pbf_says_it_cannot_be_read(tmp_path: Path, size: int):
+    cut = written(tmp_path / "cut.osm.pbf", MONACO.read_bytes()[:size])
+    line = one_line_failure("map", "build", str(cut), "-o", str(tmp_path / "out.graph.npz"))
+    assert "cut.osm.pbf" in line and "cannot read" in line and "as OSM" in line, line
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_map_build_of_a_pbf_cut_between_blocks_says_what_it_read(tmp_path: Path):
+    """Cut after its header block a .pbf is still well-formed (osmium cannot tell): say that it holds nothing."""
+    cut = written(tmp_path / "cut.osm.pbf", MONACO.read_bytes()[:203])
+    line = one_line_failure("map", "build", str(cut), "-o", str(tmp_path / "out.graph.npz"))
+    assert "no walkable ways in" in line and "cut.osm.pbf" in line and "ways read: 0" in line, line
+
+
+@pytest.mark.parametrize("out", ["/proc/nope/x.npz", "/proc/version"])
+def test_map_build_to_an_unwritable_path_is_one_line_naming_it(out: str):
+    line = one_line_failure("map", "build", str(SMALL_OSM), "-o", out)
+    assert line.startswith("wayfinder map:") and f"cannot write map file {out}:" in line, line
+
+
+def test_map_build_to_a_directory_is_one_line_and_leaves_nothing(tmp_path: Path):
+    folder = tmp_path / "maps"
+    folder.mkdir()
+    line = one_line_failure("map", "build", str(SMALL_OSM), "-o", str(folder))
+    assert str(folder) in line and "directory" in line, line
+    assert sorted(tmp_path.rglob("*")) == [folder]

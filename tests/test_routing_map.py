@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from services.routing import osm_tags
-from services.routing.graph import MapError, load_graph
+from services.routing.graph import MapError, load_graph, save_graph
 from services.routing.mapbuild import MAPS_DIR, build_map, default_output
 from services.routing.names import normalize
 from services.routing.profile import ProfileError, load_profile
@@ -216,7 +216,8 @@ def test_route_by_name(router):
 
 def test_default_output_is_in_maps():
     assert default_output(Path("/data/monaco.osm.pbf")) == MAPS_DIR / "monaco.graph.npz"
-    assert default_output(Path("small.osm")) == MAPS_DIR / "small.graph.npz"
+    for name in ("small.osm", "small.osm.pbf", "small.pbf", "small.osm.gz", "small.osm.bz2"):
+        assert default_output(Path(name)) == MAPS_DIR / "small.graph.npz", name
     assert MAPS_DIR == Path(__file__).resolve().parents[1] / "maps"
 
 
@@ -237,6 +238,14 @@ def test_bad_map_files_give_one_line_map_errors(tmp_path):
         with pytest.raises(MapError, match=words) as info:
             call()
         assert "\n" not in str(info.value)
+
+
+def test_a_graph_that_cannot_be_written_is_a_map_error_and_leaves_no_tmp(built, tmp_path):
+    taken = tmp_path / "taken.graph.npz"
+    taken.mkdir()
+    with pytest.raises(MapError, match=f"cannot write map file {taken}: ") as info:
+        save_graph(taken, load_graph(built.out))
+    assert "\n" not in str(info.value) and sorted(tmp_path.iterdir()) == [taken]
 
 
 def test_bad_profiles_give_one_line_profile_errors(tmp_path):

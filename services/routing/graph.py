@@ -110,11 +110,15 @@ def save_graph(path: Path, graph: WalkGraph) -> None:
     }
     for name in ARRAYS:
         arrays[name] = getattr(graph, name)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as f:
-        np.savez(f, **arrays)
-    tmp.replace(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tmp.open("wb") as f:
+            np.savez(f, **arrays)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise MapError(f"cannot write map file {path}: {exc.strerror or exc}") from None
 
 
 def load_graph(path: Path | str) -> WalkGraph:

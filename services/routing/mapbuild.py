@@ -20,6 +20,7 @@ from services.routing.graph import MapError, WalkGraph, csr_arcs, haversine_m, r
 from services.routing.osm_reader import RawMap, WalkPiece, read_osm
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
+OSM_SUFFIXES = (".osm.pbf", ".osm.gz", ".osm.bz2", ".pbf", ".osm")  # the extract names osmium reads, longest first
 EDGE_DTYPES = {
     "highway": np.uint8,
     "footway": np.uint8,
@@ -72,8 +73,8 @@ class MapBuildReport:
 
 
 def default_output(pbf: Path) -> Path:
-    """maps/<stem>.graph.npz, the stem without .osm.pbf / .osm."""
-    stem = next((pbf.name[: -len(s)] for s in (".osm.pbf", ".pbf", ".osm") if pbf.name.endswith(s)), pbf.stem)
+    """maps/<stem>.graph.npz, the stem without its OSM_SUFFIXES (x.osm.gz gives x.graph.npz)."""
+    stem = next((pbf.name[: -len(s)] for s in OSM_SUFFIXES if pbf.name.endswith(s)), pbf.stem)
     return MAPS_DIR / f"{stem}.graph.npz"
 
 
@@ -157,9 +158,11 @@ def build_map(pbf: Path, out: Path | None = None, keep_primary: bool = False) ->
     """Build the graph file (default maps/<stem>.graph.npz); keep_primary: see osm_tags.walkable."""
     start = time.perf_counter()
     pbf, out = Path(pbf), Path(out) if out else default_output(Path(pbf))
+    if out.is_dir():
+        raise MapError(f"cannot write map file {out}: a directory (name the file: {out / default_output(pbf).name})")
     raw = read_osm(pbf, keep_primary)
     if not raw.pieces:
-        raise MapError(f"no walkable ways in {pbf}")
+        raise MapError(f"no walkable ways in {pbf} (ways read: {raw.way_count}, nodes read: {raw.node_count})")
     graph = _compress(raw, _Strings())
     graph.meta.update(source=pbf.name, keep_primary=keep_primary)
     save_graph(out, graph)

@@ -76,6 +76,8 @@ class RawMap:
     roads: list[Road] = field(default_factory=list)
     places: list[tuple[str, str, float, float]] = field(default_factory=list)  # name, kind, lat, lon
     dropped_ways: int = 0
+    node_count: int = 0  # every node and way read, walkable or not
+    way_count: int = 0
 
 
 def poi_kind(tags: osmium.osm.TagList) -> str | None:
@@ -118,11 +120,13 @@ def read_osm(path: Path, keep_primary: bool = False) -> RawMap:
     try:
         for obj in osmium.FileProcessor(str(path), osmium.osm.NODE | osmium.osm.WAY).with_locations():
             if obj.is_node():
+                raw.node_count += 1
                 _read_node(raw, obj)
             else:
+                raw.way_count += 1
                 _read_way(raw, obj, keep_primary)
-    except RuntimeError as exc:
-        raise MapError(f"cannot read OSM file {path}: {str(exc).splitlines()[0]}") from None
+    except RuntimeError as exc:  # libosmium's io, pbf, xml and gzip errors all reach Python as RuntimeError
+        raise MapError(f"cannot read {path} as OSM: {str(exc).splitlines()[0]}") from None
     return raw
 
 

@@ -277,8 +277,13 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("map", help="offline maps for routing")
     maps = p.add_subparsers(dest="map_command", required=True)
     b = maps.add_parser("build", help="an OpenStreetMap extract to the walking graph (maps/<name>.graph.npz)")
-    b.add_argument("pbf", type=Path, help="an .osm.pbf (or .osm) file")
-    b.add_argument("-o", "--output", type=Path, help="where to write the graph (default maps/<name>.graph.npz)")
+    b.add_argument("pbf", type=Path, help="an .osm.pbf, .pbf, .osm, .osm.gz or .osm.bz2 file")
+    b.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        help="where to write the graph (default maps/<name>.graph.npz: x.osm.pbf or x.osm.gz gives maps/x.graph.npz)",
+    )
     b.add_argument(
         "--keep-primary",
         action="store_true",
