@@ -1,4 +1,4 @@
-"""A mistake on the command line (a bad file, a bad value) ends in one line naming it and exit 2,
+"""A mistake on the command line (a bad file, a bad value, a bad setting) ends in one line naming it and exit 2,
 never a traceback, and leaves no stray files."""
 
 from __future__ import annotations
@@ -126,3 +126,9 @@ def test_map_build_to_a_directory_is_one_line_and_leaves_nothing(tmp_path: Path)
     line = one_line_failure("map", "build", str(SMALL_OSM), "-o", str(folder))
     assert str(folder) in line and "directory" in line, line
     assert sorted(tmp_path.rglob("*")) == [folder]
+
+
+def test_run_routing_with_an_unknown_profile_lists_the_profiles():
+    line = one_line_failure("run", "routing", "--set", "profile=nosuch")
+    assert line.startswith("wayfinder routing:") and "'nosuch'" in line, line
+    assert "cautious" in line and "default" in line, line

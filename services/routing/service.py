@@ -8,10 +8,11 @@ import threading
 import time
 from pathlib import Path
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from services.routing.follower import OffRoute
 from services.routing.planner import Planner, parse_place
+from services.routing.profile import ProfileError, load_profile
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2, navigation_pb2
 from wayfinder.service import Service, wait_stopped
@@ -29,6 +30,15 @@ class Settings(StrictModel):
     # cold start's first fix 13 m off put crossing_car_left's walker (seed 3) on a 260 m route starting "turn around".
     plan_accuracy_m: float = Field(10.0, gt=0, le=100)
     plan_wait_s: float = Field(20.0, ge=0, le=300)
+
+    @field_validator("profile")
+    @classmethod
+    def _loadable(cls, name: str) -> str:
+        try:
+            load_profile(name)
+        except ProfileError as exc:
+            raise ValueError(str(exc)) from None
+        return name
 
 
 def main(service: Service, settings: Settings) -> None:
