@@ -14,6 +14,7 @@ import wave
 import numpy as np
 import pytest
 
+from services.audio.limiter import Limiter, ceiling_gain
 from services.audio.mixer import Mixer, MixerConfig
 from services.audio.render import AudioSettings, CueError, Renderer, build_mixer
 from services.audio.sinks import AudioDeviceError, NullSink, SoundDeviceSink, WavSink, run_output_loop
@@ -26,6 +27,7 @@ from wayfinder.msgs import header_pb2
 
 RATE = 44100
 BLOCK = 256
+DELAY = Mixer(MixerConfig(sample_rate_hz=RATE)).latency_frames  # the limiter's look-ahead
 needs_espeak = pytest.mark.skipif(shutil.which("espeak-ng") is None, reason="espeak-ng not installed")
 
 
@@ -383,10 +385,10 @@ def test_urgent_cue_preempts_lower_priority_speech(renderer: Renderer) -> None:
     assert np.abs(before).max() > 0.1
     urgent = renderer.render(guidance_beep(5, 1.0, priority=A.CUE_PRIORITY_URGENT))
     mixer.submit(urgent)
-    after = pull(mixer, clock, 200)
+    after = pull(mixer, clock, 200)[DELAY:]  # from the first frame mixed after the submit
     events = mixer.drain_events()
     assert [e.what for e in events] == ["started", "preempted", "started"]
-    assert events[2].frame == 20 * BLOCK  # the urgent beep starts in the very next block
+    assert events[2].frame == 20 * BLOCK + DELAY  # the urgent beep starts in the very next block
     fade = int(0.005 * RATE) + 1
     gap = after[2205 + 10 : 4410 - 10]  # between the urgent burst's first and second beep
     assert np.abs(gap).max() < 1e-6  # the phrase is gone, not just quieter
@@ -406,7 +408,7 @@ def test_newer_urgent_speech_cuts_older_urgent_speech(renderer: Renderer) -> Non
     pull(mixer, clock, 2)
     events = mixer.drain_events()
     assert [e.what for e in events] == ["started", "preempted", "started"]
-    assert events[2].frame == 20 * BLOCK
+    assert events[2].frame == 20 * BLOCK + DELAY
 
 
 @pytest.mark.unit
@@ -418,7 +420,7 @@ def test_a_newer_beep_cuts_the_burst_playing(renderer: Renderer) -> None:
     pull(mixer, clock, 2)
     events = mixer.drain_events()
     assert [e.what for e in events] == ["started", "superseded", "started"]
-    assert events[2].frame == 4 * BLOCK  # no wait for the old burst's remaining beeps
+    assert events[2].frame == 4 * BLOCK + DELAY  # no wait for the old burst's remaining beeps
 
 
 @pytest.mark.unit
@@ -445,7 +447,7 @@ def test_a_beep_sounds_over_a_phrase_without_waiting_and_beeps_never_overlap(ren
         ("superseded", A.CUE_KIND_BEEP),
         ("started", A.CUE_KIND_BEEP),
     ]
-    assert events[1].frame == 10 * BLOCK and events[3].frame == 13 * BLOCK  # each in the very next block
+    assert [events[1].frame, events[3].frame] == [10 * BLOCK + DELAY, 13 * BLOCK + DELAY]  # each in the next block
 
 
 @pytest.mark.unit
@@ -587,6 +589,121 @@ def test_muted_beacon_is_silent_until_unmuted(renderer: Renderer) -> None:
     assert len(bursts(pull(mixer, clock, 200)[:, 1])) >= 1
 
 
+# -- the limiter ------------------------------------------------------------------------------------
+LOUDEST_LEVELS = {"beep_level": 1.0, "tone_level": 1.0, "speech_level": 1.0}  # the most the settings allow
+PHRASE = "urgent vehicle ahead, stop"
+
+
+def flat_tops(x: np.ndarray, loud: float) -> int:
+    """Neighbouring samples equal and loud: the plateaus hard clipping cuts into a waveform."""
+    return int(((x[1:] == x[:-1]) & (np.abs(x[1:]) >= loud)).sum())
+
+
+def everything_at_once(renderer: Renderer, priority: int, ceiling_db: float) -> tuple[np.ndarray, Mixer]:
+    """The diffuse beacon (muted if the rest is urgent), a phrase, a beep over it at the nearest range and four
+    tones close by, all at once: the loudest the service can sound."""
+    mixer, clock = mixer_with_clock(ceiling_db=ceiling_db)
+    mixer.submit(renderer.render(cue(A.CUE_KIND_BEACON, channel=A.AUDIO_CHANNEL_BOTH)))
+    mixer.submit(renderer.render(cue(A.CUE_KIND_SPEECH, text=PHRASE, priority=priority)))
+    start = pull(mixer, clock, 4)
+    mixer.submit(renderer.render(guidance_beep(5, 0.1, priority=priority)))
+    for azimuth_deg in (-60, -20, 20, 60):
+        mixer.submit(renderer.render(cue(A.CUE_KIND_TONE, azimuth_deg=azimuth_deg, distance_m=0.2, priority=priority)))
+    return np.concatenate([start, pull(mixer, clock, 200)]), mixer
+
+
+@needs_espeak
+@pytest.mark.process  # espeak-ng runs as a subprocess
+@pytest.mark.parametrize("levels", [{}, LOUDEST_LEVELS], ids=["default-levels", "loudest-levels"])
+@pytest.mark.parametrize("priority", [A.CUE_PRIORITY_WARNING, A.CUE_PRIORITY_URGENT])
+def test_no_mix_of_the_loudest_cues_clips(hrirs: HrirSet, levels: dict, priority: int, tmp_path) -> None:
+    renderer = Renderer(AudioSettings(**levels), hrirs=hrirs)
+    ceiling = ceiling_gain(renderer.settings.ceiling_db)
+    unlimited, _ = everything_at_once(renderer, priority, ceiling_db=40.0)
+    out, mixer = everything_at_once(renderer, priority, renderer.settings.ceiling_db)
+    with WavSink(tmp_path / "loud.wav", RATE) as sink:
+        sink.write(out)
+    with wave.open(str(tmp_path / "loud.wav")) as w:
+        pcm = np.frombuffer(w.readframes(w.getnframes()), dtype="<i2").reshape(-1, 2)
+    assert np.abs(pcm.astype(int)).max() < 32767
+    for ear in (0, 1):
+        assert flat_tops(out[:, ear], 0.5) == 0
+    assert ceiling * 0.99 < np.abs(out).max() <= ceiling < 1.0  # turned down to the ceiling, not below it
+    assert np.abs(unlimited).max() > 1.5 and mixer.stats.limited_blocks > 0  # summed as they are, they would clip
+    # Not distorted: the mix is the same sound under one smooth gain, both ears alike (the image stays put).
+    loud = (np.abs(unlimited) > 0.05).all(axis=1)
+    gain = out[loud] / unlimited[loud]
+    np.testing.assert_allclose(gain[:, 0], gain[:, 1], atol=1e-5)
+    assert gain.max() <= 1.0 + 1e-5
+    steps = np.abs(np.diff(gain[:, 0]))[np.diff(np.flatnonzero(loud)) == 1]
+    assert steps.max() < 1.0 / DELAY  # no step: at most the attack's ramp across the look-ahead
+
+
+@needs_espeak
+@pytest.mark.process  # espeak-ng runs as a subprocess
+@pytest.mark.parametrize("levels", [{}, LOUDEST_LEVELS], ids=["default-levels", "loudest-levels"])
+def test_a_cue_alone_stays_under_the_ceiling_and_passes_the_limiter_unchanged(hrirs: HrirSet, levels: dict) -> None:
+    renderer = Renderer(AudioSettings(**levels), hrirs=hrirs)
+    ceiling = ceiling_gain(renderer.settings.ceiling_db)
+    loudest = [
+        guidance_beep(5, 0.1, priority=A.CUE_PRIORITY_URGENT),
+        cue(A.CUE_KIND_TONE, azimuth_deg=-80, elevation_deg=-5, distance_m=0.2),  # KEMAR's loudest in the range
+        cue(A.CUE_KIND_TONE, azimuth_deg=-90, frequency_hz=60, distance_m=0.2),  # below it: a third over the level
+        cue(A.CUE_KIND_BEACON, azimuth_deg=-80),
+        cue(A.CUE_KIND_BEACON, channel=A.AUDIO_CHANNEL_BOTH),
+        cue(A.CUE_KIND_SPEECH, text=PHRASE, priority=A.CUE_PRIORITY_URGENT),
+    ]
+    peaks = []
+    for c in loudest:
+        rendered = renderer.render(c)
+        n = len(rendered.samples)
+        mixer, clock = mixer_with_clock(ceiling_db=renderer.settings.ceiling_db)
+        mixer.submit(rendered)
+        out = pull(mixer, clock, n // BLOCK + 2)
+        np.testing.assert_array_equal(out[DELAY : DELAY + n], rendered.samples)  # only delayed, bit for bit
+        assert mixer.stats.limited_blocks == 0
+        peaks.append(float(np.abs(rendered.samples).max()))
+    assert max(peaks) <= ceiling
+    if not levels:  # the loudest alone is a phrase at the speech level, 2.1 dB under the ceiling
+        assert max(peaks) == pytest.approx(0.7, abs=1e-6)
+
+
+@pytest.mark.unit
+def test_the_limiter_turns_a_peak_down_just_in_time_and_recovers_smoothly() -> None:
+    limiter = Limiter(RATE)  # -1 dBFS, 2 ms ahead, 60 ms release
+    steady = np.full((2 * RATE, 2), 0.3, dtype=np.float32)  # a constant input: the gain is output over input
+    start, end = RATE // 2, RATE // 2 + 441
+    steady[start:end] = 2.0  # 10 ms over full scale
+    out = np.concatenate([limiter.process(b) for b in np.array_split(steady, len(steady) // BLOCK)])
+    gain = (out[DELAY:] / steady[:-DELAY])[:, 0]
+    target = limiter.ceiling / 2.0
+    assert np.abs(out).max() <= limiter.ceiling
+    np.testing.assert_array_equal(gain[: start - DELAY], 1.0)  # untouched until the look-ahead sees the peak
+    np.testing.assert_allclose(gain[start:end], target, rtol=1e-6)  # down by the time it comes
+    ramp = np.diff(gain[start - DELAY - 1 : start + 1])
+    np.testing.assert_allclose(ramp, -(1.0 - target) / (DELAY + 1), rtol=1e-4)  # a straight ramp, no step
+    release_s = 0.06
+    after = end + DELAY + round(release_s * RATE)  # one release time after the peak left the look-ahead
+    assert 1.0 - gain[after] == pytest.approx((1.0 - target) / np.e, rel=0.03)
+    assert np.all(np.diff(gain[end:]) >= 0)  # back up without a dip
+    assert 20 * np.log10(gain[end + RATE // 2]) > -0.01  # half a second on, inaudibly close to unity
+
+
+@pytest.mark.unit
+def test_the_limiter_sounds_the_same_whatever_the_blocks() -> None:
+    rng = np.random.default_rng(7)
+    t = np.arange(7 * RATE) / RATE  # longer than the limiter takes in one piece
+    envelope = np.repeat(rng.uniform(0.0, 3.0, 7 * 20), RATE // 20)
+    sound = (envelope * np.sin(2 * np.pi * 440 * t))[:, None] * np.array([[1.0, 0.6]])
+    sound = sound.astype(np.float32)
+    whole = Limiter(RATE).process(sound)
+    assert np.abs(whole).max() <= ceiling_gain(-1.0)
+    for size in (32, 100, 256, 4096):
+        limiter = Limiter(RATE)
+        blocks = np.concatenate([limiter.process(sound[i : i + size]) for i in range(0, len(sound), size)])
+        np.testing.assert_allclose(blocks, whole, atol=1e-6)
+
+
 # -- sinks ------------------------------------------------------------------------------------------
 @pytest.mark.unit
 def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_path) -> None:
@@ -609,11 +726,12 @@ def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_pat
         pcm = np.frombuffer(w.readframes(w.getnframes()), dtype="<i2").reshape(-1, 2) / 32767.0
     np.testing.assert_allclose(pcm, np.concatenate(written), atol=1 / 32767)
     start = int(np.flatnonzero(pcm[:, 0])[0])
-    assert 20 * BLOCK <= start <= 20 * BLOCK + int(0.0005 * RATE)  # the ramp's first samples round to 0
+    first = 20 * BLOCK + DELAY  # the limiter's look-ahead delays everything
+    assert first <= start <= first + int(0.0005 * RATE)  # the ramp's first samples round to 0
     doc = json.loads(path.with_suffix(".cues.json").read_text())
     (entry,) = doc["cue_starts"]
-    assert entry["frame"] == 20 * BLOCK and entry["reason"] == "wall left" and entry["kind"] == "CUE_KIND_BEEP"
-    assert entry["latency_ms"] == pytest.approx(block_ns / 2 / 1e6, abs=0.01)
+    assert entry["frame"] == first and entry["reason"] == "wall left" and entry["kind"] == "CUE_KIND_BEEP"
+    assert entry["latency_ms"] == pytest.approx((block_ns / 2 + DELAY * 1e9 / RATE) / 1e6, abs=0.01)
 
 
 @pytest.mark.realtime
@@ -629,7 +747,7 @@ def test_output_loop_runs_in_real_time(renderer: Renderer, tmp_path) -> None:
     assert (blocks - 1) * BLOCK / RATE - 0.001 <= elapsed_s < bound_s(blocks * BLOCK / RATE + 0.5)
     assert sink.frames_written == blocks * BLOCK
     (start,) = sink.cue_starts
-    assert start.frame == 0 and 0 <= start.latency_ms < bound_ms(50)
+    assert start.frame == DELAY and 0 <= start.latency_ms < bound_ms(50)
 
 
 @pytest.mark.unit

@@ -13,6 +13,9 @@ writer loop), with the rules that keep the output timely and readable.
   not queued twice,
   and at most `max_queue` cues wait (the lowest priority goes first), even when nothing pulls.
 - SILENCE stops (and unqueues) what plays on its channel at or below its priority; UNSPECIFIED means all.
+- The mix goes through a look-ahead limiter (limiter.py, -1 dBFS): overlapping cues are turned down together,
+  never clipped. Its look-ahead (2 ms by default) delays the output, so event frames and times, and the
+  deadlines, are when a frame leaves the limiter.
 Times are CLOCK_MONOTONIC nanoseconds from an injectable clock, read once per block.
 """
 
@@ -27,6 +30,7 @@ from typing import Literal
 
 import numpy as np
 
+from services.audio.limiter import Limiter
 from wayfinder.msgs import audio_pb2
 
 SPEECH = audio_pb2.CUE_KIND_SPEECH
@@ -63,6 +67,9 @@ class MixerConfig:
     beacon_timeout_s: float = 2.0  # a beacon not refreshed for this long after its stamp stops
     max_queue: int = 8
     fade_s: float = 0.005
+    ceiling_db: float = -1.0
+    lookahead_s: float = 0.002
+    release_s: float = 0.06
 
 
 EventKind = Literal["started", "dropped_stale", "preempted", "superseded", "silenced", "overflowed"]
@@ -75,7 +82,7 @@ class PlaybackEvent:
     priority: int
     reason: str
     stamp_ns: int
-    frame: int  # output frame it happened at (the first sample, for "started")
+    frame: int  # output frame it happened at (the first sample, for "started"), after the limiter's delay
     at_ns: int  # CLOCK_MONOTONIC of that frame as the mixer saw it
 
     @property
@@ -92,7 +99,7 @@ class MixerStats:
     superseded: int = 0
     silenced: int = 0
     overflowed: int = 0
-    clipped_blocks: int = 0
+    limited_blocks: int = 0  # blocks the limiter turned down (or was still bringing back up)
 
 
 @dataclass
@@ -164,6 +171,13 @@ class Mixer:
         self._beacon_muted = False
         self._beacon_gain = 1.0
         self._events: deque[PlaybackEvent] = deque(maxlen=4096)
+        self._limiter = Limiter(c.sample_rate_hz, c.ceiling_db, c.lookahead_s, c.release_s)
+        self._latency_ns = int(self._limiter.latency_frames * self._ns_per_frame)
+
+    @property
+    def latency_frames(self) -> int:
+        """How much later than it is mixed a frame comes out (the limiter's look-ahead)."""
+        return self._limiter.latency_frames
 
     # -- control (any thread) -------------------------------------------------------------------------
     def submit(self, cue: RenderedCue) -> bool:
@@ -209,10 +223,10 @@ class Mixer:
 
     # -- output (the audio thread) ---------------------------------------------------------------------
     def pull(self, n_frames: int) -> np.ndarray:
-        """The next `n_frames` of output, (n, 2) float32 in [-1, 1]."""
+        """The next `n_frames` of output, (n, 2) float32, peaks at most the limiter's ceiling."""
         out = np.zeros((n_frames, 2), dtype=np.float32)
         with self._lock:
-            now = self.clock_ns()
+            now = self.clock_ns() + self._latency_ns  # when this block's first mixed frame leaves the limiter
             speech, urgent = self._mix_foreground(out, now)
             for cue in self._pending_tones:
                 if cue.deadline_ns is not None and now > cue.deadline_ns:
@@ -227,13 +241,13 @@ class Mixer:
                 v.mix_into(out)
             self._free = [v for v in self._free if not v.done]
             self.frame += n_frames
-            if np.abs(out).max(initial=0.0) > 1.0:
-                self.stats.clipped_blocks += 1
-                np.clip(out, -1.0, 1.0, out=out)
+            out = self._limiter.process(out)
+            self.stats.limited_blocks += self._limiter.limiting
         return out
 
     # -- internals (under the lock) --------------------------------------------------------------------
     def _event(self, what: EventKind, cue: RenderedCue, frame: int, at_ns: int) -> None:
+        frame += self.latency_frames
         self._events.append(PlaybackEvent(what, cue.kind, cue.priority, cue.reason, cue.stamp_ns, frame, at_ns))
         setattr(self.stats, what, getattr(self.stats, what) + 1)
 

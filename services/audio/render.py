@@ -1,7 +1,10 @@
 """Cue protos to sound: BEEP as guidance decided it (frequency, repetitions, channel, length), TONE and BEACON
 placed by HRTF (seed 001), SPEECH through the phrase cache (routed left, right or both as seed 004 does),
-SILENCE as an empty sound that tells the mixer what to stop. Also the service's settings and the factories
-that build the renderer and the mixer from them. A cue that cannot be rendered raises CueError (one line).
+SILENCE as an empty sound that tells the mixer what to stop. No cue alone goes over the limiter's ceiling (beeps
+and speech play at most at it, a tone or beacon whose HRIR filtering peaks over it is turned down to it), so the
+limiter only ever acts where cues overlap.
+Also the service's settings and the factories that build the renderer and the mixer from them. A cue that cannot
+be rendered raises CueError (one line).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import numpy as np
 from pydantic import Field, FilePath
 
 from services.audio.beeps import BeepSpec, render_beeps, route
+from services.audio.limiter import ceiling_gain
 from services.audio.mixer import Mixer, MixerConfig, RenderedCue
 from services.audio.spatial import BEACON_S, MIT_KEMAR_SOFA, HrirSet, HrtfError, SpatialRenderer
 from services.audio.speech import EspeakNg, Speech, SpeechEngine, SpeechError
@@ -45,6 +49,7 @@ class AudioSettings(StrictModel):
     beacon_timeout_s: float = Field(2.0, gt=0)
     beacon_frequency_hz: float = Field(0.0, ge=0)  # 0: the tone of elevation 0
     duck_db: float = Field(-12.0, le=0)
+    ceiling_db: float = Field(-1.0, ge=-20, le=0)  # the limiter's, on the mix; no single cue goes over it
     default_deadline_ms: int = Field(1000, ge=0)  # for cues with deadline_ms 0; 0 here: no deadline
     max_queue: int = Field(8, ge=1)
     hrtf_sofa: FilePath = MIT_KEMAR_SOFA
@@ -79,6 +84,8 @@ class Renderer:
         `speech_error` says why, and SPEECH cues raise CueError with that reason."""
         s = settings
         self.settings = s
+        self._ceiling = ceiling_gain(s.ceiling_db)
+        self._beep_level = min(s.beep_level, self._ceiling)
         self.spatial = SpatialRenderer(
             hrirs or HrirSet.load(s.hrtf_sofa, s.sample_rate_hz),
             s.tone_level,
@@ -93,7 +100,7 @@ class Renderer:
         self.speech_error: str | None = None
         try:
             engine = speech_engine or EspeakNg(s.speech_voice, s.speech_words_per_minute, s.speech_pitch)
-            self.speech = Speech(engine, s.sample_rate_hz, s.speech_level, s.speech_cache_dir)
+            self.speech = Speech(engine, s.sample_rate_hz, min(s.speech_level, self._ceiling), s.speech_cache_dir)
         except SpeechError as exc:
             self.speech_error = str(exc)
 
@@ -108,6 +115,7 @@ class Renderer:
             samples = self.spatial.tone(
                 cue.azimuth_deg, cue.elevation_deg, cue.distance_m, duration_s, max(cue.frequency_hz, 0.0)
             )
+            samples = self._under_ceiling(samples)
             channel = SPATIAL
         elif kind == audio_pb2.CUE_KIND_BEACON:
             _finite(cue, "azimuth_deg", "duration_s", "frequency_hz")
@@ -115,7 +123,8 @@ class Renderer:
             frequency_hz = cue.frequency_hz if cue.frequency_hz > 0 else self.settings.beacon_frequency_hz
             _sound_limits(duration_s, frequency_hz, self.settings.sample_rate_hz)
             diffuse = cue.channel == audio_pb2.AUDIO_CHANNEL_BOTH  # guidance: position too uncertain to point
-            samples, channel = self.spatial.beacon(cue.azimuth_deg, duration_s, frequency_hz, diffuse), SPATIAL
+            samples = self._under_ceiling(self.spatial.beacon(cue.azimuth_deg, duration_s, frequency_hz, diffuse))
+            channel = SPATIAL
         elif kind == audio_pb2.CUE_KIND_SPEECH:
             samples, channel = self._speech(cue)
         elif kind == audio_pb2.CUE_KIND_SILENCE:
@@ -126,6 +135,14 @@ class Renderer:
         samples.flags.writeable = False
         deadline_ms = cue.deadline_ms or self.settings.default_deadline_ms
         return RenderedCue(kind, cue.priority, channel, samples, cue.header.stamp_ns, deadline_ms, cue.reason, cue.text)
+
+    def _under_ceiling(self, samples: np.ndarray) -> np.ndarray:
+        """A tone or beacon at most at the ceiling: through the HRIRs it can peak over its level (2% over in the
+        pitch range of elevation, 11% at 100 Hz, a third at 60 Hz)."""
+        peak = float(max(samples.max(initial=0.0), -samples.min(initial=0.0)))
+        if peak <= self._ceiling:
+            return samples
+        return (samples.astype(np.float64) * (self._ceiling / peak)).astype(np.float32)
 
     def _beep(self, cue: audio_pb2.Cue) -> tuple[np.ndarray, int]:
         _finite(cue, "duration_s", "frequency_hz", "interval_s")
@@ -148,7 +165,7 @@ class Renderer:
                 f"beep of {spec.repetitions} x {spec.length_s:.2f} s is too long (at most {MAX_BEEPS} x {MAX_BEEP_S} s)"
             )
         _sound_limits(spec.length_s, spec.frequency_hz, self.settings.sample_rate_hz)
-        return render_beeps(spec, self.settings.sample_rate_hz, self.settings.beep_level), spec.channel
+        return render_beeps(spec, self.settings.sample_rate_hz, self._beep_level), spec.channel
 
     def _speech(self, cue: audio_pb2.Cue) -> tuple[np.ndarray, int]:
         if self.speech is None:
@@ -178,5 +195,6 @@ def build_mixer(settings: AudioSettings) -> Mixer:
             settings.beacon_period_s,
             settings.beacon_timeout_s,
             settings.max_queue,
+            ceiling_db=settings.ceiling_db,
         )
     )

@@ -152,4 +152,4 @@ class Speech:
         peak = float(np.abs(raw).max()) if len(raw) else 0.0
         if peak == 0.0:
             raise SpeechError(f"the engine produced silence for {text[:40]!r}")
-        return (raw * (self.level / peak)).astype(np.float32)
+        return (raw.astype(np.float64) * (self.level / peak)).astype(np.float32)  # in float32 it could round over
