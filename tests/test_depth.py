@@ -15,7 +15,6 @@ from services.depth.ground import (
     TRUST_FRAMES,
     GroundEstimator,
     Plane,
-    up_from_pitch,
 )
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
@@ -26,6 +25,7 @@ from services.sim.simulation import RigConfig, Simulation
 from tests.helpers import needs_shared
 from wayfinder.domain.frames import stereo_pair
 from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2, bins_to_announce
+from wayfinder.domain.rig import up_from_pitch
 from wayfinder.domain.stereo import Intrinsics, Matcher
 from wayfinder.msgs import perception_pb2, sensors_pb2
 

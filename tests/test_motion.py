@@ -14,9 +14,11 @@ from bench.motion_path import sim_sequence, vtest_frames
 from services.detection.motion import (
     DEFAULT_RANGE_M,
     CameraBearings,
+    Ego,
     MotionPath,
     MovingRegion,
     assign_ranges,
+    rotation_homography,
 )
 from services.sim import textures
 from tests.helpers import needs_shared
@@ -48,22 +50,30 @@ def ego(t: int) -> np.ndarray:
 
 BACKGROUND = surface("pavement", 800, 600)
 THING = surface("cloth", 120, 160)
+BIG_THING = surface("cloth", 140, 230)
+
+
+def to_background(t: int) -> np.ndarray:
+    return np.array([[1, 0, 240], [0, 1, 180], [0, 0, 1.0]]) @ ego(t)
 
 
 def sequence(n: int, things: str = "") -> tuple[list[np.ndarray], list[list[tuple[int, int, int, int]]]]:
     """n frames of the background under ego-motion, with textured rectangles pasted on: "move" one translating
-    (6 px/frame right), "grow" one growing about its centre (5 %/frame), "pair" two moving alike, 100 px apart;
-    and each frame's true boxes (x0, y0, x1, y1)."""
+    (6 px/frame right), "grow" one growing about its centre (5 %/frame), "pair" two moving alike, 100 px apart,
+    "big" one filling most of the left half (5 px/frame right); and each frame's true boxes."""
     frames, boxes = [], []
     for t in range(n):
-        to_background = np.array([[1, 0, 240], [0, 1, 180], [0, 0, 1.0]]) @ ego(t)
-        f = cv2.warpPerspective(BACKGROUND, to_background, (W, H), flags=cv2.WARP_INVERSE_MAP | cv2.INTER_LINEAR)
+        f = cv2.warpPerspective(BACKGROUND, to_background(t), (W, H), flags=cv2.WARP_INVERSE_MAP | cv2.INTER_LINEAR)
         truth = []
         if things in ("move", "pair"):
             for x0 in (70, 170) if things == "pair" else (100,):
                 x, y, w, h = x0 + 6 * t, 80, 50, 70
                 f[y : y + h, x : x + w] = THING[:h, :w]
                 truth.append((x, y, x + w, y + h))
+        if things == "big":
+            x, y, w, h = 5 + 5 * t, 5, 140, 230
+            f[y : y + h, x : x + w] = BIG_THING
+            truth.append((x, y, x + w, y + h))
         if things == "grow":
             s = 1 + 0.05 * t
             w, h = round(60 * s), round(80 * s)
@@ -130,6 +140,32 @@ def test_a_growing_rectangle_is_approaching():
         assert iou(found[0].box_px, truth) > 0.5
         assert found[0].approaching
         assert found[0].growth_per_s == pytest.approx(15 * 0.05 / 1.3, rel=0.5)  # 5 % of the size at t=1..9
+
+
+def test_an_object_filling_half_the_frame_is_found_when_the_camera_motion_is_known():
+    """Its points outnumber the background's in two quadrants, so their homographies fit the object and call it
+    background; with the camera's motion known (here the exact homography of the background
+    between frames, what a turn read from the IMU gives), that homography is left out."""
+    frames, boxes = sequence(10, "big")
+    blind, _ = run(frames)
+    path, told = MotionPath(), []
+    for t, f in enumerate(frames):
+        known = Ego(np.linalg.inv(to_background(t)) @ to_background(t - 1), 0.0, 208.0) if t else None
+        told.append(path.step(f, t * FRAME_NS, known))
+    seen_blind = [
+        any(iou(r.box_px, truth) > 0.5 for r in found) for found, (truth,) in zip(blind, boxes[1:], strict=True)
+    ]
+    assert sum(seen_blind) <= 2
+    for found, (truth,) in zip(told[1:], boxes[1:], strict=True):
+        assert max((iou(r.box_px, truth) for r in found), default=0.0) > 0.5
+
+
+def test_the_camera_turning_right_moves_the_far_background_left():
+    k = np.array([[208.0, 0, 159.5], [0, 208.0, 119.5], [0, 0, 1]])
+    level = rotation_homography(k, np.array([0.0, -1.0, 0.0]), 5.0)
+    centre = cv2.perspectiveTransform(np.array([[[159.5, 119.5]]]), level).ravel()
+    assert centre[0] == pytest.approx(159.5 - 208.0 * math.tan(math.radians(5.0)), abs=0.01)
+    assert centre[1] == pytest.approx(119.5, abs=0.01)
 
 
 def test_the_same_frames_give_the_same_regions():

@@ -91,12 +91,6 @@ class Plane:
         return float(np.degrees(np.arctan2(-self.normal[0], -self.normal[1])))
 
 
-def up_from_pitch(pitch_deg: float) -> np.ndarray:
-    """The up direction in the camera frame (x right, y down, z forward) of a camera tilted down by pitch."""
-    p = np.radians(pitch_deg)
-    return np.array([0.0, -np.cos(p), -np.sin(p)])
-
-
 class GroundEstimator:
     def __init__(self, prior_height_m: float, prior_up: np.ndarray, seed: int = 0) -> None:
         self.height_m = self.usual_height_m = prior_height_m

@@ -11,11 +11,11 @@ import numpy as np
 from services.depth import avoidance, hazards
 from services.depth.attitude import UpFilter, camera_up
 from services.depth.grid import BinCounts, Persistence, accumulate, obstacle_points, point_threshold, to_ground
-from services.depth.ground import GroundEstimator, Plane, up_from_pitch
+from services.depth.ground import GroundEstimator, Plane
 from wayfinder import registry
 from wayfinder.domain.images import image_array
 from wayfinder.domain.polar_grid import LAYOUTS, sector_centres_deg
-from wayfinder.domain.rig import STEREO_BASELINE_M
+from wayfinder.domain.rig import STEREO_BASELINE_M, up_from_pitch
 from wayfinder.domain.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 

@@ -25,7 +25,7 @@ NS = 1_000_000_000
 GATE_M = 1.5  # a measurement farther than this (plus the track's uncertainty) from a track's prediction is another
 # Matched this many times before it counts: on a static street, seed 004's regions come and go for a few frames
 # (moving regions in 54 of 200 frames with 3, in 4 with 10).
-MIN_HITS = 10
+MIN_HITS = 5
 MAX_AGE_S = 0.6
 ACCEL_MPS2 = 3.0  # a car braking or a walker turning: the process noise
 MOVING_MPS = 0.6  # slower over ground than this is standing (a walker's steps and stereo noise stay below)
@@ -68,6 +68,10 @@ class Odometry:
                 return  # late or repeated: the history stays in order
             heading_deg = last_deg + wrap_deg(heading_deg - last_deg)
         self._headings.append((stamp_ns, heading_deg))
+
+    @property
+    def has_headings(self) -> bool:
+        return bool(self._headings)
 
     def heading_at(self, stamp_ns: int) -> float:
         """The camera's heading at `stamp_ns`, interpolated; the oldest or newest one outside the history."""
@@ -116,7 +120,7 @@ class GroundFilter:
 
     def __init__(self, x_m: float, y_m: float, cov: np.ndarray, stamp_ns: int) -> None:
         self.x = np.array([x_m, y_m, 0.0, 0.0])
-        self.p = np.diag([0.0, 0.0, 25.0, 25.0])  # no velocity known: up to ~5 m/s either way
+        self.p = np.diag([0.0, 0.0, 100.0, 100.0])  # no velocity known: a car at 36 km/h is 1 sigma
         self.p[:2, :2] = cov
         self.stamp_ns = stamp_ns
         self.nis: float | None = None  # running mean of the normalised innovation squared (2 on average if the

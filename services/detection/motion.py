@@ -36,9 +36,16 @@ class MotionConfig:
     # coherence_px: lone mismatches (repeated or aliased texture fools LK both ways) are dropped before k-means.
     coherent_neighbours: int = 2
     coherence_px: float = 1.0
+    coherence_share: float = 0.1
     clusters: int = 10  # k
     merge_overlap: float = 0.15
-    min_region_points: int = 4
+    min_region_points: int = 6
+    # The camera's own motion, where the caller knows it (Ego): a quadrant's homography that moves its points
+    # farther than ego_base_px from where the camera's turn alone puts them, plus what walking can shift a static
+    # point nearer than ego_near_m, fits something that moves, not the background. A car filling a quadrant
+    # otherwise gives that quadrant its homography, and every one of its points reads as background.
+    ego_base_px: float = 3.0
+    ego_near_m: float = 1.5
     approaching_per_s: float = 0.2  # growth rate (1/s) above which a region is approaching (contact in < 5 s)
     max_gap_s: float = 0.5  # frames farther apart than this are not tracked across: the path starts again
     seed: int = 0
@@ -65,6 +72,26 @@ class MovingRegion:
 
 
 @dataclass(frozen=True)
+class Ego:
+    """The camera's motion between the previous frame and this one, from the IMU and odometry: the homography of
+    its rotation (what a static point at infinity does in the image) and how far it walked."""
+
+    rotation_homography: np.ndarray  # 3x3, previous frame's pixels to this frame's, at the configured size
+    walked_m: float
+    fx_px: float  # at the configured size
+
+    def allowance_px(self, c: MotionConfig) -> float:
+        return c.ego_base_px + self.fx_px * self.walked_m / c.ego_near_m
+
+
+def rotation_homography(k: np.ndarray, up_camera: np.ndarray, turned_right_deg: float) -> np.ndarray:
+    """K R K^-1 for a camera (intrinsics `k`) turning right by `turned_right_deg` about the world's up, which is
+    `up_camera` in its frame (x right, y down, z forward)."""
+    r, _ = cv2.Rodrigues(np.asarray(up_camera, float) * math.radians(turned_right_deg))
+    return k @ r @ np.linalg.inv(k)
+
+
+@dataclass(frozen=True)
 class StepStats:
     tracked: int  # points that passed the forward-backward check
     foreground: int  # of those, off all four homographies and moving like 2 neighbours (coherent)
@@ -86,9 +113,15 @@ class MotionPath:
         self._prev: tuple[np.ndarray, np.ndarray, int] | None = None  # frame, its points, stamp
         self.last = StepStats(0, 0, 0, 0)
 
-    def step(self, gray_u8: np.ndarray, stamp_ns: int) -> list[MovingRegion]:
-        """The moving regions between the previous frame and `gray_u8` (HxW uint8, the configured size). The first
-        frame, one after a gap over max_gap_s or one not after the previous gives none and starts again."""
+    @property
+    def previous_stamp_ns(self) -> int | None:
+        """The stamp of the frame the next step is measured from."""
+        return None if self._prev is None else self._prev[2]
+
+    def step(self, gray_u8: np.ndarray, stamp_ns: int, ego: Ego | None = None) -> list[MovingRegion]:
+        """The moving regions between the previous frame and `gray_u8` (HxW uint8, the configured size), with the
+        camera's own motion since then if known. The first frame, one after a gap over max_gap_s or one not after
+        the previous gives none and starts again."""
         c = self.config
         if gray_u8.dtype != np.uint8 or gray_u8.shape != (c.height_px, c.width_px):
             raise ValueError(
@@ -105,10 +138,10 @@ class MotionPath:
         if not 0.0 < dt_s <= c.max_gap_s or len(prev_points) < c.min_homography_points:
             return []
         p1, p2 = self._track(prev_gray, gray_u8, prev_points)
-        moving, fitted = self._off_background(p1, p2)
+        moving, fitted = self._off_background(p1, p2, ego)
         moving = self._coherent(p2, p2 - p1, moving)
         self.last = StepStats(len(p1), int(moving.sum()), fitted, 0)
-        if fitted == 0 or moving.sum() < c.min_region_points:
+        if (fitted == 0 and ego is None) or moving.sum() < c.min_region_points:
             return []
         flow = p2 - p1
         samples = annulus(flow[moving], float(np.hypot(flow[:, 0], flow[:, 1]).max()))
@@ -151,10 +184,17 @@ class MotionPath:
         good &= np.hypot(*(back - p1).T) < c.forward_backward_px
         return p1[good], p2[good]
 
-    def _off_background(self, p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, int]:
+    def _off_background(self, p1: np.ndarray, p2: np.ndarray, ego: Ego | None) -> tuple[np.ndarray, int]:
         """Points off all four quadrant homographies (True = foreground), and how many quadrants had one. Each
-        quadrant's homography is fitted by RANSAC to its points and a random share of the other quadrants'."""
+        quadrant's homography is fitted by RANSAC to its points and a random share of the other quadrants'; with
+        the camera's motion known, one that disagrees with it is left out, and the camera's turn is a model of
+        its own (within the allowance)."""
         c = self.config
+        allowance = 0.0
+        turned = p1
+        if ego is not None:
+            allowance = ego.allowance_px(c)
+            turned = cv2.perspectiveTransform(p1.reshape(-1, 1, 2), ego.rotation_homography).reshape(-1, 2)
         quadrant = (p1[:, 0] >= c.width_px / 2).astype(np.intp) + 2 * (p1[:, 1] >= c.height_px / 2)
         moving = np.ones(len(p1), bool)
         fitted = 0
@@ -169,16 +209,22 @@ class MotionPath:
             h, _ = cv2.findHomography(p1[idx], p2[idx], cv2.RANSAC, c.ransac_px)
             if h is None:
                 continue
-            fitted += 1
             projected = cv2.perspectiveTransform(p1.reshape(-1, 1, 2), h).reshape(-1, 2)
+            if ego is not None and np.median(np.hypot(*(projected[own] - turned[own]).T)) > allowance:
+                continue
+            fitted += 1
             moving &= np.hypot(*(projected - p2).T) > c.ransac_px
+        if ego is not None:
+            moving &= np.hypot(*(turned - p2).T) > allowance
         return moving, fitted
 
     def _coherent(self, points: np.ndarray, flow: np.ndarray, moving: np.ndarray) -> np.ndarray:
         c = self.config
         idx = np.flatnonzero(moving)
         near = np.linalg.norm(points[idx, None] - points[None, idx], axis=2) <= 2 * c.cell_px
-        alike = np.linalg.norm(flow[idx, None] - flow[None, idx], axis=2) <= c.coherence_px
+        # A near object's flow changes across it with perspective: alike within a share of the flow too.
+        tolerance = np.maximum(c.coherence_px, c.coherence_share * np.hypot(*flow[idx].T))
+        alike = np.linalg.norm(flow[idx, None] - flow[None, idx], axis=2) <= tolerance[:, None]
         kept = moving.copy()
         kept[idx] = (near & alike).sum(axis=1) - 1 >= c.coherent_neighbours
         return kept

@@ -28,11 +28,11 @@ from services.detection.ground_tracks import (
     range_sigma_m,
     relative,
 )
-from services.detection.motion import MotionConfig, MotionPath
+from services.detection.motion import Ego, MotionConfig, MotionPath, rotation_homography
 from services.detection.ranging import Placed, StereoRanger, depth_from_image, place
 from services.detection.sort import Sort
 from wayfinder.domain.images import FrameError, image_array
-from wayfinder.domain.rig import STEREO_BASELINE_M
+from wayfinder.domain.rig import STEREO_BASELINE_M, up_from_pitch
 from wayfinder.domain.stereo import Intrinsics
 from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
@@ -60,6 +60,7 @@ class Config:
     # or a row of parked cars as the walker passes, which reads as something moving at the walker's speed (on the
     # static straight_sidewalk walk, a "mover" in half of the frames).
     depth_tracks: bool = False
+    mount_pitch_deg: float = 20.0  # the camera's tilt down on the helmet (as depth's): the axis the head turns about
 
 
 @dataclass(frozen=True)
@@ -184,13 +185,25 @@ class Perception:
         )
         sx, sy = w / c.width_px, h / c.height_px
         fixes = []
-        for i, r in enumerate(self._motion_path.step(gray, stamp_ns)):
+        ego = self._ego(self._motion_path.previous_stamp_ns, stamp_ns, k, sx, sy)
+        for i, r in enumerate(self._motion_path.step(gray, stamp_ns, ego)):
             x0, y0, x1, y1 = r.box_px
             box = (x0 * sx, y0 * sy, x1 * sx, y1 * sy)
             p = place(box, forward_of(box), k)
             if p.range_m > 0:
                 fixes.append(Fix(p.bearing_deg, p.range_m, stamp_ns, self._sigma_m(p.range_m, k), i))
         return fixes
+
+    def _ego(self, prev_ns: int | None, stamp_ns: int, k: Intrinsics, sx: float, sy: float) -> Ego | None:
+        """The camera's motion between two frames, from the heading history and the walker's speed; None before
+        the IMU's heading has come."""
+        if prev_ns is None or not self.odometry.has_headings:
+            return None
+        turned = self.odometry.heading_at(stamp_ns) - self.odometry.heading_at(prev_ns)
+        walked = math.hypot(self.odometry.vx_mps, self.odometry.vy_mps) * max(0, stamp_ns - prev_ns) * 1e-9
+        km = np.array([[k.fx / sx, 0, (k.cx + 0.5) / sx - 0.5], [0, k.fy / sy, (k.cy + 0.5) / sy - 0.5], [0, 0, 1]])
+        up = up_from_pitch(self.config.mount_pitch_deg)
+        return Ego(rotation_homography(km, up, turned), walked, k.fx / sx)
 
     def track(self, seen: Seen) -> None:
         if seen.f_b_px_m > 0:

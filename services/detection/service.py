@@ -38,6 +38,7 @@ class Settings(StrictModel):
     num_disparities: int = Field(48, ge=16, le=256)
     motion_path: bool = True  # seed 004's moving regions (any texture, any class), ranged and tracked
     depth_tracks: bool = False  # depth's bins tracked as objects (a bin is not one: see pipeline.Config)
+    mount_pitch_deg: float = Field(20.0, ge=-10, le=60)  # the camera's tilt on the helmet, as depth's
 
 
 def main(service: Service, settings: Settings) -> None:
@@ -53,6 +54,7 @@ def main(service: Service, settings: Settings) -> None:
         settings.num_disparities,
         motion_path=settings.motion_path,
         depth_tracks=settings.depth_tracks,
+        mount_pitch_deg=settings.mount_pitch_deg,
     )
     perception = Perception(config, detector)
     pub = service.publisher(registry.topic("detection.obstacles"))
