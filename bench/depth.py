@@ -20,7 +20,7 @@ from services.depth.phemd import filter_disparity
 from services.depth.pipeline import DepthConfig, Pipeline
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
-from wayfinder.domain.stereo import Matcher, bin_rows
+from wayfinder.domain.stereo import Matcher, bin_rows, disparity_range
 
 TARGETS_MS = {"320x240": 15.0, "640x480": 40.0}
 
@@ -37,23 +37,26 @@ def pairs(width: int, height: int, n: int) -> list:
     return out
 
 
-def stages(frames: list, method: str, num_disparities: int) -> dict:
-    pipe = Pipeline(DepthConfig(method=method, num_disparities=num_disparities))
+def stages(frames: list, method: str) -> dict:
+    pipe = Pipeline(DepthConfig(method=method))
     per_stage: dict[str, list[float]] = {}
-    totals, avoidance_ms = [], []
+    totals, avoidance_ms, too_near = [], [], []
     for pair in frames:
         t0 = time.perf_counter()
         out = pipe.stereo(pair)
         totals.append((time.perf_counter() - t0) * 1e3)
+        too_near.append(out.too_near_px)
         for k, v in out.timings_ms.items():
             per_stage.setdefault(k, []).append(v)
         if out.plane is not None:  # seed 000's path, as its worker runs it beside the grid
             t0 = time.perf_counter()
             disparity_avoidance.decide(out.disparity, out.intrinsics, out.plane, pipe.config.height_limit_m)
             avoidance_ms.append((time.perf_counter() - t0) * 1e3)
+    k = frames[0].intrinsics
     return {
         "method": method,
-        "num_disparities": num_disparities,
+        "num_disparities": disparity_range(k.fx_px, k.baseline_m, pipe.config.nearest_m),
+        "too_near_px_max": max(too_near),
         "total": percentiles_ms(totals[3:]),
         "disparity_avoidance": percentiles_ms(avoidance_ms[3:]),
         "stages_p50_ms": {k: round(float(np.median(v[3:])), 2) for k, v in per_stage.items()},
@@ -62,7 +65,7 @@ def stages(frames: list, method: str, num_disparities: int) -> dict:
 
 
 def row_binning(frames: int = 12) -> dict:
-    """At 640x480, rows matched at full height against rows binned in pairs (as the pipeline does), both
+    """At 640x480, rows matched at full height against rows binned in pairs (the pipeline's `row_binning`), both
     judged against the renderer's depth at the points the pipeline takes (every 4th row and column)."""
     sim = Simulation(scenarios.load("straight_sidewalk"), RigConfig(width_px=640, height_px=480, labels=False))
     k, matcher = sim.intrinsics(), Matcher("sgbm", 96, 5)
@@ -152,11 +155,9 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=40)
     args = parser.parse_args()
     results = {}
-    # Disparity ranges by resolution: the same nearest range (0.52 m with the 12 cm baseline) at both.
-    runs = {(320, 240): [("sgbm", 48), ("bm", 48)], (640, 480): [("sgbm", 96), ("bm", 96)]}
-    for (w, h), configs in runs.items():
+    for w, h in ((320, 240), (640, 480)):
         frames = pairs(w, h, args.frames)
-        results[f"{w}x{h}"] = [stages(frames, m, disparities) for m, disparities in configs]
+        results[f"{w}x{h}"] = [stages(frames, m) for m in ("sgbm", "bm")]
     accuracy = middlebury()
     binning = row_binning()
     ph = table1()

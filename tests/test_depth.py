@@ -6,8 +6,11 @@ import cv2
 import numpy as np
 import pytest
 import skimage.data
+from pydantic import ValidationError
 
+from bench import depth_real
 from services.depth import avoidance, disparity_avoidance, hazards
+from services.depth import service as depth_service
 from services.depth.grid import BinCounts, Persistence, accumulate, point_threshold, to_ground
 from services.depth.ground import (
     LEVEL_HOLD_FRAMES,
@@ -21,12 +24,13 @@ from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
 from services.depth.pipeline import DepthConfig, Pipeline
 from services.sim import scenario as scenarios
+from services.sim.scene import CameraModel
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
 from tests.helpers import needs_shared
 from wayfinder.domain.frames import stereo_pair
 from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2, bins_to_announce
-from wayfinder.domain.stereo import Intrinsics, Matcher
+from wayfinder.domain.stereo import Intrinsics, Matcher, disparity_range
 from wayfinder.msgs import perception_pb2, sensors_pb2
 
 pytestmark = pytest.mark.unit
@@ -465,7 +469,8 @@ def test_an_obstacle_last_seen_within_80_cm_is_held_three_frames_when_it_comes_t
 
 
 @needs_shared("osm/monaco.osm.pbf")
-def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_its_range():
+@pytest.mark.parametrize("row_binning", [False, True])
+def test_at_640x480_the_pipeline_finds_a_pole_at_its_range_with_rows_binned_or_not(row_binning):
     data = scenarios.load("straight_sidewalk").model_dump()
     data.update(obstacles=[{"kind": "pole", "along_m": 2.0, "offset_m": 0.0}], agents=[])
     rig = RigConfig(width_px=640, height_px=480)
@@ -475,10 +480,68 @@ def test_at_640x480_the_match_runs_on_rows_binned_in_pairs_and_finds_a_pole_at_i
     left, right = (sim.render_eye(offset, False).rgb[..., ::-1] for offset in (-rig.baseline_m / 2, rig.baseline_m / 2))
     pair = stereo_pair(left, right, sim.intrinsics())
     sim.close()
-    pipe = Pipeline(DepthConfig(num_disparities=96))
+    pipe = Pipeline(DepthConfig(row_binning=row_binning))
     for _ in range(2):  # a new bin needs two frames
         out = pipe.stereo(pair)
-    assert out.disparity.shape == (240, 640)
+    assert out.disparity.shape == ((240, 640) if row_binning else (480, 640))
     assert out.plane.camera_height_m == pytest.approx(rig.camera_height_m, abs=0.05)
     pole_bin = next(b for b in out.grid.bins if b.azimuth_min_deg == 0 and b.range_min_m == 0)
     assert pole_bin.occupied and pole_bin.nearest_range_m == pytest.approx(expected_m, abs=0.15)
+
+
+def test_the_search_range_comes_from_the_calibration_and_the_nearest_range():
+    fx_320 = CameraModel(320, 240).fx_px
+    assert disparity_range(fx_320, 0.12, 0.5) == 64  # 49.9 px, rounded up to SGBM's multiple of 16
+    assert disparity_range(2 * fx_320, 0.12, 0.5) == 112
+    assert disparity_range(fx_320, 0.12, 1.0) == 32
+    assert depth_service.Settings().nearest_m == 0.5
+    with pytest.raises(ValidationError):
+        depth_service.Settings(nearest_m=0.1)  # 250 px at 320x240, 500 at 640x480
+
+
+def sim_frame(kind: str, along_m: float) -> tuple[perception_pb2.ObstacleGrid, float]:
+    """A 320x240 pair of the simulated sidewalk with one obstacle `along_m` ahead; its nearest distance from the
+    camera."""
+    data = scenarios.load("straight_sidewalk").model_dump()
+    data.update(obstacles=[{"kind": kind, "along_m": along_m, "offset_m": 0.0}], agents=[])
+    rig = RigConfig(width_px=320, height_px=240)
+    sim = Simulation(scenarios.Scenario.model_validate(data), rig)
+    left, right = (sim.render_eye(offset, False) for offset in (-rig.baseline_m / 2, rig.baseline_m / 2))
+    pair = stereo_pair(left.rgb[..., ::-1], right.rgb[..., ::-1], sim.intrinsics())
+    sim.close()
+    pipe = Pipeline(depth_service.pipeline_config(depth_service.Settings()))
+    for _ in range(2):  # a new bin needs two frames
+        out = pipe.stereo(pair)
+    return out.grid, float(np.nanmin(left.depth_m))
+
+
+@needs_shared("osm/monaco.osm.pbf")
+@pytest.mark.parametrize(
+    ("kind", "along_m"),
+    # 0.41, 0.34 and 0.32 m away: 62, 74 and 79 px of disparity, over the 48 it was; the last two over today's 64
+    [("sign_board", 0.5), ("branch", 0.5), ("sign_board", 0.4)],
+)
+def test_a_head_level_obstacle_nearer_than_the_old_fixed_range_reads_near_not_two_metres_away(kind, along_m):
+    grid, nearest_m = sim_frame(kind, along_m)
+    ahead = [b for b in grid.bins if b.occupied and abs(b.azimuth_min_deg + b.azimuth_max_deg) < 40]
+    assert ahead and min(b.nearest_range_m for b in ahead) == pytest.approx(nearest_m, abs=0.1)
+    assert all(b.nearest_range_m < 0.6 for b in ahead)  # with 48 disparities, bins at 2.0-2.3 m as well
+
+
+def test_on_middlebury_pixels_nearer_than_the_old_fixed_range_do_not_read_farther():
+    pair = depth_real.motorcycle(640)
+    disp = depth_real.pipeline_disparity(Pipeline(depth_real.default_config()), pair)
+    near = pair.truth > 48
+    assert near.sum() > 10000
+    too_far = float((np.isfinite(disp) & (disp < pair.truth - depth_real.BAD_PX))[near].mean())
+    assert too_far < 0.03  # with 48 disparities, a third
+
+
+@pytest.mark.parametrize("width_px", depth_real.WIDTHS_PX)
+def test_on_middlebury_the_pipeline_is_within_1_point_bad_2px_of_plain_sgbm(width_px):
+    pair = depth_real.motorcycle(width_px)
+    pipeline = depth_real.bad_percent(
+        depth_real.pipeline_disparity(Pipeline(depth_real.default_config()), pair), pair.truth
+    )
+    plain = depth_real.bad_percent(depth_real.plain_sgbm(pair), pair.truth)
+    assert pipeline <= plain + 1.0

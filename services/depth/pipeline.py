@@ -16,7 +16,14 @@ from wayfinder import registry
 from wayfinder.domain.images import image_array
 from wayfinder.domain.polar_grid import LAYOUTS, sector_centres_deg
 from wayfinder.domain.rig import STEREO_BASELINE_M
-from wayfinder.domain.stereo import Intrinsics, Matcher, bin_rows, depth_from_disparity, points_from_depth, rows_binned
+from wayfinder.domain.stereo import (
+    Intrinsics,
+    RangedMatcher,
+    bin_rows,
+    depth_from_disparity,
+    points_from_depth,
+    rows_binned,
+)
 from wayfinder.msgs import image_pb2, perception_pb2, sensors_pb2
 
 BGR8 = image_pb2.PIXEL_FORMAT_BGR8
@@ -30,8 +37,9 @@ class DepthConfig:
     height_limit_m: float = 1.9
     kerb_m: float = 0.08
     method: str = "sgbm"
-    num_disparities: int = 64
+    nearest_m: float = 0.5  # the disparity search reaches this near (with each frame's f·B); nearer reads near
     block: int = 5
+    row_binning: bool = True
     point_columns: int = 160  # points per image row: every n-th row and column, n from the resolution
     camera_height_m: float = 1.7  # first guess, refined by the plane
     mount_pitch_deg: float = 20.0  # camera tilt relative to the IMU (level when the head is)
@@ -43,6 +51,7 @@ class Outputs:
     obstacles: perception_pb2.ObstacleList
     free: perception_pb2.FreeDirection
     timings_ms: dict[str, float] = field(default_factory=dict)
+    too_near_px: int = 0  # pixels nearer than the disparity search sees: read by a half-size pass
     # What seed 000's path needs from the frame: its disparity (NaN where unmatched), camera and plane.
     disparity: np.ndarray | None = None
     intrinsics: Intrinsics | None = None
@@ -53,7 +62,7 @@ class Pipeline:
     def __init__(self, config: DepthConfig) -> None:
         self.config = config
         self.layout = LAYOUTS[config.layout]
-        self.matcher = Matcher(config.method, config.num_disparities, config.block)
+        self.matcher = RangedMatcher(config.method, config.block, config.nearest_m)
         self.ground = GroundEstimator(config.camera_height_m, up_from_pitch(config.mount_pitch_deg))
         self.plane: Plane | None = None
         self.persistence = Persistence()
@@ -74,11 +83,11 @@ class Pipeline:
         left, right = image_array(pair.left, BGR8), image_array(pair.right, BGR8)
         # Depth precision comes from the width; the points take only every step-th row, so matching rows averaged in
         # pairs (or more at higher resolutions) costs half the time and loses nothing measured (bench/depth.py).
-        binning = max(1, self._step(pair.left.width_px) // 2)
+        binning = max(1, self._step(pair.left.width_px) // 2) if self.config.row_binning else 1
         if binning > 1:
             left, right = bin_rows(left, binning), bin_rows(right, binning)
             intr = rows_binned(intr, binning)
-        disp = self.matcher.disparity(left, right)
+        disp, too_near = self.matcher.disparity(left, right, intr)
         t1 = time.perf_counter()
         out = self._from_depth(
             depth_from_disparity(disp, intr),
@@ -89,7 +98,7 @@ class Pipeline:
             binning,
         )
         out.timings_ms = {"disparity_ms": (t1 - t0) * 1e3, **out.timings_ms}
-        out.disparity, out.intrinsics = disp, intr
+        out.disparity, out.intrinsics, out.too_near_px = disp, intr, too_near
         return out
 
     def rgbd(self, frame: image_pb2.DepthFrame) -> Outputs:

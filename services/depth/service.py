@@ -28,8 +28,10 @@ class Settings(StrictModel):
     height_limit_m: float = Field(1.9, gt=0.5, le=3.0)  # seed 002; raise it for a tall user
     kerb_m: float = Field(0.08, gt=0.02, le=0.5)
     method: Literal["sgbm", "bm"] = "sgbm"
-    num_disparities: int = Field(48, ge=16, le=256)  # 48 at 320x240 and 12 cm: nearest 0.52 m
+    # The disparity search sees this near, from each frame's f·B (64 px at 320x240, 112 at 640x480 with 12 cm).
+    nearest_m: float = Field(0.5, ge=0.2, le=3.0)
     block: int = Field(5, ge=3, le=11)
+    row_binning: bool = True  # rows averaged in pairs at 640x480 before the match: half the time
     point_columns: int = Field(160, ge=40, le=1280)  # points per image row, whatever the resolution
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
@@ -98,6 +100,8 @@ def main(service: Service, settings: Settings) -> None:
         for stage, ms in out.timings_ms.items():
             service.latency(stage).observe_ms(ms)
         total.observe_ms((time.perf_counter() - started) * 1e3)
+        if out.too_near_px:
+            service.errors.add("too_near")
         if not out.grid.ground.valid:
             service.errors.add("no_ground_plane")
         elif out.plane is not None and out.plane.held:
