@@ -39,7 +39,7 @@ class DepthConfig:
     method: str = "sgbm"
     nearest_m: float = 0.5  # the disparity search reaches this near (with each frame's f·B); nearer reads near
     block: int = 5
-    row_binning: bool = True
+    row_binning: bool = False
     point_columns: int = 160  # points per image row: every n-th row and column, n from the resolution
     camera_height_m: float = 1.7  # first guess, refined by the plane
     mount_pitch_deg: float = 20.0  # camera tilt relative to the IMU (level when the head is)
@@ -81,8 +81,8 @@ class Pipeline:
         k = pair.intrinsics
         intr = Intrinsics(k.fx_px, k.fy_px, k.cx_px, k.cy_px, k.baseline_m)
         left, right = image_array(pair.left, BGR8), image_array(pair.right, BGR8)
-        # Depth precision comes from the width; the points take only every step-th row, so matching rows averaged in
-        # pairs (or more at higher resolutions) costs half the time and loses nothing measured (bench/depth.py).
+        # The points take only every step-th row: matching rows averaged in pairs (more at higher resolutions) halves
+        # the time, but costs 1.6 points of bad-2px on a real pair at 640 px (bench/depth_real.py), so it is opt-in.
         binning = max(1, self._step(pair.left.width_px) // 2) if self.config.row_binning else 1
         if binning > 1:
             left, right = bin_rows(left, binning), bin_rows(right, binning)

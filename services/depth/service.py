@@ -31,7 +31,8 @@ class Settings(StrictModel):
     # The disparity search sees this near, from each frame's f·B (64 px at 320x240, 112 at 640x480 with 12 cm).
     nearest_m: float = Field(0.5, ge=0.2, le=3.0)
     block: int = Field(5, ge=3, le=11)
-    row_binning: bool = True  # rows averaged in pairs at 640x480 before the match: half the time
+    # Rows averaged in pairs at 640x480 before the match: half the time, 1.6 points more bad-2px on a real pair.
+    row_binning: bool = False
     point_columns: int = Field(160, ge=40, le=1280)  # points per image row, whatever the resolution
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
