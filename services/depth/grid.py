@@ -97,9 +97,9 @@ class Persistence:
     """A bin over the threshold in one frame only is stereo speckle more often than an obstacle: a bin counts
     when it is over the threshold in two frames running, or at once when over STRONG_FACTOR times it (a near,
     large object costs no frame of delay). And an obstacle last seen within NEAR_HOLD_M does not vanish in a few
-    frames: it has come inside the matcher's nearest range (0.52 m with 48 disparities at 320x240), where a
-    passer-by walking into the user, or a trunk brushed past, leaves no match. Its bin stays occupied at its last
-    range for NEAR_HOLD_FRAMES."""
+    frames: it has come too near to match (within half the search's nearest range, about 0.2 m, or out of one
+    camera's view), where a passer-by walking into the user, or a trunk brushed past, leaves no match. Its bin
+    stays occupied at its last range for NEAR_HOLD_FRAMES."""
 
     STRONG_FACTOR = 2
     NEAR_HOLD_M = 0.8
