@@ -33,7 +33,7 @@ from services.detection.ranging import Placed, StereoRanger, depth_from_image, p
 from services.detection.sort import Sort
 from wayfinder.domain.images import FrameError, image_array
 from wayfinder.domain.rig import STEREO_BASELINE_M, up_from_pitch
-from wayfinder.domain.stereo import Intrinsics
+from wayfinder.domain.stereo import Intrinsics, disparity_range
 from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 
 BGR8 = image_pb2.PIXEL_FORMAT_BGR8
@@ -53,7 +53,7 @@ _TRACKED_BANDS = (perception_pb2.HEIGHT_BAND_BODY, perception_pb2.HEIGHT_BAND_FU
 @dataclass(frozen=True)
 class Config:
     score_min: float = 0.35
-    num_disparities: int = 48
+    nearest_m: float = 0.5  # the box strips' disparity range sees this near (as depth's), from each calibration
     max_ranged: int = 8  # boxes ranged per frame, largest first (each strip costs a few ms)
     motion_path: bool = True  # seed 004's moving regions, ranged and tracked over the ground
     # Depth's bins tracked as objects: off, because a bin is not an object. Its nearest point slides along a wall
@@ -130,7 +130,9 @@ class Perception:
         left, right = image_array(pair.left, BGR8), image_array(pair.right, BGR8)
         k = _intrinsics(pair.intrinsics)
         key = (k.fx, k.baseline_m, float(left.shape[1]))
-        ranger = self._rangers.get(key) or self._rangers.setdefault(key, StereoRanger(k, self.config.num_disparities))
+        ranger = self._rangers.get(key) or self._rangers.setdefault(
+            key, StereoRanger(k, disparity_range(k.fx, k.baseline_m, self.config.nearest_m))
+        )
         return self._measure(left, k, pair.header.stamp_ns, lambda box: ranger.forward_m(box, left, right))
 
     def rgbd(self, frame: image_pb2.DepthFrame) -> Seen:

@@ -35,7 +35,7 @@ class Settings(StrictModel):
     input_size_px: int = Field(320, ge=160, le=640)
     intra_op_threads: int = Field(1, ge=1, le=8)  # one: depth's matcher keeps the other core
     score_min: float = Field(0.35, gt=0, lt=1)
-    num_disparities: int = Field(48, ge=16, le=256)
+    nearest_m: float = Field(0.5, ge=0.2, le=3.0)  # the box strips' disparity range sees this near, as depth's
     motion_path: bool = True  # seed 004's moving regions (any texture, any class), ranged and tracked
     depth_tracks: bool = False  # depth's bins tracked as objects (a bin is not one: see pipeline.Config)
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)  # the camera's tilt on the helmet, as depth's
@@ -51,7 +51,7 @@ def main(service: Service, settings: Settings) -> None:
     cv2.setNumThreads(1)  # OpenCV's second thread costs more than it gives here, and depth needs the other core
     config = Config(
         settings.score_min,
-        settings.num_disparities,
+        settings.nearest_m,
         motion_path=settings.motion_path,
         depth_tracks=settings.depth_tracks,
         mount_pitch_deg=settings.mount_pitch_deg,
