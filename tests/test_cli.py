@@ -1,5 +1,5 @@
 """A mistake on the command line (a bad file, a bad value, a bad setting) ends in one line naming it and exit 2,
-never a traceback, and leaves no stray files."""
+never a traceback, and leaves no stray files; long work says how far it has come on stderr."""
 
 from __future__ import annotations
 
@@ -11,6 +11,9 @@ import pytest
 from mcap.writer import Writer
 
 from tests.helpers import SHARED_DATA, WAYFINDER, bus_env, needs_shared
+from wayfinder import registry
+from wayfinder.mcap_log import McapLog
+from wayfinder.msgs import sensors_pb2
 from wayfinder.settings import RuntimeSettings
 
 pytestmark = pytest.mark.process
@@ -18,6 +21,7 @@ pytestmark = pytest.mark.process
 SMALL_OSM = Path(__file__).parent / "data" / "routing_small.osm"
 RECORDING = Path(__file__).parent / "replay" / "data" / "guidance_inputs.mcap"
 MONACO = SHARED_DATA / "osm" / "monaco.osm.pbf"
+PYROSM_TEST = SHARED_DATA / "osm" / "pyrosm_test.osm.pbf"
 
 
 def one_line_failure(*args: str) -> str:
@@ -132,3 +136,36 @@ def test_run_routing_with_an_unknown_profile_lists_the_profiles():
     line = one_line_failure("run", "routing", "--set", "profile=nosuch")
     assert line.startswith("wayfinder routing:") and "'nosuch'" in line, line
     assert "cautious" in line and "default" in line, line
+
+
+@needs_shared("osm/pyrosm_test.osm.pbf")
+def test_map_build_off_a_terminal_says_on_stderr_how_much_it_read(tmp_path: Path):
+    out = tmp_path / "test.graph.npz"
+    result = subprocess.run(
+        [*WAYFINDER, "map", "build", str(PYROSM_TEST), "-o", str(out)], capture_output=True, text=True, timeout=60
+    )
+    assert result.returncode == 0 and "walkable ways kept" in result.stdout, result.stderr[-2000:]
+    lines = result.stderr.splitlines()
+    assert "\r" not in result.stderr and lines, result.stderr
+    assert lines[-1].startswith("map build pyrosm_test.osm.pbf: 16,875 OSM objects read, 14,222 nodes and 2,653 ways")
+
+
+def test_replay_off_a_terminal_says_on_stderr_how_many_messages_it_put(tmp_path: Path, runtime: RuntimeSettings):
+    path = tmp_path / "walk.mcap"
+    topic = registry.topic("sonar.ranges")
+    with path.open("wb") as stream:
+        log = McapLog(stream)
+        for i in range(1, 51):
+            log.write(topic.key("recorded"), topic, sensors_pb2.SonarRanges().SerializeToString(), i * 10_000_000)
+        log.close()
+    result = subprocess.run(
+        [*WAYFINDER, "replay", str(path), "--rate", "max"],
+        env=bus_env(runtime),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0 and "replayed 50 messages" in result.stdout, result.stderr[-2000:]
+    progress = [line for line in result.stderr.splitlines() if line.startswith("replay walk.mcap:")]
+    assert "\r" not in result.stderr and progress, result.stderr
+    assert progress[-1].startswith("replay walk.mcap: 100% 50 of 50 messages, ")

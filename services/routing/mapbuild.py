@@ -18,6 +18,7 @@ from scipy.sparse.csgraph import connected_components
 from services.routing import osm_tags as t
 from services.routing.graph import MapError, WalkGraph, csr_arcs, haversine_m, records, save_graph
 from services.routing.osm_reader import RawMap, WalkPiece, read_osm
+from wayfinder.progress import Progress
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
 OSM_SUFFIXES = (".osm.pbf", ".osm.gz", ".osm.bz2", ".pbf", ".osm")  # the extract names osmium reads, longest first
@@ -154,13 +155,16 @@ def _member(sorted_ids: np.ndarray, ids: np.ndarray) -> np.ndarray:
     return sorted_ids[i] == ids if len(sorted_ids) else np.zeros(len(ids), bool)
 
 
-def build_map(pbf: Path, out: Path | None = None, keep_primary: bool = False) -> MapBuildReport:
-    """Build the graph file (default maps/<stem>.graph.npz); keep_primary: see osm_tags.walkable."""
+def build_map(
+    pbf: Path, out: Path | None = None, keep_primary: bool = False, progress: Progress | None = None
+) -> MapBuildReport:
+    """Build the graph file (default maps/<stem>.graph.npz); keep_primary: see osm_tags.walkable; `progress`
+    counts the OSM objects read."""
     start = time.perf_counter()
     pbf, out = Path(pbf), Path(out) if out else default_output(Path(pbf))
     if out.is_dir():
         raise MapError(f"cannot write map file {out}: a directory (name the file: {out / default_output(pbf).name})")
-    raw = read_osm(pbf, keep_primary)
+    raw = read_osm(pbf, keep_primary, progress)
     if not raw.pieces:
         raise MapError(f"no walkable ways in {pbf} (ways read: {raw.way_count}, nodes read: {raw.node_count})")
     graph = _compress(raw, _Strings())

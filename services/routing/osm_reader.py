@@ -14,8 +14,10 @@ import osmium
 
 from services.routing import osm_tags
 from services.routing.graph import MapError
+from wayfinder.progress import Progress
 
 POI_KEYS = ("amenity", "shop", "tourism", "leisure", "public_transport", "historic", "office", "healthcare", "craft")
+PROGRESS_EVERY = 4096  # objects read between progress updates (an update per object would slow the pass)
 STATION_RAILWAYS = frozenset({"station", "halt", "tram_stop", "subway_entrance"})
 WAY_TAGS = (
     "highway",
@@ -113,7 +115,8 @@ def _valid_runs(refs: np.ndarray, lat: np.ndarray, lon: np.ndarray):
             yield refs[start:stop], lat[start:stop], lon[start:stop]
 
 
-def read_osm(path: Path, keep_primary: bool = False) -> RawMap:
+def read_osm(path: Path, keep_primary: bool = False, progress: Progress | None = None) -> RawMap:
+    """The extract's walkable ways, roads, special nodes and places; `progress` counts the objects read."""
     if not path.is_file():
         raise MapError(f"OSM file not found: {path}")
     raw = RawMap()
@@ -125,9 +128,17 @@ def read_osm(path: Path, keep_primary: bool = False) -> RawMap:
             else:
                 raw.way_count += 1
                 _read_way(raw, obj, keep_primary)
+            if progress is not None and (raw.node_count + raw.way_count) % PROGRESS_EVERY == 0:
+                _read_so_far(progress, raw)
     except RuntimeError as exc:  # libosmium's io, pbf, xml and gzip errors all reach Python as RuntimeError
         raise MapError(f"cannot read {path} as OSM: {str(exc).splitlines()[0]}") from None
+    if progress is not None:
+        _read_so_far(progress, raw)
     return raw
+
+
+def _read_so_far(progress: Progress, raw: RawMap) -> None:
+    progress.update(raw.node_count + raw.way_count, f"{raw.node_count:,} nodes and {raw.way_count:,} ways")
 
 
 def _read_node(raw: RawMap, node: osmium.osm.Node) -> None:

@@ -120,6 +120,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from wayfinder import logs
     from wayfinder.bus import Bus
     from wayfinder.mcap_log import RecordingError
+    from wayfinder.progress import Progress
     from wayfinder.service import stop_on_signals
     from wayfinder.tools.replay import recorded, replay
 
@@ -133,8 +134,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     bus = Bus(runtime, "replay")
     stop = threading.Event()
     try:
-        with stop_on_signals(stop):
-            count = replay(bus, messages, rate, args.wait_subscribers, stop)
+        with stop_on_signals(stop), Progress(f"replay {args.file.name}", len(messages), "messages") as progress:
+            count = replay(bus, messages, rate, args.wait_subscribers, stop, progress)
     finally:
         bus.close()
     print(f"replayed {count} messages")
@@ -186,9 +187,11 @@ def cmd_calibrate_stereo(args: argparse.Namespace) -> int:
 def cmd_map_build(args: argparse.Namespace) -> int:
     from services.routing.graph import MapError
     from services.routing.mapbuild import build_map
+    from wayfinder.progress import Progress
 
     try:
-        r = build_map(args.pbf, args.output, keep_primary=args.keep_primary)
+        with Progress(f"map build {args.pbf.name}", unit="OSM objects read") as progress:
+            r = build_map(args.pbf, args.output, keep_primary=args.keep_primary, progress=progress)
     except MapError as exc:
         raise SettingsError(str(exc)) from None
     print(

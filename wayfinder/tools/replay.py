@@ -13,6 +13,7 @@ import zenoh
 from wayfinder import registry
 from wayfinder.bus import Bus, Publisher
 from wayfinder.mcap_log import Recorded, RecordingError, read
+from wayfinder.progress import Progress
 
 log = logging.getLogger(__name__)
 HEALTH = registry.topic("health")
@@ -41,8 +42,10 @@ def replay(
     rate: float | None,
     wait_subscribers_s: float = 0.0,
     stop: threading.Event | None = None,
+    progress: Progress | None = None,
 ) -> int:
-    """Publish `messages` at `rate` times real time (None: as fast as possible). Returns how many were published."""
+    """Publish `messages` at `rate` times real time (None: as fast as possible), counted on `progress`. Returns how
+    many were published."""
     stop = stop or threading.Event()
     publishers: dict[str, Publisher] = {}
     for rec in messages:
@@ -62,6 +65,8 @@ def replay(
         elif stop.is_set():
             return count
         publishers[rec.key].put_bytes(rec.payload)
+        if progress is not None:
+            progress.update(count + 1)
     log.info("replayed %d messages", len(messages))
     return len(messages)
 
