@@ -323,10 +323,16 @@ def test_a_seeded_series_counts_the_runs_hit_and_arrived():
     from wayfinder.tools.evaluate import series_summary
 
     def run(seed: int, hit: bool, arrived: bool, collisions: int) -> dict:
-        return {"seed": seed, "arrived": arrived, "collisions": collisions, "moving_objects": [{"hit": hit}]}
+        return {
+            "seed": seed,
+            "arrived": arrived,
+            "collisions": collisions,
+            "moving_objects": [{"hit": hit}],
+            "cut": False,
+        }
 
     summary = series_summary([run(1, True, False, 1), run(2, False, True, 1), run(3, False, True, 0)])
-    assert summary == {"runs": 3, "seeds": [1, 2, 3], "hit": 1, "collided": 2, "arrived": 2}
+    assert summary == {"runs": 3, "seeds": [1, 2, 3], "hit": 1, "collided": 2, "arrived": 2, "cut": 0}
     args = parser().parse_args(["eval", "crossing_car", "--runs", "10"])
     assert args.runs == 10 and args.scenarios == ["crossing_car"]
     assert parser().parse_args(["eval"]).runs is None  # each scenario once, as written

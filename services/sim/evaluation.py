@@ -296,13 +296,19 @@ def format_table(reports: dict[str, dict]) -> str:
     )
     lines = [head, "-" * len(head)]
     for name, r in reports.items():
+        if "time_s" not in r:  # a walk cut short with no report from the simulator: only how far it got
+            lines += [f"{name:<24}{'cut':>8}", f"{'':<4}{_cut_text(r)}"]
+            continue
         p50 = r["cue_latency_ms"].get("p50")
+        arrived = "cut" if r.get("cut") else "yes" if r["arrived"] else "no"
         lines.append(
-            f"{name:<24}{'yes' if r['arrived'] else 'no':>8}{r['time_s']:>8.1f}{r['path_to_route_ratio'] or 0:>11.2f}"
+            f"{name:<24}{arrived:>8}{r['time_s']:>8.1f}{r['path_to_route_ratio'] or 0:>11.2f}"
             f"{r['collisions']:>8}{r['falls']:>6}{r['pedestrian_surface_share']:>8.0%}{r['warnings_per_minute']:>9.1f}"
             f"{'-' if p50 is None else f'{p50:.1f}':>11}"
             f"{pct(r.get('ground_plane_wrong_share'), '.1%'):>10}"
         )
+        if r.get("cut"):
+            lines.append(f"{'':<4}{_cut_text(r)}")
         front = r.get("frontal_within_2m")
         if front:
             lines.append(
@@ -354,6 +360,10 @@ def format_table(reports: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
+def _cut_text(r: dict) -> str:
+    return f"cut short at {r['sim_time_s']:.1f} s simulated: {r['cut_reason']}"
+
+
 def _spell_text(from_s: float, to_s: float | None) -> str:
     return f"{from_s:.1f}-{'end' if to_s is None else f'{to_s:.1f}'} s"
 
@@ -373,10 +383,11 @@ def mover_line(m: dict) -> str:
 
 
 def format_series(series: dict[str, dict]) -> str:
-    """One line per scenario run with several seeds: how many runs hit, arrived."""
+    """One line per scenario run with several seeds: how many runs hit, arrived, were cut short."""
     return "\n".join(
         f"{name}: {s['runs']} runs (seeds {s['seeds'][0]}..{s['seeds'][-1]}): hit by a moving object in {s['hit']}, "
         f"any collision in {s['collided']}, arrived in {s['arrived']}"
+        + (f", cut short in {s['cut']}" if s["cut"] else "")
         for name, s in series.items()
     )
 

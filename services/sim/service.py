@@ -1,5 +1,5 @@
 """The simulator on the bus: stands in for camera, sonar, gnss and imu, publishes the truth, listens
-to the cues like the user would, and writes the evaluation report when the walk ends."""
+to the cues like the user would, and writes the evaluation report when the walk ends, is stopped or fails."""
 
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ class Settings(StrictModel):
     camera_pitch_deg: float = Field(20.0, ge=-10, le=60)
     labels: bool = True
     layout: LayoutName = "seed002_6x2"
-    # Where to write the evaluation report when the walk ends (JSON); none if empty.
+    # Where to write the evaluation report when the walk ends, is stopped or fails (JSON); none if empty.
     report: Path | None = None
     # Run this seed of a series: sensor noise and the scenario's agent start jitter drawn from it (none: as written).
     seed: int | None = Field(None, ge=0)
@@ -97,30 +97,32 @@ def main(service: Service, settings: Settings) -> None:
     sim.origin_ns = time.monotonic_ns()
     behind = service.latency("sim_behind_ms")
     tick = service.latency("tick_ms")
-    while not sim.done and not service.stop.is_set():
-        while not heard.empty():
-            cue, received_ns = heard.get()
-            # Delivery from guidance, on the wall clock: stamps are on the simulated one.
-            sim.hear(cue, (received_ns - cue.header.wall_ns) / 1e6 if cue.header.wall_ns else None)
-        while not grids.empty():
-            sim.saw_grid(grids.get())
-        while not obstacles.empty():
-            sim.saw_obstacles(obstacles.get())
-        while not tracks.empty():
-            sim.saw_tracks(tracks.get())
-        t0 = time.perf_counter()
-        for name, msg in sim.tick():
-            pubs[name].put(msg)
-        tick.observe_ms((time.perf_counter() - t0) * 1e3)
-        if settings.speed:
-            lag = time.monotonic() - (started + sim.t_s / settings.speed)
-            behind.observe_ms(max(0.0, lag) * 1e3)
-            if lag < 0:
-                service.stop.wait(-lag)
-    report = sim.report()
-    report["speed"] = settings.speed
-    report["seed"] = settings.seed
-    report["wall_time_s"] = round(time.monotonic() - started, 2)
+    try:
+        while not sim.done and not service.stop.is_set():
+            while not heard.empty():
+                cue, received_ns = heard.get()
+                # Delivery from guidance, on the wall clock: stamps are on the simulated one.
+                sim.hear(cue, (received_ns - cue.header.wall_ns) / 1e6 if cue.header.wall_ns else None)
+            while not grids.empty():
+                sim.saw_grid(grids.get())
+            while not obstacles.empty():
+                sim.saw_obstacles(obstacles.get())
+            while not tracks.empty():
+                sim.saw_tracks(tracks.get())
+            t0 = time.perf_counter()
+            for name, msg in sim.tick():
+                pubs[name].put(msg)
+            tick.observe_ms((time.perf_counter() - t0) * 1e3)
+            if settings.speed:
+                lag = time.monotonic() - (started + sim.t_s / settings.speed)
+                behind.observe_ms(max(0.0, lag) * 1e3)
+                if lag < 0:
+                    service.stop.wait(-lag)
+    except Exception as exc:
+        # What the walk had up to the failure, for the evaluation to report as cut short.
+        _report(sim, settings, started, error=f"{type(exc).__name__}: {exc}")
+        raise
+    report = _report(sim, settings, started)
     outcome = "arrived" if report["arrived"] else ("stopped" if service.stop.is_set() else "timeout")
     pubs["sim.event"].put(registry.topic("sim.event").msg(kind=outcome, detail=scenario.name))
     log.info(
@@ -132,7 +134,18 @@ def main(service: Service, settings: Settings) -> None:
         report["collisions"],
         report["falls"],
     )
+    sim.close()
+
+
+def _report(sim: Simulation, settings: Settings, started: float, error: str | None = None) -> dict:
+    """The evaluation of the walk so far, written to settings.report (whole or not at all: a reader never sees
+    half a file)."""
+    report = sim.report()
+    report.update(speed=settings.speed, seed=settings.seed, wall_time_s=round(time.monotonic() - started, 2))
+    report["error"] = error
     if settings.report:
         settings.report.parent.mkdir(parents=True, exist_ok=True)
-        settings.report.write_text(json.dumps(report, indent=2) + "\n")
-    sim.close()
+        partial = settings.report.with_name(settings.report.name + ".partial")
+        partial.write_text(json.dumps(report, indent=2) + "\n")
+        partial.replace(settings.report)
+    return report

@@ -159,8 +159,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from services.sim import scenario
     from wayfinder.tools import evaluate
 
-    evaluate.run(args.scenarios or scenario.all_names(), args.speed, args.output, runs=args.runs)
-    return 0
+    reports = evaluate.run(args.scenarios or scenario.all_names(), args.speed, args.output, runs=args.runs)
+    cut = {name: r["cut_reason"] for name, r in reports.items() if r["cut"]}
+    for name, reason in cut.items():
+        print(f"wayfinder eval: {name} cut short: {reason}", file=sys.stderr)
+    return evaluate.EXIT_CUT if cut else 0
 
 
 def cmd_calibrate_stereo(args: argparse.Namespace) -> int:

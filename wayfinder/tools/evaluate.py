@@ -3,13 +3,16 @@ helmet and belt sensors, one scenario at a time, judged by the simulator's truth
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
+import signal
 import tempfile
 import threading
 import time
 from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
@@ -21,24 +24,91 @@ from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
 from wayfinder.mcap_log import read
 from wayfinder.msgs import audio_pb2, truth_pb2
-from wayfinder.settings import RuntimeSettings, SettingsError
+from wayfinder.progress import Progress
+from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import compose
-from wayfinder.tools.launcher import Launcher
+from wayfinder.tools.launcher import Launcher, Supervised
 
 SIM = "sim"
 SENSOR_SERVICES = ("camera", "sonar", "gnss", "imu")
 # Frames are the bulk of a recording (7 MB/s at 320x240 stereo); the demo keeps everything else.
 DEMO_RECORDING_EXCLUDES = "camera.stereo,camera.rgbd,camera.color,sim.truth.labels"
 RIG = "eval"
-# The simulator renders both eyes in software; beside the whole stack on 2 cores it runs at about half speed.
-SIM_SLOWDOWN = 2.5
+# The walk's wall-clock budget (Pace). The stack's start: every service's imports, the simulator's world build.
+STARTUP_S = 180.0
+# Simulated time standing still this long (a hung step, a hung report) cuts the walk.
+STALLED_S = 60.0
+# The simulator renders both eyes in software: beside the whole stack on 2 cores it runs at 0.2-0.7 of real time.
+# A walk is waited for at the pace it keeps, down to this share of real time (of the speed asked for, if below 1).
+MIN_PACE = 0.1
+REPORT_GRACE_S = 30.0  # a cut simulator's time, after SIGTERM, to write what it has
+POLL_S = 0.25
+EXIT_CUT = 1  # `wayfinder eval` and `demo` when a walk was cut short (2 stays a mistake on the command line)
+
+
+@dataclass
+class Pace:
+    """A walk's simulated time against the wall clock (monotonic seconds): its real-time factor, its budget, and
+    whether to cut it short."""
+
+    duration_s: float
+    speed: float  # asked for; 0 is flat out
+    launched: float
+    sim_s: float = 0.0
+    first: tuple[float, float] | None = None  # (wall, simulated) time of the first step seen
+    moved: float = 0.0  # when simulated time last went on
+
+    def observe(self, sim_s: float, now: float) -> None:
+        if sim_s <= self.sim_s:
+            return
+        if self.first is None:
+            self.first = (now, sim_s)
+        self.sim_s, self.moved = sim_s, now
+
+    def real_time_factor(self, now: float) -> float | None:
+        if self.first is None or now <= self.first[0]:
+            return None
+        return (self.sim_s - self.first[1]) / (now - self.first[0])
+
+    def budget_s(self, now: float) -> float:
+        """Wall seconds from launch for the whole walk: the start-up it took, then the rest of duration_s at the pace
+        measured so far, or at MIN_PACE of the speed asked for where it is slower (the hard cap)."""
+        if self.first is None:
+            return STARTUP_S
+        floor = MIN_PACE * min(self.speed or 1.0, 1.0)
+        pace = max(self.real_time_factor(now) or floor, floor)
+        return self.first[0] - self.launched + (max(self.duration_s, self.sim_s) - self.first[1]) / pace
+
+    def cut_reason(self, now: float) -> str | None:
+        """Why the walk is to be cut short now, or None while it may go on."""
+        if self.first is None:
+            return f"the simulator took no step within {STARTUP_S:.0f} s" if now - self.launched > STARTUP_S else None
+        if now - self.moved > STALLED_S:
+            return f"the simulated clock stood still for {STALLED_S:.0f} s at {self.sim_s:.1f} s"
+        if now - self.launched > self.budget_s(now):
+            return (
+                f"the simulator ran at {self.real_time_factor(now) or 0:.2f}x real time: {self.budget_s(now):.0f} s "
+                f"spent at {self.sim_s:.1f} of {self.duration_s:g} s simulated"
+            )
+        return None
+
+    def note(self, now: float) -> str:
+        if self.first is None:
+            return "starting"
+        rtf = self.real_time_factor(now)
+        if rtf is None:
+            return ""
+        if rtf <= 0:
+            return "0x real time"
+        return f"{rtf:.2f}x real time, ~{max(self.duration_s - self.sim_s, 0) / rtf:.0f} s left"
 
 
 def _specs(variables: dict[str, str], record: bool) -> list[compose.ServiceSpec]:
     specs = compose.load(variables=variables)
     replace = [f"{name}={SIM}" for name in SENSOR_SERVICES if name in specs]
     chosen = {s.name: s for s in compose.select(specs, replace=replace)}
-    chosen.setdefault(SIM, specs[SIM])
+    # A simulator restarted after a crash would walk again from the start: the crash ends the walk.
+    chosen[SIM] = dataclasses.replace(chosen.get(SIM, specs[SIM]), restart="no")
     if not record:
         chosen.pop("recorder", None)
     return list(chosen.values())
@@ -60,7 +130,8 @@ def run_scenario(
     seed: int | None = None,
 ) -> dict:
     """Run one scenario through the whole stack and return the simulator's report; with `seed`, as that run of a
-    series (the seed's sensor noise and agent start jitter)."""
+    series (the seed's sensor noise and agent start jitter). A walk cut short (Pace, or the simulator failed) is
+    reported with what the simulator wrote of it, or with how far it got, as `cut` with its `cut_reason`."""
     path = scenarios.resolve(name)
     scenario = scenarios.load(path)
     report_dir = report_dir or Path(tempfile.mkdtemp(prefix="wayfinder-eval-"))
@@ -90,43 +161,100 @@ def run_scenario(
         env["WF_SIM_SEED"] = str(seed)
     if record:
         env["WF_RECORDER_EXCLUDE"] = DEMO_RECORDING_EXCLUDES
-    launcher = Launcher(specs, env, emit=lambda line: None if "| " in line and " INFO " in line else emit(line))
-    runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
+    label = scenario.name + ("" if seed is None else f"#{seed}")
     emit(f"{scenario.name}: {scenario.description.strip()}")
     emit(
         f"{scenario.name}: running {', '.join(s.name for s in specs)} at speed {speed:g}"
         + ("" if seed is None else f", seed {seed}")
     )
+    with Progress(label, scenario.duration_s, "s simulated") as progress:
+        emit = progress.wrap(emit)
+        launcher = Launcher(specs, env, emit=lambda line: None if "| " in line and " INFO " in line else emit(line))
+        pace = Pace(scenario.duration_s, speed, time.monotonic())
+        reason = _walk(launcher, port, pace, progress, emit)
+    if reason is not None:
+        emit(f"{label}: cut: {reason}")
+    return _outcome(scenario.name, seed, report_path, launcher.services[SIM], reason, pace.sim_s)
+
+
+def _walk(launcher: Launcher, port: int, pace: Pace, progress: Progress, emit: Callable[[str], None]) -> str | None:
+    """The stack through one walk, its cues and events emitted; the reason the walk was cut short, or None."""
+    sim = launcher.services[SIM]
+    clock = [0.0]
+
+    def on_clock(sample: zenoh.Sample) -> None:
+        clock[0] = truth_pb2.SimClock.FromString(sample.payload.to_bytes()).sim_time_s
+
+    runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
     launcher.start()
     try:
         with zenoh.open(zenoh_config(runtime)) as session:
-            cues = subscribe_raw(
-                session,
-                registry.topic("guidance.cue").key(RIG),
-                lambda s: emit(_describe(audio_pb2.Cue.FromString(s.payload.to_bytes()))),
-            )
-            events = subscribe_raw(
-                session,
-                registry.topic("sim.event").key(RIG),
-                lambda s: emit(_event(truth_pb2.SimEvent.FromString(s.payload.to_bytes()))),
-            )
-            wall_budget = scenario.duration_s / (speed or 4) * SIM_SLOWDOWN + 120
-            if not launcher.services[SIM].finished.wait(wall_budget):
-                raise SettingsError(f"{scenario.name}: the simulator did not finish within {wall_budget:.0f} s")
-            cues.undeclare()
-            events.undeclare()
+            subscriptions = [
+                subscribe_raw(
+                    session,
+                    registry.topic("guidance.cue").key(RIG),
+                    lambda s: emit(_describe(audio_pb2.Cue.FromString(s.payload.to_bytes()))),
+                ),
+                subscribe_raw(
+                    session,
+                    registry.topic("sim.event").key(RIG),
+                    lambda s: emit(_event(truth_pb2.SimEvent.FromString(s.payload.to_bytes()))),
+                ),
+                subscribe_raw(session, registry.topic("sim.clock").key(RIG), on_clock),
+            ]
+            reason = _watch(sim, pace, clock, progress)
+            if reason is not None:
+                _stop_for_report(sim)
+            for subscription in subscriptions:
+                subscription.undeclare()
     finally:
         launcher.stop()
-    if launcher.services[SIM].exit_code != 0 or not report_path.is_file():
-        raise SettingsError(f"{scenario.name}: the simulator failed (exit {launcher.services[SIM].exit_code})")
-    return json.loads(report_path.read_text())
+    return reason
+
+
+def _watch(sim: Supervised, pace: Pace, clock: list[float], progress: Progress) -> str | None:
+    """Wait for the simulator to end; the reason to cut its walk short (Pace.cut_reason), or None if it ended."""
+    reason = None
+    while reason is None and not sim.finished.wait(POLL_S):
+        reason = pace.cut_reason(_observe(pace, clock, progress))
+    _observe(pace, clock, progress)  # its last steps
+    return reason
+
+
+def _observe(pace: Pace, clock: list[float], progress: Progress) -> float:
+    """The simulated time now on `pace` and `progress`; returns the wall time now."""
+    now = time.monotonic()
+    pace.observe(clock[0], now)
+    progress.update(pace.sim_s, pace.note(now))
+    return now
+
+
+def _stop_for_report(sim: Supervised) -> None:
+    """Stop the simulator alone, first: on SIGTERM it ends the walk and writes the report of what it has."""
+    sim.signal(signal.SIGTERM)
+    sim.finished.wait(REPORT_GRACE_S)
+
+
+def _outcome(name: str, seed: int | None, report_path: Path, sim: Supervised, reason: str | None, sim_s: float) -> dict:
+    """The simulator's report, marked `cut` where the walk was cut short or the simulator failed; for a
+    simulator that wrote nothing, how far its clock got."""
+    report = json.loads(report_path.read_text()) if report_path.is_file() else None
+    if reason is None and sim.exit_code != 0:
+        error = (report or {}).get("error")
+        reason = f"the simulator failed (exit {sim.exit_code})" + (f": {error}" if error else "")
+    elif reason is None and report is None:
+        reason = "the simulator wrote no report"
+    if report is None:
+        report = {"scenario": name, "seed": seed, "sim_time_s": round(sim_s, 2)}
+    return {**report, "cut": reason is not None, "cut_reason": reason}
 
 
 def _graph_for(pbf: Path) -> Path:
     """The routing graph of the scenario's map, built on first use."""
     graph = default_output(pbf)
     if not graph.is_file() or graph.stat().st_mtime < pbf.stat().st_mtime:
-        build_map(pbf, graph)
+        with Progress(f"map build {pbf.name}", unit="OSM objects read") as progress:
+            build_map(pbf, graph, progress=progress)
     return graph
 
 
@@ -142,42 +270,54 @@ def run(
     runs: int | None = None,
 ) -> dict:
     """Each scenario once as written, or with `runs` as seeds 1..runs (reports keyed "name#seed", and per
-    scenario how many runs a moving object hit the walker and how many arrived)."""
+    scenario how many runs a moving object hit the walker and how many arrived). Every walk is reported, those
+    cut short too (marked `cut`); interrupted (Ctrl-C), the report keeps the walks that had ended."""
+    for name in names:  # a misspelt name stops the evaluation before the first walk, not after the others
+        scenarios.load(scenarios.resolve(name))
     reports: dict[str, dict] = {}
     series: dict[str, dict] = {}
-    for name in names:
-        if runs is None:
-            report = run_scenario(name, speed, emit=emit)
-            reports[report["scenario"]] = report
-            continue
-        done = [run_scenario(name, speed, emit=emit, seed=seed) for seed in range(1, runs + 1)]
-        for r in done:
-            reports[f"{r['scenario']}#{r['seed']}"] = r
-        series[done[0]["scenario"]] = series_summary(done)
-    # The tracking truth (per camera frame) is bulky: beside the report, not in it.
-    tracking = {name: r.pop("tracking_truth") for name, r in reports.items() if "tracking_truth" in r}
-    if output:
-        output.parent.mkdir(parents=True, exist_ok=True)
-        body = {"scenarios": reports, **({"series": series} if series else {})}
-        output.write_text(json.dumps(body, indent=2) + "\n")
-        if tracking:
-            beside = output.with_name(f"{output.stem}.tracking.json")
-            beside.write_text(json.dumps({"scenarios": tracking}) + "\n")
-            emit(f"tracking truth (moving objects within 10 m, per camera frame): {beside}")
+    try:
+        for name in names:
+            if runs is None:
+                report = run_scenario(name, speed, emit=emit)
+                reports[report["scenario"]] = report
+                continue
+            done = []
+            for seed in range(1, runs + 1):
+                done.append(run_scenario(name, speed, emit=emit, seed=seed))
+                reports[f"{done[-1]['scenario']}#{seed}"] = done[-1]
+            series[done[0]["scenario"]] = series_summary(done)
+    finally:
+        if output:
+            _write(output, reports, series, emit)
     emit(format_table(reports))
     if series:
         emit(format_series(series))
     return reports
 
 
+def _write(output: Path, reports: dict[str, dict], series: dict[str, dict], emit: Callable[[str], None]) -> None:
+    # The tracking truth (per camera frame) is bulky: beside the report, not in it.
+    tracking = {name: r.pop("tracking_truth") for name, r in reports.items() if "tracking_truth" in r}
+    output.parent.mkdir(parents=True, exist_ok=True)
+    body = {"scenarios": reports, **({"series": series} if series else {})}
+    output.write_text(json.dumps(body, indent=2) + "\n")
+    if tracking:
+        beside = output.with_name(f"{output.stem}.tracking.json")
+        beside.write_text(json.dumps({"scenarios": tracking}) + "\n")
+        emit(f"tracking truth (moving objects within 10 m, per camera frame): {beside}")
+
+
 def series_summary(reports: list[dict]) -> dict:
-    """How a scenario's seeded runs went: runs in which a moving object hit the walker, any collision, arrival."""
+    """How a scenario's seeded runs went: runs in which a moving object hit the walker, any collision, arrival,
+    and runs cut short (counted on what they had by then)."""
     return {
         "runs": len(reports),
         "seeds": [r["seed"] for r in reports],
         "hit": sum(any(m["hit"] for m in r.get("moving_objects", [])) for r in reports),
-        "collided": sum(r["collisions"] > 0 for r in reports),
-        "arrived": sum(bool(r["arrived"]) for r in reports),
+        "collided": sum(r.get("collisions", 0) > 0 for r in reports),
+        "arrived": sum(bool(r.get("arrived")) for r in reports),
+        "cut": sum(bool(r["cut"]) for r in reports),
     }
 
 
@@ -201,4 +341,4 @@ def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
             f"recording {newest} ({newest.stat().st_size / 1e6:.1f} MB): "
             + ", ".join(f"{k} x{n}" for k, n in sorted(counts.items()))
         )
-    return 0
+    return EXIT_CUT if report["cut"] else 0
