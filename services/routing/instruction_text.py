@@ -88,7 +88,8 @@ def steps(graph: WalkGraph, index: int, angle: float, leg: Leg) -> Instruction:
     return Instruction(InstructionKind.STEPS, index, text, angle)
 
 
-def turn(index: int, angle: float, street_words: tuple[str, str]) -> Instruction:
+def turn(index: int, angle: float, street_words: tuple[str, str], staying: bool = False) -> Instruction:
+    """Onto a street, or (staying) following the street being walked round a bend or through a junction."""
     bear = abs(angle) <= BEAR_MAX_DEG
     kind = {
         (True, True): InstructionKind.BEAR_RIGHT,
@@ -99,7 +100,7 @@ def turn(index: int, angle: float, street_words: tuple[str, str]) -> Instruction
     return Instruction(
         kind,
         index,
-        f"{'Bear' if bear else 'Turn'} {side(angle)} onto {street_words[1]}",
+        f"{'Bear' if bear else 'Turn'} {side(angle)}{', staying on' if staying else ' onto'} {street_words[1]}",
         angle,
         street_name=street_words[0],
     )

@@ -3,7 +3,13 @@ tactile paving, the road crossed), steps, side-of-street changes, new street nam
 
 Turns are measured between headings over WINDOW_M before and after each point, not between single segments, so
 the vertex noise of a mapped sidewalk (small zig-zags a few metres long) cancels out; of several turns within
-WINDOW_M only the sharpest is kept, and a turn next to a crossing, steps or a new street joins that instruction."""
+WINDOW_M only the sharpest is kept, and a turn next to a crossing, steps or a new street joins that instruction.
+
+A street is one name (split into many OSM ways; an unnamed sidewalk takes the name of the road it runs beside,
+streets.py) or one unnamed way: a turn that stays on the street walked says so ("Turn left, staying on X"), and a
+bear on it says nothing where no other way goes straighter. The first START_M after a start (snapped next to a
+junction, it may touch another way for a few centimetres) get no instruction but crossings and steps: the depart
+heads along the first street the route follows for START_M or more."""
 
 from __future__ import annotations
 
@@ -18,12 +24,13 @@ from services.routing import osm_tags as t
 from services.routing.graph import WalkGraph, haversine_m
 from services.routing.instruction_text import BEAR_MAX_DEG
 from services.routing.route_result import Instruction, InstructionKind, Leg, Waypoint
-from wayfinder.domain.geo import wrap_deg
+from wayfinder.domain.geo import heading_of, wrap_deg
 
 WINDOW_M = 8.0
 STRAIGHT_MAX_DEG = 20.0  # below: no instruction
 SIDE_CHANGE_MAX_DEG = 45.0  # crossing then walking on in about the same direction: the other side of the street
 STAGE_GAP_M = 20.0  # crossings closer than this are one crossing in stages
+START_M = 5.0  # a start snapped next to a junction: legs and turns this close after it join the depart
 FOOT_HIGHWAYS = frozenset(
     t.HIGHWAYS.index(h)
     for h in ("footway", "pedestrian", "path", "steps", "corridor", "platform", "cycleway", "bridleway", "track")
@@ -31,9 +38,10 @@ FOOT_HIGHWAYS = frozenset(
 
 
 class _Route:
-    """The legs' points in order with distances, local metric coordinates and where each leg starts."""
+    """The legs' points in order with distances, local metric coordinates, where each leg starts and which
+    street it is on."""
 
-    def __init__(self, graph: WalkGraph, legs: list[Leg]) -> None:
+    def __init__(self, graph: WalkGraph, legs: list[Leg], streets: np.ndarray) -> None:
         lat, lon, osm, self.leg_start = [legs[0].lat[:1]], [legs[0].lon[:1]], [legs[0].osm[:1]], []
         for leg in legs:
             self.leg_start.append(sum(len(a) for a in lat) - 1)
@@ -44,6 +52,13 @@ class _Route:
         seg = haversine_m(self.lat[:-1], self.lon[:-1], self.lat[1:], self.lon[1:])
         self.dist = np.concatenate([[0.0], np.cumsum(seg)])
         self.x, self.y = graph.local_xy(self.lat, self.lon)
+        # Which legs are one street: one name (an unnamed sidewalk takes its road's, streets.py), or one OSM way.
+        self.edges = [leg.edge for leg in legs]
+        self.street_ids = [int(streets[leg.edge]) for leg in legs]
+        self.street_keys = [
+            (s, 0) if s else (0, int(graph.edge["way_id"][leg.edge]))
+            for s, leg in zip(self.street_ids, legs, strict=True)
+        ]
 
     def headings(self, from_m: np.ndarray, to_m: np.ndarray) -> np.ndarray:
         """Compass headings between points at distances along the route, NaN where they are under 1 m apart."""
@@ -109,53 +124,150 @@ def _merge_stages(out: list[Instruction], dist: np.ndarray) -> list[Instruction]
     return merged
 
 
+def _staying_words(graph: WalkGraph, route: _Route, before: int, after: int) -> tuple[str, str]:
+    """The street walked on from leg before to leg after (the same leg round a corner): the mapped name of the
+    way taken or else of the way left (not a sidewalk's borrowed name: the user has not heard it), else what the
+    way taken is."""
+    names = [graph.text(graph.edge["name"][route.edges[k]]) for k in (after, before)]
+    name = next((n for n in names if n), "")
+    return (name, name) if name else say.street(graph, route.edges[after])
+
+
+def _way_heading(graph: WalkGraph, edge: int, vertex: int) -> float | None:
+    """Compass heading of an edge over its first WINDOW_M from one of its ends, None under 1 m."""
+    a, b = graph.g_ptr[edge], graph.g_ptr[edge + 1]
+    step = 1 if graph.e_u[edge] == vertex else -1
+    x, y = graph.local_xy(graph.g_lat[a:b][::step], graph.g_lon[a:b][::step])
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    to = min(WINDOW_M, float(along[-1]))
+    dx, dy = float(np.interp(to, along, x) - x[0]), float(np.interp(to, along, y) - y[0])
+    return heading_of(dx, dy) if math.hypot(dx, dy) > 1.0 else None
+
+
+def _straightest(
+    graph: WalkGraph, route: _Route, vertex: int, index: int, walked: tuple[int, int], angle: float
+) -> bool:
+    """No other way out of the vertex goes nearer straight on than the route's turn of angle."""
+    before = route.heading(route.dist[index] - WINDOW_M, route.dist[index])
+    if before is None:
+        return True
+    for arc in range(graph.indptr[vertex], graph.indptr[vertex + 1]):
+        edge = int(graph.arc_edge[arc])
+        out = None if edge in walked else _way_heading(graph, edge, vertex)
+        if out is not None and abs(wrap_deg(out - before)) < abs(angle):
+            return False
+    return True
+
+
+def _take_turn(
+    graph: WalkGraph, route: _Route, turns: dict[int, float], turn_at: np.ndarray, index: int, vertex: int
+) -> float:
+    """The turn near where two legs meet (taken out of turns; turn_at: where they all were), 0 for a gentle bend
+    where no other way leaves."""
+    lo, hi = np.searchsorted(route.dist[turn_at], route.dist[index] + np.array([-WINDOW_M, WINDOW_M]), "right")
+    near = [int(i) for i in turn_at[lo:hi] if i in turns]
+    angle = turns.pop(near[0]) if near else 0.0
+    if abs(angle) <= BEAR_MAX_DEG and graph.indptr[vertex + 1] - graph.indptr[vertex] < 3:
+        return 0.0  # no other way to take here: a bend, not a choice
+    return angle
+
+
+def _way_change(graph: WalkGraph, route: _Route, k: int, vertex: int, angle: float, current: int) -> Instruction | None:
+    """Where leg k meets the one before, neither a crossing nor steps: a turn onto another street, a turn or an
+    ambiguous bear staying on the street walked, a new street name straight on (current: the last named)."""
+    a, b, index = route.edges[k - 1], route.edges[k], route.leg_start[k]
+    street = say.street(graph, b)
+    if route.street_keys[k] != route.street_keys[k - 1]:
+        if abs(angle) >= STRAIGHT_MAX_DEG:
+            return say.turn(index, angle, street)
+        return say.continue_onto(index, angle, street) if street[0] and route.street_ids[k] != current else None
+    if abs(angle) > BEAR_MAX_DEG or (
+        abs(angle) >= STRAIGHT_MAX_DEG and not _straightest(graph, route, vertex, index, (a, b), angle)
+    ):
+        return say.turn(index, angle, _staying_words(graph, route, k - 1, k), staying=True)
+    return None
+
+
+def _meetings(graph: WalkGraph, route: _Route, legs: list[Leg], turns: dict[int, float]) -> list[Instruction]:
+    """The instructions where one leg meets the next, each with the turn near it (taken out of turns); within
+    START_M of the start only crossings and steps: the rest joins the depart."""
+    turn_at = np.array(list(turns), dtype=np.int64)
+    out = []
+    current, crossing_from, crossing_end_m = route.street_ids[0], 0, -np.inf
+    edge, vertex_attrs = graph.edge, graph.vertex
+    for k in range(1, len(legs)):
+        a, b, index = legs[k - 1].edge, legs[k].edge, route.leg_start[k]
+        vertex = graph.e_v[a] if legs[k - 1].forward else graph.e_u[a]
+        a_cross, b_cross = edge["crossing"][a] > 0, edge["crossing"][b] > 0
+        on_foot = edge["highway"][a] in FOOT_HIGHWAYS and edge["highway"][b] in FOOT_HIGHWAYS
+        crossing = (b_cross and not a_cross) or (vertex_attrs["crossing"][vertex] > 0 and not a_cross and on_foot)
+        steps = edge["highway"][b] == t.HIGHWAYS.index("steps") != edge["highway"][a]
+        at_start = route.dist[index] < START_M and not (crossing or steps)
+        angle = 0.0 if at_start else _take_turn(graph, route, turns, turn_at, index, vertex)
+        if crossing:
+            out.append(say.crossing(graph, index, angle, edge[b] if b_cross else vertex_attrs[vertex]))
+            if route.dist[index] - crossing_end_m > STAGE_GAP_M:
+                crossing_from = index
+            crossing_end_m = route.dist[index]
+        elif steps:
+            out.append(say.steps(graph, index, angle, legs[k]))
+        elif at_start:
+            pass  # a turn or a new name this close to the start is where the depart heads
+        elif a_cross and not b_cross and _side_change(route, crossing_from, index):
+            out.append(say.side_change(index, graph.text(edge["crossed_name"][a]), say.street(graph, b)))
+        elif (ins := _way_change(graph, route, k, vertex, angle, current)) is not None:
+            out.append(ins)
+        crossing_end_m = route.dist[index] if a_cross and not b_cross else crossing_end_m
+        current = route.street_ids[k] or current
+    return out
+
+
+def _corners(graph: WalkGraph, route: _Route, turns: dict[int, float]) -> list[Instruction]:
+    """Turns sharper than a bear left over where no leg meets the next, or beside a meeting that took another."""
+    out = []
+    for i, angle in turns.items():
+        if abs(angle) <= BEAR_MAX_DEG or route.dist[i] < START_M:
+            continue
+        before, after = (int(np.searchsorted(route.leg_start, i, side)) - 1 for side in ("left", "right"))
+        staying = route.street_keys[before] == route.street_keys[after]
+        words = _staying_words(graph, route, before, after) if staying else say.street(graph, route.edges[after])
+        out.append(say.turn(i, angle, words, staying))
+    return out
+
+
+def _depart(graph: WalkGraph, route: _Route, legs: list[Leg], first_m: float) -> Instruction:
+    """Head off along the first street walked START_M or more that the route is on before the first instruction
+    (else the one walked farthest): a start snapped beside a junction walks centimetres of another way first."""
+    runs: list[tuple[int, float]] = []  # (first leg, metres) of each stretch along one street
+    for k, key in enumerate(route.street_keys):
+        if runs and route.street_keys[runs[-1][0]] == key:
+            runs[-1] = (runs[-1][0], runs[-1][1] + legs[k].length_m)
+        elif runs and route.dist[route.leg_start[k]] >= first_m:
+            break
+        else:
+            runs.append((k, legs[k].length_m))
+    lead = next((k for k, metres in runs if metres >= START_M), max(runs, key=lambda r: r[1])[0])
+    from_m = float(route.dist[route.leg_start[lead]])
+    from_m = from_m if from_m < START_M else 0.0
+    ahead = route.heading(from_m, min(from_m + WINDOW_M, first_m))
+    whole = route.heading(0.0, float(route.dist[-1]))
+    heading = ahead if ahead is not None else whole if whole is not None else 0.0
+    return say.depart(heading, say.street(graph, legs[lead].edge))
+
+
 def build_instructions(
-    graph: WalkGraph, legs: list[Leg], destination_name: str = ""
+    graph: WalkGraph, legs: list[Leg], streets: np.ndarray, destination_name: str = ""
 ) -> tuple[list[Waypoint], list[Instruction]]:
-    """Waypoints (every point of the legs) and instructions for a route of at least one leg."""
-    route = _Route(graph, legs)
+    """Waypoints (every point of the legs) and instructions for a route of at least one leg; streets: per edge,
+    the street it is part of (streets.followed_streets)."""
+    route = _Route(graph, legs, streets)
     waypoints = [
         Waypoint(float(a), float(b), int(c), float(d))
         for a, b, c, d in zip(route.lat, route.lon, route.osm, route.dist, strict=True)
     ]
     turns = _turns(route)
-    turn_at = np.array(list(turns), dtype=np.int64)
-    first = say.street(graph, legs[0].edge)
-    heading = next(
-        (h for h in (route.heading(0.0, WINDOW_M), route.heading(0.0, float(route.dist[-1]))) if h is not None), 0.0
-    )
-    out = [say.depart(heading, first)]
-    current_name, crossing_from, crossing_end_m = first[0], 0, -np.inf
-    edge, vertex_attrs = graph.edge, graph.vertex
-    for k in range(1, len(legs)):
-        a, b, index = legs[k - 1].edge, legs[k].edge, route.leg_start[k]
-        lo, hi = np.searchsorted(route.dist[turn_at], route.dist[index] + np.array([-WINDOW_M, WINDOW_M]), "right")
-        near = [int(i) for i in turn_at[lo:hi] if i in turns]
-        angle = turns.pop(near[0]) if near else 0.0
-        vertex = graph.e_v[a] if legs[k - 1].forward else graph.e_u[a]
-        if abs(angle) <= BEAR_MAX_DEG and graph.indptr[vertex + 1] - graph.indptr[vertex] < 3:
-            angle = 0.0  # no other way to take here: a bend, not a choice
-        a_cross, b_cross = edge["crossing"][a] > 0, edge["crossing"][b] > 0
-        on_foot = edge["highway"][a] in FOOT_HIGHWAYS and edge["highway"][b] in FOOT_HIGHWAYS
-        street = say.street(graph, b)
-        if (b_cross and not a_cross) or (vertex_attrs["crossing"][vertex] > 0 and not a_cross and on_foot):
-            out.append(say.crossing(graph, index, angle, edge[b] if b_cross else vertex_attrs[vertex]))
-            if route.dist[index] - crossing_end_m > STAGE_GAP_M:
-                crossing_from = index
-            crossing_end_m = route.dist[index]
-        elif edge["highway"][b] == t.HIGHWAYS.index("steps") != edge["highway"][a]:
-            out.append(say.steps(graph, index, angle, legs[k]))
-        elif a_cross and not b_cross and _side_change(route, crossing_from, index):
-            out.append(say.side_change(index, graph.text(edge["crossed_name"][a]), street))
-        elif abs(angle) >= STRAIGHT_MAX_DEG:
-            out.append(say.turn(index, angle, street))
-        elif street[0] and street[0] != current_name:
-            out.append(say.continue_onto(index, angle, street))
-        crossing_end_m = route.dist[index] if a_cross and not b_cross else crossing_end_m
-        current_name = street[0] or current_name
-    for i, angle in ((i, a) for i, a in turns.items() if abs(a) > BEAR_MAX_DEG):  # corners along a way
-        leg = int(np.searchsorted(route.leg_start, i, side="right")) - 1
-        out.append(say.turn(i, angle, say.street(graph, legs[leg].edge)))
+    out = _meetings(graph, route, legs, turns) + _corners(graph, route, turns)
     out.append(say.arrive(len(waypoints) - 1, destination_name))
-    out.sort(key=lambda i: (i.waypoint_index, i.kind != InstructionKind.DEPART, i.kind == InstructionKind.ARRIVE))
-    return waypoints, _merge_stages(out, route.dist)
+    out.sort(key=lambda i: (i.waypoint_index, i.kind == InstructionKind.ARRIVE))
+    out = _merge_stages(out, route.dist)
+    return waypoints, [_depart(graph, route, legs, float(route.dist[out[0].waypoint_index])), *out]

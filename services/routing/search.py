@@ -18,6 +18,7 @@ from services.routing.names import NameIndex
 from services.routing.profile import Profile
 from services.routing.route_result import Leg, RouteResult, Waypoint
 from services.routing.snap import EdgeSnap, SpatialIndex
+from services.routing.streets import followed_streets
 
 MAX_SNAP_M = 150.0
 UNREACHABLE = "no route: destination not reachable on foot"
@@ -30,6 +31,7 @@ class Router:
         self.max_snap_m = max_snap_m
         self.index = SpatialIndex(graph)
         self.names = NameIndex(graph)
+        self.streets = followed_streets(graph)
         self._xyz = astar.unit_xyz(graph.v_lat, graph.v_lon)
         self.component = connected_components(
             coo_matrix((np.ones(graph.n_edges), (graph.e_u, graph.e_v)), shape=(graph.n_vertices,) * 2), directed=False
@@ -80,7 +82,7 @@ class Router:
         cost, legs = found
         shortest = self.search(start, end, *self._length)
         if legs:
-            waypoints, instructions = build_instructions(self.graph, legs, place)
+            waypoints, instructions = build_instructions(self.graph, legs, self.streets, place)
         else:  # already there
             waypoints = [Waypoint(end.lat_deg, end.lon_deg, 0, 0.0)]
             instructions = [arrive(0, place)]
