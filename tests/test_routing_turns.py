@@ -1,11 +1,13 @@
 """Turn-by-turn on the street being walked and at the start (issue 16, item 8): no "Bear left onto X" while on
 X (X split into several ways, or walked on its unnamed sidewalk), no instruction a few metres after the start,
-and the depart names the street walked first, not a way touched only where the start snapped. Hand-made
-scenarios (laid out in metres, each cluster 1 km from the next), and the same three faults looked for on
-seeded random routes over the shared maps (../shared/data/osm)."""
+the depart names the street walked first, not a way touched only where the start snapped; no turn where the
+path leads on with no other way out (a corner or hairpin inside one way), and a turn a few metres before a
+crossing joins it. Hand-made scenarios (laid out in metres, each cluster 1 km from the next), and the same
+faults looked for on seeded random routes over the shared maps (../shared/data/osm)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -14,7 +16,7 @@ import numpy as np
 import pytest
 
 from services.routing.graph import load_graph
-from services.routing.instruction_text import street
+from services.routing.instruction_text import BEAR_MAX_DEG, street
 from services.routing.mapbuild import build_map
 from services.routing.route_result import InstructionKind as K
 from services.routing.route_result import RouteResult
@@ -26,8 +28,16 @@ LAT0, LON0 = 47.0, 15.0
 M_LAT = math.radians(1) * 6_371_008.8
 M_LON = M_LAT * math.cos(math.radians(LAT0))
 CLUSTER_M = 1000.0
-UNTERE, FASAN, SIDE = "Untere Landstraße", "Fasanerieallee", "Seitengasse"
+UNTERE, FASAN, SIDE, BERG, HAUPT = (
+    "Untere Landstraße",
+    "Fasanerieallee",
+    "Seitengasse",
+    "Bergstraße",
+    "Hauptstraße",
+)
 ROAD = {"highway": "residential"}
+FOOTPATH = {"highway": "footway"}
+SIDEWALK = {"highway": "footway", "footway": "sidewalk"}
 # cluster: nodes {id: (x, y)}, ways [(nodes, tags)]
 CLUSTERS: dict[str, tuple[dict[int, tuple[float, float]], list[tuple[list[int], dict[str, str]]]]] = {
     # one street in two OSM ways bending 30 deg left where a side street goes straight on
@@ -57,6 +67,53 @@ CLUSTERS: dict[str, tuple[dict[int, tuple[float, float]], list[tuple[list[int], 
             ([1, 2], {**ROAD, "name": UNTERE, "sidewalk": "separate"}),
             ([3, 4], {"highway": "footway", "footway": "sidewalk"}),
             ([4, 5], {"highway": "footway", "footway": "sidewalk", "name": UNTERE}),
+        ],
+    ),
+    # a hairpin inside one way (a mountain road), and the same hairpin where a side street goes on straight
+    "hairpin": ({1: (0, 0), 2: (100, 0), 3: (0, 30)}, [([1, 2, 3], {**ROAD, "name": BERG})]),
+    "hairpin_junction": (
+        {1: (0, 0), 2: (100, 0), 3: (0, 30), 4: (200, 0)},
+        [([1, 2, 3], {**ROAD, "name": BERG}), ([2, 4], {**ROAD, "name": SIDE})],
+    ),
+    # a corner where one way ends and the next begins, nothing else there: named, then unnamed footpaths
+    "renamed": (
+        {1: (0, 0), 2: (100, 0), 3: (100, 100), 4: (0, 150), 5: (100, 150), 6: (100, 250)},
+        [
+            ([1, 2], {**ROAD, "name": UNTERE}),
+            ([2, 3], {**ROAD, "name": FASAN}),
+            ([4, 5], FOOTPATH),
+            ([5, 6], FOOTPATH),
+        ],
+    ),
+    # Hauptstraße along y=10 with sidewalks at y=0 and y=20, joined at x=100 by footpaths 3 m long to a zebra
+    # crossing: the turn off the south sidewalk is 3 m before the crossing
+    "kerb": (
+        {1: (0, 0), 2: (100, 0), 3: (200, 0), 4: (100, 3), 5: (100, 10), 6: (100, 17), 7: (100, 20)}
+        | {8: (0, 20), 9: (200, 20), 10: (0, 10), 11: (200, 10)},
+        [
+            ([1, 2, 3], SIDEWALK),
+            ([8, 7, 9], SIDEWALK),
+            ([10, 5, 11], {**ROAD, "name": HAUPT, "sidewalk": "separate"}),
+            ([2, 4], FOOTPATH),
+            ([4, 5, 6], {"highway": "footway", "footway": "crossing", "crossing": "zebra"}),
+            ([6, 7], FOOTPATH),
+        ],
+    ),
+    # Hauptstraße along y=10 and Seitengasse north from it at x=110 (main roads: not walkable, named): a footpath
+    # north to a zebra crossing over Hauptstraße, then at the corner 16 m on, a right turn and a zebra crossing
+    # over Seitengasse
+    "corner_crossings": (
+        {1: (100, -50), 2: (100, 4), 3: (100, 10), 4: (100, 16), 5: (100, 20), 6: (110, 20), 7: (120, 20)}
+        | {8: (200, 20), 9: (0, 20), 10: (0, 10), 11: (110, 10), 12: (200, 10), 13: (110, 200)},
+        [
+            ([1, 2], FOOTPATH),
+            ([2, 3, 4], {"highway": "footway", "footway": "crossing", "crossing": "zebra"}),
+            ([4, 5], FOOTPATH),
+            ([9, 5], SIDEWALK),
+            ([5, 6, 7], {"highway": "footway", "footway": "crossing", "crossing": "zebra"}),
+            ([7, 8], SIDEWALK),
+            ([10, 3, 11, 12], {"highway": "primary", "name": HAUPT}),
+            ([11, 6, 13], {"highway": "primary", "name": SIDE}),
         ],
     ),
 }
@@ -114,18 +171,52 @@ def test_a_gentle_bend_with_no_way_straighter_is_no_instruction(router):
 
 
 @pytest.mark.parametrize(
-    ("origin", "destination", "expected"),
+    ("cluster", "origin", "destination", "depart"),
     [
-        ((10, 2), (98, 90), f"Turn left, staying on {FASAN}"),
-        ((5, 52), (52, 140), "Turn left, staying on the footpath"),
+        ("corner", (10, 2), (98, 90), f"Head east on {FASAN}"),
+        ("corner", (5, 52), (52, 140), "Head east along the footpath"),
+        ("hairpin", (10, 2), (10, 28), f"Head east on {BERG}"),
     ],
 )
 @pytest.mark.unit
-def test_a_corner_along_one_way_stays_on_it(router, origin, destination, expected):
-    assert texts(router.route(at("corner", *origin), at("corner", *destination)))[1:] == [
-        expected,
+def test_a_corner_or_hairpin_inside_one_way_is_no_instruction(router, cluster, origin, destination, depart):
+    """The path leads round it and no other way leaves: an instruction there is chatter, whatever the angle."""
+    assert texts(router.route(at(cluster, *origin), at(cluster, *destination))) == [
+        depart,
         "Arrive at the destination",
     ]
+
+
+@pytest.mark.unit
+def test_a_hairpin_where_another_way_goes_on_is_a_turn(router):
+    result = router.route(at("hairpin_junction", 10, 2), at("hairpin_junction", 10, 28))
+    assert texts(result) == [f"Head east on {BERG}", f"Turn left, staying on {BERG}", "Arrive at the destination"]
+    assert result.instructions[1].turn_deg < -150
+
+
+@pytest.mark.parametrize(
+    ("origin", "destination", "expected"),
+    [
+        ((10, 2), (98, 90), [f"Head east on {UNTERE}", f"Continue onto {FASAN}"]),
+        ((10, 152), (98, 240), ["Head east along the footpath"]),
+    ],
+)
+@pytest.mark.unit
+def test_a_corner_from_one_way_into_the_next_with_no_other_way_is_no_turn(router, origin, destination, expected):
+    """Only a new name is said there, as a name, not as a turn to look for."""
+    assert texts(router.route(at("renamed", *origin), at("renamed", *destination))) == [
+        *expected,
+        "Arrive at the destination",
+    ]
+
+
+@pytest.mark.unit
+def test_a_turn_just_before_a_crossing_joins_it(router):
+    result = router.route(at("kerb", 10, -2), at("kerb", 190, 22))
+    crossing = next(i for i in result.instructions if i.kind == K.CROSSING)
+    assert texts(result)[:2] == ["Head east along the sidewalk", f"Turn left and cross {HAUPT} at a zebra crossing"]
+    assert crossing.turn_deg == pytest.approx(-90, abs=1) and crossing.street_name == HAUPT
+    assert result.waypoints[crossing.waypoint_index].distance_m == pytest.approx(93, abs=0.5)  # where it begins
 
 
 @pytest.mark.parametrize("origin_x", [-0.5, -3.0])
@@ -151,6 +242,18 @@ def test_an_unnamed_sidewalk_is_the_street_it_runs_beside(router):
     ]
 
 
+@pytest.mark.unit
+def test_a_turn_between_two_crossings_stays_its_own_instruction(router):
+    """Joined to the second crossing, it would vanish into the stages of the first."""
+    assert texts(router.route(at("corner_crossings", 102, -40), at("corner_crossings", 190, 22))) == [
+        "Head north along the footpath",
+        f"Cross {HAUPT} at a zebra crossing",
+        "Turn right onto the footpath",
+        f"Cross {SIDE} at a zebra crossing",
+        "Arrive at the destination",
+    ]
+
+
 # The same faults looked for on random routes over real maps.
 OSM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "osm"
 CITIES = ("monaco", "andorra", "helsinki")
@@ -158,6 +261,9 @@ ROUTES_PER_CITY = 100
 START_FREE_M = 5.0  # no instruction this close after the depart, but a crossing, steps or the arrival
 FIRST_STREET_M = 5.0  # the depart's street is followed this far, or as far as any begun before the next instruction
 ONTO = (K.CONTINUE, K.TURN_LEFT, K.TURN_RIGHT, K.BEAR_LEFT, K.BEAR_RIGHT)
+TURNS = (K.TURN_LEFT, K.TURN_RIGHT, K.BEAR_LEFT, K.BEAR_RIGHT)
+TURN_CROSS_M = 5.0  # a turn this close before a crossing that has none of its own joins it
+STAGE_GAP_M = 20.0  # crossings this close are one crossing in stages
 
 
 def street_key(router: Router, streets: np.ndarray, edge: int) -> tuple[int, int]:
@@ -186,6 +292,46 @@ def onto_the_street_walked(router: Router, streets: np.ndarray, result: RouteRes
         after = next(e for a, b, e in spans if a <= i < b)
         if street_key(router, streets, before) == street_key(router, streets, after):
             faults.append(f"{ins.text} at {result.waypoints[i].distance_m:.1f} m")
+    return faults
+
+
+def turn_points(router: Router, result: RouteResult) -> set[int]:
+    """Waypoints where a turn may be said: where legs meet at a vertex that some other way leaves (more than the
+    two arcs walked), and on or at the end of a crossing (open road, no edge to follow)."""
+    g, points, spans = router.graph, set(), leg_spans(result)
+    for (first, last, edge), leg in zip(spans, result.legs, strict=True):
+        if g.edge["crossing"][edge] > 0:
+            points.update(range(first, last + 1))
+        vertex = g.e_v[edge] if leg.forward else g.e_u[edge]
+        if last < spans[-1][1] and g.indptr[vertex + 1] - g.indptr[vertex] > 2:
+            points.add(last)
+    return points
+
+
+def turn_where_the_path_leads_on(router: Router, streets: np.ndarray, result: RouteResult) -> list[str]:
+    """A turn or bear where no other way leaves: inside a way (a corner, a hairpin) or where one way runs on into
+    the next and nothing else (not a crossing). There only crossings, steps, the other side of a street after a
+    crossing, a new street's name ("Continue onto X") and the arrival are said."""
+    allowed = turn_points(router, result)
+    return [
+        f"{ins.text} at {result.waypoints[ins.waypoint_index].distance_m:.1f} m"
+        for ins in result.instructions
+        if ins.kind in TURNS and ins.waypoint_index not in allowed
+    ]
+
+
+def turn_just_before_a_plain_crossing(router: Router, streets: np.ndarray, result: RouteResult) -> list[str]:
+    """A turn a few metres before a crossing with none of its own ("Turn left onto the footpath", then "Cross X"):
+    one instruction, "Turn left and cross X" (not a turn STAGE_GAP_M or less after another crossing: joined, it
+    would vanish into that crossing's stages)."""
+    faults, crossed_m = [], -np.inf
+    at_m = [result.waypoints[i.waypoint_index].distance_m for i in result.instructions]
+    for (ins, ins_m), (then, then_m) in itertools.pairwise(zip(result.instructions, at_m, strict=True)):
+        plain = then.kind == K.CROSSING and abs(then.turn_deg) <= BEAR_MAX_DEG
+        crossed_m = ins_m if ins.kind == K.CROSSING else crossed_m
+        alone = then_m - crossed_m > STAGE_GAP_M
+        if ins.kind in (K.TURN_LEFT, K.TURN_RIGHT) and plain and alone and then_m - ins_m <= TURN_CROSS_M:
+            faults.append(f"{ins.text}, {then_m - ins_m:.1f} m, {then.text}")
     return faults
 
 
@@ -227,14 +373,20 @@ def city_routers(tmp_path_factory) -> dict[str, Router]:
 @needs_shared(*(f"osm/{c}.osm.pbf" for c in CITIES))
 @pytest.mark.parametrize("city", CITIES)
 @pytest.mark.unit
-def test_random_routes_have_no_turn_onto_the_street_walked_and_a_clean_start(city_routers, city):
+def test_random_routes_have_none_of_the_turn_by_turn_faults(city_routers, city):
     router = city_routers[city]
     g, streets = router.graph, followed_streets(router.graph)
     rng = np.random.default_rng(16)
     big = np.flatnonzero(router.component == np.bincount(router.component).argmax())
     pairs = rng.choice(big, (ROUTES_PER_CITY, 2))
     points = np.stack([g.v_lat[pairs], g.v_lon[pairs]], axis=-1) + rng.normal(0, 0.0001, (ROUTES_PER_CITY, 2, 2))
-    checks = (onto_the_street_walked, instruction_right_after_the_start, depart_on_a_street_hardly_followed)
+    checks = (
+        onto_the_street_walked,
+        instruction_right_after_the_start,
+        depart_on_a_street_hardly_followed,
+        turn_where_the_path_leads_on,
+        turn_just_before_a_plain_crossing,
+    )
     faults: dict[str, list[str]] = {check.__name__: [] for check in checks}
     routed = 0
     for origin, destination in points:

@@ -7,9 +7,12 @@ WINDOW_M only the sharpest is kept, and a turn next to a crossing, steps or a ne
 
 A street is one name (split into many OSM ways; an unnamed sidewalk takes the name of the road it runs beside,
 streets.py) or one unnamed way: a turn that stays on the street walked says so ("Turn left, staying on X"), and a
-bear on it says nothing where no other way goes straighter. The first START_M after a start (snapped next to a
-junction, it may touch another way for a few centimetres) get no instruction but crossings and steps: the depart
-heads along the first street the route follows for START_M or more."""
+bear on it says nothing where no other way goes straighter. A turn or bear is said only at a junction, where
+another way leaves besides the two walked, or on a crossing: a corner or hairpin inside a way, or where one way
+runs on into the next and nothing else, is where the path leads (only a new name is said there, "Continue onto X");
+a turn TURN_CROSS_M or less before a crossing joins it ("Turn left and cross X"). The first START_M after a start
+(snapped next to a junction, it may touch another way for a few centimetres) get no instruction but crossings and
+steps: the depart heads along the first street the route follows for START_M or more."""
 
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ STRAIGHT_MAX_DEG = 20.0  # below: no instruction
 SIDE_CHANGE_MAX_DEG = 45.0  # crossing then walking on in about the same direction: the other side of the street
 STAGE_GAP_M = 20.0  # crossings closer than this are one crossing in stages
 START_M = 5.0  # a start snapped next to a junction: legs and turns this close after it join the depart
+TURN_CROSS_M = 5.0  # a turn this close before a crossing with no turn of its own joins it
 FOOT_HIGHWAYS = frozenset(
     t.HIGHWAYS.index(h)
     for h in ("footway", "pedestrian", "path", "steps", "corridor", "platform", "cycleway", "bridleway", "track")
@@ -38,8 +42,8 @@ FOOT_HIGHWAYS = frozenset(
 
 
 class _Route:
-    """The legs' points in order with distances, local metric coordinates, where each leg starts and which
-    street it is on."""
+    """The legs' points in order with distances, local metric coordinates, where each leg starts, which street
+    it is on, and where legs meet at a junction."""
 
     def __init__(self, graph: WalkGraph, legs: list[Leg], streets: np.ndarray) -> None:
         lat, lon, osm, self.leg_start = [legs[0].lat[:1]], [legs[0].lon[:1]], [legs[0].osm[:1]], []
@@ -59,6 +63,11 @@ class _Route:
             (s, 0) if s else (0, int(graph.edge["way_id"][leg.edge]))
             for s, leg in zip(self.street_ids, legs, strict=True)
         ]
+        # The vertex where each leg meets the next, and the points where another way leaves it: a choice of way.
+        self.vertices = [int(graph.e_v[leg.edge] if leg.forward else graph.e_u[leg.edge]) for leg in legs[:-1]]
+        self.junctions = {
+            self.leg_start[k + 1] for k, v in enumerate(self.vertices) if graph.indptr[v + 1] - graph.indptr[v] > 2
+        }
 
     def headings(self, from_m: np.ndarray, to_m: np.ndarray) -> np.ndarray:
         """Compass headings between points at distances along the route, NaN where they are under 1 m apart."""
@@ -159,28 +168,47 @@ def _straightest(
     return True
 
 
-def _take_turn(
-    graph: WalkGraph, route: _Route, turns: dict[int, float], turn_at: np.ndarray, index: int, vertex: int
-) -> float:
-    """The turn near where two legs meet (taken out of turns; turn_at: where they all were), 0 for a gentle bend
-    where no other way leaves."""
+def _take_turn(route: _Route, turns: dict[int, float], turn_at: np.ndarray, index: int) -> float:
+    """The turn near where two legs meet (taken out of turns; turn_at: where they all were)."""
     lo, hi = np.searchsorted(route.dist[turn_at], route.dist[index] + np.array([-WINDOW_M, WINDOW_M]), "right")
     near = [int(i) for i in turn_at[lo:hi] if i in turns]
-    angle = turns.pop(near[0]) if near else 0.0
-    if abs(angle) <= BEAR_MAX_DEG and graph.indptr[vertex + 1] - graph.indptr[vertex] < 3:
-        return 0.0  # no other way to take here: a bend, not a choice
-    return angle
+    return turns.pop(near[0]) if near else 0.0
+
+
+def _turn_to_cross(out: list[Instruction], route: _Route, index: int, angle: float) -> float:
+    """A crossing's turn: its own, else that of a turn TURN_CROSS_M or less before it, which it replaces ("Turn
+    left and cross X", not "Turn left onto the footpath" a metre before "Cross X"); not a turn just after another
+    crossing, which would then vanish into that crossing's stages."""
+    turn, before = (out[-1] if out else None), (out[-2] if len(out) > 1 else None)
+    if turn is None or turn.kind not in (InstructionKind.TURN_LEFT, InstructionKind.TURN_RIGHT):
+        return angle
+    back_m = [route.dist[index] - route.dist[i.waypoint_index] for i in (before, turn) if i is not None]
+    stage = before is not None and before.kind == InstructionKind.CROSSING and back_m[0] <= STAGE_GAP_M
+    if abs(angle) > BEAR_MAX_DEG or back_m[-1] > TURN_CROSS_M or stage:
+        return angle
+    out.pop()
+    return turn.turn_deg
+
+
+def _turn_said(graph: WalkGraph, route: _Route, index: int, before: int, after: int) -> bool:
+    """A turn at a point from leg before to leg after is said where another way leaves (a choice of way), or on
+    or at the end of a crossing (open road, no edge to follow); elsewhere the path leads round it."""
+    crossing = graph.edge["crossing"][[route.edges[before], route.edges[after]]] > 0
+    return index in route.junctions or bool(crossing.any())
 
 
 def _way_change(graph: WalkGraph, route: _Route, k: int, vertex: int, angle: float, current: int) -> Instruction | None:
-    """Where leg k meets the one before, neither a crossing nor steps: a turn onto another street, a turn or an
-    ambiguous bear staying on the street walked, a new street name straight on (current: the last named)."""
+    """Where leg k meets the one before, neither a crossing nor steps: where a turn is said, a turn onto another
+    street, a turn or an ambiguous bear staying on the street walked; a new street name straight on or where the
+    path leads round the corner (a name, not a turn to look for; current: the last named)."""
     a, b, index = route.edges[k - 1], route.edges[k], route.leg_start[k]
-    street = say.street(graph, b)
+    street, said = say.street(graph, b), _turn_said(graph, route, index, k - 1, k)
     if route.street_keys[k] != route.street_keys[k - 1]:
-        if abs(angle) >= STRAIGHT_MAX_DEG:
+        if said and abs(angle) >= STRAIGHT_MAX_DEG:
             return say.turn(index, angle, street)
         return say.continue_onto(index, angle, street) if street[0] and route.street_ids[k] != current else None
+    if not said:
+        return None
     if abs(angle) > BEAR_MAX_DEG or (
         abs(angle) >= STRAIGHT_MAX_DEG and not _straightest(graph, route, vertex, index, (a, b), angle)
     ):
@@ -192,19 +220,19 @@ def _meetings(graph: WalkGraph, route: _Route, legs: list[Leg], turns: dict[int,
     """The instructions where one leg meets the next, each with the turn near it (taken out of turns); within
     START_M of the start only crossings and steps: the rest joins the depart."""
     turn_at = np.array(list(turns), dtype=np.int64)
-    out = []
+    out: list[Instruction] = []
     current, crossing_from, crossing_end_m = route.street_ids[0], 0, -np.inf
     edge, vertex_attrs = graph.edge, graph.vertex
     for k in range(1, len(legs)):
-        a, b, index = legs[k - 1].edge, legs[k].edge, route.leg_start[k]
-        vertex = graph.e_v[a] if legs[k - 1].forward else graph.e_u[a]
+        a, b, index, vertex = legs[k - 1].edge, legs[k].edge, route.leg_start[k], route.vertices[k - 1]
         a_cross, b_cross = edge["crossing"][a] > 0, edge["crossing"][b] > 0
         on_foot = edge["highway"][a] in FOOT_HIGHWAYS and edge["highway"][b] in FOOT_HIGHWAYS
         crossing = (b_cross and not a_cross) or (vertex_attrs["crossing"][vertex] > 0 and not a_cross and on_foot)
         steps = edge["highway"][b] == t.HIGHWAYS.index("steps") != edge["highway"][a]
         at_start = route.dist[index] < START_M and not (crossing or steps)
-        angle = 0.0 if at_start else _take_turn(graph, route, turns, turn_at, index, vertex)
+        angle = 0.0 if at_start else _take_turn(route, turns, turn_at, index)
         if crossing:
+            angle = _turn_to_cross(out, route, index, angle)
             out.append(say.crossing(graph, index, angle, edge[b] if b_cross else vertex_attrs[vertex]))
             if route.dist[index] - crossing_end_m > STAGE_GAP_M:
                 crossing_from = index
@@ -223,12 +251,13 @@ def _meetings(graph: WalkGraph, route: _Route, legs: list[Leg], turns: dict[int,
 
 
 def _corners(graph: WalkGraph, route: _Route, turns: dict[int, float]) -> list[Instruction]:
-    """Turns sharper than a bear left over where no leg meets the next, or beside a meeting that took another."""
+    """Turns sharper than a bear left over where no leg meets the next, or beside a meeting that took another,
+    where a turn is said: a corner or hairpin inside a way is where the path leads, no instruction."""
     out = []
     for i, angle in turns.items():
-        if abs(angle) <= BEAR_MAX_DEG or route.dist[i] < START_M:
-            continue
         before, after = (int(np.searchsorted(route.leg_start, i, side)) - 1 for side in ("left", "right"))
+        if abs(angle) <= BEAR_MAX_DEG or route.dist[i] < START_M or not _turn_said(graph, route, i, before, after):
+            continue
         staying = route.street_keys[before] == route.street_keys[after]
         words = _staying_words(graph, route, before, after) if staying else say.street(graph, route.edges[after])
         out.append(say.turn(i, angle, words, staying))
