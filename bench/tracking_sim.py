@@ -34,10 +34,10 @@ def crossing_along_m(sim: Simulation) -> float:
     return next(a for a in np.arange(0.0, walk.length_m, 0.1) if sim.world.surface(*walk.point(a)) == "crossing")
 
 
-def run(name: str, seed: int, seconds: float) -> dict:
+def run(name: str, seed: int, seconds: float, before_kerb_m: float = BEFORE_KERB_M) -> dict:
     sim = Simulation(scenarios.for_seed(scenarios.load(name), seed), RigConfig())
     w = sim.walker
-    w.x_m, w.y_m = sim.world.walk.point(max(0.0, crossing_along_m(sim) - BEFORE_KERB_M))
+    w.x_m, w.y_m = sim.world.walk.point(max(0.0, crossing_along_m(sim) - before_kerb_m))
     w._safe_xy = (w.x_m, w.y_m)
     w.hear(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=CROSSING_PHRASE), 0.0, sim.world)
     depth, perception = Pipeline(DepthConfig()), Perception(Config(), detector=None)

@@ -50,7 +50,7 @@ def ego(t: int) -> np.ndarray:
 
 BACKGROUND = surface("pavement", 800, 600)
 THING = surface("cloth", 120, 160)
-BIG_THING = surface("cloth", 140, 230)
+BIG_THING = surface("cloth", 120, 230)
 
 
 def to_background(t: int) -> np.ndarray:
@@ -60,7 +60,7 @@ def to_background(t: int) -> np.ndarray:
 def sequence(n: int, things: str = "") -> tuple[list[np.ndarray], list[list[tuple[int, int, int, int]]]]:
     """n frames of the background under ego-motion, with textured rectangles pasted on: "move" one translating
     (6 px/frame right), "grow" one growing about its centre (5 %/frame), "pair" two moving alike, 100 px apart,
-    "big" one filling most of the left half (5 px/frame right); and each frame's true boxes."""
+    "big" one filling most of the two left quadrants (5 px/frame right); and each frame's true boxes."""
     frames, boxes = [], []
     for t in range(n):
         f = cv2.warpPerspective(BACKGROUND, to_background(t), (W, H), flags=cv2.WARP_INVERSE_MAP | cv2.INTER_LINEAR)
@@ -71,7 +71,7 @@ def sequence(n: int, things: str = "") -> tuple[list[np.ndarray], list[list[tupl
                 f[y : y + h, x : x + w] = THING[:h, :w]
                 truth.append((x, y, x + w, y + h))
         if things == "big":
-            x, y, w, h = 5 + 5 * t, 5, 140, 230
+            x, y, w, h = 5 + 5 * t, 5, 120, 230
             f[y : y + h, x : x + w] = BIG_THING
             truth.append((x, y, x + w, y + h))
         if things == "grow":
@@ -142,15 +142,18 @@ def test_a_growing_rectangle_is_approaching():
         assert found[0].growth_per_s == pytest.approx(15 * 0.05 / 1.3, rel=0.5)  # 5 % of the size at t=1..9
 
 
-def test_an_object_filling_half_the_frame_is_found_when_the_camera_motion_is_known():
+@pytest.mark.parametrize("late_px", [0.0, 7.0], ids=["exact", "turn-read-2-deg-late"])
+def test_an_object_filling_two_quadrants_is_found_when_the_camera_motion_is_known(late_px):
     """Its points outnumber the background's in two quadrants, so their homographies fit the object and call it
-    background; with the camera's motion known (here the exact homography of the background
-    between frames, what a turn read from the IMU gives), that homography is left out."""
+    background; with the camera's motion known (the homography of the background between frames, what a turn read
+    from the IMU gives; or that turn read a little late, the whole background some pixels off), those homographies
+    are left out."""
     frames, boxes = sequence(10, "big")
     blind, _ = run(frames)
+    late = np.array([[1, 0, late_px], [0, 1, 0], [0, 0, 1.0]])
     path, told = MotionPath(), []
     for t, f in enumerate(frames):
-        known = Ego(np.linalg.inv(to_background(t)) @ to_background(t - 1), 0.0, 208.0) if t else None
+        known = Ego(late @ np.linalg.inv(to_background(t)) @ to_background(t - 1), 0.0, 208.0) if t else None
         told.append(path.step(f, t * FRAME_NS, known))
     seen_blind = [
         any(iou(r.box_px, truth) > 0.5 for r in found) for found, (truth,) in zip(blind, boxes[1:], strict=True)
@@ -158,6 +161,7 @@ def test_an_object_filling_half_the_frame_is_found_when_the_camera_motion_is_kno
     assert sum(seen_blind) <= 2
     for found, (truth,) in zip(told[1:], boxes[1:], strict=True):
         assert max((iou(r.box_px, truth) for r in found), default=0.0) > 0.5
+        assert all(iou(r.box_px, truth) > 0.3 for r in found)  # nothing on the background
 
 
 def test_the_camera_turning_right_moves_the_far_background_left():

@@ -15,6 +15,7 @@ import numpy as np
 from services.detection.motion_clusters import annulus, kmeans_labels, spatial_groups
 
 REFERENCE_AREA_PX = 320 * 240  # the seed's frame size, where it keeps 1000 points
+SHIFT_TRIES = 32
 
 
 @dataclass(frozen=True)
@@ -195,6 +196,7 @@ class MotionPath:
         if ego is not None:
             allowance = ego.allowance_px(c)
             turned = cv2.perspectiveTransform(p1.reshape(-1, 1, 2), ego.rotation_homography).reshape(-1, 2)
+            turned += self._dominant_shift(p2 - turned, allowance)
         quadrant = (p1[:, 0] >= c.width_px / 2).astype(np.intp) + 2 * (p1[:, 1] >= c.height_px / 2)
         moving = np.ones(len(p1), bool)
         fitted = 0
@@ -217,6 +219,17 @@ class MotionPath:
         if ego is not None:
             moving &= np.hypot(*(turned - p2).T) > allowance
         return moving, fitted
+
+    def _dominant_shift(self, residual_px: np.ndarray, within_px: float) -> np.ndarray:
+        """The shift most points share after the camera's turn is taken out (RANSAC on one point): a heading a
+        few milliseconds late at a 60 deg/s head scan leaves the whole background some pixels off, which would
+        read as motion everywhere; a mover, fewer points than the background, shifts otherwise."""
+        if not len(residual_px):
+            return np.zeros(2, np.float32)
+        tries = residual_px[self._rng.choice(len(residual_px), min(len(residual_px), SHIFT_TRIES), replace=False)]
+        near = np.linalg.norm(residual_px[None] - tries[:, None], axis=2) <= within_px
+        best = near[int(np.argmax(near.sum(axis=1)))]
+        return residual_px[best].mean(axis=0)
 
     def _coherent(self, points: np.ndarray, flow: np.ndarray, moving: np.ndarray) -> np.ndarray:
         c = self.config
