@@ -10,11 +10,11 @@ from __future__ import annotations
 import os
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, FilePath, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, FilePath, ValidationError
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ZENOH_CONFIG_DIR = REPO_ROOT / "deploy" / "zenoh"
@@ -26,6 +26,19 @@ M = TypeVar("M", bound=BaseModel)
 
 class SettingsError(Exception):
     """A setting that cannot be used; the message is one line naming it."""
+
+
+def loads_with(load: Callable[[str], object], error: type[Exception]) -> AfterValidator:
+    """A setting that names something `load` must load (a profile): its error is the setting's one line."""
+
+    def check(name: str) -> str:
+        try:
+            load(name)
+        except error as exc:
+            raise ValueError(str(exc)) from None
+        return name
+
+    return AfterValidator(check)
 
 
 class StrictModel(BaseModel):

@@ -8,17 +8,17 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import Protocol, TypeVar
+from typing import Annotated, Protocol, TypeVar
 
 import zenoh
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from services.guidance.commands import load_profile
 from services.guidance.decide import Guidance
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2, header_pb2, perception_pb2
 from wayfinder.service import Service
-from wayfinder.settings import SettingsError, StrictModel
+from wayfinder.settings import SettingsError, StrictModel, loads_with
 
 log = logging.getLogger(__name__)
 
@@ -35,17 +35,10 @@ INPUT_OF_SERVICE = {"depth": "depth", "sonar": "sonar", "detection": "detection"
 
 
 class Settings(StrictModel):
-    profile: str = "default"  # a name under services/guidance/profiles/ or a YAML path
+    profile: Annotated[str, loads_with(load_profile, SettingsError)] = (
+        "default"  # under services/guidance/profiles/ or a YAML path
+    )
     tick_hz: float = Field(50.0, ge=5, le=200)
-
-    @field_validator("profile")
-    @classmethod
-    def _loadable(cls, v: str) -> str:
-        try:
-            load_profile(v)
-        except SettingsError as exc:
-            raise ValueError(str(exc)) from None
-        return v
 
 
 def main(service: Service, settings: Settings) -> None:

@@ -7,8 +7,9 @@ import logging
 import threading
 import time
 from pathlib import Path
+from typing import Annotated
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
 from services.routing.follower import OffRoute
 from services.routing.planner import Planner, parse_place
@@ -16,29 +17,22 @@ from services.routing.profile import ProfileError, load_profile
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2, navigation_pb2
 from wayfinder.service import Service, wait_stopped
-from wayfinder.settings import REPO_ROOT, StrictModel
+from wayfinder.settings import REPO_ROOT, StrictModel, loads_with
 
 log = logging.getLogger(__name__)
 
 
 class Settings(StrictModel):
     map: Path = REPO_ROOT / "maps" / "monaco.graph.npz"  # `wayfinder map build FILE.osm.pbf` writes it
-    profile: str = ""  # under maps/profiles/ or a YAML path; empty: default
+    profile: Annotated[str, loads_with(load_profile, ProfileError)] = (
+        ""  # under maps/profiles/ or a YAML path; empty: default
+    )
     destination: str = ""  # "lat,lon" or a place name, routed from the first pose; empty: wait for a command
     guidance_hz: float = Field(5.0, gt=0, le=20)
     # The destination is planned from the first pose this accurate, or from whatever comes after plan_wait_s: a
     # cold start's first fix 13 m off put crossing_car_left's walker (seed 3) on a 260 m route starting "turn around".
     plan_accuracy_m: float = Field(10.0, gt=0, le=100)
     plan_wait_s: float = Field(20.0, ge=0, le=300)
-
-    @field_validator("profile")
-    @classmethod
-    def _loadable(cls, name: str) -> str:
-        try:
-            load_profile(name)
-        except ProfileError as exc:
-            raise ValueError(str(exc)) from None
-        return name
 
 
 def main(service: Service, settings: Settings) -> None:
