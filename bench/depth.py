@@ -14,6 +14,7 @@ import numpy as np
 import skimage.data
 
 from bench.common import percentiles_ms, write_results
+from bench.depth_real import bad_percent
 from bench.eemd2d import eemd2d_remove_first
 from services.depth import disparity_avoidance
 from services.depth.phemd import filter_disparity
@@ -104,13 +105,11 @@ def middlebury() -> dict:
     out = {}
     for method in ("sgbm", "bm"):
         disp = Matcher(method, 64, 5).disparity(*bgr)
-        valid = np.isfinite(truth)
-        bad = ~np.isfinite(disp) | (np.abs(disp - truth) > 2)
-        strip = valid.copy()
-        strip[:, :64] = False
+        outside_strip = truth.copy()
+        outside_strip[:, :64] = np.nan
         out[method] = {
-            "bad2_percent": round(100 * float(bad[valid].mean()), 2),
-            "bad2_outside_left_strip_percent": round(100 * float(bad[strip].mean()), 2),
+            "bad2_percent": round(bad_percent(disp, truth), 2),
+            "bad2_outside_left_strip_percent": round(bad_percent(disp, outside_strip), 2),
         }
     return out
 

@@ -97,6 +97,7 @@ class Perception:
         self._classified: dict[int, _Classified] = {}
         self._rangers: dict[tuple[float, float, float], StereoRanger] = {}
         self._f_b_px_m = DEFAULT_F_B_PX_M  # the stereo camera's, once a pair has come
+        self._up = up_from_pitch(config.mount_pitch_deg)  # the world's up in the camera, the axis of head turns
 
     def heading(self, msg: sensors_pb2.Heading) -> None:
         self.odometry.heading(msg.header.stamp_ns, msg.heading_deg)
@@ -204,8 +205,7 @@ class Perception:
         turned = self.odometry.heading_at(stamp_ns) - self.odometry.heading_at(prev_ns)
         walked = math.hypot(self.odometry.vx_mps, self.odometry.vy_mps) * max(0, stamp_ns - prev_ns) * 1e-9
         km = np.array([[k.fx / sx, 0, (k.cx + 0.5) / sx - 0.5], [0, k.fy / sy, (k.cy + 0.5) / sy - 0.5], [0, 0, 1]])
-        up = up_from_pitch(self.config.mount_pitch_deg)
-        return Ego(rotation_homography(km, up, turned), walked, k.fx / sx)
+        return Ego(rotation_homography(km, self._up, turned), walked, k.fx / sx)
 
     def track(self, seen: Seen) -> None:
         if seen.f_b_px_m > 0:

@@ -35,9 +35,8 @@ INPUT_OF_SERVICE = {"depth": "depth", "sonar": "sonar", "detection": "detection"
 
 
 class Settings(StrictModel):
-    profile: Annotated[str, loads_with(load_profile, SettingsError)] = (
-        "default"  # under services/guidance/profiles/ or a YAML path
-    )
+    # A name under services/guidance/profiles/ or a YAML path.
+    profile: Annotated[str, loads_with(load_profile, SettingsError)] = "default"
     tick_hz: float = Field(50.0, ge=5, le=200)
 
 

@@ -24,9 +24,8 @@ log = logging.getLogger(__name__)
 
 class Settings(StrictModel):
     map: Path = REPO_ROOT / "maps" / "monaco.graph.npz"  # `wayfinder map build FILE.osm.pbf` writes it
-    profile: Annotated[str, loads_with(load_profile, ProfileError)] = (
-        ""  # under maps/profiles/ or a YAML path; empty: default
-    )
+    # Under maps/profiles/ or a YAML path; empty: default.
+    profile: Annotated[str, loads_with(load_profile, ProfileError)] = ""
     destination: str = ""  # "lat,lon" or a place name, routed from the first pose; empty: wait for a command
     guidance_hz: float = Field(5.0, gt=0, le=20)
     # The destination is planned from the first pose this accurate, or from whatever comes after plan_wait_s: a
