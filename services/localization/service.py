@@ -3,23 +3,18 @@ course) and where they are (GNSS fused with step counting, matched to the active
 
 from __future__ import annotations
 
-import datetime as dt
 import logging
 import threading
 
 from pydantic import Field
 
-from services.localization.declination import DeclinationError, MagneticModel
-from services.localization.heading_filter import HeadingFilter
-from services.localization.pdr import PdrConfig, StepDetector
-from services.localization.position_filter import PositionFilter
+from services.localization.localizer import Localizer
 from wayfinder import registry
 from wayfinder.msgs import navigation_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
 
 log = logging.getLogger(__name__)
-UNKNOWN_HEADING_ACCURACY_DEG = 180.0
 
 
 class Settings(StrictModel):
@@ -29,10 +24,7 @@ class Settings(StrictModel):
 
 
 def main(service: Service, settings: Settings) -> None:
-    model = MagneticModel()
-    heading = HeadingFilter()
-    steps = StepDetector(PdrConfig(height_m=settings.user_height_m))
-    position = PositionFilter()
+    localizer = Localizer(settings.user_height_m)
     lock = threading.Lock()  # IMU, GNSS and route arrive on different threads
     pose_pub = service.publisher(registry.topic("localization.pose"))
     heading_pub = service.publisher(registry.topic("localization.heading"))
@@ -40,12 +32,9 @@ def main(service: Service, settings: Settings) -> None:
 
     def on_imu(sample: sensors_pb2.ImuSample) -> None:
         nonlocal last_heading_ns
-        stamp = sample.header.stamp_ns
         with lock:
-            est = heading.update_imu(sample, stamp)
-            step = steps.update(sample.accel_mps2, stamp)
-            if est is not None and step is not None:
-                position.update_step(step, est.heading_deg, est.accuracy_deg)
+            est = localizer.update_imu(sample)
+        stamp = sample.header.stamp_ns
         if est is not None and stamp - last_heading_ns >= 1e9 / settings.heading_hz:
             last_heading_ns = stamp
             heading_pub.put(est.to_msg())
@@ -54,39 +43,23 @@ def main(service: Service, settings: Settings) -> None:
             )
 
     def on_fix(fix: sensors_pb2.GnssFix) -> None:
-        when = (
-            dt.datetime.fromtimestamp(fix.gnss_time_ns / 1e9, dt.UTC) if fix.gnss_time_ns else dt.datetime.now(dt.UTC)
-        )
         with lock:
-            problem = position.update_gnss(fix, fix.header.stamp_ns)
-            if not problem:
-                heading.update_gnss(fix, fix.header.stamp_ns)
-                try:
-                    heading.set_field(model.at(fix.latitude_deg, fix.longitude_deg, when))
-                except DeclinationError as exc:
-                    problem = str(exc)
+            problem = localizer.update_fix(fix)
         if problem and problem != "no fix":
             service.errors.add("fix_rejected")
             log.warning("GNSS fix not used: %s", problem)
 
     def on_route(route: navigation_pb2.Route) -> None:
-        points = [(w.position.latitude_deg, w.position.longitude_deg) for w in route.waypoints]
         with lock:
-            position.set_route(points if route.found and len(points) >= 2 else None)
+            localizer.set_route(route)
 
     service.subscribe(registry.topic("imu.sample"), on_imu)
     service.subscribe(registry.topic("gnss.fix"), on_fix)
     service.subscribe(registry.topic("routing.route"), on_route, required=False)
     service.ready()
     while not service.stop.wait(1.0 / settings.pose_hz):
-        now = service.clock.now_ns()
         with lock:
-            est = heading.estimate()
-            # No heading yet (no compass, no course): the position still goes out, its heading marked unknown.
-            pose = (
-                position.pose(now, est.heading_deg, est.accuracy_deg)
-                if est is not None
-                else position.pose(now, 0.0, UNKNOWN_HEADING_ACCURACY_DEG)
-            )
+            pose = localizer.pose(service.clock.now_ns())
+            ready = localizer.ready
         if pose is not None:
-            pose_pub.put(pose, valid=position.ready)
+            pose_pub.put(pose, valid=ready)

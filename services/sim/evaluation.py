@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.sim import localization_score
 from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.movers import MotFrame, Movers, mot_score
 from services.sim.world import PEDESTRIAN_SURFACES
@@ -321,6 +322,8 @@ def format_table(reports: dict[str, dict]) -> str:
                 f"{'':<4}ground plane wrong in {pct(r['ground_plane_wrong_share'], '.1%')} of frames; "
                 f"off the ground underfoot in {pct(r['ground_plane_off_underfoot_share'], '.1%')} (at kerbs)"
             )
+        if localization := localization_score.summary_line(r):
+            lines.append(f"{'':<4}{localization}")
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
         if r.get("on_road_spells"):

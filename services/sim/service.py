@@ -16,7 +16,7 @@ from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder import registry
 from wayfinder.domain.polar_grid import LayoutName
-from wayfinder.msgs import audio_pb2, perception_pb2
+from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel
 
@@ -85,6 +85,9 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("depth.obstacles"), obstacles.put, required=False)
     tracks: queue.SimpleQueue[perception_pb2.ObstacleList] = queue.SimpleQueue()
     service.subscribe(registry.topic("detection.obstacles"), tracks.put, required=False)
+    localization: queue.SimpleQueue[sensors_pb2.Heading | navigation_pb2.Pose] = queue.SimpleQueue()
+    service.subscribe(registry.topic("localization.heading"), localization.put, required=False)
+    service.subscribe(registry.topic("localization.pose"), localization.put, required=False)
     service.ready()
     log.info(
         "walking %s: %.0f m, %d obstacles and agents, speed %s",
@@ -109,6 +112,12 @@ def main(service: Service, settings: Settings) -> None:
                 sim.saw_obstacles(obstacles.get())
             while not tracks.empty():
                 sim.saw_tracks(tracks.get())
+            while not localization.empty():
+                estimate = localization.get()
+                if isinstance(estimate, sensors_pb2.Heading):
+                    sim.saw_heading(estimate)
+                else:
+                    sim.saw_pose(estimate)
             t0 = time.perf_counter()
             for name, msg in sim.tick():
                 pubs[name].put(msg)
@@ -141,7 +150,13 @@ def _report(sim: Simulation, settings: Settings, started: float, error: str | No
     """The evaluation of the walk so far, written to settings.report (whole or not at all: a reader never sees
     half a file)."""
     report = sim.report()
-    report.update(speed=settings.speed, seed=settings.seed, wall_time_s=round(time.monotonic() - started, 2))
+    wall_s = time.monotonic() - started
+    report.update(
+        speed=settings.speed,
+        seed=settings.seed,
+        wall_time_s=round(wall_s, 2),
+        real_time_factor=round(sim.t_s / wall_s, 3) if wall_s > 0 else None,
+    )
     report["error"] = error
     if settings.report:
         settings.report.parent.mkdir(parents=True, exist_ok=True)

@@ -13,6 +13,7 @@ from google.protobuf.message import Message
 from services.sim import frontal, movers, truth, walker
 from services.sim.evaluation import PLANE_AHEAD_M, Evaluation
 from services.sim.frontal import FrameTruth
+from services.sim.localization_score import LocalizationScore, TrueState
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
 from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
@@ -23,7 +24,7 @@ from wayfinder.domain.frames import depth_frame, stereo_pair
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import LAYOUTS
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M, STEREO_BASELINE_M
-from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2, truth_pb2
+from wayfinder.msgs import audio_pb2, image_pb2, navigation_pb2, perception_pb2, sensors_pb2, truth_pb2
 
 IMU_DT_S = 0.01
 SONAR_PERIOD_S = 1.0 / registry.topic("sonar.ranges").rate_hz
@@ -62,6 +63,7 @@ class Simulation:
         self.walker = walker.start(self.world)
         self.layout = LAYOUTS[rig.layout]
         self.evaluation = Evaluation(self.world.walk.length_m, self.layout)
+        self.localization = LocalizationScore()
         self.t_s = 0.0
         # The simulator's clock, which stamps everything it sends: the host's monotonic time at the start plus the
         # simulated time. Stamped as sent instead, a walk the machine renders at half speed would tell the IMU's
@@ -99,6 +101,14 @@ class Simulation:
         r = np.array([o.range_m for o in tracks.obstacles])
         xz = np.stack([r * np.sin(rad), r * np.cos(rad)], axis=1) if len(r) else np.zeros((0, 2))
         self.evaluation.tracks(tracks.header.stamp_ns, [o.id for o in tracks.obstacles], xz)
+
+    def saw_heading(self, heading: sensors_pb2.Heading) -> None:
+        self.localization.heading(heading.header.stamp_ns, heading.heading_deg, heading.accuracy_deg)
+
+    def saw_pose(self, pose: navigation_pb2.Pose) -> None:
+        if pose.header.valid:
+            x, y = self.world.frame.to_xy(pose.position.latitude_deg, pose.position.longitude_deg)
+            self.localization.position(pose.header.stamp_ns, x, y, pose.h_accuracy_m)
 
     # -- stepping ---------------------------------------------------------------------------------
     def head(self) -> HeadPose:
@@ -146,6 +156,10 @@ class Simulation:
         out += [("sim.event", e) for e in self.events]
         self.events.clear()
         stamp = self.stamp_ns()
+        w = self.walker
+        self.localization.truth(
+            stamp, TrueState(w.x_m, w.y_m, self.head().heading_deg, self._head_turn_rate_dps(), w.speed_mps)
+        )
         for _, msg in out:
             header = header_of(msg) if isinstance(msg, Message) else None
             if header is not None and not header.stamp_ns:
@@ -175,14 +189,9 @@ class Simulation:
         )
         pitch_rate = HEAD_NOD_DEG * moving * 2 * step * math.cos(2 * step * self.t_s)
         roll_rate = HEAD_NOD_DEG * moving * step * math.cos(step * self.t_s)
-        yaw_rate = (
-            w.yaw_rate_dps
-            + w.head_yaw_rate_dps
-            + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(2 * math.pi * HEAD_SWAY_HZ * self.t_s)
-        )
         accel, gyro, mag = self.imu.sample(
             head.heading_deg,
-            yaw_rate,
+            self._head_turn_rate_dps(),
             accel_world,
             head.pitch_deg - self.rig.camera_pitch_deg,
             head.roll_deg,
@@ -195,6 +204,11 @@ class Simulation:
             mag_ut=sensors_pb2.Vector3(x=mag[0], y=mag[1], z=mag[2]),
             temperature_c=22.0,
         )
+
+    def _head_turn_rate_dps(self) -> float:
+        w = self.walker
+        sway = HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(2 * math.pi * HEAD_SWAY_HZ * self.t_s)
+        return w.yaw_rate_dps + w.head_yaw_rate_dps + sway
 
     def _sonar(self) -> sensors_pb2.SonarRanges:
         w = self.walker
@@ -344,7 +358,12 @@ class Simulation:
         return out
 
     def report(self) -> dict:
-        return {"scenario": self.scenario.name, "sim_time_s": round(self.t_s, 2), **self.evaluation.report()}
+        return {
+            "scenario": self.scenario.name,
+            "sim_time_s": round(self.t_s, 2),
+            **self.evaluation.report(),
+            "localization_vs_truth": self.localization.report(),
+        }
 
     def close(self) -> None:
         self.scene.close()
