@@ -416,3 +416,38 @@ def test_route_line_projects_with_signed_offsets():
     assert (left.segment, left.offset_m, left.along_m) == (1, pytest.approx(-3.0), pytest.approx(120.0))
     with pytest.raises(ValueError, match="two points"):
         RouteLine(frame, [MONACO])
+
+
+def scanning_head_bursts(seed: int, seconds: float) -> Iterator[tuple[int, sensors_pb2.ImuSample, float]]:
+    """(stamp, sample, head heading): the head scanning left and right at a kerb (+-60 deg, 4 s a sweep, up to
+    94 deg/s) next to a parked car's steel (the compass disturbed throughout), polled by a busy serial link: runs
+    of 10 ms polls broken by stalls of 50-300 ms, each sample stamped when it was taken."""
+    rng = np.random.default_rng(seed)
+    imu = Imu(SIM_FIELD, rng)
+    steel_world = np.array([20.0, -10.0, -15.0])  # east, north, up: the car's field where the head is
+    t = 0.0
+    while t < seconds:
+        t += 0.01 if rng.random() < 0.8 else rng.uniform(0.05, 0.3)
+        phase = 2 * math.pi * 0.25 * t
+        ramp, ramp_rate = (math.sin(math.pi * t / 2) ** 2, math.pi / 2 * math.sin(math.pi * t)) if t < 1 else (1.0, 0.0)
+        head = (90.0 + 60.0 * math.sin(phase) * ramp) % 360
+        rate = 60.0 * (2 * math.pi * 0.25 * math.cos(phase) * ramp + math.sin(phase) * ramp_rate)
+        accel, gyro, mag = imu.sample(head, rate, np.zeros(3), 0.0, 0.0, 0.0, 0.0)
+        mag = mag + _world_to_sensor(head, 0.0, 0.0) @ steel_world
+        yield round(t * 1e9), sensors_pb2.ImuSample(accel_mps2=_v(accel), gyro_radps=_v(gyro), mag_ut=_v(mag)), head
+
+
+def test_heading_over_bursty_samples_integrates_each_rate_over_its_own_interval_and_says_how_unsure_it_is():
+    f = HeadingFilter(SIM_EARTH)
+    for stamp, sample, _, _ in head_bob_walk(3, 5.0, start_deg=90.0, turns=()):
+        f.update_imu(sample, stamp)  # the compass sets the heading, then a stretch of gyro alone
+    errors, accuracies = [], []
+    offset = 5_000_000_000
+    for stamp, sample, head in scanning_head_bursts(4, 30.0):
+        est = f.update_imu(sample, offset + stamp)
+        assert est is not None
+        errors.append(abs(wrap_deg(est.heading_deg - head)))
+        accuracies.append(est.accuracy_deg)
+    errors_a, acc_a = np.array(errors), np.array(accuracies)
+    assert np.percentile(errors_a, 95) < 5.0, np.percentile(errors_a, [50, 95, 100])
+    assert np.mean(errors_a <= 2 * acc_a) >= 0.9

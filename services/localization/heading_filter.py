@@ -85,6 +85,7 @@ class HeadingFilter:
         self._p = np.zeros((2, 2))
         self._ready = False
         self._up: np.ndarray | None = None
+        self._gyro: np.ndarray | None = None  # the last sample's rates, for the trapezoid
         self._last_ns: int | None = None
         self._compass_ns = self._course_ns = self._compass_used_ns = -(2**62)
         self._turning_ns = 0
@@ -117,25 +118,35 @@ class HeadingFilter:
             if self._ready and math.isfinite(dt):
                 self._p[0, 0] = min(self._p[0, 0] + (self.cfg.gap_turn_dps * dt) ** 2, 180.0**2)
         else:
-            up = self._up - np.cross(gyro, self._up) * dt
+            # A busy link delivers samples in bursts with stalls between: each interval is integrated with the
+            # mean of the rates at its two ends (trapezoid), not the newest rate over all of it.
+            mean_gyro = (gyro + self._gyro) / 2 if self._gyro is not None else gyro
+            up = self._up - np.cross(mean_gyro, self._up) * dt
             if abs(norm - GRAVITY_MPS2) < self.cfg.gravity_gate * GRAVITY_MPS2:
                 up += (accel / norm - up) * min(1.0, dt / self.cfg.gravity_tau_s)
             self._up = up / np.linalg.norm(up)
-            self._predict(-math.degrees(float(gyro @ self._up)), dt, stamp_ns)
+            rate = -math.degrees(float(gyro @ self._up))
+            before = -math.degrees(float(self._gyro @ self._up)) if self._gyro is not None else rate
+            self._predict(rate, before, dt, stamp_ns)
+        self._gyro = gyro
         if self._up is not None and stamp_ns - self._compass_ns >= self.cfg.compass_period_s * 1e9:
             self._compass_ns = stamp_ns
             self._compass(_vec(sample.mag_ut))
         return self.estimate()
 
-    def _predict(self, rate_dps: float, dt: float, stamp_ns: int) -> None:
+    def _predict(self, rate_dps: float, rate_before_dps: float, dt: float, stamp_ns: int) -> None:
         self._turn_dps += (rate_dps - self._x[1] - self._turn_dps) * min(1.0, dt / 0.5)
         if abs(self._turn_dps) > self.cfg.course_max_turn_dps:
             self._turning_ns = stamp_ns
         if not self._ready:
             return
-        self._x[0] = (self._x[0] + (rate_dps - self._x[1]) * dt) % 360.0
+        self._x[0] = (self._x[0] + ((rate_dps + rate_before_dps) / 2 - self._x[1]) * dt) % 360.0
         f = np.array([[1.0, -dt], [0.0, 1.0]])
-        q = np.diag([self.cfg.gyro_walk_deg**2 * dt, self.cfg.bias_walk_dps**2 * dt])
+        # How the rate ran between the two samples is unknown. On a smooth turn the trapezoid's error is a
+        # fraction of its gap to either end's rectangle (change x interval / 2): a third of that, in variance,
+        # which only counts when samples are far apart while the head turns hard.
+        between = (rate_dps - rate_before_dps) * dt / 6
+        q = np.diag([self.cfg.gyro_walk_deg**2 * dt + between**2, self.cfg.bias_walk_dps**2 * dt])
         self._p = f @ self._p @ f.T + q
 
     def _compass(self, mag: np.ndarray) -> None:
