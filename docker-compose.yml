@@ -30,6 +30,7 @@ x-bus: &bus
 services:
   router:
     <<: *service
+    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     command: ["wayfinder", "run", "router"]
     environment:
       WF_RIG: ${WAYFINDER_RIG:-rig0}
@@ -76,6 +77,7 @@ services:
 
   sonar:
     <<: *service
+    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "sonar"]
     devices:
@@ -115,6 +117,7 @@ services:
 
   camera:
     <<: *service
+    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "camera"]
     devices:
@@ -143,6 +146,7 @@ services:
 
   depth:
     <<: *service
+    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [backpack]
     command: ["wayfinder", "run", "depth"]
     environment:
@@ -162,6 +166,7 @@ services:
 
   audio:
     <<: *service
+    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "audio"]
     devices:
@@ -174,6 +179,7 @@ services:
   # On the helmet with sonar and audio: the belt-to-ear warning path stays on one computer.
   guidance:
     <<: *service
+    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "guidance"]
     environment:

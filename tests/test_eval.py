@@ -16,7 +16,10 @@ import pytest
 import yaml
 
 from services.sim import service as sim_service
+from services.sim.evaluation import Evaluation
 from tests.helpers import WAYFINDER, needs_shared
+from wayfinder.domain.polar_grid import LAYOUTS
+from wayfinder.msgs import audio_pb2
 from wayfinder.settings import REPO_ROOT, SettingsError
 from wayfinder.tools import cli, evaluate
 from wayfinder.tools.evaluate import Pace
@@ -80,6 +83,21 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     assert frontal["truth_share"][0] > 0 and frontal["recall"][0] > 0.5
     assert report["frontal_within_2m"]["frames"] > 50 and report["frontal_within_2m"]["object_frames"] > 0
     assert "short_walk" in result.stdout and "arrived" in result.stdout
+    heading = report["localization_vs_truth"]["heading_deg"]["all"]
+    assert heading["samples"] > 100 and heading["p95"] < 10 and heading["within_2_stated"] >= 0.9
+    assert report["localization_vs_truth"]["position_m"]["samples"] > 50 and 0 < report["real_time_factor"] <= 1.5
+    assert report["speech"] and report["inputs_lost_said"] == []  # nothing was lost on this walk
+
+
+@pytest.mark.unit
+def test_the_report_lists_what_was_said_and_when_an_input_was_said_lost():
+    evaluation = Evaluation(100.0, LAYOUTS["seed002_6x2"])
+    for t_s, text in ((3.0, "camera lost, sonar only"), (5.0, "camera back"), (6.0, "sonar back, camera still lost")):
+        evaluation.cue(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=text), t_s, None)
+    evaluation.cue(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text="camera back"), 9.0, None)
+    report = evaluation.report()
+    assert report["speech"] == {"camera back": 2, "camera lost, sonar only": 1, "sonar back, camera still lost": 1}
+    assert report["inputs_lost_said"] == [{"t_s": 3.0, "text": "camera lost, sonar only"}]
 
 
 def walked(pace: Pace, rtf: float, until_s: float, step_s: float = 1.0, start_s: float = 20.0) -> str | None:

@@ -98,6 +98,8 @@ class Evaluation:
         self.arrival_s: float | None = None
         self.distance_m = 0.0
         self.cues: Counter[str] = Counter()
+        self.speech: Counter[str] = Counter()  # what was said, how often
+        self.inputs_lost_said: list[tuple[float, str]] = []  # (sim time, text): a sensor or input said lost
         self.warnings = 0
         self.latency_ms: list[float] = []
         self.cue_table = BinTable(layout)
@@ -141,6 +143,10 @@ class Evaluation:
     def cue(self, cue: audio_pb2.Cue, t_s: float, latency_ms: float | None) -> None:
         self.cues[audio_pb2.CueKind.Name(cue.kind).removeprefix("CUE_KIND_").lower()] += 1
         self.movers.cue(cue, t_s)
+        if cue.kind == audio_pb2.CUE_KIND_SPEECH:
+            self.speech[cue.text] += 1
+            if " lost" in cue.text and " back" not in cue.text:  # "camera lost, sonar only", "position lost", ...
+                self.inputs_lost_said.append((round(t_s, 2), cue.text))
         if latency_ms is not None:
             self.latency_ms.append(latency_ms)
         if is_warning(cue):
@@ -254,6 +260,8 @@ class Evaluation:
             "surface_shares": {k: round(v / max(self.time_s, 1e-9), 4) for k, v in sorted(self.surface_s.items())},
             "warnings_per_minute": round(self.warnings / minutes, 2),
             "cues": dict(self.cues),
+            "speech": dict(self.speech.most_common()),
+            "inputs_lost_said": [{"t_s": t, "text": text} for t, text in self.inputs_lost_said],
             "cue_latency_ms": (
                 {
                     "count": len(lat),
