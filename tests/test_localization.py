@@ -198,7 +198,7 @@ def test_heading_through_head_bob_and_a_turn_stays_within_two_degrees_with_hones
             accuracies.append(est.accuracy_deg)
     errors_a, acc_a = np.array(errors), np.array(accuracies)
     assert errors_a.max() < 2.0
-    assert (errors_a < 3 * acc_a).all() and np.median(acc_a) < 3.0
+    assert (errors_a < 3 * acc_a).all() and np.median(acc_a) < 5.0  # the compass's lasting error is in it
     assert est.declination_deg == SIM_FIELD.declination_deg and not est.magnetic_disturbance
     assert abs(est.pitch_deg) < 3.0 and abs(est.roll_deg) < 3.0
     msg = est.to_msg()

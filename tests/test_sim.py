@@ -11,13 +11,13 @@ from shapely.geometry import Point
 
 from services.sim import scenario as scenarios
 from services.sim import truth, walker
-from services.sim.sensors import Gnss
+from services.sim.sensors import STEEL_UT_AT_1M, Gnss, Imu, MagneticField, steel_field_ut
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import build
 from tests.helpers import needs_shared
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2
-from wayfinder.msgs import audio_pb2
+from wayfinder.msgs import audio_pb2, truth_pb2
 
 pytestmark = pytest.mark.unit
 
@@ -316,3 +316,18 @@ def test_what_holds_up_a_branch_or_a_sign_is_an_obstacle_in_the_truth_and_the_pi
     in_grid = truth.grid(sim.world, sim.world.things, 0.0, w.x_m, w.y_m, 0.0, GRID_6X2)
     assert any(trunk.id in b.object_ids and b.range_index == 0 for b in in_grid.bins)
     sim.close()
+
+
+def test_steel_bends_the_field_as_an_induced_dipole_and_only_nearby():
+    imu = Imu(MagneticField(), np.random.default_rng(1), np.random.default_rng(2))
+    earth = imu.earth_world_ut()
+    axis = earth / np.linalg.norm(earth)
+    car = [(STEEL_UT_AT_1M[truth_pb2.TRUE_CLASS_PARKED_CAR], np.zeros(3))]
+    on_axis_1m, on_axis_2m = (steel_field_ut(earth, -axis * d, car) for d in (1.0, 2.0))
+    assert np.linalg.norm(on_axis_1m) == pytest.approx(40.0) and np.allclose(on_axis_1m, 40.0 * axis)
+    assert np.linalg.norm(on_axis_2m) == pytest.approx(40.0 / 8)
+    assert not steel_field_ut(earth, np.array([9.0, 0.0, 0.0]), car).any()
+    # A car 2 m away changes |B| by about a tenth: within what a compass check lets through, but off by degrees.
+    assert 0.05 < np.linalg.norm(on_axis_2m) / np.linalg.norm(earth) < 0.15
+    bias_dps = np.degrees(imu.gyro_bias_radps)
+    assert bias_dps.any() and np.abs(bias_dps).max() < 4 * Imu.GYRO_BIAS_DPS

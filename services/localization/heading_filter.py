@@ -1,6 +1,6 @@
-"""Heading of the helmet: a two-state Kalman filter (heading, gyro bias about the vertical) driven by the gyro's
-rate about gravity, corrected slowly by the tilt-compensated compass and, while the user walks straight, by
-GNSS course over ground. Gravity in the sensor frame is the gyro-propagated up vector pulled gently toward the
+"""Heading of the helmet: a Kalman filter (heading, gyro bias about the vertical, the compass's lasting error)
+driven by the gyro's rate about gravity, corrected slowly by the tilt-compensated compass and, while the user
+walks straight, by GNSS course over ground. Gravity in the sensor frame is the gyro-propagated up vector pulled gently toward the
 accelerometer, so head bob does not tilt the compass. The compass is ignored while the magnetometer's |B| or
 dip disagree with the World Magnetic Model's (steel, cars, rebar); a course over ground is the body's
 direction, not the head's, so it counts only after a few seconds without head turns and with a wide error.
@@ -20,6 +20,8 @@ from wayfinder.domain.geo import wrap_deg
 from wayfinder.msgs import sensors_pb2
 
 GRAVITY_MPS2 = 9.80665
+COMPASS = np.array([1.0, 0.0, 1.0])  # a compass heading: the true heading plus the compass's lasting error
+COURSE = np.array([1.0, 0.0, 0.0])
 EARTH_FIELD_UT = (22.0, 67.0)  # the weakest and strongest field at the surface, used until the model's is known
 UNKNOWN_DECLINATION_SIGMA_DEG = 10.0
 
@@ -33,6 +35,12 @@ class HeadingConfig:
     initial_bias_sigma_dps: float = 1.0
     compass_period_s: float = 0.2
     compass_sigma_deg: float = 5.0  # one compass heading: noise, residual calibration, tilt errors while walking
+    # The part of the compass's error that lasts: steel and wiring nearby bend the field by degrees for as long
+    # as the user is near them, which no number of readings averages away. Without it in the model, the filter
+    # took 5 readings a second as independent and claimed 1.5 degrees while 3-6 off (24-50 % of samples within
+    # twice the claim, beside the simulator's cars and posts).
+    compass_bias_sigma_deg: float = 4.0
+    compass_bias_tau_s: float = 10.0
     field_tolerance: float = 0.15  # |B| beyond +-15 % of the model's: a disturbed field
     dip_tolerance_deg: float = 6.0
     outlier_sigmas: float = 3.0  # compass innovations beyond this many sigmas are down-weighted
@@ -81,8 +89,9 @@ class HeadingFilter:
     def __init__(self, field: EarthField | None = None, config: HeadingConfig | None = None) -> None:
         self.cfg = config or HeadingConfig()
         self.field = field
-        self._x = np.zeros(2)  # true heading (deg), gyro bias on the heading rate (deg/s)
-        self._p = np.zeros((2, 2))
+        # True heading (deg), gyro bias on the heading rate (deg/s), the compass's lasting error (deg).
+        self._x = np.zeros(3)
+        self._p = np.zeros((3, 3))
         self._ready = False
         self._up: np.ndarray | None = None
         self._gyro: np.ndarray | None = None  # the last sample's rates, for the trapezoid
@@ -141,12 +150,20 @@ class HeadingFilter:
         if not self._ready:
             return
         self._x[0] = (self._x[0] + ((rate_dps + rate_before_dps) / 2 - self._x[1]) * dt) % 360.0
-        f = np.array([[1.0, -dt], [0.0, 1.0]])
+        keep = math.exp(-dt / self.cfg.compass_bias_tau_s)
+        f = np.array([[1.0, -dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, keep]])
         # How the rate ran between the two samples is unknown. On a smooth turn the trapezoid's error is a
         # fraction of its gap to either end's rectangle (change x interval / 2): a third of that, in variance,
         # which only counts when samples are far apart while the head turns hard.
         between = (rate_dps - rate_before_dps) * dt / 6
-        q = np.diag([self.cfg.gyro_walk_deg**2 * dt + between**2, self.cfg.bias_walk_dps**2 * dt])
+        q = np.diag(
+            [
+                self.cfg.gyro_walk_deg**2 * dt + between**2,
+                self.cfg.bias_walk_dps**2 * dt,
+                self.cfg.compass_bias_sigma_deg**2 * (1.0 - keep * keep),
+            ]
+        )
+        self._x[2] *= keep
         self._p = f @ self._p @ f.T + q
 
     def _compass(self, mag: np.ndarray) -> None:
@@ -162,7 +179,7 @@ class HeadingFilter:
         if self.field:
             sigma = math.hypot(sigma, self.field.declination_sigma_deg)
         self._compass_used_ns = self._last_ns or 0
-        self._measure((reading.heading_deg + self.declination_deg) % 360.0, sigma**2)
+        self._measure((reading.heading_deg + self.declination_deg) % 360.0, sigma**2, COMPASS)
 
     def _field_ok(self, r: CompassReading) -> bool:
         if self.field is None:
@@ -172,22 +189,28 @@ class HeadingFilter:
             and abs(r.dip_deg - self.field.inclination_deg) <= self.cfg.dip_tolerance_deg
         )
 
-    def _measure(self, z_deg: float, r: float) -> None:
+    def _measure(self, z_deg: float, r: float, h: np.ndarray) -> None:
+        """One heading measurement `z_deg` of variance `r`: h picks what it sees (the heading, and for a compass
+        its lasting error too)."""
         if not self._ready:
-            self._x = np.array([z_deg, 0.0])
-            self._p = np.diag([r, self.cfg.initial_bias_sigma_dps**2])
+            # Nothing known but the gyro bias's spread and the compass's lasting error: the first reading sets
+            # the heading as well as it can, with that error in its variance.
+            self._x = np.array([z_deg, 0.0, 0.0])
+            self._p = np.diag([180.0**2, self.cfg.initial_bias_sigma_dps**2, self.cfg.compass_bias_sigma_deg**2])
             self._ready = True
-            return
-        nu = wrap_deg(z_deg - self._x[0])
-        s = self._p[0, 0] + r
-        gate = self.cfg.outlier_sigmas**2 * s
-        if nu * nu > gate:  # soft gate: an outlier pulls as if it lay on the gate
-            r *= nu * nu / gate
-            s = self._p[0, 0] + r
-        k = self._p[:, 0] / s
+            gate = math.inf
+        else:
+            gate = self.cfg.outlier_sigmas**2
+        nu = wrap_deg(z_deg - float(h @ self._x))
+        ph = self._p @ h
+        s = float(h @ ph) + r
+        if nu * nu > gate * s:  # soft gate: an outlier pulls as if it lay on the gate
+            r *= nu * nu / (gate * s)
+            s = float(h @ ph) + r
+        k = ph / s
         self._x = self._x + k * nu
         self._x[0] %= 360.0
-        self._p = self._p - np.outer(k, self._p[0, :])
+        self._p = self._p - np.outer(k, ph)
 
     def update_gnss(self, fix: sensors_pb2.GnssFix, stamp_ns: int) -> bool:
         """A GNSS fix; True when its course over ground corrected the heading."""
@@ -216,7 +239,7 @@ class HeadingFilter:
         if max(abs(wrap_deg(c - mean)) for _, c in self._courses) > cfg.course_max_spread_deg:
             return False
         self._course_ns = stamp_ns
-        self._measure(fix.course_deg % 360.0, cfg.course_sigma_deg**2 + cfg.head_body_sigma_deg**2)
+        self._measure(fix.course_deg % 360.0, cfg.course_sigma_deg**2 + cfg.head_body_sigma_deg**2, COURSE)
         return True
 
     def estimate(self) -> HeadingEstimate | None:

@@ -11,6 +11,7 @@ import numpy as np
 from services.sim.scene import Scene
 from wayfinder.domain.geo import LocalFrame
 from wayfinder.domain.rig import BELT, BELT_HEIGHT_M, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
+from wayfinder.msgs import truth_pb2
 
 GRAVITY_MPS2 = 9.80665
 
@@ -137,15 +138,60 @@ class MagneticField:
     declination_deg: float = 2.9
 
 
+# Steel bends the Earth's field near it: the field an object adds, as a dipole induced along the Earth's field, is
+# this many uT at 1 m from its centre (falling with the cube of the distance). A car adds about 5 uT 2 m away, a
+# lamp post's steel 2 uT at 1 m; stone, wood and people nothing.
+STEEL_UT_AT_1M = {
+    truth_pb2.TRUE_CLASS_PARKED_CAR: 40.0,
+    truth_pb2.TRUE_CLASS_CAR: 40.0,
+    truth_pb2.TRUE_CLASS_POLE: 2.0,
+    truth_pb2.TRUE_CLASS_BOLLARD: 1.0,
+    truth_pb2.TRUE_CLASS_BICYCLE: 1.0,
+}
+STEEL_NEAREST_M = 0.3
+STEEL_REACH_M = 8.0
+
+
+def steel_field_ut(
+    earth_world_ut: np.ndarray, head_xyz_m: np.ndarray, steel: list[tuple[float, np.ndarray]]
+) -> np.ndarray:
+    """The field (east, north, up, uT) that the steel objects (strength at 1 m, centre) add at the head."""
+    total = np.zeros(3)
+    axis = earth_world_ut / np.linalg.norm(earth_world_ut)
+    for strength, centre in steel:
+        r = head_xyz_m - centre
+        d = float(np.linalg.norm(r))
+        if d > STEEL_REACH_M:
+            continue
+        d = max(d, STEEL_NEAREST_M)
+        u = r / max(float(np.linalg.norm(r)), 1e-9)
+        total += strength * (3 * (axis @ u) * u - axis) / d**3 / 2  # |dipole| on its axis at 1 m = strength
+    return total
+
+
 class Imu:
-    """Specific force, rates and field in the sensor frame (x forward, y left, z up) of the helmet."""
+    """Specific force, rates and field in the sensor frame (x forward, y left, z up) of the helmet: white noise on
+    each, a gyro zero-rate offset per axis (a BNO055 after its calibration: a few tenths of a degree per second)
+    and whatever steel nearby adds to the field."""
 
     ACCEL_NOISE = 0.05
     GYRO_NOISE = 0.005
     MAG_NOISE = 0.3
+    GYRO_BIAS_DPS = 0.3
 
-    def __init__(self, field: MagneticField, rng: np.random.Generator) -> None:
+    def __init__(
+        self, field: MagneticField, rng: np.random.Generator, bias_rng: np.random.Generator | None = None
+    ) -> None:
         self.field, self.rng = field, rng
+        self.gyro_bias_radps = (
+            np.radians(bias_rng.normal(0, self.GYRO_BIAS_DPS, 3)) if bias_rng is not None else np.zeros(3)
+        )
+
+    def earth_world_ut(self) -> np.ndarray:
+        d = math.radians(self.field.declination_deg)
+        return np.array(
+            [self.field.horizontal_ut * math.sin(d), self.field.horizontal_ut * math.cos(d), -self.field.down_ut]
+        )
 
     def sample(
         self,
@@ -156,16 +202,21 @@ class Imu:
         roll_deg: float,
         pitch_rate_dps: float,
         roll_rate_dps: float,
+        disturbance_world_ut: np.ndarray | None = None,
     ):
-        """accel_world: the helmet's acceleration in (east, north, up). Returns accel, gyro, mag arrays."""
+        """accel_world: the helmet's acceleration in (east, north, up); disturbance_world_ut: what steel adds to
+        the field there. Returns accel, gyro, mag arrays."""
         r = _world_to_sensor(heading_deg, pitch_deg, roll_deg)
         specific = accel_world + np.array([0, 0, GRAVITY_MPS2])
         accel = r @ specific + self.rng.normal(0, self.ACCEL_NOISE, 3)
-        gyro = np.radians([roll_rate_dps, pitch_rate_dps, -yaw_rate_dps]) + self.rng.normal(0, self.GYRO_NOISE, 3)
-        d = math.radians(self.field.declination_deg)
-        b_world = np.array(
-            [self.field.horizontal_ut * math.sin(d), self.field.horizontal_ut * math.cos(d), -self.field.down_ut]
+        gyro = (
+            np.radians([roll_rate_dps, pitch_rate_dps, -yaw_rate_dps])
+            + self.gyro_bias_radps
+            + self.rng.normal(0, self.GYRO_NOISE, 3)
         )
+        b_world = self.earth_world_ut()
+        if disturbance_world_ut is not None:
+            b_world = b_world + disturbance_world_ut
         mag = r @ b_world + self.rng.normal(0, self.MAG_NOISE, 3)
         return accel, gyro, mag
 

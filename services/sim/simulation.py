@@ -16,7 +16,7 @@ from services.sim.frontal import FrameTruth
 from services.sim.localization_score import LocalizationScore, TrueState
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
-from services.sim.sensors import Gnss, HeadPose, Imu, MagneticField, Sonar
+from services.sim.sensors import STEEL_UT_AT_1M, Gnss, HeadPose, Imu, MagneticField, Sonar, steel_field_ut
 from services.sim.world import World, build
 from wayfinder import registry
 from wayfinder.bus import header_of
@@ -58,7 +58,10 @@ class Simulation:
         rng = np.random.default_rng(scenario.seed)
         self.sonar = Sonar(self.scene, rng)
         self.gnss = Gnss(self.world.frame, scenario.gnss_sigma_m, rng)
-        self.imu = Imu(MagneticField(declination_deg=scenario.declination_deg), rng)
+        # The gyro's offsets from a generator of their own: the other sensors' noise stays as it was for a seed.
+        offsets = np.random.default_rng(None if scenario.seed is None else (scenario.seed, 1))
+        self.imu = Imu(MagneticField(declination_deg=scenario.declination_deg), rng, offsets)
+        self._steel = [t for t in self.world.things if t.true_class in STEEL_UT_AT_1M]
         self.camera = CameraModel(rig.width_px, rig.height_px)
         self.walker = walker.start(self.world)
         self.layout = LAYOUTS[rig.layout]
@@ -189,6 +192,9 @@ class Simulation:
         )
         pitch_rate = HEAD_NOD_DEG * moving * 2 * step * math.cos(2 * step * self.t_s)
         roll_rate = HEAD_NOD_DEG * moving * step * math.cos(step * self.t_s)
+        steel = [
+            (STEEL_UT_AT_1M[t.true_class], np.array([t.x_m, t.y_m, (t.bottom_m + t.top_m) / 2])) for t in self._steel
+        ]
         accel, gyro, mag = self.imu.sample(
             head.heading_deg,
             self._head_turn_rate_dps(),
@@ -197,6 +203,7 @@ class Simulation:
             head.roll_deg,
             pitch_rate,
             roll_rate,
+            steel_field_ut(self.imu.earth_world_ut(), np.array([head.x_m, head.y_m, head.z_m]), steel),
         )
         return sensors_pb2.ImuSample(
             accel_mps2=sensors_pb2.Vector3(x=accel[0], y=accel[1], z=accel[2]),
