@@ -114,4 +114,10 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
     log = json.loads(wav.with_suffix(".cues.json").read_text())
     heard = [c for c in log["cue_starts"] if c["stamp_ns"] == lost.header.stamp_ns and c["kind"] == "CUE_KIND_SPEECH"]
     assert heard, f"the loss message was never played: {log['cue_starts'][-10:]}"
-    assert (heard[0]["first_sample_ns"] - killed_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
+    delays = {
+        "said (sim clock)": (lost.header.stamp_ns - killed_ns) / 1e9,
+        "said (wall clock)": (lost.header.wall_ns - killed_wall_ns) / 1e9,
+        "heard": (heard[0]["first_sample_ns"] - killed_ns) / 1e9,
+    }
+    print("depth killed: " + ", ".join(f"{k} after {v:.2f} s" for k, v in delays.items()))  # for a series under load
+    assert delays["heard"] < bound_s(HEARD_WITHIN_S)
