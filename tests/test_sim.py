@@ -33,9 +33,7 @@ def with_obstacles(base: scenarios.Scenario, obstacles: list[dict], **changes) -
     return scenarios.Scenario.model_validate(data)
 
 
-@needs_shared("osm/monaco.osm.pbf")
-def test_every_scenario_builds_a_walk_on_pedestrian_surfaces():
-    names = scenarios.all_names()
+def test_the_monaco_scenarios_are_there():
     assert {
         "straight_sidewalk",
         "crossing_car",
@@ -45,14 +43,19 @@ def test_every_scenario_builds_a_walk_on_pedestrian_surfaces():
         "crossing_car_right",
         "cyclist_overtaking",
         "person_crossing_path",
-    } <= set(names)
-    for name in names:
-        world = build(scenarios.load(name))
-        assert world.walk.length_m > 30, name
-        samples = [world.surface(*world.walk.point(a)) for a in np.arange(0, world.walk.length_m, 1.0)]
-        on_foot = sum(s in ("sidewalk", "footway", "crossing") for s in samples) / len(samples)
-        assert on_foot > 0.85, f"{name}: only {on_foot:.0%} of the walk on pedestrian surfaces"
-        assert world.buildings, name
+    } <= set(scenarios.all_names())
+
+
+# One world a test: twelve built in one test outran the 120 s timeout on a loaded machine.
+@needs_shared("osm/monaco.osm.pbf", "osm/helsinki.osm.pbf", "osm/andorra.osm.pbf")
+@pytest.mark.parametrize("name", scenarios.all_names())
+def test_every_scenario_builds_a_walk_on_pedestrian_surfaces(name):
+    world = build(scenarios.load(name))
+    assert world.walk.length_m > 30
+    samples = [world.surface(*world.walk.point(a)) for a in np.arange(0, world.walk.length_m, 1.0)]
+    on_foot = sum(s in ("sidewalk", "footway", "crossing") for s in samples) / len(samples)
+    assert on_foot > 0.85, f"only {on_foot:.0%} of the walk on pedestrian surfaces"
+    assert world.buildings
 
 
 @needs_shared("osm/monaco.osm.pbf")
