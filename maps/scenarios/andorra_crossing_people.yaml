@@ -8,7 +8,7 @@ start: {lat: 42.5339897, lon: 1.5805606}
 via:
   - {lat: 42.5342354, lon: 1.5807327, cross: true}
 destination: {lat: 42.5347675, lon: 1.5810802}
-duration_s: 200
+duration_s: 240
 # Andorra 2026: about +1.8 degrees.
 declination_deg: 1.8
 agent_start_jitter_s: 2.0

@@ -7,7 +7,7 @@ description: >
 map: andorra.osm.pbf
 start: {lat: 42.5330044, lon: 1.5786062}
 destination: {lat: 42.5336274, lon: 1.5801994}
-duration_s: 210
+duration_s: 300
 # Andorra 2026: about +1.8 degrees.
 declination_deg: 1.8
 obstacles:

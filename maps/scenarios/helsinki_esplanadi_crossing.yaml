@@ -9,7 +9,7 @@ start: {lat: 60.1677700, lon: 24.9509050}
 via:
   - {lat: 60.1672200, lon: 24.9509250, cross: true}
 destination: {lat: 60.1671500, lon: 24.9494000}
-duration_s: 240
+duration_s: 330
 # Helsinki 2026: about +10.5 degrees.
 declination_deg: 10.5
 agent_start_jitter_s: 2.0
