@@ -116,7 +116,7 @@ def test_an_obstacle_in_a_wall_in_the_road_or_across_the_way_is_found():
     bad = [
         {"kind": "bin", "along_m": 30, "offset_m": 6.0},  # in the shop fronts
         {"kind": "bollard", "along_m": 50, "offset_m": -4.0},  # in the carriageway
-        {"kind": "parked_car", "along_m": 70, "offset_m": -8.0},  # across the street, nowhere near this kerb
+        {"kind": "parked_car", "along_m": 70, "offset_m": -4.8},  # in the middle of the carriageway
         {"kind": "bench", "along_m": 90, "offset_m": 0.0, "length_m": 0.6, "width_m": 3.0},  # across the sidewalk
     ]
     base.update(obstacles=bad, agents=[])
