@@ -316,3 +316,33 @@ def test_what_holds_up_a_branch_or_a_sign_is_an_obstacle_in_the_truth_and_the_pi
     in_grid = truth.grid(sim.world, sim.world.things, 0.0, w.x_m, w.y_m, 0.0, GRID_6X2)
     assert any(trunk.id in b.object_ids and b.range_index == 0 for b in in_grid.bins)
     sim.close()
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_chatter_truth_corridor_and_kerb_probe(straight):
+    """The simulator's side of services/sim/chatter.py: the walking corridor is clear of a pole 5 m on but not of
+    one 1 m ahead; a kerb cue ahead on the flat sidewalk finds no change of level, one toward the road does."""
+    sim = Simulation(with_obstacles(straight, [{"kind": "pole", "along_m": 6, "offset_m": 0.0}]), RigConfig())
+    w = sim.walker
+    w.x_m, w.y_m = sim.world.walk.point(1.0)
+    assert sim.corridor_clear()
+    w.x_m, w.y_m = sim.world.walk.point(5.0)
+    assert not sim.corridor_clear()
+    w.x_m, w.y_m = sim.world.walk.point(1.0)
+    ahead = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_BEEP,
+        azimuth_deg=-sim.head().heading_deg + w.heading_deg,
+        distance_m=1.8,
+        reason="kerb ahead 1.8 m",
+    )
+    assert not sim.level_change(ahead)
+    _, right = sim.world.walk.frame_at(1.0)
+    road = math.degrees(math.atan2(-right[0], -right[1]))  # the road lies to the walk's left (-right)
+    side = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_BEEP,
+        azimuth_deg=wrap_deg(road - sim.head().heading_deg),
+        distance_m=3.0,
+        reason="kerb left 3.0 m",
+    )
+    assert sim.level_change(side)
+    sim.close()

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.sim.chatter import Chatter, chatter_line
 from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.movers import MotFrame, Movers, mot_score
 from services.sim.world import PEDESTRIAN_SURFACES
@@ -114,6 +115,7 @@ class Evaluation:
         self._frames: dict[int, tuple[float, FrameTruth, float, float]] = {}
         self.movers = Movers()
         self.road_spells: list[tuple[float, float | None]] = []  # (on, off) sim times on the road or a crossing
+        self.chatter = Chatter(layout)  # warnings for nothing: fed by the simulator (it probes the ground)
 
     # -- inputs -----------------------------------------------------------------------------------
     def step(self, dt_s: float, surface: str) -> None:
@@ -145,7 +147,8 @@ class Evaluation:
         if is_warning(cue):
             self.warnings += 1
             sector, band = self.layout.bin_of(np.array([cue.azimuth_deg]), np.array([cue.distance_m]))
-            if sector[0] >= 0:
+            # A warning with no place (distance 0: "all obstacle sensors lost") is not a warning ahead at 0 m.
+            if sector[0] >= 0 and cue.distance_m > 0:
                 self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
 
     def frame(
@@ -252,6 +255,7 @@ class Evaluation:
             "pedestrian_surface_share": round(on_foot / max(self.time_s, 1e-9), 4),
             "surface_shares": {k: round(v / max(self.time_s, 1e-9), 4) for k, v in sorted(self.surface_s.items())},
             "warnings_per_minute": round(self.warnings / minutes, 2),
+            "chatter": self.chatter.report(),
             "cues": dict(self.cues),
             "cue_latency_ms": (
                 {
@@ -316,6 +320,8 @@ def format_table(reports: dict[str, dict]) -> str:
                 f"{pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
                 f"{pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames"
             )
+        if r.get("chatter"):
+            lines.append(f"{'':<4}{chatter_line(r['chatter'])}")
         if r.get("ground_plane_off_underfoot_share") is not None:
             lines.append(
                 f"{'':<4}ground plane wrong in {pct(r['ground_plane_wrong_share'], '.1%')} of frames; "

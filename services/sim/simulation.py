@@ -9,9 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from google.protobuf.message import Message
+from shapely.geometry import Polygon
 
-from services.sim import frontal, movers, truth, walker
-from services.sim.evaluation import PLANE_AHEAD_M, Evaluation
+from services.sim import chatter, frontal, movers, truth, walker
+from services.sim.evaluation import PLANE_AHEAD_M, Evaluation, is_warning
 from services.sim.frontal import FrameTruth
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
@@ -82,6 +83,8 @@ class Simulation:
     def hear(self, cue: audio_pb2.Cue, latency_ms: float | None) -> None:
         self.walker.hear(cue, self.t_s, self.world)
         self.evaluation.cue(cue, self.t_s, latency_ms)
+        if is_warning(cue):
+            self.evaluation.chatter.cue(cue, self.t_s, self.level_change(cue) if chatter.is_kerb_cue(cue) else None)
 
     def saw_grid(self, grid: perception_pb2.ObstacleGrid) -> None:
         self.evaluation.grid(grid)
@@ -253,8 +256,57 @@ class Simulation:
         objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
         grid = truth.grid(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
         self.evaluation.truth_frame(grid, self.t_s)
+        self.evaluation.chatter.truth(grid, self.t_s, self.corridor_clear())
         self.evaluation.movers.observe(self.stamp_ns(), self.t_s, self.moving_truth(head)[0])
         return [("sim.truth.pose", pose), ("sim.truth.objects", objects), ("sim.truth.grid", grid)]
+
+    def level_change(self, cue: audio_pb2.Cue) -> bool:
+        """Whether the ground level changes where a kerb cue points (services/sim/chatter.py): along its bearing
+        from the head's heading, +-KERB_SPREAD_DEG, out to its range + KERB_REACH_M."""
+        w, head = self.walker, self.head()
+        underfoot = self.world.ground_z(w.x_m, w.y_m)
+        reach = max(cue.distance_m, 0.5) + chatter.KERB_REACH_M
+        for spread in (-chatter.KERB_SPREAD_DEG, 0.0, chatter.KERB_SPREAD_DEG):
+            h = math.radians(head.heading_deg + cue.azimuth_deg + spread)
+            for r in np.arange(0.2, reach + 1e-9, 0.1):
+                z = self.world.ground_z(w.x_m + r * math.sin(h), w.y_m + r * math.cos(h))
+                if abs(z - underfoot) >= chatter.KERB_STEP_M:
+                    return True
+        return False
+
+    def corridor_clear(self) -> bool:
+        """Nothing in the walking corridor (services/sim/chatter.py): no object between the ground and the height
+        limit, no wall, no change of ground level within CORRIDOR_HALF_WIDTH_M of the walker's path for
+        CORRIDOR_LENGTH_M ahead."""
+        w = self.walker
+        h = math.radians(w.heading_deg)
+        fwd, right = np.array([math.sin(h), math.cos(h)]), np.array([math.cos(h), -math.sin(h)])
+        here, half, length = np.array([w.x_m, w.y_m]), chatter.CORRIDOR_HALF_WIDTH_M, chatter.CORRIDOR_LENGTH_M
+        corridor = Polygon(
+            [
+                here - right * half,
+                here + right * half,
+                here + right * half + fwd * length,
+                here - right * half + fwd * length,
+            ]
+        )
+        underfoot = self.world.ground_z(w.x_m, w.y_m)
+        for t in self.world.things:
+            if (
+                t.present(self.t_s)
+                and t.top_m - underfoot > 0.05
+                and t.bottom_m - underfoot < truth.HEIGHT_LIMIT_M
+                and t.footprint().intersects(corridor)
+            ):
+                return False
+        if any(poly.intersects(corridor) for poly, _ in self.world.buildings):
+            return False
+        for a in np.linspace(-half, half, 3):
+            for d in np.linspace(0.25, length, 8):
+                x, y = here + right * a + fwd * d
+                if abs(self.world.ground_z(x, y) - underfoot) >= chatter.KERB_STEP_M:
+                    return False
+        return True
 
     def moving_truth(self, head: HeadPose) -> tuple[list[movers.MoverState], list[tuple[float, float]]]:
         w = self.walker

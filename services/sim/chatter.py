@@ -1,0 +1,200 @@
+"""Chatter (issue 16 item 3): warnings the user hears for nothing. A user who hears beeps for nothing stops
+trusting them, so each warning cue is judged on its own, when it is given, against the truth around the walker.
+
+- A false cue: a warning (evaluation.is_warning) in the grid whose direction holds nothing true. Tolerance,
+  written down: the truth of the last TRUTH_LAG_S (the cue was decided on data that old: frames, sonar,
+  processing) is searched in the cue's sector and in a neighbouring one when the cue's bearing lies within
+  BEARING_TOL_DEG of their shared edge, for an object no farther than the cue's range + RANGE_TOL_M. Something
+  nearer than the cue says is no false alarm (the direction is right, the danger nearer); a cue at 1 m with the
+  nearest thing in its direction at 3 m is false. Cues outside the grid (a car 8 m away) are counted unscored;
+  warnings with no place (distance 0: "camera lost, sonar only") are left out of every count here.
+- A kerb cue: a warning about a kerb, steps or a drop-off (the reason's first word, or the spoken text). It is
+  judged by the ground, not by the grid (a kerb is no object in the truth grid): true when the simulator finds
+  the ground level changing by KERB_STEP_M or more along its bearing (+-KERB_SPREAD_DEG) no farther than its
+  range + KERB_REACH_M (the simulator probes, the `level_change` argument of `cue`).
+- Clear stretches: the truth ticks where nothing (an object, a wall, a change of ground level) lies in the
+  walking corridor, CORRIDOR_HALF_WIDTH_M either side of the walker's path and CORRIDOR_LENGTH_M ahead of it
+  (the simulator decides, the `clear` argument of `truth`); the warnings given during them, per minute of them.
+- Beside them, what must not drop: the objects that came within the frontal near zone (+-20 deg, within 2 m)
+  and the share of them some true cue pointed at.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wayfinder.domain.polar_grid import Layout
+from wayfinder.msgs import audio_pb2, truth_pb2
+
+BEARING_TOL_DEG = 10.0
+RANGE_TOL_M = 0.5
+TRUTH_LAG_S = 0.5
+KERB_WORDS = ("kerb", "drop-off", "steps")
+KERB_STEP_M = 0.05
+KERB_SPREAD_DEG = 15.0
+KERB_REACH_M = 1.0
+CORRIDOR_HALF_WIDTH_M = 0.6
+CORRIDOR_LENGTH_M = 2.0
+PATH_DEG, PATH_M = 20.0, 2.0  # the frontal near zone whose objects must be warned of
+
+
+def is_kerb_cue(cue: audio_pb2.Cue) -> bool:
+    first = cue.reason.split(" ", 1)[0].rstrip(",") if cue.reason else ""
+    return first in KERB_WORDS or any(w in cue.text for w in KERB_WORDS)
+
+
+@dataclass
+class _Tick:
+    t_s: float
+    nearest: dict[int, float]  # sector -> the nearest true object in it (m)
+    ids: dict[int, dict[int, float]]  # sector -> object id -> its nearest range in the sector (m)
+
+
+@dataclass
+class Chatter:
+    layout: Layout
+    time_s: float = 0.0  # of truth ticks seen
+    clear_s: float = 0.0
+    warnings: int = 0
+    scored: int = 0
+    unscored: int = 0
+    placeless: int = 0
+    false: int = 0
+    kerb: int = 0
+    false_kerb: int = 0
+    false_kerb_spoken: int = 0
+    clear_warnings: int = 0
+    false_at_s: list[float] = field(default_factory=list)
+    false_reasons: list[str] = field(default_factory=list)
+    path_objects: set[int] = field(default_factory=set)
+    warned_objects: set[int] = field(default_factory=set)
+    _ticks: deque[_Tick] = field(default_factory=deque)
+    _clear: bool = False
+    _last_t: float | None = None
+
+    # -- inputs -----------------------------------------------------------------------------------
+    def truth(self, grid: truth_pb2.TrueGrid, t_s: float, clear: bool) -> None:
+        """One truth tick: the grid truth (head frame) and whether the walking corridor is clear."""
+        dt = 0.0 if self._last_t is None else t_s - self._last_t
+        self._last_t = t_s
+        self.time_s += dt
+        if self._clear:
+            self.clear_s += dt  # the spell since the last tick was as that tick found it
+        self._clear = clear
+        nearest: dict[int, float] = {}
+        ids: dict[int, dict[int, float]] = {}
+        edges, bands = self.layout.sector_edges_deg, self.layout.range_edges_m
+        for b in grid.bins:
+            s = b.sector_index
+            nearest[s] = min(nearest.get(s, np.inf), b.nearest_range_m)
+            for obj in b.object_ids:
+                ids.setdefault(s, {})[obj] = min(ids.get(s, {}).get(obj, np.inf), b.nearest_range_m)
+            if edges[s] >= -PATH_DEG and edges[s + 1] <= PATH_DEG and bands[b.range_index + 1] <= PATH_M:
+                self.path_objects.update(b.object_ids)
+        self._ticks.append(_Tick(t_s, nearest, ids))
+        while self._ticks and t_s - self._ticks[0].t_s > TRUTH_LAG_S:
+            self._ticks.popleft()
+
+    def cue(self, cue: audio_pb2.Cue, t_s: float, level_change: bool | None = None) -> None:
+        """A warning cue as the user heard it; `level_change`: for a kerb cue, whether the ground level changes
+        where it points (None: not probed, the cue is not judged as a kerb cue). A warning with no place (distance
+        0: "camera lost", a degraded-mode notice) is about no place and is not counted here."""
+        if cue.distance_m <= 0:
+            self.placeless += 1
+            return
+        self.warnings += 1
+        if self._clear:
+            self.clear_warnings += 1
+        if is_kerb_cue(cue) and level_change is not None:
+            self.kerb += 1
+            if not level_change:
+                self.false_kerb += 1
+                self.false_kerb_spoken += cue.kind == audio_pb2.CUE_KIND_SPEECH
+                self._false(cue, t_s)
+            self.scored += 1
+            return
+        sector, _ = self.layout.bin_of(np.array([cue.azimuth_deg]), np.array([cue.distance_m]))
+        if sector[0] < 0:
+            self.unscored += 1
+            return
+        self.scored += 1
+        sectors = self._sectors(cue.azimuth_deg, int(sector[0]))
+        hits = {
+            obj
+            for tick in self._ticks
+            for s in sectors
+            for obj, r in tick.ids.get(s, {}).items()
+            if r <= cue.distance_m + RANGE_TOL_M
+        }
+        if not hits and not any(
+            tick.nearest.get(s, np.inf) <= cue.distance_m + RANGE_TOL_M for tick in self._ticks for s in sectors
+        ):
+            self._false(cue, t_s)
+        self.warned_objects |= hits
+
+    def _sectors(self, azimuth_deg: float, sector: int) -> list[int]:
+        edges = self.layout.sector_edges_deg
+        out = [sector]
+        if sector > 0 and azimuth_deg - edges[sector] <= BEARING_TOL_DEG:
+            out.append(sector - 1)
+        if sector < self.layout.sectors - 1 and edges[sector + 1] - azimuth_deg <= BEARING_TOL_DEG:
+            out.append(sector + 1)
+        return out
+
+    def _false(self, cue: audio_pb2.Cue, t_s: float) -> None:
+        self.false += 1
+        self.false_at_s.append(t_s)
+        self.false_reasons.append(cue.reason.split(",", 1)[0] if cue.reason else cue.text)
+
+    # -- output -----------------------------------------------------------------------------------
+    def report(self) -> dict:
+        minutes = max(self.time_s / 60, 1e-9)
+        clear_min = self.clear_s / 60
+        words: dict[str, int] = {}
+        for r in self.false_reasons:
+            key = " ".join(w for w in r.split(" ") if not w[:1].isdigit() and w != "m")  # "obstacle ahead"
+            words[key] = words.get(key, 0) + 1
+        return {
+            "warnings": self.warnings,
+            "scored": self.scored,
+            "unscored_outside_grid": self.unscored,
+            "placeless_notices": self.placeless,
+            "false_cues": self.false,
+            "false_cues_per_minute": round(self.false / minutes, 2),
+            "false_cue_share": round(self.false / self.scored, 4) if self.scored else None,
+            "false_cue_kinds": dict(sorted(words.items(), key=lambda kv: -kv[1])),
+            "false_cue_times_s": [round(t, 1) for t in self.false_at_s[:200]],
+            "kerb_cues": self.kerb,
+            "false_kerb_cues": self.false_kerb,
+            "false_kerb_cues_spoken": self.false_kerb_spoken,
+            "clear_corridor_s": round(self.clear_s, 1),
+            "clear_corridor_warnings": self.clear_warnings,
+            "warnings_per_minute_clear": round(self.clear_warnings / clear_min, 2) if clear_min > 0 else None,
+            "path_objects": len(self.path_objects),
+            "path_objects_warned": len(self.path_objects & self.warned_objects),
+            "path_recall": round(len(self.path_objects & self.warned_objects) / len(self.path_objects), 4)
+            if self.path_objects
+            else None,
+            "tolerance": {
+                "bearing_deg": BEARING_TOL_DEG,
+                "range_m": RANGE_TOL_M,
+                "truth_lag_s": TRUTH_LAG_S,
+                "corridor_m": [CORRIDOR_HALF_WIDTH_M, CORRIDOR_LENGTH_M],
+            },
+        }
+
+
+def chatter_line(c: dict) -> str:
+    """One line for format_table."""
+    per_clear = c["warnings_per_minute_clear"]
+    recall = c["path_recall"]
+    return (
+        f"false cues {c['false_cues']} of {c['scored']} scored ({c['false_cues_per_minute']:.1f}/min), "
+        f"false kerb cues {c['false_kerb_cues']} of {c['kerb_cues']} ({c['false_kerb_cues_spoken']} spoken), "
+        f"{'-' if per_clear is None else f'{per_clear:.1f}'} warnings/min over {c['clear_corridor_s']:.0f} s of "
+        f"clear corridor, path objects warned {c['path_objects_warned']} of {c['path_objects']}"
+        + ("" if recall is None else f" ({recall:.0%})")
+    )
