@@ -12,7 +12,7 @@ import pytest
 from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Profile, load_profile
 from services.guidance.decide import Guidance
-from services.guidance.fusion import Hazard, Measurement, Tracker, fuse
+from services.guidance.fusion import DROP_CLASSES, Hazard, Measurement, Tracker, fuse
 from services.guidance.priority import beep_targets, rank, speech_order
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
@@ -324,6 +324,47 @@ def test_an_echo_far_from_visions_range_is_another_object():
     assert [(m.range_m, m.range_source, m.bearing_deg) for m in ms] == [(1.2, "sonar", 15.0), (4.0, "vision", 10.0)]
 
 
+def test_an_echo_is_the_range_of_the_one_object_it_best_matches():
+    """Issue 16: the centre-right beam (-15..45 deg) echoes off a wall at 35 deg, 1.75 m; the obstacle ahead at
+    -10 deg, 2.2 m, kept its own range instead of taking the wall's (and being told 0.5 m nearer than it is)."""
+    ms = fuse([obstacles(0, obstacle(-10.0, 2.2), obstacle(35.0, 2.0))], sonar(5, centre_right=1.75))
+    assert sorted((m.bearing_deg, m.range_m, m.range_source) for m in ms) == [
+        (-10.0, 2.2, "vision"),
+        (35.0, 1.75, "sonar"),
+    ]
+
+
+def test_an_echo_1_m_from_visions_range_is_another_object_not_its_range():
+    ms = fuse([obstacles(0, obstacle(35.0, 2.0))], sonar(5, right=1.2))  # the right beam: 15..75 deg
+    assert sorted((m.bearing_deg, m.range_m, m.range_source) for m in ms) == [
+        (35.0, 2.0, "vision"),
+        (45.0, 1.2, "sonar"),
+    ]
+
+
+def test_with_fresh_vision_an_unclaimed_echo_beyond_3_m_is_not_a_hazard_of_its_own():
+    """Seed 004 trusts vision beyond 3 m: an echo there that no vision object matches was told on the beam's axis,
+    30 degrees from what echoed (issue 16: 5 of straight_sidewalk's 24 false cues). Nearer, or with vision stale, it
+    still warns."""
+    (m,) = fuse([obstacles(0, obstacle(35.0, 3.2))], sonar(5, centre_left=3.9))
+    assert (m.bearing_deg, m.range_m) == (35.0, 3.2)
+    assert [(m.bearing_deg, m.range_m) for m in fuse([], sonar(5, centre_left=3.9))] == [(-15.0, 3.9)]
+    near = fuse([obstacles(0, obstacle(35.0, 3.2))], sonar(5, centre_left=1.4))
+    assert sorted((m.bearing_deg, m.range_m) for m in near) == [(-15.0, 1.4), (35.0, 3.2)]
+
+
+def test_a_drop_off_seen_in_one_frame_only_is_not_told():
+    """Issue 16: the depth service's single-frame drops on flat ground became "kerb ahead" beeps and speech; a real
+    kerb is seen frame after frame and is told from its second frame."""
+    kerb = obstacle(0.0, 1.6, P.OBSTACLE_CLASS_KERB, band=P.HEIGHT_BAND_NEGATIVE)
+    w = Walk()
+    w.run(0.4, depth=lambda t: [kerb] if t == 0 else [])  # in the first frame only
+    assert not [c for _, c in w.of(BEEP) + w.of(SPEECH) if "kerb" in c.reason]
+    w = Walk()
+    w.run(0.6, depth=lambda t: [kerb])
+    assert [c for _, c in w.of(BEEP) if "kerb" in c.reason]
+
+
 def test_head_level_and_drop_offs_never_take_a_sonar_range():
     ms = fuse(
         [
@@ -347,10 +388,12 @@ def track(
     ranges_m: list[float], dt_s: float = 0.1, profile: Profile | None = None, cls: int = P.OBSTACLE_CLASS_PERSON
 ) -> Hazard:
     tracker = Tracker(profile or Profile())
+    hazards: list[Hazard] = []
     for i, r in enumerate(ranges_m):
         t = int(i * dt_s * S)
-        (h,) = tracker.update([Measurement(cls, "", 0.0, r, "vision", t)], t)
-    return h
+        hazards = tracker.update([Measurement(cls, "", 0.0, r, "vision", t)], t)
+        assert len(hazards) == (0 if i == 0 and cls in DROP_CLASSES else 1)  # a drop-off: from its second frame
+    return hazards[0]
 
 
 def test_approaching_and_departing_with_speed_and_time_to_collision():

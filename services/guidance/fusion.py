@@ -28,13 +28,19 @@ from wayfinder.msgs import perception_pb2, sensors_pb2
 
 TRUST_SONAR_BELOW_M = 3.0  # seed 004: below this the sonar's range wins, beyond it vision's
 VISION_DEFAULT_RANGE_M = 5.0  # seed 004: beyond the sonar's reliable range
-SONAR_MATCH_M = 1.0  # vision and sonar ranges further apart than this are two objects
+# Vision and sonar ranges further apart than this are two objects. Stereo is off by 0.1-0.3 m at 2-3 m; at 1.0 m a
+# wall's echo in the side of a 60-degree beam became the range of the obstacle 0.8 m farther ahead (issue 16).
+SONAR_MATCH_M = 0.5
 SONAR_SAME_M = 0.3  # two overlapping beams with echoes this close see one object
 CLASSIFIED_GATE_DEG = 15.0  # a detected object and a depth bin this close in bearing are one thing
 GATE_DEG, GATE_M = 25.0, 1.0  # association of a measurement with a track (a depth bin is 20-30 degrees wide)
 TRACK_KEEP_S = 0.6  # a track outlives a missed detection this long
 SPEED_WINDOW_S, MIN_SPAN_S, MIN_SAMPLES = 1.0, 0.3, 3
 VEHICLE_SPEED_MPS = 3.0  # faster over the ground than a running person
+# A drop-off or kerb is told once it is seen in this many frames (within TRACK_KEEP_S of each other): the depth
+# service's single-frame drops on flat ground (noise at the near edge of the ground's view, 1.5 m) were 3 of
+# straight_sidewalk's 52 kerb cues, while a real kerb is seen from 4 m in frame after frame (issue 16).
+DROP_CONFIRM_FRAMES = 2
 
 NS = 1_000_000_000
 MOVER_CLASSES = frozenset(
@@ -203,16 +209,46 @@ def _sonar_only(readings: list[sensors_pb2.SonarReading], stamp_ns: int) -> list
     ]
 
 
+def _echo_owners(ms: list[Measurement], readings: Sequence[sensors_pb2.SonarReading]) -> dict[int, int]:
+    """Reading index -> the one vision measurement its echo is: of those in its beam and within SONAR_MATCH_M of
+    the echo (or without a range), the nearest in range (one without a range last). An echo is one object: given to
+    every object in a 60-degree beam it put a wall's range on a pole ahead too (issue 16)."""
+    owners: dict[int, int] = {}
+    for i, r in enumerate(readings):
+        if not r.valid:
+            continue
+        candidates = [
+            (
+                abs(r.range_m - m.range_m) if m.range_m >= 0 else SONAR_MATCH_M,
+                abs(wrap_deg(m.bearing_deg - r.azimuth_deg)),
+                j,
+            )
+            for j, m in enumerate(ms)
+            if m.height_band not in SONAR_BLIND_BANDS and _echoes_for(m, [r])
+        ]
+        if candidates:
+            owners[i] = min(candidates)[2]
+    return owners
+
+
 def fuse(vision: Sequence[perception_pb2.ObstacleList], sonar: sensors_pb2.SonarRanges | None) -> list[Measurement]:
-    """One measurement per object from the fresh obstacle lists and the fresh sonar sweep (None when stale)."""
+    """One measurement per object from the fresh obstacle lists and the fresh sonar sweep (None when stale).
+
+    With fresh vision, an echo no vision object claims at TRUST_SONAR_BELOW_M or beyond is not a hazard of its own:
+    there vision's range is the one trusted (seed 004), and vision saw nothing at that range in the beam; placed
+    on the beam's axis it warned of nothing in a sector 30 degrees from what echoed (issue 16). Nearer, or with
+    vision stale, every unclaimed echo still warns."""
     readings = list(sonar.readings) if sonar is not None else []
     sonar_ns = sonar.header.stamp_ns if sonar is not None else 0
-    used: set[int] = set()
+    merged = _merge_classified(_vision_measurements(vision))
+    owners = _echo_owners(merged, readings)
     out: list[Measurement] = []
-    for m in _merge_classified(_vision_measurements(vision)):
-        beams = [] if m.height_band in SONAR_BLIND_BANDS else _echoes_for(m, readings)
+    for j, m in enumerate(merged):
+        beams = sorted(
+            (i for i, owner in owners.items() if owner == j),
+            key=lambda i: abs(wrap_deg(m.bearing_deg - readings[i].azimuth_deg)),
+        )
         if beams:
-            used.update(beams)  # overlapping beams that see the same object do not make a second one
             echo_m = readings[beams[0]].range_m
             seen = (*m.seen_by, perception_pb2.SENSOR_KIND_SONAR)
             if m.range_m < 0 or echo_m < TRUST_SONAR_BELOW_M:
@@ -222,7 +258,10 @@ def fuse(vision: Sequence[perception_pb2.ObstacleList], sonar: sensors_pb2.Sonar
         elif m.range_m < 0:
             m = replace(m, range_m=VISION_DEFAULT_RANGE_M, range_source="default")
         out.append(m)
-    return out + _sonar_only([r for i, r in enumerate(readings) if r.valid and i not in used], sonar_ns)
+    free = [r for i, r in enumerate(readings) if r.valid and i not in owners]
+    if vision:
+        free = [r for r in free if r.range_m < TRUST_SONAR_BELOW_M]
+    return out + _sonar_only(free, sonar_ns)
 
 
 @dataclass
@@ -269,7 +308,8 @@ class Tracker:
                     continue
                 d_deg = abs(wrap_deg(m.bearing_deg - t.last.bearing_deg))
                 d_m = abs(m.range_m - t.last.range_m)
-                if family(m.obstacle_class) == family(t.last.obstacle_class) and d_deg <= GATE_DEG and d_m <= GATE_M:
+                same = family(m.obstacle_class) == family(t.last.obstacle_class) and m.drop == t.last.drop
+                if same and d_deg <= GATE_DEG and d_m <= GATE_M:
                     pairs.append((d_deg / GATE_DEG + d_m / GATE_M, mi, t.track_id))
         taken_m: set[int] = set()
         taken_t: set[int] = set()
@@ -293,7 +333,11 @@ class Tracker:
         keep_ns = int(TRACK_KEEP_S * NS)
         for tid in [tid for tid, t in self._tracks.items() if tid not in seen and now_ns - t.last.stamp_ns > keep_ns]:
             del self._tracks[tid]
-        return [self._hazard(t, now_ns) for t in self._tracks.values()]
+        return [
+            self._hazard(t, now_ns)
+            for t in self._tracks.values()
+            if not (t.last.drop and len(t.history) < DROP_CONFIRM_FRAMES)
+        ]
 
     def _hazard(self, t: _Track, now_ns: int) -> Hazard:
         p, m = self.profile, t.last
