@@ -18,7 +18,7 @@ from services.guidance.commands import load_profile
 from services.guidance.decide import Guidance
 from services.sim import chatter as chatter_mod
 from services.sim import scenario as scenarios
-from services.sim.evaluation import WARNING_HOLD_S, BinTable, is_warning
+from services.sim.evaluation import Evaluation, is_warning
 from services.sim.simulation import HEAD_SWAY_DEG, HEAD_SWAY_HZ, RigConfig, Simulation
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.mcap_log import read
@@ -33,27 +33,21 @@ class Scorer:
     def __init__(self, sim: Simulation) -> None:
         self.sim = sim
         self.chatter = chatter_mod.Chatter(sim.layout)
-        self.table = BinTable(sim.layout)
-        self.recent: list[tuple[float, tuple[int, int]]] = []
-        self.reasons: dict[str, int] = {}
+        self.evaluation = Evaluation(0.0, sim.layout)  # its cue table, scored as the simulator scores it
 
     def truth(self, grid, t_s: float, clear: bool) -> None:
         self.chatter.truth(grid, t_s, clear)
-        occupied = {(b.sector_index, b.range_index) for b in grid.bins}
-        self.recent = [(t, b) for t, b in self.recent if t_s - t <= WARNING_HOLD_S]
-        self.table.add(occupied, {b for _, b in self.recent})
+        self.evaluation.truth_frame(grid, t_s)
 
     def cue(self, cue: audio_pb2.Cue, t_s: float) -> None:
+        self.evaluation.cue(cue, t_s, None)
         if not is_warning(cue):
             return
         kerb = self.sim.level_change(cue) if chatter_mod.is_kerb_cue(cue) else None
         self.chatter.cue(cue, t_s, kerb)
-        s, b = self.sim.layout.bin_of([cue.azimuth_deg], [cue.distance_m])
-        if s[0] >= 0:
-            self.recent.append((t_s, (int(s[0]), int(b[0]))))
 
     def report(self) -> dict:
-        table = self.table.report()
+        table = self.evaluation.cue_table.report()
         worst = max((v for row in table["bins"] for v in row["false_warning_rate"] if v is not None), default=None)
         return {"chatter": self.chatter.report(), "cue_table_worst_false_rate": worst, "cue_table": table}
 
@@ -175,7 +169,10 @@ def main() -> None:
         c = out[k]["chatter"]
         print(f"{k:>9}: {chatter_mod.chatter_line(c)}; worst cue-table bin {out[k]['cue_table_worst_false_rate']}")
         print(f"{'':>11}false kinds {c['false_cue_kinds']}")
-    print(json.dumps({k: v["cue_table"]["bins"] for k, v in out.items()}, indent=None)[:3000])
+    for k, v in out.items():
+        rows = v["cue_table"]["bins"]
+        print(f"{k:>9}: cue-table false rate by sector (0-2 m, 2-4 m):", [r["false_warning_rate"] for r in rows])
+        print(f"{'':>11}cue-table recall by sector:", [r["recall"] for r in rows])
 
 
 if __name__ == "__main__":

@@ -137,3 +137,16 @@ def test_a_notice_with_no_place_is_no_warning_about_a_place():
     e.cue(lost, 0.0, None)
     e.truth_frame(grid(), 0.1)
     assert e.cue_table.warned.sum() == 0  # it used to hold the frontal near bin (azimuth 0, 0 m) for a second
+
+
+def test_the_cue_table_leaves_kerb_cues_to_the_ground_probe_and_a_newer_warning_ends_an_older_one():
+    e = Evaluation(100.0, GRID_6X2)
+    e.cue(beep(0.0, 1.6, "kerb ahead"), 0.0, None)  # a kerb is no object of the truth grid: it was always "false"
+    e.truth_frame(grid(), 0.1)
+    assert e.cue_table.warned.sum() == 0
+    e.cue(beep(10.0, 2.3), 0.2, None)  # a pole at 2.3 m ...
+    e.truth_frame(grid((3, 1, 2.3, WALL)), 0.3)
+    e.cue(beep(10.0, 1.8), 0.8, None)  # ... now within 2 m: the user's picture of that sector is the new beep
+    e.truth_frame(grid((3, 0, 1.8, WALL)), 0.9)
+    assert e.cue_table.warned[3, 1] == 1 and e.cue_table.warned[3, 0] == 1
+    assert e.cue_table.hit[3, 1] == 1  # no false 2-4 m frame after the walker came within 2 m

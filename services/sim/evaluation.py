@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.sim.chatter import Chatter, chatter_line
+from services.sim.chatter import Chatter, chatter_line, is_kerb_cue
 from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.movers import MotFrame, Movers, mot_score
 from services.sim.world import PEDESTRIAN_SURFACES
@@ -147,9 +147,15 @@ class Evaluation:
         if is_warning(cue):
             self.warnings += 1
             sector, band = self.layout.bin_of(np.array([cue.azimuth_deg]), np.array([cue.distance_m]))
-            # A warning with no place (distance 0: "all obstacle sensors lost") is not a warning ahead at 0 m.
-            if sector[0] >= 0 and cue.distance_m > 0:
-                self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
+            # A warning with no place (distance 0: "all obstacle sensors lost") is not a warning ahead at 0 m; a kerb
+            # or drop-off is no object of the truth grid (services/sim/chatter.py judges kerb cues by the ground).
+            if sector[0] >= 0 and cue.distance_m > 0 and not is_kerb_cue(cue):
+                # The newest warning in a sector is what the user knows of it: a beep at 1.8 m ends the one at 2.3 m
+                # (held for WARNING_HOLD_S it was a false 2-4 m warning for up to a second after the walker came
+                # within 2 m of what it was about).
+                s = int(sector[0])
+                self._recent_warnings = [(t, b) for t, b in self._recent_warnings if b[0] != s]
+                self._recent_warnings.append((t_s, (s, int(band[0]))))
 
     def frame(
         self,
