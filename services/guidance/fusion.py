@@ -3,16 +3,19 @@
 Merging: a classified object without a range (the detector) takes the range of the depth bin it stands in, and
 that bin is not reported twice. An object in a sonar beam takes the beam's echo as its range when the echo is
 below 3 m (the sonar is trusted there, vision beyond), or when it has no range of its own; an echo more than
-`SONAR_MATCH_M` from vision's range is another object. Head-level obstacles and drop-offs never take a sonar
+`SONAR_MATCH_M` from vision's range is another object, and an echo is one object: of the vision objects in its
+beam it is the range of the one it matches best. Head-level obstacles and drop-offs never take a sonar
 range: a waist-high beam sees neither. An echo no vision object claims is still a hazard, an obstruction on the
-beam's axis (between two overlapping beams that both see it); a vision object with no range at all is put at
+beam's axis (between two overlapping beams that both see it), unless it lies at 3 m or beyond while vision is
+fresh (vision is trusted there, and saw nothing at that range); a vision object with no range at all is put at
 5 m. Nothing is dropped because another sensor missed it.
 
 Tracking: measurements are associated with tracks of the same class family by bearing and range (not by bin,
 so an object crossing a bin edge stays one track); a least-squares slope of each track's range history gives
 the closing speed, hence approaching/departing and time to collision. Urgent (seed 004): below the urgent range
 and approaching (a drop-off: whatever the motion), or below the immediate range whatever the motion; held for
-`min_hold_s` so it does not flap.
+`min_hold_s` so it does not flap. A drop-off or kerb is a hazard from its second frame (DROP_CONFIRM_FRAMES), and
+its track is never an obstruction's.
 """
 
 from __future__ import annotations
