@@ -334,3 +334,33 @@ def test_steel_bends_the_field_as_an_induced_dipole_and_only_nearby():
     assert 0.05 < np.linalg.norm(on_axis_2m) / np.linalg.norm(earth) < 0.15
     bias_dps = np.degrees(imu.gyro_bias_radps)
     assert bias_dps.any() and np.abs(bias_dps).max() < 4 * Imu.GYRO_BIAS_DPS
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_chatter_truth_corridor_and_kerb_probe(straight):
+    """The simulator's side of services/sim/chatter.py: the walking corridor is clear of a pole 5 m on but not of
+    one 1 m ahead; a kerb cue ahead on the flat sidewalk finds no change of level, one toward the road does."""
+    sim = Simulation(with_obstacles(straight, [{"kind": "pole", "along_m": 6, "offset_m": 0.0}]), RigConfig())
+    w = sim.walker
+    w.x_m, w.y_m = sim.world.walk.point(1.0)
+    assert sim.corridor_clear()
+    w.x_m, w.y_m = sim.world.walk.point(5.0)
+    assert not sim.corridor_clear()
+    w.x_m, w.y_m = sim.world.walk.point(1.0)
+    ahead = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_BEEP,
+        azimuth_deg=-sim.head().heading_deg + w.heading_deg,
+        distance_m=1.8,
+        reason="kerb ahead 1.8 m",
+    )
+    assert not sim.level_change(ahead)
+    _, right = sim.world.walk.frame_at(1.0)
+    road = math.degrees(math.atan2(-right[0], -right[1]))  # the road lies to the walk's left (-right)
+    side = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_BEEP,
+        azimuth_deg=wrap_deg(road - sim.head().heading_deg),
+        distance_m=3.0,
+        reason="kerb left 3.0 m",
+    )
+    assert sim.level_change(side)
+    sim.close()

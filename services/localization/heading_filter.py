@@ -1,10 +1,10 @@
-"""Heading of the helmet: a Kalman filter (heading, gyro bias about the vertical, the compass's lasting error)
-driven by the gyro's rate about gravity, corrected slowly by the tilt-compensated compass and, while the user
-walks straight, by GNSS course over ground. Gravity in the sensor frame is the gyro-propagated up vector pulled gently toward the
-accelerometer, so head bob does not tilt the compass. The compass is ignored while the magnetometer's |B| or
-dip disagree with the World Magnetic Model's (steel, cars, rebar); a course over ground is the body's
-direction, not the head's, so it counts only after a few seconds without head turns and with a wide error.
-The reported heading is true (declination applied) with a 1-sigma accuracy from the filter's variance."""
+"""Heading of the helmet: a Kalman filter (heading, gyro bias about the vertical, the compass's lasting error) driven
+by the gyro's rate about gravity, corrected slowly by the tilt-compensated compass and, while the user walks
+straight, by GNSS course over ground. Gravity in the sensor frame is the gyro-propagated up vector pulled gently
+toward the accelerometer, so head bob does not tilt the compass. The compass is ignored while the magnetometer's |B|
+or dip disagree with the World Magnetic Model's (steel, cars, rebar); a course over ground is the body's direction,
+not the head's, so it counts only after a few seconds without head turns and with a wide error. The reported heading
+is true (declination applied) with a 1-sigma accuracy from the filter's variance."""
 
 from __future__ import annotations
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from services.sim import localization_score
+from services.sim.chatter import Chatter, chatter_line, is_kerb_cue
 from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.movers import MotFrame, Movers, mot_score
 from services.sim.world import PEDESTRIAN_SURFACES
@@ -117,6 +118,7 @@ class Evaluation:
         self._frames: dict[int, tuple[float, FrameTruth, float, float]] = {}
         self.movers = Movers()
         self.road_spells: list[tuple[float, float | None]] = []  # (on, off) sim times on the road or a crossing
+        self.chatter = Chatter(layout)  # warnings for nothing: fed by the simulator (it probes the ground)
 
     # -- inputs -----------------------------------------------------------------------------------
     def step(self, dt_s: float, surface: str) -> None:
@@ -152,8 +154,15 @@ class Evaluation:
         if is_warning(cue):
             self.warnings += 1
             sector, band = self.layout.bin_of(np.array([cue.azimuth_deg]), np.array([cue.distance_m]))
-            if sector[0] >= 0:
-                self._recent_warnings.append((t_s, (int(sector[0]), int(band[0]))))
+            # A warning with no place (distance 0: "all obstacle sensors lost") is not a warning ahead at 0 m; a kerb
+            # or drop-off is no object of the truth grid (services/sim/chatter.py judges kerb cues by the ground).
+            if sector[0] >= 0 and cue.distance_m > 0 and not is_kerb_cue(cue):
+                # The newest warning in a sector is what the user knows of it: a beep at 1.8 m ends the one at 2.3 m
+                # (held for WARNING_HOLD_S it was a false 2-4 m warning for up to a second after the walker came
+                # within 2 m of what it was about).
+                s = int(sector[0])
+                self._recent_warnings = [(t, b) for t, b in self._recent_warnings if b[0] != s]
+                self._recent_warnings.append((t_s, (s, int(band[0]))))
 
     def frame(
         self,
@@ -259,6 +268,7 @@ class Evaluation:
             "pedestrian_surface_share": round(on_foot / max(self.time_s, 1e-9), 4),
             "surface_shares": {k: round(v / max(self.time_s, 1e-9), 4) for k, v in sorted(self.surface_s.items())},
             "warnings_per_minute": round(self.warnings / minutes, 2),
+            "chatter": self.chatter.report(),
             "cues": dict(self.cues),
             "speech": dict(self.speech.most_common()),
             "inputs_lost_said": [{"t_s": t, "text": text} for t, text in self.inputs_lost_said],
@@ -325,6 +335,8 @@ def format_table(reports: dict[str, dict]) -> str:
                 f"{pct(front['recall'], '.1%')} of {front['object_frames']} object-frames, false warnings in "
                 f"{pct(front['false_warning_frames_share'], '.1%')} of {front['frames']} frames"
             )
+        if r.get("chatter"):
+            lines.append(f"{'':<4}{chatter_line(r['chatter'])}")
         if r.get("ground_plane_off_underfoot_share") is not None:
             lines.append(
                 f"{'':<4}ground plane wrong in {pct(r['ground_plane_wrong_share'], '.1%')} of frames; "
