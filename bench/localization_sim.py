@@ -10,9 +10,10 @@ obstacles with its cane and steps around them, slow turns included. Writes bench
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
-from bench.common import write_results
+from bench.common import RESULTS_DIR, write_results
 from services.localization.localizer import Localizer
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
@@ -88,7 +89,12 @@ def main() -> None:
         for seed in args.seeds:
             runs.append(run(name, seed))
             print(_line(runs[-1]), flush=True)
-    write_results("localization_sim", {"runs": runs})
+    # Runs of other scenarios and seeds from earlier invocations stay: a partial rerun updates the table.
+    done = {(r["scenario"], r["seed"]) for r in runs}
+    path = RESULTS_DIR / "localization_sim.json"
+    earlier = json.loads(path.read_text())["runs"] if path.exists() else []
+    kept = [r for r in earlier if (r["scenario"], r["seed"]) not in done]
+    write_results("localization_sim", {"runs": sorted(kept + runs, key=lambda r: (r["scenario"], r["seed"]))})
 
 
 if __name__ == "__main__":
