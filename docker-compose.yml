@@ -30,7 +30,6 @@ x-bus: &bus
 services:
   router:
     <<: *service
-    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     command: ["wayfinder", "run", "router"]
     environment:
       WF_RIG: ${WAYFINDER_RIG:-rig0}
@@ -77,7 +76,6 @@ services:
 
   sonar:
     <<: *service
-    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "sonar"]
     devices:
@@ -117,7 +115,6 @@ services:
 
   camera:
     <<: *service
-    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "camera"]
     devices:
@@ -146,7 +143,6 @@ services:
 
   depth:
     <<: *service
-    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [backpack]
     command: ["wayfinder", "run", "depth"]
     environment:
@@ -166,7 +162,6 @@ services:
 
   audio:
     <<: *service
-    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "audio"]
     devices:
@@ -179,7 +174,6 @@ services:
   # On the helmet with sonar and audio: the belt-to-ear warning path stays on one computer.
   guidance:
     <<: *service
-    cap_add: [SYS_NICE]  # the safety path's higher CPU priority (wayfinder.registry.NICE)
     profiles: [helmet]
     command: ["wayfinder", "run", "guidance"]
     environment:

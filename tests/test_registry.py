@@ -7,7 +7,6 @@ import subprocess
 import sys
 
 import pytest
-import yaml
 import zenoh
 
 from wayfinder import registry
@@ -69,14 +68,6 @@ def test_compose_services_registry_services_and_service_folders_match():
     for name in folders:
         assert (SERVICES_DIR / name / "README.md").is_file(), f"services/{name} has no README"
         assert (SERVICES_DIR / name / "service.py").is_file(), f"services/{name} has no service.py"
-
-
-@pytest.mark.unit
-def test_compose_lets_exactly_the_services_raised_above_the_rest_raise_their_priority():
-    document = yaml.safe_load(compose.COMPOSE_FILE.read_text())
-    may_raise = {name for name, body in document["services"].items() if "SYS_NICE" in body.get("cap_add", [])}
-    assert set(registry.NICE) <= set(registry.SERVICES)
-    assert may_raise == {name for name, nice in registry.NICE.items() if nice < 0}
 
 
 @pytest.mark.unit

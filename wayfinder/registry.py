@@ -42,10 +42,6 @@ SERVICES = (
     "guidance",
     "audio",
 )
-# CPU priority of each service's process, in nice levels above the launcher's, as openpilot gives its control loop
-# a real-time priority: on a busy computer the safety path (camera and sonar to depth, guidance and audio, and the
-# router that carries them) runs before the rest. Raising one needs CAP_SYS_NICE (compose grants it to these).
-NICE = {name: -5 for name in ("router", "camera", "sonar", "depth", "guidance", "audio")}
 
 
 class Delivery(enum.Enum):

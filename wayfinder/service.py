@@ -8,7 +8,6 @@ stops cleanly on SIGTERM or SIGINT.
 
 from __future__ import annotations
 
-import contextlib
 import faulthandler
 import logging
 import os
@@ -198,22 +197,6 @@ class StartupError(Exception):
     """A service that cannot start (a missing or corrupt model file): it exits 2 with this one-line message."""
 
 
-def set_priority(increment: int) -> str | None:
-    """Move this process `increment` nice levels from where it was started, so a system started under `nice`
-    keeps its order inside; what went wrong, if anything. Linux keeps a nice level per thread: the threads that
-    imports already started (numpy's BLAS pool) are moved one by one, the ones started later inherit it."""
-    if not increment:
-        return None
-    target = os.getpriority(os.PRIO_PROCESS, 0) + increment
-    try:
-        for tid in os.listdir("/proc/self/task"):
-            with contextlib.suppress(ProcessLookupError):  # a thread that has just ended
-                os.setpriority(os.PRIO_PROCESS, int(tid), target)
-    except PermissionError:
-        return f"cannot change the CPU priority by {increment:+d} nice levels (needs CAP_SYS_NICE)"
-    return None
-
-
 def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
     """Runs service `name` from its `module`: exit 0 on a clean stop, 2 on a bad setting or a failed start."""
     try:
@@ -222,17 +205,12 @@ def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
         print(f"wayfinder {name}: {exc}", file=sys.stderr)
         return 2
     logs.setup(name, runtime.log_format, runtime.log_level)
-    # Before the bus starts its threads, which inherit it.
-    priority_problem = set_priority(registry.NICE.get(name, 0))
     # `kill -USR1 <pid>` prints every thread's stack to stderr: how to see where a service hangs (a stop that
     # never ends) without stopping it.
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     mode = getattr(module, "ZENOH_MODE", None)
     try:
         with Service(name, runtime, mode) as svc, stop_on_signals(svc.stop):
-            if priority_problem:
-                log.warning("%s", priority_problem)
-                svc.errors.add("priority_denied")
             module.main(svc, own)
     except StartupError as exc:
         print(f"wayfinder {name}: {exc}", file=sys.stderr)
