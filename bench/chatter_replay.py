@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 
 from services.guidance import service as guidance_service
 from services.guidance.commands import load_profile
@@ -62,20 +63,14 @@ def main() -> None:
     args = ap.parse_args()
     sim = Simulation(scenarios.load(args.scenario), RigConfig())
     by_id = {t.id: t for t in sim.world.things}
-    msgs = [(rec, rec.topic.msg.FromString(rec.payload)) for rec in read(__import__("pathlib").Path(args.recording))]
+    msgs = [(rec, rec.topic.msg.FromString(rec.payload)) for rec in read(Path(args.recording))]
     origin = next(m.header.stamp_ns - round(m.sim_time_s * 1e9) for r, m in msgs if r.topic.name == "sim.clock")
     recorded, replayed = Scorer(sim), Scorer(sim)
     # Guidance runs on the simulator's clock (wayfinder/clock.py, clock=sim): now is the newest sim.clock heard.
     clock_ns = origin
     g = Guidance(load_profile(args.profile), start_ns=origin)
     period = round(1e9 / guidance_service.Settings().tick_hz)
-    handlers = {
-        "depth.obstacles": (g.on_obstacles, True),
-        "depth.grid": (g.on_grid, False),
-        "detection.obstacles": (lambda m, t: g.on_obstacles(m, t, "detection"), True),
-        "sonar.ranges": (g.on_sonar, True),
-        "routing.guidance": (g.on_route_state, False),
-    }
+    handlers = g.inputs()
     dump = open(args.dump, "w") if args.dump else None
     pose = objects = None
     next_tick = None

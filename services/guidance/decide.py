@@ -8,7 +8,8 @@ so a walk replays identically. Call `tick` every 20-50 ms: the beacon is late by
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from services.guidance import commands
 from services.guidance.beep_table import BEEP_TABLES
@@ -54,6 +55,17 @@ class Guidance:
         self._crossing = CrossingDrill(self.profile)
 
     # -- inputs (messages with header.valid false carry nothing to trust and do not count as fresh) --------
+    def inputs(self) -> dict[str, tuple[Callable[[Any, int], object], bool]]:
+        """Each input topic (registry name), what takes it, and whether a warning may follow at once (obstacles
+        and sonar) rather than at the next tick: as the service subscribes them and as replays feed them."""
+        return {
+            "depth.obstacles": (self.on_obstacles, True),
+            "depth.grid": (self.on_grid, False),
+            "detection.obstacles": (lambda msg, now_ns: self.on_obstacles(msg, now_ns, "detection"), True),
+            "sonar.ranges": (self.on_sonar, True),
+            "routing.guidance": (self.on_route_state, False),
+        }
+
     def on_obstacles(self, msg: perception_pb2.ObstacleList, now_ns: int, input_name: str = "depth") -> None:
         """depth.obstacles as input "depth"; detection.obstacles as input "detection"."""
         if msg.header.valid:

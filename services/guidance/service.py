@@ -16,7 +16,7 @@ from pydantic import Field
 from services.guidance.commands import load_profile
 from services.guidance.decide import Guidance
 from wayfinder import registry
-from wayfinder.msgs import audio_pb2, header_pb2, perception_pb2
+from wayfinder.msgs import audio_pb2, header_pb2
 from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel, loads_with
 
@@ -58,7 +58,7 @@ def main(service: Service, settings: Settings) -> None:
         if out and input_stamp_ns:
             input_to_cue.observe_ms((service.clock.now_ns() - input_stamp_ns) / 1e6)
 
-    def feed(handler: Callable[[H, int], None], warn_now: bool) -> Callable[[H], None]:
+    def feed(handler: Callable[[H, int], object], warn_now: bool) -> Callable[[H], None]:
         def on_msg(msg: H) -> None:
             with lock:
                 handler(msg, service.clock.now_ns())
@@ -74,14 +74,8 @@ def main(service: Service, settings: Settings) -> None:
             service.errors.add("bad_command")
             log.warning("bad command: %s", error)
 
-    def detected(msg: perception_pb2.ObstacleList, now_ns: int) -> None:
-        guidance.on_obstacles(msg, now_ns, "detection")
-
-    service.subscribe(registry.topic("depth.obstacles"), feed(guidance.on_obstacles, True), required=False)
-    service.subscribe(registry.topic("depth.grid"), feed(guidance.on_grid, False), required=False)
-    service.subscribe(registry.topic("detection.obstacles"), feed(detected, True), required=False)
-    service.subscribe(registry.topic("sonar.ranges"), feed(guidance.on_sonar, True), required=False)
-    service.subscribe(registry.topic("routing.guidance"), feed(guidance.on_route_state, False), required=False)
+    for name, (handler, warn_now) in guidance.inputs().items():
+        service.subscribe(registry.topic(name), feed(handler, warn_now), required=False)
     service.subscribe(registry.topic("user.command"), on_command, required=False)
 
     def on_alive(sample: zenoh.Sample) -> None:

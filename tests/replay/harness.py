@@ -70,14 +70,7 @@ def guidance_cues(path: Path = GUIDANCE_INPUTS, profile: str = "default") -> lis
     offset = monotonic_offset_ns(messages)
     start = messages[0][0].log_time_ns - offset
     g = Guidance(load_profile(profile), start_ns=start)
-    handlers = {
-        "depth.obstacles": (g.on_obstacles, True),
-        "depth.grid": (g.on_grid, False),
-        "detection.obstacles": (lambda m, t: g.on_obstacles(m, t, "detection"), True),
-        "sonar.ranges": (g.on_sonar, True),
-        "routing.guidance": (g.on_route_state, False),
-        "user.command": (g.on_command, False),
-    }
+    handlers = {**g.inputs(), "user.command": (g.on_command, False)}
     period = round(1e9 / TICK_HZ)
     out: list[dict[str, Any]] = []
 
