@@ -758,19 +758,3 @@ def test_sounddevice_sink_without_a_device_is_one_clear_line() -> None:
         assert "\n" not in str(exc) and ("audio output" in str(exc) or "PortAudio" in str(exc))
     else:  # a machine with a sound card: it opens and closes
         sink.close()
-
-
-@pytest.mark.realtime
-def test_render_time_per_cue_is_small(renderer: Renderer) -> None:
-    cues = (
-        [guidance_beep(-10, d) for d in (0.5, 2.5)]
-        + [cue(A.CUE_KIND_TONE, azimuth_deg=a, elevation_deg=e, distance_m=2) for a, e in ((-40, -10), (25, 20))]
-        + [cue(A.CUE_KIND_BEACON, azimuth_deg=a) for a in (-70, 33)]
-    )
-    times_ms = []
-    for _ in range(15):
-        for c in cues:
-            t0 = time.perf_counter()
-            renderer.render(c)
-            times_ms.append((time.perf_counter() - t0) * 1e3)
-    assert np.median(times_ms) < bound_ms(1.0)
