@@ -14,12 +14,12 @@ import json
 import time
 
 from bench.common import RESULTS_DIR, write_results
+from bench.tracking_sim import CROSSING_PHRASE
 from services.localization.localizer import Localizer
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder.msgs import audio_pb2, sensors_pb2
 
-CROSSING_PHRASE = "Crossing ahead: stop at the kerb, then look left and right"
 HEADING_PERIOD_NS, POSE_PERIOD_NS = 50_000_000, 100_000_000  # the service's 20 Hz and 10 Hz
 NO_FRAMES = RigConfig(camera_rate_hz=1e-6, labels=False)
 
