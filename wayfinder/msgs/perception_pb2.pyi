@@ -218,7 +218,7 @@ class FreeDirection(_message.Message):
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., direction: _Optional[_Union[AvoidDirection, str]] = ..., bearing_deg: _Optional[float] = ..., free_range_m: _Optional[float] = ...) -> None: ...
 
 class WalkableArea(_message.Message):
-    __slots__ = ("header", "walkable_fraction", "on_pedestrian_surface", "correction_bearing_deg", "walkable_range_m", "road_edge_range_m", "road_edge_bearing_deg")
+    __slots__ = ("header", "walkable_fraction", "on_pedestrian_surface", "correction_bearing_deg", "walkable_range_m", "road_edge_range_m", "road_edge_bearing_deg", "rays", "rectified_bearing_deg", "route_bearing_deg", "crossing_in_view", "crossing_range_m", "road_ahead_range_m", "plane_from_depth")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     WALKABLE_FRACTION_FIELD_NUMBER: _ClassVar[int]
     ON_PEDESTRIAN_SURFACE_FIELD_NUMBER: _ClassVar[int]
@@ -226,6 +226,13 @@ class WalkableArea(_message.Message):
     WALKABLE_RANGE_M_FIELD_NUMBER: _ClassVar[int]
     ROAD_EDGE_RANGE_M_FIELD_NUMBER: _ClassVar[int]
     ROAD_EDGE_BEARING_DEG_FIELD_NUMBER: _ClassVar[int]
+    RAYS_FIELD_NUMBER: _ClassVar[int]
+    RECTIFIED_BEARING_DEG_FIELD_NUMBER: _ClassVar[int]
+    ROUTE_BEARING_DEG_FIELD_NUMBER: _ClassVar[int]
+    CROSSING_IN_VIEW_FIELD_NUMBER: _ClassVar[int]
+    CROSSING_RANGE_M_FIELD_NUMBER: _ClassVar[int]
+    ROAD_AHEAD_RANGE_M_FIELD_NUMBER: _ClassVar[int]
+    PLANE_FROM_DEPTH_FIELD_NUMBER: _ClassVar[int]
     header: _header_pb2.Header
     walkable_fraction: float
     on_pedestrian_surface: bool
@@ -233,4 +240,19 @@ class WalkableArea(_message.Message):
     walkable_range_m: float
     road_edge_range_m: float
     road_edge_bearing_deg: float
-    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., walkable_fraction: _Optional[float] = ..., on_pedestrian_surface: _Optional[bool] = ..., correction_bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ..., road_edge_range_m: _Optional[float] = ..., road_edge_bearing_deg: _Optional[float] = ...) -> None: ...
+    rays: _containers.RepeatedCompositeFieldContainer[WalkableRay]
+    rectified_bearing_deg: float
+    route_bearing_deg: float
+    crossing_in_view: bool
+    crossing_range_m: float
+    road_ahead_range_m: float
+    plane_from_depth: bool
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., walkable_fraction: _Optional[float] = ..., on_pedestrian_surface: _Optional[bool] = ..., correction_bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ..., road_edge_range_m: _Optional[float] = ..., road_edge_bearing_deg: _Optional[float] = ..., rays: _Optional[_Iterable[_Union[WalkableRay, _Mapping]]] = ..., rectified_bearing_deg: _Optional[float] = ..., route_bearing_deg: _Optional[float] = ..., crossing_in_view: _Optional[bool] = ..., crossing_range_m: _Optional[float] = ..., road_ahead_range_m: _Optional[float] = ..., plane_from_depth: _Optional[bool] = ...) -> None: ...
+
+class WalkableRay(_message.Message):
+    __slots__ = ("bearing_deg", "walkable_range_m")
+    BEARING_DEG_FIELD_NUMBER: _ClassVar[int]
+    WALKABLE_RANGE_M_FIELD_NUMBER: _ClassVar[int]
+    bearing_deg: float
+    walkable_range_m: float
+    def __init__(self, bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ...) -> None: ...
