@@ -160,6 +160,15 @@ services:
       # false: class-agnostic tracks only (the simulator's plain shapes are nothing a COCO detector knows).
       WF_DETECTION_DETECT_OBJECTS: ${WAYFINDER_DETECT_OBJECTS:-true}
 
+  # Beside depth and detection on the backpack: the walkable area from the same frames, on depth's ground plane.
+  segmentation:
+    <<: *service
+    profiles: [backpack]
+    command: ["wayfinder", "run", "segmentation"]
+    environment:
+      <<: *bus
+      WF_SEGMENTATION_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
+
   audio:
     <<: *service
     profiles: [helmet]

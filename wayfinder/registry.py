@@ -37,6 +37,7 @@ SERVICES = (
     "imu",
     "depth",
     "detection",
+    "segmentation",
     "localization",
     "routing",
     "guidance",

@@ -22,9 +22,11 @@ TOPHAT_PX = 41  # wider than the widest bar near the feet at 320x240
 BRIGHT_OVER_ASPHALT = 40  # grey levels a marking stands out over its surroundings
 ROAD_CLOSE_PX = 9
 THIN_PAINT_PX = 4  # the opening's size: paint narrower than this goes
-MIN_AREA_PX = 20
+MIN_AREA_PX = 40
 MIN_GAP, MAX_GAP = 0.4, 1.6  # the gap between neighbouring bars over their extent on the line joining them
-EXTENT_RATIO = 2.0  # neighbouring bars' extents agree within this factor
+EXTENT_RATIO = 1.7  # neighbouring bars' extents agree within this factor
+GROW_ALONG_RATIO = 3.0
+MIN_FILL = 0.4  # share of a crossing's hull that is bar (a zebra's is about half; 0.3 let two lanes of CamVid through)
 MIN_STRIPES = 3
 
 
@@ -60,7 +62,7 @@ def extent(cov: np.ndarray, direction: np.ndarray) -> np.ndarray:
     return np.sqrt(12 * np.einsum("kd,kde,ke->k", direction, cov, direction))
 
 
-def neighbour_pairs(b: dict[str, np.ndarray]) -> np.ndarray:
+def neighbour_pairs(b: dict[str, np.ndarray], along_ratio: float = EXTENT_RATIO) -> np.ndarray:
     """k x 2 indices of the blob pairs that neighbour as a zebra's bars do."""
     i, j = np.triu_indices(len(b["label"]), k=1)
     d = b["centre"][j] - b["centre"][i]
@@ -72,10 +74,11 @@ def neighbour_pairs(b: dict[str, np.ndarray]) -> np.ndarray:
     along = 0.5 * (along_i + along_j)
     gap = dist - along
 
-    def alike(a: np.ndarray, c: np.ndarray) -> np.ndarray:
-        return np.maximum(a, c) <= EXTENT_RATIO * np.maximum(np.minimum(a, c), 1e-9)
+    def alike(a: np.ndarray, c: np.ndarray, ratio: float) -> np.ndarray:
+        return np.maximum(a, c) <= ratio * np.maximum(np.minimum(a, c), 1e-9)
 
-    ok = (gap >= MIN_GAP * along) & (gap <= MAX_GAP * along) & alike(along_i, along_j) & alike(across_i, across_j)
+    ok = (gap >= MIN_GAP * along) & (gap <= MAX_GAP * along)
+    ok &= alike(along_i, along_j, along_ratio) & alike(across_i, across_j, EXTENT_RATIO)
     return np.stack([i[ok], j[ok]], axis=1)
 
 
@@ -94,12 +97,24 @@ def crossing_mask(bgr: np.ndarray, road: np.ndarray) -> np.ndarray:
 
     for i, j in neighbour_pairs(b):
         parent[root(int(i))] = root(int(j))
-    groups: dict[int, list[int]] = {}
+    groups: dict[int, set[int]] = {}
     for k in range(n):
-        groups.setdefault(root(k), []).append(int(b["label"][k]))
-    mask = np.zeros(road.shape, np.uint8)
-    for labels in groups.values():
-        if len(labels) >= MIN_STRIPES:
-            ys, xs = np.nonzero(np.isin(components, labels))
-            cv2.fillConvexPoly(mask, cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32)), 1)
-    return (mask > 0) & near_road
+        groups.setdefault(root(k), set()).add(k)
+    crossings = [g for g in groups.values() if len(g) >= MIN_STRIPES]
+    loose = neighbour_pairs(b, GROW_ALONG_RATIO)
+    for group in crossings:
+        while True:
+            joining = {int(j) for i, j in loose if i in group and j not in group}
+            joining |= {int(i) for i, j in loose if j in group and i not in group}
+            if not joining:
+                break
+            group |= joining
+    mask = np.zeros(road.shape, bool)
+    for group in crossings:
+        ys, xs = np.nonzero(np.isin(components, b["label"][sorted(group)]))
+        hull = np.zeros(road.shape, np.uint8)
+        cv2.fillConvexPoly(hull, cv2.convexHull(np.stack([xs, ys], axis=1).astype(np.int32)), 1)
+        inside = (hull > 0) & near_road
+        if bright[inside].mean() >= MIN_FILL:
+            mask |= inside
+    return mask

@@ -38,14 +38,13 @@ class Segmenter:
     def __init__(self, session: ort.InferenceSession, path: Path) -> None:
         self.session, self.path = session, path
         self._blob = np.empty((1, 3, *INPUT_HW), np.float32)
-        self._lut = (np.arange(256, dtype=np.float32) / 255.0)[:, None]
 
     def logits(self, bgr: np.ndarray) -> np.ndarray:
         """11 x 60 x 80 logits of a frame of any size (resized to the input, so it should be 4:3)."""
         check_frame(bgr)
         h, w = INPUT_HW
         small = bgr if bgr.shape[:2] == INPUT_HW else cv2.resize(bgr, (w, h), interpolation=cv2.INTER_AREA)
-        self._blob[0] = cv2.LUT(small[..., ::-1], self._lut).transpose(2, 0, 1)
+        np.multiply(small.transpose(2, 0, 1)[::-1], np.float32(1 / 255), out=self._blob[0])
         out: np.ndarray = self.session.run([OUTPUT], {INPUT: self._blob})[0][0]
         return out
 
@@ -58,10 +57,10 @@ def decode(logits: np.ndarray, size_hw: tuple[int, int]) -> Segmentation:
     probability (computed at the network's own 1/4 resolution, then upsampled: its exp on every class and
     full-size pixel would cost more than the network)."""
     size = (size_hw[1], size_hw[0])
-    channels = cv2.split(cv2.resize(logits.transpose(1, 2, 0), size, interpolation=cv2.INTER_LINEAR))
-    best = channels[0].copy()
+    best = cv2.resize(logits[0], size, interpolation=cv2.INTER_LINEAR)
     labels = np.zeros(best.shape, np.uint8)
-    for c, channel in enumerate(channels[1:], start=1):  # numpy's argmax over a last axis of 11 is 5x slower
+    for c in range(1, logits.shape[0]):  # numpy's argmax over a last axis of 11 is 5x slower
+        channel = cv2.resize(logits[c], size, interpolation=cv2.INTER_LINEAR)
         labels[channel > best] = c
         np.maximum(best, channel, out=best)
     probability = 1.0 / np.exp(logits - logits.max(axis=0)).sum(axis=0)

@@ -40,7 +40,8 @@ class WalkableConfig:
 
 @dataclass(frozen=True)
 class Walkable:
-    region: np.ndarray  # HxW bool
+    walkable: np.ndarray  # HxW bool, every walkable pixel (step 2)
+    region: np.ndarray  # HxW bool, the reachable one (step 3)
     crossing: np.ndarray  # HxW bool, zebra crossings found
     road: np.ndarray  # HxW bool, road outside the crossings
     bearings_deg: np.ndarray
@@ -160,6 +161,7 @@ def analyse(
     edge_m, edge_deg = nearest_sample(samples, road)
     crossing_m, _ = nearest_sample(samples, crossing & region)
     return Walkable(
+        walkable=walkable,
         region=region,
         crossing=crossing,
         road=road,

@@ -1,0 +1,162 @@
+"""Seed 001's walkable area (services/segmentation): zebra crossings by their stripes on CamVid frames and on the
+simulator's crossings, the region reachable from the feet, the ground projection, the polar ranges and the
+rectified bearing; the trained network on real CamVid val frames; its model checks."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from bench.segmentation_sim import SimFrame, sample
+from services.detection.camvid_crops import split_frames
+from services.segmentation.crossings import crossing_mask
+from services.segmentation.ground import Camera, GroundPlane, PolarSamples, ground_to_pixels
+from services.segmentation.labels import PAVEMENT, ROAD, confusion, iou_per_class
+from services.segmentation.model import INPUT_HW, ModelError, Segmenter, load_segmenter
+from services.segmentation.walkable import analyse, nearest_region, rectify
+from tests.helpers import SHARED_DATA, needs_shared
+from wayfinder.settings import REPO_ROOT
+
+pytestmark = pytest.mark.unit
+
+MODEL = REPO_ROOT / "models" / "segmentation" / "fast_scnn_camvid.onnx"
+CAMVID = SHARED_DATA / "camvid"
+SIM_CAMERA = Camera(207.8, 207.8, 159.5, 119.5, 320, 240)  # the simulator's 60 degree vertical view at 320x240
+LEVEL = GroundPlane.level(1.7, 20.0)
+
+
+def camvid(split: str, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """A CamVid frame and its labels at the network's 320x240."""
+    w, h = INPUT_HW[1], INPUT_HW[0]
+    bgr = cv2.resize(cv2.imread(str(CAMVID / split / name)), (w, h), interpolation=cv2.INTER_AREA)
+    labels = cv2.imread(str(CAMVID / f"{split}annot" / name), cv2.IMREAD_UNCHANGED)
+    return bgr, cv2.resize(labels, (w, h), interpolation=cv2.INTER_NEAREST)
+
+
+@pytest.fixture(scope="module")
+def segmenter() -> Segmenter:
+    return load_segmenter(MODEL)
+
+
+@pytest.fixture(scope="module")
+def sim_crossing() -> list[SimFrame]:
+    """Esplanadi's marked crossing in the simulator: from the kerb's approach to the far side."""
+    return sample("helsinki_esplanadi_crossing", step_m=3.0, start_m=45.0, end_m=62.0)
+
+
+@needs_shared("camvid/train/0006R0_f03570.png")
+def test_a_zebra_crossing_on_camvid_is_found_by_its_stripes_and_road_markings_are_not_one():
+    bgr, labels = camvid("train", "0006R0_f03570.png")
+    found = crossing_mask(bgr, labels == ROAD)
+    ys, xs = np.nonzero(found)
+    assert found.sum() > 1000
+    # The zebra lies across the road ahead, right of the middle, below the horizon (rows 150-176 at 320x240).
+    assert 140 < ys.mean() < 185 and 150 < xs.mean() < 260 and ys.min() > 130
+    for split, name in [("train", "0006R0_f03480.png"), ("val", "0016E5_07959.png"), ("val", "0016E5_08085.png")]:
+        bgr, labels = camvid(split, name)  # hatching and parking bays; lane lines, arrows and a cycle lane
+        assert crossing_mask(bgr, labels == ROAD).sum() == 0, name
+
+
+@needs_shared("osm/helsinki.osm.pbf")
+def test_the_simulators_crossing_is_found_and_walkable_matches_the_truth(sim_crossing: list[SimFrame]):
+    hit = union = 0
+    for f in sim_crossing:
+        w = analyse(f.bgr, f.labels, np.ones(f.labels.shape, np.float32), SIM_CAMERA, LEVEL)
+        hit += int((w.walkable & f.walkable).sum())
+        union += int((w.walkable | f.walkable).sum())
+        if f.crossing.sum() > 5000:  # the crossing near: most of it found
+            assert (w.crossing & f.crossing).sum() > 0.6 * f.crossing.sum()
+        assert (w.crossing & ~f.crossing).sum() < 0.05 * max(int(w.crossing.sum()), 1)
+    assert hit / union >= 0.85
+    on_it = [f for f in sim_crossing if f.surface == "crossing"]
+    assert on_it
+    for f in on_it:  # the walker on the crossing stands on a pedestrian surface, and the crossing is in view
+        w = analyse(f.bgr, f.labels, np.ones(f.labels.shape, np.float32), SIM_CAMERA, LEVEL)
+        assert w.on_pedestrian_surface and w.crossing_in_view
+
+
+def test_only_the_cluster_under_the_feet_is_the_region():
+    mask = np.zeros((60, 80), bool)
+    mask[30:, 30:50] = True  # under the feet
+    mask[40:, 0:10] = True  # touching the bottom too, further from the centre
+    mask[5:20, 60:75] = True  # across the road: not touching the bottom
+    region = nearest_region(mask)
+    assert region[59, 40] and not region[59, 5] and not region[10, 70]
+    assert not nearest_region(np.zeros((60, 80), bool)).any()
+
+
+def test_ground_points_project_where_the_camera_sees_them():
+    # The bottom row of a 60 degree view pitched 20 degrees down, 1.7 m up, sees the ground 1.7 / tan(50) ahead.
+    near_m = 1.7 / math.tan(math.radians(50.0))
+    u, v, inside = ground_to_pixels(SIM_CAMERA, LEVEL, np.array([near_m + 0.01, 5.0, 0.5]), np.array([0.0, 1.0, 0.0]))
+    assert inside.tolist() == [True, True, False]
+    assert v[0] == 239 and u[0] == 160
+    assert u[1] > 160  # to the right
+    # Tilted: a plane with a roll sees a point on its right nearer the bottom than the same on its left.
+    roll = math.radians(5.0)
+    n = LEVEL.normal
+    tilted = GroundPlane(
+        (n[0] * math.cos(roll) - n[1] * math.sin(roll), n[0] * math.sin(roll) + n[1] * math.cos(roll), n[2]), 1.7
+    )
+    _, v2, _ = ground_to_pixels(SIM_CAMERA, tilted, np.array([3.0, 3.0]), np.array([-1.0, 1.0]))
+    assert v2[0] != v2[1]
+
+
+def test_polar_ranges_end_at_the_kerb_and_the_rectified_bearing_stays_on_the_sidewalk():
+    # A sidewalk 2 m wide to the right of the walker (the road beyond 1 m to the right), built on the ground.
+    samples = PolarSamples.of(SIM_CAMERA, LEVEL, 5.0, 0.25, 10.0)
+    h, w = 240, 320
+    rows, cols = np.mgrid[0:h, 0:w]
+    c = SIM_CAMERA
+    rays = np.stack([(cols - c.cx_px) / c.fx_px, (rows - c.cy_px) / c.fy_px, np.ones((h, w))], axis=-1)
+    n = np.asarray(LEVEL.normal)
+    down = rays @ n < 0
+    t = np.where(down, -LEVEL.height_m / np.where(down, rays @ n, -1.0), 0.0)
+    _, right_axis = LEVEL.axes()
+    right = (rays * t[..., None]) @ right_axis
+    labels = np.where(down & (right < 1.0), PAVEMENT, ROAD).astype(np.uint8)
+    bgr = np.full((h, w, 3), 90, np.uint8)
+    result = analyse(bgr, labels, np.ones((h, w), np.float32), SIM_CAMERA, LEVEL, route_bearing_deg=20.0)
+    assert result.range_at(0.0) >= 9.5  # straight on along the sidewalk
+    at_20 = result.range_at(20.0)
+    assert 1.0 / math.sin(math.radians(20)) * 0.8 < at_20 < 1.0 / math.sin(math.radians(20)) * 1.25
+    assert result.rectified_bearing_deg < 20.0 and result.range_at(result.rectified_bearing_deg) >= 4.0
+    assert result.on_pedestrian_surface and not result.crossing_in_view
+    assert 0 < result.road_edge_range_m < 4 and result.road_edge_bearing_deg > 0
+    assert rectify(samples.bearings_deg, np.zeros(len(samples.bearings_deg)), 10.0, 4.0) == 10.0  # nothing clear
+    assert rectify(samples.bearings_deg, np.full(len(samples.bearings_deg), 9.0), 80.0, 4.0) == 80.0  # not in view
+
+
+@needs_shared("camvid/val.txt")
+def test_the_network_tells_road_from_pavement_on_real_val_frames(segmenter: Segmenter):
+    matrix = np.zeros((11, 11), np.int64)
+    for image, _ in split_frames(CAMVID, "val")[::10]:
+        bgr, labels = camvid("val", image.name)
+        matrix += confusion(labels, segmenter.segment(bgr).labels)
+    iou = iou_per_class(matrix)
+    assert iou[ROAD] >= 0.9 and iou[PAVEMENT] >= 0.7, iou
+
+
+@needs_shared("camvid/val/0016E5_07959.png")
+def test_on_a_real_sidewalk_the_walker_is_on_pavement_and_the_road_is_to_one_side(segmenter: Segmenter):
+    # Val frames are from the road: the pavement on the left is not under the camera, so nothing is reachable.
+    bgr, _ = camvid("val", "0016E5_07959.png")
+    seg = segmenter.segment(bgr)
+    result = analyse(bgr, seg.labels, seg.probability, SIM_CAMERA, LEVEL)
+    assert not result.on_pedestrian_surface
+    assert result.road_ahead_range_m > 0
+    assert (seg.labels == PAVEMENT).sum() > 2000
+
+
+@pytest.mark.parametrize("content", [None, b"not an onnx model"])
+def test_a_missing_or_corrupt_model_is_one_line_naming_the_file(tmp_path: Path, content: bytes | None):
+    path = tmp_path / "segmentation.onnx"
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(ModelError) as err:
+        load_segmenter(path)
+    assert str(path) in str(err.value) and "\n" not in str(err.value)
