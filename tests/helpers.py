@@ -146,6 +146,23 @@ def start(args: list[str], env: dict[str, str], cwd: Path = REPO_ROOT) -> subpro
     )
 
 
+def assert_bad_model_exits_2(service: str, model: Path, content: bytes | None) -> None:
+    """`wayfinder run SERVICE` with its model at `model` (absent, or holding `content`): exit 2, one line naming it."""
+    if content is not None:
+        model.write_bytes(content)
+    proc = subprocess.run(
+        [*WAYFINDER, "run", service, "--set", f"model={model}"],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={"PATH": "/usr/bin:/bin", "WF_ZENOH_MODE": "peer", "WF_ZENOH_LISTEN": "tcp/127.0.0.1:0"},
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if str(model) in line]
+    assert len(lines) == 1, proc.stderr
+
+
 class LivelinessWatch:
     """Collects PUT/DELETE liveliness events for a rig's services, with waits on a condition."""
 

@@ -3,8 +3,6 @@ ranges; a frame of the wrong size counted, never a crash; a missing or corrupt m
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
@@ -12,7 +10,16 @@ import numpy as np
 import pytest
 import zenoh
 
-from tests.helpers import SHARED_DATA, LivelinessWatch, Watch, bus_env, needs_shared, start, wait_until
+from tests.helpers import (
+    SHARED_DATA,
+    LivelinessWatch,
+    Watch,
+    assert_bad_model_exits_2,
+    bus_env,
+    needs_shared,
+    start,
+    wait_until,
+)
 from wayfinder import registry
 from wayfinder.bus import zenoh_config
 from wayfinder.domain.frames import stereo_pair
@@ -86,16 +93,4 @@ def test_the_bus_and_its_people_are_found_ranged_and_a_bad_frame_is_counted(runt
 
 @pytest.mark.parametrize("content", [None, b"not an onnx model at all"])
 def test_a_missing_or_corrupt_model_exits_2_with_one_line_naming_the_file(tmp_path: Path, content: bytes | None):
-    model = tmp_path / "nanodet_g.onnx"
-    if content is not None:
-        model.write_bytes(content)
-    proc = subprocess.run(
-        [sys.executable, "-m", "wayfinder", "run", "detection", "--set", f"model={model}"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env={"PATH": "/usr/bin:/bin", "WF_ZENOH_MODE": "peer", "WF_ZENOH_LISTEN": "tcp/127.0.0.1:0"},
-    )
-    assert proc.returncode == 2, proc.stderr
-    lines = [line for line in proc.stderr.splitlines() if str(model) in line]
-    assert len(lines) == 1, proc.stderr
+    assert_bad_model_exits_2("detection", tmp_path / "nanodet_g.onnx", content)

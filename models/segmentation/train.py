@@ -151,6 +151,7 @@ def main() -> None:
     parser.add_argument("--hold-out", default="", help="a sequence prefix (e.g. 0006R0) left out and scored")
     parser.add_argument("--out", type=Path, default=None, help="ONNX file written when the last epoch is done")
     parser.add_argument("--device", default="cpu")
+    parser.add_argument("--export-now", action="store_true", help="export the last checkpoint to --out and stop")
     args = parser.parse_args()
 
     torch.set_num_threads(1)
@@ -173,7 +174,7 @@ def main() -> None:
     epoch, history = 0, []
     if last.exists():
         state = torch.load(last, map_location=args.device, weights_only=False)
-        if state["args"] != {k: str(v) for k, v in vars(args).items() if k not in ("out", "device")}:
+        if state["args"] != {k: str(v) for k, v in vars(args).items() if k not in ("out", "device", "export_now")}:
             sys.exit(f"{last} was written with other arguments: {state['args']}")
         model.load_state_dict(state["model"])
         optimiser.load_state_dict(state["optimiser"])
@@ -181,6 +182,11 @@ def main() -> None:
         epoch, history = state["epoch"], state["history"]
         print(f"resumed from {last} after epoch {epoch}", flush=True)
     print(f"{sum(p.numel() for p in model.parameters())} parameters, class weights {weights.cpu().numpy().round(2)}")
+    if args.export_now:
+        if args.out is None:
+            sys.exit("--export-now needs --out")
+        print(f"wrote {args.out} (epoch {epoch}) sha256 {export_onnx(model, args.out)}")
+        return
 
     steps_per_epoch = len(train_images) // args.batch
     while epoch < args.epochs:
@@ -219,7 +225,7 @@ def main() -> None:
             "torch_rng": torch.get_rng_state(),
             "epoch": epoch,
             "history": history,
-            "args": {k: str(v) for k, v in vars(args).items() if k not in ("out", "device")},
+            "args": {k: str(v) for k, v in vars(args).items() if k not in ("out", "device", "export_now")},
         }
         torch.save(state, args.checkpoints / "tmp.pt")
         (args.checkpoints / "tmp.pt").replace(last)

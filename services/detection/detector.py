@@ -17,6 +17,7 @@ import numpy as np
 import onnxruntime as ort  # type: ignore[import-untyped]
 
 from wayfinder.domain.images import FrameError
+from wayfinder.domain.onnx import ModelError, one_line, open_session
 
 # The model's 80 classes in output order (COCO's categories without the 11 unused ids); coco_id indexes this.
 COCO_LABELS: tuple[str, ...] = (
@@ -41,10 +42,6 @@ STD_BGR = np.array([57.375, 57.12, 58.395], np.float32)
 IOU_MAX = 0.6  # NanoDet's NMS threshold
 CANDIDATES_MAX = 1000  # best (anchor, class) pairs kept before NMS, as NanoDet's nms_pre
 DETECTIONS_MAX = 100
-
-
-class ModelError(Exception):
-    """The model file is missing, is not ONNX, or is not this detector's model; str() is one line naming it."""
 
 
 @dataclass(frozen=True)
@@ -158,18 +155,7 @@ def load_detector(path: str | Path, input_size_px: int = 320, intra_op_threads: 
     path = Path(path)
     if input_size_px < 32 or input_size_px % 32:
         raise ValueError(f"input_size_px {input_size_px}: must be a positive multiple of 32")
-    if not path.is_file():
-        raise ModelError(f"{path}: no such model file")
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = intra_op_threads
-    options.inter_op_num_threads = 1
-    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-    options.add_session_config_entry("session.intra_op.allow_spinning", "0")  # idle threads yield the core
-    options.log_severity_level = 3
-    try:
-        session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-    except Exception as exc:
-        raise ModelError(f"{path}: not a loadable ONNX model ({one_line(exc)})") from None
+    session = open_session(path, intra_op_threads)
     inputs = {i.name: i.shape for i in session.get_inputs()}
     outputs = {o.name for o in session.get_outputs()}
     if set(inputs) != {INPUT} or len(inputs[INPUT]) != 4 or not outputs >= {*SCORES, *BOXES}:
@@ -194,8 +180,3 @@ def check_output_shapes(detector: Detector) -> None:
     got = [o.shape for o in outputs]
     if got != want:
         raise ModelError(f"{detector.path}: output shapes {got} at {s}x{s}, expected {want}")
-
-
-def one_line(exc: BaseException, limit: int = 160) -> str:
-    text = " ".join(str(exc).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."

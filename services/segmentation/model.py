@@ -16,14 +16,11 @@ import onnxruntime as ort  # type: ignore[import-untyped]
 
 from services.segmentation.labels import CLASS_NAMES
 from wayfinder.domain.images import FrameError
+from wayfinder.domain.onnx import ModelError, one_line, open_session
 
 INPUT, OUTPUT = "rgb", "logits"
 INPUT_HW = (240, 320)
 OUTPUT_STRIDE = 4
-
-
-class ModelError(Exception):
-    """The model file is missing, is not ONNX, or is not this network; str() is one line naming it."""
 
 
 @dataclass(frozen=True)
@@ -79,21 +76,10 @@ def load_segmenter(path: str | Path, intra_op_threads: int = 1, cuda: bool = Fal
     """The ONNX model at `path` on intra_op_threads threads (one inter-op thread: depth keeps the other core);
     with `cuda` the CUDA provider first where onnxruntime has it."""
     path = Path(path)
-    if not path.is_file():
-        raise ModelError(f"{path}: no such model file")
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = intra_op_threads
-    options.inter_op_num_threads = 1
-    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
-    options.add_session_config_entry("session.intra_op.allow_spinning", "0")  # idle threads yield the core
-    options.log_severity_level = 3
     providers = ["CPUExecutionProvider"]
     if cuda and "CUDAExecutionProvider" in ort.get_available_providers():
         providers.insert(0, "CUDAExecutionProvider")
-    try:
-        session = ort.InferenceSession(str(path), options, providers=providers)
-    except Exception as exc:
-        raise ModelError(f"{path}: not a loadable ONNX model ({one_line(exc)})") from None
+    session = open_session(path, intra_op_threads, providers)
     inputs = {i.name: i.shape for i in session.get_inputs()}
     outputs = {o.name for o in session.get_outputs()}
     if set(inputs) != {INPUT} or OUTPUT not in outputs:
@@ -107,8 +93,3 @@ def load_segmenter(path: str | Path, intra_op_threads: int = 1, cuda: bool = Fal
     if got != want:
         raise ModelError(f"{path}: output shape {got}, expected {want}")
     return segmenter
-
-
-def one_line(exc: BaseException, limit: int = 160) -> str:
-    text = " ".join(str(exc).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
