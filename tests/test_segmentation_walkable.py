@@ -1,6 +1,6 @@
 """Seed 001's walkable area (services/segmentation): zebra crossings by their stripes on CamVid frames and on the
 simulator's crossings, the region reachable from the feet, the ground projection, the polar ranges and the
-rectified bearing; the trained network on real CamVid val frames; its model checks."""
+rectified bearing; the trained network on real CamVid val frames; its model checks; the pipeline's inputs."""
 
 from __future__ import annotations
 
@@ -17,8 +17,11 @@ from services.segmentation.crossings import crossing_mask
 from services.segmentation.ground import Camera, GroundPlane, PolarSamples, ground_to_pixels
 from services.segmentation.labels import PAVEMENT, ROAD, confusion, iou_per_class
 from services.segmentation.model import INPUT_HW, ModelError, Segmenter, load_segmenter
+from services.segmentation.pipeline import FrameSizeError, Pipeline
 from services.segmentation.walkable import analyse, nearest_region, rectify
 from tests.helpers import SHARED_DATA, needs_shared
+from wayfinder.domain.images import fill_bgr
+from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import REPO_ROOT
 
 pytestmark = pytest.mark.unit
@@ -160,3 +163,38 @@ def test_a_missing_or_corrupt_model_is_one_line_naming_the_file(tmp_path: Path, 
     with pytest.raises(ModelError) as err:
         load_segmenter(path)
     assert str(path) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_pipeline_takes_depths_plane_while_fresh_and_the_route_relative_to_the_heading(segmenter: Segmenter):
+    pipeline = Pipeline(segmenter)
+    grid = perception_pb2.ObstacleGrid()
+    grid.header.stamp_ns = 1_000_000_000
+    g = grid.ground
+    g.normal_x, g.normal_y, g.normal_z = LEVEL.normal
+    g.camera_height_m, g.valid = 1.5, True
+    pipeline.depth_grid(grid)
+    plane, from_depth = pipeline.plane(1_500_000_000)
+    assert from_depth and plane.height_m == 1.5
+    plane, from_depth = pipeline.plane(3_000_000_000)  # 2 s later: the configured height and pitch
+    assert not from_depth and plane.height_m == 1.7
+    assert pipeline.route_bearing_deg(1) == 0.0  # no route: straight on
+    state = navigation_pb2.GuidanceState(bearing_to_waypoint_deg=350.0, relative_bearing_deg=-5.0)
+    state.header.stamp_ns = 1_000_000_000
+    pipeline.guidance(state)
+    assert pipeline.route_bearing_deg(1_000_000_000) == -5.0  # no heading yet: routing's own relative bearing
+    pipeline.heading(sensors_pb2.Heading(heading_deg=20.0))
+    assert pipeline.route_bearing_deg(1_000_000_000) == -30.0
+    assert pipeline.route_bearing_deg(9_000_000_000) == 0.0  # stale route
+
+
+@needs_shared("camvid/val/0016E5_07959.png")
+def test_a_frame_message_carries_the_rays_and_a_wrong_aspect_is_refused(segmenter: Segmenter):
+    pipeline = Pipeline(segmenter)
+    bgr = cv2.imread(str(CAMVID / "val" / "0016E5_07959.png"))
+    k = image_pb2.CameraIntrinsics(width_px=480, height_px=360, fx_px=430.0, fy_px=430.0, cx_px=240, cy_px=180)
+    image = fill_bgr(image_pb2.Image(), bgr, "left", k)
+    msg = pipeline.message(pipeline.frame(image, 7, k), 7)
+    assert msg.header.stamp_ns == 7 and len(msg.rays) >= 9 and not msg.plane_from_depth
+    square = fill_bgr(image_pb2.Image(), bgr[:, :360].copy(), "left", k)
+    with pytest.raises(FrameSizeError):
+        pipeline.frame(square, 8, k)
