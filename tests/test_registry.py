@@ -18,7 +18,6 @@ SERVICES_DIR = REPO_ROOT / "services"
 # Producers the registry already declares whose service a later issue builds. A producer leaves
 # this list in the change that adds its service (the test below fails if it stays).
 NOT_YET_BUILT = {
-    "segmentation": "issue 18",
     "dashboard": "issue 19",
 }
 
