@@ -1,10 +1,12 @@
 """Trains the segmentation network (net.py) on CamVid's train split and exports it to ONNX beside this file.
 
-    nice -n 10 .venv/bin/python -m models.segmentation.train --checkpoints /work/seg_ckpt/main
+    nice -n 10 .venv/bin/python -m models.segmentation.train --checkpoints /work/seg_ckpt/main \
+        --out models/segmentation/fast_scnn_camvid.onnx
 
-One thread (torch.set_num_threads(1)), seeded: the same command on the same data gives the same weights. A
-checkpoint is written after every epoch and the run resumes from the last one, so it can span several sittings
-(stop it with Ctrl-C or kill, start it again with the same arguments). Each epoch prints the training loss and
+One thread (torch.set_num_threads(1)), seeded (torch, and numpy per epoch), so that a run can be repeated (not yet
+checked bit for bit: a second full run did not fit the sitting; exporting the same checkpoint twice does give the
+same file). A checkpoint is written after every epoch and the run resumes from the last one, so it can span several
+sittings (stop it with Ctrl-C or kill, start it again with the same arguments). Needs the `train` extra (torch, onnx). Each epoch prints the training loss and
 the val mIoU; the shipped model is the last epoch's, whatever val says (val is not used to choose anything).
 `--hold-out 0006R0` leaves a whole sequence out of training and scores it every epoch. `--data` takes any
 folder laid out like CamVid's (train.txt, val.txt, 11 classes + void 11), which is how a user retrains on their
@@ -144,7 +146,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--data", type=Path, default=Path("../shared/data/camvid"))
     parser.add_argument("--checkpoints", type=Path, required=True, help="folder for checkpoints (outside git)")
-    parser.add_argument("--epochs", type=int, default=80)
+    parser.add_argument("--epochs", type=int, default=60)
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--lr", type=float, default=3e-3)
     parser.add_argument("--seed", type=int, default=18)
@@ -157,7 +159,6 @@ def main() -> None:
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
     torch.manual_seed(args.seed)
-    t0 = time.perf_counter()
     train_pairs = split_frames(args.data, "train")
     held_pairs = [p for p in train_pairs if args.hold_out and p[0].name.startswith(args.hold_out)]
     train_pairs = [p for p in train_pairs if p not in held_pairs]
@@ -189,6 +190,8 @@ def main() -> None:
         return
 
     steps_per_epoch = len(train_images) // args.batch
+    t_sitting = time.perf_counter()
+    earlier_minutes = float(history[-1]["minutes"]) if history else 0.0  # type: ignore[arg-type]  # other sittings
     while epoch < args.epochs:
         rng = np.random.default_rng([args.seed, epoch])
         order = rng.permutation(len(train_images))
@@ -210,7 +213,7 @@ def main() -> None:
         record["val"] = scores(evaluate(model, val_images, val_labels, args.device))
         if held_images:
             record["held_out"] = scores(evaluate(model, held_images, held_labels, args.device))
-        record["minutes"] = round((time.perf_counter() - t0) / 60, 1)
+        record["minutes"] = round(earlier_minutes + (time.perf_counter() - t_sitting) / 60, 1)
         history.append(record)
         held = f" held-out mIoU {record['held_out']['miou']:.3f}" if held_images else ""  # type: ignore[index]
         val = record["val"]
@@ -232,6 +235,18 @@ def main() -> None:
     print(json.dumps(history[-1], indent=1))
     if args.out is not None:
         sha = export_onnx(model, args.out)
+        record = {
+            "command": " ".join(["python -m models.segmentation.train", *sys.argv[1:]]),
+            "seed": args.seed,
+            "epochs": args.epochs,
+            "hold_out": args.hold_out,
+            "train_frames": len(train_images),
+            "minutes_one_thread": history[-1]["minutes"],
+            "onnx_sha256": sha,
+            "last_epoch": history[-1],
+            "val_miou_per_epoch": [round(float(h["val"]["miou"]), 4) for h in history],  # type: ignore[index]
+        }
+        args.out.with_suffix(".training.json").write_text(json.dumps(record, indent=1) + "\n")
         print(f"wrote {args.out} sha256 {sha}")
 
 
