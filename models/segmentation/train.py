@@ -6,8 +6,9 @@
 One thread (torch.set_num_threads(1)), seeded (torch, and numpy per epoch), so that a run can be repeated (not yet
 checked bit for bit: a second full run did not fit the sitting; exporting the same checkpoint twice does give the
 same file). A checkpoint is written after every epoch and the run resumes from the last one, so it can span several
-sittings (stop it with Ctrl-C or kill, start it again with the same arguments). Needs the `train` extra (torch, onnx). Each epoch prints the training loss and
-the val mIoU; the shipped model is the last epoch's, whatever val says (val is not used to choose anything).
+sittings (stop it with Ctrl-C or kill, start it again with the same arguments). Needs the `train` extra (torch,
+onnx). Each epoch prints the training loss and the val mIoU; the shipped model is the last epoch's, whatever val
+says (val is not used to choose anything).
 `--hold-out 0006R0` leaves a whole sequence out of training and scores it every epoch. `--data` takes any
 folder laid out like CamVid's (train.txt, val.txt, 11 classes + void 11), which is how a user retrains on their
 own images. `--device cuda` runs it on a GPU where one is present.
