@@ -195,7 +195,7 @@ TOPICS: tuple[Topic, ...] = (
         "segmentation.walkable",
         "segmentation/walkable",
         perception_pb2.WalkableArea,
-        5,
+        10,
         "segmentation",
         STATE,
         description="walkable ground and path correction",

@@ -1,5 +1,6 @@
 """The segmentation service: moves frames, depth's ground plane, the route's bearing and the heading into the
-pipeline and the walkable area onto the bus. Frames are latest-wins: a slow network drops frames, never lags."""
+pipeline and the walkable area onto the bus. Frames are latest-wins: a slow network drops frames, never lags; and at
+most `rate_hz` of them a second are segmented (by their capture stamps), the rest skipped unread."""
 
 from __future__ import annotations
 
@@ -43,6 +44,8 @@ class Settings(StrictModel):
     opening_px: int = Field(5, ge=1, le=31)
     clear_m: float = Field(4.0, gt=0, le=20)
     max_range_m: float = Field(10.0, gt=1, le=30)
+    # Frames segmented per second at most (by capture stamp; the rest are skipped): the registry's rate.
+    rate_hz: float = Field(registry.topic("segmentation.walkable").rate_hz, gt=0, le=60)
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)  # until depth's plane arrives, as depth's
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
 
@@ -69,10 +72,14 @@ def main(service: Service, settings: Settings) -> None:
         "color": color_image,
     }
     image_of = images[settings.input]
+    interval_ns = int(1e9 / settings.rate_hz)
+    last_ns = [-interval_ns]
 
     def on_frame(frame: Frame) -> None:
         started = time.perf_counter()
         stamp_ns = frame.header.stamp_ns
+        if 0 <= stamp_ns - last_ns[0] < interval_ns:
+            return
         try:
             image, intrinsics = image_of(frame)
             with lock:
@@ -86,6 +93,7 @@ def main(service: Service, settings: Settings) -> None:
             service.errors.add("bad_frame")
             log.warning("bad frame: %s", exc)
             return
+        last_ns[0] = stamp_ns
         frame_ms.observe_ms((time.perf_counter() - started) * 1e3)
         pub.put(msg)
 
