@@ -25,6 +25,10 @@ from wayfinder.settings import RuntimeSettings
 pytestmark = [pytest.mark.realtime, needs_shared("osm/monaco.osm.pbf")]
 
 HEARD_WITHIN_S = 1.5
+# Sonar warnings go on within this much simulated time after the loss: a bollard alongside (a lateral bin) beeps
+# again every lateral_beep_period_s (4 s). On the wall clock that is up to 40 s when the loaded simulator runs at
+# 0.1x, so the wait follows the simulator's clock.
+SONAR_GOES_ON_S = 5.0
 # The straight sidewalk lined with bollards on both sides: the belt's side sensors have one in view all along.
 LINED_WALK = {
     "name": "bollard_lined_walk",
@@ -92,7 +96,18 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
             lost = said(cues, "camera lost", killed_ns)[0]
             assert (lost.header.stamp_ns - killed_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
             assert (lost.header.wall_ns - killed_wall_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
-            wait_until(lambda: sonar_warnings(cues, lost.header.stamp_ns), 10, "sonar warnings after the loss")
+            sonar_by_ns = lost.header.stamp_ns + int(SONAR_GOES_ON_S * 1e9)
+            wait_until(
+                lambda: (
+                    sonar_warnings(cues, lost.header.stamp_ns) or ticks.snapshot()[-1].header.stamp_ns > sonar_by_ns
+                ),
+                120,
+                f"a sonar warning or {SONAR_GOES_ON_S} s of simulated time after the loss",
+            )
+            first = sonar_warnings(cues, lost.header.stamp_ns)
+            assert first and first[0].header.stamp_ns <= sonar_by_ns, (
+                f"no sonar warning within {SONAR_GOES_ON_S} s (simulated) after the loss"
+            )
             procs["depth"] = start(["run", "depth"], env)
             wait_until(lambda: said(cues, "camera back", killed_ns), 40, "the return said")
         finally:
