@@ -183,3 +183,15 @@ def test_a_kerb_seen_ahead_near_the_crossing_is_its_kerb_when_the_position_lags(
     assert "no vehicle seen" in said, said
     nothing_seen = [text for _, text in spoken(walk(14.0, Guidance(), lambda t: [], route=lagging))]
     assert "no vehicle seen" not in nothing_seen  # 9 m off and no kerb in sight: not at it
+
+
+def test_at_the_kerb_a_far_car_approaching_is_told_wait_whatever_distance_it_would_pass_at():
+    """A car 40 m off, closing at 8 m/s, predicted to pass 3 m ahead of the kerb (its far track is a few metres
+    off): at the kerb the user is about to step into its lane, so it is "approaching, wait"; walking along the
+    sidewalk the same car passing 3 m off is no alarm."""
+    car = lambda t: [mover(t, -40.0, 8.0, 3.0)]  # noqa: E731
+    at_kerb = [text for _, text in spoken(walk(4.0, Guidance(), car, route=kerb))]
+    assert "vehicle approaching from the left, wait" in at_kerb, at_kerb
+    assert at_kerb.count("vehicle approaching from the left, wait") == 1
+    walking = [text for _, text in spoken(walk(4.0, Guidance(), car))]
+    assert not [text for text in walking if "wait" in text], walking

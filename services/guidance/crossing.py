@@ -6,7 +6,7 @@ stands at it (the scan takes it out of view and back; the user listens for traff
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from services.guidance.commands import Profile
 from services.guidance.fusion import NS, Hazard
@@ -29,6 +29,22 @@ class CrossingScan:
     vehicle_ns: int = 0
     cleared: bool = False  # "no vehicle seen" said, and no vehicle approaching since
     kerb_said: bool = False  # a kerb or drop ahead was said while standing here
+
+
+def is_traffic(h: Hazard) -> bool:
+    return h.approaching and h.family in ("vehicle", "bicycle")
+
+
+def kerb_traffic(h: Hazard) -> Hazard:
+    """At the kerb, a vehicle or cyclist approaching at any range, whatever its predicted pass distance, is told
+    at once as "approaching, wait": the user is about to step into its lane, so the distance it would pass the
+    kerb at says nothing."""
+    if not is_traffic(h):
+        return h
+    ttc_s = h.ttc_s if h.ttc_s is not None else h.closest_s
+    if ttc_s is None and h.closing_mps is not None and h.closing_mps > 0:
+        ttc_s = h.range_m / h.closing_mps
+    return replace(h, urgent=True, ttc_s=ttc_s, closest_s=h.closest_s if h.closest_s is not None else ttc_s)
 
 
 def crossing_key(s: navigation_pb2.GuidanceState) -> tuple[int, int]:
@@ -91,7 +107,7 @@ class CrossingDrill:
         scan.headings.append((now_ns, heading))
         while now_ns - scan.headings[0][0] > window_ns:
             scan.headings.popleft()
-        if any(h.approaching and h.family in ("vehicle", "bicycle") for h in hazards):
+        if any(is_traffic(h) for h in hazards):
             scan.vehicle_ns, scan.cleared = now_ns, False  # a clear said before this one no longer holds
         quiet = now_ns - max(scan.at_kerb_ns, scan.vehicle_ns) >= window_ns
         turns = [h for _, h in scan.headings]

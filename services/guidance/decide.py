@@ -14,7 +14,7 @@ from typing import Any
 from services.guidance import commands
 from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Category, Controls, Profile
-from services.guidance.crossing import CROSSING_ADVICE, CrossingDrill
+from services.guidance.crossing import CROSSING_ADVICE, CrossingDrill, kerb_traffic
 from services.guidance.degraded import DEFAULT_INPUTS, InputHealth, InputSpec, Notice
 from services.guidance.fusion import Hazard, Tracker, fuse
 from services.guidance.priority import BeepTarget, beep_targets, speech_order
@@ -129,6 +129,8 @@ class Guidance:
         vision = [m for name, m in self._obstacles.items() if self._health.fresh(name, now_ns)]
         sonar = self._sonar if self._health.fresh("sonar", now_ns) else None
         tracked = self._tracker.update(fuse(vision, sonar), now_ns)
+        if self._crossing.at_kerb is not None:
+            tracked = [kerb_traffic(h) for h in tracked]
         hazards = self.hazards = [h for h in tracked if h.range_m <= self.profile.warning_range_m or h.urgent]
         clear = self._crossing.update(self._state, hazards, now_ns)
         if clear is not None:
