@@ -26,6 +26,8 @@ from wayfinder.msgs import audio_pb2, navigation_pb2, sensors_pb2
 CROSSING_PHRASE = "Crossing ahead: stop at the kerb, then look left and right"
 BEFORE_KERB_M = 12.0  # the walk starts this far before the crossing
 TRACK_MATCH_M = 1.5
+TRACK_MATCH_SHARE = 0.15  # farther off, a track within this share of the mover's range is it (a far mover's
+# range from where it meets the ground is good to a few metres at 30 m)
 MOVER_KEYS = ("id", "kind", "first_seen_s", "first_tracked_s", "tracked_range_m", "tracked_ttca_s", "min_distance_m")
 
 
@@ -95,7 +97,7 @@ def _note_first(first: dict[int, dict], sim: Simulation, tracks) -> None:
             continue
         for o in tracks.obstacles:
             x, z = o.range_m * math.sin(math.radians(o.bearing_deg)), o.range_m * math.cos(math.radians(o.bearing_deg))
-            if math.dist((x, z), s.nearest_xz_m) <= TRACK_MATCH_M:
+            if math.dist((x, z), s.nearest_xz_m) <= max(TRACK_MATCH_M, TRACK_MATCH_SHARE * s.range_m):
                 first[s.object_id] = {
                     "first_tracked_s": round(sim.t_s, 2),
                     "tracked_range_m": round(s.range_m, 2),

@@ -36,6 +36,7 @@ NIS_WEIGHT = 0.2
 # run at 20-57 while standing at a kerb; a car passing there at 2-8.
 MOVING_NIS_MAX = 12.0
 MOVING_CHI2 = 9.21  # chi-square, 2 degrees of freedom, 99 %: a standing thing is called moving 1 time in 100
+MOVING_BY_FIX_CHI2 = 4.61  # 90 %
 # Stereo range noise grows with the square of the range (sigma_z = z^2 sigma_d / (f B)); 0.25 px of disparity.
 DISPARITY_SIGMA_PX = 0.25
 
@@ -152,13 +153,20 @@ class GroundFilter:
         return float(math.hypot(self.x[2], self.x[3]))
 
     @property
+    def fits(self) -> bool:
+        """Its fixes fit its constant-velocity motion."""
+        return self.nis is None or self.nis <= MOVING_NIS_MAX
+
+    @property
     def moving(self) -> bool:
+        return self.moving_beyond(MOVING_CHI2)
+
+    def moving_beyond(self, chi2: float) -> bool:
         """Faster over ground than a standing thing, beyond the filter's own doubt (the velocity's Mahalanobis
-        distance from zero: a range rate is well measured when the bearing is not, and vice versa), and with fixes
-        that fit its motion."""
+        distance from zero above `chi2`: a range rate is well measured when the bearing is not, and vice versa), and
+        with fixes that fit its motion."""
         v = self.x[2:]
-        fits = self.nis is None or self.nis <= MOVING_NIS_MAX
-        return fits and self.speed_mps > MOVING_MPS and float(v @ np.linalg.solve(self.p[2:, 2:], v)) > MOVING_CHI2
+        return self.fits and self.speed_mps > MOVING_MPS and float(v @ np.linalg.solve(self.p[2:, 2:], v)) > chi2
 
 
 @dataclass(frozen=True)
@@ -239,16 +247,21 @@ class GroundTrack:
     def confirmed(self) -> bool:
         return self.hits >= MIN_HITS
 
+    # Its fixes are changes in a view that stood still: the image says something moves there, so its velocity
+    # need be only 90 % sure not zero (a car 30 m off, ranged on the ground to +-2.5 m, is 99 % sure 0.3 s later).
+    moves_by_fix: bool = False
+
     @property
     def moving(self) -> bool:
-        return self.confirmed and self.filter.moving
+        return self.confirmed and self.filter.moving_beyond(MOVING_BY_FIX_CHI2 if self.moves_by_fix else MOVING_CHI2)
 
 
 class PointTracker:
     """Class-agnostic tracks of ground positions; `step` with one frame's fixes."""
 
-    def __init__(self, odometry: Odometry) -> None:
+    def __init__(self, odometry: Odometry, moves_by_fix: bool = False) -> None:
         self.odometry = odometry
+        self.moves_by_fix = moves_by_fix
         self.tracks: list[GroundTrack] = []
         self._next_id = 1
 
@@ -276,7 +289,11 @@ class PointTracker:
             f = fixes[i]
             self.tracks.append(
                 GroundTrack(
-                    self._next_id, GroundFilter(*points[i], covs[i], f.stamp_ns), last_ns=f.stamp_ns, source=f.source
+                    self._next_id,
+                    GroundFilter(*points[i], covs[i], f.stamp_ns),
+                    last_ns=f.stamp_ns,
+                    source=f.source,
+                    moves_by_fix=self.moves_by_fix,
                 )
             )
             self._next_id += 1

@@ -31,6 +31,7 @@ from services.detection.ground_tracks import (
 from services.detection.motion import Ego, MotionConfig, MotionPath, rotation_homography
 from services.detection.ranging import Placed, StereoRanger, depth_from_image, place
 from services.detection.sort import Sort
+from services.detection.still_movers import Camera, StillMovers
 from wayfinder.domain.images import FrameError, image_array
 from wayfinder.domain.rig import STEREO_BASELINE_M, up_from_pitch
 from wayfinder.domain.stereo import Intrinsics, disparity_range
@@ -38,7 +39,7 @@ from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb
 
 BGR8 = image_pb2.PIXEL_FORMAT_BGR8
 # Ids of class-agnostic tracks start here, so they never meet the detector's: depth's obstacles, moving regions.
-DEPTH_ID0, MOTION_ID0 = 1_000_000, 2_000_000
+DEPTH_ID0, MOTION_ID0, FAR_ID0 = 1_000_000, 2_000_000, 3_000_000
 DEFAULT_F_B_PX_M = 208.0 * STEREO_BASELINE_M  # the simulator's 320x240 camera, 60 degrees vertical
 NO_BASELINE_SIGMA_M = 0.3  # an RGB-D range: a D435's error at a few metres
 SAME_OBJECT_M = 1.5
@@ -46,6 +47,10 @@ DEPTH_BIN_BEARING_SIGMA_DEG = 8.0  # a 25-degree sector's centre: its width / sq
 FRESH_NS = 300_000_000  # a class-agnostic track not measured for this long is not published
 # A track passing farther than this from the user is not on a collision course: no time to collision.
 COLLISION_M = 1.5
+# A far mover's foot row: the horizontal edge at or just below its lowest changed pixels.
+FOOT_ROW_SIGMA_PX = 1.0
+# Taller than a bus at the range where it meets the ground: the edge of a building against the sky, not a mover.
+FAR_MOVER_HEIGHT_MAX_M = 4.0
 # Depth's bins that are not for tracking: drop-offs and head-level hazards are static by nature.
 _TRACKED_BANDS = (perception_pb2.HEIGHT_BAND_BODY, perception_pb2.HEIGHT_BAND_FULL)
 
@@ -61,6 +66,10 @@ class Config:
     # static straight_sidewalk walk, a "mover" in half of the frames).
     depth_tracks: bool = False
     mount_pitch_deg: float = 20.0  # the camera's tilt down on the helmet (as depth's): the axis the head turns about
+    # Far movers while the user stands (a car 30 m off at a kerb), ranged where they meet the ground: the camera's
+    # height above it (as depth's first guess) and the pitch above.
+    still_movers: bool = True
+    camera_height_m: float = 1.7
 
 
 @dataclass(frozen=True)
@@ -73,6 +82,7 @@ class Seen:
     sigma_m: Sequence[float]
     f_b_px_m: float  # the camera's focal length x baseline; 0 for a mono camera
     moving: Sequence[Fix] = ()  # seed 004's moving regions that have a range
+    far: Sequence[Fix] = ()  # far movers seen while standing, ranged on the ground
 
 
 @dataclass
@@ -93,7 +103,9 @@ class Perception:
         self.sort = Sort()
         self.depth_tracks = PointTracker(self.odometry)
         self.motion_tracks = PointTracker(self.odometry)
+        self.far_tracks = PointTracker(self.odometry, moves_by_fix=True)
         self._motion_path: MotionPath | None = None
+        self._still = StillMovers()
         self._classified: dict[int, _Classified] = {}
         self._rangers: dict[tuple[float, float, float], StereoRanger] = {}
         self._f_b_px_m = DEFAULT_F_B_PX_M  # the stereo camera's, once a pair has come
@@ -164,7 +176,8 @@ class Perception:
             placed.append(place(box, forward_of(box) if i < self.config.max_ranged else 0.0, k))
         sigma_m = [self._sigma_m(p.range_m, k) for p in placed]
         moving = self._moving_regions(bgr, k, stamp_ns, forward_of) if self.config.motion_path else []
-        return Seen(stamp_ns, kept, placed, sigma_m, k.fx * k.baseline_m, moving)
+        far = self._far_movers(bgr, k, stamp_ns) if self.config.still_movers else []
+        return Seen(stamp_ns, kept, placed, sigma_m, k.fx * k.baseline_m, moving, far)
 
     @staticmethod
     def _sigma_m(range_m: float, k: Intrinsics) -> float:
@@ -197,6 +210,40 @@ class Perception:
                 fixes.append(Fix(p.bearing_deg, p.range_m, stamp_ns, self._sigma_m(p.range_m, k), i))
         return fixes
 
+    def _far_movers(self, bgr: np.ndarray, k: Intrinsics, stamp_ns: int) -> list[Fix]:
+        """Regions that changed while the user stood, beyond the stereo paths' reach, ranged on the ground."""
+        c = self._still.config
+        h, w = bgr.shape[:2]
+        sx, sy = w / c.width_px, h / c.height_px
+        small = (
+            bgr
+            if (w, h) == (c.width_px, c.height_px)
+            else cv2.resize(bgr, (c.width_px, c.height_px), interpolation=cv2.INTER_AREA)
+        )
+        km = _scaled(k, sx, sy)
+        camera = Camera(
+            km[0, 0], km[1, 1], km[0, 2], km[1, 2], self.config.camera_height_m, self.config.mount_pitch_deg
+        )
+        speed = math.hypot(self.odometry.vx_mps, self.odometry.vy_mps)
+        if not self.odometry.has_headings:
+            return []
+        regions = self._still.step(
+            small,
+            stamp_ns,
+            self.odometry.heading_at(stamp_ns),
+            lambda a, b: rotation_homography(km, self._up, b - a),
+            speed,
+        )
+        fixes = []
+        for i, r in enumerate(regions):
+            ground = camera.ground_range_m(*r.foot_px)
+            if ground is None or not c.min_range_m <= ground[1] <= c.max_range_m:
+                continue
+            bearing, range_m = ground
+            if (r.box_px[3] - r.box_px[1]) * range_m / camera.fy_px <= FAR_MOVER_HEIGHT_MAX_M:
+                fixes.append(Fix(bearing, range_m, stamp_ns, camera.range_sigma_m(range_m, FOOT_ROW_SIGMA_PX), i))
+        return fixes
+
     def _ego(self, prev_ns: int | None, stamp_ns: int, k: Intrinsics, sx: float, sy: float) -> Ego | None:
         """The camera's motion between two frames, from the heading history and the walker's speed; None before
         the IMU's heading has come."""
@@ -204,7 +251,7 @@ class Perception:
             return None
         turned = self.odometry.heading_at(stamp_ns) - self.odometry.heading_at(prev_ns)
         walked = math.hypot(self.odometry.vx_mps, self.odometry.vy_mps) * max(0, stamp_ns - prev_ns) * 1e-9
-        km = np.array([[k.fx / sx, 0, (k.cx + 0.5) / sx - 0.5], [0, k.fy / sy, (k.cy + 0.5) / sy - 0.5], [0, 0, 1]])
+        km = _scaled(k, sx, sy)
         return Ego(rotation_homography(km, self._up, turned), walked, k.fx / sx)
 
     def track(self, seen: Seen) -> None:
@@ -212,6 +259,8 @@ class Perception:
             self._f_b_px_m = seen.f_b_px_m
         if self.config.motion_path:
             self.motion_tracks.step(seen.moving, seen.stamp_ns)
+        if self.config.still_movers:
+            self.far_tracks.step(seen.far, seen.stamp_ns)
         tracks = self.sort.step([(b.x0_px, b.y0_px, b.x1_px, b.y1_px) for b in seen.boxes])
         alive = set()
         for t in tracks:
@@ -261,6 +310,9 @@ class Perception:
         moving = [t for t in self.motion_tracks.tracks if t.moving and stamp_ns - t.last_ns <= FRESH_NS]
         for t in moving:
             self._class_agnostic(out, t, MOTION_ID0, stamp_ns)
+        for t in self.far_tracks.tracks:
+            if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
+                self._class_agnostic(out, t, FAR_ID0, stamp_ns)
         for t in self.depth_tracks.tracks:
             if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
                 self._class_agnostic(out, t, DEPTH_ID0, stamp_ns)
@@ -296,6 +348,11 @@ def _near_any(t: GroundTrack, others: Sequence[GroundTrack], stamp_ns: int) -> b
     """Whether another track is at about the same place: one object seen by two paths is published once."""
     x, _ = t.filter.predicted(stamp_ns)
     return any(math.hypot(*(o.filter.predicted(stamp_ns)[0][:2] - x[:2])) <= SAME_OBJECT_M for o in others)
+
+
+def _scaled(k: Intrinsics, sx: float, sy: float) -> np.ndarray:
+    """The camera matrix of an image scaled down by (sx, sy)."""
+    return np.array([[k.fx / sx, 0, (k.cx + 0.5) / sx - 0.5], [0, k.fy / sy, (k.cy + 0.5) / sy - 0.5], [0, 0, 1]])
 
 
 def _intrinsics(k: image_pb2.CameraIntrinsics) -> Intrinsics:

@@ -39,6 +39,8 @@ class Settings(StrictModel):
     motion_path: bool = True  # seed 004's moving regions (any texture, any class), ranged and tracked
     depth_tracks: bool = False  # depth's bins tracked as objects (a bin is not one: see pipeline.Config)
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)  # the camera's tilt on the helmet, as depth's
+    still_movers: bool = True  # far movers while the user stands (a car 30 m off at a kerb), ranged on the ground
+    camera_height_m: float = Field(1.7, gt=0.3, le=2.5)  # the camera above the ground, as depth's first guess
 
 
 def main(service: Service, settings: Settings) -> None:
@@ -55,6 +57,8 @@ def main(service: Service, settings: Settings) -> None:
         motion_path=settings.motion_path,
         depth_tracks=settings.depth_tracks,
         mount_pitch_deg=settings.mount_pitch_deg,
+        still_movers=settings.still_movers,
+        camera_height_m=settings.camera_height_m,
     )
     perception = Perception(config, detector)
     pub = service.publisher(registry.topic("detection.obstacles"))
