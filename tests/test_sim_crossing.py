@@ -396,3 +396,16 @@ def test_the_table_says_tracking_is_undefined_with_no_mover_in_view():
     report = evaluation.report()
     assert report["tracking"]["mota"] is None
     assert "MOTA n/a, IDF1 0.000, 0 id switches, 1 false" in format_table({"walk": report})
+
+
+def test_a_track_beyond_the_tracking_truths_range_is_not_scored_false():
+    frame_ns = 66_000_000
+    truth = [movers.MotFrame(k * frame_ns, (1,), np.array([[0.0, 5.0]])) for k in range(10)]
+    far = np.array([[0.1, 5.0], [-8.0, 30.0]])  # the mover, and a car tracked 31 m off
+    near = np.array([[0.1, 5.0], [-3.0, 8.0]])  # the mover, and a false track 8.5 m off
+    score = movers.mot_score(truth, [movers.MotFrame(k * frame_ns, (7, 8), far) for k in range(10)])
+    assert score["num_false_positives"] == 0 and score["mota"] == 1.0
+    assert (
+        movers.mot_score(truth, [movers.MotFrame(k * frame_ns, (7, 8), near) for k in range(10)])["num_false_positives"]
+        == 10
+    )

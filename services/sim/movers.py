@@ -149,7 +149,7 @@ def mot_score(truth: list[MotFrame], tracks: list[MotFrame], max_distance_m: flo
     """CLEAR-MOT and identity scores of `tracks` against `truth` frames (each against the latest tracks from a
     frame captured at or before it, within TRACKS_HELD_NS: a tracker that skips a frame leaves the user its last
     picture; a truth frame with none is all misses; a track within `max_distance_m` of a static thing that no
-    moving object takes is left out: tracking a pole is not wrong)."""
+    moving object takes is left out: tracking a pole is not wrong; so is one beyond the truth's range)."""
     ordered = sorted(tracks, key=lambda f: f.stamp_ns)
     stamps = [f.stamp_ns for f in ordered]
     acc = mm.MOTAccumulator(auto_id=True)
@@ -159,7 +159,10 @@ def mot_score(truth: list[MotFrame], tracks: list[MotFrame], max_distance_m: flo
         k = bisect.bisect_right(stamps, gt.stamp_ns) - 1
         held = k >= 0 and gt.stamp_ns - stamps[k] <= TRACKS_HELD_NS
         hyp = ordered[k] if held else MotFrame(gt.stamp_ns, (), none)
-        keep = _not_static(hyp.xz_m, gt.xz_m, gt.ignore_xz_m, max_d2)
+        # The truth is the movers within MOT_RANGE_M: a track beyond it (and beyond matching one at its edge) is
+        # outside the scored region, not a false one (the car tracked 30 m off at the kerb).
+        within = (hyp.xz_m**2).sum(axis=1) <= (MOT_RANGE_M + max_distance_m) ** 2 if len(hyp.xz_m) else np.ones(0, bool)
+        keep = _not_static(hyp.xz_m, gt.xz_m, gt.ignore_xz_m, max_d2) & within
         ids = [i for i, k in zip(hyp.ids, keep, strict=True) if k]
         d = mm.distances.norm2squared_matrix(gt.xz_m.reshape(-1, 2), hyp.xz_m[keep].reshape(-1, 2), max_d2=max_d2)
         acc.update(list(gt.ids), ids, d)
