@@ -81,7 +81,7 @@ def test_a_car_sized_patch_closing_at_30_m_is_found_where_it_is_and_ranged_on_th
         near = [r for r in regions if abs(r.foot_px[0] - x) < 12 and abs(r.foot_px[1] - row) <= 3]
         hits += bool(near)
         for r in near:
-            bearing, range_m = CAMERA.ground_range_m(*r.foot_px)
+            _, range_m = CAMERA.ground_range_m(*r.foot_px)
             assert abs(range_m - (30.0 - 8.0 * i * FRAME_NS / 1e9)) < 8.0
     assert hits >= 10, f"found in {hits} of 12 frames"
 

@@ -205,3 +205,17 @@ def test_a_frame_is_placed_with_the_heading_at_its_capture_while_the_head_turns(
     (track,) = tracks
     assert track.filter.x[:2] == pytest.approx([0.0, 3.0], abs=0.05)
     assert not track.moving
+
+
+def test_a_moving_regions_nearest_part_is_its_column_of_largest_disparity():
+    """A box over a far plane (5 px) with a near object (20 px) in its right quarter: its nearest part is that
+    object's column and depth, not the box centre at the plane's."""
+    left, right = _pair(5.0)
+    near_left, near_right = _pair(20.0)
+    left[:, 170:200], right[:, 150:180] = near_left[:, 170:200], near_right[:, 150:180]
+    ranger = StereoRanger(K, 48)
+    column, forward = ranger.nearest((100, 50, 200, 200), left, right)
+    assert 168 <= column <= 200
+    assert forward == pytest.approx(K.fx * K.baseline_m / 20.0, rel=0.1)
+    assert ranger.forward_m((100, 50, 200, 200), left, right) == pytest.approx(K.fx * K.baseline_m / 5.0, rel=0.1)
+    assert ranger.nearest((0, 0, 2, 2), left, right) == (1.0, 0.0)

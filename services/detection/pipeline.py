@@ -146,7 +146,13 @@ class Perception:
         ranger = self._rangers.get(key) or self._rangers.setdefault(
             key, StereoRanger(k, disparity_range(k.fx, k.baseline_m, self.config.nearest_m))
         )
-        return self._measure(left, k, pair.header.stamp_ns, lambda box: ranger.forward_m(box, left, right))
+        return self._measure(
+            left,
+            k,
+            pair.header.stamp_ns,
+            lambda box: ranger.forward_m(box, left, right),
+            lambda box: ranger.nearest(box, left, right),
+        )
 
     def rgbd(self, frame: image_pb2.DepthFrame) -> Seen:
         color = image_array(frame.color, BGR8)
@@ -166,7 +172,10 @@ class Perception:
         k: Intrinsics,
         stamp_ns: int,
         forward_of: Callable[[tuple[float, float, float, float]], float],
+        nearest_of: Callable[[tuple[float, float, float, float]], tuple[float, float]] | None = None,
     ) -> Seen:
+        """`forward_of` ranges a detector's box; `nearest_of` gives a moving region's nearest column and its depth
+        (by default, the box centre at `forward_of`'s depth)."""
         boxes = [] if self.detector is None else self.detector.detect(bgr, self.config.score_min)
         kept = [b for b in boxes if b.label in COCO_HAZARDS]
         kept.sort(key=lambda b: -(b.x1_px - b.x0_px) * (b.y1_px - b.y0_px))
@@ -175,7 +184,9 @@ class Perception:
             box = (b.x0_px, b.y0_px, b.x1_px, b.y1_px)
             placed.append(place(box, forward_of(box) if i < self.config.max_ranged else 0.0, k))
         sigma_m = [self._sigma_m(p.range_m, k) for p in placed]
-        moving = self._moving_regions(bgr, k, stamp_ns, forward_of) if self.config.motion_path else []
+        if nearest_of is None:
+            nearest_of = lambda box: ((box[0] + box[2]) / 2, forward_of(box))  # noqa: E731
+        moving = self._moving_regions(bgr, k, stamp_ns, nearest_of) if self.config.motion_path else []
         far = self._far_movers(bgr, k, stamp_ns) if self.config.still_movers else []
         return Seen(stamp_ns, kept, placed, sigma_m, k.fx * k.baseline_m, moving, far)
 
@@ -188,10 +199,11 @@ class Perception:
         bgr: np.ndarray,
         k: Intrinsics,
         stamp_ns: int,
-        forward_of: Callable[[tuple[float, float, float, float]], float],
+        nearest_of: Callable[[tuple[float, float, float, float]], tuple[float, float]],
     ) -> list[Fix]:
-        """Seed 004's regions that move against the background, at 320x240, each ranged by the depth under it in
-        the full frame; a region without a range is left out (it cannot be placed on the ground)."""
+        """Seed 004's regions that move against the background, at 320x240, each placed at its nearest part by the
+        depth under it in the full frame; a region without a range is left out (it cannot be placed on the
+        ground)."""
         c = MotionConfig()
         if self._motion_path is None:
             self._motion_path = MotionPath(c)
@@ -205,7 +217,8 @@ class Perception:
         for i, r in enumerate(self._motion_path.step(gray, stamp_ns, ego)):
             x0, y0, x1, y1 = r.box_px
             box = (x0 * sx, y0 * sy, x1 * sx, y1 * sy)
-            p = place(box, forward_of(box), k)
+            column, forward = nearest_of(box)
+            p = place(box, forward, k, column)
             if p.range_m > 0:
                 fixes.append(Fix(p.bearing_deg, p.range_m, stamp_ns, self._sigma_m(p.range_m, k), i))
         return fixes

@@ -20,6 +20,7 @@ ROI_X = (0.25, 0.75)
 ROI_Y = (0.45, 0.9)
 MIN_VALID_SHARE = 0.15  # fewer valid pixels than this in the strip: no range
 BLOCK_PAD_PX = 4
+NEAREST_PERCENTILE = 80.0
 
 
 @dataclass(frozen=True)
@@ -31,21 +32,27 @@ class Placed:
     forward_m: float  # depth along the optical axis; 0 when unknown
 
 
-def roi(box: tuple[float, float, float, float], width_px: int, height_px: int) -> tuple[int, int, int, int]:
-    """Pixel bounds (x0, y0, x1, y1) of the box's lower middle part, clipped to the image, at least 2x2."""
+def roi(
+    box: tuple[float, float, float, float], width_px: int, height_px: int, span_x: tuple[float, float] = ROI_X
+) -> tuple[int, int, int, int]:
+    """Pixel bounds (x0, y0, x1, y1) of the box's lower middle part (its columns `span_x`, fractions of its width),
+    clipped to the image, at least 2x2."""
     x0, y0, x1, y1 = box
     w, h = x1 - x0, y1 - y0
-    a = int(np.clip(math.floor(x0 + ROI_X[0] * w), 0, width_px - 2))
-    b = int(np.clip(math.ceil(x0 + ROI_X[1] * w), a + 2, width_px))
+    a = int(np.clip(math.floor(x0 + span_x[0] * w), 0, width_px - 2))
+    b = int(np.clip(math.ceil(x0 + span_x[1] * w), a + 2, width_px))
     c = int(np.clip(math.floor(y0 + ROI_Y[0] * h), 0, height_px - 2))
     d = int(np.clip(math.ceil(y0 + ROI_Y[1] * h), c + 2, height_px))
     return a, c, b, d
 
 
-def place(box: tuple[float, float, float, float], forward_m: float, k: Intrinsics) -> Placed:
-    """Bearing of the box's centre column; range, width and height at the given depth (0: unknown)."""
+def place(
+    box: tuple[float, float, float, float], forward_m: float, k: Intrinsics, column_px: float | None = None
+) -> Placed:
+    """Bearing of the box's centre column (or of `column_px`); range, width and height at the given depth
+    (0: unknown)."""
     x0, y0, x1, y1 = box
-    u = (x0 + x1) / 2
+    u = (x0 + x1) / 2 if column_px is None else column_px
     bearing = math.degrees(math.atan2(u - k.cx, k.fx))
     if forward_m <= 0 or not math.isfinite(forward_m):
         return Placed(bearing, 0.0, 0.0, 0.0, 0.0)
@@ -79,19 +86,46 @@ class StereoRanger:
 
     def forward_m(self, box: tuple[float, float, float, float], left: np.ndarray, right: np.ndarray) -> float:
         """Median depth over the box's lower middle part; 0 when too little of it matches."""
+        patch = self._disparity(box, left, right, ROI_X)
+        valid = patch[np.isfinite(patch) & (patch > 0)]
+        if valid.size < MIN_VALID_SHARE * patch.size or self.k.baseline_m <= 0:
+            return 0.0
+        return float(self.k.fx * self.k.baseline_m / np.median(valid))
+
+    def nearest(
+        self, box: tuple[float, float, float, float], left: np.ndarray, right: np.ndarray
+    ) -> tuple[float, float]:
+        """(column, depth) of the box's nearest part: the columns whose median disparity over the box's lower rows
+        is largest. A car passing a metre away fills half the frame, and its box centre is metres from its nearest
+        point; (box centre, 0) when too little matches."""
+        full = (0.0, 1.0)
+        x0 = roi(box, left.shape[1], left.shape[0], full)[0]
+        patch = self._disparity(box, left, right, full)
+        ok = np.isfinite(patch) & (patch > 0)
+        counts = ok.sum(axis=0)
+        if ok.sum() < MIN_VALID_SHARE * patch.size or self.k.baseline_m <= 0:
+            return (box[0] + box[2]) / 2, 0.0
+        columns = np.where(counts >= max(2, patch.shape[0] // 4))[0]
+        if not len(columns):
+            return (box[0] + box[2]) / 2, 0.0
+        medians = np.array([np.median(patch[ok[:, j], j]) for j in columns])
+        # The nearest fifth of the columns, not the one nearest: a column at an occluding edge can match wrong.
+        near = medians >= np.percentile(medians, NEAREST_PERCENTILE)
+        return x0 + float(np.median(columns[near])), float(self.k.fx * self.k.baseline_m / np.median(medians[near]))
+
+    def _disparity(
+        self, box: tuple[float, float, float, float], left: np.ndarray, right: np.ndarray, span_x: tuple[float, float]
+    ) -> np.ndarray:
+        """The disparity over the box's lower rows and the columns `span_x` (fractions of its width)."""
         h, w = left.shape[:2]
-        a, c, b, d = roi(box, w, h)
+        a, c, b, d = roi(box, w, h, span_x)
         pad = self.matcher.num_disparities + BLOCK_PAD_PX
         lo = max(0, a - pad)
         top, bottom = max(0, c - BLOCK_PAD_PX), min(h, d + BLOCK_PAD_PX)
         # SGBM needs a strip wider than its search (narrower ones crash OpenCV): widen to the right.
         end = min(w, max(b, lo + pad + BLOCK_PAD_PX))
         if end - lo <= pad:
-            return 0.0
+            return np.zeros((d - c, b - a), np.float32)
         disp = self.matcher.disparity(left[top:bottom, lo:end], right[top:bottom, lo:end])
         # Columns nearer the strip's left edge than the search range cannot see their whole match: only the ROI.
-        patch = disp[c - top : d - top, a - lo : b - lo]
-        valid = patch[np.isfinite(patch) & (patch > 0)]
-        if valid.size < MIN_VALID_SHARE * patch.size or self.k.baseline_m <= 0:
-            return 0.0
-        return float(self.k.fx * self.k.baseline_m / np.median(valid))
+        return disp[c - top : d - top, a - lo : b - lo]
