@@ -22,10 +22,10 @@ from scipy.spatial import cKDTree
 
 from bench.common import percentiles_ms, write_results
 from bench.street_grid import write_grid
-from services.routing.graph import haversine_m, load_graph
 from services.routing.mapbuild import build_map
 from services.routing.profile import load_profile
 from services.routing.search import Router
+from wayfinder.domain.walk_graph import haversine_m, load_graph
 
 OSM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "osm"
 WARM_UP = (

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from services.routing import osm_tags
-from services.routing.graph import MapError, load_graph, save_graph
 from services.routing.mapbuild import MAPS_DIR, build_map, default_output
-from services.routing.names import normalize
 from services.routing.profile import ProfileError, load_profile
 from services.routing.route_result import InstructionKind as K
 from services.routing.route_result import to_proto
 from services.routing.search import UNREACHABLE, Router
+from wayfinder.domain.place_names import normalize
+from wayfinder.domain.walk_graph import MapError, load_graph, save_graph
 
 pytestmark = pytest.mark.unit
 

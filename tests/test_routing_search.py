@@ -12,12 +12,12 @@ import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from services.routing.graph import haversine_m, load_graph
 from services.routing.instructions import STAGE_GAP_M
 from services.routing.mapbuild import MapBuildReport, build_map
 from services.routing.profile import load_profile
 from services.routing.search import UNREACHABLE, Router
 from tests.helpers import bound_s, needs_shared
+from wayfinder.domain.walk_graph import haversine_m, load_graph
 
 OSM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "osm"
 MAPS = ("monaco", "helsinki")

@@ -15,7 +15,6 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import pytest
 
-from services.routing.graph import load_graph
 from services.routing.instruction_text import BEAR_MAX_DEG, street
 from services.routing.mapbuild import build_map
 from services.routing.route_result import InstructionKind as K
@@ -23,6 +22,7 @@ from services.routing.route_result import RouteResult
 from services.routing.search import Router
 from services.routing.streets import followed_streets
 from tests.helpers import needs_shared
+from wayfinder.domain.walk_graph import load_graph
 
 LAT0, LON0 = 47.0, 15.0
 M_LAT = math.radians(1) * 6_371_008.8

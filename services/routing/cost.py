@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from services.routing import osm_tags as t
-from services.routing.graph import WalkGraph
 from services.routing.profile import Profile
+from wayfinder.domain.walk_graph import WalkGraph
 
 PEDESTRIAN_SCORE = {
     "footway": 1.0,

@@ -9,8 +9,8 @@ from dataclasses import replace
 import numpy as np
 
 from services.routing import osm_tags as t
-from services.routing.graph import WalkGraph
 from services.routing.route_result import Instruction, InstructionKind, Leg
+from wayfinder.domain.walk_graph import WalkGraph
 
 BEAR_MAX_DEG = 55.0  # below: bear, above: turn
 COMPASS = ("north", "north-east", "east", "south-east", "south", "south-west", "west", "north-west")

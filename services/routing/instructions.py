@@ -24,10 +24,10 @@ import numpy as np
 
 from services.routing import instruction_text as say
 from services.routing import osm_tags as t
-from services.routing.graph import WalkGraph, haversine_m
 from services.routing.instruction_text import BEAR_MAX_DEG
 from services.routing.route_result import Instruction, InstructionKind, Leg, Waypoint
 from wayfinder.domain.geo import heading_of, wrap_deg
+from wayfinder.domain.walk_graph import WalkGraph, haversine_m
 
 WINDOW_M = 8.0
 STRAIGHT_MAX_DEG = 20.0  # below: no instruction

@@ -1,8 +1,8 @@
 """Build the walking graph file from an OSM extract: keep the ways a blind pedestrian may walk (osm_tags),
 compress them to vertices at way ends, shared nodes and crossing nodes (edges keep the OSM geometry between),
 give crossing ways the tags of the crossing and signal nodes on them and the lanes, speed and name of the road
-they cross, and write one .npz (graph.py). Pedestrians walk both ways of a oneway street, so edges are
-undirected."""
+they cross, and write one .npz (wayfinder/domain/walk_graph.py). Pedestrians walk both ways of a oneway street, so
+edges are undirected."""
 
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from services.routing import osm_tags as t
-from services.routing.graph import MapError, WalkGraph, csr_arcs, haversine_m, records, save_graph
 from services.routing.osm_reader import RawMap, WalkPiece, read_osm
+from wayfinder.domain.walk_graph import MapError, WalkGraph, csr_arcs, haversine_m, records, save_graph
 from wayfinder.progress import Progress
 
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"

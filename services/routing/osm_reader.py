@@ -13,7 +13,7 @@ import numpy as np
 import osmium
 
 from services.routing import osm_tags
-from services.routing.graph import MapError
+from wayfinder.domain.walk_graph import MapError
 from wayfinder.progress import Progress
 
 POI_KEYS = ("amenity", "shop", "tourism", "leisure", "public_transport", "historic", "office", "healthcare", "craft")

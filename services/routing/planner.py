@@ -9,10 +9,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from services.routing.follower import Arrived, Event, FollowerError, OffRoute, RouteFollower
-from services.routing.graph import MapError, load_graph
 from services.routing.profile import Profile, ProfileError, load_profile
 from services.routing.route_result import to_proto
 from services.routing.search import Router
+from wayfinder.domain.walk_graph import MapError, load_graph
 from wayfinder.msgs import navigation_pb2
 
 log = logging.getLogger(__name__)

@@ -11,14 +11,14 @@ from scipy.sparse.csgraph import connected_components
 
 from services.routing import astar
 from services.routing.cost import edge_costs
-from services.routing.graph import WalkGraph
 from services.routing.instruction_text import arrive
 from services.routing.instructions import build_instructions
-from services.routing.names import NameIndex
 from services.routing.profile import Profile
 from services.routing.route_result import Leg, RouteResult, Waypoint
 from services.routing.snap import EdgeSnap, SpatialIndex
 from services.routing.streets import followed_streets
+from wayfinder.domain.place_names import NameIndex
+from wayfinder.domain.walk_graph import WalkGraph
 
 MAX_SNAP_M = 150.0
 UNREACHABLE = "no route: destination not reachable on foot"

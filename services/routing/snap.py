@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from services.routing.graph import WalkGraph, haversine_m
+from wayfinder.domain.walk_graph import WalkGraph, haversine_m
 
 SAMPLE_SPACING_M = 20.0
 K_SAMPLES = 8

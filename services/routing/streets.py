@@ -10,7 +10,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from services.routing import osm_tags as t
-from services.routing.graph import WalkGraph
+from wayfinder.domain.walk_graph import WalkGraph
 
 SIDEWALK_ROAD_MAX_M = 20.0
 PARALLEL_MAX_DEG = 30.0

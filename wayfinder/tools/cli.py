@@ -188,8 +188,8 @@ def cmd_calibrate_stereo(args: argparse.Namespace) -> int:
 
 
 def cmd_map_build(args: argparse.Namespace) -> int:
-    from services.routing.graph import MapError
     from services.routing.mapbuild import build_map
+    from wayfinder.domain.walk_graph import MapError
     from wayfinder.progress import Progress
 
     try:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.routing.graph import WalkGraph, haversine_m
+from wayfinder.domain.walk_graph import WalkGraph, haversine_m
 
 STOPWORDS = frozenset({"de", "du", "des", "la", "le", "les", "l", "d", "the", "of", "der", "die", "das"})
 CLOSE_MATCH_CUTOFF = 0.8
