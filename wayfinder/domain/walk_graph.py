@@ -9,8 +9,10 @@ import json
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from wayfinder.domain.geo import EARTH_RADIUS_M, LocalFrame
 
@@ -77,7 +79,8 @@ class WalkGraph:
 
     def local_xy(self, lat_deg: np.ndarray, lon_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Metres east and north of the map's centre (LocalFrame.to_xy works on arrays as on numbers)."""
-        return self.frame.to_xy(np.asarray(lat_deg), np.asarray(lon_deg))
+        x, y = self.frame.to_xy(cast(float, np.asarray(lat_deg)), cast(float, np.asarray(lon_deg)))
+        return np.asarray(x), np.asarray(y)
 
 
 def csr_arcs(n_vertices: int, e_u: np.ndarray, e_v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,7 +107,7 @@ def _pack_strings(strings: list[str]) -> np.ndarray:
 
 
 def save_graph(path: Path, graph: WalkGraph) -> None:
-    arrays = {
+    arrays: dict[str, Any] = {
         "meta": np.frombuffer(json.dumps({**graph.meta, "version": FORMAT_VERSION}).encode(), np.uint8),
         "strings": _pack_strings(graph.strings),
     }
@@ -141,7 +144,7 @@ def load_graph(path: Path | str) -> WalkGraph:
     return WalkGraph(meta=meta, strings=strings, **arrays)
 
 
-def haversine_m(lat1: np.ndarray, lon1: np.ndarray, lat2: np.ndarray, lon2: np.ndarray) -> np.ndarray:
+def haversine_m(lat1: ArrayLike, lon1: ArrayLike, lat2: ArrayLike, lon2: ArrayLike) -> np.ndarray:
     """Great-circle distance; edge lengths are sums of these, so they are never shorter than the chord."""
     p1, p2 = np.radians(lat1), np.radians(lat2)
     a = np.sin((p2 - p1) / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(np.radians(np.subtract(lon2, lon1)) / 2) ** 2
