@@ -179,3 +179,32 @@ services:
     environment:
       <<: *bus
       WF_GUIDANCE_PROFILE: ${WAYFINDER_GUIDANCE_PROFILE:-default}
+
+  # The remote monitoring dashboard: the walk live in a browser, and the operator's commands. It refuses to start
+  # without WAYFINDER_DASHBOARD_PASSWORD (there is no default one); it listens on WAYFINDER_DASHBOARD_HOST only.
+  dashboard:
+    <<: *service
+    profiles: [backpack]
+    command: ["wayfinder", "run", "dashboard"]
+    volumes:
+      - ./maps:/app/maps:ro
+      - ${WAYFINDER_DASHBOARD_TLS_DIR:-./deploy/tls}:/app/deploy/tls:ro
+    environment:
+      <<: *bus
+      WF_DASHBOARD_HOST: ${WAYFINDER_DASHBOARD_HOST:-127.0.0.1}
+      WF_DASHBOARD_PORT: ${WAYFINDER_DASHBOARD_PORT:-8080}
+      WF_DASHBOARD_OPERATOR_PASSWORD: ${WAYFINDER_DASHBOARD_PASSWORD:-}
+      WF_DASHBOARD_VIEWER_PASSWORD: ${WAYFINDER_DASHBOARD_VIEWER_PASSWORD:-}
+      WF_DASHBOARD_MAP: ${WAYFINDER_MAP:-maps/monaco.graph.npz}
+      # deploy/tls/dashboard.crt and .key (as mounted above) for https; empty: plain http.
+      WF_DASHBOARD_TLS_CERT: ${WAYFINDER_DASHBOARD_TLS_CERT:-}
+      WF_DASHBOARD_TLS_KEY: ${WAYFINDER_DASHBOARD_TLS_KEY:-}
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "wayfinder", "status", "--check", "dashboard"]
+      interval: 5s
+      timeout: 3s
+      retries: 3
+      start_period: 10s

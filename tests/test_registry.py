@@ -19,7 +19,6 @@ SERVICES_DIR = REPO_ROOT / "services"
 # this list in the change that adds its service (the test below fails if it stays).
 NOT_YET_BUILT = {
     "segmentation": "issue 18",
-    "dashboard": "issue 19",
 }
 
 

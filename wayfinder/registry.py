@@ -41,6 +41,7 @@ SERVICES = (
     "routing",
     "guidance",
     "audio",
+    "dashboard",
 )
 
 

@@ -85,6 +85,14 @@ class NameIndex:
             ),
         )
 
+    def matching(self, query: str, limit: int = 8) -> list[str]:
+        """Mapped names with a word starting with each word of the query, shortest first (for a search box)."""
+        wanted = _words(normalize(query)) if normalize(query) else frozenset()
+        if not wanted:
+            return []
+        found = [k for k, words in self._words.items() if all(any(w.startswith(q) for w in words) for q in wanted)]
+        return [self._display[k] for k in sorted(found, key=lambda k: (len(k), k))[:limit]]
+
     def suggestions(self, query: str, limit: int = 3) -> list[str]:
         """Mapped names that look like the query (for "did you mean")."""
         close = difflib.get_close_matches(normalize(query), self._rows, n=limit, cutoff=0.6)
