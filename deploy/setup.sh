@@ -4,7 +4,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # System packages (Debian) that parts of Wayfinder use at run time or in tests.
-APT_PACKAGES=(espeak-ng libportaudio2 libmysofa1)
+# chromium: the dashboard's browser tests drive it with Playwright (whose own browser download is not used).
+APT_PACKAGES=(espeak-ng libportaudio2 libmysofa1 chromium)
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
