@@ -5,7 +5,7 @@
 const $ = (id) => document.getElementById(id);
 const R = 6371008.8;
 const live = { sections: {}, cues: [], role: null, map: null, source: null };
-const view = { x: 0, y: 0, mPerPx: 0.5, follow: true };
+const view = { x: 0, y: 0, mPerPx: 0.3, follow: true };
 let frame = null; // the map's local projection, from its centre
 
 // -- requests ---------------------------------------------------------------------------------------------------
