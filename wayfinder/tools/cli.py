@@ -142,6 +142,21 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from wayfinder.domain.walk_graph import MapError
+    from wayfinder.mcap_log import RecordingError
+    from wayfinder.tools import report
+
+    output = args.output or args.file.with_suffix(".html")
+    map_path = args.map or (report.DEFAULT_MAP if report.DEFAULT_MAP.is_file() else None)
+    try:
+        walk = report.write(args.file, output, map_path)
+    except (RecordingError, MapError) as exc:
+        raise SettingsError(str(exc)) from None
+    print(f"{output}: {walk.duration_s:.0f} s walk, {len(walk.cues)} cues, {len(walk.hazards)} true hazards")
+    return 0
+
+
 def cmd_topics(args: argparse.Namespace) -> int:
     from wayfinder import registry
 
@@ -254,6 +269,12 @@ def parser() -> argparse.ArgumentParser:
         help="wait up to S seconds for a subscriber on every recorded key",
     )
     p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("report", help="a recorded simulated walk as a page: map, route, cues and hazards against truth")
+    p.add_argument("file", type=Path, help="an MCAP recording of a simulated walk (wayfinder demo, record)")
+    p.add_argument("-o", "--output", type=Path, help="the HTML page (default: the recording's name with .html)")
+    p.add_argument("--map", type=Path, help="walking graph to draw (default maps/monaco.graph.npz if built)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("topics", help="print the registry's topics as a markdown table")
     p.set_defaults(func=cmd_topics)
