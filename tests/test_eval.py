@@ -147,8 +147,8 @@ def fake_walks(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, names: list[str]
     real_specs = evaluate._specs
     fake = (sys.executable, "-m", "tests.fake_sim")
 
-    def specs(variables: dict[str, str], record: bool) -> list:
-        chosen = [s for s in real_specs(variables, record) if s.name in ("router", "sim")]
+    def specs(variables: dict[str, str], record: bool, dashboard: bool) -> list:
+        chosen = [s for s in real_specs(variables, record, dashboard) if s.name in ("router", "sim")]
         return [dataclasses.replace(s, command=fake) if s.name == "sim" else s for s in chosen]
 
     monkeypatch.setattr(evaluate, "_specs", specs)
@@ -245,7 +245,20 @@ def test_a_demo_cut_short_exits_non_zero(monkeypatch: pytest.MonkeyPatch, tmp_pa
     monkeypatch.chdir(tmp_path)  # the demo's recordings/
     lines: list[str] = []
     assert evaluate.demo("straight_sidewalk", 1.0, emit=lines.append) == evaluate.EXIT_CUT
-    assert "    cut short at 3.0 s simulated: stopped" in lines[0]
+    assert lines[0].startswith("watch the walk live: http://127.0.0.1:") and " (password " in lines[0]
+    assert "    cut short at 3.0 s simulated: stopped" in lines[1]
+
+
+@pytest.mark.unit
+def test_the_demo_runs_the_dashboard_with_the_login_it_prints_and_an_evaluation_runs_none():
+    login = evaluate.DashboardLogin()
+    variables = {"WAYFINDER_DASHBOARD_PORT": str(login.port), "WAYFINDER_DASHBOARD_PASSWORD": login.password}
+    demo = {s.name: s for s in evaluate._specs(variables, record=True, dashboard=True)}
+    env = demo["dashboard"].environment
+    assert (env["WF_DASHBOARD_PORT"], env["WF_DASHBOARD_OPERATOR_PASSWORD"]) == (str(login.port), login.password)
+    assert login.url == f"http://{env['WF_DASHBOARD_HOST']}:{login.port}/" and len(login.password) >= 8
+    assert login.password != evaluate.DashboardLogin().password  # made for each walk, never a default one
+    assert "dashboard" not in {s.name for s in evaluate._specs(variables, record=False, dashboard=False)}
 
 
 class FailingSimulation:

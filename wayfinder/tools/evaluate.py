@@ -6,13 +6,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import secrets
 import signal
 import tempfile
 import threading
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import zenoh
@@ -22,14 +23,16 @@ from services.sim import scenario as scenarios
 from services.sim.evaluation import format_series, format_table
 from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
-from wayfinder.mcap_log import read
+from wayfinder.mcap_log import RecordingError, read
 from wayfinder.msgs import audio_pb2, truth_pb2
 from wayfinder.progress import Progress
 from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import compose
+from wayfinder.tools import report as walk_report
 from wayfinder.tools.launcher import Launcher, Supervised
 
 SIM = "sim"
+DASHBOARD = "dashboard"
 SENSOR_SERVICES = ("camera", "sonar", "gnss", "imu")
 # Frames are the bulk of a recording (7 MB/s at 320x240 stereo); the demo keeps everything else.
 DEMO_RECORDING_EXCLUDES = "camera.stereo,camera.rgbd,camera.color,sim.truth.labels"
@@ -103,7 +106,7 @@ class Pace:
         return f"{rtf:.2f}x real time, ~{max(self.duration_s - self.sim_s, 0) / rtf:.0f} s left"
 
 
-def _specs(variables: dict[str, str], record: bool) -> list[compose.ServiceSpec]:
+def _specs(variables: dict[str, str], record: bool, dashboard: bool) -> list[compose.ServiceSpec]:
     specs = compose.load(variables=variables)
     replace = [f"{name}={SIM}" for name in SENSOR_SERVICES if name in specs]
     chosen = {s.name: s for s in compose.select(specs, replace=replace)}
@@ -111,7 +114,21 @@ def _specs(variables: dict[str, str], record: bool) -> list[compose.ServiceSpec]
     chosen[SIM] = dataclasses.replace(chosen.get(SIM, specs[SIM]), restart="no")
     if not record:
         chosen.pop("recorder", None)
+    if not dashboard:
+        chosen.pop(DASHBOARD, None)
     return list(chosen.values())
+
+
+@dataclass(frozen=True)
+class DashboardLogin:
+    """Where the demo's dashboard listens, and its operator's password (made for this walk)."""
+
+    port: int = field(default_factory=free_port)
+    password: str = field(default_factory=lambda: secrets.token_urlsafe(9))
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}/"
 
 
 def _describe(cue: audio_pb2.Cue) -> str:
@@ -128,6 +145,7 @@ def run_scenario(
     report_dir: Path | None = None,
     wav: Path | None = None,
     seed: int | None = None,
+    dashboard: DashboardLogin | None = None,
 ) -> dict:
     """Run one scenario through the whole stack and return the simulator's report; with `seed`, as that run of a
     series (the seed's sensor noise and agent start jitter). A walk cut short (Pace, or the simulator failed) is
@@ -155,7 +173,9 @@ def run_scenario(
         WAYFINDER_MAP=str(_graph_for(scenario.map_path)),
         WAYFINDER_DESTINATION=f"{scenario.destination.lat},{scenario.destination.lon}",
     )
-    specs = _specs(variables, record)
+    if dashboard is not None:
+        variables.update(WAYFINDER_DASHBOARD_PORT=str(dashboard.port), WAYFINDER_DASHBOARD_PASSWORD=dashboard.password)
+    specs = _specs(variables, record, dashboard is not None)
     env = dict(os.environ)
     if seed is not None:
         env["WF_SIM_SEED"] = str(seed)
@@ -330,7 +350,9 @@ def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
 
     wav = (Path("recordings") / f"{RIG}-{time.strftime('%Y%m%d-%H%M%S')}.wav").resolve()
     wav.parent.mkdir(exist_ok=True)
-    report = run_scenario(name, speed, record=True, emit=locked, wav=wav)
+    login = DashboardLogin()
+    locked(f"watch the walk live: {login.url} (password {login.password}; the page is up once the services are)")
+    report = run_scenario(name, speed, record=True, emit=locked, wav=wav, dashboard=login)
     locked(format_table({report["scenario"]: report}))
     if wav.is_file():
         locked(f"what the user heard: {wav} ({wav.stat().st_size / 1e6:.1f} MB)")
@@ -341,4 +363,10 @@ def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
             f"recording {newest} ({newest.stat().st_size / 1e6:.1f} MB): "
             + ", ".join(f"{k} x{n}" for k, n in sorted(counts.items()))
         )
+        picture = newest.with_suffix(".html")
+        try:
+            walk_report.write(newest, picture, _graph_for(scenarios.load(scenarios.resolve(name)).map_path))
+            locked(f"picture of the walk: {picture}")
+        except RecordingError as exc:
+            locked(f"no picture of the walk: {exc}")
     return EXIT_CUT if report["cut"] else 0
