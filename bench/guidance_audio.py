@@ -21,6 +21,8 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 import zenoh
@@ -80,9 +82,14 @@ def pace(period_s: float, until: float, send) -> None:
         time.sleep(max(0.0, t0 + k * period_s - time.monotonic()))
 
 
-def measure(seconds: float, with_detection: bool = False) -> dict:
+def measure(
+    seconds: float,
+    with_detection: bool = False,
+    beside: Callable[[dict[str, str]], AbstractContextManager[object]] | None = None,
+) -> dict:
     """The latencies of one run, `seconds` long (half sonar, half frames); with the detection service (its detector
-    on) beside depth when asked."""
+    on) beside depth when asked, and with whatever `beside(env)` runs (given the services' environment) around the
+    measured part."""
     frames = pairs(320, 240, int(FRAME_HZ * seconds / 2))  # a walk along the straight sidewalk, rendered
     port = free_port()
     runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
@@ -108,7 +115,7 @@ def measure(seconds: float, with_detection: bool = False) -> dict:
     ]
     log, sent_echo = Log(), []
     try:
-        with zenoh.open(zenoh_config(runtime)) as session:
+        with zenoh.open(zenoh_config(runtime)) as session, beside(env) if beside else nullcontext():
             subs = [
                 session.declare_subscriber(registry.topic("guidance.cue").key(RIG), log.on_cue),
                 session.declare_subscriber(registry.topic("depth.obstacles").key(RIG), log.on_obstacles),
