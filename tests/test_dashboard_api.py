@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import logging
+import ssl
 import subprocess
 from collections.abc import Iterator
 from pathlib import Path
@@ -254,3 +255,34 @@ def test_the_service_refuses_to_start_without_a_password_of_its_own(runtime, ext
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0] and lines[0].startswith("wayfinder dashboard: "), result.stderr
+
+
+def test_with_certificates_it_serves_only_https_and_the_cookie_only_over_it(runtime, session, small_map, tmp_path):
+    cert, key = tmp_path / "dashboard.crt", tmp_path / "dashboard.key"
+    subprocess.run(
+        ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=127.0.0.1",
+         "-addext", "subjectAltName=IP:127.0.0.1",
+         "-keyout", str(key), "-out", str(cert)],
+        check=True,
+        capture_output=True,
+    )  # fmt: skip
+    settings = Settings(operator_password=OPERATOR, map=small_map, tls_cert=cert, tls_key=key)
+    for rig in dashboard_rig(runtime, session, settings):
+        server = WebServer(rig.client.app, "127.0.0.1", 0, cert, key)
+        port = server.start()
+        try:
+            trusted = ssl.create_default_context(cafile=str(cert))
+            r = httpx2.post(f"https://127.0.0.1:{port}/api/login", json={"password": OPERATOR}, verify=trusted)
+            assert r.status_code == 200 and "secure" in r.headers["set-cookie"].lower()
+            with pytest.raises(httpx2.HTTPError):
+                httpx2.get(f"http://127.0.0.1:{port}/healthz", timeout=5)
+        finally:
+            rig.dashboard.stop.set()
+            server.stop()
+
+
+def test_tls_needs_both_the_certificate_and_its_key(tmp_path):
+    cert = tmp_path / "dashboard.crt"
+    cert.write_text("x")
+    with pytest.raises(ValueError, match="go together"):
+        Settings(operator_password=OPERATOR, tls_cert=cert)
