@@ -198,7 +198,11 @@ def test_a_click_on_the_map_sets_the_destination_and_the_route_appears(browser: 
     page = logged_in(browser, walk, OPERATOR)
     page.wait_for_function("() => window.wayfinder.live.sections.pose", timeout=START_S * 1000)
     page.get_by_label("Follow the walker").uncheck()
+    for _ in range(2):
+        page.get_by_role("button", name="Zoom out").click()
     x, y = page.evaluate("([lat, lon]) => window.wayfinder.clientPoint(lat, lon)", list(walk.destination))
+    box = page.locator("#map").bounding_box()
+    assert box["x"] < x < box["x"] + box["width"] and box["y"] < y < box["y"] + box["height"], (x, y, box)
     page.mouse.click(x, y)
     page.locator("#commands li", has_text="set_destination").wait_for(timeout=5_000)
     page.wait_for_function(

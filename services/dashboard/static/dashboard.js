@@ -285,6 +285,17 @@ map.addEventListener("pointerup", (ev) => {
   command({ kind: "set_destination", lat: +lat.toFixed(7), lon: +lon.toFixed(7) });
 });
 map.addEventListener("wheel", (ev) => { ev.preventDefault(); zoom(ev.deltaY > 0 ? 1.25 : 0.8); }, { passive: false });
+map.addEventListener("keydown", (ev) => {
+  const step = 40 * view.mPerPx;
+  const moves = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, step], ArrowDown: [0, -step] };
+  if (ev.key in moves) {
+    ev.preventDefault();
+    view.follow = false; $("follow").checked = false;
+    view.x += moves[ev.key][0]; view.y += moves[ev.key][1]; drawMap();
+  } else if (ev.key === "+" || ev.key === "-") {
+    zoom(ev.key === "+" ? 0.8 : 1.25);
+  }
+});
 $("zoom-in").addEventListener("click", () => zoom(0.8));
 $("zoom-out").addEventListener("click", () => zoom(1.25));
 $("follow").addEventListener("change", () => { view.follow = $("follow").checked; });
