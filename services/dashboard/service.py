@@ -53,7 +53,7 @@ class Settings(StrictModel):
     tls_key: FilePath | None = None
 
     @model_validator(mode="after")
-    def _tls_pair(self) -> Self:
+    def _pairs(self) -> Self:
         if (self.tls_cert is None) != (self.tls_key is None):
             raise ValueError("tls_cert and tls_key go together")
         check_distinct(self.operator_password, self.viewer_password)
