@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 import ssl
 import subprocess
 from collections.abc import Iterator
@@ -91,6 +92,14 @@ def test_nothing_but_the_page_and_the_login_without_a_session(rig: Rig):
     rig.login()
     rig.fence()
     assert rig.sent_kinds() == [audio_pb2.USER_COMMAND_KIND_REPEAT_LAST]
+
+
+def test_the_page_fetches_nothing_from_elsewhere(rig: Rig):
+    page = rig.client.get("/").text
+    assets = re.findall(r'(?:src|href)="([^"]+)"', page)
+    assert assets == ["/static/dashboard.css", "/static/dashboard.js"]
+    for text in [page] + [rig.client.get(a).text for a in assets]:
+        assert not re.search(r"https?://|//[a-z]|@import|url\(", text), "an outside reference in the page"
 
 
 def test_failed_logins_are_refused_logged_counted_and_then_rate_limited(rig: Rig, caplog):
