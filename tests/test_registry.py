@@ -17,9 +17,7 @@ SERVICES_DIR = REPO_ROOT / "services"
 
 # Producers the registry already declares whose service a later issue builds. A producer leaves
 # this list in the change that adds its service (the test below fails if it stays).
-NOT_YET_BUILT = {
-    "dashboard": "issue 19",
-}
+NOT_YET_BUILT = {}
 
 
 @pytest.mark.unit

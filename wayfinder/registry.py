@@ -42,6 +42,7 @@ SERVICES = (
     "routing",
     "guidance",
     "audio",
+    "dashboard",
 )
 
 

@@ -45,7 +45,7 @@ class Settings(StrictModel):
     clear_m: float = Field(4.0, gt=0, le=20)
     max_range_m: float = Field(10.0, gt=1, le=30)
     # Frames segmented per second at most (by capture stamp; the rest are skipped): the registry's rate.
-    rate_hz: float = Field(registry.topic("segmentation.walkable").rate_hz, gt=0, le=60)
+    rate_hz: float = Field(float(registry.topic("segmentation.walkable").rate_hz), gt=0, le=60)
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)  # until depth's plane arrives, as depth's
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)
 
