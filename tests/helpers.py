@@ -87,13 +87,13 @@ def listening_port(session: zenoh.Session) -> int:
     return int(locators[0].rsplit(":", 1)[1])
 
 
-ZENOH_REACHED_AT = re.compile(r"Zenoh can be reached at: tcp/[^\s:]+:(\d+)")
+ZENOH_REACHED_AT = re.compile(r"Zenoh can be reached at: (?:tcp|tls)/[^\s:]+:(\d+)")
 # For a Wayfinder process's environment: zenoh logs the endpoints it listens on (ZENOH_REACHED_AT).
 LOG_LISTEN_ENDPOINTS = {"RUST_LOG": "error,zenoh::net::runtime::orchestrator=info"}
 
 
 def logged_port(proc: subprocess.Popen[str], timeout_s: float) -> int:
-    """The TCP port a process started with LOG_LISTEN_ENDPOINTS logs that it listens on."""
+    """The TCP (or TLS) port a process started with LOG_LISTEN_ENDPOINTS logs that it listens on."""
     found: list[int] = []
     lines: list[str] = []
     done = threading.Event()

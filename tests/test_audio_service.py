@@ -36,7 +36,14 @@ def test_cues_become_sound_in_the_wav_and_bad_cues_are_counted(runtime: RuntimeS
             pub = session.declare_publisher(registry.topic("guidance.cue").key(runtime.rig))
             wait_until(lambda: pub.matching_status.matching, 5, "the audio service's subscriber")
             bad = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_TONE, azimuth_deg=math.nan)
+            bad.header.stamp_ns = time.monotonic_ns()
             pub.put(bad.SerializeToString())
+            for stamp_ns in (0, time.monotonic_ns() + 3_600 * 10**9):  # issue 17: forged, "cross the road now"
+                forged = audio_pb2.Cue(
+                    kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT, text="cross now"
+                )
+                forged.header.stamp_ns = stamp_ns
+                pub.put(forged.SerializeToString())
             near_front = audio_pb2.Cue(
                 kind=audio_pb2.CUE_KIND_BEEP,
                 priority=audio_pb2.CUE_PRIORITY_WARNING,
@@ -52,11 +59,13 @@ def test_cues_become_sound_in_the_wav_and_bad_cues_are_counted(runtime: RuntimeS
             )
             near_front.header.stamp_ns = time.monotonic_ns()
             pub.put(near_front.SerializeToString())
+            refused = ("bad_cue", "cue_refused_no_stamp", "cue_refused_future_stamp")
             wait_until(
-                lambda: cues_played(health) >= 1 and health.health.errors.get("bad_cue", 0) == 1,
+                lambda: cues_played(health) >= 1 and all(health.health.errors.get(e, 0) == 1 for e in refused),
                 5,
-                "the beep played and the bad cue counted",
+                "the beep played, the bad cue and both forged ones counted",
             )
+            assert cues_played(health) == 1  # the forged speech never played
             assert proc.poll() is None  # a bad cue is an error count, not a crash
         finally:
             proc.terminate()

@@ -8,22 +8,25 @@ of them. Safety topics travel on a session of their own.
 from __future__ import annotations
 
 import collections
+import json
 import logging
 import socket
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Generic, TypeVar
 
 import zenoh
 from google.protobuf.message import DecodeError, Message
 
-from wayfinder import registry
+from wayfinder import access, registry
+from wayfinder.access import TOOL_ROLE
 from wayfinder.clock import Clock
 from wayfinder.health import ErrorCounters, InputStats, RateMeter
 from wayfinder.msgs import header_pb2
 from wayfinder.registry import Delivery, Topic, alive_key
-from wayfinder.settings import RuntimeSettings
+from wayfinder.settings import RuntimeSettings, SettingsError
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +35,9 @@ SHM_POOL_BYTES = 64 << 20
 SHM_MIN_BYTES = 64 * 1024
 
 
-def zenoh_config(runtime: RuntimeSettings, mode: str | None = None) -> zenoh.Config:
+def zenoh_config(runtime: RuntimeSettings, mode: str | None = None, role: str | None = None) -> zenoh.Config:
+    """The session's config; with `runtime.tls_dir` set, a TLS client (or a router enforcing the registry's access
+    control) as `role` (runtime.tls_role first, then `role`, then the tools' role)."""
     config = zenoh.Config.from_file(str(runtime.zenoh_config))
     chosen_mode = mode or runtime.zenoh_mode
     if chosen_mode:
@@ -42,7 +47,36 @@ def zenoh_config(runtime: RuntimeSettings, mode: str | None = None) -> zenoh.Con
     if runtime.zenoh_listen is not None:
         config.insert_json5("listen/endpoints", _json_list(runtime.zenoh_listen))
     config.insert_json5("transport/shared_memory/enabled", "true" if runtime.zenoh_shm else "false")
+    if runtime.tls_dir is not None:
+        _tls(config, runtime.tls_dir, chosen_mode, runtime.tls_role or role or TOOL_ROLE)
+        if chosen_mode == "router":
+            acl = access.access_control(runtime.rig, runtime.acl_stand_ins)
+            config.insert_json5("access_control", json.dumps(acl))
     return config
+
+
+def _tls(config: zenoh.Config, certs: Path, mode: str | None, role: str) -> None:
+    """Mutual TLS as `role`. Only routers listen: a service is a client of its host's router, whose access control
+    (wayfinder.access) then sees everything it says; a peer would take connections that no router checks."""
+    if mode not in (None, "client", "router"):
+        raise SettingsError(f"bad setting WF_ZENOH_MODE: {mode} with WF_TLS_DIR (services are clients of a router)")
+    files = {"ca": certs / "ca.pem", "key": certs / f"{role}.key", "cert": certs / f"{role}.pem"}
+    for path in files.values():
+        if not path.is_file():
+            raise SettingsError(f"bad setting WF_TLS_DIR: no {path} (wayfinder certs makes it)")
+    if mode != "router":
+        config.insert_json5("mode", '"client"')
+        config.insert_json5("listen/endpoints", "[]")
+    endpoints = json.loads(config.get_json("connect/endpoints")) + json.loads(config.get_json("listen/endpoints"))
+    plain = [e for e in endpoints if not e.startswith("tls/")]
+    if plain:
+        raise SettingsError(f"bad setting WF_ZENOH_CONNECT/LISTEN: {plain[0]} is not a tls/ endpoint (WF_TLS_DIR)")
+    tls = {"root_ca_certificate": str(files["ca"]), "enable_mtls": True}
+    tls |= {"connect_private_key": str(files["key"]), "connect_certificate": str(files["cert"])}
+    if mode == "router":
+        tls |= {"listen_private_key": str(files["key"]), "listen_certificate": str(files["cert"])}
+    config.insert_json5("transport/link/tls", json.dumps(tls))
+    config.insert_json5("scouting/gossip/enabled", "false")
 
 
 def free_port() -> int:
@@ -254,7 +288,7 @@ class Bus:
         self.service = service
         self.errors = ErrorCounters()
         self.inputs_fresh: Callable[[], bool] = lambda: True
-        self._config = lambda: zenoh_config(runtime, mode)
+        self._config = lambda: zenoh_config(runtime, mode, service)
         self.session = zenoh.open(self._config())
         self._safety_session: zenoh.Session | None = None
         self._shm: zenoh.shm.ShmProvider | None = None

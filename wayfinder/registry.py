@@ -88,6 +88,8 @@ class Topic(Generic[M]):
     max_bytes: int = MiB
     description: str = ""
     reply: type[Message] | None = None  # queries only: the reply's message type
+    # Roles besides the producer that may publish it (the routers' access control, wayfinder.access).
+    also_published_by: tuple[str, ...] = ()
 
     def key(self, rig: str, service: str = "") -> str:
         path = self.path.format(service=service) if "{service}" in self.path else self.path
@@ -231,6 +233,7 @@ TOPICS: tuple[Topic, ...] = (
         CONTROL,
         64 * 1024,
         "repeat, verbosity, mute, pause, destination",
+        also_published_by=("controls",),  # the rig's own buttons
     ),
     Topic(
         "health",
@@ -287,11 +290,15 @@ ROUTE_QUERY = Topic(
     reply=navigation_pb2.Route,
 )
 
+# Stand-in services and the producers whose topics they publish in their place (`wayfinder up --replace`); a
+# router lets them only where it is told to (a simulated rig).
+STAND_INS: dict[str, tuple[str, ...]] = {"sim": ("camera", "sonar", "gnss", "imu")}
+
 # Liveliness tokens, one per running service.
 ALIVE_PATH = "alive/{service}"
 
 _BY_NAME = {t.name: t for t in TOPICS}
-_QUERIES = (ROUTE_QUERY,)
+QUERIES = (ROUTE_QUERY,)
 
 
 def topic(name: str) -> Topic:
@@ -331,7 +338,7 @@ def topic_for_key(key: str) -> Topic | None:
         _, path = split_key(key)
     except ValueError:
         return None
-    for t in TOPICS + _QUERIES:
+    for t in TOPICS + QUERIES:
         if "{service}" in t.path:
             prefix = t.path.split("{service}")[0]
             rest = path[len(prefix) :] if path.startswith(prefix) else ""
@@ -343,7 +350,7 @@ def topic_for_key(key: str) -> Topic | None:
 
 
 def producers() -> set[str]:
-    return {t.producer for t in TOPICS + _QUERIES} - {EVERY_SERVICE}
+    return {t.producer for t in TOPICS + QUERIES} - {EVERY_SERVICE}
 
 
 def _enum_name(value: object) -> str:

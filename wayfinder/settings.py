@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Literal, TypeVar
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, FilePath, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, DirectoryPath, Field, FilePath, ValidationError
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 ZENOH_CONFIG_DIR = REPO_ROOT / "deploy" / "zenoh"
@@ -53,6 +53,12 @@ class RuntimeSettings(StrictModel):
     zenoh_connect: list[str] | None = None
     zenoh_listen: list[str] | None = None
     zenoh_shm: bool = True
+    # A rig's certificates (`wayfinder certs`): set, every session speaks TLS with mutual authentication to its
+    # host's router (tls/ endpoints, client mode), as the role `tls_role` (default: the service's name).
+    tls_dir: DirectoryPath | None = None
+    tls_role: str | None = Field(None, pattern=RIG_PATTERN)
+    # A TLS router lets the simulator publish the sensors' topics in their place (a simulated rig only).
+    acl_stand_ins: bool = False
     health_period_s: float = Field(1.0, gt=0, le=60)
     # An input older than this many of its nominal periods is stale, and never sooner than stale_min_s: a 100 Hz
     # IMU 30 ms late (a scheduler hiccup) does not make a position invalid.

@@ -51,6 +51,8 @@ class AudioSettings(StrictModel):
     duck_db: float = Field(-12.0, le=0)
     ceiling_db: float = Field(-1.0, ge=-20, le=0)  # the limiter's, on the mix; no single cue goes over it
     default_deadline_ms: int = Field(1000, ge=0)  # for cues with deadline_ms 0; 0 here: no deadline
+    # A cue stamped later than now by more than this is refused (the producer's clock may run a step ahead).
+    max_future_ms: int = Field(250, ge=0, le=10_000)
     max_queue: int = Field(8, ge=1)
     hrtf_sofa: FilePath = MIT_KEMAR_SOFA
     speech_voice: str = "en-us"

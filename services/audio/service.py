@@ -11,6 +11,7 @@ import time
 from services.audio.mixer import PlaybackEvent
 from services.audio.render import AudioSettings, CueError, Renderer, build_mixer
 from services.audio.sinks import AudioDeviceError, NullSink, SoundDeviceSink, WavSink, run_output_loop
+from services.audio.stamps import stamp_problem
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2
 from wayfinder.service import Service, wait_stopped
@@ -42,6 +43,11 @@ def main(service: Service, settings: Settings) -> None:
                 log.info("%s cue %s (%s)", ev.what.replace("_", " "), audio_pb2.CueKind.Name(ev.kind), ev.reason)
 
     def on_cue(cue: audio_pb2.Cue) -> None:
+        problem = stamp_problem(cue.header.stamp_ns, service.clock.now_ns(), settings.max_future_ms)
+        if problem is not None:
+            service.errors.add(f"cue_refused_{problem}")
+            log.info("refused cue %s: %s", audio_pb2.CueKind.Name(cue.kind), problem.replace("_", " "))
+            return
         started = time.perf_counter()
         try:
             rendered = renderer.render(cue)

@@ -205,6 +205,15 @@ def cmd_map_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_certs(args: argparse.Namespace) -> int:
+    from wayfinder.tools import certs
+
+    roles = certs.make_rig(args.output, args.rig, args.router_host)
+    print(f"wrote {args.output}/ca.pem and the certificates of {len(roles)} roles: {', '.join(roles)}")
+    print(f"keep {args.output}/ca.key off the rig; give each host {args.output} (WAYFINDER_CERTS)")
+    return 0
+
+
 def cmd_gen_proto(args: argparse.Namespace) -> int:
     if args.check:
         stale = protogen.stale_files()
@@ -296,6 +305,18 @@ def parser() -> argparse.ArgumentParser:
         help="keep primary roads without sidewalk tags (seed 001 drops them as unsafe)",
     )
     b.set_defaults(func=cmd_map_build)
+
+    p = sub.add_parser("certs", help="a rig's certificate authority and a certificate per role (mutual TLS)")
+    p.add_argument("-o", "--output", type=Path, default=Path("certs"))
+    p.add_argument("--rig", default="rig0")
+    p.add_argument(
+        "--router-host",
+        action="append",
+        default=[],
+        metavar="NAME_OR_IP",
+        help="a name or address the other host reaches a router at (besides localhost); repeatable",
+    )
+    p.set_defaults(func=cmd_certs)
 
     p = sub.add_parser("gen-proto", help="regenerate wayfinder/msgs from proto/")
     p.add_argument("--check", action="store_true", help="only report files that differ")
