@@ -1,13 +1,24 @@
 # The one list of Wayfinder services: where each runs (profiles: helmet, backpack) and its settings.
 # `docker compose --profile helmet up` on the helmet computer, `--profile backpack` on the backpack,
 # or `wayfinder up` to run them all as local processes on one machine.
+# Each host runs a router; every service talks to its own host's router only (127.0.0.1), and the helmet's router
+# links to the backpack's, so the helmet's sonar -> guidance -> audio path never depends on the backpack. Between
+# hosts everything travels as droppable (a cut or slow link can neither close the transport nor hold a publisher)
+# and frames at a reduced rate: wayfinder/link.py decides per topic.
+# On a rig every session is mutual TLS with the rig's certificates (`wayfinder certs -o certs --router-host
+# <backpack address>`) and the routers let each role publish only its own topics (services/router/README.md).
 # Settings are WF_* variables (see each service's README); WAYFINDER_* variables place the rig:
-#   WAYFINDER_RIG          rig name in every key (wf/<rig>/...)
-#   WAYFINDER_ROUTER_HOST  host whose router the services connect to
-#   WAYFINDER_ROUTER_PORT  router port (7447)
-#   WAYFINDER_BIND         address the router and peers listen on (0.0.0.0 on a rig)
-#   WAYFINDER_CLOCK        host (a rig), or sim: every service takes its time from the simulator (`wayfinder eval`,
-#                          `wayfinder demo`, and `wayfinder up` with the sim set it)
+#   WAYFINDER_RIG            rig name in every key (wf/<rig>/...)
+#   WAYFINDER_ROUTER_PORT    router port (7447)
+#   WAYFINDER_BIND           address the router listens on: 127.0.0.1 on the helmet, the link's address (or
+#                            0.0.0.0) on the backpack, where the helmet's router connects
+#   WAYFINDER_PEER_ROUTER    the helmet's router links here: tls/<backpack address>:7447 (empty on the backpack)
+#   WAYFINDER_LINK_INTERFACE the network interface of the helmet-backpack link (for the routers' link policy)
+#   WAYFINDER_CERTS          the certificates folder (/app/certs, from ./certs); empty: no TLS (one machine)
+#   WAYFINDER_TRANSPORT      tls on a rig; tcp without certificates (`wayfinder up`, `wayfinder eval`)
+#   WAYFINDER_RECORDINGS     where the recorder writes (recordings/)
+#   WAYFINDER_CLOCK          host (a rig), or sim: every service takes its time from the simulator (`wayfinder eval`,
+#                            `wayfinder demo`, and `wayfinder up` with the sim set it)
 name: wayfinder
 
 x-service: &service
@@ -15,16 +26,33 @@ x-service: &service
   build:
     context: .
     dockerfile: deploy/Dockerfile
-  # Host networking and IPC: zenoh peers reach each other directly and share frames through /dev/shm.
+  # Host networking and IPC: a service reaches its host's router on 127.0.0.1 and shares frames through /dev/shm.
   network_mode: host
   ipc: host
+  init: true
   restart: unless-stopped
   stop_grace_period: 3s
+  volumes:
+    - ./certs:/app/certs:ro
+  logging:
+    driver: json-file
+    options: { max-size: "10m", max-file: "3" }
+
+# Every service's healthcheck is `wayfinder status --check <name>`: alive, its 1 Hz health heard, not ERROR.
+x-health: &health
+  interval: 5s
+  timeout: 4s
+  retries: 3
+  start_period: 10s
+
+# CPU and memory limits on every service beside the safety path (sonar, guidance, audio, router have none), so a
+# runaway one cannot starve it; each well above what it uses (`wayfinder status`: cpu%, rss).
 
 x-bus: &bus
   WF_RIG: ${WAYFINDER_RIG:-rig0}
-  WF_ZENOH_CONNECT: tcp/${WAYFINDER_ROUTER_HOST:-127.0.0.1}:${WAYFINDER_ROUTER_PORT:-7447}
-  WF_ZENOH_LISTEN: tcp/${WAYFINDER_BIND:-0.0.0.0}:0
+  WF_ZENOH_CONNECT: ${WAYFINDER_TRANSPORT:-tls}/127.0.0.1:${WAYFINDER_ROUTER_PORT:-7447}
+  WF_ZENOH_LISTEN: tcp/127.0.0.1:0
+  WF_TLS_DIR: ${WAYFINDER_CERTS-/app/certs}
   WF_CLOCK: ${WAYFINDER_CLOCK:-host}
 
 services:
@@ -33,33 +61,35 @@ services:
     command: ["wayfinder", "run", "router"]
     environment:
       WF_RIG: ${WAYFINDER_RIG:-rig0}
-      WF_ZENOH_CONNECT: ""
-      WF_ZENOH_LISTEN: tcp/${WAYFINDER_BIND:-0.0.0.0}:${WAYFINDER_ROUTER_PORT:-7447}
+      WF_ZENOH_CONNECT: ${WAYFINDER_PEER_ROUTER:-}
+      WF_ZENOH_LISTEN: ${WAYFINDER_TRANSPORT:-tls}/${WAYFINDER_BIND:-127.0.0.1}:${WAYFINDER_ROUTER_PORT:-7447}
+      WF_ZENOH_LINK_INTERFACES: ${WAYFINDER_LINK_INTERFACE:-}
+      WF_TLS_DIR: ${WAYFINDER_CERTS-/app/certs}
+      # The simulator may publish in place of the sensors (`--profile sim` on a test rig only).
+      WF_ACL_STAND_INS: ${WAYFINDER_STAND_INS:-false}
     healthcheck:
+      <<: *health
       test: ["CMD", "wayfinder", "status", "--check", "router"]
-      interval: 5s
-      timeout: 3s
-      retries: 3
-      start_period: 5s
 
   recorder:
     <<: *service
     profiles: [backpack]
     command: ["wayfinder", "run", "recorder"]
+    deploy:
+      resources:
+        limits: { cpus: "1.0", memory: 1g }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "recorder"]
     environment:
       <<: *bus
-      WF_RECORDER_OUTPUT: recordings/{rig}-{time}.mcap
+      WF_RECORDER_OUTPUT: ${WAYFINDER_RECORDINGS:-recordings}/{rig}-{time}.mcap
     volumes:
+      - ./certs:/app/certs:ro
       - ./recordings:/app/recordings
     depends_on:
       router:
         condition: service_healthy
-    healthcheck:
-      test: ["CMD", "wayfinder", "status", "--check", "recorder"]
-      interval: 5s
-      timeout: 3s
-      retries: 3
-      start_period: 5s
 
   # Stand-in for the helmet and belt sensors: `wayfinder up --replace camera=sim`, `wayfinder demo`,
   # `wayfinder eval`. Also publishes the ground truth (sim/truth/*) for evaluation.
@@ -68,6 +98,12 @@ services:
     profiles: [sim]
     restart: on-failure
     command: ["wayfinder", "run", "sim"]
+    deploy:
+      resources:
+        limits: { cpus: "2.0", memory: 4g }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "sim"]
     environment:
       <<: *bus
       WF_SIM_SCENARIO: ${WAYFINDER_SCENARIO:-straight_sidewalk}
@@ -78,6 +114,9 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "sonar"]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "sonar"]
     devices:
       - ${WAYFINDER_SONAR_PORT:-/dev/ttyACM0}:/dev/ttyACM0
     environment:
@@ -88,6 +127,12 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "gnss"]
+    deploy:
+      resources:
+        limits: { cpus: "0.25", memory: 256m }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "gnss"]
     devices:
       - ${WAYFINDER_GNSS_PORT:-/dev/ttyUSB0}:/dev/ttyUSB0
     environment:
@@ -99,6 +144,12 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "imu"]
+    deploy:
+      resources:
+        limits: { cpus: "0.5", memory: 256m }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "imu"]
     devices:
       - ${WAYFINDER_IMU_PORT:-/dev/ttyS0}:/dev/ttyS0
     environment:
@@ -109,6 +160,12 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "localization"]
+    deploy:
+      resources:
+        limits: { cpus: "0.5", memory: 512m }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "localization"]
     environment:
       <<: *bus
       WF_LOCALIZATION_USER_HEIGHT_M: ${WAYFINDER_USER_HEIGHT_M:-1.75}
@@ -117,9 +174,16 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "camera"]
+    deploy:
+      resources:
+        limits: { cpus: "1.0", memory: 1g }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "camera"]
     devices:
       - ${WAYFINDER_CAMERA_DEVICE:-/dev/video0}:/dev/video0
     volumes:
+      - ./certs:/app/certs:ro
       - ./deploy/calibration:/app/deploy/calibration:ro
     environment:
       <<: *bus
@@ -132,7 +196,14 @@ services:
     <<: *service
     profiles: [backpack]
     command: ["wayfinder", "run", "routing"]
+    deploy:
+      resources:
+        limits: { cpus: "1.0", memory: 2g }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "routing"]
     volumes:
+      - ./certs:/app/certs:ro
       - ./maps:/app/maps:ro
     environment:
       <<: *bus
@@ -145,6 +216,12 @@ services:
     <<: *service
     profiles: [backpack]
     command: ["wayfinder", "run", "depth"]
+    deploy:
+      resources:
+        limits: { cpus: "2.0", memory: 2g }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "depth"]
     environment:
       <<: *bus
       WF_DEPTH_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
@@ -154,6 +231,12 @@ services:
     <<: *service
     profiles: [backpack]
     command: ["wayfinder", "run", "detection"]
+    deploy:
+      resources:
+        limits: { cpus: "2.0", memory: 2g }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "detection"]
     environment:
       <<: *bus
       WF_DETECTION_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
@@ -164,6 +247,9 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "audio"]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "audio"]
     devices:
       - /dev/snd:/dev/snd
     environment:
@@ -176,6 +262,9 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "guidance"]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "guidance"]
     environment:
       <<: *bus
       WF_GUIDANCE_PROFILE: ${WAYFINDER_GUIDANCE_PROFILE:-default}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import threading
 import time
@@ -85,17 +86,23 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
             alive.wait_for("recorder", "delete", timeout_s=bound_s(2))
             alive.wait_for("recorder", "put", count=2, timeout_s=5)
             second = health.wait_pid("recorder", other_than=first)
+            os.kill(second, signal.SIGSTOP)  # hung: its process lives, its health stops
+            stopped = time.monotonic()
+            third = health.wait_pid("recorder", other_than=second, timeout_s=10)
+            hung_restart_s = time.monotonic() - stopped
         launcher.send_signal(signal.SIGINT)
         rc = launcher.wait(timeout=8)
     finally:
         launcher.kill()
     reader.join(2)
     log = "".join(lines)
-    print(f"both alive after {both_alive_s:.2f} s")
+    print(f"both alive after {both_alive_s:.2f} s, a hung recorder replaced after {hung_restart_s:.2f} s")
     assert both_alive_s < bound_s(3.0), f"both alive only after {both_alive_s:.2f} s"
     assert rc == 0, log
     assert "recorder | exited with -9; restarting" in log
-    assert not psutil.pid_exists(second) or psutil.Process(second).status() == psutil.STATUS_ZOMBIE
+    assert re.search(rf"recorder \| no health for [\d.]+ s while pid {second} lives: killing it", log), log
+    assert hung_restart_s < bound_s(2.0 + 3.0)  # the healthcheck's 1 s x 2 retries, then a restart
+    assert not psutil.pid_exists(third) or psutil.Process(third).status() == psutil.STATUS_ZOMBIE
     assert "helmet_recorder" not in log
     assert "router | stopped (exit 0)" in log and "recorder | stopped (exit 0)" in log
     assert list(tmp_path.glob("walk-*.mcap"))

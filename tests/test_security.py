@@ -127,9 +127,9 @@ def test_without_the_rig_certificate_no_connection_is_made(
             open_as(role, stranger_certs, endpoint, REFUSED_WITHIN_MS)  # right names, another authority
     with open_as("audio", rig_certs, endpoint) as audio:  # and the router is there for the rig's own
         assert audio.info.routers_zid()
-    env = {"WF_RIG": RIG, "WF_TLS_DIR": str(rig_certs), "WF_ZENOH_CONNECT": endpoint, "WF_ZENOH_LISTEN": ""}
+    env = {"WF_RIG": RIG, "WF_TLS_DIR": str(rig_certs), "WF_ZENOH_CONNECT": "", "WF_ZENOH_LISTEN": endpoint}
     check = subprocess.run([*WAYFINDER, "status", "--check", "router"], env={**os.environ, **env}, timeout=30)
-    assert check.returncode == 0  # the tools' certificate may watch liveliness
+    assert check.returncode == 0  # in the router's environment, with the tools' certificate
 
 
 def test_certs_for_a_rig_are_made_once(rig_certs: Path) -> None:

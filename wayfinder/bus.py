@@ -20,7 +20,7 @@ from typing import Generic, TypeVar
 import zenoh
 from google.protobuf.message import DecodeError, Message
 
-from wayfinder import access, registry
+from wayfinder import access, link, registry
 from wayfinder.access import TOOL_ROLE
 from wayfinder.clock import Clock
 from wayfinder.health import ErrorCounters, InputStats, RateMeter
@@ -47,6 +47,9 @@ def zenoh_config(runtime: RuntimeSettings, mode: str | None = None, role: str | 
     if runtime.zenoh_listen is not None:
         config.insert_json5("listen/endpoints", _json_list(runtime.zenoh_listen))
     config.insert_json5("transport/shared_memory/enabled", "true" if runtime.zenoh_shm else "false")
+    if chosen_mode == "router" and runtime.zenoh_link_interfaces:
+        for section, value in link.link_policy(runtime.rig, runtime.zenoh_link_interfaces).items():
+            config.insert_json5(section, json.dumps(value))
     if runtime.tls_dir is not None:
         _tls(config, runtime.tls_dir, chosen_mode, runtime.tls_role or role or TOOL_ROLE)
         if chosen_mode == "router":

@@ -53,6 +53,9 @@ class RuntimeSettings(StrictModel):
     zenoh_connect: list[str] | None = None
     zenoh_listen: list[str] | None = None
     zenoh_shm: bool = True
+    # A router's network interfaces to the other host: what crosses them is droppable, frames downsampled
+    # (wayfinder/link.py).
+    zenoh_link_interfaces: list[str] = []
     # A rig's certificates (`wayfinder certs`): set, every session speaks TLS with mutual authentication to its
     # host's router (tls/ endpoints, client mode), as the role `tls_role` (default: the service's name).
     tls_dir: DirectoryPath | None = None

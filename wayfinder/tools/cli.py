@@ -22,6 +22,8 @@ from wayfinder.tools import compose, protogen
 
 DEFAULT_ROUTER_PORT = 7447
 STATUS_CONNECT_TIMEOUT_MS = 2000
+# A healthcheck waits this long for the service's 1 Hz health: a hung service publishes none.
+CHECK_WAIT_S = 2.5
 
 
 def _runtime(mode: str | None = None) -> RuntimeSettings:
@@ -47,23 +49,36 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_up(args: argparse.Namespace) -> int:
     from wayfinder.tools.launcher import Launcher
 
-    variables = {**os.environ, "WAYFINDER_ROUTER_PORT": str(args.port), "WAYFINDER_BIND": "127.0.0.1"}
+    variables = {
+        **compose.ONE_MACHINE,
+        **os.environ,
+        "WAYFINDER_ROUTER_PORT": str(args.port),
+        "WAYFINDER_BIND": "127.0.0.1",
+    }
     if "sim" in args.profile or any(item.partition("=")[2] == "sim" for item in args.replace):
         variables["WAYFINDER_CLOCK"] = "sim"  # the simulator stands in: its clock is everyone's
     specs = compose.select(compose.load(args.compose, variables), args.profile, args.replace)
     if not specs:
         raise SettingsError("no services selected")
     print("wayfinder up: " + ", ".join(s.name for s in specs), flush=True)
-    return Launcher(specs).run_until_signalled()
+    bus = _runtime().model_copy(
+        update={"rig": variables.get("WAYFINDER_RIG") or "rig0", "zenoh_connect": [f"tcp/127.0.0.1:{args.port}"]}
+    )
+    return Launcher(specs, bus=bus).run_until_signalled()
 
 
 def cmd_status(args: argparse.Namespace) -> int:
     import zenoh
 
     from wayfinder.bus import zenoh_config
-    from wayfinder.tools.status import alive_services, collect, format_table
+    from wayfinder.tools.status import check, collect, format_table, own_router_endpoints
 
     runtime = _runtime("client")
+    if args.check == "router" or not runtime.zenoh_connect:
+        # The router's own environment (its healthcheck), where WF_ZENOH_CONNECT is the other host's router or none:
+        # the router this host runs, where it listens. A router is healthy when it takes a session.
+        own = own_router_endpoints(runtime.zenoh_listen or [])
+        runtime = runtime.model_copy(update={"zenoh_connect": own, "zenoh_listen": []})  # not its port: the router's
     config = zenoh_config(runtime)
     config.insert_json5("connect/timeout_ms", str(STATUS_CONNECT_TIMEOUT_MS))  # a tool must not hang
     try:
@@ -74,7 +89,10 @@ def cmd_status(args: argparse.Namespace) -> int:
         return 1
     with session:
         if args.check:
-            return 0 if args.check in alive_services(session, runtime.rig) else 1
+            problem = check(session, runtime.rig, args.check, max(args.wait, CHECK_WAIT_S))
+            if problem:
+                print(f"wayfinder status: {problem}", file=sys.stderr)
+            return 1 if problem else 0
         views = collect(session, runtime.rig, args.wait)
     if args.json:
         print(
@@ -242,7 +260,9 @@ def parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("status", help="live services, their state, rates and ages")
     p.add_argument("--wait", type=float, default=1.5, help="seconds to wait for health messages")
-    p.add_argument("--check", metavar="SERVICE", help="exit 0 if SERVICE is alive, 1 if not")
+    p.add_argument(
+        "--check", metavar="SERVICE", help="exit 0 if SERVICE is alive and its health fresh and not ERROR, 1 if not"
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_status)
 

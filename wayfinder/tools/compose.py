@@ -20,6 +20,11 @@ _VARIABLE = re.compile(r"\$(?:\$|\{(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?:(?P<op>:?-
 STAND_IN_PROFILE = "sim"
 
 
+# The compose file's variables for every service on one machine (`wayfinder up`, `wayfinder eval`): a router on
+# loopback, plain TCP, no certificates (a rig sets WAYFINDER_CERTS and WAYFINDER_TRANSPORT=tls).
+ONE_MACHINE = {"WAYFINDER_BIND": "127.0.0.1", "WAYFINDER_TRANSPORT": "tcp", "WAYFINDER_CERTS": ""}
+
+
 @dataclass(frozen=True)
 class ServiceSpec:
     name: str
@@ -28,6 +33,52 @@ class ServiceSpec:
     profiles: tuple[str, ...] = ()
     # compose's restart policy: "no", "on-failure", "always" or "unless-stopped".
     restart: str = "unless-stopped"
+    health: HealthCheck | None = None
+
+
+@dataclass(frozen=True)
+class HealthCheck:
+    """A service's compose healthcheck: `test` (argv, without CMD) every `interval_s`; unhealthy after `retries`
+    failures in a row, failures in the first `start_period_s` not counted."""
+
+    test: tuple[str, ...]
+    interval_s: float = 30.0
+    retries: int = 3
+    start_period_s: float = 0.0
+
+    @property
+    def unhealthy_after_s(self) -> float:
+        return self.interval_s * self.retries
+
+
+_DURATION = re.compile(r"(\d+(?:\.\d+)?)(us|ms|s|m|h)")
+_UNIT_S = {"us": 1e-6, "ms": 1e-3, "s": 1.0, "m": 60.0, "h": 3600.0}
+
+
+def duration_s(text: str) -> float:
+    """Compose's durations: 5s, 1m30s, 500ms."""
+    parts = _DURATION.findall(text)
+    if not parts or "".join(n + u for n, u in parts) != text.replace(" ", ""):
+        raise SettingsError(f"bad compose duration {text!r}: e.g. 5s, 1m30s, 500ms")
+    return sum(float(n) * _UNIT_S[u] for n, u in parts)
+
+
+def _health(raw: object, variables: Mapping[str, str]) -> HealthCheck | None:
+    if not isinstance(raw, Mapping) or raw.get("disable"):
+        return None
+    test = raw.get("test")
+    if isinstance(test, str):
+        argv = ["sh", "-c", test]
+    elif isinstance(test, list) and test and test[0] in ("CMD", "CMD-SHELL"):
+        argv = [str(a) for a in test[1:]] if test[0] == "CMD" else ["sh", "-c", " ".join(map(str, test[1:]))]
+    else:
+        return None  # NONE, or inherited from the image
+    return HealthCheck(
+        test=tuple(interpolate(a, variables) for a in argv),
+        interval_s=duration_s(str(raw.get("interval", "30s"))),
+        retries=int(raw.get("retries", 3)),
+        start_period_s=duration_s(str(raw.get("start_period", "0s"))),
+    )
 
 
 def interpolate(text: str, variables: Mapping[str, str]) -> str:
@@ -74,6 +125,7 @@ def load(path: Path = COMPOSE_FILE, variables: Mapping[str, str] | None = None) 
             environment=_environment(body.get("environment"), variables),
             profiles=tuple(body.get("profiles") or ()),
             restart=str(body.get("restart", "unless-stopped")),
+            health=_health(body.get("healthcheck"), variables),
         )
     return specs
 

@@ -139,6 +139,7 @@ def run_scenario(
     report_path.unlink(missing_ok=True)
     port = free_port()
     variables = {
+        **compose.ONE_MACHINE,
         **os.environ,
         "WAYFINDER_ROUTER_PORT": str(port),
         "WAYFINDER_BIND": "127.0.0.1",

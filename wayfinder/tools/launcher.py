@@ -1,7 +1,9 @@
 """`wayfinder up`: the compose file's services as local processes over a local zenoh network.
 
-Each service gets a prefixed log, is restarted with backoff when it dies, and all are stopped on
-Ctrl-C or SIGTERM (SIGTERM first, SIGKILL after a grace period).
+Each service gets a prefixed log, is restarted with backoff when it dies or, having a compose healthcheck, when its
+health stops while its process lives (hung: killed after the healthcheck's interval times its retries without a
+health message, as compose would mark it unhealthy), and all are stopped on Ctrl-C or SIGTERM (SIGTERM first,
+SIGKILL after a grace period).
 """
 
 from __future__ import annotations
@@ -15,8 +17,14 @@ import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 
+import zenoh
+
+from wayfinder import registry
 from wayfinder.backoff import Backoff
+from wayfinder.bus import subscribe_raw, zenoh_config
+from wayfinder.msgs import health_pb2
 from wayfinder.service import wait_stopped
+from wayfinder.settings import RuntimeSettings
 from wayfinder.tools.compose import ServiceSpec
 
 log = logging.getLogger(__name__)
@@ -26,6 +34,7 @@ BACKOFF_MAX_S = 8.0
 # A process that ran this long without dying counts as healthy again: the backoff starts over.
 HEALTHY_AFTER_S = 10.0
 STOP_GRACE_S = 3.0
+HUNG_POLL_S = 0.25
 
 
 def local_argv(command: Sequence[str]) -> list[str]:
@@ -46,6 +55,8 @@ class Supervised:
         self.exit_code: int | None = None
         self.finished = threading.Event()  # set when a service that is not restarted has ended
         self.process: subprocess.Popen[str] | None = None
+        self.started_at = 0.0
+        self.killed_hung = 0
         self._env = {**base_env, **spec.environment, "PYTHONUNBUFFERED": "1"}
         self._emit = emit
         self._stopping = stopping
@@ -55,6 +66,7 @@ class Supervised:
         self._thread.start()
 
     def _spawn(self) -> subprocess.Popen[str]:
+        self.started_at = time.monotonic()
         return subprocess.Popen(
             local_argv(self.spec.command),
             env=self._env,
@@ -111,6 +123,50 @@ class Supervised:
         self._thread.join(timeout)
         return not self._thread.is_alive()
 
+    def kill_if_hung(self, last_health: float | None, now: float) -> None:
+        """SIGKILL a process whose health stopped (or never came) for its healthcheck's time; it is then restarted."""
+        proc, check = self.process, self.spec.health
+        if check is None or proc is None or proc.poll() is not None or self._stopping.is_set():
+            return
+        since = last_health if last_health and last_health > self.started_at else self.started_at + check.start_period_s
+        if now - since > check.unhealthy_after_s:
+            self._emit(
+                f"{self.spec.name:>12} | no health for {now - since:.1f} s while pid {proc.pid} lives: killing it"
+            )
+            self.killed_hung += 1
+            self.signal(signal.SIGKILL)
+
+
+class HealthHeard:
+    """When each service's health was last heard on the local router (monotonic s), by service and pid."""
+
+    def __init__(self, runtime: RuntimeSettings) -> None:
+        self._runtime = runtime
+        self._last: dict[tuple[str, int], float] = {}
+        self._session: zenoh.Session | None = None
+        self._opened = threading.Event()
+        threading.Thread(target=self._open, name="health-heard", daemon=True).start()
+
+    def _open(self) -> None:  # the router is one of the services started: wait for it off the main thread
+        self._session = zenoh.open(zenoh_config(self._runtime, mode="client"))
+        subscribe_raw(self._session, registry.topic("health").pattern(self._runtime.rig), self._on_health)
+        self._opened.set()
+
+    def _on_health(self, sample: zenoh.Sample) -> None:
+        msg = health_pb2.ServiceHealth.FromString(sample.payload.to_bytes())
+        self._last[(msg.service, msg.pid)] = time.monotonic()
+
+    @property
+    def listening(self) -> bool:
+        return self._opened.is_set()
+
+    def last(self, service: str, pid: int) -> float | None:
+        return self._last.get((service, pid))
+
+    def close(self) -> None:
+        if self._session is not None:
+            self._session.close()
+
 
 class Launcher:
     def __init__(
@@ -118,8 +174,12 @@ class Launcher:
         specs: Sequence[ServiceSpec],
         base_env: Mapping[str, str] | None = None,
         emit: Callable[[str], None] = print,
+        bus: RuntimeSettings | None = None,
     ) -> None:
+        """`bus`: how to reach the services' router, to hear their health (None: only deaths are restarted)."""
         self.stopping = threading.Event()
+        self._bus = bus
+        self._heard: HealthHeard | None = None
         lock = threading.Lock()
 
         def locked_emit(line: str) -> None:
@@ -132,6 +192,21 @@ class Launcher:
     def start(self) -> None:
         for service in self.services.values():
             service.start()
+        if self._bus is not None and any(s.spec.health for s in self.services.values()):
+            self._heard = HealthHeard(self._bus)
+            threading.Thread(target=self._watch_health, name="watch-health", daemon=True).start()
+
+    def _watch_health(self) -> None:
+        heard = self._heard
+        assert heard is not None
+        while not self.stopping.wait(HUNG_POLL_S):
+            if not heard.listening:
+                continue  # no router yet: nothing is known about anyone's health
+            now = time.monotonic()
+            for service in self.services.values():
+                proc = service.process
+                if proc is not None:
+                    service.kill_if_hung(heard.last(service.spec.name, proc.pid), now)
 
     def stop(self) -> None:
         self.stopping.set()
@@ -142,6 +217,8 @@ class Launcher:
             if not service.join(max(0.0, deadline - time.monotonic())):
                 service.signal(signal.SIGKILL)
                 service.join(1.0)
+        if self._heard is not None:
+            self._heard.close()
 
     def run_until_signalled(self) -> int:
         stop = threading.Event()

@@ -46,6 +46,45 @@ def collect(session: zenoh.Session, rig: str, wait_s: float) -> list[ServiceView
     return [ServiceView(n, n in alive, seen.get(n)) for n in names]
 
 
+HEALTHY_STATES = (health_pb2.SERVICE_STATE_STARTING, health_pb2.SERVICE_STATE_OK, health_pb2.SERVICE_STATE_DEGRADED)
+_WILDCARDS = ("0.0.0.0", "[::]")
+
+
+def own_router_endpoints(listen: list[str]) -> list[str]:
+    """Where a router that listens on `listen` is reached from its own host (a wildcard address as loopback)."""
+    endpoints = []
+    for endpoint in listen:
+        scheme, _, address = endpoint.partition("/")
+        host, _, port = address.rpartition(":")
+        if port not in ("", "0"):
+            endpoints.append(f"{scheme}/{'127.0.0.1' if host in _WILDCARDS else host}:{port}")
+    return endpoints
+
+
+def check(session: zenoh.Session, rig: str, service: str, wait_s: float) -> str | None:
+    """None when `service` is healthy (alive, its health heard within `wait_s`, not ERROR or STOPPING), else why."""
+    heard: list[health_pb2.ServiceHealth] = []
+    arrived = threading.Event()
+
+    def on_health(sample: zenoh.Sample) -> None:
+        heard.append(health_pb2.ServiceHealth.FromString(sample.payload.to_bytes()))
+        arrived.set()
+
+    subscriber = subscribe_raw(session, registry.topic("health").key(rig, service), on_health)
+    try:
+        if service not in alive_services(session, rig):
+            return f"{service} is not alive"
+        if not arrived.wait(wait_s):
+            return f"{service} is alive but published no health within {wait_s:g} s (hung?)"
+    finally:
+        subscriber.undeclare()
+    health = heard[-1]
+    if health.state not in HEALTHY_STATES:
+        state = health_pb2.ServiceState.Name(health.state).removeprefix("SERVICE_STATE_").lower()
+        return f"{service} is {state}: {health.detail}"
+    return None
+
+
 def _age(seconds: float) -> str:
     return "never" if seconds < 0 else f"{seconds:.2f}s"
 

@@ -1,0 +1,48 @@
+"""What crosses the helmet-backpack link, and how: the routers' policy on the link's network interfaces.
+
+Inside a host every topic keeps the registry's quality of service (safety topics BLOCK: none is lost). On the link
+every message goes out droppable: a message that blocks on a cut or slow link holds the router's thread for its
+sender, hence the sender (a local publisher stalls), and after a while zenoh closes the transport ("Unable to push
+non droppable network message"); a dropped sample is only one lost, and the next one is newer. Frames are the
+link's bulk: they cross at most at LINK_FRAME_HZ, so that on a slow link the backpack gets fewer frames, not late
+ones. Everything else is small and crosses as it is (the backpack records it; the helmet needs the backpack's
+obstacles and route).
+"""
+
+from __future__ import annotations
+
+from wayfinder import registry
+
+LINK_FRAME_HZ = 5.0
+
+
+def frame_topics() -> list[registry.Topic]:
+    return [t for t in registry.TOPICS if t.qos == registry.FRAME]
+
+
+def link_policy(rig: str, interfaces: list[str]) -> dict[str, object]:
+    """The `qos` and `downsampling` sections of a router's zenoh config for a link on `interfaces`."""
+    everything = [registry.all_pattern(rig)]
+    return {
+        "qos": {
+            "network": [
+                {
+                    "id": "link_droppable",
+                    "interfaces": interfaces,
+                    "flows": ["egress"],
+                    "messages": ["put", "delete"],
+                    "key_exprs": everything,
+                    "overwrite": {"congestion_control": "drop"},
+                }
+            ]
+        },
+        "downsampling": [
+            {
+                "id": "link_frames",
+                "interfaces": interfaces,
+                "flows": ["egress"],
+                "messages": ["put"],
+                "rules": [{"key_expr": t.key(rig), "freq": LINK_FRAME_HZ} for t in frame_topics()],
+            }
+        ],
+    }
