@@ -98,10 +98,14 @@ class Heard:
 
 
 def put(session: zenoh.Session, name: str, source: str) -> None:
-    """A message of topic `name`, stamped now, its header naming `source`; plain puts from one session keep their
-    order, so a later put heard means an earlier one would have been."""
-    t = registry.topic(name)
-    msg = t.msg()
+    """A message of topic `name` put on its key; plain puts from one session keep their order, so a later put
+    heard means an earlier one would have been."""
+    session.put(registry.topic(name).key(RIG), message(name, source))
+
+
+def message(name: str, source: str) -> bytes:
+    """A message of topic `name`, stamped now, its header naming `source`."""
+    msg = registry.topic(name).msg()
     if name == "guidance.cue":
         msg = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, priority=audio_pb2.CUE_PRIORITY_URGENT, text="cross now")
     elif name == "user.command":
@@ -111,7 +115,7 @@ def put(session: zenoh.Session, name: str, source: str) -> None:
     header = header_of(msg)
     assert header is not None
     header.stamp_ns, header.source = time.monotonic_ns(), source
-    session.put(t.key(RIG), msg.SerializeToString())
+    return msg.SerializeToString()
 
 
 def test_without_the_rig_certificate_no_connection_is_made(
@@ -148,11 +152,14 @@ def test_a_wrong_role_is_refused_and_never_heard_while_the_right_roles_flow(endp
     try:
         heard = Heard(sessions["audio"], "guidance.cue", "user.command", "sonar.ranges", "imu.sample")
         alive = LivelinessWatch(sessions["audio"], RIG)
-        # The first messages may beat the subscriptions to the router: go on until the rightful ones are heard.
+        # The first messages may beat the subscriptions to the router: go on until the rightful ones are heard, from
+        # a declared publisher as the services have (it sends only while it knows of a subscriber).
+        sonar = sessions["sonar"].declare_publisher(registry.topic("sonar.ranges").key(RIG))
         deadline = time.monotonic() + 10
-        while ("sonar.ranges", "sonar") not in heard.sources and time.monotonic() < deadline:
-            put(sessions["sonar"], "sonar.ranges", "sonar")
+        while heard.sources.count(("sonar.ranges", "sonar")) < 5 and time.monotonic() < deadline:
+            sonar.put(message("sonar.ranges", "sonar"))
             time.sleep(0.05)
+        assert heard.sources.count(("sonar.ranges", "sonar")) >= 5, heard.sources
         # Each forger says what another role says, then something of its own: hearing the second, the router had the
         # first (same session, same order) and let it through or not.
         put(sessions["dashboard"], "guidance.cue", "forger")

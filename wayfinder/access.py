@@ -76,7 +76,8 @@ def access_control(rig: str, stand_ins: bool = False) -> dict:
             ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"],
             everything,
         ),
-        _rule("hear", ["egress"], ["put", "delete", "liveliness_token", "reply"], everything),
+        # A declared publisher sends only while it knows of a subscriber: it must hear of their declarations.
+        _rule("hear", ["egress"], ["put", "delete", "liveliness_token", "reply", "declare_subscriber"], everything),
         _rule("ask", ["ingress"], ["query"], query_keys),
     ]
     policies = [

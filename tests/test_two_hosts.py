@@ -1,0 +1,304 @@
+"""Issue 17: the helmet and the backpack as two hosts joined by a link, as the compose file lays them out: a router on
+each (the helmet's linked to the backpack's), every service on its own host's router, mutual TLS. The backpack is a
+network namespace joined to this one, the helmet, by a veth pair; shared memory is off, as between two computers.
+The simulator walks past bollards on the helmet (standing in for its sensors) while depth runs on the backpack.
+
+Cutting the link for 10 s: the sonar warnings go on, the loss is said once within 1.5 s and the return within 2 s.
+Shaping it to 20 Mbit/s (tbf): safety messages within the helmet stay fast and the frames to the backpack arrive
+at the link's reduced rate, not queued."""
+
+from __future__ import annotations
+
+import collections
+import os
+import shutil
+import subprocess
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+import zenoh
+
+from tests.helpers import (
+    LOG_LISTEN_ENDPOINTS,
+    WAYFINDER,
+    Watch,
+    bound_ms,
+    bound_s,
+    logged_port,
+    needs_shared,
+    wait_until,
+)
+from tests.test_degraded import LINED_WALK, said, sonar_warnings
+from wayfinder import registry
+from wayfinder.bus import zenoh_config
+from wayfinder.link import LINK_FRAME_HZ
+from wayfinder.msgs import sensors_pb2
+from wayfinder.settings import RuntimeSettings
+from wayfinder.tools import certs
+
+pytestmark = [
+    pytest.mark.realtime,
+    needs_shared("osm/monaco.osm.pbf"),
+    pytest.mark.skipif(
+        os.geteuid() != 0 or shutil.which("ip") is None or shutil.which("tc") is None,
+        reason="two hosts need network namespaces: root, ip and tc",
+    ),
+]
+RIG = "twohosts"
+CUT_S = 10.0
+SHAPE_S = 6.0
+CAMERA_HZ = 10.0  # on the helmet; the link lets LINK_FRAME_HZ through
+
+
+def sh(*args: str) -> None:
+    subprocess.run(args, check=True, capture_output=True, text=True)
+
+
+class Link:
+    """A network namespace for the backpack, joined to this one by a veth pair; removed on exit, whatever happened."""
+
+    def __init__(self) -> None:
+        tag = os.getpid() % 100_000
+        self.ns = f"wfb{tag}"
+        self.helmet_if, self.backpack_if = f"wfh{tag}", f"wfb{tag}"
+        octet = tag % 250
+        self.helmet_ip, self.backpack_ip = f"10.77.{octet}.1", f"10.77.{octet}.2"
+
+    def __enter__(self) -> Link:
+        try:
+            sh("ip", "netns", "add", self.ns)
+            sh("ip", "link", "add", self.helmet_if, "type", "veth", "peer", "name", self.backpack_if)
+            sh("ip", "link", "set", self.backpack_if, "netns", self.ns)
+            sh("ip", "addr", "add", f"{self.helmet_ip}/30", "dev", self.helmet_if)
+            sh("ip", "link", "set", self.helmet_if, "up")
+            inside = ("ip", "netns", "exec", self.ns)
+            sh(*inside, "ip", "addr", "add", f"{self.backpack_ip}/30", "dev", self.backpack_if)
+            sh(*inside, "ip", "link", "set", self.backpack_if, "up")
+            sh(*inside, "ip", "link", "set", "lo", "up")
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def cut(self) -> None:
+        sh("ip", "link", "set", self.helmet_if, "down")
+
+    def mend(self) -> None:
+        sh("ip", "link", "set", self.helmet_if, "up")
+
+    def shape(self, rate: str) -> None:
+        sh(
+            "tc",
+            "qdisc",
+            "replace",
+            "dev",
+            self.helmet_if,
+            "root",
+            "tbf",
+            "rate",
+            rate,
+            "burst",
+            "32kb",
+            "latency",
+            "50ms",
+        )
+
+    def __exit__(self, *exc: object) -> None:
+        subprocess.run(["ip", "link", "del", self.helmet_if], capture_output=True)
+        subprocess.run(["ip", "netns", "del", self.ns], capture_output=True)
+
+
+class Processes:
+    """Wayfinder processes on either host, stopped on exit (SIGTERM, then SIGKILL)."""
+
+    def __init__(self) -> None:
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+        self.logs: dict[str, collections.deque[str]] = {}
+
+    def start(self, name: str, args: list[str], env: dict[str, str], ns: str | None = None) -> None:
+        self._drain(name, self._spawn(name, args, env, ns))
+
+    def start_router(self, name: str, env: dict[str, str], ns: str | None = None) -> int:
+        """A router started with LOG_LISTEN_ENDPOINTS; returns the port it logged."""
+        proc = self._spawn(name, ["run", "router"], env, ns)
+        port = logged_port(proc, 20)
+        self._drain(name, proc)
+        return port
+
+    def _spawn(self, name: str, args: list[str], env: dict[str, str], ns: str | None) -> subprocess.Popen[str]:
+        prefix = ["ip", "netns", "exec", ns] if ns else []  # ip execs the command: the same pid
+        proc = subprocess.Popen(
+            [*prefix, *WAYFINDER, *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+        self.procs[name] = proc
+        return proc
+
+    def _drain(self, name: str, proc: subprocess.Popen[str]) -> None:
+        self.logs[name] = log = collections.deque(maxlen=50)  # read on: a full pipe would block the process
+        stdout = proc.stdout
+        assert stdout is not None
+        threading.Thread(target=lambda: log.extend(stdout), daemon=True).start()
+
+    def tails(self) -> str:
+        return "\n".join(f"--- {name}:\n{''.join(log)[-1500:]}" for name, log in self.logs.items())
+
+    def check_running(self) -> None:
+        for name, proc in self.procs.items():
+            assert proc.poll() is None, f"{name} exited with {proc.returncode}: {''.join(self.logs[name])[-3000:]}"
+
+    def __enter__(self) -> Processes:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for proc in self.procs.values():
+            proc.terminate()
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+@pytest.fixture(scope="module")
+def rig_certs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Path, Link]]:
+    with Link() as link:
+        out = tmp_path_factory.mktemp("certs") / "rig"
+        certs.make_rig(out, RIG, router_hosts=[link.backpack_ip])
+        yield out, link
+
+
+class Ranges:
+    """Sonar sweeps as heard on the helmet: (sent wall ns, heard wall ns)."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.times: list[tuple[int, int]] = []
+        self._lock = threading.Lock()
+        self._sub = session.declare_subscriber(registry.topic("sonar.ranges").key(RIG), self._on)
+
+    def _on(self, sample: zenoh.Sample) -> None:
+        heard = time.time_ns()
+        msg = sensors_pb2.SonarRanges.FromString(sample.payload.to_bytes())
+        with self._lock:
+            self.times.append((msg.header.wall_ns, heard))
+
+    def latencies_ms(self, since_ns: int) -> np.ndarray:
+        with self._lock:
+            return np.array([(h - s) / 1e6 for s, h in self.times if s >= since_ns])
+
+    def sent_before(self, wall_ns: int) -> int | None:
+        with self._lock:
+            sent = [s for s, _ in self.times if s <= wall_ns]
+        return max(sent) if sent else None
+
+
+def input_rate(watch: Watch, topic: str) -> tuple[float, float] | None:
+    h = watch.health
+    report = next((i for i in h.inputs if i.topic == topic), None) if h else None
+    return (report.rate_hz, report.age_s) if report else None
+
+
+def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
+    rig_certs: tuple[Path, Link], tmp_path: Path
+) -> None:
+    certs_dir, link = rig_certs
+    scenario = tmp_path / "lined.yaml"
+    scenario.write_text(yaml.safe_dump(LINED_WALK))
+    wav = tmp_path / "heard.wav"
+    base = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
+    base.update(WF_RIG=RIG, WF_TLS_DIR=str(certs_dir), WF_ZENOH_SHM="false", WF_CLOCK="sim", PYTHONUNBUFFERED="1")
+    router_env = {**base, "WF_ACL_STAND_INS": "true", **LOG_LISTEN_ENDPOINTS}
+    with Processes() as procs:
+        backpack_port = procs.start_router(
+            "backpack router",
+            {
+                **router_env,
+                "WF_ZENOH_LISTEN": "tls/0.0.0.0:0",
+                "WF_ZENOH_CONNECT": "",
+                "WF_ZENOH_LINK_INTERFACES": link.backpack_if,
+            },
+            ns=link.ns,
+        )
+        helmet_port = procs.start_router(
+            "helmet router",
+            {
+                **router_env,
+                "WF_ZENOH_LISTEN": "tls/127.0.0.1:0",
+                "WF_ZENOH_CONNECT": f"tls/{link.backpack_ip}:{backpack_port}",
+                "WF_ZENOH_LINK_INTERFACES": link.helmet_if,
+            },
+        )
+        helmet = {**base, "WF_ZENOH_CONNECT": f"tls/127.0.0.1:{helmet_port}"}
+        backpack = {**base, "WF_ZENOH_CONNECT": f"tls/127.0.0.1:{backpack_port}"}
+        sim_args = ["--set", f"scenario={scenario}", "--set", f"camera_rate_hz={CAMERA_HZ:g}"]
+        procs.start("sim", ["run", "sim", *sim_args], helmet)
+        procs.start("guidance", ["run", "guidance"], helmet)
+        procs.start("audio", ["run", "audio", "--set", f"wav_path={wav}"], helmet)
+        procs.start("depth", ["run", "depth"], backpack, ns=link.ns)
+        runtime = RuntimeSettings(rig=RIG, tls_dir=certs_dir, zenoh_connect=[helmet["WF_ZENOH_CONNECT"]])
+        with zenoh.open(zenoh_config(runtime, mode="client")) as session:
+            cues = Watch(session, RIG, "guidance.cue", "guidance")
+            depth = Watch(session, RIG, "depth.obstacles", "depth")
+            audio = Watch(session, RIG, "guidance.cue", "audio")
+            ranges = Ranges(session)
+            try:
+                wait_until(
+                    lambda: (input_rate(cues, "depth.obstacles") or (0.0, 0.0))[0] > 2,
+                    bound_s(60),
+                    "guidance hearing the backpack's depth obstacles",
+                )
+            except AssertionError as exc:
+                raise AssertionError(f"{exc}: guidance {cues.health}, depth {depth.health}, {procs.tails()}") from None
+            procs.check_running()
+
+            cut_ns = time.time_ns()
+            link.cut()
+            wait_until(lambda: said_wall(cues, "camera lost", cut_ns), bound_s(5), "the loss said")
+            lost = said_wall(cues, "camera lost", cut_ns)[0]
+            wait_until(lambda: time.time_ns() - cut_ns > CUT_S * 1e9, CUT_S + 1, "the end of the cut")
+            mended_ns = time.time_ns()
+            link.mend()
+            warnings_in_cut = [c for c in sonar_warnings(cues, 0) if cut_ns <= c.header.wall_ns < mended_ns]
+            losses = [c for c in said_wall(cues, "camera lost", cut_ns) if c.header.wall_ns < mended_ns]
+            wait_until(lambda: said_wall(cues, "camera back", mended_ns), bound_s(10), "the return said")
+            back = said_wall(cues, "camera back", mended_ns)[0]
+            to_cue_ms = [
+                (c.header.wall_ns - sent) / 1e6
+                for c in warnings_in_cut
+                if (sent := ranges.sent_before(c.header.wall_ns)) is not None
+            ]
+            to_sound = audio.health.latencies if audio.health else []
+            first_sample_p99 = next((lat.p99_ms for lat in to_sound if lat.name == "cue_to_first_sample_ms"), None)
+
+            link.shape("20mbit")
+            shaped_ns = time.time_ns()
+            wait_until(lambda: time.time_ns() - shaped_ns > SHAPE_S * 1e9, SHAPE_S + 1, "the shaped period")
+            safety_ms = ranges.latencies_ms(shaped_ns)
+            frames = input_rate(depth, "camera.stereo")
+            procs.check_running()
+
+    loss_s, back_s = (lost.header.wall_ns - cut_ns) / 1e9, (back.header.wall_ns - mended_ns) / 1e9
+    p95_to_cue = float(np.percentile(to_cue_ms, 95)) if to_cue_ms else float("nan")
+    print(
+        f"loss said after {loss_s:.2f} s, return after {back_s:.2f} s; {len(warnings_in_cut)} sonar warnings in the "
+        f"{CUT_S:g} s cut, sweep-to-cue p95 {p95_to_cue:.1f} ms, cue-to-first-sample p99 {first_sample_p99} ms; "
+        f"shaped: sweep within the helmet p99 {np.percentile(safety_ms, 99):.2f} ms ({len(safety_ms)} sweeps), "
+        f"frames at the backpack {frames}"
+    )
+    assert loss_s < bound_s(1.5)
+    assert len(losses) == 1, f"the loss is said once, not {[c.text for c in losses]}"
+    assert back_s < bound_s(2.0)
+    assert len(warnings_in_cut) >= 5, "the sonar warnings went on"
+    assert first_sample_p99 is not None
+    assert p95_to_cue + first_sample_p99 <= bound_ms(30)
+    assert np.percentile(safety_ms, 99) <= bound_ms(5)
+    assert frames is not None and frames[0] <= LINK_FRAME_HZ * 1.2 and frames[1] < 1.0, frames
+
+
+def said_wall(watch: Watch, words: str, after_wall_ns: int) -> list:
+    return [c for c in said(watch, words) if c.header.wall_ns >= after_wall_ns]
