@@ -197,6 +197,11 @@ class Ranges:
         return max(sent) if sent else None
 
 
+def received(watch: Watch, topic: str) -> int:
+    h = watch.health
+    return next((i.received for i in h.inputs if i.topic == topic), 0) if h else 0
+
+
 def input_rate(watch: Watch, topic: str) -> tuple[float, float] | None:
     h = watch.health
     report = next((i for i in h.inputs if i.topic == topic), None) if h else None
@@ -248,9 +253,9 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
             ranges = Ranges(session)
             try:
                 wait_until(
-                    lambda: (input_rate(cues, "depth.obstacles") or (0.0, 0.0))[0] > 2,
+                    lambda: received(cues, "depth.obstacles") > 20 and received(cues, "sonar.ranges") > 20,
                     bound_s(60),
-                    "guidance hearing the backpack's depth obstacles",
+                    "guidance hearing the backpack's depth obstacles and the helmet's sonar",
                 )
             except AssertionError as exc:
                 raise AssertionError(f"{exc}: guidance {cues.health}, depth {depth.health}, {procs.tails()}") from None
@@ -258,7 +263,11 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
 
             cut_ns = time.time_ns()
             link.cut()
-            wait_until(lambda: said_wall(cues, "camera lost", cut_ns), bound_s(5), "the loss said")
+            try:
+                wait_until(lambda: said_wall(cues, "camera lost", cut_ns), bound_s(5), "the loss said")
+            except AssertionError as exc:
+                spoken = [f"{(c.header.wall_ns - cut_ns) / 1e9:+.1f} s {c.text}" for c in cues.snapshot() if c.text]
+                raise AssertionError(f"{exc}; said: {spoken[-10:]}; {cues.health}; {procs.tails()}") from None
             lost = said_wall(cues, "camera lost", cut_ns)[0]
             wait_until(lambda: time.time_ns() - cut_ns > CUT_S * 1e9, CUT_S + 1, "the end of the cut")
             mended_ns = time.time_ns()
