@@ -96,6 +96,13 @@ services:
   sim:
     <<: *service
     profiles: [sim]
+    # With the simulator's extra (pybullet): linux/amd64 only.
+    image: wayfinder-sim:latest
+    platform: linux/amd64
+    build:
+      context: .
+      dockerfile: deploy/Dockerfile
+      args: { WAYFINDER_EXTRAS: sim }
     restart: on-failure
     command: ["wayfinder", "run", "sim"]
     deploy:

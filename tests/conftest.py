@@ -3,6 +3,7 @@ check that every test has exactly one tier marker."""
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Iterator
 
 import pytest
@@ -11,6 +12,19 @@ import zenoh
 from tests.helpers import TIERS, listening_port, realtime_scale, router_config
 from wayfinder.bus import zenoh_config
 from wayfinder.settings import RuntimeSettings
+
+# The simulator's extra (pybullet) has wheels for Python 3.11 only: elsewhere its tests are skipped, saying so.
+SIMULATOR_MISSING = importlib.util.find_spec("pybullet") is None
+NO_SIMULATOR = "needs the simulator: pybullet (the sim extra) is not installed; it has wheels for Python 3.11 only"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector: pytest.Collector):
+    outcome = yield
+    report = outcome.get_result()
+    if SIMULATOR_MISSING and report.failed and "No module named 'pybullet'" in str(report.longrepr):
+        report.outcome = "skipped"
+        report.longrepr = (str(collector.path), 0, f"Skipped: {NO_SIMULATOR}")
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -12,7 +12,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from wayfinder.settings import REPO_ROOT, SettingsError
 
 SCENARIO_DIR = REPO_ROOT / "maps" / "scenarios"
-OSM_DIR = REPO_ROOT.parent / "shared" / "data" / "osm"
+# A scenario's map: in the repository's maps/ (Monaco, so a clone runs the demo), else in the shared data.
+OSM_DIRS = (REPO_ROOT / "maps", REPO_ROOT.parent / "shared" / "data" / "osm")
 
 StaticKind = Literal["pole", "bollard", "tree", "bench", "bin", "parked_car", "sign_board", "branch", "drop_off"]
 MovingKind = Literal["pedestrian", "car", "bicycle"]
@@ -89,7 +90,9 @@ class Scenario(_Strict):
     @property
     def map_path(self) -> Path:
         path = Path(self.map)
-        return path if path.is_absolute() else OSM_DIR / path
+        if path.is_absolute():
+            return path
+        return next((d / path for d in OSM_DIRS if (d / path).exists()), OSM_DIRS[-1] / path)
 
 
 def for_seed(scenario: Scenario, seed: int) -> Scenario:
