@@ -27,6 +27,17 @@ def pytest_make_collect_report(collector: pytest.Collector):
         report.longrepr = (str(collector.path), 0, f"Skipped: {NO_SIMULATOR}")
 
 
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    outcome = yield
+    report = outcome.get_result()
+    if SIMULATOR_MISSING and report.failed and call.excinfo is not None:
+        error = call.excinfo.value
+        if isinstance(error, ModuleNotFoundError) and error.name == "pybullet":
+            report.outcome = "skipped"
+            report.longrepr = (str(item.path), 0, f"Skipped: {NO_SIMULATOR}")
+
+
 def pytest_configure(config: pytest.Config) -> None:
     try:
         realtime_scale()  # a bad WF_REALTIME_SCALE stops the run before any test

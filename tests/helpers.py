@@ -20,6 +20,7 @@ import zenoh
 
 from wayfinder import registry
 from wayfinder.bus import zenoh_config
+from wayfinder.msgs import audio_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 WAYFINDER = [sys.executable, "-m", "wayfinder"]
@@ -252,3 +253,29 @@ class Watch:
     def close(self) -> None:
         for sub in self._subs:
             sub.undeclare()
+
+
+def wait_said(
+    watch: Watch,
+    words: str,
+    since_ns: int,
+    timeout_s: float,
+    clock: str = "stamp_ns",
+    context: Callable[[], str] = str,
+) -> audio_pb2.Cue:
+    """The first speech cue on `watch` with `words`, its header's `clock` (stamp_ns: the walk's clock, or wall_ns)
+    at or after `since_ns`; failing with what was said, timed from `since_ns`, and what `context()` says."""
+
+    def heard() -> list[audio_pb2.Cue]:
+        return [
+            c
+            for c in watch.snapshot()
+            if c.kind == audio_pb2.CUE_KIND_SPEECH and words in c.text and getattr(c.header, clock) >= since_ns
+        ]
+
+    try:
+        wait_until(lambda: bool(heard()), timeout_s, f"{words!r} said")
+    except AssertionError as exc:
+        spoken = [f"{(getattr(c.header, clock) - since_ns) / 1e9:+.1f} s {c.text}" for c in watch.snapshot() if c.text]
+        raise AssertionError(f"{exc}; said (time from then): {spoken[-25:]}{context()}") from None
+    return heard()[0]

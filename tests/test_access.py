@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-from services.sim.service import OUTPUTS as SIM_OUTPUTS
 from wayfinder import access, registry
 
 pytestmark = pytest.mark.unit
@@ -53,6 +52,8 @@ def test_the_routers_forward_everything_to_each_other():
 
 
 def test_the_simulator_stands_in_for_the_sensors_only_when_the_router_is_told():
+    from services.sim.service import OUTPUTS as SIM_OUTPUTS  # here: it needs the simulator's extra
+
     real, simulated = access.access_control(RIG), access.access_control(RIG, stand_ins=True)
     sonar = registry.topic("sonar.ranges").key(RIG)
     assert sonar not in allowed(real, "sim", "put")

@@ -17,7 +17,7 @@ import pytest
 import yaml
 import zenoh
 
-from tests.helpers import LivelinessWatch, Watch, bound_s, bus_env, needs_shared, start, wait_until
+from tests.helpers import LivelinessWatch, Watch, bound_s, bus_env, needs_shared, start, wait_said, wait_until
 from wayfinder.bus import zenoh_config
 from wayfinder.msgs import audio_pb2
 from wayfinder.settings import RuntimeSettings
@@ -84,12 +84,7 @@ def test_depth_killed_is_heard_within_1_5_s_sonar_goes_on_and_its_return_is_said
             killed_ns, killed_wall_ns = ticks.snapshot()[-1].header.stamp_ns, time.time_ns()
             procs["depth"].send_signal(signal.SIGKILL)
             procs["depth"].wait(5)
-            try:
-                wait_until(lambda: said(cues, "camera lost", killed_ns), bound_s(5), "the loss said")
-            except AssertionError as exc:
-                spoken = [f"{(c.header.stamp_ns - killed_ns) / 1e9:+.1f} s {c.text}" for c in cues.snapshot() if c.text]
-                raise AssertionError(f"{exc}; said (time from the kill): {spoken[-25:]}") from None
-            lost = said(cues, "camera lost", killed_ns)[0]
+            lost = wait_said(cues, "camera lost", killed_ns, bound_s(5))
             assert (lost.header.stamp_ns - killed_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
             assert (lost.header.wall_ns - killed_wall_ns) / 1e9 < bound_s(HEARD_WITHIN_S)
             wait_until(lambda: sonar_warnings(cues, lost.header.stamp_ns), 10, "sonar warnings after the loss")

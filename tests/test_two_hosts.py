@@ -32,6 +32,7 @@ from tests.helpers import (
     bound_s,
     logged_port,
     needs_shared,
+    wait_said,
     wait_until,
 )
 from tests.test_degraded import LINED_WALK, said, sonar_warnings
@@ -266,26 +267,20 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
 
             cut_ns = time.time_ns()
             link.cut()
-            try:
-                wait_until(lambda: said_wall(cues, "camera lost", cut_ns), bound_s(5), "the loss said")
-            except AssertionError as exc:
-                spoken = [f"{(c.header.wall_ns - cut_ns) / 1e9:+.1f} s {c.text}" for c in cues.snapshot() if c.text]
-                raise AssertionError(f"{exc}; said: {spoken[-10:]}; {cues.health}; {procs.tails()}") from None
-            lost = said_wall(cues, "camera lost", cut_ns)[0]
+            lost = wait_said(cues, "camera lost", cut_ns, bound_s(5), "wall_ns", lambda: f"; {procs.tails()}")
             wait_until(lambda: time.time_ns() - cut_ns > CUT_S * 1e9, CUT_S + 1, "the end of the cut")
             mended_ns, mended_s, mended_sim_ns = time.time_ns(), time.monotonic(), ticks.snapshot()[-1].header.stamp_ns
             link.mend()
             warnings_in_cut = [c for c in sonar_warnings(cues, 0) if cut_ns <= c.header.wall_ns < mended_ns]
             losses = [c for c in said_wall(cues, "camera lost", cut_ns) if c.header.wall_ns < mended_ns]
-            try:
-                wait_until(lambda: said_wall(cues, "camera back", mended_ns), bound_s(10), "the return said")
-            except AssertionError as exc:
-                spoken = [f"{(c.header.wall_ns - mended_ns) / 1e9:+.1f} s {c.text}" for c in cues.snapshot() if c.text]
-                raise AssertionError(
-                    f"{exc}; said: {spoken[-10:]}; depth outputs {depth.count()}, alive {alive.events[-6:]}, "
-                    f"guidance {cues.health}; {procs.tails()}"
-                ) from None
-            back = said_wall(cues, "camera back", mended_ns)[0]
+            back = wait_said(
+                cues,
+                "camera back",
+                mended_ns,
+                bound_s(10),
+                "wall_ns",
+                lambda: f"; depth outputs {depth.count()}, alive {alive.events[-6:]}; {procs.tails()}",
+            )
             depth_puts = [t for (name, kind, _), t in alive.times.items() if name == "depth" and kind == "put"]
             relinked_s = max(depth_puts) - mended_s
             to_cue_ms = [
