@@ -54,7 +54,7 @@ pytestmark = [
 RIG = "twohosts"
 CUT_S = 10.0
 SHAPE_S = 6.0
-CAMERA_HZ = 10.0  # on the helmet; the link lets LINK_FRAME_HZ through
+CAMERA_HZ = 5.0  # the simulator keeps closer to real time than at 10 or 15 Hz
 
 
 def sh(*args: str) -> None:
