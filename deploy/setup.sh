@@ -19,6 +19,8 @@ extras=${WAYFINDER_EXTRAS-$default_extras}
 # System packages (Debian) that parts of Wayfinder use at run time or in tests; venv needs ensurepip, which
 # Debian and Ubuntu ship apart (python3.X-venv).
 APT_PACKAGES=(espeak-ng libportaudio2 libmysofa1)
+# chromium: the dashboard's browser tests drive it with Playwright (whose own browser download is not used).
+[[ ",$extras," == *",dev,"* ]] && APT_PACKAGES+=(chromium)
 "$python" -c 'import ensurepip, venv' 2>/dev/null || APT_PACKAGES+=("python$version-venv")
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do

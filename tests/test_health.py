@@ -52,6 +52,8 @@ def test_every_healthcheck_passes_in_its_services_environment_against_live_servi
         "WAYFINDER_DETECT_OBJECTS": "false",
         "WAYFINDER_SIM_SPEED": "1",
         "WAYFINDER_RECORDINGS": str(tmp_path),
+        "WAYFINDER_DASHBOARD_PASSWORD": "a test password, long enough",
+        "WAYFINDER_DASHBOARD_PORT": str(free_port()),
     }
     specs = compose.load(variables=variables)
     base_env = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}

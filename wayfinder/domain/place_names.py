@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.routing.graph import WalkGraph, haversine_m
+from wayfinder.domain.walk_graph import WalkGraph, haversine_m
 
 STOPWORDS = frozenset({"de", "du", "des", "la", "le", "les", "l", "d", "the", "of", "der", "die", "das"})
 CLOSE_MATCH_CUTOFF = 0.8
@@ -84,6 +84,14 @@ class NameIndex:
                 k,
             ),
         )
+
+    def matching(self, query: str, limit: int = 8) -> list[str]:
+        """Mapped names with a word starting with each word of the query, shortest first (for a search box)."""
+        wanted = _words(normalize(query)) if normalize(query) else frozenset()
+        if not wanted:
+            return []
+        found = [k for k, words in self._words.items() if all(any(w.startswith(q) for w in words) for q in wanted)]
+        return [self._display[k] for k in sorted(found, key=lambda k: (len(k), k))[:limit]]
 
     def suggestions(self, query: str, limit: int = 3) -> list[str]:
         """Mapped names that look like the query (for "did you mean")."""
