@@ -101,7 +101,8 @@ def test_up_starts_restarts_and_stops_services(tmp_path: Path):
     assert rc == 0, log
     assert "recorder | exited with -9; restarting" in log
     assert re.search(rf"recorder \| no health for [\d.]+ s while pid {second} lives: killing it", log), log
-    assert hung_restart_s < bound_s(2.0 + 3.0)  # the healthcheck's 1 s x 2 retries, then a restart
+    # The healthcheck's 1 s x 2 retries, the launcher's poll and first backoff, then a start as long as the first one.
+    assert hung_restart_s < bound_s(2.0 + 0.25 + 0.25 + 1.0) + both_alive_s
     assert not psutil.pid_exists(third) or psutil.Process(third).status() == psutil.STATUS_ZOMBIE
     assert "helmet_recorder" not in log
     assert "router | stopped (exit 0)" in log and "recorder | stopped (exit 0)" in log
