@@ -96,14 +96,24 @@ def _values(model: type[BaseModel]) -> Iterator[tuple[str, object]]:
         yield from [(field, c) for c in choices if c != info.default and _valid_alone(model, field, c)][:1]
 
 
+# Settings a service has no default for, on purpose (it refuses to start without them): given to every load.
+NEEDED = {"dashboard": {"operator_password": "correct-horse-battery"}}
+
+
 @pytest.mark.parametrize("scope", [None, *registry.SERVICES])
 @pytest.mark.unit
 def test_every_setting_of_every_service_can_be_set_from_text(scope):
     model = RuntimeSettings if scope is None else importlib.import_module(f"services.{scope}.service").Settings
-    for field, value in _values(model):
+    needed = NEEDED.get(scope, {})
+    for field, default in _values(model):
+        value = needed.get(field, default)
         text = _text(value)
-        from_env = settings.load(model, scope, environ={settings.env_name(scope, field): text})
-        from_set = settings.load(model, scope, [f"{field}={text}"], environ={})
+        others = {k: v for k, v in needed.items() if k != field}
+        environ = {settings.env_name(scope, k): v for k, v in others.items()}
+        from_env = settings.load(model, scope, environ={**environ, settings.env_name(scope, field): text})
+        from_set = settings.load(
+            model, scope, [*(f"{k}={v}" for k, v in others.items()), f"{field}={text}"], environ={}
+        )
         for got in (getattr(from_env, field), getattr(from_set, field)):
             assert (got, type(got)) == (value, type(value)), f"{field}={text!r}"
 
