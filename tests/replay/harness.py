@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterator
+from dataclasses import dataclass
 from difflib import SequenceMatcher
 from pathlib import Path
 from typing import Any
@@ -125,17 +126,43 @@ def load(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def differences(expected: Any, got: Any, where: str = "") -> Iterator[tuple[str, Any, Any]]:
-    """(field path, expected, got) for each leaf that differs; `<absent>` for a missing key or list item."""
+@dataclass(frozen=True)
+class Slack:
+    """How far a number may be from the reference and still be the same behaviour. Depth runs OpenCV's and numba's
+    vector code, which differ in the last bits from one CPU to another (this reference: an AVX-512 machine; an AMD
+    EPYC without it gave 2-4 more points in a bin, a plane 0.01 deg steeper); guidance is plain Python and exact."""
+
+    absolute: float = 0.0
+    relative: float = 0.0
+    count: int = 0  # of a whole number (points in a bin, inliers)
+
+    def same(self, expected: Any, got: Any) -> bool:
+        numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (expected, got))
+        if not numbers:
+            return expected == got
+        whole = isinstance(expected, int) and isinstance(got, int)
+        return abs(expected - got) <= max(self.count if whole else self.absolute, self.relative * abs(expected))
+
+
+EXACT = Slack()
+DEPTH_SLACK = Slack(absolute=0.02, relative=0.005, count=4)  # 2 cm, 0.02 deg, 0.02 of a confidence; 0.5 %
+
+
+def differences(expected: Any, got: Any, where: str = "", slack: Slack = EXACT) -> Iterator[tuple[str, Any, Any]]:
+    """(field path, expected, got) for each leaf that differs beyond `slack`; `<absent>` for a missing key or list
+    item."""
     if isinstance(expected, dict) and isinstance(got, dict):
         for k in sorted(expected.keys() | got.keys()):
-            yield from differences(expected.get(k, ABSENT), got.get(k, ABSENT), f"{where}.{k}" if where else k)
+            yield from differences(expected.get(k, ABSENT), got.get(k, ABSENT), f"{where}.{k}" if where else k, slack)
     elif isinstance(expected, list) and isinstance(got, list):
         for i in range(max(len(expected), len(got))):
             yield from differences(
-                expected[i] if i < len(expected) else ABSENT, got[i] if i < len(got) else ABSENT, f"{where}[{i}]"
+                expected[i] if i < len(expected) else ABSENT,
+                got[i] if i < len(got) else ABSENT,
+                f"{where}[{i}]",
+                slack,
             )
-    elif expected != got:
+    elif not slack.same(expected, got):
         yield where, expected, got
 
 
@@ -148,13 +175,24 @@ ABSENT = _Absent()
 
 
 def first_difference(
-    what: str, reference: Path, expected: list[dict], got: list[dict], label: str, fields: int = 6
+    what: str,
+    reference: Path,
+    expected: list[dict],
+    got: list[dict],
+    label: str,
+    fields: int = 6,
+    slack: Slack = EXACT,
 ) -> str | None:
-    """None when equal; else a few lines: the first record that differs (its differing fields, or that it is
-    missing or extra, the rest shifted), and how many records changed, went missing or came extra."""
-    if expected == got:
+    """None when equal (within `slack`); else a few lines: the first record that differs (its differing fields, or
+    that it is missing or extra, the rest shifted), and how many records changed, went missing or came extra."""
+    if next(differences(expected, got, slack=slack), None) is None:
         return None
     exp, out = ([json.dumps(r, sort_keys=True) for r in rs] for rs in (expected, got))
+    # A record the same as its counterpart within the slack lines up with it as equal.
+    out = [
+        exp[i] if i < len(exp) and next(differences(expected[i], got[i], slack=slack), None) is None else o
+        for i, o in enumerate(out)
+    ]
     ops = [op for op in SequenceMatcher(None, exp, out, autojunk=False).get_opcodes() if op[0] != "equal"]
     changed = sum(min(i2 - i1, j2 - j1) for tag, i1, i2, j1, j2 in ops if tag == "replace")
     missing = sum(max(0, (i2 - i1) - (j2 - j1)) for _, i1, i2, j1, j2 in ops)
@@ -165,7 +203,7 @@ def first_difference(
         f"{missing} missing, {extra} extra); first difference at {label} {i} of the reference"
     ]
     if tag == "replace":
-        diffs = list(differences(expected[i], got[j]))
+        diffs = list(differences(expected[i], got[j], slack=slack))
         lines += [f"  {path}: expected {e!r}, got {g!r}" for path, e, g in diffs[:fields]]
         if len(diffs) > fields:
             lines.append(f"  ... and {len(diffs) - fields} more fields")
@@ -185,9 +223,9 @@ def _short(record: dict) -> str:
     return text if len(text) <= SHORT else text[:SHORT] + " ..."
 
 
-def check(what: str, reference: Path, got: list[dict], label: str) -> str | None:
+def check(what: str, reference: Path, got: list[dict], label: str, slack: Slack = EXACT) -> str | None:
     """Compare with the reference; the failure message or None. Only `UPDATE_COMMAND` rewrites a reference, never
     a test run, so no setting can make these tests pass without comparing."""
     if not reference.is_file():
         return f"no reference {reference}: make it with `{UPDATE_COMMAND}`"
-    return first_difference(what, reference, load(reference), got, label)
+    return first_difference(what, reference, load(reference), got, label, slack=slack)
