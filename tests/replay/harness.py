@@ -129,8 +129,9 @@ def load(path: Path) -> list[dict[str, Any]]:
 @dataclass(frozen=True)
 class Slack:
     """How far a number may be from the reference and still be the same behaviour. Depth runs OpenCV's and numba's
-    vector code, which differ in the last bits from one CPU to another (the reference passed on earlier machines; an AMD
-    EPYC without it gave 2-4 more points in a bin, a plane 0.01 deg steeper); guidance is plain Python and exact."""
+    vector code, which differ in the last bits from one CPU to another (the reference passed on earlier machines; an
+    AMD EPYC without AVX-512 gave 2-4 more points in a bin, a plane 0.01 deg steeper); guidance is plain Python and
+    exact."""
 
     absolute: float = 0.0
     relative: float = 0.0
