@@ -32,12 +32,16 @@ def main(service: Service, settings: Settings) -> None:
     mixer = build_mixer(settings)
     mixer.clock_ns = service.clock.now_ns  # cue deadlines are on the stamps' clock (the simulator's, in a simulation)
     first_sample = service.latency("cue_to_first_sample_ms")
+    # The warnings' own: a beep is never queued behind a sentence (speech waits for the one playing to end).
+    beep_first_sample = service.latency("beep_to_first_sample_ms")
     render_ms = service.latency("render_ms")
 
     def on_events(events: list[PlaybackEvent]) -> None:
         for ev in events:
             if ev.what == "started":
                 first_sample.observe_ms(ev.latency_ms + 1e3 * device_latency_s)
+                if ev.kind == audio_pb2.CUE_KIND_BEEP:
+                    beep_first_sample.observe_ms(ev.latency_ms + 1e3 * device_latency_s)
             elif ev.what in ("dropped_stale", "overflowed"):
                 service.errors.add(f"cue_{ev.what}")
                 log.info("%s cue %s (%s)", ev.what.replace("_", " "), audio_pb2.CueKind.Name(ev.kind), ev.reason)
