@@ -451,3 +451,19 @@ def test_heading_over_bursty_samples_integrates_each_rate_over_its_own_interval_
     errors_a, acc_a = np.array(errors), np.array(accuracies)
     assert np.percentile(errors_a, 95) < 5.0, np.percentile(errors_a, [50, 95, 100])
     assert np.mean(errors_a <= 2 * acc_a) >= 0.9
+
+
+def test_a_walker_who_stops_is_standing_after_two_step_periods():
+    """Steps at 1.8 Hz, then none, and a standing GNSS fix (speed 0): the speed is the steps' for a missed step, and
+    0 from 2 step periods on (1.1 s), not after the 1.5 s GNSS fallback: detection's far movers need a standing
+    user, and its odometry would walk on."""
+    pf = PositionFilter()
+    pf.update_gnss(walking_fix(0.0, speed_mps=0.0), 0)
+    period_ns = int(1e9 / 1.8)
+    last_ns = 0
+    for k in range(1, 10):
+        last_ns = k * period_ns
+        pf.update_step(Step(last_ns, 0.7, 1.8, 3.0), 0.0, 2.0)
+    pf.update_gnss(walking_fix(0.0, speed_mps=0.0), last_ns + period_ns // 2)
+    assert pf.pose(last_ns + int(1.5 * period_ns)).speed_mps > 0.8  # one step missed: still walking
+    assert pf.pose(last_ns + int(2.2 * period_ns)).speed_mps == 0.0

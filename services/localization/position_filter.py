@@ -19,6 +19,8 @@ from wayfinder.domain.geo import LocalFrame
 from wayfinder.domain.route_line import RouteLine
 from wayfinder.msgs import navigation_pb2, sensors_pb2
 
+STOPPED_STEPS = 2.0  # no step for this many step periods: standing (one missed step is still walking)
+
 
 @dataclass(frozen=True)
 class PositionConfig:
@@ -69,6 +71,7 @@ class PositionFilter:
         self._route: RouteLine | None = None
         self._gnss_speed_mps = 0.0
         self._step_speed_mps = 0.0
+        self._step_period_s = 1.0
 
     @property
     def ready(self) -> bool:
@@ -144,6 +147,7 @@ class PositionFilter:
         self._predict_to(step.stamp_ns)
         self._step_ns = step.stamp_ns
         self._step_speed_mps = self._x[2] * step.length_m * step.cadence_hz
+        self._step_period_s = 1.0 / max(step.cadence_hz, 0.5)
         h = math.radians(heading_deg)
         u = np.array([math.sin(h), math.cos(h)])
         length = step.length_m
@@ -174,8 +178,11 @@ class PositionFilter:
 
     @property
     def speed_mps(self) -> float:
-        """From the steps while they come, else from fresh GNSS, else 0."""
-        if self._t_ns - self._step_ns <= self.cfg.velocity_fallback_s * 1e9:
+        """From the steps while they come (the next one due within STOPPED_STEPS of the walker's step period), else
+        from fresh GNSS, else 0. A walker who stops is standing after 2 step periods (1.1 s at 1.8 Hz), not after
+        `velocity_fallback_s`: detection's far movers need a standing user, and its odometry would walk on."""
+        recent_s = min(self.cfg.velocity_fallback_s, STOPPED_STEPS * self._step_period_s)
+        if self._t_ns - self._step_ns <= recent_s * 1e9:
             return float(self._step_speed_mps)
         fresh = self._last_fix_ns is not None and self._t_ns - self._last_fix_ns < 2e9
         return self._gnss_speed_mps if fresh else 0.0
