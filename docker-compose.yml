@@ -255,6 +255,12 @@ services:
     <<: *service
     profiles: [backpack]
     command: ["wayfinder", "run", "segmentation"]
+    deploy:
+      resources:
+        limits: { cpus: "1.0", memory: 1g }
+    healthcheck:
+      <<: *health
+      test: ["CMD", "wayfinder", "status", "--check", "segmentation"]
     environment:
       <<: *bus
       WF_SEGMENTATION_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
