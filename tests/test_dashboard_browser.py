@@ -205,11 +205,13 @@ def test_a_click_on_the_map_sets_the_destination_and_the_route_appears(browser: 
     assert box["x"] < x < box["x"] + box["width"] and box["y"] < y < box["y"] + box["height"], (x, y, box)
     page.mouse.click(x, y)
     page.locator("#commands li", has_text="set_destination").wait_for(timeout=5_000)
+    # Acted on: routing's next route, after the click (the walk's own route was there before it). Routing plans it
+    # on a loaded machine in seconds, so this waits as long as the route itself may take.
+    page.locator("#commands li.acted", has_text="set_destination").wait_for(timeout=30_000)
     page.wait_for_function(
         "() => { const r = window.wayfinder.live.sections.route; return r && r.found && r.points.length > 1; }",
-        timeout=30_000,
+        timeout=5_000,
     )
-    page.locator("#commands li.acted", has_text="set_destination").wait_for(timeout=5_000)
     assert "route" in page.locator("#guidance-text").inner_text()
     sent = [c for c in walk.commands.snapshot() if c.kind == audio_pb2.USER_COMMAND_KIND_SET_DESTINATION]
     lat, lon = (float(v) for v in sent[-1].argument.split(","))
