@@ -14,12 +14,12 @@ import pytest
 from bench.segmentation_sim import SimFrame, sample
 from services.detection.camvid_crops import split_frames
 from services.segmentation.crossings import crossing_mask
-from services.segmentation.ground import Camera, GroundPlane, PolarSamples, ground_to_pixels
 from services.segmentation.labels import PAVEMENT, ROAD, confusion, iou_per_class
 from services.segmentation.model import INPUT_HW, ModelError, Segmenter, load_segmenter
 from services.segmentation.pipeline import FrameSizeError, Pipeline
 from services.segmentation.walkable import analyse, nearest_region, rectify
 from tests.helpers import SHARED_DATA, needs_shared
+from wayfinder.domain.ground_plane import Camera, GroundPlane, PolarSamples, ground_to_pixels
 from wayfinder.domain.images import fill_bgr
 from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import REPO_ROOT

@@ -11,7 +11,8 @@ import pytest
 
 from services.detection.ground_tracks import Fix, Odometry, PointTracker
 from services.detection.motion import rotation_homography
-from services.detection.still_movers import Camera, StillMovers
+from services.detection.still_movers import StillMovers
+from wayfinder.domain.ground_plane import Camera, GroundPlane
 from wayfinder.domain.rig import up_from_pitch
 
 pytestmark = pytest.mark.unit
@@ -19,7 +20,8 @@ pytestmark = pytest.mark.unit
 W, H, F = 320, 240, 208.0
 K = np.array([[F, 0, 159.5], [0, F, 119.5], [0, 0, 1.0]])
 UP = up_from_pitch(20.0)
-CAMERA = Camera(F, F, 159.5, 119.5, 1.7, 20.0)
+CAMERA = Camera(F, F, 159.5, 119.5, W, H)
+GROUND = GroundPlane.level(1.7, 20.0)
 NOISE = 18.0  # the simulator's per-pixel sensor noise, in grey levels
 FRAME_NS = 66_666_667
 
@@ -81,7 +83,7 @@ def test_a_car_sized_patch_closing_at_30_m_is_found_where_it_is_and_ranged_on_th
         near = [r for r in regions if abs(r.foot_px[0] - x) < 12 and abs(r.foot_px[1] - row) <= 3]
         hits += bool(near)
         for r in near:
-            _, range_m = CAMERA.ground_range_m(*r.foot_px)
+            _, range_m = GROUND.ground_at(CAMERA, *r.foot_px)
             assert abs(range_m - (30.0 - 8.0 * i * FRAME_NS / 1e9)) < 8.0
     assert hits >= 10, f"found in {hits} of 12 frames"
 
@@ -105,10 +107,10 @@ def test_a_ground_pixel_maps_back_to_its_range_and_bearing():
         y = 1.7 * math.cos(p) - fwd * math.sin(p)
         z = 1.7 * math.sin(p) + fwd * math.cos(p)
         col, row = 159.5 + F * right / z, 119.5 + F * y / z
-        got_bearing, got_range = CAMERA.ground_range_m(col, row)
+        got_bearing, got_range = GROUND.ground_at(CAMERA, col, row)
         assert got_range == pytest.approx(range_m, rel=1e-6)
         assert got_bearing == pytest.approx(bearing_deg, abs=1e-6)
-    assert CAMERA.ground_range_m(159.5, 0.0) is None  # above the horizon
+    assert GROUND.ground_at(CAMERA, 159.5, 0.0) is None  # above the horizon
 
 
 def far_fixes(speed_mps: float, seed: int = 1) -> list[list]:
@@ -117,7 +119,7 @@ def far_fixes(speed_mps: float, seed: int = 1) -> list[list]:
     out = []
     for i in range(15):
         range_m = 30.0 - speed_mps * i * FRAME_NS / 1e9
-        sigma = CAMERA.range_sigma_m(range_m)
+        sigma = GROUND.range_sigma_m(CAMERA, range_m)
         out.append([Fix(-15.0, range_m + rng.normal(0, sigma), i * FRAME_NS, sigma)])
     return out
 

@@ -31,7 +31,9 @@ from services.detection.ground_tracks import (
 from services.detection.motion import Ego, MotionConfig, MotionPath, rotation_homography
 from services.detection.ranging import Placed, StereoRanger, depth_from_image, place
 from services.detection.sort import Sort
-from services.detection.still_movers import Camera, StillMovers
+from services.detection.still_movers import StillMovers
+from wayfinder.domain.ground_plane import Camera as GroundCamera
+from wayfinder.domain.ground_plane import GroundPlane
 from wayfinder.domain.images import FrameError, image_array
 from wayfinder.domain.rig import STEREO_BASELINE_M, up_from_pitch
 from wayfinder.domain.stereo import Intrinsics, disparity_range
@@ -106,6 +108,7 @@ class Perception:
         self.far_tracks = PointTracker(self.odometry, moves_by_fix=True)
         self._motion_path: MotionPath | None = None
         self._still = StillMovers()
+        self._level_ground = GroundPlane.level(config.camera_height_m, config.mount_pitch_deg)  # the far movers'
         self._classified: dict[int, _Classified] = {}
         self._rangers: dict[tuple[float, float, float], StereoRanger] = {}
         self._f_b_px_m = DEFAULT_F_B_PX_M  # the stereo camera's, once a pair has come
@@ -225,36 +228,33 @@ class Perception:
 
     def _far_movers(self, bgr: np.ndarray, k: Intrinsics, stamp_ns: int) -> list[Fix]:
         """Regions that changed while the user stood, beyond the stereo paths' reach, ranged on the ground."""
+        if not self.odometry.has_headings:
+            return []
         c = self._still.config
         h, w = bgr.shape[:2]
-        sx, sy = w / c.width_px, h / c.height_px
         small = (
             bgr
             if (w, h) == (c.width_px, c.height_px)
             else cv2.resize(bgr, (c.width_px, c.height_px), interpolation=cv2.INTER_AREA)
         )
-        km = _scaled(k, sx, sy)
-        camera = Camera(
-            km[0, 0], km[1, 1], km[0, 2], km[1, 2], self.config.camera_height_m, self.config.mount_pitch_deg
-        )
-        speed = math.hypot(self.odometry.vx_mps, self.odometry.vy_mps)
-        if not self.odometry.has_headings:
-            return []
+        km = _scaled(k, w / c.width_px, h / c.height_px)
         regions = self._still.step(
             small,
             stamp_ns,
             self.odometry.heading_at(stamp_ns),
             lambda a, b: rotation_homography(km, self._up, b - a),
-            speed,
+            math.hypot(self.odometry.vx_mps, self.odometry.vy_mps),
         )
+        camera = GroundCamera(km[0, 0], km[1, 1], km[0, 2], km[1, 2], c.width_px, c.height_px)
         fixes = []
         for i, r in enumerate(regions):
-            ground = camera.ground_range_m(*r.foot_px)
+            ground = self._level_ground.ground_at(camera, *r.foot_px)
             if ground is None or not c.min_range_m <= ground[1] <= c.max_range_m:
                 continue
             bearing, range_m = ground
             if (r.box_px[3] - r.box_px[1]) * range_m / camera.fy_px <= FAR_MOVER_HEIGHT_MAX_M:
-                fixes.append(Fix(bearing, range_m, stamp_ns, camera.range_sigma_m(range_m, FOOT_ROW_SIGMA_PX), i))
+                sigma_m = self._level_ground.range_sigma_m(camera, range_m, FOOT_ROW_SIGMA_PX)
+                fixes.append(Fix(bearing, range_m, stamp_ns, sigma_m, i))
         return fixes
 
     def _ego(self, prev_ns: int | None, stamp_ns: int, k: Intrinsics, sx: float, sy: float) -> Ego | None:

@@ -50,34 +50,6 @@ class StillRegion:
     foot_px: tuple[float, float]  # column and row of its lowest changed pixels: where it meets the ground
 
 
-@dataclass(frozen=True)
-class Camera:
-    """The camera at the configured size, its height above the ground and its pitch (down positive)."""
-
-    fx_px: float
-    fy_px: float
-    cx_px: float
-    cy_px: float
-    height_m: float
-    pitch_deg: float
-
-    def ground_range_m(self, col_px: float, row_px: float) -> tuple[float, float] | None:
-        """(bearing_deg, ground range) of the ground point seen at a pixel; None above the horizon."""
-        ray = np.array([(col_px - self.cx_px) / self.fx_px, (row_px - self.cy_px) / self.fy_px, 1.0])
-        p = math.radians(self.pitch_deg)
-        down = ray[1] * math.cos(p) + ray[2] * math.sin(p)  # the ray's component along the world's down
-        forward = -ray[1] * math.sin(p) + ray[2] * math.cos(p)
-        if down <= 1e-3:
-            return None
-        scale = self.height_m / down
-        right_m, forward_m = ray[0] * scale, forward * scale
-        return math.degrees(math.atan2(right_m, forward_m)), math.hypot(right_m, forward_m)
-
-    def range_sigma_m(self, range_m: float, row_sigma_px: float = 1.0) -> float:
-        """A ground range's 1-sigma from an error of `row_sigma_px` in the foot's row: r^2 / (f h) per pixel."""
-        return range_m * range_m * row_sigma_px / (self.fy_px * self.height_m)
-
-
 class StillMovers:
     """Holds the last `baseline_s` of frames while the user stands; `step` gives the regions that changed."""
 

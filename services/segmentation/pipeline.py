@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 
 import cv2
 
-from services.segmentation.ground import Camera, GroundPlane
 from services.segmentation.model import INPUT_HW, Segmenter
 from services.segmentation.walkable import Walkable, WalkableConfig, analyse
+from wayfinder.domain.ground_plane import Camera, GroundPlane
 from wayfinder.domain.images import FrameError, image_array
 from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 

@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from services.segmentation.crossings import crossing_mask
-from services.segmentation.ground import Camera, GroundPlane, PolarSamples, ground_to_pixels
 from services.segmentation.labels import PAVEMENT, ROAD, VOID
+from wayfinder.domain.ground_plane import Camera, GroundPlane, PolarSamples, ground_to_pixels
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,23 @@ class GroundPlane:
         forward /= np.linalg.norm(forward)
         return forward, np.cross(forward, n)
 
+    def ground_at(self, camera: Camera, col_px: float, row_px: float) -> tuple[float, float] | None:
+        """(bearing_deg, range_m from the camera's foot) of the ground point seen at a pixel; None at or above the
+        horizon."""
+        ray = np.array([(col_px - camera.cx_px) / camera.fx_px, (row_px - camera.cy_px) / camera.fy_px, 1.0])
+        n = np.asarray(self.normal)
+        down = -float(n @ ray)
+        if down <= 1e-3:
+            return None
+        on_ground = ray * (self.height_m / down) + self.height_m * n  # from the camera's foot
+        f, r = self.axes()
+        forward_m, right_m = float(on_ground @ f), float(on_ground @ r)
+        return math.degrees(math.atan2(right_m, forward_m)), math.hypot(right_m, forward_m)
+
+    def range_sigma_m(self, camera: Camera, range_m: float, row_sigma_px: float = 1.0) -> float:
+        """A ground range's 1-sigma from an error of `row_sigma_px` in the row it was read at: r^2 / (f h) a pixel."""
+        return range_m * range_m * row_sigma_px / (camera.fy_px * self.height_m)
+
 
 def ground_to_pixels(
     camera: Camera, plane: GroundPlane, forward_m: np.ndarray, right_m: np.ndarray
