@@ -46,7 +46,7 @@ def edges_of_way(router: Router, way_id: int) -> np.ndarray:
 
 
 def test_filter_keeps_pedestrian_ways_and_drops_the_rest(built, router):
-    kept = set(router.graph.edge["way_id"].tolist())
+    kept = set(router.graph.edge["way_id"].tolist()) - {0}  # 0: crossings made between sidewalks (sidewalks.py)
     assert kept == {*range(100, 111), 115, 117, 118}
     assert built.dropped_ways == 5  # motorway, access=private, foot=no, primary without sidewalk, cycleway
     assert osm_tags.walkable({"highway": "trunk", "sidewalk": "both"}) is False

@@ -130,9 +130,10 @@ def test_nearest_vertex_and_edge_equal_brute_force(routers, name):
     lon = rng.uniform(g.v_lon.min(), g.v_lon.max(), 200)
     vx, vy = g.local_xy(g.v_lat, g.v_lon)
     gx, gy = g.local_xy(g.g_lat, g.g_lon)
-    last = np.zeros(len(gx), bool)
-    last[g.g_ptr[1:] - 1] = True
-    ax, ay, bx, by = gx[~last], gy[~last], gx[np.flatnonzero(~last) + 1], gy[np.flatnonzero(~last) + 1]
+    starts = np.ones(len(gx), bool)
+    starts[g.g_ptr[1:] - 1] = False
+    starts &= np.repeat(g.edge["crossing"] == 0, np.diff(g.g_ptr))  # no walk is snapped into a crossing
+    ax, ay, bx, by = gx[starts], gy[starts], gx[np.flatnonzero(starts) + 1], gy[np.flatnonzero(starts) + 1]
     for a, b in zip(lat, lon, strict=True):
         x, y = g.frame.to_xy(a, b)
         vertex, distance = router.index.nearest_vertex(a, b)

@@ -20,6 +20,7 @@ from services.routing.mapbuild import build_map
 from services.routing.route_result import InstructionKind as K
 from services.routing.route_result import RouteResult
 from services.routing.search import Router
+from services.routing.sidewalks import LANE_WIDTH_M, SIDEWALK_WIDTH_M
 from services.routing.streets import followed_streets
 from tests.helpers import needs_shared
 from wayfinder.domain.walk_graph import load_graph
@@ -28,6 +29,7 @@ LAT0, LON0 = 47.0, 15.0
 M_LAT = math.radians(1) * 6_371_008.8
 M_LON = M_LAT * math.cos(math.radians(LAT0))
 CLUSTER_M = 1000.0
+KERBSIDE_M = LANE_WIDTH_M + SIDEWALK_WIDTH_M / 2  # a two-lane road's sidewalks are walked this far off its centre
 UNTERE, FASAN, SIDE, BERG, HAUPT = (
     "Untere Landstraße",
     "Fasanerieallee",
@@ -175,7 +177,7 @@ def test_a_gentle_bend_with_no_way_straighter_is_no_instruction(router):
     [
         ("corner", (10, 2), (98, 90), f"Head east on {FASAN}"),
         ("corner", (5, 52), (52, 140), "Head east along the footpath"),
-        ("hairpin", (10, 2), (10, 28), f"Head east on {BERG}"),
+        ("hairpin", (10, 2), (10, 23), f"Head east on {BERG}"),  # the inner sidewalk
     ],
 )
 @pytest.mark.unit
@@ -189,7 +191,7 @@ def test_a_corner_or_hairpin_inside_one_way_is_no_instruction(router, cluster, o
 
 @pytest.mark.unit
 def test_a_hairpin_where_another_way_goes_on_is_a_turn(router):
-    result = router.route(at("hairpin_junction", 10, 2), at("hairpin_junction", 10, 28))
+    result = router.route(at("hairpin_junction", 10, 2), at("hairpin_junction", 10, 23))  # the inner sidewalk
     assert texts(result) == [f"Head east on {BERG}", f"Turn left, staying on {BERG}", "Arrive at the destination"]
     assert result.instructions[1].turn_deg < -150
 
@@ -222,14 +224,15 @@ def test_a_turn_just_before_a_crossing_joins_it(router):
 @pytest.mark.parametrize("origin_x", [-0.5, -3.0])
 @pytest.mark.unit
 def test_no_instruction_a_few_metres_after_the_start(router, origin_x):
-    result = router.route(at("junction", origin_x, -2), at("junction", 2, 90))
+    origin = at("junction", origin_x - KERBSIDE_M, KERBSIDE_M)  # on the sidewalk, short of the corner
+    result = router.route(origin, at("junction", -KERBSIDE_M, 90))
     assert [i.kind for i in result.instructions] == [K.DEPART, K.ARRIVE], texts(result)
 
 
 @pytest.mark.parametrize("origin_x", [-0.5, -3.0])
 @pytest.mark.unit
 def test_the_depart_names_the_street_walked_first(router, origin_x):
-    result = router.route(at("junction", origin_x, -2), at("junction", 2, 90))
+    result = router.route(at("junction", origin_x - KERBSIDE_M, KERBSIDE_M), at("junction", -KERBSIDE_M, 90))
     assert texts(result)[0] == f"Head north on {UNTERE}"
     assert result.instructions[0].street_name == UNTERE
 

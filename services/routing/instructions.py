@@ -112,16 +112,20 @@ def _merge_stages(out: list[Instruction], dist: np.ndarray) -> list[Instruction]
     every stage has; and no instruction for a new street name just before another instruction."""
     merged: list[Instruction] = []
     stages = 1
+
+    def near(prev: Instruction, ins: Instruction) -> bool:
+        return bool(dist[ins.waypoint_index] - dist[prev.waypoint_index] <= STAGE_GAP_M)
+
     for ins in out:
         prev = merged[-1] if merged else None
-        near = prev is not None and dist[ins.waypoint_index] - dist[prev.waypoint_index] <= STAGE_GAP_M
-        if near and prev.kind == InstructionKind.CONTINUE and ins.kind != InstructionKind.ARRIVE:
-            merged.pop()
-        elif near and prev.kind == ins.kind == InstructionKind.CROSSING:
+        if prev and near(prev, ins) and prev.kind == InstructionKind.CONTINUE and ins.kind != InstructionKind.ARRIVE:
+            merged.pop()  # and a crossing just before it and one just after are still one crossing
+            prev = merged[-1] if merged else None
+        if prev and near(prev, ins) and prev.kind == ins.kind == InstructionKind.CROSSING:
             stages += 1
             both = replace(
                 prev,
-                street_name=prev.street_name or ins.street_name,
+                street_name=_streets_crossed(prev.street_name, ins.street_name),
                 signal_sound=prev.signal_sound and ins.signal_sound,
                 signal_vibration=prev.signal_vibration and ins.signal_vibration,
                 tactile_paving=prev.tactile_paving and ins.tactile_paving,
@@ -131,6 +135,13 @@ def _merge_stages(out: list[Instruction], dist: np.ndarray) -> list[Instruction]
         stages = 1
         merged.append(ins)
     return merged
+
+
+def _streets_crossed(before: str, then: str) -> str:
+    """The streets a crossing in stages crosses ("A and B" where a junction's side street follows a crossing)."""
+    if not then or then in before.split(" and "):
+        return before
+    return f"{before} and {then}" if before else then
 
 
 def _staying_words(graph: WalkGraph, route: _Route, before: int, after: int) -> tuple[str, str]:
@@ -178,7 +189,14 @@ def _take_turn(route: _Route, turns: dict[int, float], turn_at: np.ndarray, inde
 def _turn_to_cross(out: list[Instruction], route: _Route, index: int, angle: float) -> float:
     """A crossing's turn: its own, else that of a turn TURN_CROSS_M or less before it, which it replaces ("Turn
     left and cross X", not "Turn left onto the footpath" a metre before "Cross X"); not a turn just after another
-    crossing, which would then vanish into that crossing's stages."""
+    crossing, which would then vanish into that crossing's stages. A new street's name between them goes (as it
+    would in _merge_stages)."""
+    while (
+        out
+        and out[-1].kind == InstructionKind.CONTINUE
+        and route.dist[index] - route.dist[out[-1].waypoint_index] <= TURN_CROSS_M
+    ):
+        out.pop()
     turn, before = (out[-1] if out else None), (out[-2] if len(out) > 1 else None)
     if turn is None or turn.kind not in (InstructionKind.TURN_LEFT, InstructionKind.TURN_RIGHT):
         return angle

@@ -17,6 +17,7 @@ from scipy.sparse.csgraph import connected_components
 
 from services.routing import osm_tags as t
 from services.routing.osm_reader import RawMap, WalkPiece, read_osm
+from services.routing.sidewalks import add_sidewalks, carriageway_m
 from wayfinder.domain.walk_graph import MapError, WalkGraph, csr_arcs, haversine_m, records, save_graph
 from wayfinder.progress import Progress
 
@@ -37,6 +38,7 @@ EDGE_DTYPES = {
     "maxspeed_kmh": np.float32,
     "lanes": np.float32,
     "width_m": np.float32,
+    "carriageway_m": np.float32,
     "step_count": np.float32,
     "crossed_lanes": np.float32,
     "crossed_maxspeed_kmh": np.float32,
@@ -131,6 +133,7 @@ def _way_attrs(piece: WalkPiece, raw: RawMap, crossed: dict, strings: _Strings) 
         "maxspeed_kmh": t.maxspeed_kmh(tags.get("maxspeed")),
         "lanes": t.number(tags.get("lanes")),
         "width_m": t.number(tags.get("width")),
+        "carriageway_m": carriageway_m(tags) if tags.get("highway") in t.ROAD_HIGHWAYS else np.nan,
         "step_count": t.number(tags.get("step_count")),
         "crossed_lanes": max((h[0] for h in hits), default=np.nan),
         "crossed_maxspeed_kmh": max((h[1] for h in hits), default=np.nan),
@@ -167,7 +170,7 @@ def build_map(
     raw = read_osm(pbf, keep_primary, progress)
     if not raw.pieces:
         raise MapError(f"no walkable ways in {pbf} (ways read: {raw.way_count}, nodes read: {raw.node_count})")
-    graph = _compress(raw, _Strings())
+    graph = add_sidewalks(_compress(raw, _Strings()))
     graph.meta.update(source=pbf.name, keep_primary=keep_primary)
     save_graph(out, graph)
     labels = connected_components(

@@ -28,6 +28,7 @@ WAY_TAGS = (
     "sidewalk:right",
     "maxspeed",
     "lanes",
+    "oneway",
     "surface",
     "smoothness",
     "incline",

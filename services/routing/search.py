@@ -29,7 +29,8 @@ class Router:
     def __init__(self, graph: WalkGraph, max_snap_m: float = MAX_SNAP_M) -> None:
         self.graph = graph
         self.max_snap_m = max_snap_m
-        self.index = SpatialIndex(graph)
+        not_crossing = graph.edge["crossing"] == 0
+        self.index = SpatialIndex(graph, not_crossing if not_crossing.any() else None)  # no walk starts mid-road
         self.names = NameIndex(graph)
         self.streets = followed_streets(graph)
         self._xyz = astar.unit_xyz(graph.v_lat, graph.v_lon)

@@ -30,21 +30,24 @@ class EdgeSnap:
 
 
 class SpatialIndex:
-    def __init__(self, graph: WalkGraph) -> None:
+    def __init__(self, graph: WalkGraph, snap_to: np.ndarray | None = None) -> None:
+        """snap_to: the edges a point may snap to (bool per edge; default all)."""
         self.graph = graph
         vx, vy = graph.local_xy(graph.v_lat, graph.v_lon)
         self._vertices = cKDTree(np.column_stack([vx, vy]))
         gx, gy = graph.local_xy(graph.g_lat, graph.g_lon)
         start = np.ones(len(gx), bool)
         start[graph.g_ptr[1:] - 1] = False  # an edge's last point starts no segment
-        self._start = np.flatnonzero(start)
-        self._seg_edge = np.repeat(np.arange(graph.n_edges), np.diff(graph.g_ptr) - 1)
+        seg_edge = np.repeat(np.arange(graph.n_edges), np.diff(graph.g_ptr) - 1)
+        s = np.flatnonzero(start)
+        seg_len = haversine_m(graph.g_lat[s], graph.g_lon[s], graph.g_lat[s + 1], graph.g_lon[s + 1])
+        first = np.concatenate([[True], seg_edge[1:] != seg_edge[:-1]])
+        cum = np.cumsum(seg_len) - seg_len
+        keep = np.ones(len(s), bool) if snap_to is None else snap_to[seg_edge]
+        self._seg_offset = (cum - np.maximum.accumulate(np.where(first, cum, 0.0)))[keep]
+        self._start, self._seg_edge = s[keep], seg_edge[keep]
         s, e = self._start, self._start + 1
         self._ax, self._ay, self._dx, self._dy = gx[s], gy[s], gx[e] - gx[s], gy[e] - gy[s]
-        seg_len = haversine_m(graph.g_lat[s], graph.g_lon[s], graph.g_lat[e], graph.g_lon[e])
-        first = np.concatenate([[True], self._seg_edge[1:] != self._seg_edge[:-1]])
-        cum = np.cumsum(seg_len) - seg_len
-        self._seg_offset = cum - np.maximum.accumulate(np.where(first, cum, 0.0))
         pieces = np.maximum(1, np.ceil(np.hypot(self._dx, self._dy) / SAMPLE_SPACING_M)).astype(np.int64)
         owner = np.repeat(np.arange(len(s)), pieces)
         frac = (np.arange(len(owner)) - np.repeat(np.cumsum(pieces) - pieces, pieces) + 0.5) / pieces[owner]

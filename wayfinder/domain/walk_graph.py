@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike
 
 from wayfinder.domain.geo import EARTH_RADIUS_M, LocalFrame
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: roads mapped as a centre line are walked along either side (services/routing/sidewalks.py)
 ARRAYS = (
     "v_lat",
     "v_lon",
@@ -55,7 +55,7 @@ class WalkGraph:
     g_ptr: np.ndarray  # int64, geometry of edge e is g_lat/g_lon[g_ptr[e]:g_ptr[e + 1]], from u to v
     g_lat: np.ndarray
     g_lon: np.ndarray
-    g_osm: np.ndarray  # int64 OSM node id of each geometry point
+    g_osm: np.ndarray  # int64 OSM node id each geometry point stands for (0: a sidewalk corner made by the build)
     indptr: np.ndarray  # int64 CSR over vertices; arc a goes to heads[a] along edge arc_edge[a]
     heads: np.ndarray  # int32
     arc_edge: np.ndarray  # int32
@@ -81,6 +81,11 @@ class WalkGraph:
         """Metres east and north of the map's centre (LocalFrame.to_xy works on arrays as on numbers)."""
         x, y = self.frame.to_xy(cast(float, np.asarray(lat_deg)), cast(float, np.asarray(lon_deg)))
         return np.asarray(x), np.asarray(y)
+
+    def latlon(self, x_m: np.ndarray, y_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The inverse of local_xy."""
+        lat, lon = self.frame.to_latlon(cast(float, np.asarray(x_m)), cast(float, np.asarray(y_m)))
+        return np.asarray(lat), np.asarray(lon)
 
 
 def csr_arcs(n_vertices: int, e_u: np.ndarray, e_v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

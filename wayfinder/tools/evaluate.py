@@ -21,8 +21,10 @@ import zenoh
 from services.routing.mapbuild import build_map, default_output
 from services.sim import scenario as scenarios
 from services.sim.evaluation import format_series, format_table
+from services.sim.world import build as build_world
 from wayfinder import registry
 from wayfinder.bus import free_port, subscribe_raw, zenoh_config
+from wayfinder.domain.walk_graph import MapError, load_graph
 from wayfinder.mcap_log import RecordingError, read
 from wayfinder.msgs import audio_pb2, truth_pb2
 from wayfinder.progress import Progress
@@ -177,7 +179,7 @@ def run_scenario(
     }
     variables.update(
         WAYFINDER_MAP=str(_graph_for(scenario.map_path)),
-        WAYFINDER_DESTINATION=f"{scenario.destination.lat},{scenario.destination.lon}",
+        WAYFINDER_DESTINATION="{},{}".format(*_walk_end(scenario)),
     )
     if dashboard is not None:
         variables.update(WAYFINDER_DASHBOARD_PORT=str(dashboard.port), WAYFINDER_DASHBOARD_PASSWORD=dashboard.password)
@@ -275,10 +277,24 @@ def _outcome(name: str, seed: int | None, report_path: Path, sim: Supervised, re
     return {**report, "cut": reason is not None, "cut_reason": reason}
 
 
+def _walk_end(scenario: scenarios.Scenario) -> tuple[float, float]:
+    """Where the scenario's walk ends, on the sidewalk of its side of the street: the destination the user asks
+    for (a door is on one side of a street; the scenario's point on the street's centre line is on neither)."""
+    world = build_world(scenario)
+    x, y = world.walk.line.coords[-1]
+    return world.frame.to_latlon(x, y)
+
+
 def _graph_for(pbf: Path) -> Path:
-    """The routing graph of the scenario's map, built on first use."""
+    """The routing graph of the scenario's map, built on first use and again when older than the map or the
+    graph format."""
     graph = default_output(pbf)
-    if not graph.is_file() or graph.stat().st_mtime < pbf.stat().st_mtime:
+    try:
+        load_graph(graph)
+        stale = graph.stat().st_mtime < pbf.stat().st_mtime
+    except MapError:
+        stale = True
+    if stale:
         with Progress(f"map build {pbf.name}", unit="OSM objects read") as progress:
             build_map(pbf, graph, progress=progress)
     return graph
