@@ -10,8 +10,8 @@ sidewalk. Every vertex on such a road becomes one corner per angular gap between
 gap's bisector at the sidewalk's offset from both; the other ways at the vertex (footways, crossing ways, roads
 walked as a line) join the corner of the gap they leave through. Corners are joined across a split road by a
 crossing edge only at a crossing node (its tags), where a crossing way meets the road (that way's tags; it
-carries its own crossing's cost already), and at a junction of three or more split roads (an unmarked crossing
-of the road it crosses). Sidewalks tagged separate (mapped as their own ways), on one side only, or absent stay
+carries its own crossing's cost already), at a junction of three or more split roads (an unmarked crossing of
+the road it crosses), and round a street's end (a corner either side of it). Sidewalks tagged separate (mapped as their own ways), on one side only, or absent stay
 as they were: one line."""
 
 from __future__ import annotations
