@@ -108,7 +108,10 @@ def walk() -> Iterator[Walk]:
             "sim": ["--set", f"scenario={SCENARIO}", "--set", "camera_rate_hz=2", "--set", "width_px=160",
                     "--set", "height_px=120", "--set", "labels=false"],
             "localization": [],
-            "routing": ["--set", f"map={graph}"],
+            # Routing holds a destination for a pose within 10 m or 20 s of the walk; the walk's first fixes are
+            # ±14 m for about 15 s of it, which a loaded machine stretches past the click test's wait. That hold has
+            # its own test (test_routing_service); here the click is planned from the next pose.
+            "routing": ["--set", f"map={graph}", "--set", "plan_wait_s=0"],
             "guidance": [],
             "dashboard": ["--set", "port=0", "--set", f"operator_password={OPERATOR}",
                           "--set", f"viewer_password={VIEWER}", "--set", f"map={graph}"],
@@ -194,11 +197,6 @@ def test_a_published_cue_is_in_the_log_within_1_s(browser: Browser, walk: Walk):
 
 
 @pytest.mark.e2e
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 19, open: run right after the two-host test (as .ci/run does) routing gave the click no answer "
-    "(the command sent, the route still the walk's first); alone, or a minute later, it passes. Not found out",
-)
 def test_a_click_on_the_map_sets_the_destination_and_the_route_appears(browser: Browser, walk: Walk):
     page = logged_in(browser, walk, OPERATOR)
     page.wait_for_function("() => window.wayfinder.live.sections.pose", timeout=START_S * 1000)
@@ -210,8 +208,7 @@ def test_a_click_on_the_map_sets_the_destination_and_the_route_appears(browser: 
     assert box["x"] < x < box["x"] + box["width"] and box["y"] < y < box["y"] + box["height"], (x, y, box)
     page.mouse.click(x, y)
     page.locator("#commands li", has_text="set_destination").wait_for(timeout=5_000)
-    # Acted on: routing's next route, after the click (the walk's own route was there before it). Routing plans it
-    # on a loaded machine in seconds, so this waits as long as the route itself may take.
+    # Acted on: routing's route, planned from the next pose; on a loaded machine in seconds.
     page.locator("#commands li.acted", has_text="set_destination").wait_for(timeout=30_000)
     page.wait_for_function(
         "() => { const r = window.wayfinder.live.sections.route; return r && r.found && r.points.length > 1; }",

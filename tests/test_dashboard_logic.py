@@ -222,3 +222,18 @@ def test_commands_are_marked_acted_on_by_their_answer_and_unanswered_after_a_whi
     text, _ = state.changes(Cursor())
     shown = {c["id"]: c["status"] for c in json.loads(text)["commands"]}
     assert shown == {pause.id: "acted", go.id: "refused", repeat.id: "acted", verbosity.id: "no answer"}
+
+
+def test_routings_answer_after_the_wait_still_marks_the_destination_but_guidances_does_not():
+    clock = Clock()
+    state = LiveState(clock=clock)
+    go = state.sent(audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_SET_DESTINATION, argument="x"), "operator")
+    pause = state.sent(audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_PAUSE), "operator")
+    clock.t += ANSWER_WITHIN_S + 1
+    state.changes(Cursor())
+    assert (go.status, pause.status) == ("no answer", "no answer")
+    # Routing held the destination for an accurate pose; guidance's late words are not taken for an answer.
+    state.on_route(navigation_pb2.Route(found=True, route_id=1, length_m=59.0))
+    state.on_cue(audio_pb2.Cue(text="paused, hazard warnings stay on", reason="command USER_COMMAND_KIND_PAUSE"))
+    assert (go.status, go.answer) == ("acted", "route 1: 59 m")
+    assert pause.status == "no answer"

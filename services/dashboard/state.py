@@ -19,8 +19,9 @@ from wayfinder.msgs import audio_pb2, health_pb2, image_pb2, navigation_pb2, tru
 CUE_LOG = 200  # cues kept for a page that connects; one connected gets every cue
 COMMAND_LOG = 20
 EVENT_LOG = 50
-# A command that no service answered within this long is marked so ("no answer"): guidance answers its own at once,
-# routing plans a destination from the next pose.
+# A command that no service answered within this long is marked so ("no answer"): guidance answers its own at once.
+# Routing holds a destination until a pose within its plan_accuracy_m or for plan_wait_s of the walk (longer on the
+# wall's clock when the walk lags a loaded machine's), so its answer may come later and then still marks the command.
 ANSWER_WITHIN_S = 10.0
 
 
@@ -92,6 +93,7 @@ class LiveState:
                 lambda c: c.kind == audio_pb2.USER_COMMAND_KIND_SET_DESTINATION,
                 "acted" if msg.found else "refused",
                 f"route {msg.route_id}: {msg.length_m:.0f} m" if msg.found else msg.error,
+                late=True,
             )
 
     def on_cue(self, msg: audio_pb2.Cue) -> None:
@@ -153,10 +155,11 @@ class LiveState:
             self._put_commands()
             return entry
 
-    def _answered(self, matches: Callable[[SentCommand], bool], status: str, answer: str) -> None:
-        """The oldest command still waiting that this answer is for, marked."""
+    def _answered(self, matches: Callable[[SentCommand], bool], status: str, answer: str, late: bool = False) -> None:
+        """The oldest command still waiting that this answer is for, marked; `late`: or one already "no answer"."""
+        waiting = ("sent", "no answer") if late else ("sent",)
         for c in self._commands:
-            if c.status == "sent" and matches(c):
+            if c.status in waiting and matches(c):
                 c.status, c.answer = status, answer
                 self._put_commands()
                 return
