@@ -35,6 +35,16 @@ def needs_shared(*paths: str) -> pytest.MarkDecorator:
     return pytest.mark.skipif(bool(missing), reason=f"needs ../shared/data/{', '.join(missing)}: absent")
 
 
+def monaco_graph() -> Path:
+    """maps/monaco.graph.npz (what the services load by default), built from the shared extract if absent."""
+    from services.routing.mapbuild import build_map  # osmium and scipy, only for the tests that need the map
+
+    graph = REPO_ROOT / "maps" / "monaco.graph.npz"
+    if not graph.is_file():
+        build_map(SHARED_DATA / "osm" / "monaco.osm.pbf", graph)
+    return graph
+
+
 def realtime_scale() -> float:
     """WF_REALTIME_SCALE: the factor on every wall-clock bound of the realtime tests (default 1.0), for a machine
     slower or busier than the one the bounds were measured on."""

@@ -31,7 +31,7 @@ pytestmark = pytest.mark.process
 
 SMALL = Path(__file__).parent / "data" / "routing_small.osm"
 OPERATOR, VIEWER = "operator-secret", "viewer-secret"
-GET_PATHS = ("/api/me", "/api/map", "/api/places?q=rue", "/api/state", "/api/preview", "/api/events")
+GET_PATHS = ("/api/me", "/api/map", "/api/places?q=rue", "/api/profiles", "/api/state", "/api/preview", "/api/events")
 
 
 @pytest.fixture(scope="module")
@@ -143,17 +143,20 @@ def test_operator_commands_go_on_the_bus_as_user_commands(rig: Rig):
         {"kind": "set_verbosity", "verbosity": "beeps_only"},
         {"kind": "set_destination", "lat": 43.73, "lon": 7.421},
         {"kind": "set_destination", "name": "rue grimaldi"},
+        {"kind": "set_route_profile", "profile": "cautious"},
     ]
     for body in sent:
         r = rig.client.post("/api/command", json=body)
         assert r.status_code == 202 and r.json()["status"] == "sent", r.text
-    wait_until(lambda: len(rig.sent_kinds()) == 4, 5, "four commands on the bus")
-    pause, verbosity, point, named = rig.commands.snapshot()
+    wait_until(lambda: len(rig.sent_kinds()) == 5, 5, "five commands on the bus")
+    pause, verbosity, point, named, profile = rig.commands.snapshot()
     assert pause.kind == audio_pb2.USER_COMMAND_KIND_PAUSE and pause.header.source == "dashboard"
     assert verbosity.verbosity == audio_pb2.VERBOSITY_BEEPS_ONLY
     assert point.argument == "43.7300000,7.4210000" and named.argument == "Rue Grimaldi"
+    assert profile.kind == audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE and profile.route_profile == "cautious"
     commands = rig.client.get("/api/state").json()["commands"]
-    assert [c["kind"] for c in commands] == ["set_destination", "set_destination", "set_verbosity", "pause"]
+    kinds = ["set_route_profile", "set_destination", "set_destination", "set_verbosity", "pause"]
+    assert [c["kind"] for c in commands] == kinds and commands[0]["argument"] == "cautious"
 
 
 @pytest.mark.parametrize(
@@ -164,6 +167,8 @@ def test_operator_commands_go_on_the_bus_as_user_commands(rig: Rig):
         (b'{"kind": "set_destination", "lat": 43.80, "lon": 7.50}', 422, "off the map"),
         (b'{"kind": "set_destination", "name": "Avenue Nulle Part"}', 422, "no street or place named"),
         (b'{"kind": "set_verbosity", "verbosity": 3}', 422, "unknown verbosity"),
+        (b'{"kind": "set_route_profile", "profile": "reckless"}', 422, "unknown route profile 'reckless'"),
+        (b'{"kind": "set_route_profile", "profile": "../profiles/cautious.yaml"}', 422, "unknown route profile"),
     ],
 )
 def test_a_bad_command_is_a_4xx_with_a_clear_message_and_nothing_on_the_bus(rig: Rig, body, status, words):
@@ -191,6 +196,7 @@ def test_map_places_state_and_preview_come_from_the_map_and_the_bus(rig: Rig, se
     plain = rig.client.get("/api/map", headers={"Accept-Encoding": "identity"})
     assert zipped.json() == plain.json() and len(plain.json()["lines"]) == rig.dashboard.map_view.graph.n_edges
     assert rig.client.get("/api/places", params={"q": "grim"}).json() == {"names": ["Rue Grimaldi"]}
+    assert rig.client.get("/api/profiles").json() == {"profiles": ["cautious", "default"]}  # maps/profiles
     r = rig.client.get("/api/preview")
     assert r.status_code == 404 and "no camera preview" in r.json()["error"]
     pose = navigation_pb2.Pose(position=navigation_pb2.LatLon(latitude_deg=43.73, longitude_deg=7.421), h_accuracy_m=4)

@@ -20,14 +20,13 @@ import pytest
 import zenoh
 from playwright.sync_api import Browser, Page, sync_playwright
 
-from services.routing.mapbuild import MAPS_DIR, build_map
 from services.sim import scenario as scenarios
 from tests.helpers import (
-    SHARED_DATA,
     Watch,
     bound_s,
     bus_env,
     listening_port,
+    monaco_graph,
     needs_shared,
     router_config,
     start,
@@ -87,18 +86,11 @@ class Walk:
     destination: tuple[float, float]
 
 
-def _graph() -> Path:
-    graph = MAPS_DIR / "monaco.graph.npz"
-    if not graph.is_file():
-        build_map(SHARED_DATA / "osm" / "monaco.osm.pbf", graph)
-    return graph
-
-
 @pytest.fixture(scope="module")
 def walk() -> Iterator[Walk]:
     router_rt = RuntimeSettings(zenoh_mode="router", zenoh_listen=["tcp/127.0.0.1:0"], zenoh_connect=[])
     scenario = scenarios.load(scenarios.resolve(SCENARIO))
-    graph = _graph()
+    graph = monaco_graph()
     with zenoh.open(router_config(router_rt)) as router:
         runtime = RuntimeSettings(
             rig="browser", zenoh_connect=[f"tcp/127.0.0.1:{listening_port(router)}"], zenoh_listen=["tcp/127.0.0.1:0"]
@@ -197,7 +189,9 @@ def test_a_published_cue_is_in_the_log_within_1_s(browser: Browser, walk: Walk):
 
 
 @pytest.mark.e2e
-def test_a_click_on_the_map_sets_the_destination_and_the_route_appears(browser: Browser, walk: Walk):
+def test_a_click_on_the_map_sets_the_destination_the_route_appears_and_a_route_profile_replans_it(
+    browser: Browser, walk: Walk
+):
     page = logged_in(browser, walk, OPERATOR)
     page.wait_for_function("() => window.wayfinder.live.sections.pose", timeout=START_S * 1000)
     page.get_by_label("Follow the walker").uncheck()
@@ -218,6 +212,17 @@ def test_a_click_on_the_map_sets_the_destination_and_the_route_appears(browser: 
     sent = [c for c in walk.commands.snapshot() if c.kind == audio_pb2.USER_COMMAND_KIND_SET_DESTINATION]
     lat, lon = (float(v) for v in sent[-1].argument.split(","))
     assert abs(lat - walk.destination[0]) < 2e-5 and abs(lon - walk.destination[1]) < 2e-5  # within 2 m
+    first = live(page, "route")
+    assert first["profile"] == "default"
+    page.get_by_label("Route profile").select_option("cautious")
+    page.get_by_role("button", name="Replan with profile").click()
+    page.locator("#commands li.acted", has_text="set_route_profile cautious").wait_for(timeout=30_000)
+    page.wait_for_function(
+        "id => { const r = window.wayfinder.live.sections.route; return r && r.id > id && r.profile === 'cautious'; }",
+        arg=first["id"],
+        timeout=5_000,
+    )
+    assert "(cautious)" in page.locator("#guidance-text").inner_text()
     page.close()
 
 
@@ -227,6 +232,7 @@ def test_a_viewer_cannot_send_commands(browser: Browser, walk: Walk):
     before = walk.commands.count()
     assert page.get_by_role("button", name="Stop guidance").is_disabled()
     assert page.get_by_label("Destination: street or place").is_disabled()
+    assert page.get_by_label("Route profile").is_disabled()
     assert page.locator("#viewer-note").is_visible()
     status = page.evaluate(
         """() => fetch('/api/command', {method: 'POST', headers: {'Content-Type': 'application/json'},

@@ -237,3 +237,22 @@ def test_routings_answer_after_the_wait_still_marks_the_destination_but_guidance
     state.on_cue(audio_pb2.Cue(text="paused, hazard warnings stay on", reason="command USER_COMMAND_KIND_PAUSE"))
     assert (go.status, go.answer) == ("acted", "route 1: 59 m")
     assert pause.status == "no answer"
+
+
+def test_a_route_planned_with_a_profile_answers_the_command_for_that_profile():
+    state = LiveState(clock=Clock())
+    kind = audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE
+    default = state.sent(audio_pb2.UserCommand(kind=kind, route_profile="default"), "operator")
+    cautious = state.sent(audio_pb2.UserCommand(kind=kind, route_profile="cautious"), "operator")
+    state.on_route(navigation_pb2.Route(found=True, route_id=2, length_m=61.0, profile="cautious"))
+    assert (cautious.status, cautious.answer) == ("acted", "route 2 (cautious): 61 m")
+    assert (default.status, default.argument) == ("sent", "default")
+
+
+def test_a_route_profile_must_be_one_routing_has(map_view):
+    known = ("cautious", "default")
+    cmd = parse(b'{"kind": "set_route_profile", "profile": "cautious"}', map_view, None, known)
+    assert (cmd.kind, cmd.route_profile) == (audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE, "cautious")
+    for body in (b'{"kind": "set_route_profile"}', b'{"kind": "set_route_profile", "profile": ["cautious"]}'):
+        with pytest.raises(CommandError, match="unknown route profile"):
+            parse(body, map_view, None, known)

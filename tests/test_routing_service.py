@@ -10,10 +10,10 @@ import pytest
 import zenoh
 
 from services.routing.mapbuild import build_map
-from tests.helpers import LivelinessWatch, Watch, bus_env, needs_shared, start, wait_until
+from tests.helpers import LivelinessWatch, Watch, bus_env, monaco_graph, needs_shared, start, wait_until
 from wayfinder import registry
 from wayfinder.bus import QueryError, query, zenoh_config
-from wayfinder.msgs import health_pb2, navigation_pb2
+from wayfinder.msgs import audio_pb2, health_pb2, navigation_pb2
 from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 pytestmark = pytest.mark.process
@@ -139,3 +139,43 @@ def test_the_destination_waits_for_an_accurate_position_but_not_forever(runtime:
         finally:
             procs[0].terminate()
             procs[0].communicate(timeout=15)
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_a_route_profile_command_replans_the_active_route_and_an_unknown_one_changes_nothing(
+    runtime: RuntimeSettings,
+):
+    destination = f"--set=destination={CASINO_SQUARE[0]},{CASINO_SQUARE[1]}"
+    args = ["run", "routing", "--set", f"map={monaco_graph()}", destination, "--set", "plan_wait_s=0"]
+    with zenoh.open(zenoh_config(runtime)) as session:
+        alive = LivelinessWatch(session, runtime.rig)
+        routes = Watch(session, runtime.rig, "routing.route", "routing")
+        poses = session.declare_publisher(registry.topic("localization.pose").key(runtime.rig))
+        commands = session.declare_publisher(registry.topic("user.command").key(runtime.rig))
+        proc = start(args, bus_env(runtime))
+
+        def route_after(n: int, what: str) -> navigation_pb2.Route:
+            wait_until(
+                lambda: poses.put(pose_at(STRAIGHT_SIDEWALK, 4.0).SerializeToString()) or routes.count() > n, 10, what
+            )
+            return routes.snapshot()[n]
+
+        def profile(name: str) -> None:
+            cmd = audio_pb2.UserCommand(kind=audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE, route_profile=name)
+            commands.put(cmd.SerializeToString())
+
+        try:
+            alive.wait_for("routing", "put", timeout_s=30)
+            first = route_after(0, "the destination's route")
+            profile("no-such-profile")
+            profile(str(REPO_ROOT / "maps" / "profiles" / "cautious.yaml"))  # a name, not a path, from a command
+            wait_until(lambda: routes.health is not None and routes.health.errors["bad_profile"] == 2, 5, "bad_profile")
+            profile("cautious")
+            second = route_after(1, "the route replanned with the cautious profile")
+            assert (first.profile, second.profile) == ("default", "cautious")
+            assert second.found and second.route_id > first.route_id
+            assert second.cost > first.cost  # every penalty at least the default's, and crossings on the way
+            assert routes.count() == 2  # the refused profiles replanned nothing
+        finally:
+            proc.terminate()
+            proc.communicate(timeout=15)

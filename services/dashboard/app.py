@@ -40,6 +40,7 @@ class Dashboard:
     send: Callable[[audio_pb2.UserCommand], None]
     map_view: MapView | None = None
     map_error: str = ""
+    profiles: tuple[str, ...] = ()  # the route profiles routing knows (maps/profiles/*.yaml)
     push_hz: float = 5.0
     secure_cookie: bool = False  # TLS: the cookie only travels encrypted
     count: Callable[[str], None] = lambda kind: None  # an error counter in the service's health
@@ -139,6 +140,12 @@ def create_app(d: Dashboard) -> FastAPI:
             return _error(503, f"no map loaded: {d.map_error}")
         return JSONResponse({"names": d.map_view.search(q[: commands.MAX_NAME_CHARS])})
 
+    @app.get("/api/profiles")
+    def profiles(request: Request) -> Response:
+        if session_of(request) is None:
+            return _refused()
+        return JSONResponse({"profiles": list(d.profiles)})
+
     @app.get("/api/state")
     def state(request: Request) -> Response:
         if session_of(request) is None:
@@ -175,14 +182,14 @@ def create_app(d: Dashboard) -> FastAPI:
         pose = d.state.newest("pose")
         near = (pose["lat"], pose["lon"]) if isinstance(pose, dict) else None
         try:
-            cmd = commands.parse(await request.body(), d.map_view, near)
+            cmd = commands.parse(await request.body(), d.map_view, near, d.profiles)
         except commands.CommandError as exc:
             d.count("bad_command")
             log.warning("command refused: %s", exc)
             return _error(exc.status, str(exc))
         d.send(cmd)
         sent = d.state.sent(cmd, session.role.value)
-        log.info("sent %s %s", commands.kind_name(cmd.kind), cmd.argument)
+        log.info("sent %s %s", commands.kind_name(cmd.kind), sent.argument)
         return JSONResponse(sent.shape(), 202)
 
     return app

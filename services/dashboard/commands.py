@@ -4,12 +4,14 @@ A request is checked whole before anything goes on the bus; a bad one is a Comma
     {"kind": "pause"} | {"kind": "resume"} | {"kind": "repeat_last"} | {"kind": "mute_beacon"}
     {"kind": "unmute_beacon"} | {"kind": "set_verbosity", "verbosity": "beeps_only" | "key_phrases" | "all"}
     {"kind": "set_destination", "lat": 43.74, "lon": 7.42} | {"kind": "set_destination", "name": "Place du Casino"}
+    {"kind": "set_route_profile", "profile": "cautious"}  (one of routing's profiles, maps/profiles/*.yaml)
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Collection
 
 from services.dashboard.map_view import DestinationError, MapView
 from wayfinder.msgs import audio_pb2
@@ -22,13 +24,14 @@ KINDS = {
     "pause": audio_pb2.USER_COMMAND_KIND_PAUSE,
     "resume": audio_pb2.USER_COMMAND_KIND_RESUME,
     "set_destination": audio_pb2.USER_COMMAND_KIND_SET_DESTINATION,
+    "set_route_profile": audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE,
 }
 VERBOSITIES = {
     "beeps_only": audio_pb2.VERBOSITY_BEEPS_ONLY,
     "key_phrases": audio_pb2.VERBOSITY_KEY_PHRASES,
     "all": audio_pb2.VERBOSITY_ALL,
 }
-FIELDS = {"set_verbosity": {"verbosity"}, "set_destination": {"lat", "lon", "name"}}
+FIELDS = {"set_verbosity": {"verbosity"}, "set_destination": {"lat", "lon", "name"}, "set_route_profile": {"profile"}}
 MAX_BODY_BYTES = 4096
 MAX_NAME_CHARS = 200
 
@@ -46,8 +49,11 @@ def kind_name(kind: int) -> str:
     return audio_pb2.UserCommandKind.Name(kind).removeprefix("USER_COMMAND_KIND_").lower()
 
 
-def parse(body: bytes, map_view: MapView | None, near: tuple[float, float] | None) -> audio_pb2.UserCommand:
-    """The command a request body asks for; a destination must lie on the map (names found nearest `near`)."""
+def parse(
+    body: bytes, map_view: MapView | None, near: tuple[float, float] | None, profiles: Collection[str] = ()
+) -> audio_pb2.UserCommand:
+    """The command a request body asks for; a destination must lie on the map (names found nearest `near`), a route
+    profile be one of `profiles`."""
     if len(body) > MAX_BODY_BYTES:
         raise CommandError(f"request of {len(body)} bytes, at most {MAX_BODY_BYTES}", 413)
     try:
@@ -70,6 +76,11 @@ def parse(body: bytes, map_view: MapView | None, near: tuple[float, float] | Non
         cmd.verbosity = VERBOSITIES[verbosity]
     elif kind == "set_destination":
         cmd.argument = _destination(doc, map_view, near)
+    elif kind == "set_route_profile":
+        profile = doc.get("profile")
+        if profile not in profiles:
+            raise CommandError(f"unknown route profile {profile!r} (known: {', '.join(profiles) or 'none'})")
+        cmd.route_profile = profile
     return cmd
 
 

@@ -49,6 +49,7 @@ class Settings(StrictModel):
     login_window_s: float = Field(60.0, gt=0, le=3600)
     push_hz: float = Field(5.0, gt=0, le=20)
     map: Path = REPO_ROOT / "maps" / "monaco.graph.npz"
+    profiles: Path = REPO_ROOT / "maps" / "profiles"  # the route profiles offered: routing's, one YAML file each
     tls_cert: FilePath | None = None  # both, or neither: https with them
     tls_key: FilePath | None = None
 
@@ -84,6 +85,7 @@ def wire(service: Service, settings: Settings) -> tuple[Dashboard, zenoh.Subscri
         push_hz=settings.push_hz,
         secure_cookie=settings.tls_cert is not None,
         count=service.errors.add,
+        profiles=tuple(sorted(p.stem for p in settings.profiles.glob("*.yaml"))),
     )
     try:
         dashboard.map_view = MapView(load_graph(settings.map))

@@ -37,6 +37,7 @@ def route(msg: navigation_pb2.Route) -> dict:
         "found": msg.found,
         "error": msg.error,
         "length_m": round(msg.length_m, 1),
+        "profile": msg.profile,
         "points": [[round(w.position.latitude_deg, 7), round(w.position.longitude_deg, 7)] for w in msg.waypoints],
         "instructions": [i.text for i in msg.instructions],
     }

@@ -89,10 +89,14 @@ class LiveState:
     def on_route(self, msg: navigation_pb2.Route) -> None:
         with self._lock:
             self._put("route", lambda: shapes.route(msg))
+            status = "acted" if msg.found else "refused"
+            planned = f"route {msg.route_id}" + (f" ({msg.profile})" if msg.profile else "")
+            answer = f"{planned}: {msg.length_m:.0f} m" if msg.found else msg.error
+            self._answered(lambda c: c.kind == audio_pb2.USER_COMMAND_KIND_SET_DESTINATION, status, answer, late=True)
             self._answered(
-                lambda c: c.kind == audio_pb2.USER_COMMAND_KIND_SET_DESTINATION,
-                "acted" if msg.found else "refused",
-                f"route {msg.route_id}: {msg.length_m:.0f} m" if msg.found else msg.error,
+                lambda c: c.kind == audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE and c.argument == msg.profile,
+                status,
+                answer,
                 late=True,
             )
 
@@ -146,7 +150,7 @@ class LiveState:
             entry = SentCommand(
                 next(self._command_ids),
                 cmd.kind,
-                cmd.argument,
+                cmd.argument or cmd.route_profile,
                 role,
                 self.clock(),
                 cmd.header.wall_ns,

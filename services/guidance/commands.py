@@ -164,7 +164,8 @@ _ANSWERS = {
 
 
 def apply(controls: Controls, cmd: audio_pb2.UserCommand) -> CommandResult:
-    """The controls after a command, and what to answer. SET_DESTINATION is routing's; it changes nothing here."""
+    """The controls after a command, and what to answer. SET_DESTINATION and SET_ROUTE_PROFILE are routing's; they
+    change nothing here."""
     k = cmd.kind
     if k == audio_pb2.USER_COMMAND_KIND_REPEAT_LAST:
         return CommandResult(controls, repeat=True)
@@ -180,6 +181,6 @@ def apply(controls: Controls, cmd: audio_pb2.UserCommand) -> CommandResult:
         return CommandResult(replace(controls, paused=True), "paused, hazard warnings stay on")
     if k == audio_pb2.USER_COMMAND_KIND_RESUME:
         return CommandResult(replace(controls, paused=False), "guidance resumed")
-    if k == audio_pb2.USER_COMMAND_KIND_SET_DESTINATION:
+    if k in (audio_pb2.USER_COMMAND_KIND_SET_DESTINATION, audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE):
         return CommandResult(controls)
     return CommandResult(controls, error=f"unknown command kind {k}")

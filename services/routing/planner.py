@@ -67,7 +67,21 @@ class Planner:
         has_point = request.HasField("destination") and not request.destination_name
         destination = (request.destination.latitude_deg, request.destination.longitude_deg) if has_point else None
         result = self.router.route(origin, destination, request.destination_name, profile)
-        return to_proto(result, next(self._ids))
+        route = to_proto(result, next(self._ids))
+        route.profile = profile.name
+        return route
+
+    def use_profile(self, name: str) -> str | None:
+        """Plan with this profile (a name under maps/profiles/) from now on; a one-line error, and nothing changed,
+        for a path or a profile that does not load."""
+        if "/" in name or name.endswith((".yaml", ".yml")):
+            return f"a route profile by its name under maps/profiles/, not a path: {name!r}"
+        try:
+            self.profile(name)
+        except ProfileError as exc:
+            return str(exc)
+        self.profile_name = name
+        return None
 
     def go_to(
         self, origin: navigation_pb2.LatLon, place: tuple[tuple[float, float] | None, str]

@@ -93,6 +93,16 @@ def main(service: Service, settings: Settings) -> None:
         if cmd.kind == audio_pb2.USER_COMMAND_KIND_SET_DESTINATION:
             with lock:
                 pending[:] = [parse_place(cmd.argument)]
+        elif cmd.kind == audio_pb2.USER_COMMAND_KIND_SET_ROUTE_PROFILE:
+            with lock:
+                error = planner.use_profile(cmd.route_profile)
+                if error is None and not pending and planner.destination is not None:
+                    pending[:] = [planner.destination]  # replanned from the next pose
+            if error is not None:
+                log.warning("route profile not changed: %s", error)
+                service.errors.add("bad_profile")
+            else:
+                log.info("route profile %s", cmd.route_profile or "default")
 
     service.queryable(registry.ROUTE_QUERY, on_query)
     service.subscribe(registry.topic("localization.pose"), on_pose)

@@ -25,25 +25,25 @@ _sym_db = _symbol_database.Default()
 from wayfinder.msgs import header_pb2 as wayfinder_dot_msgs_dot_header__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1awayfinder/msgs/audio.proto\x12\x0ewayfinder.msgs\x1a\x1bwayfinder/msgs/header.proto\"\xf8\x02\n\x03\x43ue\x12&\n\x06header\x18\x01 \x01(\x0b\x32\x16.wayfinder.msgs.Header\x12%\n\x04kind\x18\x02 \x01(\x0e\x32\x17.wayfinder.msgs.CueKind\x12-\n\x08priority\x18\x03 \x01(\x0e\x32\x1b.wayfinder.msgs.CuePriority\x12\x13\n\x0b\x61zimuth_deg\x18\x04 \x01(\x01\x12\x15\n\relevation_deg\x18\x05 \x01(\x01\x12\x12\n\ndistance_m\x18\x06 \x01(\x01\x12\x0c\n\x04text\x18\x07 \x01(\t\x12\x13\n\x0brepetitions\x18\x08 \x01(\r\x12-\n\x07\x63hannel\x18\t \x01(\x0e\x32\x1c.wayfinder.msgs.AudioChannel\x12\x14\n\x0c\x66requency_hz\x18\n \x01(\x01\x12\x12\n\nduration_s\x18\x0b \x01(\x01\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x0c \x01(\r\x12\x0e\n\x06reason\x18\r \x01(\t\x12\x12\n\ninterval_s\x18\x0e \x01(\x01\"\xa4\x01\n\x0bUserCommand\x12&\n\x06header\x18\x01 \x01(\x0b\x32\x16.wayfinder.msgs.Header\x12-\n\x04kind\x18\x02 \x01(\x0e\x32\x1f.wayfinder.msgs.UserCommandKind\x12,\n\tverbosity\x18\x03 \x01(\x0e\x32\x19.wayfinder.msgs.Verbosity\x12\x10\n\x08\x61rgument\x18\x04 \x01(\t*\x89\x01\n\x07\x43ueKind\x12\x18\n\x14\x43UE_KIND_UNSPECIFIED\x10\x00\x12\x11\n\rCUE_KIND_BEEP\x10\x01\x12\x11\n\rCUE_KIND_TONE\x10\x02\x12\x13\n\x0f\x43UE_KIND_BEACON\x10\x03\x12\x13\n\x0f\x43UE_KIND_SPEECH\x10\x04\x12\x14\n\x10\x43UE_KIND_SILENCE\x10\x05*\x92\x01\n\x0b\x43uePriority\x12\x1c\n\x18\x43UE_PRIORITY_UNSPECIFIED\x10\x00\x12\x15\n\x11\x43UE_PRIORITY_INFO\x10\x01\x12\x1b\n\x17\x43UE_PRIORITY_NAVIGATION\x10\x02\x12\x18\n\x14\x43UE_PRIORITY_WARNING\x10\x03\x12\x17\n\x13\x43UE_PRIORITY_URGENT\x10\x04*\x91\x01\n\x0c\x41udioChannel\x12\x1d\n\x19\x41UDIO_CHANNEL_UNSPECIFIED\x10\x00\x12\x16\n\x12\x41UDIO_CHANNEL_LEFT\x10\x01\x12\x17\n\x13\x41UDIO_CHANNEL_RIGHT\x10\x02\x12\x16\n\x12\x41UDIO_CHANNEL_BOTH\x10\x03\x12\x19\n\x15\x41UDIO_CHANNEL_SPATIAL\x10\x04*\xa6\x02\n\x0fUserCommandKind\x12!\n\x1dUSER_COMMAND_KIND_UNSPECIFIED\x10\x00\x12!\n\x1dUSER_COMMAND_KIND_REPEAT_LAST\x10\x01\x12#\n\x1fUSER_COMMAND_KIND_SET_VERBOSITY\x10\x02\x12!\n\x1dUSER_COMMAND_KIND_MUTE_BEACON\x10\x03\x12#\n\x1fUSER_COMMAND_KIND_UNMUTE_BEACON\x10\x04\x12\x1b\n\x17USER_COMMAND_KIND_PAUSE\x10\x05\x12\x1c\n\x18USER_COMMAND_KIND_RESUME\x10\x06\x12%\n!USER_COMMAND_KIND_SET_DESTINATION\x10\x07*n\n\tVerbosity\x12\x19\n\x15VERBOSITY_UNSPECIFIED\x10\x00\x12\x18\n\x14VERBOSITY_BEEPS_ONLY\x10\x01\x12\x19\n\x15VERBOSITY_KEY_PHRASES\x10\x02\x12\x11\n\rVERBOSITY_ALL\x10\x03\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1awayfinder/msgs/audio.proto\x12\x0ewayfinder.msgs\x1a\x1bwayfinder/msgs/header.proto\"\xf8\x02\n\x03\x43ue\x12&\n\x06header\x18\x01 \x01(\x0b\x32\x16.wayfinder.msgs.Header\x12%\n\x04kind\x18\x02 \x01(\x0e\x32\x17.wayfinder.msgs.CueKind\x12-\n\x08priority\x18\x03 \x01(\x0e\x32\x1b.wayfinder.msgs.CuePriority\x12\x13\n\x0b\x61zimuth_deg\x18\x04 \x01(\x01\x12\x15\n\relevation_deg\x18\x05 \x01(\x01\x12\x12\n\ndistance_m\x18\x06 \x01(\x01\x12\x0c\n\x04text\x18\x07 \x01(\t\x12\x13\n\x0brepetitions\x18\x08 \x01(\r\x12-\n\x07\x63hannel\x18\t \x01(\x0e\x32\x1c.wayfinder.msgs.AudioChannel\x12\x14\n\x0c\x66requency_hz\x18\n \x01(\x01\x12\x12\n\nduration_s\x18\x0b \x01(\x01\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x0c \x01(\r\x12\x0e\n\x06reason\x18\r \x01(\t\x12\x12\n\ninterval_s\x18\x0e \x01(\x01\"\xbb\x01\n\x0bUserCommand\x12&\n\x06header\x18\x01 \x01(\x0b\x32\x16.wayfinder.msgs.Header\x12-\n\x04kind\x18\x02 \x01(\x0e\x32\x1f.wayfinder.msgs.UserCommandKind\x12,\n\tverbosity\x18\x03 \x01(\x0e\x32\x19.wayfinder.msgs.Verbosity\x12\x10\n\x08\x61rgument\x18\x04 \x01(\t\x12\x15\n\rroute_profile\x18\x05 \x01(\t*\x89\x01\n\x07\x43ueKind\x12\x18\n\x14\x43UE_KIND_UNSPECIFIED\x10\x00\x12\x11\n\rCUE_KIND_BEEP\x10\x01\x12\x11\n\rCUE_KIND_TONE\x10\x02\x12\x13\n\x0f\x43UE_KIND_BEACON\x10\x03\x12\x13\n\x0f\x43UE_KIND_SPEECH\x10\x04\x12\x14\n\x10\x43UE_KIND_SILENCE\x10\x05*\x92\x01\n\x0b\x43uePriority\x12\x1c\n\x18\x43UE_PRIORITY_UNSPECIFIED\x10\x00\x12\x15\n\x11\x43UE_PRIORITY_INFO\x10\x01\x12\x1b\n\x17\x43UE_PRIORITY_NAVIGATION\x10\x02\x12\x18\n\x14\x43UE_PRIORITY_WARNING\x10\x03\x12\x17\n\x13\x43UE_PRIORITY_URGENT\x10\x04*\x91\x01\n\x0c\x41udioChannel\x12\x1d\n\x19\x41UDIO_CHANNEL_UNSPECIFIED\x10\x00\x12\x16\n\x12\x41UDIO_CHANNEL_LEFT\x10\x01\x12\x17\n\x13\x41UDIO_CHANNEL_RIGHT\x10\x02\x12\x16\n\x12\x41UDIO_CHANNEL_BOTH\x10\x03\x12\x19\n\x15\x41UDIO_CHANNEL_SPATIAL\x10\x04*\xcf\x02\n\x0fUserCommandKind\x12!\n\x1dUSER_COMMAND_KIND_UNSPECIFIED\x10\x00\x12!\n\x1dUSER_COMMAND_KIND_REPEAT_LAST\x10\x01\x12#\n\x1fUSER_COMMAND_KIND_SET_VERBOSITY\x10\x02\x12!\n\x1dUSER_COMMAND_KIND_MUTE_BEACON\x10\x03\x12#\n\x1fUSER_COMMAND_KIND_UNMUTE_BEACON\x10\x04\x12\x1b\n\x17USER_COMMAND_KIND_PAUSE\x10\x05\x12\x1c\n\x18USER_COMMAND_KIND_RESUME\x10\x06\x12%\n!USER_COMMAND_KIND_SET_DESTINATION\x10\x07\x12\'\n#USER_COMMAND_KIND_SET_ROUTE_PROFILE\x10\x08*n\n\tVerbosity\x12\x19\n\x15VERBOSITY_UNSPECIFIED\x10\x00\x12\x18\n\x14VERBOSITY_BEEPS_ONLY\x10\x01\x12\x19\n\x15VERBOSITY_KEY_PHRASES\x10\x02\x12\x11\n\rVERBOSITY_ALL\x10\x03\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'wayfinder.msgs.audio_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_CUEKIND']._serialized_start=622
-  _globals['_CUEKIND']._serialized_end=759
-  _globals['_CUEPRIORITY']._serialized_start=762
-  _globals['_CUEPRIORITY']._serialized_end=908
-  _globals['_AUDIOCHANNEL']._serialized_start=911
-  _globals['_AUDIOCHANNEL']._serialized_end=1056
-  _globals['_USERCOMMANDKIND']._serialized_start=1059
-  _globals['_USERCOMMANDKIND']._serialized_end=1353
-  _globals['_VERBOSITY']._serialized_start=1355
-  _globals['_VERBOSITY']._serialized_end=1465
+  _globals['_CUEKIND']._serialized_start=645
+  _globals['_CUEKIND']._serialized_end=782
+  _globals['_CUEPRIORITY']._serialized_start=785
+  _globals['_CUEPRIORITY']._serialized_end=931
+  _globals['_AUDIOCHANNEL']._serialized_start=934
+  _globals['_AUDIOCHANNEL']._serialized_end=1079
+  _globals['_USERCOMMANDKIND']._serialized_start=1082
+  _globals['_USERCOMMANDKIND']._serialized_end=1417
+  _globals['_VERBOSITY']._serialized_start=1419
+  _globals['_VERBOSITY']._serialized_end=1529
   _globals['_CUE']._serialized_start=76
   _globals['_CUE']._serialized_end=452
   _globals['_USERCOMMAND']._serialized_start=455
-  _globals['_USERCOMMAND']._serialized_end=619
+  _globals['_USERCOMMAND']._serialized_end=642
 # @@protoc_insertion_point(module_scope)

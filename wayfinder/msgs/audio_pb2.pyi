@@ -42,6 +42,7 @@ class UserCommandKind(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     USER_COMMAND_KIND_PAUSE: _ClassVar[UserCommandKind]
     USER_COMMAND_KIND_RESUME: _ClassVar[UserCommandKind]
     USER_COMMAND_KIND_SET_DESTINATION: _ClassVar[UserCommandKind]
+    USER_COMMAND_KIND_SET_ROUTE_PROFILE: _ClassVar[UserCommandKind]
 
 class Verbosity(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -73,6 +74,7 @@ USER_COMMAND_KIND_UNMUTE_BEACON: UserCommandKind
 USER_COMMAND_KIND_PAUSE: UserCommandKind
 USER_COMMAND_KIND_RESUME: UserCommandKind
 USER_COMMAND_KIND_SET_DESTINATION: UserCommandKind
+USER_COMMAND_KIND_SET_ROUTE_PROFILE: UserCommandKind
 VERBOSITY_UNSPECIFIED: Verbosity
 VERBOSITY_BEEPS_ONLY: Verbosity
 VERBOSITY_KEY_PHRASES: Verbosity
@@ -111,13 +113,15 @@ class Cue(_message.Message):
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., kind: _Optional[_Union[CueKind, str]] = ..., priority: _Optional[_Union[CuePriority, str]] = ..., azimuth_deg: _Optional[float] = ..., elevation_deg: _Optional[float] = ..., distance_m: _Optional[float] = ..., text: _Optional[str] = ..., repetitions: _Optional[int] = ..., channel: _Optional[_Union[AudioChannel, str]] = ..., frequency_hz: _Optional[float] = ..., duration_s: _Optional[float] = ..., deadline_ms: _Optional[int] = ..., reason: _Optional[str] = ..., interval_s: _Optional[float] = ...) -> None: ...
 
 class UserCommand(_message.Message):
-    __slots__ = ("header", "kind", "verbosity", "argument")
+    __slots__ = ("header", "kind", "verbosity", "argument", "route_profile")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     KIND_FIELD_NUMBER: _ClassVar[int]
     VERBOSITY_FIELD_NUMBER: _ClassVar[int]
     ARGUMENT_FIELD_NUMBER: _ClassVar[int]
+    ROUTE_PROFILE_FIELD_NUMBER: _ClassVar[int]
     header: _header_pb2.Header
     kind: UserCommandKind
     verbosity: Verbosity
     argument: str
-    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., kind: _Optional[_Union[UserCommandKind, str]] = ..., verbosity: _Optional[_Union[Verbosity, str]] = ..., argument: _Optional[str] = ...) -> None: ...
+    route_profile: str
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., kind: _Optional[_Union[UserCommandKind, str]] = ..., verbosity: _Optional[_Union[Verbosity, str]] = ..., argument: _Optional[str] = ..., route_profile: _Optional[str] = ...) -> None: ...

@@ -108,7 +108,7 @@ class Instruction(_message.Message):
     def __init__(self, kind: _Optional[_Union[InstructionKind, str]] = ..., waypoint_index: _Optional[int] = ..., text: _Optional[str] = ..., turn_deg: _Optional[float] = ..., crossing_type: _Optional[str] = ..., signal_sound: _Optional[bool] = ..., signal_vibration: _Optional[bool] = ..., tactile_paving: _Optional[bool] = ..., street_name: _Optional[str] = ...) -> None: ...
 
 class Route(_message.Message):
-    __slots__ = ("header", "found", "error", "waypoints", "instructions", "length_m", "shortest_length_m", "cost", "route_id")
+    __slots__ = ("header", "found", "error", "waypoints", "instructions", "length_m", "shortest_length_m", "cost", "route_id", "profile")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     FOUND_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
@@ -118,6 +118,7 @@ class Route(_message.Message):
     SHORTEST_LENGTH_M_FIELD_NUMBER: _ClassVar[int]
     COST_FIELD_NUMBER: _ClassVar[int]
     ROUTE_ID_FIELD_NUMBER: _ClassVar[int]
+    PROFILE_FIELD_NUMBER: _ClassVar[int]
     header: _header_pb2.Header
     found: bool
     error: str
@@ -127,7 +128,8 @@ class Route(_message.Message):
     shortest_length_m: float
     cost: float
     route_id: int
-    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., found: _Optional[bool] = ..., error: _Optional[str] = ..., waypoints: _Optional[_Iterable[_Union[Waypoint, _Mapping]]] = ..., instructions: _Optional[_Iterable[_Union[Instruction, _Mapping]]] = ..., length_m: _Optional[float] = ..., shortest_length_m: _Optional[float] = ..., cost: _Optional[float] = ..., route_id: _Optional[int] = ...) -> None: ...
+    profile: str
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., found: _Optional[bool] = ..., error: _Optional[str] = ..., waypoints: _Optional[_Iterable[_Union[Waypoint, _Mapping]]] = ..., instructions: _Optional[_Iterable[_Union[Instruction, _Mapping]]] = ..., length_m: _Optional[float] = ..., shortest_length_m: _Optional[float] = ..., cost: _Optional[float] = ..., route_id: _Optional[int] = ..., profile: _Optional[str] = ...) -> None: ...
 
 class GuidanceState(_message.Message):
     __slots__ = ("header", "route_id", "next_waypoint_index", "distance_to_waypoint_m", "bearing_to_waypoint_deg", "relative_bearing_deg", "distance_remaining_m", "on_route", "off_route_distance_m", "arrived", "h_accuracy_m", "next_instruction", "distance_to_instruction_m")

@@ -48,7 +48,11 @@ async function enter(role) {
   $("who").textContent = `logged in as ${role}`;
   const operator = role === "operator";
   $("viewer-note").hidden = operator;
-  for (const el of document.querySelectorAll(".command, #destination, #verbosity")) { el.disabled = !operator; }
+  for (const el of document.querySelectorAll(".command, #destination, #verbosity, #route-profile")) { el.disabled = !operator; }
+  const profiles = await api("/api/profiles");
+  if (profiles.ok) {
+    $("route-profile").replaceChildren(...profiles.doc.profiles.map((p) => Object.assign(document.createElement("option"), { value: p, textContent: p, selected: p === "default" })));
+  }
   sizeCanvases();
   if (!live.map) {
     const m = await api("/api/map");
@@ -85,6 +89,10 @@ for (const button of document.querySelectorAll("button[data-kind]")) {
 $("verbosity-form").addEventListener("submit", (ev) => {
   ev.preventDefault();
   command({ kind: "set_verbosity", verbosity: $("verbosity").value });
+});
+$("profile-form").addEventListener("submit", (ev) => {
+  ev.preventDefault();
+  if ($("route-profile").value) { command({ kind: "set_route_profile", profile: $("route-profile").value }); }
 });
 $("destination-form").addEventListener("submit", (ev) => {
   ev.preventDefault();
@@ -147,7 +155,7 @@ function poseText() {
 
 function guidanceText() {
   const g = live.sections.guidance, r = live.sections.route;
-  let text = r ? (r.found ? `route ${r.id}: ${r.length_m} m` : `no route: ${r.error}`) : "no route yet";
+  let text = r ? (r.found ? `route ${r.id} (${r.profile || "default"}): ${r.length_m} m` : `no route: ${r.error}`) : "no route yet";
   if (g && r && g.route_id === r.id) {
     text += g.arrived ? ", arrived" : `, ${g.remaining_m} m left, next: ${g.next || "continue"} in ${g.to_waypoint_m} m${g.on_route ? "" : " (off route)"}`;
   }
