@@ -234,7 +234,7 @@ TOPICS: tuple[Topic, ...] = (
         "dashboard",
         CONTROL,
         64 * 1024,
-        "repeat, verbosity, mute, pause, destination",
+        "repeat, verbosity, mute, pause, destination, route profile",
         also_published_by=("controls",),  # the rig's own buttons
     ),
     Topic(
