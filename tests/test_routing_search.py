@@ -132,7 +132,8 @@ def test_nearest_vertex_and_edge_equal_brute_force(routers, name):
     gx, gy = g.local_xy(g.g_lat, g.g_lon)
     starts = np.ones(len(gx), bool)
     starts[g.g_ptr[1:] - 1] = False
-    starts &= np.repeat(g.edge["crossing"] == 0, np.diff(g.g_ptr))  # no walk is snapped into a crossing
+    walk_end = (g.edge["crossing"] == 0) & (g.edge["underground"] != 1)  # no walk starts in a crossing or tunnel
+    starts &= np.repeat(walk_end, np.diff(g.g_ptr))
     ax, ay, bx, by = gx[starts], gy[starts], gx[np.flatnonzero(starts) + 1], gy[np.flatnonzero(starts) + 1]
     for a, b in zip(lat, lon, strict=True):
         x, y = g.frame.to_xy(a, b)

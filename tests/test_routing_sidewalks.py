@@ -1,7 +1,8 @@
 """Roads mapped as a centre line are walked along either side (services/routing/sidewalks.py): a walk from one
 sidewalk to a door on the other crosses where the map has a crossing and is told so; a walk along one side
 crosses the side streets it meets and nothing else; sidewalks lie half the carriageway plus half a sidewalk off
-the centre line; roads whose sidewalks are mapped beside them stay one line. Hand-made maps in metres."""
+the centre line; roads whose sidewalks are mapped beside them stay one line; and a walk starts on neither a
+crossing nor a tunnel. Hand-made maps in metres."""
 
 from __future__ import annotations
 
@@ -39,6 +40,10 @@ MAPS = {
         [([1, 2, 3], ROAD), ([4, 2, 5], {"highway": "footway", "footway": "crossing", "crossing": "traffic_signals"})],
     ),
     "three_lanes": ({1: (0, 0, {}), 2: (100, 0, {})}, [([1, 2], {**ROAD, "lanes": "3", "oneway": "yes"})]),
+    "tunnel": (
+        {1: (0, 0, {}), 2: (100, 0, {}), 3: (0, -12, {}), 4: (100, -12, {})},
+        [([1, 2], ROAD), ([3, 4], {"highway": "residential", "name": "Tunnel", "tunnel": "yes", "layer": "-1"})],
+    ),
     "separate": (
         {1: (0, 0, {}), 2: (100, 0, {}), 3: (0, -6, {}), 4: (100, -6, {})},
         [([1, 2], {**ROAD, "sidewalk": "separate"}), ([3, 4], {"highway": "footway", "footway": "sidewalk"})],
@@ -138,3 +143,10 @@ def test_a_road_whose_sidewalks_are_mapped_beside_it_stays_one_line(graph):
     way = 100 * list(MAPS).index("separate") + 1
     assert (graph.edge["way_id"] == way).sum() == 1
     assert not (graph.edge["crossing"][graph.edge["way_id"] == way] > 0).any()
+
+
+@pytest.mark.unit
+def test_a_walk_located_by_gnss_starts_on_the_street_not_in_the_tunnel_beneath_it(router):
+    result = router.route(at("tunnel", 20, -8.5), at("tunnel", 80, -KERBSIDE_M))  # nearer the tunnel's sidewalk
+    assert result.found and result.origin_snap_m == pytest.approx(8.5 - KERBSIDE_M, abs=0.05)
+    assert "Tunnel" not in " ".join(i.text for i in result.instructions)

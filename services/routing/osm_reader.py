@@ -29,6 +29,7 @@ WAY_TAGS = (
     "maxspeed",
     "lanes",
     "oneway",
+    "tunnel",
     "surface",
     "smoothness",
     "incline",

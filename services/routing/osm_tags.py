@@ -212,6 +212,11 @@ def walkable(tags: Mapping[str, str], keep_primary: bool = False) -> bool:
     )
 
 
+def underground(tags: Mapping[str, str]) -> bool:
+    """A way in a tunnel: no GNSS fix there, so no walk located by GNSS starts or ends on it."""
+    return tags.get("tunnel") in ("yes", "culvert")
+
+
 def footway(tags: Mapping[str, str]) -> str:
     value = tags.get("footway")
     return value if value in ("sidewalk", "crossing") else "none" if value is None else "other"

@@ -25,12 +25,19 @@ UNREACHABLE = "no route: destination not reachable on foot"
 LatLonDeg = tuple[float, float]
 
 
+def _walk_ends(graph: WalkGraph) -> np.ndarray | None:
+    """Where a walk may start or end: not inside a crossing (mid-road) or in a tunnel (a GNSS fix is not from
+    there: in crossing_car a fix 10 m off put the walker in the tunnel beneath its street, 585 m from its
+    destination); everywhere on a map that has nothing else."""
+    ends = (graph.edge["crossing"] == 0) & (graph.edge["underground"] != 1)
+    return ends if ends.any() else None
+
+
 class Router:
     def __init__(self, graph: WalkGraph, max_snap_m: float = MAX_SNAP_M) -> None:
         self.graph = graph
         self.max_snap_m = max_snap_m
-        not_crossing = graph.edge["crossing"] == 0
-        self.index = SpatialIndex(graph, not_crossing if not_crossing.any() else None)  # no walk starts mid-road
+        self.index = SpatialIndex(graph, _walk_ends(graph))
         self.names = NameIndex(graph)
         self.streets = followed_streets(graph)
         self._xyz = astar.unit_xyz(graph.v_lat, graph.v_lon)

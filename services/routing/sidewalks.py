@@ -11,8 +11,8 @@ gap's bisector at the sidewalk's offset from both; the other ways at the vertex 
 walked as a line) join the corner of the gap they leave through. Corners are joined across a split road by a
 crossing edge only at a crossing node (its tags), where a crossing way meets the road (that way's tags; it
 carries its own crossing's cost already), at a junction of three or more split roads (an unmarked crossing of
-the road it crosses), and round a street's end (a corner either side of it). Sidewalks tagged separate (mapped as their own ways), on one side only, or absent stay
-as they were: one line."""
+the road it crosses), and round a street's end (a corner either side of it). Sidewalks tagged separate (mapped
+as their own ways), on one side only, or absent stay as they were: one line."""
 
 from __future__ import annotations
 

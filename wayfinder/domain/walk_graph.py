@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike
 
 from wayfinder.domain.geo import EARTH_RADIUS_M, LocalFrame
 
-FORMAT_VERSION = 2  # 2: roads mapped as a centre line are walked along either side (services/routing/sidewalks.py)
+FORMAT_VERSION = 3  # 2: roads mapped as a centre line are walked along either side (routing/sidewalks.py); 3: tunnels
 ARRAYS = (
     "v_lat",
     "v_lon",
