@@ -50,6 +50,8 @@ def zenoh_config(runtime: RuntimeSettings, mode: str | None = None, role: str | 
     if chosen_mode == "router" and runtime.zenoh_link_interfaces:
         for section, value in link.link_policy(runtime.rig, runtime.zenoh_link_interfaces).items():
             config.insert_json5(section, json.dumps(value))
+        retry = {"period_init_ms": link.RECONNECT_MS, "period_max_ms": link.RECONNECT_MS, "period_increase_factor": 1}
+        config.insert_json5("connect/retry", json.dumps(retry))
     if runtime.tls_dir is not None:
         _tls(config, runtime.tls_dir, chosen_mode, runtime.tls_role or role or TOOL_ROLE)
         if chosen_mode == "router":
@@ -292,6 +294,9 @@ class Bus:
         self.errors = ErrorCounters()
         self.inputs_fresh: Callable[[], bool] = lambda: True
         self._config = lambda: zenoh_config(runtime, mode, service)
+        # A second session of a router would be a second router (its own listener, its own link to the other
+        # host); a router's own messages are only its health.
+        self._router = (mode or runtime.zenoh_mode) == "router"
         self.session = zenoh.open(self._config())
         self._safety_session: zenoh.Session | None = None
         self._shm: zenoh.shm.ShmProvider | None = None
@@ -311,7 +316,7 @@ class Bus:
         return self.session_for(topic).declare_subscriber(topic.key(self.runtime.rig), on_step)
 
     def session_for(self, topic: Topic) -> zenoh.Session:
-        if not topic.qos.own_session:
+        if not topic.qos.own_session or self._router:
             return self.session
         with self._lock:
             if self._safety_session is None:

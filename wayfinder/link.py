@@ -14,6 +14,9 @@ from __future__ import annotations
 from wayfinder import registry
 
 LINK_FRAME_HZ = 5.0
+# While the link is down the router tries it this often (a refused or unreachable connect fails at once): the
+# backpack is back at most this long after the link, where the services' 500 ms would take up to half a second.
+RECONNECT_MS = 100
 
 
 def frame_topics() -> list[registry.Topic]:
