@@ -25,7 +25,7 @@ import psutil
 import zenoh
 from google.protobuf.message import Message
 
-from wayfinder import logs, registry, settings
+from wayfinder import logs, realtime, registry, settings
 from wayfinder.bus import Bus, Publisher, Queryable, Subscription
 from wayfinder.health import ErrorCounters, InputStats, LatencyWindow, overall_state
 from wayfinder.msgs import health_pb2
@@ -46,6 +46,8 @@ class Service:
         self.runtime = runtime
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.stop = threading.Event()
+        # Before the bus opens: zenoh's threads inherit the scheduling of the thread that opens it.
+        refused = realtime.enter(runtime.rt_priority) if runtime.rt_priority else None
         self.bus = Bus(runtime, name, mode)
         self.bus.inputs_fresh = self.inputs_fresh
         self.clock = self.bus.clock
@@ -56,6 +58,9 @@ class Service:
         self._publishers: list[Publisher] = []
         self._latencies: dict[str, LatencyWindow] = {}
         self._conditions: dict[str, str] = {}
+        if refused:
+            log.error("%s", refused)
+            self.condition("realtime", refused)
         self._started = time.monotonic()
         self._process = psutil.Process()
         self._process.cpu_percent(None)
@@ -105,6 +110,12 @@ class Service:
             self._conditions.pop(name, None)
         else:
             self._conditions[name] = problem
+
+    def bulk_work(self) -> None:
+        """The calling thread leaves real-time scheduling: its work is bulk (the simulator's rendering), which must
+        not hold a CPU from the bus threads that carry the safety messages."""
+        if self.runtime.rt_priority:
+            realtime.leave()
 
     def inputs_fresh(self) -> bool:
         now = self.clock.now_s()

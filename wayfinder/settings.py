@@ -71,6 +71,8 @@ class RuntimeSettings(StrictModel):
     # "sim": take the time from the simulator's sim.clock (set for every service of a simulated walk).
     clock: Literal["host", "sim"] = "host"
     log_level: Literal["debug", "info", "warning", "error"] = "info"
+    # SCHED_RR priority of the service's threads (wayfinder/realtime.py); 0: normal scheduling. The safety path's.
+    rt_priority: int = Field(0, ge=0, le=99)
 
 
 class NoSettings(StrictModel):

@@ -89,6 +89,9 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("localization.heading"), localization.put, required=False)
     service.subscribe(registry.topic("localization.pose"), localization.put, required=False)
     service.ready()
+    # The walk's physics and rendering stand in for the world, which takes no computer's time on a rig: they run
+    # beside the safety path, not ahead of it (the sensors' messages leave on the bus's threads).
+    service.bulk_work()
     log.info(
         "walking %s: %.0f m, %d obstacles and agents, speed %s",
         scenario.name,

@@ -1,0 +1,32 @@
+"""Real-time scheduling for the safety path (the helmet's routers, sonar, guidance, audio).
+
+On a shared or busy computer a warning waits for a CPU behind whatever else runs: measured on a 2-core machine at
+load 2-6, a sonar sweep took up to 9 ms (p99) from the simulator to its subscriber through the helmet's router.
+Threads under SCHED_RR take a CPU from every normal one as soon as they wake. A service run with
+WF_RT_PRIORITY enters it before it opens the bus, so zenoh's threads, created then, inherit it, as do the threads
+the service starts; a thread doing bulk work (the simulator's rendering) leaves it. The kernel keeps 5 % of every
+CPU for normal threads (kernel.sched_rt_runtime_us), so a runaway real-time thread slows the rest, not stops it.
+"""
+
+from __future__ import annotations
+
+import os
+
+# The safety path's priority (compose's WF_RT_PRIORITY): above every normal thread, below the kernel's interrupt
+# threads (50).
+SAFETY_PRIORITY = 10
+
+
+def enter(priority: int) -> str | None:
+    """Put the calling thread (and the threads it starts from now on) under SCHED_RR at `priority`; None when
+    done, else why not, in one line (no CAP_SYS_NICE or RLIMIT_RTPRIO: `ulimits: rtprio` in compose)."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(priority))
+    except OSError as exc:
+        return f"real-time priority {priority} refused ({exc.strerror}): needs CAP_SYS_NICE or RLIMIT_RTPRIO"
+    return None
+
+
+def leave() -> None:
+    """Put the calling thread back under normal scheduling (threads it starts from now on too)."""
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
