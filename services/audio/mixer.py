@@ -53,6 +53,7 @@ class RenderedCue:
     deadline_ms: int = 0  # start it by stamp + deadline or drop it; 0: no deadline
     reason: str = ""
     text: str = ""
+    wall_ns: int = 0  # wall-clock (UNIX) time the cue was sent; 0: unknown
 
     @property
     def deadline_ns(self) -> int | None:
@@ -84,10 +85,18 @@ class PlaybackEvent:
     stamp_ns: int
     frame: int  # output frame it happened at (the first sample, for "started"), after the limiter's delay
     at_ns: int  # CLOCK_MONOTONIC of that frame as the mixer saw it
+    wall_ns: int = 0  # the wall-clock time of that frame
+    sent_wall_ns: int = 0  # the cue's, when it was sent (RenderedCue.wall_ns)
 
     @property
     def latency_ms(self) -> float:
         return (self.at_ns - self.stamp_ns) / 1e6
+
+    @property
+    def since_sent_ms(self) -> float | None:
+        """From the cue's sending to this frame on the wall clock: the audio's own share of a warning's delay, in
+        real time even when the stamps' clock is a simulator's that runs slower (None: sending time unknown)."""
+        return (self.wall_ns - self.sent_wall_ns) / 1e6 if self.sent_wall_ns else None
 
 
 @dataclass
@@ -173,6 +182,7 @@ class Mixer:
         self._events: deque[PlaybackEvent] = deque(maxlen=4096)
         self._limiter = Limiter(c.sample_rate_hz, c.ceiling_db, c.lookahead_s, c.release_s)
         self._latency_ns = int(self._limiter.latency_frames * self._ns_per_frame)
+        self._wall_minus_clock_ns = 0  # at the last reading of the clock: turns an event's time into wall-clock
 
     @property
     def latency_frames(self) -> int:
@@ -183,7 +193,7 @@ class Mixer:
     def submit(self, cue: RenderedCue) -> bool:
         """Take a rendered cue; False when it was dropped at once (stale)."""
         with self._lock:
-            now = self.clock_ns()
+            now = self._read_clock()
             if cue.stamp_ns == 0:
                 cue = replace(cue, stamp_ns=now)
             self.stats.submitted += 1
@@ -226,7 +236,7 @@ class Mixer:
         """The next `n_frames` of output, (n, 2) float32, peaks at most the limiter's ceiling."""
         out = np.zeros((n_frames, 2), dtype=np.float32)
         with self._lock:
-            now = self.clock_ns() + self._latency_ns  # when this block's first mixed frame leaves the limiter
+            now = self._read_clock() + self._latency_ns  # when this block's first mixed frame leaves the limiter
             speech, urgent = self._mix_foreground(out, now)
             for cue in self._pending_tones:
                 if cue.deadline_ns is not None and now > cue.deadline_ns:
@@ -246,9 +256,17 @@ class Mixer:
         return out
 
     # -- internals (under the lock) --------------------------------------------------------------------
+    def _read_clock(self) -> int:
+        now = self.clock_ns()
+        self._wall_minus_clock_ns = time.time_ns() - now
+        return now
+
     def _event(self, what: EventKind, cue: RenderedCue, frame: int, at_ns: int) -> None:
         frame += self.latency_frames
-        self._events.append(PlaybackEvent(what, cue.kind, cue.priority, cue.reason, cue.stamp_ns, frame, at_ns))
+        wall_ns = at_ns + self._wall_minus_clock_ns
+        self._events.append(
+            PlaybackEvent(what, cue.kind, cue.priority, cue.reason, cue.stamp_ns, frame, at_ns, wall_ns, cue.wall_ns)
+        )
         setattr(self.stats, what, getattr(self.stats, what) + 1)
 
     def _stop(self, voice: _Voice, what: EventKind) -> None:

@@ -136,7 +136,17 @@ class Renderer:
             raise CueError(f"cue kind {name} cannot be rendered")
         samples.flags.writeable = False
         deadline_ms = cue.deadline_ms or self.settings.default_deadline_ms
-        return RenderedCue(kind, cue.priority, channel, samples, cue.header.stamp_ns, deadline_ms, cue.reason, cue.text)
+        return RenderedCue(
+            kind,
+            cue.priority,
+            channel,
+            samples,
+            cue.header.stamp_ns,
+            deadline_ms,
+            cue.reason,
+            cue.text,
+            cue.header.wall_ns,
+        )
 
     def _under_ceiling(self, samples: np.ndarray) -> np.ndarray:
         """A tone or beacon at most at the ceiling: through the HRIRs it can peak over its level (2% over in the

@@ -32,16 +32,23 @@ def main(service: Service, settings: Settings) -> None:
     mixer = build_mixer(settings)
     mixer.clock_ns = service.clock.now_ns  # cue deadlines are on the stamps' clock (the simulator's, in a simulation)
     first_sample = service.latency("cue_to_first_sample_ms")
-    # The warnings' own: a beep is never queued behind a sentence (speech waits for the one playing to end).
+    # The warnings' own: a beep is never queued behind a sentence (speech waits for the one playing to end). On the
+    # wall clock from guidance's sending (the stamps' clock may be a slowed simulator's), and once per warning: the
+    # second beep of a left-right pair (same stamp) follows the first by design (seed 002: no overlap).
     beep_first_sample = service.latency("beep_to_first_sample_ms")
     render_ms = service.latency("render_ms")
+    last_warning_stamp_ns = 0
 
     def on_events(events: list[PlaybackEvent]) -> None:
+        nonlocal last_warning_stamp_ns
         for ev in events:
             if ev.what == "started":
                 first_sample.observe_ms(ev.latency_ms + 1e3 * device_latency_s)
-                if ev.kind == audio_pb2.CUE_KIND_BEEP:
-                    beep_first_sample.observe_ms(ev.latency_ms + 1e3 * device_latency_s)
+                if ev.kind == audio_pb2.CUE_KIND_BEEP and ev.stamp_ns != last_warning_stamp_ns:
+                    last_warning_stamp_ns = ev.stamp_ns
+                    since_sent_ms = ev.since_sent_ms
+                    heard_ms = ev.latency_ms if since_sent_ms is None else since_sent_ms
+                    beep_first_sample.observe_ms(heard_ms + 1e3 * device_latency_s)
             elif ev.what in ("dropped_stale", "overflowed"):
                 service.errors.add(f"cue_{ev.what}")
                 log.info("%s cue %s (%s)", ev.what.replace("_", " "), audio_pb2.CueKind.Name(ev.kind), ev.reason)
