@@ -46,8 +46,11 @@ def main(service: Service, settings: Settings) -> None:
     cues = service.publisher(registry.topic("guidance.cue"))
     decide_ms = service.latency("tick_ms")
     input_to_cue = service.latency("input_to_cue_ms")
+    # A sweep's sending to the beep it brings, on the wall clock (the sonar and guidance share the helmet's): the
+    # first half of the belt-to-ear warning delay, whose other half is audio's beep_to_first_sample_ms.
+    sonar_to_beep = service.latency("sonar_to_beep_ms")
 
-    def tick(input_stamp_ns: int = 0) -> None:
+    def tick(cause: header_pb2.Header | None = None, sonar: bool = False) -> None:
         started = time.perf_counter()
         with lock:
             now = service.clock.now_ns()
@@ -55,15 +58,17 @@ def main(service: Service, settings: Settings) -> None:
         decide_ms.observe_ms((time.perf_counter() - started) * 1e3)
         for cue in out:
             cues.put(cue)
-        if out and input_stamp_ns:
-            input_to_cue.observe_ms((service.clock.now_ns() - input_stamp_ns) / 1e6)
+        if out and cause is not None:
+            input_to_cue.observe_ms((service.clock.now_ns() - cause.stamp_ns) / 1e6)
+            if sonar and cause.wall_ns and any(c.kind == audio_pb2.CUE_KIND_BEEP for c in out):
+                sonar_to_beep.observe_ms((time.time_ns() - cause.wall_ns) / 1e6)
 
-    def feed(handler: Callable[[H, int], object], warn_now: bool) -> Callable[[H], None]:
+    def feed(topic: str, handler: Callable[[H, int], object], warn_now: bool) -> Callable[[H], None]:
         def on_msg(msg: H) -> None:
             with lock:
                 handler(msg, service.clock.now_ns())
             if warn_now:
-                tick(msg.header.stamp_ns)
+                tick(msg.header, sonar=topic == "sonar.ranges")
 
         return on_msg
 
@@ -75,7 +80,7 @@ def main(service: Service, settings: Settings) -> None:
             log.warning("bad command: %s", error)
 
     for name, (handler, warn_now) in guidance.inputs().items():
-        service.subscribe(registry.topic(name), feed(handler, warn_now), required=False)
+        service.subscribe(registry.topic(name), feed(name, handler, warn_now), required=False)
     service.subscribe(registry.topic("user.command"), on_command, required=False)
 
     def on_alive(sample: zenoh.Sample) -> None:
