@@ -243,3 +243,14 @@ def test_with_clock_sim_a_service_takes_its_time_and_its_inputs_ages_from_the_si
     assert said.header.stamp_ns == start_ns + 300_000_000  # stamped on the simulator's clock
     assert all(m.header.stamp_ns < start_ns for m in got)  # the sim service itself keeps the host's clock
     assert guidance.clock.simulated and not sim.clock.simulated
+
+
+@pytest.mark.process
+def test_a_router_is_one_session_even_on_the_simulators_clock(runtime: RuntimeSettings):
+    """A second session of a router is a second router: its own listener, its own link to the other host."""
+    router_runtime = runtime.model_copy(
+        update={"clock": "sim", "zenoh_connect": [], "zenoh_listen": ["tcp/127.0.0.1:0"]}
+    )
+    with Service("router", router_runtime, mode="router") as router:
+        for name in ("sim.clock", "sonar.ranges", "user.command", "health"):
+            assert router.bus.session_for(registry.topic(name)) is router.bus.session, name

@@ -52,6 +52,8 @@ def zenoh_config(runtime: RuntimeSettings, mode: str | None = None, role: str | 
             config.insert_json5(section, json.dumps(value))
         retry = {"period_init_ms": link.RECONNECT_MS, "period_max_ms": link.RECONNECT_MS, "period_increase_factor": 1}
         config.insert_json5("connect/retry", json.dumps(retry))
+        for protocol in ("tcp", "tls"):
+            config.insert_json5(f"transport/link/{protocol}/so_sndbuf", str(link.SEND_BUFFER_BYTES))
     if runtime.tls_dir is not None:
         _tls(config, runtime.tls_dir, chosen_mode, runtime.tls_role or role or TOOL_ROLE)
         if chosen_mode == "router":

@@ -17,6 +17,12 @@ LINK_FRAME_HZ = 5.0
 # While the link is down the router tries it this often (a refused or unreachable connect fails at once): the
 # backpack is back at most this long after the link, where the services' 500 ms would take up to half a second.
 RECONNECT_MS = 100
+# A TLS link that closes (its lease expired: the link was cut) first flushes what it has sent; a full socket buffer
+# never drains on a cut link, so the close, the liveliness of the other host's services and the reconnection all
+# waited for the link to come back and TCP's backed-off retransmission to get through (2-3 s after it, in 1 of 3
+# cuts with frames crossing). Room for what the link carries in one lease (frames at LINK_FRAME_HZ) lets the close
+# finish at once; small enough that a slow link is not a deep queue (0.4 s at 20 Mbit/s).
+SEND_BUFFER_BYTES = 1 << 20
 
 
 def frame_topics() -> list[registry.Topic]:
