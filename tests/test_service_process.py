@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import shutil
 import signal
+import subprocess
 import time
+from pathlib import Path
 
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bound_s, bus_env, start
+from tests.helpers import WAYFINDER, LivelinessWatch, Watch, bound_s, bus_env, start, wait_until
+from wayfinder import registry
+from wayfinder.msgs import health_pb2
 from wayfinder.settings import RuntimeSettings
 
 pytestmark = pytest.mark.realtime
@@ -48,3 +54,63 @@ def test_hung_service_loses_liveliness_within_1_s(runtime: RuntimeSettings, sess
         proc.kill()
         proc.wait()
     assert noticed_s < bound_s(1.0), f"hang noticed after {noticed_s:.2f} s"
+
+
+def thread_policies(pid: int) -> dict[str, int]:
+    """Every thread of process `pid`, "name/tid", with its scheduling policy (os.SCHED_*)."""
+    policies = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        stat = Path(f"/proc/{pid}/task/{tid}/stat").read_text()
+        name, fields = stat[stat.index("(") + 1 : stat.rindex(")")], stat[stat.rindex(")") + 2 :].split()
+        policies[f"{name}/{tid}"] = int(fields[38])  # field 41 of proc(5), counted from the state (field 3)
+    return policies
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="real-time scheduling needs root (CAP_SYS_NICE) here")
+def test_with_wf_rt_priority_every_thread_of_a_service_runs_in_real_time(
+    runtime: RuntimeSettings, session: zenoh.Session, tmp_path
+):
+    watch = LivelinessWatch(session, runtime.rig)
+    proc = start(["run", "recorder", "--set", f"output={tmp_path}/r.mcap"], bus_env(runtime, WF_RT_PRIORITY="10"))
+    try:
+        watch.wait_for("recorder", "put", timeout_s=10)
+        policies = thread_policies(proc.pid)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    zenohs = [name for name in policies if name.startswith(("rx-", "tx-", "net-"))]
+    assert zenohs, f"no zenoh threads among {sorted(policies)}"
+    assert all(policy == os.SCHED_RR for policy in policies.values()), policies
+
+
+@pytest.mark.skipif(shutil.which("setpriv") is None, reason="needs setpriv (util-linux) to drop CAP_SYS_NICE")
+def test_a_refused_real_time_priority_is_one_line_and_the_service_runs_on_degraded(
+    runtime: RuntimeSettings, session: zenoh.Session, tmp_path
+):
+    watch = LivelinessWatch(session, runtime.rig)
+    health = Watch(
+        session, runtime.rig, "health", "recorder", key=registry.topic("health").key(runtime.rig, "recorder")
+    )
+    env = bus_env(runtime, WF_RT_PRIORITY="10")
+    args = [
+        "setpriv",
+        "--bounding-set",
+        "-sys_nice",
+        *WAYFINDER,
+        "run",
+        "recorder",
+        "--set",
+        f"output={tmp_path}/r.mcap",
+    ]
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        watch.wait_for("recorder", "put", timeout_s=10)
+        wait_until(lambda: health.health is not None, bound_s(5), "the recorder's health")
+        report = health.health
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    output = proc.stdout.read() if proc.stdout else ""
+    refused = [line for line in output.splitlines() if "real-time priority 10 refused" in line]
+    assert len(refused) == 1, output
+    assert report.state == health_pb2.SERVICE_STATE_DEGRADED and "refused" in report.detail

@@ -17,11 +17,16 @@ import os
 SAFETY_PRIORITY = 10
 
 
-def enter(priority: int) -> str | None:
-    """Put the calling thread (and the threads it starts from now on) under SCHED_RR at `priority`; None when
-    done, else why not, in one line (no CAP_SYS_NICE or RLIMIT_RTPRIO: `ulimits: rtprio` in compose)."""
+def enter(priority: int, whole_process: bool = False) -> str | None:
+    """Put the calling thread (or every thread of the process), and the threads started from it from now on, under
+    SCHED_RR at `priority`; None when done, else why not, in one line (no CAP_SYS_NICE or RLIMIT_RTPRIO:
+    `ulimits: rtprio` in compose)."""
+    threads = [int(tid) for tid in os.listdir("/proc/self/task")] if whole_process else [0]
     try:
-        os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(priority))
+        for tid in threads:
+            os.sched_setscheduler(tid, os.SCHED_RR, os.sched_param(priority))
+    except ProcessLookupError:  # a thread that ended meanwhile
+        pass
     except OSError as exc:
         return f"real-time priority {priority} refused ({exc.strerror}): needs CAP_SYS_NICE or RLIMIT_RTPRIO"
     return None

@@ -47,7 +47,7 @@ class Service:
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.stop = threading.Event()
         # Before the bus opens: zenoh's threads inherit the scheduling of the thread that opens it.
-        refused = realtime.enter(runtime.rt_priority) if runtime.rt_priority else None
+        refused = realtime.enter(runtime.rt_priority, whole_process=True) if runtime.rt_priority else None
         self.bus = Bus(runtime, name, mode)
         self.bus.inputs_fresh = self.inputs_fresh
         self.clock = self.bus.clock
@@ -111,11 +111,19 @@ class Service:
         else:
             self._conditions[name] = problem
 
-    def bulk_work(self) -> None:
-        """The calling thread leaves real-time scheduling: its work is bulk (the simulator's rendering), which must
-        not hold a CPU from the bus threads that carry the safety messages."""
-        if self.runtime.rt_priority:
-            realtime.leave()
+    @contextmanager
+    def bulk_work(self) -> Iterator[None]:
+        """The calling thread leaves real-time scheduling for the block: bulk work (the simulator's physics and
+        rendering) must not hold a CPU from the threads that carry the safety messages. It comes back for what
+        follows (the simulator's publishing: a sweep stamped and then preempted before it leaves would be late)."""
+        if not self.runtime.rt_priority:
+            yield
+            return
+        realtime.leave()
+        try:
+            yield
+        finally:
+            realtime.enter(self.runtime.rt_priority)
 
     def inputs_fresh(self) -> bool:
         now = self.clock.now_s()

@@ -89,9 +89,6 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("localization.heading"), localization.put, required=False)
     service.subscribe(registry.topic("localization.pose"), localization.put, required=False)
     service.ready()
-    # The walk's physics and rendering stand in for the world, which takes no computer's time on a rig: they run
-    # beside the safety path, not ahead of it (the sensors' messages leave on the bus's threads).
-    service.bulk_work()
     log.info(
         "walking %s: %.0f m, %d obstacles and agents, speed %s",
         scenario.name,
@@ -105,24 +102,28 @@ def main(service: Service, settings: Settings) -> None:
     tick = service.latency("tick_ms")
     try:
         while not sim.done and not service.stop.is_set():
-            while not heard.empty():
-                cue, received_ns = heard.get()
-                # Delivery from guidance, on the wall clock: stamps are on the simulated one.
-                sim.hear(cue, (received_ns - cue.header.wall_ns) / 1e6 if cue.header.wall_ns else None)
-            while not grids.empty():
-                sim.saw_grid(grids.get())
-            while not obstacles.empty():
-                sim.saw_obstacles(obstacles.get())
-            while not tracks.empty():
-                sim.saw_tracks(tracks.get())
-            while not localization.empty():
-                estimate = localization.get()
-                if isinstance(estimate, sensors_pb2.Heading):
-                    sim.saw_heading(estimate)
-                else:
-                    sim.saw_pose(estimate)
-            t0 = time.perf_counter()
-            for name, msg in sim.tick():
+            # The walk's physics and rendering stand in for the world, which takes no computer's time on a rig:
+            # they run beside the safety path, not ahead of it; the sensors' messages then leave as a sensor's would.
+            with service.bulk_work():
+                while not heard.empty():
+                    cue, received_ns = heard.get()
+                    # Delivery from guidance, on the wall clock: stamps are on the simulated one.
+                    sim.hear(cue, (received_ns - cue.header.wall_ns) / 1e6 if cue.header.wall_ns else None)
+                while not grids.empty():
+                    sim.saw_grid(grids.get())
+                while not obstacles.empty():
+                    sim.saw_obstacles(obstacles.get())
+                while not tracks.empty():
+                    sim.saw_tracks(tracks.get())
+                while not localization.empty():
+                    estimate = localization.get()
+                    if isinstance(estimate, sensors_pb2.Heading):
+                        sim.saw_heading(estimate)
+                    else:
+                        sim.saw_pose(estimate)
+                t0 = time.perf_counter()
+                due = sim.tick()
+            for name, msg in due:
                 pubs[name].put(msg)
             tick.observe_ms((time.perf_counter() - t0) * 1e3)
             if settings.speed:
