@@ -704,6 +704,23 @@ def test_the_limiter_sounds_the_same_whatever_the_blocks() -> None:
         np.testing.assert_allclose(blocks, whole, atol=1e-6)
 
 
+@pytest.mark.unit
+def test_a_start_is_timed_on_the_wall_clock_from_the_sending_whatever_the_stamps_clock(renderer: Renderer) -> None:
+    """With a simulator's clock (here frozen: the walk renders slower than real time) the stamps say nothing of
+    how long a cue waited; its sending time on the wall clock does."""
+    mixer, clock = mixer_with_clock()
+    beep = guidance_beep(-45, 1.0)
+    beep.header.stamp_ns = clock.ns
+    beep.header.wall_ns = time.time_ns() - 20_000_000  # sent 20 ms ago
+    mixer.submit(renderer.render(beep))
+    mixer.pull(BLOCK)
+    (start,) = [e for e in mixer.drain_events() if e.what == "started"]
+    lookahead_ms = DELAY * 1e3 / RATE
+    assert start.latency_ms == pytest.approx(lookahead_ms, abs=0.01)  # the frozen clock: no time passed
+    assert start.since_sent_ms is not None
+    assert 20 + lookahead_ms <= start.since_sent_ms < 20 + lookahead_ms + bound_ms(50)
+
+
 # -- sinks ------------------------------------------------------------------------------------------
 @pytest.mark.unit
 def test_wav_sink_round_trips_samples_and_cue_timing(renderer: Renderer, tmp_path) -> None:

@@ -5,6 +5,7 @@ sound card or into a WAV file (demo, tests)."""
 from __future__ import annotations
 
 import logging
+import queue
 import threading
 import time
 
@@ -18,6 +19,7 @@ from wayfinder.service import Service, wait_stopped
 
 log = logging.getLogger(__name__)
 EVENT_POLL_S = 0.1
+SPEECH_POLL_S = 0.2  # how often the speech thread looks at the stop signal
 
 
 class Settings(AudioSettings):
@@ -59,6 +61,23 @@ def main(service: Service, settings: Settings) -> None:
             service.errors.add(f"cue_refused_{problem}")
             log.info("refused cue %s: %s", audio_pb2.CueKind.Name(cue.kind), problem.replace("_", " "))
             return
+        if cue.kind == audio_pb2.CUE_KIND_SPEECH:
+            to_speak.put(cue)
+        else:
+            play(cue)
+
+    # Speech is rendered on a thread of its own: espeak-ng takes 20-100 ms for a phrase it has not said before, and
+    # a beep that came in behind it on the cues' thread waited that long.
+    to_speak: queue.SimpleQueue[audio_pb2.Cue] = queue.SimpleQueue()
+
+    def speak() -> None:
+        while not service.stop.is_set():
+            try:
+                play(to_speak.get(timeout=SPEECH_POLL_S))
+            except queue.Empty:
+                continue
+
+    def play(cue: audio_pb2.Cue) -> None:
         started = time.perf_counter()
         try:
             rendered = renderer.render(cue)
@@ -99,6 +118,7 @@ def main(service: Service, settings: Settings) -> None:
         loop.start()
     else:
         device.start()
+    threading.Thread(target=speak, name="speech", daemon=True).start()
     service.subscribe(registry.topic("guidance.cue"), on_cue, required=False)
     service.subscribe(registry.topic("user.command"), on_command, required=False)
     service.ready()
