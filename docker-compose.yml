@@ -48,6 +48,12 @@ x-health: &health
 # CPU and memory limits on every service beside the safety path (sonar, guidance, audio, router have none), so a
 # runaway one cannot starve it; each well above what it uses (`wayfinder status`: cpu%, rss).
 
+# The safety path (the routers, sonar, guidance, audio; the simulator's bus threads in the sensors' place) runs under
+# real-time scheduling (WF_RT_PRIORITY, wayfinder/realtime.py), which a non-root process may use up to its rtprio
+# limit: a sweep then reaches guidance in under 1 ms however busy the computer is (5-9 ms p99 at load 2-6 without).
+x-realtime: &realtime
+  rtprio: 10
+
 x-bus: &bus
   WF_RIG: ${WAYFINDER_RIG:-rig0}
   WF_ZENOH_CONNECT: ${WAYFINDER_TRANSPORT:-tls}/127.0.0.1:${WAYFINDER_ROUTER_PORT:-7447}
@@ -59,7 +65,9 @@ services:
   router:
     <<: *service
     command: ["wayfinder", "run", "router"]
+    ulimits: *realtime
     environment:
+      WF_RT_PRIORITY: 10
       WF_RIG: ${WAYFINDER_RIG:-rig0}
       WF_ZENOH_CONNECT: ${WAYFINDER_PEER_ROUTER:-}
       WF_ZENOH_LISTEN: ${WAYFINDER_TRANSPORT:-tls}/${WAYFINDER_BIND:-127.0.0.1}:${WAYFINDER_ROUTER_PORT:-7447}
@@ -105,6 +113,7 @@ services:
       args: { WAYFINDER_EXTRAS: sim }
     restart: on-failure
     command: ["wayfinder", "run", "sim"]
+    ulimits: *realtime
     deploy:
       resources:
         limits: { cpus: "2.0", memory: 4g }
@@ -113,6 +122,7 @@ services:
       test: ["CMD", "wayfinder", "status", "--check", "sim"]
     environment:
       <<: *bus
+      WF_RT_PRIORITY: 10
       WF_SIM_SCENARIO: ${WAYFINDER_SCENARIO:-straight_sidewalk}
       WF_SIM_SPEED: ${WAYFINDER_SIM_SPEED:-1}
       WF_SIM_REPORT: ${WAYFINDER_SIM_REPORT:-}
@@ -121,6 +131,7 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "sonar"]
+    ulimits: *realtime
     healthcheck:
       <<: *health
       test: ["CMD", "wayfinder", "status", "--check", "sonar"]
@@ -128,6 +139,7 @@ services:
       - ${WAYFINDER_SONAR_PORT:-/dev/ttyACM0}:/dev/ttyACM0
     environment:
       <<: *bus
+      WF_RT_PRIORITY: 10
       WF_SONAR_PORT: /dev/ttyACM0
 
   gnss:
@@ -269,6 +281,7 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "audio"]
+    ulimits: *realtime
     healthcheck:
       <<: *health
       test: ["CMD", "wayfinder", "status", "--check", "audio"]
@@ -276,6 +289,7 @@ services:
       - /dev/snd:/dev/snd
     environment:
       <<: *bus
+      WF_RT_PRIORITY: 10
       # A WAV file instead of the sound card (the demo writes one); empty: the sound card.
       WF_AUDIO_WAV_PATH: ${WAYFINDER_AUDIO_WAV:-}
 
@@ -284,11 +298,13 @@ services:
     <<: *service
     profiles: [helmet]
     command: ["wayfinder", "run", "guidance"]
+    ulimits: *realtime
     healthcheck:
       <<: *health
       test: ["CMD", "wayfinder", "status", "--check", "guidance"]
     environment:
       <<: *bus
+      WF_RT_PRIORITY: 10
       WF_GUIDANCE_PROFILE: ${WAYFINDER_GUIDANCE_PROFILE:-default}
 
   # The remote monitoring dashboard: the walk live in a browser, and the operator's commands. It refuses to start
