@@ -12,6 +12,7 @@ import pytest
 
 from tests.helpers import SHARED_DATA, bound_s, needs_shared
 from wayfinder.bus import free_port
+from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import compose
 from wayfinder.tools.launcher import Launcher, local_argv
 
@@ -24,6 +25,17 @@ def test_every_compose_service_has_a_healthcheck_on_its_own_health():
         assert spec.health is not None, f"{name} has no healthcheck"
         assert spec.health.test == ("wayfinder", "status", "--check", name)
         assert spec.health.unhealthy_after_s <= 20, name
+
+
+@pytest.mark.unit
+def test_a_compose_service_whose_interpreter_sticks_exits_and_is_started_again():
+    """Compose does not restart a container that is only unhealthy: the service's watchdog (WF_WATCHDOG_S) exits 1
+    when its health loop stalls, and every restart policy here starts it again after that."""
+    watchdog_s = RuntimeSettings().watchdog_s
+    for name, spec in compose.load().items():
+        assert spec.restart in ("on-failure", "always", "unless-stopped"), name
+        assert "WF_WATCHDOG_S" not in spec.environment, f"{name} turns its watchdog off or changes it"
+        assert spec.health is not None and watchdog_s <= spec.health.unhealthy_after_s, name
 
 
 def run_check(spec: compose.ServiceSpec, base_env: dict[str, str]) -> subprocess.CompletedProcess[str]:

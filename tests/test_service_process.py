@@ -6,6 +6,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -114,3 +115,44 @@ def test_a_refused_real_time_priority_is_one_line_and_the_service_runs_on_degrad
     refused = [line for line in output.splitlines() if "real-time priority 10 refused" in line]
     assert len(refused) == 1, output
     assert report.state == health_pb2.SERVICE_STATE_DEGRADED and "refused" in report.detail
+
+
+# The real runtime (wayfinder.service.run) with a main that then holds the GIL for ever, as a bad pattern in a
+# handler would (catastrophic backtracking: the regex engine never lets another thread run); no signal handler
+# runs either, so only the watchdog, which waits outside the interpreter, can end it.
+STUCK_SERVICE = """
+import re, sys, types
+from wayfinder import service
+from wayfinder.settings import NoSettings
+
+def main(svc, settings):
+    svc.ready()
+    re.match(r"(a+)+$", "a" * 64 + "b")
+
+sys.exit(service.run("recorder", types.SimpleNamespace(Settings=NoSettings, main=main)))
+"""
+
+
+def test_a_service_whose_interpreter_is_stuck_exits_for_its_restart_policy(
+    runtime: RuntimeSettings, session: zenoh.Session
+):
+    watch = LivelinessWatch(session, runtime.rig)
+    health = Watch(
+        session, runtime.rig, "health", "recorder", key=registry.topic("health").key(runtime.rig, "recorder")
+    )
+    env = bus_env(runtime, WF_WATCHDOG_S="2", WF_HEALTH_PERIOD_S="0.5")
+    proc = subprocess.Popen(
+        [sys.executable, "-c", STUCK_SERVICE], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    try:
+        watch.wait_for("recorder", "put", timeout_s=10)
+        alive_s = time.monotonic()
+        rc = proc.wait(timeout=bound_s(10))
+        took_s = time.monotonic() - alive_s
+    finally:
+        proc.kill()
+    output = proc.stdout.read() if proc.stdout else ""
+    assert rc != 0, output
+    assert 2 <= took_s < bound_s(2 + 0.5 + 2), f"exited {took_s:.1f} s after it was alive"
+    assert "Timeout" in output and "in main" in output, output  # every thread's stack: where it was stuck
+    assert health.count() <= 2, "health went on while the interpreter was stuck"

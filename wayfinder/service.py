@@ -41,9 +41,12 @@ GIL_SWITCH_INTERVAL_S = 0.0005
 class Service:
     """One running service: its bus, inputs, outputs, health and stop signal."""
 
-    def __init__(self, name: str, runtime: RuntimeSettings, mode: str | None = None) -> None:
+    def __init__(self, name: str, runtime: RuntimeSettings, mode: str | None = None, watchdog_s: float = 0.0) -> None:
+        """`watchdog_s`: exit the process when the health loop stalls this long (runtime.watchdog_s, for a service
+        run as its own process: never inside a test's)."""
         self.name = name
         self.runtime = runtime
+        self._watchdog_s = watchdog_s
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.stop = threading.Event()
         # Before the bus opens: zenoh's threads inherit the scheduling of the thread that opens it.
@@ -158,7 +161,12 @@ class Service:
         return msg
 
     def _health_loop(self) -> None:
-        while not self.stop.wait(self.runtime.health_period_s):
+        while True:
+            if self._watchdog_s:
+                # faulthandler's own thread waits without the GIL: it fires even when no Python code can run.
+                faulthandler.dump_traceback_later(self._watchdog_s + self.runtime.health_period_s, exit=True)
+            if self.stop.wait(self.runtime.health_period_s):
+                break
             try:
                 self._health_pub.put(self.health())
             except Exception:
@@ -171,6 +179,8 @@ class Service:
 
     def __exit__(self, *exc: object) -> None:
         self.stop.set()
+        if self._watchdog_s:
+            faulthandler.cancel_dump_traceback_later()
         if self._token is not None:
             self._token.undeclare()
         for sub in self._subscriptions:
@@ -229,7 +239,7 @@ def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     mode = getattr(module, "ZENOH_MODE", None)
     try:
-        with Service(name, runtime, mode) as svc, stop_on_signals(svc.stop):
+        with Service(name, runtime, mode, runtime.watchdog_s) as svc, stop_on_signals(svc.stop):
             module.main(svc, own)
     except StartupError as exc:
         print(f"wayfinder {name}: {exc}", file=sys.stderr)
