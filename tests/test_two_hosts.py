@@ -201,15 +201,12 @@ class Ranges:
 def measuring_in_real_time() -> Iterator[None]:
     """This process's threads (and those they start) under the safety path's scheduling while the block runs: the
     test's own session times the sweeps as a safety subscriber would, not as a normal process on a busy machine."""
-    param = realtime.SAFETY_PRIORITY
-    for tid in os.listdir("/proc/self/task"):
-        os.sched_setscheduler(int(tid), os.SCHED_RR, os.sched_param(param))
+    refused = realtime.enter(realtime.SAFETY_PRIORITY, whole_process=True)
+    assert refused is None, refused
     try:
         yield
     finally:
-        for tid in os.listdir("/proc/self/task"):
-            with contextlib.suppress(ProcessLookupError):
-                os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+        realtime.leave(whole_process=True)
 
 
 def latency_p(watch: Watch, name: str, percentile: str) -> float | None:

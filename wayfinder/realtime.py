@@ -10,6 +10,7 @@ CPU for normal threads (kernel.sched_rt_runtime_us), so a runaway real-time thre
 
 from __future__ import annotations
 
+import contextlib
 import os
 
 # The safety path's priority (compose's WF_RT_PRIORITY): above every normal thread, below the kernel's interrupt
@@ -21,17 +22,20 @@ def enter(priority: int, whole_process: bool = False) -> str | None:
     """Put the calling thread (or every thread of the process), and the threads started from it from now on, under
     SCHED_RR at `priority`; None when done, else why not, in one line (no CAP_SYS_NICE or RLIMIT_RTPRIO:
     `ulimits: rtprio` in compose)."""
-    threads = [int(tid) for tid in os.listdir("/proc/self/task")] if whole_process else [0]
     try:
-        for tid in threads:
-            os.sched_setscheduler(tid, os.SCHED_RR, os.sched_param(priority))
-    except ProcessLookupError:  # a thread that ended meanwhile
-        pass
+        _schedule(os.SCHED_RR, priority, whole_process)
     except OSError as exc:
         return f"real-time priority {priority} refused ({exc.strerror}): needs CAP_SYS_NICE or RLIMIT_RTPRIO"
     return None
 
 
-def leave() -> None:
-    """Put the calling thread back under normal scheduling (threads it starts from now on too)."""
-    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+def leave(whole_process: bool = False) -> None:
+    """Put the calling thread (or every thread of the process) back under normal scheduling, and the threads
+    started from it from now on."""
+    _schedule(os.SCHED_OTHER, 0, whole_process)
+
+
+def _schedule(policy: int, priority: int, whole_process: bool) -> None:
+    for tid in [int(t) for t in os.listdir("/proc/self/task")] if whole_process else [0]:
+        with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+            os.sched_setscheduler(tid, policy, os.sched_param(priority))
