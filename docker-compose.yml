@@ -17,6 +17,8 @@
 #   WAYFINDER_CERTS          the certificates folder (/app/certs, from ./certs); empty: no TLS (one machine)
 #   WAYFINDER_TRANSPORT      tls on a rig; tcp without certificates (`wayfinder up`, `wayfinder eval`)
 #   WAYFINDER_RECORDINGS     where the recorder writes (recordings/)
+#   WAYFINDER_RT_PRIORITY    the safety path's real-time priority (10); 0 where all runs on one machine (`wayfinder
+#                            up`, `wayfinder eval`), which shares its cores with everything else
 #   WAYFINDER_CLOCK          host (a rig), or sim: every service takes its time from the simulator (`wayfinder eval`,
 #                            `wayfinder demo`, and `wayfinder up` with the sim set it)
 name: wayfinder
@@ -67,7 +69,7 @@ services:
     command: ["wayfinder", "run", "router"]
     ulimits: *realtime
     environment:
-      WF_RT_PRIORITY: 10
+      WF_RT_PRIORITY: ${WAYFINDER_RT_PRIORITY:-10}
       WF_RIG: ${WAYFINDER_RIG:-rig0}
       WF_ZENOH_CONNECT: ${WAYFINDER_PEER_ROUTER:-}
       WF_ZENOH_LISTEN: ${WAYFINDER_TRANSPORT:-tls}/${WAYFINDER_BIND:-127.0.0.1}:${WAYFINDER_ROUTER_PORT:-7447}
@@ -122,7 +124,7 @@ services:
       test: ["CMD", "wayfinder", "status", "--check", "sim"]
     environment:
       <<: *bus
-      WF_RT_PRIORITY: 10
+      WF_RT_PRIORITY: ${WAYFINDER_RT_PRIORITY:-10}
       WF_SIM_SCENARIO: ${WAYFINDER_SCENARIO:-straight_sidewalk}
       WF_SIM_SPEED: ${WAYFINDER_SIM_SPEED:-1}
       WF_SIM_REPORT: ${WAYFINDER_SIM_REPORT:-}
@@ -139,7 +141,7 @@ services:
       - ${WAYFINDER_SONAR_PORT:-/dev/ttyACM0}:/dev/ttyACM0
     environment:
       <<: *bus
-      WF_RT_PRIORITY: 10
+      WF_RT_PRIORITY: ${WAYFINDER_RT_PRIORITY:-10}
       WF_SONAR_PORT: /dev/ttyACM0
 
   gnss:
@@ -289,7 +291,7 @@ services:
       - /dev/snd:/dev/snd
     environment:
       <<: *bus
-      WF_RT_PRIORITY: 10
+      WF_RT_PRIORITY: ${WAYFINDER_RT_PRIORITY:-10}
       # A WAV file instead of the sound card (the demo writes one); empty: the sound card.
       WF_AUDIO_WAV_PATH: ${WAYFINDER_AUDIO_WAV:-}
 
@@ -304,7 +306,7 @@ services:
       test: ["CMD", "wayfinder", "status", "--check", "guidance"]
     environment:
       <<: *bus
-      WF_RT_PRIORITY: 10
+      WF_RT_PRIORITY: ${WAYFINDER_RT_PRIORITY:-10}
       WF_GUIDANCE_PROFILE: ${WAYFINDER_GUIDANCE_PROFILE:-default}
 
   # The remote monitoring dashboard: the walk live in a browser, and the operator's commands. It refuses to start
