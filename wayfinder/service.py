@@ -25,7 +25,7 @@ import psutil
 import zenoh
 from google.protobuf.message import Message
 
-from wayfinder import logs, registry, settings
+from wayfinder import logs, realtime, registry, settings
 from wayfinder.bus import Bus, Publisher, Queryable, Subscription
 from wayfinder.health import ErrorCounters, InputStats, LatencyWindow, overall_state
 from wayfinder.msgs import health_pb2
@@ -41,11 +41,16 @@ GIL_SWITCH_INTERVAL_S = 0.0005
 class Service:
     """One running service: its bus, inputs, outputs, health and stop signal."""
 
-    def __init__(self, name: str, runtime: RuntimeSettings, mode: str | None = None) -> None:
+    def __init__(self, name: str, runtime: RuntimeSettings, mode: str | None = None, watchdog_s: float = 0.0) -> None:
+        """`watchdog_s`: exit the process when the health loop stalls this long (runtime.watchdog_s, for a service
+        run as its own process: never inside a test's)."""
         self.name = name
         self.runtime = runtime
+        self._watchdog_s = watchdog_s
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self.stop = threading.Event()
+        # Before the bus opens: zenoh's threads inherit the scheduling of the thread that opens it.
+        refused = realtime.enter(runtime.rt_priority, whole_process=True) if runtime.rt_priority else None
         self.bus = Bus(runtime, name, mode)
         self.bus.inputs_fresh = self.inputs_fresh
         self.clock = self.bus.clock
@@ -56,6 +61,9 @@ class Service:
         self._publishers: list[Publisher] = []
         self._latencies: dict[str, LatencyWindow] = {}
         self._conditions: dict[str, str] = {}
+        if refused:
+            log.error("%s", refused)
+            self.condition("realtime", refused)
         self._started = time.monotonic()
         self._process = psutil.Process()
         self._process.cpu_percent(None)
@@ -106,6 +114,20 @@ class Service:
         else:
             self._conditions[name] = problem
 
+    @contextmanager
+    def bulk_work(self) -> Iterator[None]:
+        """The calling thread leaves real-time scheduling for the block: bulk work (the simulator's physics and
+        rendering) must not hold a CPU from the threads that carry the safety messages. It comes back for what
+        follows (the simulator's publishing: a sweep stamped and then preempted before it leaves would be late)."""
+        if not self.runtime.rt_priority:
+            yield
+            return
+        realtime.leave()
+        try:
+            yield
+        finally:
+            realtime.enter(self.runtime.rt_priority)
+
     def inputs_fresh(self) -> bool:
         now = self.clock.now_s()
         r = self.runtime
@@ -139,7 +161,12 @@ class Service:
         return msg
 
     def _health_loop(self) -> None:
-        while not self.stop.wait(self.runtime.health_period_s):
+        while True:
+            if self._watchdog_s:
+                # faulthandler's own thread waits without the GIL: it fires even when no Python code can run.
+                faulthandler.dump_traceback_later(self._watchdog_s + self.runtime.health_period_s, exit=True)
+            if self.stop.wait(self.runtime.health_period_s):
+                break
             try:
                 self._health_pub.put(self.health())
             except Exception:
@@ -152,6 +179,8 @@ class Service:
 
     def __exit__(self, *exc: object) -> None:
         self.stop.set()
+        if self._watchdog_s:
+            faulthandler.cancel_dump_traceback_later()
         if self._token is not None:
             self._token.undeclare()
         for sub in self._subscriptions:
@@ -210,7 +239,7 @@ def run(name: str, module: ModuleType, overrides: Iterable[str] = ()) -> int:
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     mode = getattr(module, "ZENOH_MODE", None)
     try:
-        with Service(name, runtime, mode) as svc, stop_on_signals(svc.stop):
+        with Service(name, runtime, mode, runtime.watchdog_s) as svc, stop_on_signals(svc.stop):
             module.main(svc, own)
     except StartupError as exc:
         print(f"wayfinder {name}: {exc}", file=sys.stderr)

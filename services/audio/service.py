@@ -5,6 +5,7 @@ sound card or into a WAV file (demo, tests)."""
 from __future__ import annotations
 
 import logging
+import queue
 import threading
 import time
 
@@ -18,6 +19,7 @@ from wayfinder.service import Service, wait_stopped
 
 log = logging.getLogger(__name__)
 EVENT_POLL_S = 0.1
+SPEECH_POLL_S = 0.2  # how often the speech thread looks at the stop signal
 
 
 class Settings(AudioSettings):
@@ -32,16 +34,23 @@ def main(service: Service, settings: Settings) -> None:
     mixer = build_mixer(settings)
     mixer.clock_ns = service.clock.now_ns  # cue deadlines are on the stamps' clock (the simulator's, in a simulation)
     first_sample = service.latency("cue_to_first_sample_ms")
-    # The warnings' own: a beep is never queued behind a sentence (speech waits for the one playing to end).
+    # The warnings' own: a beep is never queued behind a sentence (speech waits for the one playing to end). On the
+    # wall clock from guidance's sending (the stamps' clock may be a slowed simulator's), and once per warning: the
+    # second beep of a left-right pair (same stamp) follows the first by design (seed 002: no overlap).
     beep_first_sample = service.latency("beep_to_first_sample_ms")
     render_ms = service.latency("render_ms")
+    last_warning_stamp_ns = 0
 
     def on_events(events: list[PlaybackEvent]) -> None:
+        nonlocal last_warning_stamp_ns
         for ev in events:
             if ev.what == "started":
                 first_sample.observe_ms(ev.latency_ms + 1e3 * device_latency_s)
-                if ev.kind == audio_pb2.CUE_KIND_BEEP:
-                    beep_first_sample.observe_ms(ev.latency_ms + 1e3 * device_latency_s)
+                if ev.kind == audio_pb2.CUE_KIND_BEEP and ev.stamp_ns != last_warning_stamp_ns:
+                    last_warning_stamp_ns = ev.stamp_ns
+                    since_sent_ms = ev.since_sent_ms
+                    heard_ms = ev.latency_ms if since_sent_ms is None else since_sent_ms
+                    beep_first_sample.observe_ms(heard_ms + 1e3 * device_latency_s)
             elif ev.what in ("dropped_stale", "overflowed"):
                 service.errors.add(f"cue_{ev.what}")
                 log.info("%s cue %s (%s)", ev.what.replace("_", " "), audio_pb2.CueKind.Name(ev.kind), ev.reason)
@@ -52,6 +61,23 @@ def main(service: Service, settings: Settings) -> None:
             service.errors.add(f"cue_refused_{problem}")
             log.info("refused cue %s: %s", audio_pb2.CueKind.Name(cue.kind), problem.replace("_", " "))
             return
+        if cue.kind == audio_pb2.CUE_KIND_SPEECH:
+            to_speak.put(cue)
+        else:
+            play(cue)
+
+    # Speech is rendered on a thread of its own: espeak-ng takes 20-100 ms for a phrase it has not said before, and
+    # a beep that came in behind it on the cues' thread waited that long.
+    to_speak: queue.SimpleQueue[audio_pb2.Cue] = queue.SimpleQueue()
+
+    def speak() -> None:
+        while not service.stop.is_set():
+            try:
+                play(to_speak.get(timeout=SPEECH_POLL_S))
+            except queue.Empty:
+                continue
+
+    def play(cue: audio_pb2.Cue) -> None:
         started = time.perf_counter()
         try:
             rendered = renderer.render(cue)
@@ -92,6 +118,7 @@ def main(service: Service, settings: Settings) -> None:
         loop.start()
     else:
         device.start()
+    threading.Thread(target=speak, name="speech", daemon=True).start()
     service.subscribe(registry.topic("guidance.cue"), on_cue, required=False)
     service.subscribe(registry.topic("user.command"), on_command, required=False)
     service.ready()
