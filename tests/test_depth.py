@@ -451,6 +451,24 @@ def test_a_bin_over_the_threshold_for_one_frame_only_is_speckle_unless_strong():
     assert not persistence.confirm(counts(0, 0)).occupied.any()
 
 
+def test_beyond_2_m_a_bin_counts_only_after_three_frames_running_however_strong():
+    shape = (GRID_6X2.sectors, GRID_6X2.ranges)
+
+    def counts(far: int) -> BinCounts:
+        body = np.zeros(shape, int)
+        body[2, 1], body[3, 0] = far, 25  # 2-4 m, and 0-2 m at 2.5 x the threshold
+        return BinCounts(GRID_6X2, body, np.zeros(shape, int), np.full(shape, 2.5), threshold=10)
+
+    persistence = Persistence()
+    first = persistence.confirm(counts(40))
+    assert first.occupied[3, 0] and not first.occupied[2, 1]  # near: no frame of delay; far: 4 x is not enough
+    assert not persistence.confirm(counts(40)).occupied[2, 1]
+    assert persistence.confirm(counts(12)).occupied[2, 1]  # the third frame running over the threshold
+    assert not persistence.confirm(counts(0)).occupied[2, 1]
+    for n in (40, 40, 0, 40, 40):  # a run broken by one frame starts again
+        assert not persistence.confirm(counts(n)).occupied[2, 1]
+
+
 def test_an_obstacle_last_seen_within_80_cm_is_held_three_frames_when_it_comes_too_near_to_match():
     shape = (GRID_6X2.sectors, GRID_6X2.ranges)
 

@@ -96,31 +96,40 @@ class BinCounts:
 class Persistence:
     """A bin over the threshold in one frame only is stereo speckle more often than an obstacle: a bin counts
     when it is over the threshold in two frames running, or at once when over STRONG_FACTOR times it (a near,
-    large object costs no frame of delay). And an obstacle last seen within NEAR_HOLD_M does not vanish in a few
-    frames: it has come too near to match (within half the search's nearest range, about 0.2 m, or out of one
-    camera's view), where a passer-by walking into the user, or a trunk brushed past, leaves no match. Its bin
-    stays occupied at its last range for NEAR_HOLD_FRAMES."""
+    large object costs no frame of delay). Beyond FAR_M a bin counts only after FAR_FRAMES running, however strong:
+    there the ground 4-5 m off, misread by 2 px of disparity (1.5 m of range at that distance), rises 0.3-0.8 m
+    over the plane in a patch as large as an obstacle's, in one frame out of 50 at a kerb or on a crossing (dark,
+    smooth asphalt), and each such frame was an "obstacle ahead" beep: 22.8 false cues a minute at crossing_car's
+    crossing. Two frames more there cost 0.13 s at 15 Hz, 13 cm at walking pace, of at least 2 m of warning.
+    And an obstacle last seen within NEAR_HOLD_M does not vanish in a few frames: it has come too near to match
+    (within half the search's nearest range, about 0.2 m, or out of one camera's view), where a passer-by walking
+    into the user, or a trunk brushed past, leaves no match. Its bin stays occupied at its last range for
+    NEAR_HOLD_FRAMES."""
 
     STRONG_FACTOR = 2
+    FAR_M, FAR_FRAMES = 2.0, 3
     NEAR_HOLD_M = 0.8
     NEAR_HOLD_FRAMES = 3  # 0.2 s at 15 Hz: at walking pace, 25 cm
 
     def __init__(self) -> None:
-        self._last: np.ndarray | None = None
+        self._running: np.ndarray | None = None  # frames running each bin has been over the threshold
         self._near_m: np.ndarray | None = None  # nearest range of last frame's occupied bins (inf elsewhere)
         self._held_frames: np.ndarray | None = None
 
     def confirm(self, counts: BinCounts) -> BinCounts:
         over = counts.over
-        if self._last is None or self._last.shape != over.shape:
-            self._last, self._near_m = np.zeros_like(over), np.full(over.shape, np.inf)
+        if self._running is None or self._running.shape != over.shape:
+            self._running, self._near_m = np.zeros(over.shape, int), np.full(over.shape, np.inf)
             self._held_frames = np.zeros(over.shape, int)
-        confirmed = replace(counts, confirmed=self._last | (counts.count >= self.STRONG_FACTOR * counts.threshold))
+        self._running = np.where(over, self._running + 1, 0)
+        far = np.asarray(counts.layout.range_edges_m[:-1])[None, :] >= self.FAR_M
+        near_confirmed = (self._running >= 2) | (counts.count >= self.STRONG_FACTOR * counts.threshold)
+        confirmed = replace(counts, confirmed=np.where(far, self._running >= self.FAR_FRAMES, near_confirmed))
         seen = confirmed.occupied
         held = ~seen & (self._near_m < self.NEAR_HOLD_M) & (self._held_frames < self.NEAR_HOLD_FRAMES)
         self._held_frames = np.where(held, self._held_frames + 1, 0)
         nearest_m = np.where(held, self._near_m, counts.nearest_m)
-        self._last, self._near_m = over, np.where(seen | held, nearest_m, np.inf)
+        self._near_m = np.where(seen | held, nearest_m, np.inf)
         return replace(confirmed, held=held, nearest_m=nearest_m)
 
 
