@@ -118,7 +118,12 @@ class Persistence:
 
     def confirm(self, counts: BinCounts) -> BinCounts:
         over = counts.over
-        if self._running is None or self._running.shape != over.shape:
+        if (
+            self._running is None
+            or self._near_m is None
+            or self._held_frames is None
+            or self._running.shape != over.shape
+        ):
             self._running, self._near_m = np.zeros(over.shape, int), np.full(over.shape, np.inf)
             self._held_frames = np.zeros(over.shape, int)
         self._running = np.where(over, self._running + 1, 0)
