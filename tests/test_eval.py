@@ -3,6 +3,7 @@ cut short (too slow, stalled, died), reported with what it had beside the walks 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -289,6 +290,7 @@ def test_a_simulator_that_fails_mid_walk_still_writes_its_report(monkeypatch: py
         subscribe=lambda *args, **kwargs: None,
         ready=lambda: None,
         latency=lambda name: quiet,
+        bulk_work=contextlib.nullcontext,
         stop=threading.Event(),
     )
     report_path = tmp_path / "report.json"
