@@ -119,8 +119,7 @@ def add_sidewalks(graph: WalkGraph) -> WalkGraph:
     split = split_edges(graph)
     if not split.any():
         return graph
-    carriageway = graph.edge["carriageway_m"]
-    offset = np.where(np.isfinite(carriageway), carriageway, 2 * LANE_WIDTH_M) / 2 + SIDEWALK_WIDTH_M / 2
+    offset = graph.edge["carriageway_m"] / 2 + SIDEWALK_WIDTH_M / 2  # every road's carriageway is known (mapbuild)
     gx, gy = graph.local_xy(graph.g_lat, graph.g_lon)
     geom = [(gx[a:b], gy[a:b], graph.g_osm[a:b]) for a, b in itertools.pairwise(graph.g_ptr)]
     arms = _arms(graph, geom, split)
@@ -184,20 +183,20 @@ def _corners(
                 other.corner = arm.corner if 0 < (other.angle - arm.angle) % (2 * math.pi) < math.pi else arm.cw_corner
         _cross(out, [(arm.corner, arm.cw_corner, arm.edge)], crossing_node, crossing_ways)
         return
-    corners = []
     for i, arm in enumerate(splits):
         nxt = splits[(i + 1) % len(splits)]
         gap = (nxt.angle - arm.angle) % (2 * math.pi)
         d = float(max(offset[arm.edge], offset[nxt.edge]))
         r = min(d / max(math.sin(gap / 2), 1e-9), MAX_CORNER_FACTOR * d)
         bisector = arm.angle + gap / 2
-        corners.append(out.vertex(xy[0] + r * math.cos(bisector), xy[1] + r * math.sin(bisector), vertex, True))
-    first = at.index(splits[0])
-    for k in range(len(at)):  # every arm joins the corner counter-clockwise of the last split arm before it
-        arm = at[(first + k) % len(at)]
-        arm.corner = corners[splits.index(arm)] if arm.split else at[(first + k - 1) % len(at)].corner
+        arm.corner = out.vertex(xy[0] + r * math.cos(bisector), xy[1] + r * math.sin(bisector), vertex, True)
     for i, arm in enumerate(splits):
-        arm.cw_corner = corners[i - 1]
+        arm.cw_corner = splits[i - 1].corner
+    first = at.index(splits[0])
+    for k in range(1, len(at)):  # every other arm joins the corner counter-clockwise of the split arm before it
+        arm = at[(first + k) % len(at)]
+        if not arm.split:
+            arm.corner = at[(first + k - 1) % len(at)].corner
     if len(splits) >= 3 or crossing_node >= 0 or crossing_ways:
         pairs = {tuple(sorted((a.cw_corner, a.corner))): a.edge for a in splits}  # two split arms: one pair
         _cross(out, [(a, b, road) for (a, b), road in pairs.items()], crossing_node, crossing_ways)
