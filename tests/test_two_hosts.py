@@ -5,7 +5,8 @@ The simulator walks past bollards on the helmet (standing in for its sensors) wh
 The routers and the helmet's safety path run in real time as compose runs them, so that the figures hold on a busy
 machine (measured at load 7-12 on 2 cores).
 
-Cutting the link for 10 s: the sonar warnings go on, the loss is said once within 1.5 s and the return within 2 s.
+Cutting the link for 10 s: the sonar warnings go on, the loss is said once within 1.5 s and the return within 2 s;
+the backpack's services are gone to the helmet within 1.5 s (the link's lease) and back within 1 s of the link.
 Shaping it to 20 Mbit/s (tbf): safety messages within the helmet stay fast and the frames to the backpack arrive
 at the link's reduced rate, not queued."""
 
@@ -41,8 +42,9 @@ from tests.helpers import (
 from tests.test_degraded import LINED_WALK, said, sonar_warnings
 from wayfinder import realtime, registry
 from wayfinder.bus import zenoh_config
+from wayfinder.domain import frames
 from wayfinder.link import LINK_FRAME_HZ
-from wayfinder.msgs import sensors_pb2
+from wayfinder.msgs import image_pb2, sensors_pb2
 from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import certs
 
@@ -58,6 +60,7 @@ RIG = "twohosts"
 CUT_S = 10.0
 SHAPE_S = 6.0
 CAMERA_HZ = 5.0  # the simulator keeps closer to real time than at 10 or 15 Hz
+CUT_FULL_S = 3.0  # long enough for TCP's retransmission to back off past a second
 
 
 def sh(*args: str) -> None:
@@ -170,6 +173,37 @@ class Processes:
                 proc.wait()
 
 
+def start_routers(procs: Processes, link: Link, env: dict[str, str]) -> tuple[int, int]:
+    """The backpack's router (in its namespace) and the helmet's, linked to it; returns their ports."""
+    router_env = {**env, "WF_ACL_STAND_INS": "true", **LOG_LISTEN_ENDPOINTS}
+    backpack_port = procs.start_router(
+        "backpack router",
+        {
+            **router_env,
+            "WF_ZENOH_LISTEN": "tls/0.0.0.0:0",
+            "WF_ZENOH_CONNECT": "",
+            "WF_ZENOH_LINK_INTERFACES": link.backpack_if,
+        },
+        ns=link.ns,
+    )
+    helmet_port = procs.start_router(
+        "helmet router",
+        {
+            **router_env,
+            "WF_ZENOH_LISTEN": "tls/127.0.0.1:0",
+            "WF_ZENOH_CONNECT": f"tls/{link.backpack_ip}:{backpack_port}",
+            "WF_ZENOH_LINK_INTERFACES": link.helmet_if,
+        },
+    )
+    return backpack_port, helmet_port
+
+
+def rig_env(certs_dir: Path) -> dict[str, str]:
+    base = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
+    base.update(WF_RIG=RIG, WF_TLS_DIR=str(certs_dir), WF_ZENOH_SHM="false", PYTHONUNBUFFERED="1")
+    return base
+
+
 @pytest.fixture(scope="module")
 def rig_certs(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Path, Link]]:
     with Link() as link:
@@ -195,6 +229,34 @@ class Ranges:
     def latencies_ms(self, since_ns: int) -> np.ndarray:
         with self._lock:
             return np.array([(h - s) / 1e6 for s, h in self.times if s >= since_ns])
+
+
+class Frames:
+    """Stereo pairs as the camera sends them (VGA-half, 460 KB) at its 15 Hz, from a thread, while the block runs."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.sent = 0
+        self._stop = threading.Event()
+        self._pub = session.declare_publisher(registry.topic("camera.stereo").key(RIG))
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        image = np.zeros((240, 320, 3), np.uint8)
+        intrinsics = image_pb2.CameraIntrinsics(
+            width_px=320, height_px=240, fx_px=280.0, fy_px=280.0, cx_px=159.5, cy_px=119.5, baseline_m=0.12
+        )
+        while not self._stop.wait(1 / 15):
+            self._pub.put(frames.stereo_pair(image, image, intrinsics, time.time_ns()).SerializeToString())
+            self.sent += 1
+
+    def __enter__(self) -> Frames:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self._pub.undeclare()
 
 
 @contextlib.contextmanager
@@ -232,32 +294,12 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
     scenario = tmp_path / "lined.yaml"
     scenario.write_text(yaml.safe_dump(LINED_WALK))
     wav = tmp_path / "heard.wav"
-    base = {k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))}
-    base.update(WF_RIG=RIG, WF_TLS_DIR=str(certs_dir), WF_ZENOH_SHM="false", WF_CLOCK="sim", PYTHONUNBUFFERED="1")
+    base = {**rig_env(certs_dir), "WF_CLOCK": "sim"}
     # As compose runs them: the routers and the helmet's safety path in real time (the simulator's bus threads,
     # standing in for the sensors', too), the backpack's depth as a normal process.
     safety = {"WF_RT_PRIORITY": str(realtime.SAFETY_PRIORITY)}
-    router_env = {**base, "WF_ACL_STAND_INS": "true", **LOG_LISTEN_ENDPOINTS, **safety}
     with Processes() as procs, measuring_in_real_time():
-        backpack_port = procs.start_router(
-            "backpack router",
-            {
-                **router_env,
-                "WF_ZENOH_LISTEN": "tls/0.0.0.0:0",
-                "WF_ZENOH_CONNECT": "",
-                "WF_ZENOH_LINK_INTERFACES": link.backpack_if,
-            },
-            ns=link.ns,
-        )
-        helmet_port = procs.start_router(
-            "helmet router",
-            {
-                **router_env,
-                "WF_ZENOH_LISTEN": "tls/127.0.0.1:0",
-                "WF_ZENOH_CONNECT": f"tls/{link.backpack_ip}:{backpack_port}",
-                "WF_ZENOH_LINK_INTERFACES": link.helmet_if,
-            },
-        )
+        backpack_port, helmet_port = start_routers(procs, link, {**base, **safety})
         helmet = {**base, "WF_ZENOH_CONNECT": f"tls/127.0.0.1:{helmet_port}", **safety}
         backpack = {**base, "WF_ZENOH_CONNECT": f"tls/127.0.0.1:{backpack_port}"}
         sim_args = ["--set", f"scenario={scenario}", "--set", f"camera_rate_hz={CAMERA_HZ:g}"]
@@ -283,7 +325,7 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
                 raise AssertionError(f"{exc}: guidance {cues.health}, depth {depth.health}, {procs.tails()}") from None
             procs.check_running()
 
-            cut_ns = time.time_ns()
+            cut_ns, cut_s = time.time_ns(), time.monotonic()
             link.cut()
             lost = wait_said(cues, "camera lost", cut_ns, bound_s(5), "wall_ns", lambda: f"; {procs.tails()}")
             wait_until(lambda: time.time_ns() - cut_ns > CUT_S * 1e9, CUT_S + 1, "the end of the cut")
@@ -299,8 +341,12 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
                 "wall_ns",
                 lambda: f"; depth outputs {depth.count()}, alive {alive.events[-6:]}; {procs.tails()}",
             )
-            depth_puts = [t for (name, kind, _), t in alive.times.items() if name == "depth" and kind == "put"]
-            relinked_s = max(depth_puts) - mended_s
+            depth_events = {
+                kind: [t for (name, k, _), t in alive.times.items() if name == "depth" and k == kind]
+                for kind in ("put", "delete")
+            }
+            gone_s = min((t - cut_s for t in depth_events["delete"] if t > cut_s), default=float("inf"))
+            relinked_s = max(depth_events["put"]) - mended_s
             # Belt to ear, on the wall clock, as the services timed it up to the end of the cut: a sweep to the beep
             # it brings (guidance), and that beep to its first sample (audio).
             to_beep_p95 = latency_p(cues, "sonar_to_beep_ms", "p95_ms")
@@ -319,13 +365,16 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
     # when the simulator cannot keep up: the return is timed on the walk's clock.
     back_sim_s = (back.header.stamp_ns - mended_sim_ns) / 1e9
     print(
-        f"loss said after {loss_s:.2f} s, depth alive again after {relinked_s:.2f} s and its return said after "
-        f"{back_s:.2f} s ({back_sim_s:.2f} s of the walk); {len(warnings_in_cut)} sonar warnings in the "
+        f"loss said after {loss_s:.2f} s, depth gone after {gone_s:.2f} s and alive again {relinked_s:.2f} s after the "
+        f"link, its return said after {back_s:.2f} s ({back_sim_s:.2f} s of the walk); {len(warnings_in_cut)} sonar "
+        f"warnings in the "
         f"{CUT_S:g} s cut, sweep-to-beep p95 {to_beep_p95} ms, beep-to-first-sample p99 {first_sample_p99} ms; "
         f"shaped: sweep within the helmet p99 {np.percentile(safety_ms, 99):.2f} ms ({len(safety_ms)} sweeps), "
         f"depth at {depth_hz:.1f} Hz, its frames {frame_age_s:.2f} s old; load {os.getloadavg()[0]:.1f}"
     )
     assert loss_s < bound_s(1.5)
+    assert gone_s < bound_s(1.5), "the backpack's services are gone to the helmet with the link's lease"
+    assert relinked_s < bound_s(1.0), "and back as soon as the link is"
     assert len(losses) == 1, f"the loss is said once, not {[c.text for c in losses]}"
     assert back_sim_s < bound_s(2.0)
     assert warnings_in_cut, "the sonar warnings went on"
@@ -338,3 +387,36 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
 
 def said_wall(watch: Watch, words: str, after_wall_ns: int) -> list:
     return [c for c in said(watch, words) if c.header.wall_ns >= after_wall_ns]
+
+
+def test_a_cut_link_full_of_frames_closes_with_its_lease_and_comes_back_with_the_link(
+    rig_certs: tuple[Path, Link],
+) -> None:
+    """Frames cross at the link's rate as it is cut: the helmet sees the backpack's depth go with the link's lease and
+    come back as soon as the link does. A link whose socket filled before its lease ran out is not closed until the
+    link is back and TCP's backed-off retransmission gets through (wayfinder/link.py): without the link's send
+    buffer this failed whenever TCP had not grown the socket's buffer itself."""
+    certs_dir, link = rig_certs
+    base = rig_env(certs_dir)
+    with Processes() as procs:
+        backpack_port, helmet_port = start_routers(procs, link, base)
+        procs.start(
+            "depth", ["run", "depth"], {**base, "WF_ZENOH_CONNECT": f"tls/127.0.0.1:{backpack_port}"}, ns=link.ns
+        )
+        runtime = RuntimeSettings(rig=RIG, tls_dir=certs_dir, zenoh_connect=[f"tls/127.0.0.1:{helmet_port}"])
+        with (
+            zenoh.open(zenoh_config(runtime, mode="client", role="sim")) as camera,
+            zenoh.open(zenoh_config(runtime, mode="client")) as watcher,
+            Frames(camera) as sent,
+        ):
+            alive = LivelinessWatch(watcher, RIG)
+            depth = Watch(watcher, RIG, "depth.obstacles", "depth")
+            wait_until(lambda: depth.count() > 3, bound_s(30), f"depth's obstacles from the frames; {procs.tails()}")
+            cut_at = time.monotonic()
+            link.cut()
+            gone_s = alive.wait_for("depth", "delete", timeout_s=bound_s(1.5))
+            wait_until(lambda: time.monotonic() - cut_at > CUT_FULL_S, CUT_FULL_S + 1, "the end of the cut")
+            link.mend()
+            back_s = alive.wait_for("depth", "put", count=2, timeout_s=bound_s(1.0))
+            procs.check_running()
+    print(f"{sent.sent} frames sent; depth gone {gone_s:.2f} s into the cut, back {back_s:.2f} s after it")

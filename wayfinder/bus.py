@@ -52,8 +52,9 @@ def zenoh_config(runtime: RuntimeSettings, mode: str | None = None, role: str | 
             config.insert_json5(section, json.dumps(value))
         retry = {"period_init_ms": link.RECONNECT_MS, "period_max_ms": link.RECONNECT_MS, "period_increase_factor": 1}
         config.insert_json5("connect/retry", json.dumps(retry))
-        for protocol in ("tcp", "tls"):
-            config.insert_json5(f"transport/link/{protocol}/so_sndbuf", str(link.SEND_BUFFER_BYTES))
+        for section in ("connect/endpoints", "listen/endpoints"):
+            endpoints = json.loads(config.get_json(section))
+            config.insert_json5(section, json.dumps([link.with_send_buffer(e) for e in endpoints]))
     if runtime.tls_dir is not None:
         _tls(config, runtime.tls_dir, chosen_mode, runtime.tls_role or role or TOOL_ROLE)
         if chosen_mode == "router":

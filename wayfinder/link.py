@@ -17,12 +17,19 @@ LINK_FRAME_HZ = 5.0
 # While the link is down the router tries it this often (a refused or unreachable connect fails at once): the
 # backpack is back at most this long after the link, where the services' 500 ms would take up to half a second.
 RECONNECT_MS = 100
-# A TLS link that closes (its lease expired: the link was cut) first flushes what it has sent; a full socket buffer
-# never drains on a cut link, so the close, the liveliness of the other host's services and the reconnection all
-# waited for the link to come back and TCP's backed-off retransmission to get through (2-3 s after it, in 1 of 3
-# cuts with frames crossing). Room for what the link carries in one lease (frames at LINK_FRAME_HZ) lets the close
-# finish at once; small enough that a slow link is not a deep queue (0.4 s at 20 Mbit/s).
+# A link whose lease expires (it was cut) is closed only once its sender's pending write returns (zenoh issue
+# 1886): with the socket's send buffer full, that waits for the link to come back and TCP's backed-off
+# retransmission to get through, so the other host's services stayed alive to this one through a 10 s cut and came
+# back 3.3-3.7 s after it, in every cut with frames crossing. Room for what the link carries in one lease (frames
+# at LINK_FRAME_HZ) lets the close come with the lease (0.6-0.8 s into the cut, back 0.1-0.2 s after it); small
+# enough that a slow link is not a deep queue (0.4 s at 20 Mbit/s). The size goes on each endpoint (`#so_sndbuf=`):
+# zenoh 1.10 leaves TLS sockets at the kernel's 64 KiB under `transport/link/tls/so_sndbuf`, which one frame fills.
 SEND_BUFFER_BYTES = 1 << 20
+
+
+def with_send_buffer(endpoint: str) -> str:
+    """`endpoint` with the link's send buffer in its config part (after `#`, entries joined by `;`)."""
+    return f"{endpoint}{';' if '#' in endpoint else '#'}so_sndbuf={SEND_BUFFER_BYTES}"
 
 
 def frame_topics() -> list[registry.Topic]:
