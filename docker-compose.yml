@@ -7,6 +7,8 @@
 # and frames at a reduced rate: wayfinder/link.py decides per topic.
 # On a rig every session is mutual TLS with the rig's certificates (`wayfinder certs -o certs --router-host
 # <backpack address>`) and the routers let each role publish only its own topics (services/router/README.md).
+# Each container mounts the rig's ca.pem and its own role's key and certificate, nothing else of ./certs (never
+# ca.key): a service taken over cannot speak as another role.
 # Settings are WF_* variables (see each service's README); WAYFINDER_* variables place the rig:
 #   WAYFINDER_RIG            rig name in every key (wf/<rig>/...)
 #   WAYFINDER_ROUTER_PORT    router port (7447)
@@ -34,8 +36,6 @@ x-service: &service
   init: true
   restart: unless-stopped
   stop_grace_period: 3s
-  volumes:
-    - ./certs:/app/certs:ro
   logging:
     driver: json-file
     options: { max-size: "10m", max-file: "3" }
@@ -66,6 +66,10 @@ x-bus: &bus
 services:
   router:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/router.pem:/app/certs/router.pem:ro
+      - ./certs/router.key:/app/certs/router.key:ro
     command: ["wayfinder", "run", "router"]
     ulimits: *realtime
     environment:
@@ -95,7 +99,9 @@ services:
       <<: *bus
       WF_RECORDER_OUTPUT: ${WAYFINDER_RECORDINGS:-recordings}/{rig}-{time}.mcap
     volumes:
-      - ./certs:/app/certs:ro
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/recorder.pem:/app/certs/recorder.pem:ro
+      - ./certs/recorder.key:/app/certs/recorder.key:ro
       - ./recordings:/app/recordings
     depends_on:
       router:
@@ -105,6 +111,10 @@ services:
   # `wayfinder eval`. Also publishes the ground truth (sim/truth/*) for evaluation.
   sim:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/sim.pem:/app/certs/sim.pem:ro
+      - ./certs/sim.key:/app/certs/sim.key:ro
     profiles: [sim]
     # With the simulator's extra (pybullet): linux/amd64 only.
     image: wayfinder-sim:latest
@@ -131,6 +141,10 @@ services:
 
   sonar:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/sonar.pem:/app/certs/sonar.pem:ro
+      - ./certs/sonar.key:/app/certs/sonar.key:ro
     profiles: [helmet]
     command: ["wayfinder", "run", "sonar"]
     ulimits: *realtime
@@ -146,6 +160,10 @@ services:
 
   gnss:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/gnss.pem:/app/certs/gnss.pem:ro
+      - ./certs/gnss.key:/app/certs/gnss.key:ro
     profiles: [helmet]
     command: ["wayfinder", "run", "gnss"]
     deploy:
@@ -163,6 +181,10 @@ services:
 
   imu:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/imu.pem:/app/certs/imu.pem:ro
+      - ./certs/imu.key:/app/certs/imu.key:ro
     profiles: [helmet]
     command: ["wayfinder", "run", "imu"]
     deploy:
@@ -179,6 +201,10 @@ services:
 
   localization:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/localization.pem:/app/certs/localization.pem:ro
+      - ./certs/localization.key:/app/certs/localization.key:ro
     profiles: [helmet]
     command: ["wayfinder", "run", "localization"]
     deploy:
@@ -204,7 +230,9 @@ services:
     devices:
       - ${WAYFINDER_CAMERA_DEVICE:-/dev/video0}:/dev/video0
     volumes:
-      - ./certs:/app/certs:ro
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/camera.pem:/app/certs/camera.pem:ro
+      - ./certs/camera.key:/app/certs/camera.key:ro
       - ./deploy/calibration:/app/deploy/calibration:ro
     environment:
       <<: *bus
@@ -224,7 +252,9 @@ services:
       <<: *health
       test: ["CMD", "wayfinder", "status", "--check", "routing"]
     volumes:
-      - ./certs:/app/certs:ro
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/routing.pem:/app/certs/routing.pem:ro
+      - ./certs/routing.key:/app/certs/routing.key:ro
       - ./maps:/app/maps:ro
     environment:
       <<: *bus
@@ -235,6 +265,10 @@ services:
 
   depth:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/depth.pem:/app/certs/depth.pem:ro
+      - ./certs/depth.key:/app/certs/depth.key:ro
     profiles: [backpack]
     command: ["wayfinder", "run", "depth"]
     deploy:
@@ -250,6 +284,10 @@ services:
   # Beside depth on the backpack: the detector and the box strips share its frames and its GPU, if any.
   detection:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/detection.pem:/app/certs/detection.pem:ro
+      - ./certs/detection.key:/app/certs/detection.key:ro
     profiles: [backpack]
     command: ["wayfinder", "run", "detection"]
     deploy:
@@ -267,6 +305,10 @@ services:
   # Beside depth and detection on the backpack: the walkable area from the same frames, on depth's ground plane.
   segmentation:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/segmentation.pem:/app/certs/segmentation.pem:ro
+      - ./certs/segmentation.key:/app/certs/segmentation.key:ro
     profiles: [backpack]
     command: ["wayfinder", "run", "segmentation"]
     deploy:
@@ -281,6 +323,10 @@ services:
 
   audio:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/audio.pem:/app/certs/audio.pem:ro
+      - ./certs/audio.key:/app/certs/audio.key:ro
     profiles: [helmet]
     command: ["wayfinder", "run", "audio"]
     ulimits: *realtime
@@ -298,6 +344,10 @@ services:
   # On the helmet with sonar and audio: the belt-to-ear warning path stays on one computer.
   guidance:
     <<: *service
+    volumes:
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/guidance.pem:/app/certs/guidance.pem:ro
+      - ./certs/guidance.key:/app/certs/guidance.key:ro
     profiles: [helmet]
     command: ["wayfinder", "run", "guidance"]
     ulimits: *realtime
@@ -319,7 +369,9 @@ services:
       resources:
         limits: { cpus: "1.0", memory: 1g }
     volumes:
-      - ./certs:/app/certs:ro
+      - ./certs/ca.pem:/app/certs/ca.pem:ro
+      - ./certs/dashboard.pem:/app/certs/dashboard.pem:ro
+      - ./certs/dashboard.key:/app/certs/dashboard.key:ro
       - ./maps:/app/maps:ro
       - ${WAYFINDER_DASHBOARD_TLS_DIR:-./deploy/tls}:/app/deploy/tls:ro
     environment:

@@ -9,8 +9,10 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from tests.helpers import SHARED_DATA, bound_s, needs_shared
+from wayfinder import access
 from wayfinder.bus import free_port
 from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import compose
@@ -36,6 +38,15 @@ def test_a_compose_service_whose_interpreter_sticks_exits_and_is_started_again()
         assert spec.restart in ("on-failure", "always", "unless-stopped"), name
         assert "WF_WATCHDOG_S" not in spec.environment, f"{name} turns its watchdog off or changes it"
         assert spec.health is not None and watchdog_s <= spec.health.unhealthy_after_s, name
+
+
+@pytest.mark.unit
+def test_each_container_mounts_the_ca_certificate_and_its_own_roles_key_only() -> None:
+    document = yaml.safe_load(compose.COMPOSE_FILE.read_text())
+    for name, spec in document["services"].items():
+        mounted = [v.split(":")[0] for v in spec.get("volumes", []) if v.startswith("./certs")]
+        assert sorted(mounted) == sorted(f"./certs/{f}" for f in ("ca.pem", f"{name}.pem", f"{name}.key")), name
+        assert name in access.ROLES, name
 
 
 def run_check(spec: compose.ServiceSpec, base_env: dict[str, str]) -> subprocess.CompletedProcess[str]:

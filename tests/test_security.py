@@ -5,6 +5,7 @@ mutual TLS on loopback."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import threading
 import time
@@ -17,7 +18,7 @@ import zenoh
 from tests.helpers import LOG_LISTEN_ENDPOINTS, WAYFINDER, LivelinessWatch, logged_port, start
 from wayfinder import registry
 from wayfinder.bus import header_of, zenoh_config
-from wayfinder.msgs import audio_pb2, sensors_pb2
+from wayfinder.msgs import audio_pb2, health_pb2, sensors_pb2
 from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import certs
 
@@ -185,3 +186,41 @@ def test_a_wrong_role_is_refused_and_never_heard_while_the_right_roles_flow(endp
     finally:
         for session in sessions.values():
             session.close()
+
+
+def test_a_healthcheck_runs_on_its_own_roles_certificate_alone(endpoint: str, rig_certs: Path, tmp_path: Path) -> None:
+    """As in its container: `wayfinder status --check guidance` with only ca.pem and guidance's key and certificate,
+    against a guidance (here a session with guidance's certificate) that is alive and says it is well."""
+    own = tmp_path / "certs"
+    own.mkdir()
+    for f in ("ca.pem", "guidance.pem", "guidance.key"):
+        shutil.copy(rig_certs / f, own / f)
+    env = {
+        **{k: v for k, v in os.environ.items() if not k.startswith(("WF_", "WAYFINDER_"))},
+        "WF_RIG": RIG,
+        "WF_TLS_DIR": str(own),
+        "WF_ZENOH_CONNECT": endpoint,
+    }
+    check = [*WAYFINDER, "status", "--check", "guidance"]
+    with open_as("guidance", rig_certs, endpoint) as guidance:
+        gone = subprocess.run(check, env=env, capture_output=True, text=True, timeout=30)
+        token = guidance.liveliness().declare_token(registry.alive_key(RIG, "guidance"))
+        health = guidance.declare_publisher(registry.topic("health").key(RIG, "guidance"))
+        stop = threading.Event()
+
+        def beat() -> None:
+            while not stop.wait(0.2):
+                health.put(
+                    health_pb2.ServiceHealth(service="guidance", state=health_pb2.SERVICE_STATE_OK).SerializeToString()
+                )
+
+        beating = threading.Thread(target=beat, daemon=True)
+        beating.start()
+        try:
+            well = subprocess.run(check, env=env, capture_output=True, text=True, timeout=30)
+        finally:
+            stop.set()
+            beating.join()
+            token.undeclare()
+    assert gone.returncode == 1 and "guidance is not alive" in gone.stderr, gone.stderr  # connected, as guidance
+    assert well.returncode == 0, well.stderr

@@ -79,7 +79,8 @@ def cmd_status(args: argparse.Namespace) -> int:
         # the router this host runs, where it listens. A router is healthy when it takes a session.
         own = own_router_endpoints(runtime.zenoh_listen or [])
         runtime = runtime.model_copy(update={"zenoh_connect": own, "zenoh_listen": []})  # not its port: the router's
-    config = zenoh_config(runtime)
+    # A healthcheck runs in its service's container, which holds that role's certificate only.
+    config = zenoh_config(runtime, role=args.check)
     config.insert_json5("connect/timeout_ms", str(STATUS_CONNECT_TIMEOUT_MS))  # a tool must not hang
     try:
         session = zenoh.open(config)
