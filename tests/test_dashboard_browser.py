@@ -249,3 +249,14 @@ def test_a_viewer_cannot_send_commands(browser: Browser, walk: Walk):
     wait_until(lambda: walk.commands.count() > before, 5, "the operator's command on the bus")
     assert [c.kind for c in walk.commands.snapshot()[before:]] == [audio_pb2.USER_COMMAND_KIND_REPEAT_LAST]
     page.close()
+
+
+@pytest.mark.e2e
+def test_the_simulated_cameras_preview_is_shown(browser: Browser, walk: Walk):
+    page = logged_in(browser, walk, VIEWER)
+    page.wait_for_function(
+        "() => { const img = document.getElementById('preview'); return !img.hidden && img.naturalWidth > 0; }",
+        timeout=START_S * 1000,
+    )
+    assert page.locator("#preview-none").is_hidden()
+    page.close()

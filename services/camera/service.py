@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 from typing import Literal
 
-import cv2
 import numpy as np
 from pydantic import Field, model_validator
 
@@ -27,14 +26,13 @@ from services.camera.sources import (
 from wayfinder import registry
 from wayfinder.backoff import Backoff
 from wayfinder.domain.frames import CAMERA, depth_frame, stereo_pair
-from wayfinder.domain.images import fill_bgr
+from wayfinder.domain.images import fill_bgr, jpeg_preview
 from wayfinder.msgs import image_pb2
 from wayfinder.service import Service
 from wayfinder.settings import StrictModel
 
 log = logging.getLogger(__name__)
 REOPEN_INITIAL_S, REOPEN_MAX_S = 0.2, 2.0
-PREVIEW_QUALITY = 70
 # What a frame from a source becomes: a colour image, a stereo pair, or colour with depth.
 Frame = image_pb2.Image | image_pb2.StereoPair | image_pb2.DepthFrame
 
@@ -117,16 +115,6 @@ class Framer:
             left, right = self.rectifier.rectify(left, right)
         return "camera.stereo", stereo_pair(left, right, self.intrinsics), left
 
-    def preview(self, image: np.ndarray) -> image_pb2.CompressedImage:
-        scale = self.settings.preview_width_px / image.shape[1]
-        small = cv2.resize(
-            image, (self.settings.preview_width_px, max(1, round(image.shape[0] * scale))), interpolation=cv2.INTER_AREA
-        )
-        _, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, PREVIEW_QUALITY])
-        return image_pb2.CompressedImage(
-            format="jpeg", data=jpeg.tobytes(), width_px=small.shape[1], height_px=small.shape[0]
-        )
-
 
 def _open_with_backoff(service: Service, settings: Settings) -> Source | None:
     backoff = Backoff(REOPEN_INITIAL_S, REOPEN_MAX_S)
@@ -185,9 +173,7 @@ def main(service: Service, settings: Settings) -> None:
         publish_cost.observe_ms((time.perf_counter() - t0) * 1e3)
         if settings.preview_hz and time.monotonic() >= next_preview:
             next_preview = time.monotonic() + 1.0 / settings.preview_hz
-            preview = framer.preview(shown)
-            preview.header.stamp_ns = stamp
-            pubs["camera.preview"].put(preview)
+            pubs["camera.preview"].put(jpeg_preview(shown, settings.preview_width_px, stamp))
         if pacer is not None:
             service.stop.wait(pacer.delay())
     if source is not None:

@@ -15,8 +15,9 @@ from pydantic import Field, field_validator
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder import registry
+from wayfinder.domain.images import image_array, jpeg_preview
 from wayfinder.domain.polar_grid import LayoutName
-from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
+from wayfinder.msgs import audio_pb2, image_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.service import Service
 from wayfinder.settings import SettingsError, StrictModel
 
@@ -27,6 +28,7 @@ OUTPUTS = (
     "gnss.fix",
     "camera.stereo",
     "camera.rgbd",
+    "camera.preview",
     "sim.truth.pose",
     "sim.truth.objects",
     "sim.truth.grid",
@@ -45,6 +47,9 @@ class Settings(StrictModel):
     height_px: int = Field(240, ge=24, le=960)
     camera_rate_hz: float = Field(15.0, gt=0, le=60)
     camera_pitch_deg: float = Field(20.0, ge=-10, le=60)
+    # The dashboard's camera panel, as the camera service sends it (0: none), on the walk's clock.
+    preview_hz: float = Field(2.0, ge=0, le=30)
+    preview_width_px: int = Field(320, ge=32, le=1280)
     labels: bool = True
     layout: LayoutName = "seed002_6x2"
     # Where to write the evaluation report when the walk ends, is stopped or fails (JSON); none if empty.
@@ -100,6 +105,7 @@ def main(service: Service, settings: Settings) -> None:
     sim.origin_ns = time.monotonic_ns()
     behind = service.latency("sim_behind_ms")
     tick = service.latency("tick_ms")
+    next_preview_ns = 0
     try:
         while not sim.done and not service.stop.is_set():
             # The walk's physics and rendering stand in for the world, which takes no computer's time on a rig:
@@ -123,6 +129,10 @@ def main(service: Service, settings: Settings) -> None:
                         sim.saw_pose(estimate)
                 t0 = time.perf_counter()
                 due = sim.tick()
+                frame = next((m for _, m in due if isinstance(m, image_pb2.StereoPair | image_pb2.DepthFrame)), None)
+                if settings.preview_hz and frame is not None and frame.header.stamp_ns >= next_preview_ns:
+                    next_preview_ns = frame.header.stamp_ns + round(1e9 / settings.preview_hz)
+                    due.append(("camera.preview", preview(frame, settings.preview_width_px)))
             for name, msg in due:
                 pubs[name].put(msg)
             tick.observe_ms((time.perf_counter() - t0) * 1e3)
@@ -148,6 +158,12 @@ def main(service: Service, settings: Settings) -> None:
         report["falls"],
     )
     sim.close()
+
+
+def preview(frame: image_pb2.StereoPair | image_pb2.DepthFrame, width_px: int) -> image_pb2.CompressedImage:
+    """The frame's colour image (a pair's left one) as the camera service previews it."""
+    color = frame.left if isinstance(frame, image_pb2.StereoPair) else frame.color
+    return jpeg_preview(image_array(color, image_pb2.PIXEL_FORMAT_BGR8), width_px, frame.header.stamp_ns)
 
 
 def _report(sim: Simulation, settings: Settings, started: float, error: str | None = None) -> dict:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from wayfinder.msgs import image_pb2
+
+PREVIEW_QUALITY = 70
 
 
 def fill_bgr(
@@ -47,3 +50,13 @@ def image_array(img: image_pb2.Image, expected_format: int) -> np.ndarray:
         raise FrameError(f"frame {img.width_px}x{img.height_px} has {len(img.data)} bytes, expected {need}")
     a = np.frombuffer(img.data, dtype=dtype)
     return a.reshape(img.height_px, img.width_px, channels) if channels > 1 else a.reshape(img.height_px, img.width_px)
+
+
+def jpeg_preview(image: np.ndarray, width_px: int, stamp_ns: int = 0) -> image_pb2.CompressedImage:
+    """A small JPEG of an HxWx3 BGR image, `width_px` wide, for the dashboard (camera.preview)."""
+    height_px = max(1, round(image.shape[0] * width_px / image.shape[1]))
+    small = cv2.resize(image, (width_px, height_px), interpolation=cv2.INTER_AREA)
+    _, jpeg = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, PREVIEW_QUALITY])
+    preview = image_pb2.CompressedImage(format="jpeg", data=jpeg.tobytes(), width_px=width_px, height_px=height_px)
+    preview.header.stamp_ns = stamp_ns
+    return preview
