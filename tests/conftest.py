@@ -3,19 +3,17 @@ check that every test has exactly one tier marker."""
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Iterator
 
 import pytest
 import zenoh
 
-from tests.helpers import TIERS, listening_port, realtime_scale, router_config
+from tests.helpers import NO_SIMULATOR, SIMULATOR_MISSING, TIERS, listening_port, realtime_scale, router_config
 from wayfinder.bus import zenoh_config
 from wayfinder.settings import RuntimeSettings
 
-# The simulator's extra (pybullet) has wheels for Python 3.11 only: elsewhere its tests are skipped, saying so.
-SIMULATOR_MISSING = importlib.util.find_spec("pybullet") is None
-NO_SIMULATOR = "needs the simulator: pybullet (the sim extra) is not installed; it has wheels for Python 3.11 only"
+# A test module that imports the simulator is skipped where its extra is missing, saying so (helpers.needs_simulator
+# marks the tests that run it as a process).
 
 
 @pytest.hookimpl(hookwrapper=True)

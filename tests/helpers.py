@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
@@ -27,6 +28,12 @@ WAYFINDER = [sys.executable, "-m", "wayfinder"]
 # The test tiers, one marker per test (tests/conftest.py checks), in the order .ci/run runs them.
 TIERS = ("unit", "process", "realtime", "e2e")
 SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
+
+
+# The simulator's extra (pybullet) has wheels for Python 3.11 only: elsewhere its tests are skipped, saying so.
+SIMULATOR_MISSING = importlib.util.find_spec("pybullet") is None
+NO_SIMULATOR = "needs the simulator: pybullet (the sim extra) is not installed; it has wheels for Python 3.11 only"
+needs_simulator = pytest.mark.skipif(SIMULATOR_MISSING, reason=NO_SIMULATOR)
 
 
 def needs_shared(*paths: str) -> pytest.MarkDecorator:

@@ -17,12 +17,22 @@ import pytest
 import yaml
 import zenoh
 
-from tests.helpers import LivelinessWatch, Watch, bound_s, bus_env, needs_shared, start, wait_said, wait_until
+from tests.helpers import (
+    LivelinessWatch,
+    Watch,
+    bound_s,
+    bus_env,
+    needs_shared,
+    needs_simulator,
+    start,
+    wait_said,
+    wait_until,
+)
 from wayfinder.bus import zenoh_config
 from wayfinder.msgs import audio_pb2
 from wayfinder.settings import RuntimeSettings
 
-pytestmark = [pytest.mark.realtime, needs_shared("osm/monaco.osm.pbf")]
+pytestmark = [pytest.mark.realtime, needs_shared("osm/monaco.osm.pbf"), needs_simulator]
 
 HEARD_WITHIN_S = 1.5
 # Sonar warnings go on within this much simulated time after the loss: a bollard alongside (a lateral bin) beeps

@@ -8,12 +8,12 @@ import math
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, Watch, bus_env, needs_shared, start, wait_until
+from tests.helpers import LivelinessWatch, Watch, bus_env, needs_shared, needs_simulator, start, wait_until
 from wayfinder.bus import zenoh_config
 from wayfinder.domain.geo import EARTH_RADIUS_M, wrap_deg
 from wayfinder.settings import RuntimeSettings
 
-pytestmark = [pytest.mark.process, needs_shared("osm/monaco.osm.pbf")]
+pytestmark = [pytest.mark.process, needs_shared("osm/monaco.osm.pbf"), needs_simulator]
 
 
 def distance_m(a, b) -> float:

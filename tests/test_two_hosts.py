@@ -36,6 +36,7 @@ from tests.helpers import (
     bound_s,
     logged_port,
     needs_shared,
+    needs_simulator,
     wait_said,
     wait_until,
 )
@@ -287,6 +288,7 @@ def input_rate(watch: Watch, topic: str) -> tuple[float, float] | None:
     return (report.rate_hz, report.age_s) if report else None
 
 
+@needs_simulator
 def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
     rig_certs: tuple[Path, Link], tmp_path: Path
 ) -> None:
