@@ -143,6 +143,19 @@ def logged_in(browser: Browser, walk: Walk, password: str) -> Page:
     return page
 
 
+# The time (Date.now()) a cue log entry with the given text first appears, in window.seenAtMs.
+SEEN_AT = """text => {
+  window.seenAtMs = null;
+  const log = document.getElementById("cues");
+  new MutationObserver((_, observer) => {
+    if ([...log.querySelectorAll("li")].some(li => li.textContent.includes(text))) {
+      window.seenAtMs = Date.now();
+      observer.disconnect();
+    }
+  }).observe(log, { childList: true, subtree: true, characterData: true });
+}"""
+
+
 def live(page: Page, section: str) -> object:
     return page.evaluate(f"() => window.wayfinder.live.sections[{section!r}] || null")
 
@@ -180,11 +193,14 @@ def test_a_published_cue_is_in_the_log_within_1_s(browser: Browser, walk: Walk):
     page = logged_in(browser, walk, VIEWER)
     page.wait_for_function("() => window.wayfinder.live.sections.services", timeout=START_S * 1000)
     text = f"test cue {time.monotonic_ns()}"
+    # When the page shows it, on the page's clock (the host's wall clock, as this process's): Playwright's own polling
+    # of the page, not the page, took up to 0.1 s more under load.
+    page.evaluate(SEEN_AT, text)
     cue = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=text, reason="browser test", priority=2)
-    published = time.monotonic()
+    published_ms = time.time() * 1e3
     walk.session.put(registry.topic("guidance.cue").key(walk.runtime.rig), cue.SerializeToString())
-    page.locator("#cues li", has_text=text).wait_for(timeout=bound_s(5) * 1000)
-    assert time.monotonic() - published < bound_s(1.0)
+    page.wait_for_function("() => window.seenAtMs !== null", timeout=bound_s(5) * 1000)
+    assert page.evaluate("() => window.seenAtMs") - published_ms < bound_s(1.0) * 1e3
     page.close()
 
 
