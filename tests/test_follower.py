@@ -14,7 +14,10 @@ from geographiclib.geodesic import Geodesic
 from services.gnss import gpx
 from services.localization.pdr import Step
 from services.localization.position_filter import PositionFilter
-from services.routing.follower import (
+from services.sim.sensors import Gnss
+from tests.helpers import needs_shared
+from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
+from wayfinder.domain.route_follower import (
     Arrived,
     BackOnRoute,
     FollowerConfig,
@@ -25,9 +28,6 @@ from services.routing.follower import (
     Stage,
     WaypointReached,
 )
-from services.sim.sensors import Gnss
-from tests.helpers import needs_shared
-from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.domain.route_line import RouteLine, initial_bearing_deg
 from wayfinder.msgs import navigation_pb2, sensors_pb2
 from wayfinder.settings import REPO_ROOT

@@ -14,8 +14,10 @@ from services.guidance.commands import Profile, load_profile
 from services.guidance.decide import Guidance
 from services.guidance.fusion import DROP_CLASSES, Hazard, Measurement, Tracker, fuse
 from services.guidance.priority import beep_targets, rank, speech_order
+from tests.test_follower import make_route, pose_at
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
+from wayfinder.domain.route_follower import RouteFollower
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import SettingsError
 
@@ -105,8 +107,8 @@ Feed = Callable[[Guidance, int], None]
 
 
 class Walk:
-    """Ticks a Guidance every 20 ms, with depth obstacles every 3rd tick (16.7 Hz), sonar every 5th (10 Hz) and
-    routing's state every 10th (5 Hz)."""
+    """Ticks a Guidance every 20 ms, with depth obstacles every 3rd tick (16.7 Hz), sonar every 5th (10 Hz),
+    routing's state every 10th (5 Hz) and localization's pose every 5th (10 Hz)."""
 
     def __init__(self, guidance: Guidance | None = None, tick_ms: int = 20) -> None:
         self.g = guidance or Guidance()
@@ -122,6 +124,7 @@ class Walk:
         route: Callable[[int], object] | None = None,
         camera: bool = True,
         belt: bool = True,
+        poses: Callable[[int], navigation_pb2.Pose] | None = None,
     ) -> None:
         end = self.t_ns + int(seconds * S)
         while self.t_ns < end:
@@ -133,7 +136,9 @@ class Walk:
             if route and k % 10 == 0:
                 state = route(t)
                 if state is not None:
-                    self.g.on_route_state(state, t)  # type: ignore[arg-type]
+                    self.g.on_routing_state(state, t)  # type: ignore[arg-type]
+            if poses and k % 5 == 0:
+                self.g.on_pose(poses(t), t)
             self.cues += [(t, c) for c in self.g.tick(t)]
             self.t_ns += self.tick_ns
 
@@ -758,6 +763,32 @@ def test_routing_going_quiet_says_position_lost_and_stops_the_beacon():
     w.run(4.0)
     assert w.said().count("position lost, no directions") == 1
     assert not w.of(BEACON, since_ns=4 * S + 100 * MS)
+
+
+def test_routing_out_of_reach_the_last_routes_beacon_goes_on_from_this_hosts_poses():
+    """The backpack, where routing runs, cut off: guidance follows the last route itself from the helmet's poses,
+    the beacon goes on toward the route ahead and no loss of position is said, until the poses stop too."""
+    route = make_route([(0.0, 0.0), (40.0, 0.0), (80.0, 0.0)])
+    routing = RouteFollower(route)
+
+    def pose(t: int) -> navigation_pb2.Pose:
+        p = pose_at(t / S, 4.0, 90.0)  # walking east at 1 m/s, 4 m north of the route
+        p.header.valid = True
+        return p
+
+    w = Walk()
+    w.g.on_route(route, 0)
+    w.run(3.0, route=lambda t: routing.update(pose(t), t)[0], poses=pose)
+    w.g.on_input_lost("position")  # routing's liveliness, gone with the link
+    w.run(10.0, poses=pose)
+    cut_beacons = w.of(BEACON, since_ns=3 * S)
+    assert len(cut_beacons) >= 19, len(cut_beacons)  # every 500 ms
+    # Toward the route ahead: right of the walker's heading, less so as the waypoint ahead moves on.
+    assert all(0 < c.azimuth_deg < 30 for _, c in cut_beacons), [c.azimuth_deg for _, c in cut_beacons]
+    assert not [text for text in w.said() if "position" in text], w.said()
+    w.run(4.0)
+    assert w.said().count("position lost, no directions") == 1
+    assert not w.of(BEACON, since_ns=16 * S)
 
 
 # -- profiles ----------------------------------------------------------------------------------------------------

@@ -16,7 +16,7 @@ from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Category, Controls, Profile
 from services.guidance.crossing import CROSSING_ADVICE, CrossingDrill, kerb_traffic
 from services.guidance.degraded import DEFAULT_INPUTS, InputHealth, InputSpec, Notice
-from services.guidance.fusion import Hazard, Tracker, fuse
+from services.guidance.fusion import NS, Hazard, Tracker, fuse
 from services.guidance.priority import BeepTarget, beep_targets, speech_order
 from services.guidance.rhythm import BeepRhythm, BinHold, Clock, Placed, beacon_cue, beep_cues
 from services.guidance.speech_policy import (
@@ -32,7 +32,11 @@ from services.guidance.speech_policy import (
     waypoint_text,
 )
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
+from wayfinder.domain.route_follower import FollowerError, RouteFollower
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
+
+# Routing's states (5 Hz) missed this long: the last route's own follower speaks for them.
+ROUTING_SILENT_S = 1.0
 
 
 class Guidance:
@@ -53,6 +57,10 @@ class Guidance:
         self._sonar: sensors_pb2.SonarRanges | None = None
         self._state: navigation_pb2.GuidanceState | None = None
         self._crossing = CrossingDrill(self.profile)
+        # The route's follower, as routing runs it, on this host's poses: while routing's states stop (the backpack
+        # out of reach), its states go on in their place, so the beacon and the turns go on along the last route.
+        self._follower: RouteFollower | None = None
+        self._routing_state_ns: int | None = None
 
     # -- inputs (messages with header.valid false carry nothing to trust and do not count as fresh) --------
     def inputs(self) -> dict[str, tuple[Callable[[Any, int], object], bool]]:
@@ -63,7 +71,9 @@ class Guidance:
             "depth.grid": (self.on_grid, False),
             "detection.obstacles": (lambda msg, now_ns: self.on_obstacles(msg, now_ns, "detection"), True),
             "sonar.ranges": (self.on_sonar, True),
-            "routing.guidance": (self.on_route_state, False),
+            "routing.guidance": (self.on_routing_state, False),
+            "routing.route": (self.on_route, False),
+            "localization.pose": (self.on_pose, False),
         }
 
     def on_obstacles(self, msg: perception_pb2.ObstacleList, now_ns: int, input_name: str = "depth") -> None:
@@ -82,7 +92,28 @@ class Guidance:
             self._sonar = msg
             self._health.message("sonar", now_ns)
 
+    def on_routing_state(self, msg: navigation_pb2.GuidanceState, now_ns: int) -> None:
+        if msg.header.valid:
+            self._routing_state_ns = now_ns
+            self.on_route_state(msg, now_ns)
+
+    def on_route(self, msg: navigation_pb2.Route, now_ns: int) -> None:
+        try:
+            self._follower = RouteFollower(msg)
+        except FollowerError:
+            self._follower = None  # no route (yet, or none found): routing says so
+
+    def on_pose(self, msg: navigation_pb2.Pose, now_ns: int) -> None:
+        if self._follower is None or not msg.header.valid:
+            return
+        state, _ = self._follower.update(msg, now_ns)
+        routing_stopped = self._routing_state_ns is None or now_ns - self._routing_state_ns > ROUTING_SILENT_S * NS
+        if routing_stopped:
+            state.header.valid = True
+            self.on_route_state(state, now_ns)
+
     def on_route_state(self, msg: navigation_pb2.GuidanceState, now_ns: int) -> None:
+        """Where the walker is on the route: routing's state, or in its absence the last route's follower's."""
         if not msg.header.valid:
             return
         self._health.message("position", now_ns)
@@ -111,7 +142,10 @@ class Guidance:
         return result.error
 
     def on_input_lost(self, name: str) -> None:
-        """The input's producer lost its liveliness token."""
+        """The input's producer lost its liveliness token. Not the position while the last route's follower goes on
+        from this host's poses: without them it goes stale by itself."""
+        if name == "position" and self._follower is not None:
+            return
         self._health.lost(name)
 
     def on_input_back(self, name: str) -> None:

@@ -8,10 +8,10 @@ import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from services.routing.follower import Arrived, Event, FollowerError, OffRoute, RouteFollower
 from services.routing.profile import Profile, ProfileError, load_profile
 from services.routing.route_result import to_proto
 from services.routing.search import Router
+from wayfinder.domain.route_follower import Arrived, Event, FollowerError, OffRoute, RouteFollower
 from wayfinder.domain.walk_graph import MapError, load_graph
 from wayfinder.msgs import navigation_pb2
 

@@ -11,10 +11,10 @@ from typing import Annotated
 
 from pydantic import Field
 
-from services.routing.follower import OffRoute
 from services.routing.planner import Planner, parse_place
 from services.routing.profile import ProfileError, load_profile
 from wayfinder import registry
+from wayfinder.domain.route_follower import OffRoute
 from wayfinder.msgs import audio_pb2, navigation_pb2
 from wayfinder.service import Service, wait_stopped
 from wayfinder.settings import REPO_ROOT, StrictModel, loads_with
