@@ -21,8 +21,6 @@
 #   WAYFINDER_RECORDINGS     where the recorder writes (recordings/)
 #   WAYFINDER_RT_PRIORITY    the safety path's real-time priority (10); 0 where all runs on one machine (`wayfinder
 #                            up`, `wayfinder eval`), which shares its cores with everything else
-#   WAYFINDER_BULK_NICE      the niceness of detection and segmentation beside depth (10), so that a frame's
-#                            obstacles reach the ear first; 0 where all runs on one machine, beside the simulator
 #   WAYFINDER_CLOCK          host (a rig), or sim: every service takes its time from the simulator (`wayfinder eval`,
 #                            `wayfinder demo`, and `wayfinder up` with the sim set it)
 name: wayfinder
@@ -303,7 +301,6 @@ services:
       WF_DETECTION_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
       # false: class-agnostic tracks only (the simulator's plain shapes are nothing a COCO detector knows).
       WF_DETECTION_DETECT_OBJECTS: ${WAYFINDER_DETECT_OBJECTS:-true}
-      WF_NICE: ${WAYFINDER_BULK_NICE:-10}
 
   # Beside depth and detection on the backpack: the walkable area from the same frames, on depth's ground plane.
   segmentation:
@@ -323,7 +320,6 @@ services:
     environment:
       <<: *bus
       WF_SEGMENTATION_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
-      WF_NICE: ${WAYFINDER_BULK_NICE:-10}
 
   audio:
     <<: *service

@@ -34,7 +34,6 @@ from wayfinder.bus import free_port, zenoh_config
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import RuntimeSettings
-from wayfinder.tools import compose
 
 RIG = "bench"
 TARGETS_MS = {"sonar_to_sound_p95": 30.0, "frame_to_sound_p95": 50.0}
@@ -87,11 +86,10 @@ def measure(
     seconds: float,
     with_detection: bool = False,
     beside: Callable[[dict[str, str]], AbstractContextManager[object]] | None = None,
-    detection_nice: int | None = None,
 ) -> dict:
     """The latencies of one run, `seconds` long (half sonar, half frames); with the detection service (its detector
-    on) beside depth when asked, at `detection_nice` (default: the compose file's), and with whatever `beside(env)`
-    runs (given the services' environment) around the measured part."""
+    on) beside depth when asked, and with whatever `beside(env)` runs (given the services' environment) around the
+    measured part."""
     frames = pairs(320, 240, int(FRAME_HZ * seconds / 2))  # a walk along the straight sidewalk, rendered
     port = free_port()
     runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
@@ -106,16 +104,13 @@ def measure(
     run = [sys.executable, "-m", "wayfinder", "run"]
     procs = [subprocess.Popen([*run, "router"], env=router_env)]
     time.sleep(1.0)
-    # Detection as the rig's compose file runs it beside depth (at its niceness), unless asked otherwise.
-    nice = compose.load()["detection"].environment.get("WF_NICE", "0") if detection_nice is None else detection_nice
-    detection_env = {**env, "WF_NICE": str(nice)}
     procs += [
-        subprocess.Popen([*run, name, *extra], env=service_env)
-        for name, extra, service_env in (
-            ("depth", [], env),
-            ("guidance", [], env),
-            ("audio", ["--set", f"wav_path={wav}"], env),
-            *([("detection", [], detection_env)] if with_detection else []),
+        subprocess.Popen([*run, name, *extra], env=env)
+        for name, extra in (
+            ("depth", []),
+            ("guidance", []),
+            ("audio", ["--set", f"wav_path={wav}"]),
+            *([("detection", [])] if with_detection else []),
         )
     ]
     log, sent_echo = Log(), []

@@ -35,14 +35,6 @@ def leave(whole_process: bool = False) -> None:
     _schedule(os.SCHED_OTHER, 0, whole_process)
 
 
-def lower(niceness: int) -> None:
-    """Every thread of the process, and those it starts from now on, at `niceness` (0-19; no privilege needed to
-    raise it): bulk perception gives way to the threads of the safety path on the same cores."""
-    for tid in [int(t) for t in os.listdir("/proc/self/task")]:
-        with contextlib.suppress(ProcessLookupError):
-            os.setpriority(os.PRIO_PROCESS, tid, niceness)
-
-
 def _schedule(policy: int, priority: int, whole_process: bool) -> None:
     for tid in [int(t) for t in os.listdir("/proc/self/task")] if whole_process else [0]:
         with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile

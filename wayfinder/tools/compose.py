@@ -29,8 +29,6 @@ ONE_MACHINE = {
     "WAYFINDER_TRANSPORT": "tcp",
     "WAYFINDER_CERTS": "",
     "WAYFINDER_RT_PRIORITY": "0",
-    # The simulator renders the world on the same cores, unniced: niced perception would lose frames to it.
-    "WAYFINDER_BULK_NICE": "0",
 }
 
 
