@@ -195,3 +195,26 @@ def test_at_the_kerb_a_far_car_approaching_is_told_wait_whatever_distance_it_wou
     assert at_kerb.count("vehicle approaching from the left, wait") == 1
     walking = [text for _, text in spoken(walk(4.0, Guidance(), car))]
     assert not [text for text in walking if "wait" in text], walking
+
+
+def test_at_the_kerb_traffic_is_told_from_the_side_it_comes_as_the_user_stands_not_as_the_head_turned_sees_it():
+    """Arrived facing across the road (due north), the user turns the head 70 deg right to look along it: a car
+    from the right is then ahead of the head, or on its left once nearer. It is told from the right."""
+    look_right_deg = 70.0
+
+    def looking_right(t_ns: int) -> navigation_pb2.GuidanceState:
+        s = kerb(t_ns, scan_deg=0.0)
+        s.relative_bearing_deg = -look_right_deg if t_ns >= S else 0.0
+        return s
+
+    def car_from_the_right(t_ns: int) -> list[P.Obstacle]:
+        if t_ns < 2 * S:
+            return []
+        car = mover(t_ns, -40.0, 10.0, 1.0, start_ns=2 * S)  # from the left, mirrored: from the right
+        car.bearing_deg = -car.bearing_deg - look_right_deg  # as the turned head's camera sees it
+        car.ground_velocity_x_mps = car.velocity_x_mps = -car.velocity_x_mps
+        return [car]
+
+    said = [text for _, text in spoken(walk(6.0, Guidance(), car_from_the_right, route=looking_right))]
+    told = [text for text in said if "approaching" in text]
+    assert told and set(told) == {"vehicle approaching from the right, wait"}, said

@@ -19,6 +19,7 @@ CROSSING_ADVICE = "stop at the kerb, then look left and right"
 LOOKED_ASIDE_DEG = 45.0
 KERB_SEEN_M, KERB_SEEN_DEG = 2.5, 30.0  # a kerb or step down this near ahead: the user stands at it
 AT_KERB_M = 3.0  # the crossing's waypoint this near, or within the position's uncertainty: the user is at its kerb
+TRAFFIC_AHEAD_DEG = 20.0  # at the kerb, traffic this near the direction across the road comes from ahead
 
 
 @dataclass
@@ -29,6 +30,7 @@ class CrossingScan:
     vehicle_ns: int = 0
     cleared: bool = False  # "no vehicle seen" said, and no vehicle approaching since
     kerb_said: bool = False  # a kerb or drop ahead was said while standing here
+    facing_deg: float | None = None  # the head's heading on arrival: facing across the road, before the scan
 
 
 def is_traffic(h: Hazard) -> bool:
@@ -45,6 +47,11 @@ def kerb_traffic(h: Hazard) -> Hazard:
     if ttc_s is None and h.closing_mps is not None and h.closing_mps > 0:
         ttc_s = h.range_m / h.closing_mps
     return replace(h, urgent=True, ttc_s=ttc_s, closest_s=h.closest_s if h.closest_s is not None else ttc_s)
+
+
+def head_heading_deg(s: navigation_pb2.GuidanceState) -> float:
+    """The head's heading, as localization gave it to routing."""
+    return s.bearing_to_waypoint_deg - s.relative_bearing_deg
 
 
 def crossing_key(s: navigation_pb2.GuidanceState) -> tuple[int, int]:
@@ -101,7 +108,9 @@ class CrossingDrill:
                 return None
             scan.at_kerb_ns = now_ns  # from here until the crossing is behind: the scan takes the kerb out of view
         window_ns = self.profile.crossing_scan_s * NS
-        heading = s.bearing_to_waypoint_deg - s.relative_bearing_deg  # the head's, as localization gives it
+        heading = head_heading_deg(s)
+        if scan.facing_deg is None:
+            scan.facing_deg = heading
         if scan.headings:
             heading = scan.headings[-1][1] + wrap_deg(heading - scan.headings[-1][1])
         scan.headings.append((now_ns, heading))
@@ -116,6 +125,16 @@ class CrossingDrill:
             return None
         scan.cleared = True  # once; the scan stays until the crossing is behind
         return f"crossing {scan.crossing[1]}: looked both ways, none approaching in {window_ns / NS:g} s"
+
+    def traffic_side(self, h: Hazard, s: navigation_pb2.GuidanceState | None) -> str | None:
+        """At the kerb, the side a vehicle or cyclist comes from as the user stands ("left", "ahead", "right"), not
+        as the head, turned to look along the road, sees it: a car from the right seen with the head turned right
+        is on the head's left. None elsewhere, or for anything else."""
+        scan = self.at_kerb
+        if scan is None or scan.facing_deg is None or s is None or not is_traffic(h):
+            return None
+        rel = wrap_deg(h.bearing_deg + head_heading_deg(s) - scan.facing_deg)
+        return "ahead" if abs(rel) <= TRAFFIC_AHEAD_DEG else ("left" if rel < 0 else "right")
 
     def _reached_kerb(self, s: navigation_pb2.GuidanceState, hazards: list[Hazard]) -> bool:
         """At the announced crossing's kerb: its waypoint within AT_KERB_M or the position's accuracy, or a kerb

@@ -225,6 +225,9 @@ class Guidance:
             if h.drop and kerb_known:
                 continue  # standing at the kerb the user was told to stop at: said once, then only beeped
             where = placed[h.track_id]
+            side = self._crossing.traffic_side(h, self._state)
+            if side is not None:
+                where = Placed(where.bin, side)
             if not self._speech.changed(h.track_id, hazard_place(h, where)):
                 continue
             return hazard_utterance(h, where, self._speech.new_urgent(h, hazard_text(h, where.side), now_ns))
