@@ -60,7 +60,7 @@ class Guidance:
         # The route's follower, as routing runs it, on this host's poses: while routing's states stop (the backpack
         # out of reach), its states go on in their place, so the beacon and the turns go on along the last route.
         self._follower: RouteFollower | None = None
-        self._routing_state_ns: int | None = None
+        self._routing_said_ns = 0  # when routing last sent a state or a route
 
     # -- inputs (messages with header.valid false carry nothing to trust and do not count as fresh) --------
     def inputs(self) -> dict[str, tuple[Callable[[Any, int], object], bool]]:
@@ -94,7 +94,7 @@ class Guidance:
 
     def on_routing_state(self, msg: navigation_pb2.GuidanceState, now_ns: int) -> None:
         if msg.header.valid:
-            self._routing_state_ns = now_ns
+            self._routing_said_ns = now_ns
             self.on_route_state(msg, now_ns)
 
     def on_route(self, msg: navigation_pb2.Route, now_ns: int) -> None:
@@ -102,12 +102,13 @@ class Guidance:
             self._follower = RouteFollower(msg)
         except FollowerError:
             self._follower = None  # no route (yet, or none found): routing says so
+        self._routing_said_ns = now_ns  # its first state about this route is due: not to be stood in for yet
 
     def on_pose(self, msg: navigation_pb2.Pose, now_ns: int) -> None:
         if self._follower is None or not msg.header.valid:
             return
         state, _ = self._follower.update(msg, now_ns)
-        routing_stopped = self._routing_state_ns is None or now_ns - self._routing_state_ns > ROUTING_SILENT_S * NS
+        routing_stopped = now_ns - self._routing_said_ns > ROUTING_SILENT_S * NS
         if routing_stopped:
             state.header.valid = True
             self.on_route_state(state, now_ns)
