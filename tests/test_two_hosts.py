@@ -233,7 +233,8 @@ class Ranges:
 
 
 class Frames:
-    """Stereo pairs as the camera sends them (VGA-half, 460 KB) at its 15 Hz, from a thread, while the block runs."""
+    """320x240 stereo pairs as the simulator sends them (460 KB) at the camera's 15 Hz, from a thread, while the block
+    runs."""
 
     def __init__(self, session: zenoh.Session) -> None:
         self.sent = 0
