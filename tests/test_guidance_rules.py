@@ -779,7 +779,7 @@ def test_routing_out_of_reach_the_last_routes_beacon_goes_on_from_this_hosts_pos
     w = Walk()
     w.g.on_route(route, 0)
     w.run(3.0, route=lambda t: routing.update(pose(t), t)[0], poses=pose)
-    # Routing's liveliness goes with the link: it is not the position's (the service's INPUT_OF_SERVICE).
+    w.g.on_input_lost("position")  # routing's liveliness, gone with the link
     w.run(10.0, poses=pose)
     cut_beacons = w.of(BEACON, since_ns=3 * S)
     assert len(cut_beacons) >= 19, len(cut_beacons)  # every 500 ms

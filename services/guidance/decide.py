@@ -143,7 +143,10 @@ class Guidance:
         return result.error
 
     def on_input_lost(self, name: str) -> None:
-        """The input's producer lost its liveliness token."""
+        """The input's producer lost its liveliness token. Not the position while the last route's follower goes on
+        from this host's poses: without them it goes stale by itself."""
+        if name == "position" and self._follower is not None:
+            return
         self._health.lost(name)
 
     def on_input_back(self, name: str) -> None:

@@ -30,10 +30,8 @@ class _Stamped(Protocol):
 
 H = TypeVar("H", bound=_Stamped)  # an input message: its header's stamp drives the decision tick
 
-# Which guidance input each producing service feeds (the names guidance speaks about). The position is the
-# helmet's localization: routing's states about it stop when the backpack does, and the last route's follower on
-# the helmet stands in for them (a routing that never comes back leaves them stale: "position lost" then).
-INPUT_OF_SERVICE = {"depth": "depth", "sonar": "sonar", "detection": "detection", "localization": "position"}
+# Which guidance input each producing service feeds (the names guidance speaks about).
+INPUT_OF_SERVICE = {"depth": "depth", "sonar": "sonar", "detection": "detection", "routing": "position"}
 
 
 class Settings(StrictModel):
