@@ -8,6 +8,7 @@ import math
 import pytest
 
 from services.guidance.decide import Guidance
+from tests.test_follower import make_route
 from tests.test_guidance_rules import obstacles, route_state, sonar
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2
 
@@ -40,7 +41,15 @@ def mover(t_ns: int, x0_m: float, speed_mps: float, z_m: float, start_ns: int = 
     )
 
 
-def walk(seconds: float, g: Guidance, movers, route=None, start_ns: int = 0) -> list[tuple[int, audio_pb2.Cue]]:
+def standing(t_ns: int) -> float:
+    return 0.0
+
+
+def walk(
+    seconds: float, g: Guidance, movers, route=None, start_ns: int = 0, speed_mps=standing
+) -> list[tuple[int, audio_pb2.Cue]]:
+    """`seconds` of ticks: obstacles from `movers` at 17 Hz, sonar at 10 Hz, and with a `route` its states and the
+    walker's poses (speed from `speed_mps`, standing still by default) at 5 Hz."""
     cues = []
     for k in range(int(seconds * 50)):
         t = start_ns + k * 20 * MS
@@ -50,9 +59,16 @@ def walk(seconds: float, g: Guidance, movers, route=None, start_ns: int = 0) -> 
         if k % 5 == 0:
             g.on_sonar(sonar(t), t)
         if route is not None and k % 10 == 0:
-            g.on_route_state(route(t), t)
+            g.on_routing_state(route(t), t)
+            g.on_pose(pose(speed_mps(t), t), t)
         cues += [(t, c) for c in g.tick(t)]
     return cues
+
+
+def pose(speed_mps: float, t_ns: int) -> navigation_pb2.Pose:
+    p = navigation_pb2.Pose(speed_mps=speed_mps, h_accuracy_m=1.0)
+    p.header.stamp_ns, p.header.valid = t_ns, True
+    return p
 
 
 def spoken(cues) -> list[tuple[float, str]]:
@@ -112,7 +128,7 @@ def test_a_crossing_beyond_several_waypoints_is_announced_once_and_scanned_at_it
             h_accuracy_m=1.0,
         )
 
-    cues = walk(18.0, Guidance(), lambda t: [], route=approach)
+    cues = walk(18.0, Guidance(), lambda t: [], route=approach, speed_mps=lambda t: 1.0 if t < 9 * S else 0.0)
     said = spoken(cues)
     crossings = [c.reason for _, c in cues if "look left and right" in c.text]
     assert crossings == ["crossing at waypoint 7, 11 m"], said  # 10 m plus the position's 1 m accuracy
@@ -197,6 +213,16 @@ def test_at_the_kerb_a_far_car_approaching_is_told_wait_whatever_distance_it_wou
     assert not [text for text in walking if "wait" in text], walking
 
 
+def from_the_right_as_seen(t_ns: int, look_right_deg: float, start_ns: int) -> list[P.Obstacle]:
+    """A car from the right (10 m/s, from 40 m, passing 1 m ahead) as a head turned `look_right_deg` right sees it."""
+    if t_ns < start_ns:
+        return []
+    car = mover(t_ns, -40.0, 10.0, 1.0, start_ns=start_ns)  # from the left, mirrored: from the right
+    car.bearing_deg = -car.bearing_deg - look_right_deg
+    car.ground_velocity_x_mps = car.velocity_x_mps = -car.velocity_x_mps
+    return [car]
+
+
 def test_at_the_kerb_traffic_is_told_from_the_side_it_comes_as_the_user_stands_not_as_the_head_turned_sees_it():
     """Arrived facing across the road (due north), the user turns the head 70 deg right to look along it: a car
     from the right is then ahead of the head, or on its left once nearer. It is told from the right."""
@@ -207,14 +233,64 @@ def test_at_the_kerb_traffic_is_told_from_the_side_it_comes_as_the_user_stands_n
         s.relative_bearing_deg = -look_right_deg if t_ns >= S else 0.0
         return s
 
-    def car_from_the_right(t_ns: int) -> list[P.Obstacle]:
-        if t_ns < 2 * S:
-            return []
-        car = mover(t_ns, -40.0, 10.0, 1.0, start_ns=2 * S)  # from the left, mirrored: from the right
-        car.bearing_deg = -car.bearing_deg - look_right_deg  # as the turned head's camera sees it
-        car.ground_velocity_x_mps = car.velocity_x_mps = -car.velocity_x_mps
-        return [car]
-
-    said = [text for _, text in spoken(walk(6.0, Guidance(), car_from_the_right, route=looking_right))]
+    car = lambda t: from_the_right_as_seen(t, look_right_deg, 2 * S)  # noqa: E731
+    said = [text for _, text in spoken(walk(6.0, Guidance(), car, route=looking_right))]
     told = [text for text in said if "approaching" in text]
     assert told and set(told) == {"vehicle approaching from the right, wait"}, said
+
+
+ROUTE_CROSSING = navigation_pb2.Instruction(
+    kind=navigation_pb2.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="zebra"
+)
+
+
+def at_crossing(head_deg: float, across_deg: float, distance_m: float = 1.0) -> navigation_pb2.GuidanceState:
+    """Routing's state near ROUTE_CROSSING of `make_route`'s route 42, the head at `head_deg`, the next waypoint
+    across the road at `across_deg`."""
+    return route_state(
+        route_id=42,
+        next_waypoint_index=2,
+        distance_to_waypoint_m=8.0,
+        bearing_to_waypoint_deg=across_deg,
+        relative_bearing_deg=across_deg - head_deg,
+        next_instruction=ROUTE_CROSSING,
+        distance_to_instruction_m=distance_m,
+        h_accuracy_m=4.0,
+    )
+
+
+def test_the_side_of_traffic_is_from_the_route_across_the_road_whatever_the_head_faced_on_arrival():
+    """The route crosses due north from its waypoint 1. The user comes to the kerb with the head already turned
+    70 deg right along the road, and keeps it there: a car from the right is told from the right. Without the
+    route, the head's heading on arrival is all there is to take as across, and the same car is "ahead"."""
+    route = make_route([(0.0, -20.0), (0.0, 0.0), (0.0, 8.0), (0.0, 30.0)], [ROUTE_CROSSING])
+    car = lambda t: from_the_right_as_seen(t, 70.0, 1 * S)  # noqa: E731
+    g = Guidance()
+    g.on_route(route, 0)
+    told = {text for _, text in spoken(walk(5.0, g, car, route=lambda t: at_crossing(70.0, 0.0))) if "wait" in text}
+    assert told == {"vehicle approaching from the right, wait"}
+    unrouted = spoken(walk(5.0, Guidance(), car, route=lambda t: at_crossing(70.0, 0.0)))
+    assert {text for _, text in unrouted if "wait" in text} == {"vehicle approaching ahead, wait"}
+
+
+def test_turning_the_corner_to_the_kerb_is_no_look_both_ways():
+    """Walking west to the crossing (within its kerb's radius all along: the position's accuracy is 4 m), the user
+    turns the corner south to face across the road, the body sweeping the heading 90 deg, and stands there: no "no
+    vehicle seen" until the head, standing, has looked both ways, and 6 s after the user stood still. Before, the
+    turn counted as the look and it was said 6 s after arriving, the user still walking."""
+    route = make_route([(20.0, 0.0), (0.0, 0.0), (0.0, -8.0), (0.0, -30.0)], [ROUTE_CROSSING])
+
+    def head(t_ns: int) -> float:
+        s = t_ns / S
+        if s < 5.0:
+            return 270.0 - 30.0 * min(max(s - 2.0, 0.0), 3.0)  # the corner, 2-5 s
+        return 180.0 + (70.0 * math.sin(2 * math.pi * (s - 8.0) / 5.0) if s >= 8.0 else 0.0)
+
+    def walking(t_ns: int) -> float:
+        return 1.0 if t_ns < 5 * S else 0.0
+
+    g = Guidance()
+    g.on_route(route, 0)
+    said = spoken(walk(16.0, g, lambda t: [], route=lambda t: at_crossing(head(t), 180.0), speed_mps=walking))
+    (seen_s,) = [t for t, text in said if text == "no vehicle seen"]
+    assert seen_s >= 11.0, said  # stood still at 5 s; looked 45 deg right at 8.6 s, 45 deg left at 11.06 s

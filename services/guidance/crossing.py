@@ -1,7 +1,9 @@
 """A crossing the route knows (issue 15 item 7): announced with "stop at the kerb, then look left and right"; at its
-kerb, "no vehicle seen" once the head has swept both ways and nothing has approached for `crossing_scan_s`: what
-the system saw, never that it is safe. The kerb ahead is said once there, then neither said nor beeped while the user
-stands at it (the scan takes it out of view and back; the user listens for traffic)."""
+kerb, "no vehicle seen" once the user has stood there for `crossing_scan_s` with nothing approaching, looking both
+ways along the road meanwhile: what the system saw, never that it is safe. The looks are the head's turns, while
+standing, from the direction across the road (the route's, from the crossing's waypoint to the next). The kerb ahead
+is said once there, then neither said nor beeped while the user stands at it (the scan takes it out of view and
+back; the user listens for traffic)."""
 
 from __future__ import annotations
 
@@ -14,9 +16,12 @@ from wayfinder.domain.geo import wrap_deg
 from wayfinder.msgs import navigation_pb2
 
 CROSSING_ADVICE = "stop at the kerb, then look left and right"
-# The head swept twice this far within the scan's window: it looked both ways along the road, the camera (75 deg
-# wide) seeing along it each way when the sweep is centred across the road.
+# The head turned this far to each side of the direction across the road within the scan's window: it looked both
+# ways along the road, the camera (75 deg wide) then seeing along it.
 LOOKED_ASIDE_DEG = 45.0
+# Slower than this the user stands. Only then do turns count as looks: the body turning the corner to the crossing
+# swept the heading 90 deg, and "no vehicle seen" was said before the user had stopped or looked (issue 15).
+STANDING_MPS = 0.1
 KERB_SEEN_M, KERB_SEEN_DEG = 2.5, 30.0  # a kerb or step down this near ahead: the user stands at it
 AT_KERB_M = 3.0  # the crossing's waypoint this near, or within the position's uncertainty: the user is at its kerb
 TRAFFIC_AHEAD_DEG = 20.0  # at the kerb, traffic this near the direction across the road comes from ahead
@@ -25,12 +30,14 @@ TRAFFIC_AHEAD_DEG = 20.0  # at the kerb, traffic this near the direction across 
 @dataclass
 class CrossingScan:
     crossing: tuple[int, int]  # route id, the crossing instruction's waypoint index
+    across_deg: float | None = None  # the route's heading over the crossing, when known
+    facing_deg: float | None = None  # across the road: across_deg, else the head's heading when the user first stood
     at_kerb_ns: int | None = None
-    headings: deque[tuple[int, float]] = field(default_factory=deque)  # the head's (unwrapped) in the window
+    standing_ns: int | None = None  # first stood still at the kerb: the scan is timed from here
+    looks: deque[tuple[int, float]] = field(default_factory=deque)  # the head's turn from facing_deg, standing
     vehicle_ns: int = 0
     cleared: bool = False  # "no vehicle seen" said, and no vehicle approaching since
     kerb_said: bool = False  # a kerb or drop ahead was said while standing here
-    facing_deg: float | None = None  # the head's heading on arrival: facing across the road, before the scan
 
 
 def is_traffic(h: Hazard) -> bool:
@@ -64,9 +71,10 @@ class CrossingDrill:
         self._said: set[tuple[int, int]] = set()
         self.scan: CrossingScan | None = None
 
-    def announce_due(self, s: navigation_pb2.GuidanceState) -> bool:
+    def announce_due(self, s: navigation_pb2.GuidanceState, across_deg: float | None = None) -> bool:
         """A crossing instruction next, not yet announced, and within the announcement distance or possibly so (a
-        position 8 m behind would tell it at the kerb): True once, and its scan starts."""
+        position 8 m behind would tell it at the kerb): True once, and its scan starts, facing `across_deg` (the
+        route's heading over the crossing) when known."""
         key = crossing_key(s)
         due = (
             s.next_instruction.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING
@@ -75,7 +83,7 @@ class CrossingDrill:
         )
         if due:
             self._said.add(key)
-            self.scan = CrossingScan(key)
+            self.scan = CrossingScan(key, across_deg)
         return due
 
     @property
@@ -95,8 +103,10 @@ class CrossingDrill:
         if scan is not None and any(h.drop for h in hazards):
             scan.kerb_said = True
 
-    def update(self, s: navigation_pb2.GuidanceState | None, hazards: list[Hazard], now_ns: int) -> str | None:
-        """The reason for "no vehicle seen" when it is due now, else None."""
+    def update(
+        self, s: navigation_pb2.GuidanceState | None, hazards: list[Hazard], now_ns: int, standing: bool
+    ) -> str | None:
+        """The reason for "no vehicle seen" when it is due now, else None. `standing`: the user stands still."""
         scan = self.scan
         if scan is None or s is None:
             return None
@@ -107,29 +117,38 @@ class CrossingDrill:
             if not self._reached_kerb(s, hazards):
                 return None
             scan.at_kerb_ns = now_ns  # from here until the crossing is behind: the scan takes the kerb out of view
-        window_ns = self.profile.crossing_scan_s * NS
-        heading = head_heading_deg(s)
-        if scan.facing_deg is None:
-            scan.facing_deg = heading
-        if scan.headings:
-            heading = scan.headings[-1][1] + wrap_deg(heading - scan.headings[-1][1])
-        scan.headings.append((now_ns, heading))
-        while now_ns - scan.headings[0][0] > window_ns:
-            scan.headings.popleft()
         if any(is_traffic(h) for h in hazards):
             scan.vehicle_ns, scan.cleared = now_ns, False  # a clear said before this one no longer holds
-        quiet = now_ns - max(scan.at_kerb_ns, scan.vehicle_ns) >= window_ns
-        turns = [h for _, h in scan.headings]
-        looked = max(turns) - min(turns) >= 2 * LOOKED_ASIDE_DEG
+        if scan.standing_ns is None:
+            if not standing:
+                return None
+            scan.standing_ns = now_ns
+        heading = head_heading_deg(s)
+        if scan.facing_deg is None:
+            scan.facing_deg = heading if scan.across_deg is None else scan.across_deg
+        window_ns = self.profile.crossing_scan_s * NS
+        if standing:
+            scan.looks.append((now_ns, wrap_deg(heading - scan.facing_deg)))
+        while scan.looks and now_ns - scan.looks[0][0] > window_ns:
+            scan.looks.popleft()
+        quiet = now_ns - max(scan.standing_ns, scan.vehicle_ns) >= window_ns
+        turns = [look for _, look in scan.looks]
+        # Across the road known, a look each way from it; else a sweep as wide, from wherever the head was.
+        if not turns:
+            looked = False
+        elif scan.across_deg is None:
+            looked = max(turns) - min(turns) >= 2 * LOOKED_ASIDE_DEG
+        else:
+            looked = max(turns) >= LOOKED_ASIDE_DEG and min(turns) <= -LOOKED_ASIDE_DEG
         if not (quiet and looked) or scan.cleared:
             return None
         scan.cleared = True  # once; the scan stays until the crossing is behind
         return f"crossing {scan.crossing[1]}: looked both ways, none approaching in {window_ns / NS:g} s"
 
     def traffic_side(self, h: Hazard, s: navigation_pb2.GuidanceState | None) -> str | None:
-        """At the kerb, the side a vehicle or cyclist comes from as the user stands ("left", "ahead", "right"), not
-        as the head, turned to look along the road, sees it: a car from the right seen with the head turned right
-        is on the head's left. None elsewhere, or for anything else."""
+        """At the kerb, the side a vehicle or cyclist comes from as the user stands facing across the road ("left",
+        "ahead", "right"), not as the head, turned to look along the road, sees it: a car from the right seen with
+        the head turned right is on the head's left. None elsewhere, or for anything else."""
         scan = self.at_kerb
         if scan is None or scan.facing_deg is None or s is None or not is_traffic(h):
             return None

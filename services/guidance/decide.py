@@ -14,7 +14,7 @@ from typing import Any
 from services.guidance import commands
 from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Category, Controls, Profile
-from services.guidance.crossing import CROSSING_ADVICE, CrossingDrill, kerb_traffic
+from services.guidance.crossing import CROSSING_ADVICE, STANDING_MPS, CrossingDrill, kerb_traffic
 from services.guidance.degraded import DEFAULT_INPUTS, InputHealth, InputSpec, Notice
 from services.guidance.fusion import NS, Hazard, Tracker, fuse
 from services.guidance.priority import BeepTarget, beep_targets, speech_order
@@ -37,6 +37,7 @@ from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb
 
 # Routing's states (5 Hz) missed this long: the last route's own follower speaks for them.
 ROUTING_SILENT_S = 1.0
+POSE_FRESH_S = 1.0  # localization's poses (10 Hz) are this old at most when they say the walker stands
 
 
 class Guidance:
@@ -61,6 +62,7 @@ class Guidance:
         # out of reach), its states go on in their place, so the beacon and the turns go on along the last route.
         self._follower: RouteFollower | None = None
         self._routing_said_ns = 0  # when routing last sent a state or a route
+        self._speed: tuple[int, float] | None = None  # (arrival, the walker's speed) of the last pose
 
     # -- inputs (messages with header.valid false carry nothing to trust and do not count as fresh) --------
     def inputs(self) -> dict[str, tuple[Callable[[Any, int], object], bool]]:
@@ -105,7 +107,10 @@ class Guidance:
         self._routing_said_ns = now_ns  # its first state about this route is due: not to be stood in for yet
 
     def on_pose(self, msg: navigation_pb2.Pose, now_ns: int) -> None:
-        if self._follower is None or not msg.header.valid:
+        if not msg.header.valid:
+            return
+        self._speed = (now_ns, msg.speed_mps)
+        if self._follower is None:
             return
         state, _ = self._follower.update(msg, now_ns)
         routing_stopped = now_ns - self._routing_said_ns > ROUTING_SILENT_S * NS
@@ -167,7 +172,7 @@ class Guidance:
         if self._crossing.at_kerb is not None:
             tracked = [kerb_traffic(h) for h in tracked]
         hazards = self.hazards = [h for h in tracked if h.range_m <= self.profile.warning_range_m or h.urgent]
-        clear = self._crossing.update(self._state, hazards, now_ns)
+        clear = self._crossing.update(self._state, hazards, now_ns, self._standing(now_ns))
         if clear is not None:
             self._speech.enqueue(
                 Utterance(
@@ -234,6 +239,12 @@ class Guidance:
             return hazard_utterance(h, where, self._speech.new_urgent(h, hazard_text(h, where.side), now_ns))
         return None
 
+    def _standing(self, now_ns: int) -> bool:
+        """The last pose, fresh, says the walker stands still."""
+        if self._speed is None or now_ns - self._speed[0] > POSE_FRESH_S * NS:
+            return False
+        return self._speed[1] < STANDING_MPS
+
     def _beacon_cue(self, now_ns: int) -> audio_pb2.Cue | None:
         s = self._state
         if s is None or s.arrived or not self._health.fresh("position", now_ns) or not self.controls.beacon_on:
@@ -276,7 +287,7 @@ class Guidance:
             if prev.on_route != s.on_route:
                 text = "back on route" if s.on_route else f"off route by {metres(s.off_route_distance_m)}"
                 out.append(navigation(text, f"off route {s.off_route_distance_m:.1f} m", "route status", now_ns))
-        if self._crossing.announce_due(s):
+        if self._crossing.announce_due(s, self._across_deg(s)):
             out.append(
                 navigation(
                     f"{crossing_text(s.next_instruction)}: {CROSSING_ADVICE}",
@@ -286,6 +297,13 @@ class Guidance:
                 )
             )
         return out
+
+    def _across_deg(self, s: navigation_pb2.GuidanceState) -> float | None:
+        """The route's heading over the crossing next in `s`, from the route routing sent."""
+        f = self._follower
+        if f is None or f.route.route_id != s.route_id:
+            return None
+        return f.leg_heading_deg(s.next_instruction.waypoint_index)
 
 
 def _degraded(n: Notice) -> Utterance:

@@ -223,6 +223,14 @@ class RouteFollower:
                 return ins
         return None
 
+    def leg_heading_deg(self, waypoint_index: int) -> float | None:
+        """The route's heading from a waypoint to the next: at a crossing's waypoint, across the road."""
+        xy = self.line.xy
+        if not 0 <= waypoint_index < len(xy) - 1:
+            return None
+        (x0, y0), (x1, y1) = xy[waypoint_index], xy[waypoint_index + 1]
+        return heading_of(float(x1 - x0), float(y1 - y0))
+
     def _end_m(self, ins: navigation_pb2.Instruction) -> float:
         at = float(self.line.cum_m[ins.waypoint_index])
         if ins.kind != navigation_pb2.INSTRUCTION_KIND_CROSSING or ins.waypoint_index + 1 >= len(self.line.cum_m):
