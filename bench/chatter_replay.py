@@ -124,11 +124,15 @@ def main() -> None:
         tick = replayed.chatter._ticks[-1] if replayed.chatter._ticks else None
         truth = {s: round(r, 2) for s, r in sorted(tick.nearest.items())} if tick else {}
         dep = latest.get("depth.obstacles")
+        det = latest.get("detection.obstacles")
         son = latest.get("sonar.ranges")
         vision = [(round(o.bearing_deg), round(o.range_m, 2), o.label) for o in dep.obstacles] if dep else None
+        tracked = (
+            [(round(o.bearing_deg), round(o.range_m, 2), o.label, o.moving) for o in det.obstacles] if det else None
+        )
         echoes = [(round(r.azimuth_deg), round(r.range_m, 2)) for r in son.readings if r.valid] if son else None
         print(f"FALSE t={t_s:.1f} az={cue.azimuth_deg:+.0f} d={cue.distance_m:.2f} {cue.reason!r} {cue.text!r}")
-        print(f"      truth nearest per sector {truth}; depth {vision}; sonar {echoes}")
+        print(f"      truth nearest per sector {truth}; depth {vision}; detection {tracked}; sonar {echoes}")
 
     for rec, msg in msgs:
         name = rec.topic.name
