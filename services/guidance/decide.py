@@ -31,6 +31,8 @@ from services.guidance.speech_policy import (
     navigation,
     waypoint_text,
 )
+from services.guidance.walkable import WalkableGuide
+from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.domain.route_follower import FollowerError, RouteFollower
 from wayfinder.msgs import audio_pb2, navigation_pb2, perception_pb2, sensors_pb2
@@ -58,6 +60,7 @@ class Guidance:
         self._sonar: sensors_pb2.SonarRanges | None = None
         self._state: navigation_pb2.GuidanceState | None = None
         self._crossing = CrossingDrill(self.profile)
+        self._walkable = WalkableGuide()
         # The route's follower, as routing runs it, on this host's poses: while routing's states stop (the backpack
         # out of reach), its states go on in their place, so the beacon and the turns go on along the last route.
         self._follower: RouteFollower | None = None
@@ -76,6 +79,7 @@ class Guidance:
             "routing.guidance": (self.on_routing_state, False),
             "routing.route": (self.on_route, False),
             "localization.pose": (self.on_pose, False),
+            "segmentation.walkable": (self.on_walkable, False),
         }
 
     def on_obstacles(self, msg: perception_pb2.ObstacleList, now_ns: int, input_name: str = "depth") -> None:
@@ -93,6 +97,11 @@ class Guidance:
         if msg.header.valid:
             self._sonar = msg
             self._health.message("sonar", now_ns)
+
+    def on_walkable(self, msg: perception_pb2.WalkableArea, now_ns: int) -> None:
+        if msg.header.valid:
+            self._walkable.update(msg, now_ns)
+            self._health.message("segmentation", now_ns)
 
     def on_routing_state(self, msg: navigation_pb2.GuidanceState, now_ns: int) -> None:
         if msg.header.valid:
@@ -179,6 +188,10 @@ class Guidance:
                     "no vehicle seen", clear, audio_pb2.CUE_PRIORITY_NAVIGATION, Category.NAVIGATION, immediate=True
                 )
             )
+        at_crossing = self._crossing.scan is not None  # announced and not yet behind: its road is no surprise
+        road = self._walkable.road_warning(now_ns, at_crossing) if self._health.fresh("segmentation", now_ns) else None
+        if road is not None:
+            self._speech.enqueue(road)
         placed = self._holds.place(hazards, self.layout, now_ns)
 
         cues: list[audio_pb2.Cue] = []
@@ -250,7 +263,14 @@ class Guidance:
         if s is None or s.arrived or not self._health.fresh("position", now_ns) or not self.controls.beacon_on:
             self._beacon.reset()
             return None
-        return beacon_cue(s, self.profile) if self._beacon.due(now_ns, self.profile.beacon_period_s) else None
+        if not self._beacon.due(now_ns, self.profile.beacon_period_s):
+            return None
+        cue = beacon_cue(s, self.profile)
+        bend = self._walkable.beacon_correction_deg(now_ns, self._crossing.scan is not None)
+        if cue is not None and bend:
+            cue.azimuth_deg = wrap_deg(cue.azimuth_deg + bend)
+            cue.reason += f"; bent {bend:+.0f} deg onto the walkable surface"
+        return cue
 
     def _route_phrases(
         self, prev: navigation_pb2.GuidanceState | None, s: navigation_pb2.GuidanceState, now_ns: int

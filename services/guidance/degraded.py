@@ -33,12 +33,13 @@ class InputSpec:
 
 
 # Nominal rates: depth 15 Hz (about 10 frames: its ground plane fails in bursts), sonar 10 Hz, detection 10 Hz,
-# routing's guidance state 5 Hz.
+# routing's guidance state 5 Hz, segmentation 10 Hz.
 DEFAULT_INPUTS = (
     InputSpec("depth", 0.7, True),
     InputSpec("sonar", 0.5, True),
     InputSpec("detection", 1.0, False),
     InputSpec("position", 2.0, False),
+    InputSpec("segmentation", 1.0, False),
 )
 
 
@@ -62,6 +63,7 @@ class _Input:
 _SINGLE = {
     "detection": ("object recognition lost, obstacles still warned", "object recognition back"),
     "position": ("position lost, no directions", "position back"),
+    "segmentation": ("road check lost, kerbs still warned", "road check back"),
 }
 
 

@@ -31,7 +31,13 @@ class _Stamped(Protocol):
 H = TypeVar("H", bound=_Stamped)  # an input message: its header's stamp drives the decision tick
 
 # Which guidance input each producing service feeds (the names guidance speaks about).
-INPUT_OF_SERVICE = {"depth": "depth", "sonar": "sonar", "detection": "detection", "routing": "position"}
+INPUT_OF_SERVICE = {
+    "depth": "depth",
+    "sonar": "sonar",
+    "detection": "detection",
+    "routing": "position",
+    "segmentation": "segmentation",
+}
 
 
 class Settings(StrictModel):

@@ -1,0 +1,80 @@
+"""Segmentation's walkable area in guidance (issue 18 item 4, seed 001 §3.2): "road ahead" before the walker steps
+off the pedestrian surface where no crossing is, and the direction beacon bent onto the walkable surface when the
+route line (a map's error, a GNSS bias) points onto the road.
+
+- **Road ahead**: segmentation's nearest road in the walking corridor (not a zebra it found) within `ROAD_WARN_M`
+  while the walker stands on a pedestrian surface: said once ("road ahead, 3 metres", a key phrase as "off route"
+  is; urgent within `ROAD_URGENT_M`), again only once the road has been out of the corridor for `ROAD_REARM_S`.
+  Not while a crossing the route knows is announced and not yet behind (its kerb drill tells the road), nor when a
+  crossing seen in view reaches about as near as the road (the road ahead is that crossing).
+- **Beacon**: while segmentation is fresh and the walker on a pedestrian surface, its correction (the rectified
+  bearing minus the route's: the nearest bearing whose walkable range reaches its clear distance) is added to the
+  beacon's azimuth, so the beacon points along the sidewalk instead of across the kerb. Not at a crossing the route
+  knows (the route crosses the road there on purpose), and never more than `MAX_CORRECTION_DEG`: a larger one is
+  a turn, which the route tells.
+"""
+
+from __future__ import annotations
+
+from services.guidance.commands import Category
+from services.guidance.fusion import NS
+from services.guidance.speech_policy import Utterance, metres
+from wayfinder.msgs import audio_pb2, perception_pb2
+
+ROAD_WARN_M = 3.0  # at 1 m/s, 3 s before the kerb: time to stop without a cane's probe
+ROAD_URGENT_M = 1.5
+ROAD_REARM_S = 5.0
+CROSSING_SAME_M = 1.0  # a crossing seen this much nearer or farther than the road ahead is that road
+MAX_CORRECTION_DEG = 45.0
+FRESH_S = 1.0  # segmentation runs at 10 Hz: older than this, its view no longer shows where the walker is
+
+
+class WalkableGuide:
+    def __init__(self) -> None:
+        self._area: perception_pb2.WalkableArea | None = None
+        self._area_ns = 0
+        self._said = False  # "road ahead" said for the road now in the corridor
+        self._road_gone_ns: int | None = None  # since when no road has been in the corridor
+
+    def update(self, area: perception_pb2.WalkableArea, now_ns: int) -> None:
+        self._area, self._area_ns = area, now_ns
+
+    def _fresh(self, now_ns: int) -> perception_pb2.WalkableArea | None:
+        if self._area is None or now_ns - self._area_ns > FRESH_S * NS:
+            return None
+        return self._area
+
+    def road_warning(self, now_ns: int, at_known_crossing: bool) -> Utterance | None:
+        """ "road ahead" when it is due now, else None."""
+        a = self._fresh(now_ns)
+        if a is None or a.road_ahead_range_m <= 0:
+            if self._road_gone_ns is None:
+                self._road_gone_ns = now_ns
+            if now_ns - self._road_gone_ns >= ROAD_REARM_S * NS:
+                self._said = False
+            return None
+        self._road_gone_ns = None
+        road_m = a.road_ahead_range_m
+        zebra = a.crossing_in_view and abs(a.crossing_range_m - road_m) <= CROSSING_SAME_M
+        if self._said or road_m > ROAD_WARN_M or not a.on_pedestrian_surface or zebra or at_known_crossing:
+            return None
+        self._said = True
+        urgent = road_m <= ROAD_URGENT_M
+        return Utterance(
+            "urgent: road ahead" if urgent else f"road ahead, {metres(road_m)}",
+            # "kerb" first: the evaluation judges it by the ground, as the kerb cues it is (services/sim/chatter.py).
+            f"kerb to the road ahead {road_m:.1f} m, no crossing seen, from segmentation",
+            audio_pb2.CUE_PRIORITY_URGENT if urgent else audio_pb2.CUE_PRIORITY_WARNING,
+            # A key phrase, as "off route" is: spoken at the default verbosity, where hazards are only beeped.
+            Category.URGENT_HAZARD if urgent else Category.NAVIGATION,
+            immediate=True,
+            distance_m=road_m,
+        )
+
+    def beacon_correction_deg(self, now_ns: int, at_known_crossing: bool) -> float:
+        """What to add to the beacon's azimuth to keep it on the walkable surface; 0 when nothing is to be added."""
+        a = self._fresh(now_ns)
+        if a is None or at_known_crossing or not a.on_pedestrian_surface:
+            return 0.0
+        c = a.correction_bearing_deg
+        return c if abs(c) <= MAX_CORRECTION_DEG else 0.0
