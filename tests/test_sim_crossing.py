@@ -18,6 +18,7 @@ from services.sim.evaluation import Evaluation, format_table
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import Thing, World, build
 from tests.helpers import needs_shared
+from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import GRID_6X2
 from wayfinder.msgs import audio_pb2, truth_pb2
 
@@ -45,6 +46,7 @@ class Sample:
     speed_mps: float
     head_yaw_deg: float
     along_m: float
+    heading_deg: float
 
 
 def walk_through(world: World, cues: dict[float, audio_pb2.Cue], seconds: float, from_m: float = 38.0) -> list[Sample]:
@@ -67,6 +69,7 @@ def walk_through(world: World, cues: dict[float, audio_pb2.Cue], seconds: float,
                 w.speed_mps,
                 w.head_yaw_deg,
                 world.walk.project(w.x_m, w.y_m),
+                w.heading_deg,
             )
         )
     return out
@@ -82,6 +85,9 @@ def test_told_of_the_crossing_it_stops_at_the_kerb_scans_and_waits_while_a_car_i
     cues = {1.0: speech(CROSSING_PHRASE, audio_pb2.CUE_PRIORITY_URGENT)}
     cues.update({t: speech("car approaching from the left, wait") for t in np.arange(12.0, 42.0, 3.0)})
     cues[44.0] = speech("No vehicle seen")
+    # A beacon 80 deg off while it waits (a position estimate beside the kerb): the body keeps facing across.
+    beacon = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=80.0, channel=audio_pb2.AUDIO_CHANNEL_SPATIAL)
+    cues.update({t: beacon for t in np.arange(20.25, 42.0, 0.5)})
     samples = walk_through(crossing_world, cues, seconds=52.0)
     two_s_after = first(samples, lambda s: s.t_s >= 3.0)
     assert two_s_after.along_m - 38.0 > 2.6  # walked on at full speed: no careful step down, no sidestep
@@ -95,6 +101,7 @@ def test_told_of_the_crossing_it_stops_at_the_kerb_scans_and_waits_while_a_car_i
     assert all(s.surface == "sidewalk" for s in before_clear)
     at_kerb = [s for s in before_clear if s.t_s >= stop.t_s]
     assert all(s.speed_mps == 0.0 for s in at_kerb)
+    assert all(abs(wrap_deg(s.heading_deg - at_kerb[0].heading_deg)) < 1.0 for s in at_kerb)
     yaws = [s.head_yaw_deg for s in at_kerb]
     assert min(yaws) == pytest.approx(-70.0) and max(yaws) == pytest.approx(70.0)
     scan_s = first(at_kerb, lambda s: s.drill == "wait").t_s - stop.t_s

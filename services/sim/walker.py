@@ -278,6 +278,10 @@ class Walker:
             )
             if abs(wrap_deg(beacon - desired)) > BEACON_DISAGREE_DEG and world.surface(*ahead) in PEDESTRIAN_SURFACES:
                 desired = beacon
+        if self.crossing in ("scan", "wait"):
+            # Standing at the kerb, the body keeps facing across the road; only the head turns. (It had turned to
+            # the beacon, 74 deg, while a car passed, and the scan then looked along the road one way only.)
+            desired = self.heading_deg
         turn = max(-TURN_RATE_DPS * dt_s, min(TURN_RATE_DPS * dt_s, wrap_deg(desired - self.heading_deg)))
         self.heading_deg = (self.heading_deg + turn) % 360
         self.yaw_rate_dps = turn / dt_s
