@@ -36,8 +36,9 @@ from wayfinder.tools.launcher import Launcher, Supervised
 SIM = "sim"
 DASHBOARD = "dashboard"
 SENSOR_SERVICES = ("camera", "sonar", "gnss", "imu")
-# Segmentation's network has seen no render (walkable IoU 0.11 on them) and guidance does not use it yet: in a
-# simulated walk it would only take 12-30 % of a core from the others (issue 18).
+# Segmentation's network has seen no render (walkable IoU 0.11 on them): in a simulated walk guidance would be told of
+# roads that are not there and bend the beacon toward them, and it takes 12-30 % of a core from the others (issue
+# 18: renders in its training first).
 NOT_IN_SIMULATED_WALKS = ("segmentation",)
 # Frames are the bulk of a recording (7 MB/s at 320x240 stereo); the demo keeps everything else.
 DEMO_RECORDING_EXCLUDES = "camera.stereo,camera.rgbd,camera.color,sim.truth.labels"
