@@ -87,6 +87,11 @@ class CrossingDrill:
         return due
 
     @property
+    def ahead(self) -> bool:
+        """A crossing announced and not yet behind: its road is no surprise, and the route crosses it on purpose."""
+        return self.scan is not None
+
+    @property
     def at_kerb(self) -> CrossingScan | None:
         """The scan of the crossing at whose kerb the user stands, if any."""
         scan = self.scan

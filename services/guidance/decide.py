@@ -31,7 +31,7 @@ from services.guidance.speech_policy import (
     navigation,
     waypoint_text,
 )
-from services.guidance.walkable import WalkableGuide
+from services.guidance.walkable import WalkableGuide, beacon_correction_deg
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.domain.route_follower import FollowerError, RouteFollower
@@ -61,6 +61,7 @@ class Guidance:
         self._state: navigation_pb2.GuidanceState | None = None
         self._crossing = CrossingDrill(self.profile)
         self._walkable = WalkableGuide()
+        self._walkable_area: perception_pb2.WalkableArea | None = None
         # The route's follower, as routing runs it, on this host's poses: while routing's states stop (the backpack
         # out of reach), its states go on in their place, so the beacon and the turns go on along the last route.
         self._follower: RouteFollower | None = None
@@ -100,7 +101,7 @@ class Guidance:
 
     def on_walkable(self, msg: perception_pb2.WalkableArea, now_ns: int) -> None:
         if msg.header.valid:
-            self._walkable.update(msg, now_ns)
+            self._walkable_area = msg
             self._health.message("segmentation", now_ns)
 
     def on_routing_state(self, msg: navigation_pb2.GuidanceState, now_ns: int) -> None:
@@ -188,8 +189,7 @@ class Guidance:
                     "no vehicle seen", clear, audio_pb2.CUE_PRIORITY_NAVIGATION, Category.NAVIGATION, immediate=True
                 )
             )
-        at_crossing = self._crossing.scan is not None  # announced and not yet behind: its road is no surprise
-        road = self._walkable.road_warning(now_ns, at_crossing) if self._health.fresh("segmentation", now_ns) else None
+        road = self._walkable.road_warning(self._fresh_walkable(now_ns), now_ns, self._crossing.ahead)
         if road is not None:
             self._speech.enqueue(road)
         placed = self._holds.place(hazards, self.layout, now_ns)
@@ -252,6 +252,9 @@ class Guidance:
             return hazard_utterance(h, where, self._speech.new_urgent(h, hazard_text(h, where.side), now_ns))
         return None
 
+    def _fresh_walkable(self, now_ns: int) -> perception_pb2.WalkableArea | None:
+        return self._walkable_area if self._health.fresh("segmentation", now_ns) else None
+
     def _standing(self, now_ns: int) -> bool:
         """The last pose, fresh, says the walker stands still."""
         if self._speed is None or now_ns - self._speed[0] > POSE_FRESH_S * NS:
@@ -266,7 +269,7 @@ class Guidance:
         if not self._beacon.due(now_ns, self.profile.beacon_period_s):
             return None
         cue = beacon_cue(s, self.profile)
-        bend = self._walkable.beacon_correction_deg(now_ns, self._crossing.scan is not None)
+        bend = beacon_correction_deg(self._fresh_walkable(now_ns), self._crossing.ahead)
         if cue is not None and bend:
             cue.azimuth_deg = wrap_deg(cue.azimuth_deg + bend)
             cue.reason += f"; bent {bend:+.0f} deg onto the walkable surface"

@@ -7,11 +7,11 @@ route line (a map's error, a GNSS bias) points onto the road.
   is; urgent within `ROAD_URGENT_M`), again only once the road has been out of the corridor for `ROAD_REARM_S`.
   Not while a crossing the route knows is announced and not yet behind (its kerb drill tells the road), nor when a
   crossing seen in view reaches about as near as the road (the road ahead is that crossing).
-- **Beacon**: while segmentation is fresh and the walker on a pedestrian surface, its correction (the rectified
-  bearing minus the route's: the nearest bearing whose walkable range reaches its clear distance) is added to the
-  beacon's azimuth, so the beacon points along the sidewalk instead of across the kerb. Not at a crossing the route
-  knows (the route crosses the road there on purpose), and never more than `MAX_CORRECTION_DEG`: a larger one is
-  a turn, which the route tells.
+- **Beacon**: while segmentation is fresh (its input's timeout, 1 s) and the walker on a pedestrian surface, its
+  correction (the rectified bearing minus the route's: the nearest bearing whose walkable range reaches its clear
+  distance) is added to the beacon's azimuth, so the beacon points along the sidewalk instead of across the kerb.
+  Not at a crossing the route knows (the route crosses the road there on purpose), and never more than
+  `MAX_CORRECTION_DEG`: a larger one is a turn, which the route tells.
 """
 
 from __future__ import annotations
@@ -26,37 +26,29 @@ ROAD_URGENT_M = 1.5
 ROAD_REARM_S = 5.0
 CROSSING_SAME_M = 1.0  # a crossing seen this much nearer or farther than the road ahead is that road
 MAX_CORRECTION_DEG = 45.0
-FRESH_S = 1.0  # segmentation runs at 10 Hz: older than this, its view no longer shows where the walker is
 
 
 class WalkableGuide:
+    """Each call takes segmentation's latest area while it is fresh (guidance's input health decides), else None."""
+
     def __init__(self) -> None:
-        self._area: perception_pb2.WalkableArea | None = None
-        self._area_ns = 0
         self._said = False  # "road ahead" said for the road now in the corridor
         self._road_gone_ns: int | None = None  # since when no road has been in the corridor
 
-    def update(self, area: perception_pb2.WalkableArea, now_ns: int) -> None:
-        self._area, self._area_ns = area, now_ns
-
-    def _fresh(self, now_ns: int) -> perception_pb2.WalkableArea | None:
-        if self._area is None or now_ns - self._area_ns > FRESH_S * NS:
-            return None
-        return self._area
-
-    def road_warning(self, now_ns: int, at_known_crossing: bool) -> Utterance | None:
+    def road_warning(
+        self, area: perception_pb2.WalkableArea | None, now_ns: int, at_known_crossing: bool
+    ) -> Utterance | None:
         """ "road ahead" when it is due now, else None."""
-        a = self._fresh(now_ns)
-        if a is None or a.road_ahead_range_m <= 0:
+        if area is None or area.road_ahead_range_m <= 0:
             if self._road_gone_ns is None:
                 self._road_gone_ns = now_ns
             if now_ns - self._road_gone_ns >= ROAD_REARM_S * NS:
                 self._said = False
             return None
         self._road_gone_ns = None
-        road_m = a.road_ahead_range_m
-        zebra = a.crossing_in_view and abs(a.crossing_range_m - road_m) <= CROSSING_SAME_M
-        if self._said or road_m > ROAD_WARN_M or not a.on_pedestrian_surface or zebra or at_known_crossing:
+        road_m = area.road_ahead_range_m
+        zebra = area.crossing_in_view and abs(area.crossing_range_m - road_m) <= CROSSING_SAME_M
+        if self._said or road_m > ROAD_WARN_M or not area.on_pedestrian_surface or zebra or at_known_crossing:
             return None
         self._said = True
         urgent = road_m <= ROAD_URGENT_M
@@ -71,10 +63,10 @@ class WalkableGuide:
             distance_m=road_m,
         )
 
-    def beacon_correction_deg(self, now_ns: int, at_known_crossing: bool) -> float:
-        """What to add to the beacon's azimuth to keep it on the walkable surface; 0 when nothing is to be added."""
-        a = self._fresh(now_ns)
-        if a is None or at_known_crossing or not a.on_pedestrian_surface:
-            return 0.0
-        c = a.correction_bearing_deg
-        return c if abs(c) <= MAX_CORRECTION_DEG else 0.0
+
+def beacon_correction_deg(area: perception_pb2.WalkableArea | None, at_known_crossing: bool) -> float:
+    """What to add to the beacon's azimuth to keep it on the walkable surface; 0 when nothing is to be added."""
+    if area is None or at_known_crossing or not area.on_pedestrian_surface:
+        return 0.0
+    c = area.correction_bearing_deg
+    return c if abs(c) <= MAX_CORRECTION_DEG else 0.0
