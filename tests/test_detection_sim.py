@@ -1,8 +1,10 @@
-"""Detection on the simulator's renders: on a walk past only static things, nothing is said to move."""
+"""Detection on the simulator's renders: on a walk past only static things, nothing is said to move; a person
+walking head-on is said to come toward the walker while still beyond depth's grid."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import pytest
 
@@ -11,24 +13,27 @@ from services.detection.pipeline import Config, Perception
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 from tests.helpers import needs_shared
-from wayfinder.msgs import navigation_pb2, sensors_pb2
+from wayfinder.msgs import navigation_pb2, perception_pb2, sensors_pb2
 
 pytestmark = [pytest.mark.unit, needs_shared("osm/monaco.osm.pbf")]
 
 FRAME_S, STEP_S = 1 / 15, 0.01
 
 
-def test_no_mover_is_published_on_a_walk_past_static_obstacles():
-    sim = Simulation(scenarios.load("straight_sidewalk"), RigConfig(width_px=320, height_px=240, labels=False))
+def walk(scenario: scenarios.Scenario, frames: int) -> Iterator[tuple[Simulation, perception_pb2.ObstacleList]]:
+    """The walker walks on without cues; each frame, what detection publishes (depth running beside it)."""
+    sim = Simulation(scenario, RigConfig(width_px=320, height_px=240, labels=False))
     depth, perception = Pipeline(DepthConfig()), Perception(Config(), detector=None)
-    published = 0
     try:
-        for _ in range(150):  # 10 s of walking, at 15 frames a second
+        for _ in range(frames):
             w = sim.walker
             x0, y0 = w.x_m, w.y_m
             for _ in range(round(FRAME_S / STEP_S)):
-                w.step(sim.world, sim.world.things, sim.t_s, STEP_S)
                 sim.t_s += STEP_S
+                for thing in sim.world.things:
+                    thing.advance(sim.t_s, (w.x_m, w.y_m), STEP_S)
+                w.step(sim.world, sim.world.things, sim.t_s, STEP_S)
+            sim.scene.move(sim.world.things, sim.t_s)
             t = int(sim.t_s * 1e9)
             pose = navigation_pb2.Pose(
                 speed_mps=math.hypot(w.x_m - x0, w.y_m - y0) / FRAME_S,
@@ -44,7 +49,32 @@ def test_no_mover_is_published_on_a_walk_past_static_obstacles():
             obstacles.header.stamp_ns = t
             perception.depth_obstacles(obstacles)
             perception.track(perception.stereo(pair))
-            published += len(perception.obstacles(t).obstacles)
+            yield sim, perception.obstacles(t)
     finally:
         sim.close()
+
+
+def test_no_mover_is_published_on_a_walk_past_static_obstacles():
+    published = sum(len(out.obstacles) for _, out in walk(scenarios.load("straight_sidewalk"), 150))  # 10 s
     assert published == 0
+
+
+def test_a_person_walking_head_on_is_told_coming_at_the_walker_beyond_depths_grid():
+    data = scenarios.load("straight_sidewalk").model_dump()
+    person = {"kind": "pedestrian", "along_m": 16.0, "offset_m": 0.0, "velocity_mps": [-1.4, 0.0], "travel_m": 20}
+    data.update(obstacles=[], agents=[person])  # looking at a phone: it does not step aside
+    first_told_m = None
+    for sim, out in walk(scenarios.Scenario.model_validate(data), 75):  # 5 s: they meet after 5.7 s
+        head, thing = sim.head(), sim.world.things[0]
+        range_m = math.hypot(thing.x_m - head.x_m, thing.y_m - head.y_m)
+        coming = [o for o in out.obstacles if o.moving and o.approaching and o.closest_distance_m < 1.0]
+        if coming and first_told_m is None:
+            first_told_m = range_m
+            told = coming[0]
+            assert told.range_m == pytest.approx(range_m, abs=1.0)
+            assert abs(told.bearing_deg) < 10
+            # Its own motion over ground, not the walker's: about 1.4 m/s toward the camera.
+            assert told.ground_velocity_z_mps == pytest.approx(-1.4, abs=0.6)
+    # Depth's grid reaches 4 m, 1.5 s before contact at the 2.4 m/s they close at (and tells what is there, not
+    # that it comes); told as coming 2 s or more before.
+    assert first_told_m is not None and first_told_m >= 5.3

@@ -294,3 +294,31 @@ def test_turning_the_corner_to_the_kerb_is_no_look_both_ways():
     said = spoken(walk(16.0, g, lambda t: [], route=lambda t: at_crossing(head(t), 180.0), speed_mps=walking))
     (seen_s,) = [t for t, text in said if text == "no vehicle seen"]
     assert seen_s >= 11.0, said  # stood still at 5 s; looked 45 deg right at 8.6 s, 45 deg left at 11.06 s
+
+
+def head_on(t_ns: int, right_m: float, z0_m: float = 9.0, closing_mps: float = 2.4) -> P.Obstacle:
+    """Someone coming straight along the user's way, `right_m` right of their line, closing at `closing_mps`."""
+    z = z0_m - closing_mps * t_ns / S
+    return P.Obstacle(
+        id=4_000_001,
+        obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION,
+        label="moving object",
+        bearing_deg=math.degrees(math.atan2(right_m, z)),
+        range_m=math.hypot(right_m, z),
+        height_band=P.HEIGHT_BAND_BODY,
+        moving=True,
+        approaching=True,
+        closest_approach_s=z / closing_mps,
+        closest_distance_m=abs(right_m),
+        ground_velocity_z_mps=-(closing_mps - 1.0),
+        velocity_z_mps=-closing_mps,
+    )
+
+
+@pytest.mark.parametrize(("right_m", "step"), [(0.0, "right"), (0.5, "left"), (-0.5, "right")])
+def test_someone_coming_head_on_along_the_way_is_told_with_which_way_to_step_not_to_wait(right_m, step):
+    """A person looking at their phone walks at the user: waiting is being walked into. Before, "obstacle
+    approaching ahead, wait", and the user stopped in their way. Straight on, the user passes on the profile's side
+    (right); a little to one side, on the other."""
+    told = {text for _, text in spoken(walk(2.0, Guidance(), lambda t: [head_on(t, right_m)])) if "approaching" in text}
+    assert told == {f"obstacle approaching ahead, step {step}"}

@@ -251,6 +251,28 @@ def test_walker_stops_on_urgent_vehicle_warning_and_sidesteps_frontal_ones(strai
 
 
 @needs_shared("osm/monaco.osm.pbf")
+def test_told_to_step_right_the_walker_side_steps_at_once_and_keeps_walking(straight):
+    """Someone coming head-on at 2.4 m/s closing, told 2 s before: the walker is 0.8 m to the right 1.5 s later,
+    where an edge round an obstacle at 0.2 m/s would have gone a third of that; "step" is no step down."""
+    world = build(with_obstacles(straight, []))
+    told = audio_pb2.Cue(
+        kind=audio_pb2.CUE_KIND_SPEECH,
+        priority=audio_pb2.CUE_PRIORITY_URGENT,
+        text="obstacle approaching ahead, step right",
+        reason="obstacle ahead 4.8 m, approaching, collision in 2.0 s, urgent, range from camera",
+        azimuth_deg=3,
+        distance_m=4.8,
+    )
+    free, _ = run_walker(world, seconds=2.5)
+    stepped, _ = run_walker(world, [(1.0, told)], seconds=2.5)
+    walk = world.walk
+    along = walk.project(stepped.x_m, stepped.y_m)
+    lateral = float((np.array([stepped.x_m, stepped.y_m]) - np.array(walk.point(along))) @ walk.frame_at(along)[1])
+    assert lateral > 0.7
+    assert stepped.distance_m > free.distance_m - 1.0  # no cane probe at 0.2 m/s, no stop
+
+
+@needs_shared("osm/monaco.osm.pbf")
 def test_walker_turns_back_on_the_beacon_but_not_off_the_sidewalk(straight):
     world = build(with_obstacles(straight, []))
     start = walker.start(world)

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from services.detection.coco_hazards import COCO_HAZARDS, reported
+from services.detection.corridor import CorridorConfig, nearest_in_corridor, strip_bounds
 from services.detection.detector import Detection, Detector
 from services.detection.ground_tracks import (
     Fix,
@@ -41,7 +42,7 @@ from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb
 
 BGR8 = image_pb2.PIXEL_FORMAT_BGR8
 # Ids of class-agnostic tracks start here, so they never meet the detector's: depth's obstacles, moving regions.
-DEPTH_ID0, MOTION_ID0, FAR_ID0 = 1_000_000, 2_000_000, 3_000_000
+DEPTH_ID0, MOTION_ID0, FAR_ID0, CORRIDOR_ID0 = 1_000_000, 2_000_000, 3_000_000, 4_000_000
 DEFAULT_F_B_PX_M = 208.0 * STEREO_BASELINE_M  # the simulator's 320x240 camera, 60 degrees vertical
 NO_BASELINE_SIGMA_M = 0.3  # an RGB-D range: a D435's error at a few metres
 SAME_OBJECT_M = 1.5
@@ -72,6 +73,9 @@ class Config:
     # height above it (as depth's first guess) and the pitch above.
     still_movers: bool = True
     camera_height_m: float = 1.7
+    # The nearest thing in the walking corridor beyond depth's grid, from a stereo pair (corridor.py): a person
+    # walking head-on is known to move seconds before the grid reaches them.
+    corridor: bool = True
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,7 @@ class Seen:
     f_b_px_m: float  # the camera's focal length x baseline; 0 for a mono camera
     moving: Sequence[Fix] = ()  # seed 004's moving regions that have a range
     far: Sequence[Fix] = ()  # far movers seen while standing, ranged on the ground
+    corridor: Sequence[Fix] = ()  # the nearest thing in the walking corridor beyond depth's grid
 
 
 @dataclass
@@ -106,6 +111,8 @@ class Perception:
         self.depth_tracks = PointTracker(self.odometry)
         self.motion_tracks = PointTracker(self.odometry)
         self.far_tracks = PointTracker(self.odometry, moves_by_fix=True)
+        self.corridor_tracks = PointTracker(self.odometry, moves_by_fix=True)
+        self._corridor = CorridorConfig()
         self._motion_path: MotionPath | None = None
         self._still = StillMovers()
         self._level_ground = GroundPlane.level(config.camera_height_m, config.mount_pitch_deg)  # the far movers'
@@ -149,13 +156,22 @@ class Perception:
         ranger = self._rangers.get(key) or self._rangers.setdefault(
             key, StereoRanger(k, disparity_range(k.fx, k.baseline_m, self.config.nearest_m))
         )
-        return self._measure(
+        seen = self._measure(
             left,
             k,
             pair.header.stamp_ns,
             lambda box: ranger.forward_m(box, left, right),
             lambda box: ranger.nearest(box, left, right),
         )
+        if not self.config.corridor:
+            return seen
+        bounds = strip_bounds(k, left.shape[1], left.shape[0], self._level_ground, self._corridor)
+        disparity = ranger.fine_disparity_in(bounds, left, right)
+        fix = nearest_in_corridor(disparity, bounds, k, self._level_ground, self._corridor)
+        if fix is None:
+            return seen
+        sigma_m = self._sigma_m(fix.range_m, k)
+        return replace(seen, corridor=[Fix(fix.bearing_deg, fix.range_m, seen.stamp_ns, sigma_m)])
 
     def rgbd(self, frame: image_pb2.DepthFrame) -> Seen:
         color = image_array(frame.color, BGR8)
@@ -274,6 +290,8 @@ class Perception:
             self.motion_tracks.step(seen.moving, seen.stamp_ns)
         if self.config.still_movers:
             self.far_tracks.step(seen.far, seen.stamp_ns)
+        if self.config.corridor:
+            self.corridor_tracks.step(seen.corridor, seen.stamp_ns)
         tracks = self.sort.step([(b.x0_px, b.y0_px, b.x1_px, b.y1_px) for b in seen.boxes])
         alive = set()
         for t in tracks:
@@ -323,12 +341,14 @@ class Perception:
         moving = [t for t in self.motion_tracks.tracks if t.moving and stamp_ns - t.last_ns <= FRESH_NS]
         for t in moving:
             self._class_agnostic(out, t, MOTION_ID0, stamp_ns)
-        for t in self.far_tracks.tracks:
-            if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
-                self._class_agnostic(out, t, FAR_ID0, stamp_ns)
-        for t in self.depth_tracks.tracks:
-            if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
-                self._class_agnostic(out, t, DEPTH_ID0, stamp_ns)
+        for tracker, id0 in (
+            (self.far_tracks, FAR_ID0),
+            (self.corridor_tracks, CORRIDOR_ID0),
+            (self.depth_tracks, DEPTH_ID0),
+        ):
+            for t in tracker.tracks:
+                if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
+                    self._class_agnostic(out, t, id0, stamp_ns)
         return out
 
     def _class_agnostic(self, out: perception_pb2.ObstacleList, t: GroundTrack, id0: int, stamp_ns: int) -> None:
@@ -344,6 +364,7 @@ class Perception:
         )
         o.seen_by.append(perception_pb2.SENSOR_KIND_STEREO)
         self._fill_motion(o, t.filter, stamp_ns)
+        o.moving = True  # by its track's own test (published only then), which for some paths is looser than 99 %
 
     def _fill_motion(self, o: perception_pb2.Obstacle, f: GroundFilter, stamp_ns: int) -> None:
         rel = relative(self.odometry, f, stamp_ns)

@@ -69,6 +69,9 @@ class Profile(BaseModel):
     # mover_warn_s is urgent at any range: a car at 10 m/s must be told 3 s or more before it arrives.
     mover_warn_s: float = Field(5.0, ge=1, le=15)
     mover_pass_m: float = Field(1.5, gt=0, le=5)
+    # Someone coming head-on along the user's way is passed on this side ("step right"), unless they come on it:
+    # where traffic drives on the right, people keep right too.
+    pass_side: Literal["left", "right"] = "right"
     # At a crossing's kerb, "no vehicle seen" once this long has passed with no vehicle approaching, the head having
     # looked both ways within it (the scan).
     crossing_scan_s: float = Field(6.0, ge=2, le=30)

@@ -249,7 +249,8 @@ class Guidance:
                 where = Placed(where.bin, side)
             if not self._speech.changed(h.track_id, hazard_place(h, where)):
                 continue
-            return hazard_utterance(h, where, self._speech.new_urgent(h, hazard_text(h, where.side), now_ns))
+            text = hazard_text(h, where.side, side is not None, self.profile.pass_side)
+            return hazard_utterance(h, where, text, self._speech.new_urgent(h, text, now_ns))
         return None
 
     def _fresh_walkable(self, now_ns: int) -> perception_pb2.WalkableArea | None:

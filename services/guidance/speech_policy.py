@@ -13,6 +13,7 @@ answers, navigation, then non-urgent hazards (which also beep); by cue priority,
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -27,6 +28,7 @@ SPEECH_DEADLINE_MS = 3000
 NAVIGATION_PHRASE_TTL_S = 6.0
 URGENT_GAP_S = 1.0  # about as long as "urgent vehicle ahead" takes to say
 HISTORY_LENGTH = 20
+HEAD_ON_M = 0.3  # a mover this near the user's line comes straight at them: passed on the profile's side
 
 _WORDS = {
     perception_pb2.OBSTACLE_CLASS_VEHICLE: "vehicle",
@@ -98,12 +100,23 @@ def turn_words(relative_deg: float) -> str:
     return "straight on" if a < 20 else f"bear {side}" if a < 60 else f"turn {side}" if a < 150 else "turn around"
 
 
-def hazard_text(h: Hazard, side: str) -> str:
+def hazard_text(h: Hazard, side: str, at_crossing: bool = False, pass_side: str = "right") -> str:
     if h.urgent and h.ttc_s is not None and h.closest_s is not None:
         # A mover on a collision course: where it comes from and what to do; never "safe" when it has gone.
+        if side == "ahead" and not at_crossing:
+            # Coming along the user's own way, as a person looking at their phone: waiting is being walked into.
+            return f"{hazard_word(h)} approaching ahead, step {step_side(h, pass_side)}"
         return f"{hazard_word(h)} approaching {'ahead' if side == 'ahead' else f'from the {side}'}, wait"
     where = "ahead" if side == "ahead" else f"on the {side}"
     return f"urgent {hazard_word(h)} {where}" if h.urgent else f"{hazard_word(h)} {where}, {metres(h.range_m)}"
+
+
+def step_side(h: Hazard, pass_side: str) -> str:
+    """Away from the side a head-on mover comes on; `pass_side` when it comes straight at the user."""
+    lateral_m = h.range_m * math.sin(math.radians(h.bearing_deg))
+    if abs(lateral_m) < HEAD_ON_M:
+        return pass_side
+    return "left" if lateral_m > 0 else "right"
 
 
 def waypoint_text(state: navigation_pb2.GuidanceState) -> str:
@@ -159,10 +172,11 @@ def hazard_place(h: Hazard, where: Placed) -> tuple[object, ...]:
     return (None if h.urgent else where.bin, where.side, h.urgent)
 
 
-def hazard_utterance(h: Hazard, where: Placed, immediate: bool) -> Utterance:
-    """Seed 004's phrase, stereo-encoded by side (left ear, right ear, both for ahead)."""
+def hazard_utterance(h: Hazard, where: Placed, text: str, immediate: bool) -> Utterance:
+    """Seed 004's phrase (`text`, from hazard_text), stereo-encoded by side (left ear, right ear, both for
+    ahead)."""
     return Utterance(
-        hazard_text(h, where.side),
+        text,
         describe(h, where.side),
         audio_pb2.CUE_PRIORITY_URGENT if h.urgent else audio_pb2.CUE_PRIORITY_WARNING,
         Category.URGENT_HAZARD if h.urgent else Category.HAZARD,

@@ -42,6 +42,9 @@ HAND_REACH_M, HAND_PAST_M, HAND_UP_S = 0.8, 1.0, 10.0
 # What the raised forearm finds hanging this high the walker ducks under, and stays ducked while it is this near.
 DUCKED_HEIGHT_M, DUCK_NEAR_M = 1.4, 1.0
 CAREFUL_S, CAREFUL_SPEED_MPS = 3.0, 0.2  # sideways step on an urgent frontal warning
+# Told to "step left" or "right" (someone coming head-on), it side-steps that far at once, facing on, the way one
+# makes room in a corridor: a cane user edging round at 0.2 m/s would still be in the way 3 s later.
+SIDESTEP_M, SIDESTEP_MPS = 0.8, 0.6
 # After probing a warned drop, repeats of the warning are not probed again for this long, and the walker steps
 # down it on purpose (no fall) while the warning is this fresh.
 DROP_CHECKED_S = 6.0
@@ -122,6 +125,7 @@ class Walker:
     _clear_heard_s: float = -math.inf
     _stepped_down: bool = False
     _hurry: bool = False
+    _sidestep_to_m: float | None = None  # the detour offset a side-step is moving to
 
     # -- cues -------------------------------------------------------------------------------------
     def hear(self, cue: audio_pb2.Cue, t_s: float, world: World) -> None:
@@ -138,7 +142,8 @@ class Walker:
             self._clear_heard_s = t_s
             return
         wait = all(k in said for k in WAIT_KEYS)
-        if wait or (cue.priority >= audio_pb2.CUE_PRIORITY_URGENT and names(words, VEHICLE_WORDS)):
+        told_step = re.search(r"\bstep (left|right)\b", said)  # what to do, not a step down: side-steps
+        if wait or (cue.priority >= audio_pb2.CUE_PRIORITY_URGENT and names(words, VEHICLE_WORDS) and not told_step):
             self._vehicle(t_s, world)
             return
         if self.crossing in ("scan", "wait"):
@@ -149,7 +154,7 @@ class Walker:
             self._hand_up_until_m = max(self._hand_up_until_m, self.distance_m + cue.distance_m + HAND_PAST_M)
         if cue.priority < audio_pb2.CUE_PRIORITY_URGENT:
             return  # lateral and normal warnings: a reference to walk by, not a reason to stop
-        if any(w in words for w in DROP_WORDS):
+        if not told_step and any(w in words for w in DROP_WORDS):
             if t_s > self._drop_warned_at_s + DROP_CHECKED_S:  # probed a moment ago: the cane knows where it is
                 self._careful_until_s = t_s + CAREFUL_S  # probe with the cane and step down, not round
             self._drop_warned_at_s = t_s
@@ -160,7 +165,9 @@ class Walker:
             self._heard[what] = t_s
             along = world.walk.project(self.x_m, self.y_m)
             until = along + max(cue.distance_m, 1.0) + 1.0
-            if along > self._offset_until_m:  # a warning repeated during a detour extends it (up to a limit)
+            if told_step and self._sidestep_to_m is None and along > self._offset_until_m:
+                self._sidestep(world, along, 1.0 if told_step.group(1) == "right" else -1.0, until)
+            elif along > self._offset_until_m:  # a warning repeated during a detour extends it (up to a limit)
                 away = -1.0 if cue.azimuth_deg > 0 else 1.0
                 ahead = along + max(cue.distance_m, 0.5)
                 base, right = np.array(world.walk.point(ahead)), world.walk.frame_at(ahead)[1]
@@ -238,6 +245,16 @@ class Walker:
     def _hand_up(self, t_s: float) -> bool:
         return t_s < self._hand_up_until_s and self.distance_m < self._hand_up_until_m
 
+    def _sidestep(self, world: World, along: float, sign: float, until_along_m: float) -> None:
+        """Side-step to `sign`'s side (positive: right), or to the other if that side has no room."""
+        here, right = np.array(world.walk.point(along)), world.walk.frame_at(along)[1]
+        for offset in (self.offset_m + sign * SIDESTEP_M, self.offset_m - sign * SIDESTEP_M):
+            if world.surface(*(here + right * offset)) in PEDESTRIAN_SURFACES:
+                self._sidestep_to_m = offset
+                self._detour(offset, until_along_m)
+                self._detour_from_m = along
+                return
+
     def _detour(self, offset_m: float, until_along_m: float) -> None:
         self.offset_m = offset_m
         self._offset_until_m = max(self._offset_until_m, until_along_m)
@@ -261,6 +278,16 @@ class Walker:
             events.append(WalkerEvent("cane", touched))
         self._last_cane = touched
         here, right_here = np.array(walk.point(along)), walk.frame_at(along)[1]
+        if self._sidestep_to_m is not None and self.crossing not in ("scan", "wait"):
+            lateral = float((np.array([self.x_m, self.y_m]) - here) @ right_here)
+            gap = self._sidestep_to_m - lateral
+            if abs(gap) > 0.05:
+                move = math.copysign(min(abs(gap), SIDESTEP_MPS * dt_s), gap)
+                self.x_m, self.y_m = self.x_m + right_here[0] * move, self.y_m + right_here[1] * move
+                self.speed_mps, self.yaw_rate_dps = abs(move) / dt_s, 0.0
+                self.distance_m += abs(move)
+                return events + self._contacts(world, things, t_s)
+            self._sidestep_to_m = None
         # Still moving sideways into a detour: shorter aim, slower steps, as a cane user edges round.
         edging = abs(float((np.array([self.x_m, self.y_m]) - here) @ right_here) - self.offset_m) > 0.1
         lookahead = DETOUR_LOOKAHEAD_M if edging else LOOKAHEAD_M

@@ -20,6 +20,7 @@ position_warn_m: 10.0         # say so when the position is worse than this
 crossing_announce_m: 10.0     # announce a crossing this far before it (plus the position's accuracy)
 mover_warn_s: 5.0             # a mover passing nearer than mover_pass_m sooner than this is urgent, at any range
 mover_pass_m: 1.5
+pass_side: right              # someone coming head-on is passed on this side, unless they come on it
 crossing_scan_s: 6.0          # at a crossing's kerb: "no vehicle seen" after this long with none approaching
 bearing_hysteresis_deg: 5.0   # a hazard leaves its bin only this far past an edge ...
 range_hysteresis_m: 0.25
