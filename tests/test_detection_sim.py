@@ -20,8 +20,11 @@ pytestmark = [pytest.mark.unit, needs_shared("osm/monaco.osm.pbf")]
 FRAME_S, STEP_S = 1 / 15, 0.01
 
 
-def walk(scenario: scenarios.Scenario, frames: int) -> Iterator[tuple[Simulation, perception_pb2.ObstacleList]]:
-    """The walker walks on without cues; each frame, what detection publishes (depth running beside it)."""
+def walk(
+    scenario: scenarios.Scenario, frames: int, course_error_deg: float = 0.0
+) -> Iterator[tuple[Simulation, perception_pb2.ObstacleList]]:
+    """The walker walks on without cues; each frame, what detection publishes (depth running beside it), with the
+    walker's course from localization off by `course_error_deg`."""
     sim = Simulation(scenario, RigConfig(width_px=320, height_px=240, labels=False))
     depth, perception = Pipeline(DepthConfig()), Perception(Config(), detector=None)
     try:
@@ -37,7 +40,7 @@ def walk(scenario: scenarios.Scenario, frames: int) -> Iterator[tuple[Simulation
             t = int(sim.t_s * 1e9)
             pose = navigation_pb2.Pose(
                 speed_mps=math.hypot(w.x_m - x0, w.y_m - y0) / FRAME_S,
-                heading_deg=math.degrees(math.atan2(w.x_m - x0, w.y_m - y0)),
+                heading_deg=math.degrees(math.atan2(w.x_m - x0, w.y_m - y0)) + course_error_deg,
             )
             heading = sensors_pb2.Heading(heading_deg=w.heading_deg + w.head_yaw_deg)
             pose.header.stamp_ns = heading.header.stamp_ns = t
@@ -54,8 +57,12 @@ def walk(scenario: scenarios.Scenario, frames: int) -> Iterator[tuple[Simulation
         sim.close()
 
 
-def test_no_mover_is_published_on_a_walk_past_static_obstacles():
-    published = sum(len(out.obstacles) for _, out in walk(scenarios.load("straight_sidewalk"), 150))  # 10 s
+@pytest.mark.parametrize("course_error_deg", [0.0, 30.0])
+def test_no_mover_is_published_on_a_walk_past_static_obstacles(course_error_deg):
+    """Also with localization's course 30 degrees off (issue 16: spells of 30-45 degrees while turning): a static
+    thing ahead then seems to drift sideways at half the walking speed, which is no reason to call it moving."""
+    scenario = scenarios.load("straight_sidewalk")
+    published = sum(len(out.obstacles) for _, out in walk(scenario, 150, course_error_deg))  # 10 s
     assert published == 0
 
 

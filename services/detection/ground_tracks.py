@@ -218,6 +218,14 @@ def relative(odo: Odometry, f: GroundFilter, stamp_ns: int) -> Relative:
     )
 
 
+def toward_walker_mps(odo: Odometry, f: GroundFilter, stamp_ns: int) -> float:
+    """The object's own speed over the ground toward the walker: its velocity along the line from it to them."""
+    x, _ = f.predicted(stamp_ns)
+    wx, wy = odo.position_at(stamp_ns)
+    px, py = x[0] - wx, x[1] - wy
+    return -(px * x[2] + py * x[3]) / max(math.hypot(px, py), 1e-6)
+
+
 @dataclass(frozen=True)
 class Fix:
     """One class-agnostic measurement: where the camera saw something, and when."""

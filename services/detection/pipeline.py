@@ -21,6 +21,7 @@ from services.detection.coco_hazards import COCO_HAZARDS, reported
 from services.detection.corridor import CorridorConfig, nearest_in_corridor, strip_bounds
 from services.detection.detector import Detection, Detector
 from services.detection.ground_tracks import (
+    MOVING_MPS,
     Fix,
     GroundFilter,
     GroundTrack,
@@ -28,6 +29,7 @@ from services.detection.ground_tracks import (
     PointTracker,
     range_sigma_m,
     relative,
+    toward_walker_mps,
 )
 from services.detection.motion import Ego, MotionConfig, MotionPath, rotation_homography
 from services.detection.ranging import Placed, StereoRanger, depth_from_image, place
@@ -341,12 +343,19 @@ class Perception:
         moving = [t for t in self.motion_tracks.tracks if t.moving and stamp_ns - t.last_ns <= FRESH_NS]
         for t in moving:
             self._class_agnostic(out, t, MOTION_ID0, stamp_ns)
-        for tracker, id0 in (
-            (self.far_tracks, FAR_ID0),
-            (self.corridor_tracks, CORRIDOR_ID0),
-            (self.depth_tracks, DEPTH_ID0),
+        # The corridor's tracks only while they come at the walker over the ground: it is there for what comes
+        # head-on, and a static thing ahead, placed with the walker's own motion from localization (its course off
+        # by tens of degrees at times), drifts sideways or along at walking speed (a "mover" in 13 % of the frames of
+        # straight_sidewalk, with nothing moving there).
+        coming = [
+            t for t in self.corridor_tracks.tracks if toward_walker_mps(self.odometry, t.filter, stamp_ns) > MOVING_MPS
+        ]
+        for tracks, id0 in (
+            (self.far_tracks.tracks, FAR_ID0),
+            (coming, CORRIDOR_ID0),
+            (self.depth_tracks.tracks, DEPTH_ID0),
         ):
-            for t in tracker.tracks:
+            for t in tracks:
                 if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
                     self._class_agnostic(out, t, id0, stamp_ns)
         return out
