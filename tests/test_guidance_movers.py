@@ -322,3 +322,17 @@ def test_someone_coming_head_on_along_the_way_is_told_with_which_way_to_step_not
     (right); a little to one side, on the other."""
     told = {text for _, text in spoken(walk(2.0, Guidance(), lambda t: [head_on(t, right_m)])) if "approaching" in text}
     assert told == {f"obstacle approaching ahead, step {step}"}
+
+
+def test_with_a_wall_within_reach_on_the_side_to_step_to_the_user_is_told_the_other():
+    """Straight on, the profile's side is right; a wall 0.9 m off to the right leaves no room there."""
+    wall = P.Obstacle(
+        id=7,
+        obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION,
+        bearing_deg=60.0,
+        range_m=0.9,
+        height_band=P.HEIGHT_BAND_BODY,
+    )
+    cues = walk(2.0, Guidance(), lambda t: [head_on(t, 0.0), wall])
+    told = {text for _, text in spoken(cues) if "approaching" in text}
+    assert told == {"obstacle approaching ahead, step left"}

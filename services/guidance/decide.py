@@ -29,6 +29,7 @@ from services.guidance.speech_policy import (
     hazard_utterance,
     metres,
     navigation,
+    step_side,
     waypoint_text,
 )
 from services.guidance.walkable import WalkableGuide, beacon_correction_deg
@@ -249,7 +250,8 @@ class Guidance:
                 where = Placed(where.bin, side)
             if not self._speech.changed(h.track_id, hazard_place(h, where)):
                 continue
-            text = hazard_text(h, where.side, side is not None, self.profile.pass_side)
+            step_to = None if side is not None else step_side(h, self.profile.pass_side, hazards)
+            text = hazard_text(h, where.side, step_to)
             return hazard_utterance(h, where, text, self._speech.new_urgent(h, text, now_ns))
         return None
 

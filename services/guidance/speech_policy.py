@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from services.guidance.commands import Category, Controls, Profile
@@ -29,6 +30,8 @@ NAVIGATION_PHRASE_TTL_S = 6.0
 URGENT_GAP_S = 1.0  # about as long as "urgent vehicle ahead" takes to say
 HISTORY_LENGTH = 20
 HEAD_ON_M = 0.3  # a mover this near the user's line comes straight at them: passed on the profile's side
+# What stands this near, this far round to a side, leaves no room to step to there (a drop-off: a little farther).
+BESIDE_DEG, BESIDE_M, BESIDE_DROP_M = (20.0, 120.0), 1.2, 2.0
 
 _WORDS = {
     perception_pb2.OBSTACLE_CLASS_VEHICLE: "vehicle",
@@ -100,23 +103,33 @@ def turn_words(relative_deg: float) -> str:
     return "straight on" if a < 20 else f"bear {side}" if a < 60 else f"turn {side}" if a < 150 else "turn around"
 
 
-def hazard_text(h: Hazard, side: str, at_crossing: bool = False, pass_side: str = "right") -> str:
+def hazard_text(h: Hazard, side: str, step_to: str | None = None) -> str:
+    """`step_to`: the side to step to from a mover coming head-on (None at a crossing's kerb: there one waits)."""
     if h.urgent and h.ttc_s is not None and h.closest_s is not None:
         # A mover on a collision course: where it comes from and what to do; never "safe" when it has gone.
-        if side == "ahead" and not at_crossing:
+        if side == "ahead" and step_to is not None:
             # Coming along the user's own way, as a person looking at their phone: waiting is being walked into.
-            return f"{hazard_word(h)} approaching ahead, step {step_side(h, pass_side)}"
+            return f"{hazard_word(h)} approaching ahead, step {step_to}"
         return f"{hazard_word(h)} approaching {'ahead' if side == 'ahead' else f'from the {side}'}, wait"
     where = "ahead" if side == "ahead" else f"on the {side}"
     return f"urgent {hazard_word(h)} {where}" if h.urgent else f"{hazard_word(h)} {where}, {metres(h.range_m)}"
 
 
-def step_side(h: Hazard, pass_side: str) -> str:
-    """Away from the side a head-on mover comes on; `pass_side` when it comes straight at the user."""
+def step_side(h: Hazard, pass_side: str, others: Sequence[Hazard]) -> str:
+    """Away from the side a head-on mover comes on, `pass_side` when it comes straight at the user; the other side
+    when something stands within reach on that one (a wall, a bin, the kerb's drop) and not on the other."""
     lateral_m = h.range_m * math.sin(math.radians(h.bearing_deg))
-    if abs(lateral_m) < HEAD_ON_M:
-        return pass_side
-    return "left" if lateral_m > 0 else "right"
+    first = pass_side if abs(lateral_m) < HEAD_ON_M else "left" if lateral_m > 0 else "right"
+    other = "left" if first == "right" else "right"
+    blocked = {side for side in ("left", "right") for o in others if o.track_id != h.track_id and _beside(o, side)}
+    return other if first in blocked and other not in blocked else first
+
+
+def _beside(h: Hazard, side: str) -> bool:
+    sign = 1.0 if side == "right" else -1.0
+    return BESIDE_DEG[0] <= sign * h.bearing_deg <= BESIDE_DEG[1] and h.range_m <= (
+        BESIDE_DROP_M if h.drop else BESIDE_M
+    )
 
 
 def waypoint_text(state: navigation_pb2.GuidanceState) -> str:
