@@ -19,7 +19,7 @@ from bench import detector_camvid, guidance_audio, motion_path
 from bench.common import percentiles_ms, write_results
 from bench.depth import pairs
 from bench.depth_real import motorcycle
-from services.detection.corridor import CorridorConfig, nearest_in_corridor, strip_bounds
+from services.detection.corridor import CorridorConfig, groups_in_corridor, strip_bounds
 from services.detection.ranging import StereoRanger
 from services.detection.sort import Sort
 from wayfinder.domain.ground_plane import GroundPlane
@@ -49,7 +49,7 @@ def sort_step(tracks: int) -> dict:
 
 
 def corridor_fix(frames: int = CORRIDOR_FRAMES) -> dict:
-    """The corridor's fix (both matches of its strip and the nearest group) per 320x240 simulator pair."""
+    """The corridor's fixes (both matches of its strip and its groups) per 320x240 simulator pair."""
     plane, c = GroundPlane.level(1.7, 20.0), CorridorConfig()
     ms = []
     for pair in pairs(320, 240, frames):
@@ -59,7 +59,7 @@ def corridor_fix(frames: int = CORRIDOR_FRAMES) -> dict:
         ranger = StereoRanger(ki, disparity_range(ki.fx, ki.baseline_m, 0.5))
         t0 = time.perf_counter()
         bounds = strip_bounds(ki, 320, 240, plane, c)
-        nearest_in_corridor(ranger.fine_disparity_in(bounds, left, right), bounds, ki, plane, c)
+        groups_in_corridor(ranger.fine_disparity_in(bounds, left, right), bounds, ki, plane, c)
         ms.append((time.perf_counter() - t0) * 1e3)
     return percentiles_ms(ms[2:])
 

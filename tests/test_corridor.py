@@ -1,4 +1,4 @@
-"""The walking corridor beyond depth's grid (services/detection/corridor.py): the nearest thing standing in it, from
+"""The walking corridor beyond depth's grid (services/detection/corridor.py): what stands in it, nearest first, from
 a disparity image, and the half-pixel-shifted match that keeps SGBM from locking its range to whole pixels."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from services.detection.corridor import CorridorConfig, nearest_in_corridor, strip_bounds
+from services.detection.corridor import CorridorConfig, groups_in_corridor, strip_bounds
 from services.detection.ranging import StereoRanger
 from wayfinder.domain.ground_plane import GroundPlane
 from wayfinder.domain.stereo import Intrinsics
@@ -45,9 +45,14 @@ def disparity_of(things: list[tuple[float, float, float, float]]) -> np.ndarray:
     return disp
 
 
-def fix_of(disp: np.ndarray):
+def groups_of(disp: np.ndarray):
     x0, y0, x1, y1 = bounds = strip_bounds(K, W, H, PLANE, C)
-    return nearest_in_corridor(disp[y0:y1, x0:x1], bounds, K, PLANE, C)
+    return groups_in_corridor(disp[y0:y1, x0:x1], bounds, K, PLANE, C)
+
+
+def fix_of(disp: np.ndarray):
+    """The nearest group, or None."""
+    return next(iter(groups_of(disp)), None)
 
 
 def test_a_person_in_the_corridor_is_found_at_their_range_and_bearing_the_ground_is_not():
@@ -58,10 +63,12 @@ def test_a_person_in_the_corridor_is_found_at_their_range_and_bearing_the_ground
     assert fix.bearing_deg == pytest.approx(math.degrees(math.atan2(0.2, 6.0)), abs=1.0)
 
 
-def test_the_nearest_of_two_in_the_corridor_is_the_fix_and_what_stands_beside_it_is_left_out():
+def test_each_of_two_in_the_corridor_is_a_group_nearest_first_and_what_stands_beside_it_is_left_out():
+    """Both, not the nearest alone: when the nearer one leaves the corridor, the farther must not read as the same
+    thing jumping 2 m toward the walker."""
     beside = (1.6, 4.0, 0.6, 1.0)  # a bin by the kerb, outside the corridor's 0.75 m
-    fix = fix_of(disparity_of([beside, (0.0, 7.0, 0.5, 1.75), (-0.3, 5.0, 0.5, 1.75)]))
-    assert fix is not None and fix.range_m == pytest.approx(math.hypot(0.3, 5.0), abs=0.1)
+    groups = groups_of(disparity_of([beside, (0.0, 7.0, 0.5, 1.75), (-0.3, 5.0, 0.5, 1.75)]))
+    assert [round(g.range_m, 1) for g in groups] == pytest.approx([math.hypot(0.3, 5.0), 7.0], abs=0.1)
     assert fix_of(disparity_of([beside])) is None
 
 

@@ -60,19 +60,21 @@ def strip_bounds(
     return x0, 0, x1, int(np.clip(math.ceil(bottom), 2, height_px))
 
 
-def nearest_in_corridor(
+def groups_in_corridor(
     disparity_px: np.ndarray,
     bounds: tuple[int, int, int, int],
     k: Intrinsics,
     plane: GroundPlane,
     c: CorridorConfig,
-) -> CorridorFix | None:
-    """The nearest group of points in the corridor, from the disparity over `bounds` (NaN or <= 0: no match); None
-    when no group has `min_area_m2` of surface."""
+) -> list[CorridorFix]:
+    """The groups of points in the corridor, nearest first, from the disparity over `bounds` (NaN or <= 0: no
+    match): each with `min_area_m2` of surface or more, apart in disparity. All of them, not the nearest alone: when
+    the nearest leaves the corridor (the walk bends past a bench), the next one is a fix of its own, not the same
+    track jumping metres toward the walker (a "vehicle approaching" on a walk where nothing moves)."""
     x0, y0, _, _ = bounds
     rows, cols = np.nonzero(np.isfinite(disparity_px) & (disparity_px > 0))
     if not len(rows) or k.baseline_m <= 0:
-        return None
+        return []
     d = disparity_px[rows, cols]
     rows, cols = rows + y0, cols + x0
     z = k.fx * k.baseline_m / d
@@ -88,25 +90,29 @@ def nearest_in_corridor(
         & (forward <= c.far_m * BEYOND_FAR)
     )
     if not keep.any():
-        return None
+        return []
     d, z, rows, cols = d[keep], z[keep], rows[keep], cols[keep]
     area = z * z / (k.fx * k.fy)  # each pixel's surface at its range
     bins = np.floor(d / c.disparity_bin_px).astype(np.intp)
     per_bin = np.bincount(bins, weights=area)
     window = np.convolve(per_bin, np.ones(3), mode="same")  # a bin and its neighbours: a group's depth spread
-    enough = np.flatnonzero(window >= c.min_area_m2)
-    if not len(enough):
-        return None
-    # The nearest group's peak: from the largest disparity with enough surface around it, on while the surface grows
-    # (a group's near tail is noise, and its median there reads it half a metre near at 6 m).
-    peak = int(enough[-1])
-    while peak > 0 and per_bin[peak - 1] > per_bin[peak]:
-        peak -= 1
-    group = np.abs(bins - peak) <= 1
-    disparity = float(np.median(d[group]))
-    u, v, depth = float(np.median(cols[group])), float(np.median(rows[group])), k.fx * k.baseline_m / disparity
-    point = np.array([(u - k.cx) * depth / k.fx, (v - k.cy) * depth / k.fy, depth])
-    f, r = float(point @ forward_axis), float(point @ right_axis)
-    if f > c.far_m:
-        return None
-    return CorridorFix(math.degrees(math.atan2(r, f)), math.hypot(r, f), float(area[group].sum()))
+    fixes = []
+    start = len(per_bin) - 1
+    while True:
+        enough = np.flatnonzero(window[: start + 1] >= c.min_area_m2)
+        if not len(enough):
+            return fixes
+        # A group's peak: from the largest disparity with enough surface around it, on while the surface grows (a
+        # group's near tail is noise, and its median there reads it half a metre near at 6 m).
+        peak = int(enough[-1])
+        while peak > 0 and per_bin[peak - 1] > per_bin[peak]:
+            peak -= 1
+        group = np.abs(bins - peak) <= 1
+        disparity = float(np.median(d[group]))
+        u, v, depth = float(np.median(cols[group])), float(np.median(rows[group])), k.fx * k.baseline_m / disparity
+        point = np.array([(u - k.cx) * depth / k.fx, (v - k.cy) * depth / k.fy, depth])
+        f, r = float(point @ forward_axis), float(point @ right_axis)
+        if f > c.far_m:
+            return fixes
+        fixes.append(CorridorFix(math.degrees(math.atan2(r, f)), math.hypot(r, f), float(area[group].sum())))
+        start = peak - 3  # past this group's bins and the next one's near neighbour

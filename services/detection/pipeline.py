@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from services.detection.coco_hazards import COCO_HAZARDS, reported
-from services.detection.corridor import CorridorConfig, nearest_in_corridor, strip_bounds
+from services.detection.corridor import CorridorConfig, groups_in_corridor, strip_bounds
 from services.detection.detector import Detection, Detector
 from services.detection.ground_tracks import (
     MOVING_MPS,
@@ -91,7 +91,7 @@ class Seen:
     f_b_px_m: float  # the camera's focal length x baseline; 0 for a mono camera
     moving: Sequence[Fix] = ()  # seed 004's moving regions that have a range
     far: Sequence[Fix] = ()  # far movers seen while standing, ranged on the ground
-    corridor: Sequence[Fix] = ()  # the nearest thing in the walking corridor beyond depth's grid
+    corridor: Sequence[Fix] = ()  # what stands in the walking corridor beyond depth's grid, nearest first
 
 
 @dataclass
@@ -169,11 +169,11 @@ class Perception:
             return seen
         bounds = strip_bounds(k, left.shape[1], left.shape[0], self._level_ground, self._corridor)
         disparity = ranger.fine_disparity_in(bounds, left, right)
-        fix = nearest_in_corridor(disparity, bounds, k, self._level_ground, self._corridor)
-        if fix is None:
-            return seen
-        sigma_m = self._sigma_m(fix.range_m, k)
-        return replace(seen, corridor=[Fix(fix.bearing_deg, fix.range_m, seen.stamp_ns, sigma_m)])
+        groups = groups_in_corridor(disparity, bounds, k, self._level_ground, self._corridor)
+        fixes = [
+            Fix(g.bearing_deg, g.range_m, seen.stamp_ns, self._sigma_m(g.range_m, k), i) for i, g in enumerate(groups)
+        ]
+        return replace(seen, corridor=fixes)
 
     def rgbd(self, frame: image_pb2.DepthFrame) -> Seen:
         color = image_array(frame.color, BGR8)
@@ -346,9 +346,14 @@ class Perception:
         # The corridor's tracks only while they come at the walker over the ground: it is there for what comes
         # head-on, and a static thing ahead, placed with the walker's own motion from localization (its course off
         # by tens of degrees at times), drifts sideways or along at walking speed (a "mover" in 13 % of the frames of
-        # straight_sidewalk, with nothing moving there).
+        # straight_sidewalk, with nothing moving there). And not where one that does not come stands: a second group
+        # of one thing (its back, or what it hides as the walker nears) slides onto the first as it is hidden.
+        toward = {id(t): toward_walker_mps(self.odometry, t.filter, stamp_ns) for t in self.corridor_tracks.tracks}
+        standing = [t for t in self.corridor_tracks.tracks if t.confirmed and toward[id(t)] <= MOVING_MPS]
         coming = [
-            t for t in self.corridor_tracks.tracks if toward_walker_mps(self.odometry, t.filter, stamp_ns) > MOVING_MPS
+            t
+            for t in self.corridor_tracks.tracks
+            if toward[id(t)] > MOVING_MPS and not _near_any(t, standing, stamp_ns)
         ]
         for tracks, id0 in (
             (self.far_tracks.tracks, FAR_ID0),
