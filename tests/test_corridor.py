@@ -72,6 +72,13 @@ def test_each_of_two_in_the_corridor_is_a_group_nearest_first_and_what_stands_be
     assert fix_of(disparity_of([beside])) is None
 
 
+def test_a_bench_across_the_corridor_is_no_fix_a_person_in_front_of_a_wall_is():
+    """What fills the corridor's width is cut by its edges, and its middle slides as the head sweeps across it."""
+    assert fix_of(disparity_of([(0.3, 5.0, 1.6, 0.85)])) is None  # a bench, seen along its length
+    fix = fix_of(disparity_of([(0.0, 5.0, 0.5, 1.75), (0.0, 7.5, 6.0, 3.0)]))  # and a wall behind
+    assert fix is not None and fix.range_m == pytest.approx(5.0, abs=0.1)
+
+
 def test_what_is_beyond_far_or_too_small_gives_no_fix():
     assert fix_of(disparity_of([(0.0, C.far_m + 1.0, 0.5, 1.75)])) is None
     assert fix_of(disparity_of([(0.0, 5.0, 0.1, 0.9)])) is None  # 0.05 m2 over 0.4 m, under min_area_m2

@@ -36,6 +36,10 @@ class CorridorConfig:
     disparity_bin_px: float = 0.5  # twice the disparity's noise
     # The nearest group needs this much matched surface: a person's front is about 0.7 m2, half of it matched.
     min_area_m2: float = 0.15
+    # A group wider than this across the corridor is a wall, a bench or a parked car cut by the corridor's edges,
+    # not a thing that comes: its middle slides along it as the corridor sweeps across it with the head (on
+    # straight_sidewalk, a bench edged round read as coming at 1.4 m/s, and "step right" was said).
+    max_width_m: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -91,7 +95,7 @@ def groups_in_corridor(
     )
     if not keep.any():
         return []
-    d, z, rows, cols = d[keep], z[keep], rows[keep], cols[keep]
+    d, z, rows, cols, right = d[keep], z[keep], rows[keep], cols[keep], right[keep]
     area = z * z / (k.fx * k.fy)  # each pixel's surface at its range
     bins = np.floor(d / c.disparity_bin_px).astype(np.intp)
     per_bin = np.bincount(bins, weights=area)
@@ -114,5 +118,7 @@ def groups_in_corridor(
         f, r = float(point @ forward_axis), float(point @ right_axis)
         if f > c.far_m:
             return fixes
-        fixes.append(CorridorFix(math.degrees(math.atan2(r, f)), math.hypot(r, f), float(area[group].sum())))
+        across = np.percentile(right[group], (10, 90))
+        if across[1] - across[0] <= c.max_width_m:
+            fixes.append(CorridorFix(math.degrees(math.atan2(r, f)), math.hypot(r, f), float(area[group].sum())))
         start = peak - 3  # past this group's bins and the next one's near neighbour
