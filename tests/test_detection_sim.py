@@ -85,3 +85,26 @@ def test_a_person_walking_head_on_is_told_coming_at_the_walker_beyond_depths_gri
     # Depth's grid reaches 4 m, 1.5 s before contact at the 2.4 m/s they close at (and tells what is there, not
     # that it comes); told as coming 2 s or more before.
     assert first_told_m is not None and first_told_m >= 5.3
+
+
+def test_the_corridor_is_not_matched_while_the_head_turns():
+    """Turning, the corridor sweeps across what stands beside it and its fixes jump from one thing to the next."""
+    data = scenarios.load("straight_sidewalk").model_dump()
+    data.update(obstacles=[], agents=[{"kind": "pedestrian", "along_m": 5.0, "velocity_mps": [0.0, 0.0]}])
+    sim = Simulation(scenarios.Scenario.model_validate(data), RigConfig(width_px=320, height_px=240, labels=False))
+    try:
+        pair = next(m for name, m in sim._frames() if name == "camera.stereo")
+    finally:
+        sim.close()
+    perception = Perception(Config(), detector=None)
+
+    def seen_after(turn_dps: float, start_s: float) -> int:
+        for k in range(11):  # a second of headings at 10 Hz
+            heading = sensors_pb2.Heading(heading_deg=turn_dps * k / 10)
+            heading.header.stamp_ns = int((start_s + k / 10) * 1e9)
+            perception.heading(heading)
+        pair.header.stamp_ns = int((start_s + 1.0) * 1e9)
+        return len(perception.stereo(pair).corridor)
+
+    assert seen_after(0.0, 0.0) == 1
+    assert seen_after(20.0, 10.0) == 0

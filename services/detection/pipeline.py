@@ -56,6 +56,10 @@ COLLISION_M = 1.5
 FOOT_ROW_SIGMA_PX = 1.0
 # Taller than a bus at the range where it meets the ground: the edge of a building against the sky, not a mover.
 FAR_MOVER_HEIGHT_MAX_M = 4.0
+# The corridor is matched only while the camera turned less than this over the last STEADY_S (a walking head's sway is
+# 2 deg at 0.4 Hz, 5 deg/s at most).
+STEADY_DEG, STEADY_S = 4.0, 0.5
+NS = 1_000_000_000
 # Depth's bins that are not for tracking: drop-offs and head-level hazards are static by nature.
 _TRACKED_BANDS = (perception_pb2.HEIGHT_BAND_BODY, perception_pb2.HEIGHT_BAND_FULL)
 
@@ -165,7 +169,7 @@ class Perception:
             lambda box: ranger.forward_m(box, left, right),
             lambda box: ranger.nearest(box, left, right),
         )
-        if not self.config.corridor:
+        if not self.config.corridor or not self._head_steady(pair.header.stamp_ns):
             return seen
         bounds = strip_bounds(k, left.shape[1], left.shape[0], self._level_ground, self._corridor)
         disparity = ranger.fine_disparity_in(bounds, left, right)
@@ -174,6 +178,16 @@ class Perception:
             Fix(g.bearing_deg, g.range_m, seen.stamp_ns, self._sigma_m(g.range_m, k), i) for i, g in enumerate(groups)
         ]
         return replace(seen, corridor=fixes)
+
+    def _head_steady(self, stamp_ns: int) -> bool:
+        """The camera turned less than STEADY_DEG over the last STEADY_S. While the head turns, the corridor sweeps
+        across what stands beside it, and its fixes jump from one thing to the next: on straight_sidewalk every
+        corridor "mover" (52 frames, 3 spoken "approaching ahead, step ...") came while the walker turned 10-20
+        deg/s edging round an obstacle."""
+        if not self.odometry.has_headings:
+            return False
+        then = stamp_ns - int(STEADY_S * NS)
+        return abs(self.odometry.heading_at(stamp_ns) - self.odometry.heading_at(then)) <= STEADY_DEG
 
     def rgbd(self, frame: image_pb2.DepthFrame) -> Seen:
         color = image_array(frame.color, BGR8)
