@@ -21,21 +21,36 @@ CROSSING = navigation_pb2.Instruction(
 )
 
 
+def moving_object(
+    track_id: int, right_m: float, z_m: float, closing: bool, closest_s: float, closest_m: float, **velocity: float
+) -> P.Obstacle:
+    """Detection's class-agnostic mover at (right, forward) metres, with its closest approach and velocities."""
+    return P.Obstacle(
+        id=track_id,
+        obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION,
+        label="moving object",
+        bearing_deg=math.degrees(math.atan2(right_m, z_m)),
+        range_m=math.hypot(right_m, z_m),
+        height_band=P.HEIGHT_BAND_BODY,
+        moving=True,
+        approaching=closing,
+        closest_approach_s=closest_s,
+        closest_distance_m=closest_m,
+        **velocity,
+    )
+
+
 def mover(t_ns: int, x0_m: float, speed_mps: float, z_m: float, start_ns: int = 0) -> P.Obstacle:
     """Something crossing in front of a standing user from the left at `speed_mps`, `z_m` ahead."""
     x = x0_m + speed_mps * (t_ns - start_ns) / S
     closing = -x * speed_mps > 0
-    return P.Obstacle(
-        id=1_000_001,
-        obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION,
-        label="moving object",
-        bearing_deg=math.degrees(math.atan2(x, z_m)),
-        range_m=math.hypot(x, z_m),
-        height_band=P.HEIGHT_BAND_BODY,
-        moving=True,
-        approaching=closing,
-        closest_approach_s=-x / speed_mps if closing else 0.0,
-        closest_distance_m=z_m if closing else math.hypot(x, z_m),
+    return moving_object(
+        1_000_001,
+        x,
+        z_m,
+        closing,
+        -x / speed_mps if closing else 0.0,
+        z_m if closing else math.hypot(x, z_m),
         ground_velocity_x_mps=speed_mps,
         velocity_x_mps=speed_mps,
     )
@@ -299,17 +314,13 @@ def test_turning_the_corner_to_the_kerb_is_no_look_both_ways():
 def head_on(t_ns: int, right_m: float, z0_m: float = 9.0, closing_mps: float = 2.4) -> P.Obstacle:
     """Someone coming straight along the user's way, `right_m` right of their line, closing at `closing_mps`."""
     z = z0_m - closing_mps * t_ns / S
-    return P.Obstacle(
-        id=4_000_001,
-        obstacle_class=P.OBSTACLE_CLASS_OBSTRUCTION,
-        label="moving object",
-        bearing_deg=math.degrees(math.atan2(right_m, z)),
-        range_m=math.hypot(right_m, z),
-        height_band=P.HEIGHT_BAND_BODY,
-        moving=True,
-        approaching=True,
-        closest_approach_s=z / closing_mps,
-        closest_distance_m=abs(right_m),
+    return moving_object(
+        4_000_001,
+        right_m,
+        z,
+        True,
+        z / closing_mps,
+        abs(right_m),
         ground_velocity_z_mps=-(closing_mps - 1.0),
         velocity_z_mps=-closing_mps,
     )
