@@ -21,10 +21,10 @@ FRAME_S, STEP_S = 1 / 15, 0.01
 
 
 def walk(
-    scenario: scenarios.Scenario, frames: int, course_error_deg: float = 0.0
+    scenario: scenarios.Scenario, frames: int, course_error_deg: float = 0.0, speed_short_mps: float = 0.0
 ) -> Iterator[tuple[Simulation, perception_pb2.ObstacleList]]:
     """The walker walks on without cues; each frame, what detection publishes (depth running beside it), with the
-    walker's course from localization off by `course_error_deg`."""
+    walker's course from localization off by `course_error_deg` and its speed `speed_short_mps` short."""
     sim = Simulation(scenario, RigConfig(width_px=320, height_px=240, labels=False))
     depth, perception = Pipeline(DepthConfig()), Perception(Config(), detector=None)
     try:
@@ -39,7 +39,7 @@ def walk(
             sim.scene.move(sim.world.things, sim.t_s)
             t = int(sim.t_s * 1e9)
             pose = navigation_pb2.Pose(
-                speed_mps=math.hypot(w.x_m - x0, w.y_m - y0) / FRAME_S,
+                speed_mps=max(0.0, math.hypot(w.x_m - x0, w.y_m - y0) / FRAME_S - speed_short_mps),
                 heading_deg=math.degrees(math.atan2(w.x_m - x0, w.y_m - y0)) + course_error_deg,
             )
             heading = sensors_pb2.Heading(heading_deg=w.heading_deg + w.head_yaw_deg)
@@ -57,12 +57,14 @@ def walk(
         sim.close()
 
 
-@pytest.mark.parametrize("course_error_deg", [0.0, 30.0])
-def test_no_mover_is_published_on_a_walk_past_static_obstacles(course_error_deg):
+@pytest.mark.parametrize(("course_error_deg", "speed_short_mps"), [(0.0, 0.0), (30.0, 0.0), (0.0, 0.6)])
+def test_no_mover_is_published_on_a_walk_past_static_obstacles(course_error_deg, speed_short_mps):
     """Also with localization's course 30 degrees off (issue 16: spells of 30-45 degrees while turning): a static
-    thing ahead then seems to drift sideways at half the walking speed, which is no reason to call it moving."""
+    thing ahead then seems to drift sideways at half the walking speed, which is no reason to call it moving. And
+    with its speed 0.6 m/s short (the step speed lagging the walker's pace from 0.4 to 1.0 m/s): a static thing
+    ahead then seems to come at 0.6 m/s."""
     scenario = scenarios.load("straight_sidewalk")
-    published = sum(len(out.obstacles) for _, out in walk(scenario, 150, course_error_deg))  # 10 s
+    published = sum(len(out.obstacles) for _, out in walk(scenario, 150, course_error_deg, speed_short_mps))  # 10 s
     assert published == 0
 
 

@@ -21,7 +21,6 @@ from services.detection.coco_hazards import COCO_HAZARDS, reported
 from services.detection.corridor import CorridorConfig, groups_in_corridor, strip_bounds
 from services.detection.detector import Detection, Detector
 from services.detection.ground_tracks import (
-    MOVING_MPS,
     Fix,
     GroundFilter,
     GroundTrack,
@@ -56,6 +55,9 @@ COLLISION_M = 1.5
 FOOT_ROW_SIGMA_PX = 1.0
 # Taller than a bus at the range where it meets the ground: the edge of a building against the sky, not a mover.
 FAR_MOVER_HEIGHT_MAX_M = 4.0
+# A person looking at their phone walks at 1.1-1.4 m/s; the walker's own pace changes by 0.6 m/s (0.4 edging round,
+# 1.0 walking), which localization's step speed follows a step or two late.
+CORRIDOR_COMING_MPS = 1.0
 # The corridor is matched only while the camera turned less than this over the last STEADY_S (a walking head's sway is
 # 2 deg at 0.4 Hz, 5 deg/s at most).
 STEADY_DEG, STEADY_S = 4.0, 0.5
@@ -357,17 +359,18 @@ class Perception:
         moving = [t for t in self.motion_tracks.tracks if t.moving and stamp_ns - t.last_ns <= FRESH_NS]
         for t in moving:
             self._class_agnostic(out, t, MOTION_ID0, stamp_ns)
-        # The corridor's tracks only while they come at the walker over the ground: it is there for what comes
-        # head-on, and a static thing ahead, placed with the walker's own motion from localization (its course off
-        # by tens of degrees at times), drifts sideways or along at walking speed (a "mover" in 13 % of the frames of
-        # straight_sidewalk, with nothing moving there). And not where one that does not come stands: a second group
-        # of one thing (its back, or what it hides as the walker nears) slides onto the first as it is hidden.
+        # The corridor's tracks only while they come at the walker over the ground faster than CORRIDOR_COMING_MPS:
+        # it is there for what comes head-on, and a static thing ahead, placed with the walker's own motion from
+        # localization, seems to move as much as that motion is wrong (its course tens of degrees off at times; its
+        # speed, from the steps, lagging 0.6 m/s behind the walker speeding up from 0.4 m/s, when a bench ahead was
+        # told "approaching, step right"). And not where one that does not come stands: a second group of one thing
+        # (its back, or what it hides as the walker nears) slides onto the first as it is hidden.
         toward = {id(t): toward_walker_mps(self.odometry, t.filter, stamp_ns) for t in self.corridor_tracks.tracks}
-        standing = [t for t in self.corridor_tracks.tracks if t.confirmed and toward[id(t)] <= MOVING_MPS]
+        standing = [t for t in self.corridor_tracks.tracks if t.confirmed and toward[id(t)] <= CORRIDOR_COMING_MPS]
         coming = [
             t
             for t in self.corridor_tracks.tracks
-            if toward[id(t)] > MOVING_MPS and not _near_any(t, standing, stamp_ns)
+            if toward[id(t)] > CORRIDOR_COMING_MPS and not _near_any(t, standing, stamp_ns)
         ]
         for tracks, id0 in (
             (self.far_tracks.tracks, FAR_ID0),
