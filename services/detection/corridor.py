@@ -5,7 +5,7 @@ too late to step aside (crowded_walkway: hit in 3 of 3 runs). Optical flow hardl
 there: a head-on mover only grows, a few tenths of a pixel a frame more than what stands at its range. Its range
 falling faster than the walker walks does tell, so the pair's disparity is matched over the part of the image where
 the corridor lies from `near_m` to `far_m`, its points above the ground and within the corridor's half width kept,
-and the nearest group of them along it is the fix. Tracked over the ground like the other class-agnostic paths, a
+and each group of them along it is a fix. Tracked over the ground like the other class-agnostic paths, a
 static thing there keeps no velocity, and one coming toward the user is known to move 2-3 s before the grid reaches
 it.
 """
@@ -34,7 +34,7 @@ class CorridorConfig:
     min_height_m: float = 0.4
     max_height_m: float = 2.1
     disparity_bin_px: float = 0.5  # twice the disparity's noise
-    # The nearest group needs this much matched surface: a person's front is about 0.7 m2, half of it matched.
+    # A group needs this much matched surface: a person's front is about 0.7 m2, half of it matched.
     min_area_m2: float = 0.15
     # A group wider than this across the corridor is a wall, a bench or a parked car cut by the corridor's edges,
     # not a thing that comes: its middle slides along it as the corridor sweeps across it with the head (on
@@ -46,7 +46,6 @@ class CorridorConfig:
 class CorridorFix:
     bearing_deg: float  # positive right of the camera's forward direction
     range_m: float  # over the ground, from the camera's foot
-    area_m2: float  # matched surface of the group
 
 
 def strip_bounds(
@@ -120,5 +119,5 @@ def groups_in_corridor(
             return fixes
         across = np.percentile(right[group], (10, 90))
         if across[1] - across[0] <= c.max_width_m:
-            fixes.append(CorridorFix(math.degrees(math.atan2(r, f)), math.hypot(r, f), float(area[group].sum())))
+            fixes.append(CorridorFix(math.degrees(math.atan2(r, f)), math.hypot(r, f)))
         start = peak - 3  # past this group's bins and the next one's near neighbour

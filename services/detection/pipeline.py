@@ -21,6 +21,7 @@ from services.detection.coco_hazards import COCO_HAZARDS, reported
 from services.detection.corridor import CorridorConfig, groups_in_corridor, strip_bounds
 from services.detection.detector import Detection, Detector
 from services.detection.ground_tracks import (
+    NS,
     Fix,
     GroundFilter,
     GroundTrack,
@@ -61,7 +62,6 @@ CORRIDOR_COMING_MPS = 1.0
 # The corridor is matched only while the camera turned less than this over the last STEADY_S (a walking head's sway is
 # 2 deg at 0.4 Hz, 5 deg/s at most).
 STEADY_DEG, STEADY_S = 4.0, 0.5
-NS = 1_000_000_000
 # Depth's bins that are not for tracking: drop-offs and head-level hazards are static by nature.
 _TRACKED_BANDS = (perception_pb2.HEIGHT_BAND_BODY, perception_pb2.HEIGHT_BAND_FULL)
 
@@ -81,7 +81,7 @@ class Config:
     # height above it (as depth's first guess) and the pitch above.
     still_movers: bool = True
     camera_height_m: float = 1.7
-    # The nearest thing in the walking corridor beyond depth's grid, from a stereo pair (corridor.py): a person
+    # What stands in the walking corridor beyond depth's grid, from a stereo pair (corridor.py): a person
     # walking head-on is known to move seconds before the grid reaches them.
     corridor: bool = True
 

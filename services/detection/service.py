@@ -41,7 +41,7 @@ class Settings(StrictModel):
     mount_pitch_deg: float = Field(20.0, ge=-10, le=60)  # the camera's tilt on the helmet, as depth's
     still_movers: bool = True  # far movers while the user stands (a car 30 m off at a kerb), ranged on the ground
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)  # the camera above the ground, as depth's first guess
-    corridor: bool = True  # the nearest thing in the walking corridor beyond depth's grid, tracked (stereo only)
+    corridor: bool = True  # what stands in the walking corridor beyond depth's grid, tracked (stereo only)
 
 
 def main(service: Service, settings: Settings) -> None:
