@@ -4,6 +4,7 @@ commands, degraded modes and profiles, all on simulated time."""
 from __future__ import annotations
 
 import random
+import time
 from collections.abc import Callable
 from itertools import pairwise
 
@@ -15,6 +16,7 @@ from services.guidance.decide import Guidance
 from services.guidance.fusion import DROP_CLASSES, Hazard, Measurement, Tracker, fuse
 from services.guidance.priority import beep_targets, rank, speech_order
 from tests.test_follower import make_route, pose_at
+from wayfinder.clock import Clock
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG
 from wayfinder.domain.route_follower import RouteFollower
@@ -747,6 +749,28 @@ def test_a_required_sensor_that_never_starts_is_reported_after_the_grace():
     w.run(7.0, camera=False)
     assert w.said() == ["camera lost, sonar only"]
     assert 5 * S <= w.of(SPEECH)[0][0] < 5 * S + 100 * MS
+
+
+def test_a_simulation_building_its_world_is_no_lost_sensor_and_its_grace_runs_from_its_first_step():
+    clock = Clock(follows_sim=True)
+    w = Walk(Guidance(start_ns=clock.began_ns))
+    w.run(8.0, camera=False, belt=False)  # the simulator still builds its world: its time has not begun
+    clock.follow(w.t_ns + 10 * MS)
+    w.g.time_began(clock.began_ns)
+    began = w.t_ns
+    w.run(4.5, camera=False, belt=False)
+    w.run(2.0)
+    assert w.said() == []
+    w.run(6.0, camera=False)
+    assert w.said() == ["camera lost, sonar only"]
+    clock.follow(w.t_ns)
+    assert clock.began_ns == began + 10 * MS  # later steps do not move it
+
+
+def test_a_clock_on_the_host_begins_at_its_creation():
+    before = time.monotonic_ns()
+    began = Clock().began_ns
+    assert began is not None and before <= began <= time.monotonic_ns()
 
 
 def test_position_accuracy_worse_than_10_m_is_said_once_and_when_good_again():

@@ -304,7 +304,7 @@ class Bus:
         self._safety_session: zenoh.Session | None = None
         self._shm: zenoh.shm.ShmProvider | None = None
         self._lock = threading.Lock()
-        self.clock = Clock()
+        self.clock = Clock(follows_sim=runtime.clock == "sim")
         self._clock_sub = self._follow_sim_clock() if runtime.clock == "sim" else None
 
     def _follow_sim_clock(self) -> zenoh.Subscriber:

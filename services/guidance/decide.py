@@ -45,7 +45,10 @@ POSE_FRESH_S = 1.0  # localization's poses (10 Hz) are this old at most when the
 
 class Guidance:
     def __init__(
-        self, profile: Profile | None = None, inputs: Sequence[InputSpec] = DEFAULT_INPUTS, start_ns: int = 0
+        self,
+        profile: Profile | None = None,
+        inputs: Sequence[InputSpec] = DEFAULT_INPUTS,
+        start_ns: int | None = 0,
     ) -> None:
         self.profile = profile or Profile()
         self.controls = Controls.of(self.profile)
@@ -167,6 +170,10 @@ class Guidance:
 
     def on_input_back(self, name: str) -> None:
         self._health.back(name)
+
+    def time_began(self, start_ns: int | None) -> None:
+        """The startup grace runs from here (None: not yet): a simulation's first step, not the service's start."""
+        self._health.time_began(start_ns)
 
     @property
     def history(self) -> list[tuple[int, str]]:

@@ -2,7 +2,8 @@
 
 An input is down when no message came within its timeout or its service's liveliness token went away; it is
 up again after it has been fresh for `BACK_AFTER_S` (so a flickering link is not announced every second).
-Required inputs (depth, sonar) never seen are down once `STARTUP_GRACE_S` has passed; optional ones
+Required inputs (depth, sonar) never seen are down once `STARTUP_GRACE_S` has passed since time began (the
+service's start, or a simulation's first step: a world still being built is no lost sensor); optional ones
 (detection, position) are only missed after they have been seen, and position stops being expected on arrival.
 Each change is said once, depth as "camera" (what the user knows is on the helmet): "camera lost, sonar only",
 "sonar lost, camera only", "all obstacle sensors lost, stop and use your cane" (urgent), "camera back", ...;
@@ -68,10 +69,13 @@ _SINGLE = {
 
 
 class InputHealth:
-    def __init__(self, specs: Sequence[InputSpec], start_ns: int) -> None:
+    def __init__(self, specs: Sequence[InputSpec], start_ns: int | None) -> None:
         self._inputs = {s.name: _Input(s, expected=s.required) for s in specs}
-        self._start_ns = start_ns
+        self._start_ns = start_ns  # None: time has not begun, the startup grace does not run
         self._position_poor = False
+
+    def time_began(self, start_ns: int | None) -> None:
+        self._start_ns = start_ns
 
     def _get(self, name: str) -> _Input:
         if name not in self._inputs:
@@ -107,9 +111,7 @@ class InputHealth:
                 continue
             if not self.fresh(name, now_ns):
                 i.ok_since_ns = None
-                if i.reported or (
-                    i.reported is None and i.spec.required and now_ns - self._start_ns >= STARTUP_GRACE_S * NS
-                ):
+                if i.reported or (i.reported is None and i.spec.required and self._grace_over(now_ns)):
                     i.reported = False
                 elif i.reported is None and i.last_ns is not None:
                     i.reported = False  # an optional input that was seen, then went
@@ -129,6 +131,9 @@ class InputHealth:
                     else Notice(lost_text, audio_pb2.CUE_PRIORITY_WARNING, f"{name} input lost")
                 )
         return notices
+
+    def _grace_over(self, now_ns: int) -> bool:
+        return self._start_ns is not None and now_ns - self._start_ns >= STARTUP_GRACE_S * NS
 
     def _partner_returning(self, name: str, now_ns: int) -> bool:
         """Another obstacle sensor coming back within the next moment: say both in one message (for at most

@@ -47,7 +47,7 @@ class Settings(StrictModel):
 
 
 def main(service: Service, settings: Settings) -> None:
-    guidance = Guidance(load_profile(settings.profile), start_ns=service.clock.now_ns())
+    guidance = Guidance(load_profile(settings.profile), start_ns=service.clock.began_ns)
     lock = threading.Lock()
     cues = service.publisher(registry.topic("guidance.cue"))
     decide_ms = service.latency("tick_ms")
@@ -60,6 +60,7 @@ def main(service: Service, settings: Settings) -> None:
         started = time.perf_counter()
         with lock:
             now = service.clock.now_ns()
+            guidance.time_began(service.clock.began_ns)
             out = guidance.tick(now)
         decide_ms.observe_ms((time.perf_counter() - started) * 1e3)
         for cue in out:
