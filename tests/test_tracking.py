@@ -8,7 +8,16 @@ import cv2
 import numpy as np
 import pytest
 
-from services.detection.ground_tracks import Fix, GroundFilter, Odometry, PointTracker, relative
+from services.detection.ground_tracks import (
+    Fix,
+    GroundFilter,
+    Odometry,
+    PointTracker,
+    range_sigma_m,
+    relative,
+    steady_toward_walker_mps,
+    toward_walker_mps,
+)
 from services.detection.ranging import StereoRanger, depth_from_image, place
 from services.detection.sort import Sort, iou_matrix
 from wayfinder.domain.images import FrameError, image_array
@@ -95,6 +104,39 @@ def test_a_car_from_the_left_is_moving_approaching_with_its_time_to_closest_appr
     assert rel.closest_s == pytest.approx(1.1, abs=0.2)  # 11 m left to go at 10 m/s
     assert rel.closest_m == pytest.approx(2.0, abs=0.5)
     assert rel.velocity_right_mps == pytest.approx(10.0, abs=1.0)
+
+
+def _walk_toward(thing_at, misread_m: float, frames: int, seed: int = 0):
+    """The walker walks north at 1 m/s; each 15 Hz frame a corridor fix of the thing at `thing_at(t_s)` (east,
+    north), ranged with stereo noise (0.1 px at f B = 33 px m) and every 4th frame `misread_m` farther."""
+    rng = np.random.default_rng(seed)
+    odo = Odometry()
+    tracker = PointTracker(odo, moves_by_fix=True)
+    for i in range(frames):
+        t = i * NS // 15
+        odo.heading(t, 0.0)
+        odo.motion(t, 1.0, 0.0)
+        wx, wy = odo.position_at(t)
+        tx, ty = thing_at(t / NS)
+        r = math.hypot(tx - wx, ty - wy)
+        r += rng.normal(0.0, r * r * 0.1 / 33.0) + (misread_m if i % 4 == 1 else 0.0)
+        tracker.step([Fix(math.degrees(math.atan2(tx - wx, ty - wy)), r, t, range_sigma_m(r, 33.0))], t)
+        yield odo, tracker, t
+
+
+def test_a_thin_thing_read_a_pixel_off_now_and_then_is_not_coming_by_the_line_through_its_fixes():
+    """A bollard at 5-6 m read 1.2 m far one frame in four (on straight_sidewalk: "obstacle approaching ahead, step
+    right" for it). A straight line through its fixes does not fit them; a person coming at 1.4 m/s does."""
+    filter_coming = False
+    for odo, tracker, t in _walk_toward(lambda t_s: (0.0, 7.5), 1.2, 30):
+        for track in tracker.tracks:
+            steady = steady_toward_walker_mps(odo, track, t)
+            assert steady is None or steady < 0.6
+            filter_coming |= track.confirmed and toward_walker_mps(odo, track.filter, t) > 1.0
+    assert filter_coming  # what the filter alone makes of it
+    *_, (odo, tracker, t) = _walk_toward(lambda t_s: (0.0, 9.0 - 1.4 * t_s), 0.0, 20)
+    (track,) = tracker.tracks
+    assert steady_toward_walker_mps(odo, track, t) == pytest.approx(1.4, abs=0.3)
 
 
 def test_a_departing_object_is_not_approaching():

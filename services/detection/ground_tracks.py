@@ -39,6 +39,7 @@ MOVING_CHI2 = 9.21  # chi-square, 2 degrees of freedom, 99 %: a standing thing i
 MOVING_BY_FIX_CHI2 = 4.61  # 90 %
 # Stereo range noise grows with the square of the range (sigma_z = z^2 sigma_d / (f B)); 0.25 px of disparity.
 DISPARITY_SIGMA_PX = 0.25
+FIX_HISTORY = 32  # each track's last matched fixes (2 s at 15 Hz), for the straight-line test of its motion
 
 
 @dataclass
@@ -226,6 +227,30 @@ def toward_walker_mps(odo: Odometry, f: GroundFilter, stamp_ns: int) -> float:
     return -(px * x[2] + py * x[3]) / max(math.hypot(px, py), 1e-6)
 
 
+def steady_toward_walker_mps(
+    odo: Odometry, t: GroundTrack, stamp_ns: int, window_s: float = 1.0, min_fixes: int = 6
+) -> float | None:
+    """The speed over the ground toward the walker of a straight line through the track's fixes of the last
+    `window_s`, or None when they are fewer than `min_fixes`, span less than half the window, or scatter about
+    that line more than their noise explains. The filter takes a jump between two things (or a thin thing's one
+    read a pixel off) as motion: on straight_sidewalk a bollard at 5.2 m, read once at 6.4 m, became a track coming
+    at 2.6 m/s, and "obstacle approaching ahead, step right" was said."""
+    recent = [f for f in t.fixes if stamp_ns - f.stamp_ns <= window_s * NS]
+    if len(recent) < min_fixes or (recent[-1].stamp_ns - recent[0].stamp_ns) < window_s * NS / 2:
+        return None
+    ts = np.array([(f.stamp_ns - stamp_ns) / NS for f in recent])
+    xy = np.array([(f.x_m, f.y_m) for f in recent])
+    design = np.stack([np.ones_like(ts), ts], axis=1)
+    coef, *_ = np.linalg.lstsq(design, xy, rcond=None)  # rows: position now, velocity
+    residual = xy - design @ coef
+    rms_m = math.sqrt(float(np.mean(np.sum(residual * residual, axis=1))))
+    if rms_m > float(np.mean([f.sigma_m for f in recent])):
+        return None
+    wx, wy = odo.position_at(stamp_ns)
+    px, py = coef[0, 0] - wx, coef[0, 1] - wy
+    return float(-(px * coef[1, 0] + py * coef[1, 1]) / max(math.hypot(px, py), 1e-6))
+
+
 @dataclass(frozen=True)
 class Fix:
     """One class-agnostic measurement: where the camera saw something, and when."""
@@ -243,6 +268,16 @@ class Fix:
         return max(0.05, self.range_m * math.radians(self.bearing_sigma_deg))
 
 
+@dataclass(frozen=True)
+class WorldFix:
+    """A matched fix in the world frame."""
+
+    stamp_ns: int
+    x_m: float
+    y_m: float
+    sigma_m: float  # its position's 1-sigma (range and bearing together)
+
+
 @dataclass
 class GroundTrack:
     track_id: int
@@ -250,6 +285,7 @@ class GroundTrack:
     hits: int = 1
     last_ns: int = 0
     source: int = -1  # this step's matched fix, -1 when coasting
+    fixes: deque[WorldFix] = field(default_factory=lambda: deque(maxlen=FIX_HISTORY))
 
     @property
     def confirmed(self) -> bool:
@@ -287,23 +323,28 @@ class PointTracker:
         pairs = assign(np.where(np.isfinite(cost), cost, 1e9), 1e8)
         for t in self.tracks:
             t.source = -1
+        placed = [
+            WorldFix(f.stamp_ns, x, y, math.hypot(f.sigma_m, f.lateral_sigma_m()))
+            for f, (x, y) in zip(fixes, points, strict=True)
+        ]
         for i, j in pairs:
             t = self.tracks[j]
             t.filter.update(*points[i], covs[i], fixes[i].stamp_ns)
             t.hits += 1
             t.last_ns = fixes[i].stamp_ns
             t.source = fixes[i].source
+            t.fixes.append(placed[i])
         for i in set(range(len(fixes))) - {i for i, _ in pairs}:
             f = fixes[i]
-            self.tracks.append(
-                GroundTrack(
-                    self._next_id,
-                    GroundFilter(*points[i], covs[i], f.stamp_ns),
-                    last_ns=f.stamp_ns,
-                    source=f.source,
-                    moves_by_fix=self.moves_by_fix,
-                )
+            track = GroundTrack(
+                self._next_id,
+                GroundFilter(*points[i], covs[i], f.stamp_ns),
+                last_ns=f.stamp_ns,
+                source=f.source,
+                moves_by_fix=self.moves_by_fix,
             )
+            track.fixes.append(placed[i])
+            self.tracks.append(track)
             self._next_id += 1
         self.tracks = [t for t in self.tracks if stamp_ns - t.last_ns <= MAX_AGE_S * NS]
         return [t for t in self.tracks if t.confirmed]

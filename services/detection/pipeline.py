@@ -29,6 +29,7 @@ from services.detection.ground_tracks import (
     PointTracker,
     range_sigma_m,
     relative,
+    steady_toward_walker_mps,
     toward_walker_mps,
 )
 from services.detection.motion import Ego, MotionConfig, MotionPath, rotation_homography
@@ -364,13 +365,16 @@ class Perception:
         # localization, seems to move as much as that motion is wrong (its course tens of degrees off at times; its
         # speed, from the steps, lagging 0.6 m/s behind the walker speeding up from 0.4 m/s, when a bench ahead was
         # told "approaching, step right"). And not where one that does not come stands: a second group of one thing
-        # (its back, or what it hides as the walker nears) slides onto the first as it is hidden.
+        # (its back, or what it hides as the walker nears) slides onto the first as it is hidden. Its coming is the
+        # filter's and that of a straight line through its last second of fixes, which a jump does not fit.
         toward = {id(t): toward_walker_mps(self.odometry, t.filter, stamp_ns) for t in self.corridor_tracks.tracks}
         standing = [t for t in self.corridor_tracks.tracks if t.confirmed and toward[id(t)] <= CORRIDOR_COMING_MPS]
         coming = [
             t
             for t in self.corridor_tracks.tracks
-            if toward[id(t)] > CORRIDOR_COMING_MPS and not _near_any(t, standing, stamp_ns)
+            if toward[id(t)] > CORRIDOR_COMING_MPS
+            and (steady_toward_walker_mps(self.odometry, t, stamp_ns) or 0.0) > CORRIDOR_COMING_MPS
+            and not _near_any(t, standing, stamp_ns)
         ]
         for tracks, id0 in (
             (self.far_tracks.tracks, FAR_ID0),
