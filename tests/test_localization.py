@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -18,8 +18,9 @@ from services.localization.declination import DeclinationError, EarthField, Magn
 from services.localization.heading_filter import HeadingFilter
 from services.localization.pdr import Step, StepDetector
 from services.localization.position_filter import PositionFilter
+from services.sim.gait import Gait, cadence_hz
 from services.sim.sensors import Gnss, Imu, MagneticField, _world_to_sensor
-from services.sim.simulation import BOB_M, HEAD_NOD_DEG, HEAD_SWAY_DEG, HEAD_SWAY_HZ, STEP_HZ
+from services.sim.simulation import HEAD_SWAY_DEG, HEAD_SWAY_HZ
 from tests.bno055_emulator import xsens_samples
 from tests.helpers import needs_shared
 from wayfinder.domain.geo import LocalFrame, wrap_deg
@@ -144,31 +145,32 @@ def head_bob_walk(
     gyro_bias_dps: float = 0.0,
     disturbance: tuple[float, float, np.ndarray] | None = None,
     field: MagneticField = SIM_FIELD,
+    speed_mps: float | Callable[[float], float] = 1.0,
 ) -> Iterator[tuple[int, sensors_pb2.ImuSample, float, float]]:
     """(stamp, sample, head heading, body heading) at 100 Hz from the simulator's IMU model, with its head bob,
     nods and sway (as Simulation._imu drives it), 4-second turns, and optionally a constant disturbing field
     (start s, end s, uT in the sensor frame)."""
-    imu = Imu(field, np.random.default_rng(seed))
-    step = 2 * math.pi * STEP_HZ
+    imu, gait = Imu(field, np.random.default_rng(seed)), Gait()
     body, dt_s = start_deg, 0.01
     for k in range(1, int(duration_s / dt_s) + 1):
         t = k * dt_s
+        speed = speed_mps(t) if callable(speed_mps) else speed_mps
+        gait.advance(speed, dt_s)
+        steps = gait.head()
         yaw_rate = sum(angle / 4.0 for at, angle in turns if at <= t < at + 4.0)
         body = (body + yaw_rate * dt_s) % 360
         head = (body + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * t)) % 360
         h = math.radians(body)
-        centripetal = 1.0 * math.radians(yaw_rate)
-        accel_world = np.array(
-            [math.cos(h) * centripetal, -math.sin(h) * centripetal, -BOB_M * (2 * step) ** 2 * math.sin(2 * step * t)]
-        )
+        centripetal = speed * math.radians(yaw_rate)
+        accel_world = np.array([math.cos(h) * centripetal, -math.sin(h) * centripetal, steps.accel_up_mps2])
         accel, gyro, mag = imu.sample(
             head,
             yaw_rate + HEAD_SWAY_DEG * 2 * math.pi * HEAD_SWAY_HZ * math.cos(2 * math.pi * HEAD_SWAY_HZ * t),
             accel_world,
-            HEAD_NOD_DEG * math.sin(2 * step * t),
-            HEAD_NOD_DEG * math.sin(step * t),
-            HEAD_NOD_DEG * 2 * step * math.cos(2 * step * t),
-            HEAD_NOD_DEG * step * math.cos(step * t),
+            steps.pitch_deg,
+            steps.roll_deg,
+            steps.pitch_rate_dps,
+            steps.roll_rate_dps,
         )
         gyro[2] -= math.radians(gyro_bias_dps)
         if disturbance and disturbance[0] <= t < disturbance[1]:
@@ -264,21 +266,39 @@ def test_steps_counted_on_the_real_lower_leg_walking_log():
     assert all(0.5 < s.length_m < 0.9 for s in steps)
 
 
-def test_steps_through_the_simulators_head_bob_and_none_standing():
+@pytest.mark.parametrize("speed_mps", [1.0, 0.4])  # walking, and edging round an obstacle
+def test_steps_through_the_simulators_head_bob_and_none_standing(speed_mps):
     detector = StepDetector()
     steps = [
         s
-        for stamp, sample, _, _ in head_bob_walk(6, 30.0, turns=())
+        for stamp, sample, _, _ in head_bob_walk(6, 30.0, turns=(), speed_mps=speed_mps)
         if (s := detector.update(sample.accel_mps2, stamp))
     ]
-    assert len(steps) / 30.0 == pytest.approx(STEP_HZ, rel=0.05)
+    assert len(steps) / 30.0 == pytest.approx(cadence_hz(speed_mps), rel=0.05)
     imu, still = Imu(SIM_FIELD, np.random.default_rng(7)), StepDetector()
     for k in range(3000):
         accel, _, _ = imu.sample(10.0, 0.0, np.zeros(3), 0.0, 0.0, 0.0, 0.0)
         assert still.update(_v(accel), k * 10_000_000) is None
 
 
+def test_a_walker_slowing_to_edge_round_an_obstacle_is_still_counted_and_their_cadence_follows():
+    """From 1.0 to 0.4 m/s and back: the steps soften from 2 to 0.5 m/s2 and slow from 1.6 to 1.0 a second. The
+    pedometer misses at most one step at the change (the recent peaks' mean decays when a step is overdue) and its
+    cadence is within 10 % of the new one three seconds on (before, nothing was counted at 0.4 m/s)."""
+    detector = StepDetector()
+    walk = head_bob_walk(3, 30.0, turns=(), speed_mps=lambda t: 0.4 if 10.0 <= t < 20.0 else 1.0)
+    steps = [s for stamp, sample, _, _ in walk if (s := detector.update(sample.accel_mps2, stamp))]
+    gaps = np.diff([s.stamp_ns / 1e9 for s in steps if s.stamp_ns > 2e9])
+    assert gaps.max() < 2.2 / cadence_hz(0.4)
+    for at_s, speed in ((13.0, 0.4), (19.5, 0.4), (23.0, 1.0), (29.5, 1.0)):
+        cadence = next(s.cadence_hz for s in reversed(steps) if s.stamp_ns <= at_s * 1e9)
+        assert cadence == pytest.approx(cadence_hz(speed), rel=0.1)
+
+
 # -- position filter -------------------------------------------------------------------------------------------
+PDR_CADENCE_HZ = 1.8  # the steps gnss_walk feeds the filter: the cadence model's 0.714 m, 1.29 m/s for a 1 m/s walk
+
+
 def gnss_walk(
     seed: int,
     duration_s: float,
@@ -303,8 +323,8 @@ def gnss_walk(
         x += 0.01 * math.sin(math.radians(heading))
         y += 0.01 * math.cos(math.radians(heading))
         if steps and t >= next_step:
-            next_step += 1 / STEP_HZ
-            pf.update_step(Step(int(t * 1e9), 0.714, STEP_HZ, 3.0), heading + rng.normal(0, 3), 3.0)
+            next_step += 1 / PDR_CADENCE_HZ
+            pf.update_step(Step(int(t * 1e9), 0.714, PDR_CADENCE_HZ, 3.0), heading + rng.normal(0, 3), 3.0)
         if t >= next_fix:
             next_fix += 1 / gnss_hz
             lat, lon, _, _ = gnss.fix(x, y, 1 / gnss_hz, 100.0)
@@ -367,7 +387,7 @@ def test_without_steps_the_gnss_velocity_carries_the_estimate():
         assert pf.speed_mps == 1.0
     assert math.sqrt(np.mean(np.square(errors))) < 5.0  # no lag behind the walker beyond the GNSS's own error
     pf, _, _ = gnss_walk(0, 30.0)
-    assert pf.speed_mps == pytest.approx(0.714 * STEP_HZ * pf.step_scale, rel=0.01)  # from the steps
+    assert pf.speed_mps == pytest.approx(0.714 * PDR_CADENCE_HZ * pf.step_scale, rel=0.01)  # from the steps
     assert pf.pose(int(35e9)).speed_mps == 0.0  # no steps, no fresh fix: standing, as far as it knows
 
 

@@ -42,18 +42,24 @@ def test_activities_and_estimates_without_truth():
     assert report["heading_deg"]["moving"]["samples"] == 1
 
 
-def test_position_error_and_honesty():
+def test_position_and_speed_error_and_honesty():
     score = LocalizationScore()
     walk_north(score, 1.0)
-    score.position(500 * MS, 3.0, 0.5 + 4.0, 2.5)  # 5 m off, stated 2.5: within twice
-    score.position(600 * MS, 0.0, 0.6 + 6.0, 2.5)  # 6 m off: not
-    p = score.report()["position_m"]
+    score.position(500 * MS, 3.0, 0.5 + 4.0, 2.5, 1.3)  # 5 m off, stated 2.5: within twice; 0.3 m/s fast
+    score.position(600 * MS, 0.0, 0.6 + 6.0, 2.5, 0.9)  # 6 m off: not; 0.1 m/s slow
+    report = score.report()
+    p, v = report["position_m"], report["speed_mps"]
     assert (p["samples"], p["max"], p["within_2_stated"]) == (2, 6.0, 0.5)
+    assert (v["samples"], v["max"], v["bias"]) == (2, 0.3, 0.1)
 
 
 def test_the_evaluation_table_has_a_localization_line():
     score = LocalizationScore()
     walk_north(score, 1.0)
     score.heading(500 * MS, 3.0, 2.0)
+    score.position(500 * MS, 0.0, 0.5, 2.5, 1.2)
     line = summary_line({"localization_vs_truth": score.report(), "real_time_factor": 0.41})
-    assert line == "heading moving p50 3.0, p95 3.0 deg, 100% within 2x stated; simulator at 0.41x real time"
+    assert line == (
+        "heading moving p50 3.0, p95 3.0 deg, 100% within 2x stated; position p50 0.0, p95 0.0 m, 100% within 2x"
+        " stated; speed p50 0.20, p95 0.20 m/s; simulator at 0.41x real time"
+    )

@@ -13,6 +13,9 @@ from enum import Enum
 from wayfinder.msgs import sensors_pb2
 
 GRAVITY_MPS2 = 9.80665
+# Each step's own interval moves the cadence this far: a walker who slows from 1.0 to 0.4 m/s steps 1.6 and then 1.0
+# times a second, and the speed (length grows with cadence) should follow within two or three steps, not six.
+CADENCE_WEIGHT = 0.5
 
 
 class StepModel(Enum):
@@ -23,8 +26,14 @@ class StepModel(Enum):
 @dataclass(frozen=True)
 class PdrConfig:
     lowpass_hz: float = 3.0
-    min_peak_mps2: float = 1.0  # a peak must rise this far above g at least
+    # A peak must rise this far above g at least: a head's bob at 0.4 m/s, edging round an obstacle, swings 0.5 m/s2
+    # (at 1 m/s, 2 m/s2); standing, looking round or nodding moves the magnitude a few hundredths.
+    min_peak_mps2: float = 0.35
     peak_share: float = 0.4  # ... and reach this share of the recent peaks' mean
+    # A step overdue by this many of its periods: the walker slowed, their steps softened, and the recent peaks' mean
+    # decays (with this time constant) until the softer steps pass the threshold again.
+    overdue_periods: float = 1.5
+    peak_decay_s: float = 0.5
     release_share: float = 0.3  # the step ends when the signal falls under this share of the threshold
     min_interval_s: float = 0.3  # about 3.3 steps/s, faster than anyone walks
     max_interval_s: float = 2.0  # a longer gap starts a new walk: cadence unknown for that step
@@ -88,8 +97,11 @@ class StepDetector:
         a = self._filtered
         if not self._in_peak:
             self._valley = min(self._valley, a)
-            if self._step_ns is not None and stamp_ns - self._step_ns > self.cfg.max_interval_s * 1e9:
+            since_s = None if self._step_ns is None else (stamp_ns - self._step_ns) / 1e9
+            if since_s is not None and since_s > self.cfg.max_interval_s:
                 self._mean_peak = 0.0  # stopped: the next walk's peaks set the threshold afresh
+            elif since_s is not None and since_s > self.cfg.overdue_periods / self._cadence_hz:
+                self._mean_peak *= math.exp(-dt / self.cfg.peak_decay_s)
             if a > self.threshold_mps2:
                 self._in_peak, self._peak, self._peak_ns = True, a, stamp_ns
             return None
@@ -110,7 +122,7 @@ class StepDetector:
             return None  # a bounce within the same step
         if self._step_ns is not None and self._peak_ns - self._step_ns <= cfg.max_interval_s * 1e9:
             cadence = 1e9 / (self._peak_ns - self._step_ns)
-            self._cadence_hz += 0.3 * (cadence - self._cadence_hz)
+            self._cadence_hz += CADENCE_WEIGHT * (cadence - self._cadence_hz)
         else:
             self._cadence_hz = cfg.default_cadence_hz
         self._mean_peak = (

@@ -44,6 +44,7 @@ class LocalizationScore:
         self._states: deque[TrueState] = deque()
         self._heading: list[tuple[float, float, str]] = []  # (error deg, stated accuracy deg, activity)
         self._position: list[tuple[float, float]] = []  # (error m, stated accuracy m)
+        self._speed: list[float] = []  # error m/s (signed)
         self.unmatched = 0
 
     def truth(self, stamp_ns: int, state: TrueState) -> None:
@@ -70,17 +71,34 @@ class LocalizationScore:
         if state is not None:
             self._heading.append((abs(wrap_deg(heading_deg - state.head_heading_deg)), accuracy_deg, state.activity))
 
-    def position(self, stamp_ns: int, x_m: float, y_m: float, accuracy_m: float) -> None:
+    def position(self, stamp_ns: int, x_m: float, y_m: float, accuracy_m: float, speed_mps: float) -> None:
+        """A pose: its position and its speed (every ground velocity detection gives is placed with it)."""
         state = self._at(stamp_ns)
         if state is not None:
             self._position.append((math.hypot(x_m - state.x_m, y_m - state.y_m), accuracy_m))
+            self._speed.append(speed_mps - state.speed_mps)
 
     def report(self) -> dict:
         heading = {"all": _errors([(e, a) for e, a, _ in self._heading])}
         for activity in ("standing", "walking", "turning"):
             heading[activity] = _errors([(e, a) for e, a, act in self._heading if act == activity])
         heading["moving"] = _errors([(e, a) for e, a, act in self._heading if act != "standing"])
-        return {"heading_deg": heading, "position_m": _errors(self._position), "unmatched": self.unmatched}
+        return {
+            "heading_deg": heading,
+            "position_m": _errors(self._position),
+            "speed_mps": _speed_errors(self._speed),
+            "unmatched": self.unmatched,
+        }
+
+
+def _spread(err: np.ndarray) -> dict:
+    p50, p95 = np.percentile(err, [50, 95])
+    return {
+        "samples": len(err),
+        "p50": round(float(p50), 2),
+        "p95": round(float(p95), 2),
+        "max": round(float(err.max()), 2),
+    }
 
 
 def _errors(pairs: list[tuple[float, float]]) -> dict:
@@ -88,15 +106,17 @@ def _errors(pairs: list[tuple[float, float]]) -> dict:
     if not pairs:
         return {"samples": 0}
     err, acc = np.array(pairs).T
-    p50, p95 = np.percentile(err, [50, 95])
     return {
-        "samples": len(err),
-        "p50": round(float(p50), 2),
-        "p95": round(float(p95), 2),
-        "max": round(float(err.max()), 2),
+        **_spread(err),
         "stated_p50": round(float(np.median(acc)), 2),
         "within_2_stated": round(float(np.mean(err <= 2 * acc)), 4),
     }
+
+
+def _speed_errors(signed: list[float]) -> dict:
+    if not signed:
+        return {"samples": 0}
+    return {**_spread(np.abs(signed)), "bias": round(float(np.mean(signed)), 2)}
 
 
 def summary_line(report: dict) -> str | None:
@@ -117,6 +137,9 @@ def summary_line(report: dict) -> str | None:
             f"position p50 {position['p50']:.1f}, p95 {position['p95']:.1f} m, "
             f"{position['within_2_stated']:.0%} within 2x stated"
         )
+    speed = score.get("speed_mps", {})
+    if speed.get("samples"):
+        parts.append(f"speed p50 {speed['p50']:.2f}, p95 {speed['p95']:.2f} m/s")
     if report.get("real_time_factor"):
         parts.append(f"simulator at {report['real_time_factor']:.2f}x real time")
     return "; ".join(parts) or None

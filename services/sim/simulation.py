@@ -14,6 +14,7 @@ from shapely.geometry import Polygon
 from services.sim import chatter, frontal, movers, truth, walker
 from services.sim.evaluation import PLANE_AHEAD_M, Evaluation, is_warning
 from services.sim.frontal import FrameTruth
+from services.sim.gait import Gait
 from services.sim.localization_score import LocalizationScore, TrueState
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
@@ -31,9 +32,6 @@ IMU_DT_S = 0.01
 SONAR_PERIOD_S = 1.0 / registry.topic("sonar.ranges").rate_hz
 GNSS_PERIOD_S = 0.1
 TRUTH_PERIOD_S = 0.1
-STEP_HZ = 1.8  # steps per second at 1 m/s
-BOB_M = 0.02  # head bob, twice per step
-HEAD_NOD_DEG = 1.0  # pitch nod twice per step, roll once per step
 HEAD_SWAY_DEG, HEAD_SWAY_HZ = 2.0, 0.4  # slow look-around
 DEPTH_MAX_M = 10.0  # D435-like: no depth beyond this
 
@@ -65,6 +63,7 @@ class Simulation:
         self._steel = [t for t in self.world.things if t.true_class in STEEL_UT_AT_1M]
         self.camera = CameraModel(rig.width_px, rig.height_px)
         self.walker = walker.start(self.world)
+        self.gait = Gait()
         self.layout = LAYOUTS[rig.layout]
         self.evaluation = Evaluation(self.world.walk.length_m, self.layout)
         self.localization = LocalizationScore()
@@ -114,20 +113,18 @@ class Simulation:
     def saw_pose(self, pose: navigation_pb2.Pose) -> None:
         if pose.header.valid:
             x, y = self.world.frame.to_xy(pose.position.latitude_deg, pose.position.longitude_deg)
-            self.localization.position(pose.header.stamp_ns, x, y, pose.h_accuracy_m)
+            self.localization.position(pose.header.stamp_ns, x, y, pose.h_accuracy_m, pose.speed_mps)
 
     # -- stepping ---------------------------------------------------------------------------------
     def head(self) -> HeadPose:
-        w = self.walker
-        phase = 2 * math.pi * STEP_HZ * self.t_s
-        moving = min(1.0, w.speed_mps / walker.WALK_SPEED_MPS)
+        w, steps = self.walker, self.gait.head()
         return HeadPose(
             w.x_m,
             w.y_m,
-            self.rig.camera_height_m + BOB_M * moving * math.sin(2 * phase),
+            self.rig.camera_height_m + steps.rise_m,
             (w.heading_deg + w.head_yaw_deg + HEAD_SWAY_DEG * math.sin(2 * math.pi * HEAD_SWAY_HZ * self.t_s)) % 360,
-            self.rig.camera_pitch_deg + HEAD_NOD_DEG * moving * math.sin(2 * phase),
-            HEAD_NOD_DEG * moving * math.sin(phase),
+            self.rig.camera_pitch_deg + steps.pitch_deg,
+            steps.roll_deg,
         )
 
     def tick(self) -> list[tuple[str, object]]:
@@ -147,6 +144,7 @@ class Simulation:
                         kind=ev.kind, detail=ev.detail, object_id=ev.thing_id, x_m=self.walker.x_m, y_m=self.walker.y_m
                     )
                 )
+        self.gait.advance(self.walker.speed_mps, IMU_DT_S)
         self.evaluation.step(IMU_DT_S, self.world.surface(self.walker.x_m, self.walker.y_m))
         self.evaluation.distance_m = self.walker.distance_m
         out: list[tuple[str, object]] = [("sim.clock", truth_pb2.SimClock(sim_time_s=t)), ("imu.sample", self._imu())]
@@ -181,20 +179,10 @@ class Simulation:
     # -- sensors ----------------------------------------------------------------------------------
     def _imu(self) -> sensors_pb2.ImuSample:
         """The helmet IMU (mounted level; the camera is tilted on the helmet): bob, sway, turns."""
-        w, head = self.walker, self.head()
-        step = 2 * math.pi * STEP_HZ
-        moving = min(1.0, w.speed_mps / walker.WALK_SPEED_MPS)
+        w, head, steps = self.walker, self.head(), self.gait.head()
         h = math.radians(w.heading_deg)
         centripetal = w.speed_mps * math.radians(w.yaw_rate_dps)
-        accel_world = np.array(
-            [
-                math.cos(h) * centripetal,
-                -math.sin(h) * centripetal,
-                -BOB_M * moving * (2 * step) ** 2 * math.sin(2 * step * self.t_s),
-            ]
-        )
-        pitch_rate = HEAD_NOD_DEG * moving * 2 * step * math.cos(2 * step * self.t_s)
-        roll_rate = HEAD_NOD_DEG * moving * step * math.cos(step * self.t_s)
+        accel_world = np.array([math.cos(h) * centripetal, -math.sin(h) * centripetal, steps.accel_up_mps2])
         steel = [
             (STEEL_UT_AT_1M[t.true_class], np.array([t.x_m, t.y_m, (t.bottom_m + t.top_m) / 2])) for t in self._steel
         ]
@@ -204,8 +192,8 @@ class Simulation:
             accel_world,
             head.pitch_deg - self.rig.camera_pitch_deg,
             head.roll_deg,
-            pitch_rate,
-            roll_rate,
+            steps.pitch_rate_dps,
+            steps.roll_rate_dps,
             steel_field_ut(self.imu.earth_world_ut(), np.array([head.x_m, head.y_m, head.z_m]), steel),
         )
         return sensors_pb2.ImuSample(
