@@ -22,22 +22,22 @@ PLANE = GroundPlane.level(1.7, 20.0)
 C = CorridorConfig()
 
 
-def disparity_of(things: list[tuple[float, float, float, float]]) -> np.ndarray:
-    """A disparity image of level ground, with upright boards (right_m, forward_m, width_m, height_m) facing the
-    camera; NaN above the horizon."""
+def disparity_of(things: list[tuple[float, float, float, float]], plane: GroundPlane = PLANE) -> np.ndarray:
+    """A disparity image of the ground (`plane`, level by default), with upright boards (right_m, forward_m,
+    width_m, height_m) facing the camera; NaN above the horizon."""
     v, u = np.mgrid[0:H, 0:W].astype(float)
     rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], axis=-1)
-    n = np.asarray(PLANE.normal)
-    forward_axis, right_axis = PLANE.axes()
+    n = np.asarray(plane.normal)
+    forward_axis, right_axis = plane.axes()
     down = -(rays @ n)
-    depth = np.where(down > 1e-3, PLANE.height_m / np.maximum(down, 1e-3), np.inf)  # along the axis, to the ground
+    depth = np.where(down > 1e-3, plane.height_m / np.maximum(down, 1e-3), np.inf)  # along the axis, to the ground
     for right, fwd, width, height in things:
         # The board's plane: forward_axis . p = fwd; where a ray meets it, within its extent, it is nearer.
         along = rays @ forward_axis
         t = fwd / np.maximum(along, 1e-6)
         p = rays * t[..., None]
         lateral = p @ right_axis
-        up = p @ n + PLANE.height_m
+        up = p @ n + plane.height_m
         on = (np.abs(lateral - right) <= width / 2) & (up >= 0) & (up <= height) & (t < depth)
         depth = np.where(on, t, depth)
     disp = K.fx * K.baseline_m / depth

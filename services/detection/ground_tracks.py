@@ -23,6 +23,7 @@ from wayfinder.domain.geo import wrap_deg
 
 NS = 1_000_000_000
 GATE_M = 1.5  # a measurement farther than this (plus the track's uncertainty) from a track's prediction is another
+CAR_SPEED_SIGMA_MPS = 10.0  # a new track's velocity prior: a car at 36 km/h is 1 sigma
 # Matched this many times before it counts: on a static street, seed 004's regions come and go for a few frames
 # (moving regions in 54 of 200 frames with 3, in 4 with 10).
 MIN_HITS = 5
@@ -120,9 +121,11 @@ def range_sigma_m(range_m: float, f_b_px_m: float) -> float:
 class GroundFilter:
     """Constant-velocity Kalman filter on (x, y, vx, vy) in the world frame."""
 
-    def __init__(self, x_m: float, y_m: float, cov: np.ndarray, stamp_ns: int) -> None:
+    def __init__(
+        self, x_m: float, y_m: float, cov: np.ndarray, stamp_ns: int, speed_sigma_mps: float = CAR_SPEED_SIGMA_MPS
+    ) -> None:
         self.x = np.array([x_m, y_m, 0.0, 0.0])
-        self.p = np.diag([0.0, 0.0, 100.0, 100.0])  # no velocity known: a car at 36 km/h is 1 sigma
+        self.p = np.diag([0.0, 0.0, speed_sigma_mps**2, speed_sigma_mps**2])  # no velocity known yet
         self.p[:2, :2] = cov
         self.stamp_ns = stamp_ns
         self.nis: float | None = None  # running mean of the normalised innovation squared (2 on average if the
@@ -227,14 +230,12 @@ def toward_walker_mps(odo: Odometry, f: GroundFilter, stamp_ns: int) -> float:
     return -(px * x[2] + py * x[3]) / max(math.hypot(px, py), 1e-6)
 
 
-def steady_toward_walker_mps(
-    odo: Odometry, t: GroundTrack, stamp_ns: int, window_s: float = 1.0, min_fixes: int = 6
-) -> float | None:
-    """The speed over the ground toward the walker of a straight line through the track's fixes of the last
-    `window_s`, or None when they are fewer than `min_fixes`, span less than half the window, or scatter about
-    that line more than their noise explains. The filter takes a jump between two things (or a thin thing's one
-    read a pixel off) as motion: on straight_sidewalk a bollard at 5.2 m, read once at 6.4 m, became a track coming
-    at 2.6 m/s, and "obstacle approaching ahead, step right" was said."""
+def steady_motion(t: GroundTrack, stamp_ns: int, window_s: float = 1.0, min_fixes: int = 6) -> np.ndarray | None:
+    """Position and velocity now, (x, y, vx, vy), of a straight line through the track's fixes of the last
+    `window_s`, or None when they are fewer than `min_fixes`, span less than half the window, or scatter about that
+    line more than their noise explains. The filter takes a jump between two things (or a thin thing's one read a
+    pixel off) as motion: on straight_sidewalk a bollard at 5.2 m, read once at 6.4 m, became a track coming at
+    2.6 m/s, and "obstacle approaching ahead, step right" was said."""
     recent = [f for f in t.fixes if stamp_ns - f.stamp_ns <= window_s * NS]
     if len(recent) < min_fixes or (recent[-1].stamp_ns - recent[0].stamp_ns) < window_s * NS / 2:
         return None
@@ -246,9 +247,17 @@ def steady_toward_walker_mps(
     rms_m = math.sqrt(float(np.mean(np.sum(residual * residual, axis=1))))
     if rms_m > float(np.mean([f.sigma_m for f in recent])):
         return None
+    return coef.reshape(4)
+
+
+def steady_toward_walker_mps(odo: Odometry, t: GroundTrack, stamp_ns: int) -> float | None:
+    """`toward_walker_mps` of the track's `steady_motion`."""
+    line = steady_motion(t, stamp_ns)
+    if line is None:
+        return None
     wx, wy = odo.position_at(stamp_ns)
-    px, py = coef[0, 0] - wx, coef[0, 1] - wy
-    return float(-(px * coef[1, 0] + py * coef[1, 1]) / max(math.hypot(px, py), 1e-6))
+    px, py = line[0] - wx, line[1] - wy
+    return float(-(px * line[2] + py * line[3]) / max(math.hypot(px, py), 1e-6))
 
 
 @dataclass(frozen=True)
@@ -303,9 +312,19 @@ class GroundTrack:
 class PointTracker:
     """Class-agnostic tracks of ground positions; `step` with one frame's fixes."""
 
-    def __init__(self, odometry: Odometry, moves_by_fix: bool = False) -> None:
+    def __init__(
+        self,
+        odometry: Odometry,
+        moves_by_fix: bool = False,
+        gate_m: float = GATE_M,
+        speed_sigma_mps: float = CAR_SPEED_SIGMA_MPS,
+    ) -> None:
+        """`gate_m` and `speed_sigma_mps`: tighter for what walks or rides on a sidewalk, so that a new track does
+        not take the next thing a metre or two away as its own motion."""
         self.odometry = odometry
         self.moves_by_fix = moves_by_fix
+        self.gate_m = gate_m
+        self.speed_sigma_mps = speed_sigma_mps
         self.tracks: list[GroundTrack] = []
         self._next_id = 1
 
@@ -318,7 +337,7 @@ class PointTracker:
             spread = math.sqrt(max(p[0, 0], p[1, 1]))
             for i, (fx, fy) in enumerate(points):
                 d = math.hypot(fx - x[0], fy - x[1])
-                if d <= GATE_M + 2.0 * spread + 2.0 * max(fixes[i].sigma_m, fixes[i].lateral_sigma_m()):
+                if d <= self.gate_m + 2.0 * spread + 2.0 * max(fixes[i].sigma_m, fixes[i].lateral_sigma_m()):
                     cost[i, j] = d
         pairs = assign(np.where(np.isfinite(cost), cost, 1e9), 1e8)
         for t in self.tracks:
@@ -338,7 +357,7 @@ class PointTracker:
             f = fixes[i]
             track = GroundTrack(
                 self._next_id,
-                GroundFilter(*points[i], covs[i], f.stamp_ns),
+                GroundFilter(*points[i], covs[i], f.stamp_ns, self.speed_sigma_mps),
                 last_ns=f.stamp_ns,
                 source=f.source,
                 moves_by_fix=self.moves_by_fix,

@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from services.detection.coco_hazards import COCO_HAZARDS, reported
-from services.detection.corridor import CorridorConfig, groups_in_corridor, strip_bounds
+from services.detection.corridor import CorridorConfig, CorridorFix, groups_in_corridor, strip_bounds
 from services.detection.detector import Detection, Detector
 from services.detection.ground_tracks import (
     NS,
@@ -29,6 +29,7 @@ from services.detection.ground_tracks import (
     PointTracker,
     range_sigma_m,
     relative,
+    steady_motion,
     steady_toward_walker_mps,
     toward_walker_mps,
 )
@@ -36,6 +37,7 @@ from services.detection.motion import Ego, MotionConfig, MotionPath, rotation_ho
 from services.detection.ranging import Placed, StereoRanger, depth_from_image, place
 from services.detection.sort import Sort
 from services.detection.still_movers import StillMovers
+from services.detection.view_groups import ViewConfig, ViewGroup, groups_in_view, view_bounds
 from wayfinder.domain.ground_plane import Camera as GroundCamera
 from wayfinder.domain.ground_plane import GroundPlane
 from wayfinder.domain.images import FrameError, image_array
@@ -45,7 +47,7 @@ from wayfinder.msgs import image_pb2, navigation_pb2, perception_pb2, sensors_pb
 
 BGR8 = image_pb2.PIXEL_FORMAT_BGR8
 # Ids of class-agnostic tracks start here, so they never meet the detector's: depth's obstacles, moving regions.
-DEPTH_ID0, MOTION_ID0, FAR_ID0, CORRIDOR_ID0 = 1_000_000, 2_000_000, 3_000_000, 4_000_000
+DEPTH_ID0, MOTION_ID0, FAR_ID0, CORRIDOR_ID0, VIEW_ID0 = 1_000_000, 2_000_000, 3_000_000, 4_000_000, 5_000_000
 DEFAULT_F_B_PX_M = 208.0 * STEREO_BASELINE_M  # the simulator's 320x240 camera, 60 degrees vertical
 NO_BASELINE_SIGMA_M = 0.3  # an RGB-D range: a D435's error at a few metres
 SAME_OBJECT_M = 1.5
@@ -60,6 +62,16 @@ FAR_MOVER_HEIGHT_MAX_M = 4.0
 # A person looking at their phone walks at 1.1-1.4 m/s; the walker's own pace changes by 0.6 m/s (0.4 edging round,
 # 1.0 walking), which localization's step speed follows a step or two late.
 CORRIDOR_COMING_MPS = 1.0
+# Slower over the ground than this is no mover of the view's: a slow walker's pace, above what localization's step
+# speed gets wrong for a while when the walker slows down or speeds up (p95 0.6 m/s on straight_sidewalk).
+VIEW_MOVING_MPS = 0.8
+VIEW_RELATIVE_MPS = 0.3
+# The view's tracks are of people and cyclists: a new one's velocity prior, and its gate (the fix's own noise and the
+# prediction's spread are added).
+SIDEWALK_SPEED_SIGMA_MPS, VIEW_GATE_M = 3.0, 0.6
+# Their straight line is drawn through this long a stretch of fixes, and needs this many: a group of the view is a
+# whole thing's silhouette, whose range wanders more than the corridor's (the near side of a bin, then its middle).
+VIEW_STEADY_S, VIEW_STEADY_FIXES = 1.5, 10
 # The corridor is matched only while the camera turned less than this over the last STEADY_S (a walking head's sway is
 # 2 deg at 0.4 Hz, 5 deg/s at most).
 STEADY_DEG, STEADY_S = 4.0, 0.5
@@ -85,6 +97,9 @@ class Config:
     # What stands in the walking corridor beyond depth's grid, from a stereo pair (corridor.py): a person
     # walking head-on is known to move seconds before the grid reaches them.
     corridor: bool = True
+    # What stands across the whole view, 2-10 m, as compact groups (view_groups.py): people passing beside the
+    # walker or crossing their path, tracked over the ground.
+    view: bool = True
 
 
 @dataclass(frozen=True)
@@ -99,6 +114,7 @@ class Seen:
     moving: Sequence[Fix] = ()  # seed 004's moving regions that have a range
     far: Sequence[Fix] = ()  # far movers seen while standing, ranged on the ground
     corridor: Sequence[Fix] = ()  # what stands in the walking corridor beyond depth's grid, nearest first
+    view: Sequence[Fix] = ()  # the compact groups standing across the view, nearest first
 
 
 @dataclass
@@ -122,6 +138,10 @@ class Perception:
         self.far_tracks = PointTracker(self.odometry, moves_by_fix=True)
         self.corridor_tracks = PointTracker(self.odometry, moves_by_fix=True)
         self._corridor = CorridorConfig()
+        self.view_tracks = PointTracker(
+            self.odometry, moves_by_fix=True, gate_m=VIEW_GATE_M, speed_sigma_mps=SIDEWALK_SPEED_SIGMA_MPS
+        )
+        self._view = ViewConfig()
         self._motion_path: MotionPath | None = None
         self._still = StillMovers()
         self._level_ground = GroundPlane.level(config.camera_height_m, config.mount_pitch_deg)  # the far movers'
@@ -172,15 +192,27 @@ class Perception:
             lambda box: ranger.forward_m(box, left, right),
             lambda box: ranger.nearest(box, left, right),
         )
-        if not self.config.corridor or not self._head_steady(pair.header.stamp_ns):
+        if not self._head_steady(pair.header.stamp_ns):
             return seen
-        bounds = strip_bounds(k, left.shape[1], left.shape[0], self._level_ground, self._corridor)
-        disparity = ranger.fine_disparity_in(bounds, left, right)
-        groups = groups_in_corridor(disparity, bounds, k, self._level_ground, self._corridor)
-        fixes = [
-            Fix(g.bearing_deg, g.range_m, seen.stamp_ns, self._sigma_m(g.range_m, k), i) for i, g in enumerate(groups)
-        ]
-        return replace(seen, corridor=fixes)
+        h, w = left.shape[:2]
+        if self.config.corridor:
+            bounds = strip_bounds(k, w, h, self._level_ground, self._corridor)
+            disparity = ranger.fine_disparity_in(bounds, left, right)
+            groups = groups_in_corridor(disparity, bounds, k, self._level_ground, self._corridor)
+            seen = replace(seen, corridor=self._fixes(groups, seen.stamp_ns, k))
+        if self.config.view:
+            bounds = view_bounds(k, w, h, self._level_ground, self._view)
+            disparity = ranger.fine_disparity_in(bounds, left, right)
+            seen = replace(
+                seen,
+                view=self._fixes(
+                    groups_in_view(disparity, bounds, k, self._level_ground, self._view), seen.stamp_ns, k
+                ),
+            )
+        return seen
+
+    def _fixes(self, groups: Sequence[CorridorFix | ViewGroup], stamp_ns: int, k: Intrinsics) -> list[Fix]:
+        return [Fix(g.bearing_deg, g.range_m, stamp_ns, self._sigma_m(g.range_m, k), i) for i, g in enumerate(groups)]
 
     def _head_steady(self, stamp_ns: int) -> bool:
         """The camera turned less than STEADY_DEG over the last STEADY_S. While the head turns, the corridor sweeps
@@ -311,6 +343,8 @@ class Perception:
             self.far_tracks.step(seen.far, seen.stamp_ns)
         if self.config.corridor:
             self.corridor_tracks.step(seen.corridor, seen.stamp_ns)
+        if self.config.view:
+            self.view_tracks.step(seen.view, seen.stamp_ns)
         tracks = self.sort.step([(b.x0_px, b.y0_px, b.x1_px, b.y1_px) for b in seen.boxes])
         alive = set()
         for t in tracks:
@@ -384,6 +418,22 @@ class Perception:
             for t in tracks:
                 if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
                     self._class_agnostic(out, t, id0, stamp_ns)
+        # The view's tracks while a straight line through their last second of fixes also moves over the ground as
+        # a walking person does, and where no other path publishes the same thing.
+        # Not one that keeps pace with the walker: a piece of a wall beside them, cut off where the view's groups
+        # stop being compact, slides along with them (a person walking beside at their pace is no hazard either).
+        others = moving + [t for t in coming if t.moving]
+        walker = np.array([self.odometry.vx_mps, self.odometry.vy_mps])
+        for t in self.view_tracks.tracks:
+            fresh = t.moving and stamp_ns - t.last_ns <= FRESH_NS
+            line = steady_motion(t, stamp_ns, VIEW_STEADY_S, VIEW_STEADY_FIXES) if fresh else None
+            if (
+                line is not None
+                and math.hypot(line[2], line[3]) > VIEW_MOVING_MPS
+                and math.hypot(*(line[2:] - walker)) > VIEW_RELATIVE_MPS
+                and not _near_any(t, others, stamp_ns)
+            ):
+                self._class_agnostic(out, t, VIEW_ID0, stamp_ns)
         return out
 
     def _class_agnostic(self, out: perception_pb2.ObstacleList, t: GroundTrack, id0: int, stamp_ns: int) -> None:

@@ -42,6 +42,7 @@ class Settings(StrictModel):
     still_movers: bool = True  # far movers while the user stands (a car 30 m off at a kerb), ranged on the ground
     camera_height_m: float = Field(1.7, gt=0.3, le=2.5)  # the camera above the ground, as depth's first guess
     corridor: bool = True  # what stands in the walking corridor beyond depth's grid, tracked (stereo only)
+    view: bool = True  # compact groups standing across the view, tracked (stereo only)
 
 
 def main(service: Service, settings: Settings) -> None:
@@ -61,6 +62,7 @@ def main(service: Service, settings: Settings) -> None:
         still_movers=settings.still_movers,
         camera_height_m=settings.camera_height_m,
         corridor=settings.corridor,
+        view=settings.view,
     )
     perception = Perception(config, detector)
     pub = service.publisher(registry.topic("detection.obstacles"))
