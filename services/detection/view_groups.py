@@ -46,6 +46,7 @@ class ViewConfig:
     # Narrower is a pole, a bollard or a sign's post: never what walks, and so thin that its few matched pixels
     # read a pixel off now and then (a pole 8-10 m ahead read as receding at 2.4 m/s).
     min_width_m: float = 0.3
+    edge_px: int = 12  # a group nearer the matched view's edge than this is cut by it (see groups_in_view)
     max_depth_m: float = 2.0  # a cyclist seen from the side is 1.8 m long; a wall or a car's side is longer
 
 
@@ -113,7 +114,7 @@ def groups_in_view(
         depth = f_b / disparity
         if depth > c.far_m:
             continue
-        if cols[mine].min() < first_col + c.column_bin_px or cols[mine].max() > last_col - c.column_bin_px:
+        if cols[mine].min() < first_col + c.edge_px or cols[mine].max() > last_col - c.edge_px:
             continue
         bins = np.unique(v[mine])
         # A thing at one range spans the bins of its own depth and one more each way of noise; a wall or a car's
