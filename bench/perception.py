@@ -1,9 +1,9 @@
 """Perception's costs on this machine: the detector per frame at its input size (CamVid val), seed 004's motion path
-per 320x240 frame (vtest.avi), the walking corridor's fix per 320x240 simulator pair, a SORT step at 10 and 100
-tracks, and frame-to-sound through the running services with detection beside depth. Also the corridor's
-half-pixel-shifted match against plain SGBM on a real pair with ground truth (Middlebury's motorcycle at 320 px):
-mean absolute error and bad-0.5px where both have a disparity. Writes bench/results/perception.json and prints a
-table.
+per 320x240 frame (vtest.avi), the walking corridor's fix and the view's groups per 320x240 simulator pair, a SORT
+step at 10 and 100 tracks, and frame-to-sound through the running services with detection beside depth. Also the
+corridor's half-pixel-shifted match against plain SGBM on a real pair with ground truth (Middlebury's motorcycle at
+320 px): mean absolute error and bad-0.5px where both have a disparity. Writes bench/results/perception.json and
+prints a table.
 
     .venv/bin/python -m bench.perception [--seconds 20]
 """
@@ -22,6 +22,7 @@ from bench.depth_real import motorcycle
 from services.detection.corridor import CorridorConfig, groups_in_corridor, strip_bounds
 from services.detection.ranging import StereoRanger
 from services.detection.sort import Sort
+from services.detection.view_groups import ViewConfig, groups_in_view, view_bounds
 from wayfinder.domain.ground_plane import GroundPlane
 from wayfinder.domain.images import image_array
 from wayfinder.domain.stereo import Intrinsics, disparity_range
@@ -30,7 +31,7 @@ from wayfinder.msgs import image_pb2
 TARGETS_MS = {"detector_p50": 60.0, "motion_path_p50": 30.0, "frame_to_sound_with_detection_p95": 50.0}
 DETECTOR_SIZE_PX, DETECTOR_FRAMES = 320, 40
 SORT_STEPS = 200
-CORRIDOR_FRAMES = 40
+STEREO_GROUP_FRAMES = 40
 
 
 def sort_step(tracks: int) -> dict:
@@ -48,9 +49,10 @@ def sort_step(tracks: int) -> dict:
     return percentiles_ms(ms[10:])
 
 
-def corridor_fix(frames: int = CORRIDOR_FRAMES) -> dict:
-    """The corridor's fixes (both matches of its strip and its groups) per 320x240 simulator pair."""
-    plane, c = GroundPlane.level(1.7, 20.0), CorridorConfig()
+def stereo_groups(path: str, frames: int = STEREO_GROUP_FRAMES) -> dict:
+    """The corridor's fixes or the view's groups (both matches of their part of the image, then the groups) per
+    320x240 simulator pair."""
+    plane = GroundPlane.level(1.7, 20.0)
     ms = []
     for pair in pairs(320, 240, frames):
         k = pair.intrinsics
@@ -58,8 +60,12 @@ def corridor_fix(frames: int = CORRIDOR_FRAMES) -> dict:
         left, right = (image_array(im, image_pb2.PIXEL_FORMAT_BGR8) for im in (pair.left, pair.right))
         ranger = StereoRanger(ki, disparity_range(ki.fx, ki.baseline_m, 0.5))
         t0 = time.perf_counter()
-        bounds = strip_bounds(ki, 320, 240, plane, c)
-        groups_in_corridor(ranger.fine_disparity_in(bounds, left, right), bounds, ki, plane, c)
+        if path == "corridor":
+            bounds = strip_bounds(ki, 320, 240, plane, CorridorConfig())
+            groups_in_corridor(ranger.fine_disparity_in(bounds, left, right), bounds, ki, plane, CorridorConfig())
+        else:
+            bounds = view_bounds(ki, 320, 240, plane, ViewConfig())
+            groups_in_view(ranger.fine_disparity_in(bounds, left, right), bounds, ki, plane, ViewConfig())
         ms.append((time.perf_counter() - t0) * 1e3)
     return percentiles_ms(ms[2:])
 
@@ -94,7 +100,8 @@ def main() -> None:
     results = {
         "detector_320_1_thread": detector_camvid.timing(camvid, DETECTOR_SIZE_PX, 1),
         "motion_path_320x240": motion_path.time_motion_path(motion_path.vtest_frames(150), threads=1)["wall"],
-        "corridor_fix_320x240": corridor_fix(),
+        "corridor_fix_320x240": stereo_groups("corridor"),
+        "view_groups_320x240": stereo_groups("view"),
         "sort_step_10_tracks": sort_step(10),
         "sort_step_100_tracks": sort_step(100),
         "with_detection": guidance_audio.measure(args.seconds, with_detection=True),

@@ -335,6 +335,13 @@ def test_someone_coming_head_on_along_the_way_is_told_with_which_way_to_step_not
     assert told == {f"obstacle approaching ahead, step {step}"}
 
 
+def test_someone_coming_head_on_who_passes_clear_is_told_without_a_step():
+    """Passing 1.2 m to the left: told it comes, not to step into what the camera cannot see behind (a cyclist
+    overtaking on the right hit the walker who stepped right for someone passing 1.7 m off)."""
+    told = {text for _, text in spoken(walk(2.0, Guidance(), lambda t: [head_on(t, -1.2)])) if "approaching" in text}
+    assert told == {"obstacle approaching ahead"}
+
+
 def test_with_a_wall_within_reach_on_the_side_to_step_to_the_user_is_told_the_other():
     """Straight on, the profile's side is right; a wall 0.9 m off to the right leaves no room there."""
     wall = P.Obstacle(

@@ -30,6 +30,10 @@ NAVIGATION_PHRASE_TTL_S = 6.0
 URGENT_GAP_S = 1.0  # about as long as "urgent vehicle ahead" takes to say
 HISTORY_LENGTH = 20
 HEAD_ON_M = 0.3  # a mover this near the user's line comes straight at them: passed on the profile's side
+# A head-on mover whose closest approach is at least this far passes clear (two bodies and a cane's sweep): the user
+# is told it comes, not to step. A step has its own risks the camera cannot see: on crowded_walkway a cyclist
+# overtaking from behind, 1.2 m to the right, hit the walker who had stepped right for someone passing at 1.7 m.
+STEP_NEEDED_M = 1.0
 # What stands this near, this far round to a side, leaves no room to step to there (a drop-off: a little farther).
 BESIDE_DEG, BESIDE_M, BESIDE_DROP_M = (20.0, 120.0), 1.2, 2.0
 
@@ -109,6 +113,8 @@ def hazard_text(h: Hazard, side: str, step_to: str | None = None) -> str:
         # A mover on a collision course: where it comes from and what to do; never "safe" when it has gone.
         if side == "ahead" and step_to is not None:
             # Coming along the user's own way, as a person looking at their phone: waiting is being walked into.
+            if h.closest_m is not None and h.closest_m >= STEP_NEEDED_M:
+                return f"{hazard_word(h)} approaching ahead"
             return f"{hazard_word(h)} approaching ahead, step {step_to}"
         return f"{hazard_word(h)} approaching {'ahead' if side == 'ahead' else f'from the {side}'}, wait"
     where = "ahead" if side == "ahead" else f"on the {side}"
