@@ -192,10 +192,10 @@ class Perception:
             lambda box: ranger.forward_m(box, left, right),
             lambda box: ranger.nearest(box, left, right),
         )
+        if not self._head_steady(pair.header.stamp_ns):
+            return seen
         h, w = left.shape[:2]
-        # The view's groups are whole things, placed with the heading at capture, so they are taken while the head
-        # turns too (the walker turning to pass someone is when they matter); the corridor's strip is not.
-        if self.config.corridor and self._head_steady(pair.header.stamp_ns):
+        if self.config.corridor:
             bounds = strip_bounds(k, w, h, self._level_ground, self._corridor)
             disparity = ranger.fine_disparity_in(bounds, left, right)
             groups = groups_in_corridor(disparity, bounds, k, self._level_ground, self._corridor)
