@@ -224,10 +224,14 @@ def relative(odo: Odometry, f: GroundFilter, stamp_ns: int) -> Relative:
 
 def toward_walker_mps(odo: Odometry, f: GroundFilter, stamp_ns: int) -> float:
     """The object's own speed over the ground toward the walker: its velocity along the line from it to them."""
-    x, _ = f.predicted(stamp_ns)
+    return _toward(odo, f.predicted(stamp_ns)[0], stamp_ns)
+
+
+def _toward(odo: Odometry, state: np.ndarray, stamp_ns: int) -> float:
+    """`toward_walker_mps` of a state (x, y, vx, vy) at `stamp_ns`."""
     wx, wy = odo.position_at(stamp_ns)
-    px, py = x[0] - wx, x[1] - wy
-    return -(px * x[2] + py * x[3]) / max(math.hypot(px, py), 1e-6)
+    px, py = state[0] - wx, state[1] - wy
+    return float(-(px * state[2] + py * state[3]) / max(math.hypot(px, py), 1e-6))
 
 
 def steady_motion(t: GroundTrack, stamp_ns: int, window_s: float = 1.0, min_fixes: int = 6) -> np.ndarray | None:
@@ -253,11 +257,7 @@ def steady_motion(t: GroundTrack, stamp_ns: int, window_s: float = 1.0, min_fixe
 def steady_toward_walker_mps(odo: Odometry, t: GroundTrack, stamp_ns: int) -> float | None:
     """`toward_walker_mps` of the track's `steady_motion`."""
     line = steady_motion(t, stamp_ns)
-    if line is None:
-        return None
-    wx, wy = odo.position_at(stamp_ns)
-    px, py = line[0] - wx, line[1] - wy
-    return float(-(px * line[2] + py * line[3]) / max(math.hypot(px, py), 1e-6))
+    return None if line is None else _toward(odo, line, stamp_ns)
 
 
 @dataclass(frozen=True)

@@ -195,20 +195,24 @@ class Perception:
         if not self._head_steady(pair.header.stamp_ns):
             return seen
         h, w = left.shape[:2]
-        if self.config.corridor:
-            bounds = strip_bounds(k, w, h, self._level_ground, self._corridor)
-            disparity = ranger.fine_disparity_in(bounds, left, right)
-            groups = groups_in_corridor(disparity, bounds, k, self._level_ground, self._corridor)
-            seen = replace(seen, corridor=self._fixes(groups, seen.stamp_ns, k))
-        if self.config.view:
-            bounds = view_bounds(k, w, h, self._level_ground, self._view)
-            disparity = ranger.fine_disparity_in(bounds, left, right)
-            seen = replace(
-                seen,
-                view=self._fixes(
-                    groups_in_view(disparity, bounds, k, self._level_ground, self._view), seen.stamp_ns, k
-                ),
-            )
+        strip = strip_bounds(k, w, h, self._level_ground, self._corridor) if self.config.corridor else None
+        view = view_bounds(k, w, h, self._level_ground, self._view) if self.config.view else None
+        parts = [b for b in (strip, view) if b is not None]
+        if not parts:
+            return seen
+        # One match over both parts (the view holds the corridor's strip), each taken from it.
+        whole = (min(b[0] for b in parts), min(b[1] for b in parts), max(b[2] for b in parts), max(b[3] for b in parts))
+        disparity = ranger.fine_disparity_in(whole, left, right)
+
+        def part(b: tuple[int, ...]) -> np.ndarray:
+            return disparity[b[1] - whole[1] : b[3] - whole[1], b[0] - whole[0] : b[2] - whole[0]]
+
+        if strip is not None:
+            in_corridor = groups_in_corridor(part(strip), strip, k, self._level_ground, self._corridor)
+            seen = replace(seen, corridor=self._fixes(in_corridor, seen.stamp_ns, k))
+        if view is not None:
+            in_view = groups_in_view(part(view), view, k, self._level_ground, self._view)
+            seen = replace(seen, view=self._fixes(in_view, seen.stamp_ns, k))
         return seen
 
     def _fixes(self, groups: Sequence[CorridorFix | ViewGroup], stamp_ns: int, k: Intrinsics) -> list[Fix]:
@@ -418,10 +422,9 @@ class Perception:
             for t in tracks:
                 if t.moving and stamp_ns - t.last_ns <= FRESH_NS and not _near_any(t, moving, stamp_ns):
                     self._class_agnostic(out, t, id0, stamp_ns)
-        # The view's tracks while a straight line through their last second of fixes also moves over the ground as
-        # a walking person does, and where no other path publishes the same thing.
-        # Not one that keeps pace with the walker: a piece of a wall beside them, cut off where the view's groups
-        # stop being compact, slides along with them (a person walking beside at their pace is no hazard either).
+        # The view's tracks while a straight line through their last fixes also moves over the ground as a walking
+        # person does, not at the walker's own pace (a piece of a wall beside them, cut off where the view's groups
+        # stop being compact, slides along with them), and where no other path publishes the same thing.
         others = moving + [t for t in coming if t.moving]
         walker = np.array([self.odometry.vx_mps, self.odometry.vy_mps])
         for t in self.view_tracks.tracks:

@@ -33,6 +33,9 @@ def step_length_m(speed_mps: float) -> float:
     return 60.0 * WALK_RATIO_M_MIN * cadence_hz(speed_mps)
 
 
+WALKING_STEP_M = step_length_m(1.0)  # the step BOB_M and HEAD_NOD_DEG are given for
+
+
 @dataclass(frozen=True)
 class HeadMotion:
     """What the steps add to the head now: its rise (m) and vertical acceleration, pitch and roll (deg) and their
@@ -61,7 +64,7 @@ class Gait:
         c = cadence_hz(self._speed_mps)
         if c == 0.0:
             return HeadMotion(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        size = step_length_m(self._speed_mps) / step_length_m(1.0)
+        size = step_length_m(self._speed_mps) / WALKING_STEP_M
         phase, w = 2 * math.pi * self.steps, 2 * math.pi * c
         bob, nod = BOB_M * size, HEAD_NOD_DEG * size
         return HeadMotion(
