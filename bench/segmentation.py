@@ -21,11 +21,11 @@ import cv2
 import numpy as np
 
 from bench.common import percentiles_ms, write_results
-from bench.segmentation_sim import SimFrame, sample
 from services.detection.camvid_crops import split_frames
 from services.segmentation.labels import CLASS_NAMES, confusion, iou_per_class
 from services.segmentation.model import INPUT_HW, Segmenter, decode, load_segmenter
 from services.segmentation.walkable import analyse
+from services.sim.label_frames import SimFrame, sample
 from wayfinder.domain.ground_plane import Camera, GroundPlane
 
 REPO = Path(__file__).resolve().parents[1]

@@ -153,8 +153,8 @@ def fake_walks(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, names: list[str]
     real_specs = evaluate._specs
     fake = (sys.executable, "-m", "tests.fake_sim")
 
-    def specs(variables: dict[str, str], record: bool, dashboard: bool) -> list:
-        chosen = [s for s in real_specs(variables, record, dashboard) if s.name in ("router", "sim")]
+    def specs(variables: dict[str, str], record: bool, dashboard: bool, without: tuple[str, ...] = ()) -> list:
+        chosen = [s for s in real_specs(variables, record, dashboard, without) if s.name in ("router", "sim")]
         return [dataclasses.replace(s, command=fake) if s.name == "sim" else s for s in chosen]
 
     monkeypatch.setattr(evaluate, "_specs", specs)
@@ -185,7 +185,7 @@ def test_a_walk_cut_short_is_reported_with_what_it_had_beside_the_walks_that_end
     assert stalled["time_s"] == 1.0 and not stalled["arrived"]  # its own report, written when it was stopped
     died = reports["dies"]
     assert died["cut"] and died["cut_reason"] == "the simulator failed (exit 3)" and 0.9 < died["sim_time_s"] <= 1.0
-    assert set(died) == {"scenario", "seed", "sim_time_s", "cut", "cut_reason"}  # it wrote nothing: how far it got
+    assert set(died) == {"scenario", "seed", "sim_time_s", "cut", "cut_reason", "services"}  # wrote nothing: how far
     printed = capsys.readouterr()
     table = printed.out[printed.out.index("scenario ") :]
     rows = {line.split()[0]: line.split()[1] for line in table.splitlines()[2:] if line and not line.startswith(" ")}
@@ -265,6 +265,17 @@ def test_the_demo_runs_the_dashboard_with_the_login_it_prints_and_an_evaluation_
     assert login.url == f"http://{env['WF_DASHBOARD_HOST']}:{login.port}/" and len(login.password) >= 8
     assert login.password != evaluate.DashboardLogin().password  # made for each walk, never a default one
     assert "dashboard" not in {s.name for s in evaluate._specs(variables, record=False, dashboard=False)}
+
+
+@pytest.mark.unit
+def test_a_walk_runs_segmentation_unless_told_to_run_without_it():
+    assert "segmentation" in {s.name for s in evaluate._specs({}, record=False, dashboard=False)}
+    without = {s.name for s in evaluate._specs({}, record=False, dashboard=False, without=("segmentation",))}
+    assert "segmentation" not in without and {"sim", "depth", "guidance", "audio"} <= without
+    evaluate.check_without(("segmentation", "detection"))
+    for name in ("nosuch", "guidance", "sim", "camera"):
+        with pytest.raises(SettingsError, match=f"--without {name!r}: not a service a walk can leave out"):
+            evaluate.check_without((name,))
 
 
 class FailingSimulation:

@@ -11,13 +11,18 @@ import cv2
 import numpy as np
 import pytest
 
-from bench.segmentation_sim import SimFrame, sample
 from services.detection.camvid_crops import split_frames
 from services.segmentation.crossings import crossing_mask
 from services.segmentation.labels import PAVEMENT, ROAD, confusion, iou_per_class
 from services.segmentation.model import INPUT_HW, ModelError, Segmenter, load_segmenter
 from services.segmentation.pipeline import FrameSizeError, Pipeline
 from services.segmentation.walkable import analyse, nearest_region, rectify
+from services.sim import scenario as scenarios
+from services.sim.label_frames import HEIGHT_M, PITCH_DEG, SimFrame, sample, walk_heading_deg, walkable_truth
+from services.sim.scene import CameraModel, Scene
+from services.sim.segmentation_score import SegmentationScore
+from services.sim.sensors import HeadPose
+from services.sim.world import build
 from tests.helpers import SHARED_DATA, needs_shared
 from wayfinder.domain.ground_plane import Camera, GroundPlane, PolarSamples, ground_to_pixels
 from wayfinder.domain.images import fill_bgr
@@ -193,8 +198,45 @@ def test_a_frame_message_carries_the_rays_and_a_wrong_aspect_is_refused(segmente
     bgr = cv2.imread(str(CAMVID / "val" / "0016E5_07959.png"))
     k = image_pb2.CameraIntrinsics(width_px=480, height_px=360, fx_px=430.0, fy_px=430.0, cx_px=240, cy_px=180)
     image = fill_bgr(image_pb2.Image(), bgr, "left", k)
-    msg = pipeline.message(pipeline.frame(image, 7, k), 7)
+    result = pipeline.frame(image, 7, k)
+    msg = pipeline.message(result, 7)
     assert msg.header.stamp_ns == 7 and len(msg.rays) >= 9 and not msg.plane_from_depth
+    mask = np.frombuffer(msg.walkable_mask, np.uint8).reshape(msg.mask_height_px, msg.mask_width_px)
+    assert mask.shape == (INPUT_HW[0] // 4, INPUT_HW[1] // 4)
+    assert mask.mean() == pytest.approx(result.walkable.mean(), abs=0.02) and 0.05 < mask.mean() < 0.6
     square = fill_bgr(image_pb2.Image(), bgr[:, :360].copy(), "left", k)
     with pytest.raises(FrameSizeError):
         pipeline.frame(square, 8, k)
+
+
+@needs_shared("osm/helsinki.osm.pbf")
+def test_the_evaluation_scores_each_frames_mask_against_its_truth_at_a_quarter_size():
+    world = build(scenarios.load("helsinki_esplanadi_crossing"))
+    scene, camera = Scene(world), CameraModel(320, 240)
+    try:
+        x, y = world.walk.point(50.0)
+        head = HeadPose(x, y, HEIGHT_M, walk_heading_deg(world, 50.0), PITCH_DEG)
+        eye = head.eye + np.array([0, 0, world.ground_z(x, y)])
+        r = scene.render(eye, *head.axes()[::2], camera)
+    finally:
+        scene.close()
+    full, crossing = walkable_truth(world, eye, head, camera, r.labels, r.depth_m)
+    quarter, _ = walkable_truth(world, eye, head, camera, r.labels, r.depth_m, stride=4)
+    assert quarter.shape == (60, 80) and crossing.any()
+    assert np.mean(quarter == full[1::4, 1::4]) > 0.99
+    score = SegmentationScore()
+    score.frame(10, quarter, True, 1.0)
+    score.frame(20, quarter, True, 1.1)
+    half = quarter.copy()
+    half[:, :40] = False
+    for stamp, mask in ((10, quarter), (20, half), (30, quarter)):  # 30: no frame of that stamp
+        score.area(
+            perception_pb2.WalkableArea(
+                mask_width_px=80, mask_height_px=60, walkable_mask=mask.astype(np.uint8).tobytes(),
+                on_pedestrian_surface=True, header={"stamp_ns": stamp},
+            )
+        )  # fmt: skip
+    report = score.report()
+    assert report is not None and report["frames"] == 2 and report["unmatched"] == 1
+    assert report["walkable_iou_mean"] == pytest.approx((1 + half.sum() / quarter.sum()) / 2, abs=1e-3)
+    assert report["frames_at_floor"] == 0.5 and report["on_pedestrian_surface_right"] == 1.0

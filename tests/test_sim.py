@@ -11,6 +11,7 @@ from shapely.geometry import Point
 
 from services.sim import scenario as scenarios
 from services.sim import truth, walker
+from services.sim.evaluation import Evaluation
 from services.sim.sensors import STEEL_UT_AT_1M, Gnss, Imu, MagneticField, steel_field_ut
 from services.sim.simulation import RigConfig, Simulation
 from services.sim.world import build
@@ -177,8 +178,8 @@ def test_a_pit_is_no_obstacle_from_the_sidewalk_but_its_rim_is_from_inside_it(st
     assert {(2, 0), (3, 0)} <= bins_of_pit(pit.x_m, pit.y_m)  # the rim ahead, under 1 m away
 
 
-def run_walker(world, cues=(), seconds=20.0):
-    w = walker.start(world)
+def run_walker(world, cues=(), seconds=20.0, by_beacon=False):
+    w = walker.start(world, by_beacon=by_beacon)
     events = []
     t = 0.0
     while t < seconds and not w.arrived:
@@ -287,6 +288,46 @@ def test_walker_turns_back_on_the_beacon_but_not_off_the_sidewalk(straight):
     diffuse = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=180, channel=audio_pb2.AUDIO_CHANNEL_BOTH)
     w, _ = run_walker(world, [(0.5, diffuse)], seconds=1.6)
     assert abs(wrap_deg(w.heading_deg - start.heading_deg)) < 30  # a diffuse beacon points nowhere
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_a_walker_that_steers_by_the_beacon_follows_it_off_the_kerb(straight):
+    """The biased-GNSS scenario's user: where the beacon points across the kerb, it goes (the shoreliner of the
+    test above does not), and the evaluation counts the step onto the road."""
+    world = build(with_obstacles(straight, []))
+    toward_road = walker.start(world).heading_deg - 50  # keep_side right: the road is on the left
+    falls = {}
+    for by_beacon in (True, False):
+        w, events = walker.start(world, by_beacon=by_beacon), []
+        for i in range(1, 1001):
+            if i % 50 == 0:  # the beacon every 0.5 s, toward the road whichever way the walker faces
+                azimuth = wrap_deg(toward_road - w.heading_deg)
+                w.hear(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=azimuth), i * 0.01, world)
+            events += w.step(world, world.things, i * 0.01, 0.01)
+        falls[by_beacon] = [e.detail for e in events if e.kind == "fall"]
+    assert falls[True][:1] == ["stepped off onto road"] and falls[False] == []
+    ev = Evaluation(100.0, GRID_4X3)
+    ev.event("fall", "stepped off onto road", 3.0, 0.0, 0.0)
+    for surface in ("sidewalk", "road", "road", "crossing", "road", "sidewalk"):
+        ev.step(0.01, surface)
+    assert ev.report()["road_steps_outside_crossings"] == 3  # the fall, and two walked onto
+
+
+@needs_shared("osm/helsinki.osm.pbf")
+def test_a_biased_stretch_moves_every_fix_to_the_side_of_the_walk():
+    scenario = scenarios.load("helsinki_gnss_bias")
+    bias = scenario.gnss_bias
+    assert bias is not None
+    sim = Simulation(scenario, RigConfig(camera="stereo", labels=False))
+    try:
+        walk = sim.world.walk
+        for along, expected in ((5.0, 0.0), ((bias.from_m + bias.to_m) / 2, bias.right_m), (bias.to_m + 5, 0.0)):
+            sim.walker.x_m, sim.walker.y_m = walk.point(along)
+            offset = sim._gnss_bias_m()
+            assert float(offset @ walk.frame_at(along)[1]) == pytest.approx(expected, abs=1e-6)
+            assert np.linalg.norm(offset) == pytest.approx(abs(expected), abs=1e-6)
+    finally:
+        sim.close()
 
 
 @needs_shared("osm/monaco.osm.pbf")

@@ -9,9 +9,11 @@ same file). A checkpoint is written after every epoch and the run resumes from t
 sittings (stop it with Ctrl-C or kill, start it again with the same arguments). Needs the `train` extra (torch,
 onnx). Each epoch prints the training loss and the val mIoU; the shipped model is the last epoch's, whatever val
 says (val is not used to choose anything).
-`--hold-out 0006R0` leaves a whole sequence out of training and scores it every epoch. `--data` takes any
-folder laid out like CamVid's (train.txt, val.txt, 11 classes + void 11), which is how a user retrains on their
-own images. `--device cuda` runs it on a GPU where one is present.
+`--renders N` mixes N simulator renders (poses drawn around the walks of every scenario outside Helsinki, seeded)
+into training, `--renders-per-epoch` of them drawn afresh each epoch; Helsinki's renders are only scored, as a city
+the network never saw. `--hold-out 0006R0` leaves a whole sequence out of training and scores it every epoch.
+`--data` takes any folder laid out like CamVid's (train.txt, val.txt, 11 classes + void 11), which is how a user
+retrains on their own images. `--device cuda` runs it on a GPU where one is present.
 """
 
 from __future__ import annotations
@@ -38,6 +40,32 @@ INPUT_HW = (240, 320)
 SCALE_RANGE = (0.75, 1.5)  # zoom on top of fitting the frame's width to the input
 JITTER = 0.25  # brightness, contrast and saturation: x (1 +- JITTER); hue +- 8 degrees
 CLASS_WEIGHT_C = 1.10  # ENet's class weight 1 / ln(c + p), with c softer than ENet's 1.02
+SCORED_CITY = "helsinki"  # its scenarios' renders are scored, never trained on
+SCORED_RENDERS_PER_SCENARIO = 20
+
+
+def render_split(count: int, seed: int, scored: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Simulator renders (RGB, labels) from poses around the scenarios' walks: `count` spread over the training
+    scenarios, or SCORED_RENDERS_PER_SCENARIO from each of the scored city's."""
+    from services.sim import scenario as scenarios  # the simulator is needed only with renders
+    from services.sim.label_frames import sample_varied
+
+    names = [n for n in scenarios.all_names() if n.startswith(SCORED_CITY) == scored]
+    images, labels = [], []
+    for i, name in enumerate(names):
+        n = SCORED_RENDERS_PER_SCENARIO if scored else count // len(names) + (i < count % len(names))
+        for frame in sample_varied(name, n, np.random.default_rng([seed, i, scored])):
+            images.append(np.ascontiguousarray(frame.bgr[..., ::-1]))
+            labels.append(frame.labels)
+    return images, labels
+
+
+def cached_renders(path: Path, count: int, seed: int, scored: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    if not path.exists():
+        images, labels = render_split(count, seed, scored)
+        np.savez_compressed(path, images=np.stack(images), labels=np.stack(labels))
+    data = np.load(path)
+    return list(data["images"]), list(data["labels"])
 
 
 def load_split(pairs: list[tuple[Path, Path]]) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -143,6 +171,11 @@ def scores(matrix: np.ndarray) -> dict[str, object]:
     }
 
 
+def training_args(args: argparse.Namespace) -> dict[str, str]:
+    """What a resumed run must share with the run it resumes (not where it writes or runs)."""
+    return {k: str(v) for k, v in vars(args).items() if k not in ("out", "device", "export_now", "threads")}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--data", type=Path, default=Path("../shared/data/camvid"))
@@ -151,13 +184,16 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--lr", type=float, default=3e-3)
     parser.add_argument("--seed", type=int, default=18)
+    parser.add_argument("--renders", type=int, default=0, help="simulator renders mixed into training")
+    parser.add_argument("--renders-per-epoch", type=int, default=64)
+    parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--hold-out", default="", help="a sequence prefix (e.g. 0006R0) left out and scored")
     parser.add_argument("--out", type=Path, default=None, help="ONNX file written when the last epoch is done")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--export-now", action="store_true", help="export the last checkpoint to --out and stop")
     args = parser.parse_args()
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
     torch.manual_seed(args.seed)
     train_pairs = split_frames(args.data, "train")
@@ -166,12 +202,25 @@ def main() -> None:
     train_images, train_labels = load_split(train_pairs)
     val_images, val_labels = load_split(split_frames(args.data, "val"))
     held_images, held_labels = load_split(held_pairs)
-    print(f"{len(train_images)} train, {len(val_images)} val, {len(held_images)} held-out frames", flush=True)
+    args.checkpoints.mkdir(parents=True, exist_ok=True)
+    render_images, render_labels, scored_images, scored_labels = [], [], [], []
+    if args.renders:
+        render_images, render_labels = cached_renders(
+            args.checkpoints / f"renders_{args.renders}_{args.seed}.npz", args.renders, args.seed, scored=False
+        )
+        scored_images, scored_labels = cached_renders(
+            args.checkpoints / f"renders_scored_{args.seed}.npz", 0, args.seed, scored=True
+        )
+    print(
+        f"{len(train_images)} train, {len(val_images)} val, {len(held_images)} held-out frames; "
+        f"{len(render_images)} renders ({args.renders_per_epoch if render_images else 0} an epoch), "
+        f"{len(scored_images)} scored renders",
+        flush=True,
+    )
 
     model = FastSCNN(len(CLASS_NAMES)).to(args.device)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-2)
     weights = class_weights(train_labels).to(args.device)
-    args.checkpoints.mkdir(parents=True, exist_ok=True)
     last = args.checkpoints / "last.pt"
     epoch, history = 0, []
     if last.exists():
@@ -190,16 +239,19 @@ def main() -> None:
         print(f"wrote {args.out} (epoch {epoch}) sha256 {export_onnx(model, args.out)}")
         return
 
-    steps_per_epoch = len(train_images) // args.batch
+    per_epoch = min(args.renders_per_epoch, len(render_images))
+    steps_per_epoch = (len(train_images) + per_epoch) // args.batch
     t_sitting = time.perf_counter()
     earlier_minutes = float(history[-1]["minutes"]) if history else 0.0  # type: ignore[arg-type]  # other sittings
     while epoch < args.epochs:
         rng = np.random.default_rng([args.seed, epoch])
-        order = rng.permutation(len(train_images))
+        pool = [(train_images[i], train_labels[i]) for i in range(len(train_images))]
+        pool += [(render_images[i], render_labels[i]) for i in rng.choice(len(render_images), per_epoch, False)]
+        order = rng.permutation(len(pool))
         model.train()
         losses = []
         for step in range(steps_per_epoch):
-            batch = [augment(train_images[i], train_labels[i], rng) for i in order[step * args.batch :][: args.batch]]
+            batch = [augment(*pool[i], rng) for i in order[step * args.batch :][: args.batch]]
             x = to_tensor([b[0] for b in batch]).to(args.device)
             y = torch.from_numpy(np.stack([b[1] for b in batch])).long().to(args.device)
             for group in optimiser.param_groups:
@@ -214,9 +266,13 @@ def main() -> None:
         record["val"] = scores(evaluate(model, val_images, val_labels, args.device))
         if held_images:
             record["held_out"] = scores(evaluate(model, held_images, held_labels, args.device))
+        if scored_images:
+            record["renders_scored"] = scores(evaluate(model, scored_images, scored_labels, args.device))
         record["minutes"] = round(earlier_minutes + (time.perf_counter() - t_sitting) / 60, 1)
         history.append(record)
         held = f" held-out mIoU {record['held_out']['miou']:.3f}" if held_images else ""  # type: ignore[index]
+        if scored_images:
+            held += f" {SCORED_CITY} renders mIoU {record['renders_scored']['miou']:.3f}"  # type: ignore[index]
         val = record["val"]
         print(
             f"epoch {epoch}/{args.epochs} loss {record['loss']:.3f} val mIoU {val['miou']:.3f} road "  # type: ignore[index]
@@ -229,7 +285,7 @@ def main() -> None:
             "torch_rng": torch.get_rng_state(),
             "epoch": epoch,
             "history": history,
-            "args": {k: str(v) for k, v in vars(args).items() if k not in ("out", "device", "export_now")},
+            "args": training_args(args),
         }
         torch.save(state, args.checkpoints / "tmp.pt")
         (args.checkpoints / "tmp.pt").replace(last)
@@ -241,6 +297,8 @@ def main() -> None:
             "seed": args.seed,
             "epochs": args.epochs,
             "hold_out": args.hold_out,
+            "renders": args.renders,
+            "renders_per_epoch": per_epoch,
             "train_frames": len(train_images),
             "minutes_one_thread": history[-1]["minutes"],
             "onnx_sha256": sha,

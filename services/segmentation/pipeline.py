@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import cv2
+import numpy as np
 
 from services.segmentation.model import INPUT_HW, Segmenter
 from services.segmentation.walkable import Walkable, WalkableConfig, analyse
@@ -105,9 +106,19 @@ class Pipeline:
             plane_from_depth=self.plane(stamp_ns)[1],
         )
         msg.header.stamp_ns = stamp_ns
+        mask = quarter_mask(walkable.walkable)
+        msg.mask_height_px, msg.mask_width_px = mask.shape
+        msg.walkable_mask = mask.tobytes()
         for bearing, reach in zip(walkable.bearings_deg, walkable.ranges_m, strict=True):
             msg.rays.add(bearing_deg=float(bearing), walkable_range_m=float(reach))
         return msg
+
+
+def quarter_mask(mask: np.ndarray) -> np.ndarray:
+    """A boolean mask at a quarter of its size, 1 where most of each 4x4 cell is set."""
+    h, w = mask.shape[0] // 4, mask.shape[1] // 4
+    cells = mask[: h * 4, : w * 4].reshape(h, 4, w, 4)
+    return (cells.mean(axis=(1, 3)) >= 0.5).astype(np.uint8)
 
 
 def stereo_left(pair: image_pb2.StereoPair) -> tuple[image_pb2.Image, image_pb2.CameraIntrinsics]:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.sim import localization_score
+from services.sim import localization_score, segmentation_score
 from services.sim.chatter import Chatter, chatter_line, is_kerb_cue
 from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.movers import MotFrame, Movers, mot_score
@@ -118,12 +118,16 @@ class Evaluation:
         self._frames: dict[int, tuple[float, FrameTruth, float, float]] = {}
         self.movers = Movers()
         self.road_spells: list[tuple[float, float | None]] = []  # (on, off) sim times on the road or a crossing
+        self.road_steps = 0  # steps onto the road outside a crossing (a fall there, or walked onto)
+        self._surface = ""
         self.chatter = Chatter(layout)  # warnings for nothing: fed by the simulator (it probes the ground)
 
     # -- inputs -----------------------------------------------------------------------------------
     def step(self, dt_s: float, surface: str) -> None:
         self.time_s += dt_s
         self.surface_s[surface] += dt_s
+        self.road_steps += surface == "road" and self._surface != "road"
+        self._surface = surface
         on_road, open_spell = surface in ROAD_LEVEL, bool(self.road_spells) and self.road_spells[-1][1] is None
         if on_road and not open_spell:
             self.road_spells.append((self.time_s, None))
@@ -137,6 +141,7 @@ class Evaluation:
             self.movers.hit(thing_id)
         elif kind == "fall":
             self.falls.append(entry)
+            self.road_steps += detail.endswith("onto road")  # got up where it stood: never on the road in step()
         elif kind == "cane":
             self.cane_contacts += 1
         elif kind == "arrived":
@@ -266,6 +271,7 @@ class Evaluation:
             "fall_events": self.falls,
             "cane_contacts": self.cane_contacts,
             "pedestrian_surface_share": round(on_foot / max(self.time_s, 1e-9), 4),
+            "road_steps_outside_crossings": self.road_steps,
             "surface_shares": {k: round(v / max(self.time_s, 1e-9), 4) for k, v in sorted(self.surface_s.items())},
             "warnings_per_minute": round(self.warnings / minutes, 2),
             "chatter": self.chatter.report(),
@@ -344,11 +350,15 @@ def format_table(reports: dict[str, dict]) -> str:
             )
         if localization := localization_score.summary_line(r):
             lines.append(f"{'':<4}{localization}")
+        if segmentation := segmentation_score.summary_line(r):
+            lines.append(f"{'':<4}{segmentation}")
         for hazard, at_m in r.get("hazards_first_reported_at_m", {}).items():
             lines.append(f"{'':<4}{hazard}: first reported at {'never' if at_m is None else f'{at_m:.1f} m'}")
         if r.get("on_road_spells"):
             spells = ", ".join(_spell_text(sp["from_s"], sp["to_s"]) for sp in r["on_road_spells"])
             lines.append(f"{'':<4}on the road or a crossing: {spells}")
+        if r.get("road_steps_outside_crossings"):
+            lines.append(f"{'':<4}steps onto the road outside a crossing: {r['road_steps_outside_crossings']}")
         lines += [f"{'':<4}{mover_line(m)}" for m in r.get("moving_objects", [])]
         if r.get("tracking"):
             t = r["tracking"]

@@ -67,6 +67,16 @@ class MovingAgent(_Strict):
     after_walked_m: float | None = Field(None, ge=0)
 
 
+class GnssBias(_Strict):
+    """While the walker is between `from_m` and `to_m` along the planned walk, every fix is moved `right_m` to the
+    right of the walk (negative: left) on top of its noise, with nothing in its stated accuracy to say so: the
+    biased stretch a receiver has in a street canyon, where reflections off the facades pull it one way."""
+
+    from_m: float = Field(ge=0)
+    to_m: float = Field(gt=0)
+    right_m: float
+
+
 class Scenario(_Strict):
     name: str
     description: str = ""
@@ -86,6 +96,11 @@ class Scenario(_Strict):
     # Local magnetic declination (east positive); Monaco 2026: about +2.9 degrees.
     declination_deg: float = 2.9
     gnss_sigma_m: float = Field(3.5, gt=0)
+    gnss_bias: GnssBias | None = None
+    # How the simulated user keeps direction: "shoreline", a cane user along the walkway who takes the beacon's word
+    # only at a turn or a wrong way and never off a kerb; "beacon", one who walks where the beacon points (an open
+    # square, a new place, a user who trusts the device), kerb or not.
+    walker_steers_by: Literal["shoreline", "beacon"] = "shoreline"
 
     @property
     def map_path(self) -> Path:

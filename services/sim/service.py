@@ -90,6 +90,8 @@ def main(service: Service, settings: Settings) -> None:
     service.subscribe(registry.topic("depth.obstacles"), obstacles.put, required=False)
     tracks: queue.SimpleQueue[perception_pb2.ObstacleList] = queue.SimpleQueue()
     service.subscribe(registry.topic("detection.obstacles"), tracks.put, required=False)
+    walkable: queue.SimpleQueue[perception_pb2.WalkableArea] = queue.SimpleQueue()
+    service.subscribe(registry.topic("segmentation.walkable"), walkable.put, required=False)
     localization: queue.SimpleQueue[sensors_pb2.Heading | navigation_pb2.Pose] = queue.SimpleQueue()
     service.subscribe(registry.topic("localization.heading"), localization.put, required=False)
     service.subscribe(registry.topic("localization.pose"), localization.put, required=False)
@@ -121,6 +123,8 @@ def main(service: Service, settings: Settings) -> None:
                     sim.saw_obstacles(obstacles.get())
                 while not tracks.empty():
                     sim.saw_tracks(tracks.get())
+                while not walkable.empty():
+                    sim.saw_walkable(walkable.get())
                 while not localization.empty():
                     estimate = localization.get()
                     if isinstance(estimate, sensors_pb2.Heading):

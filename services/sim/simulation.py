@@ -11,15 +11,16 @@ import numpy as np
 from google.protobuf.message import Message
 from shapely.geometry import Polygon
 
-from services.sim import chatter, frontal, movers, truth, walker
+from services.sim import chatter, frontal, label_frames, movers, truth, walker
 from services.sim.evaluation import PLANE_AHEAD_M, Evaluation, is_warning
 from services.sim.frontal import FrameTruth
 from services.sim.gait import Gait
 from services.sim.localization_score import LocalizationScore, TrueState
 from services.sim.scenario import Scenario
 from services.sim.scene import LABEL, CameraModel, Rendered, Scene
+from services.sim.segmentation_score import SegmentationScore
 from services.sim.sensors import STEEL_UT_AT_1M, Gnss, HeadPose, Imu, MagneticField, Sonar, steel_field_ut
-from services.sim.world import World, build
+from services.sim.world import PEDESTRIAN_SURFACES, World, build
 from wayfinder import registry
 from wayfinder.bus import header_of
 from wayfinder.domain.frames import depth_frame, stereo_pair
@@ -62,11 +63,12 @@ class Simulation:
         self.imu = Imu(MagneticField(declination_deg=scenario.declination_deg), rng, offsets)
         self._steel = [t for t in self.world.things if t.true_class in STEEL_UT_AT_1M]
         self.camera = CameraModel(rig.width_px, rig.height_px)
-        self.walker = walker.start(self.world)
+        self.walker = walker.start(self.world, by_beacon=scenario.walker_steers_by == "beacon")
         self.gait = Gait()
         self.layout = LAYOUTS[rig.layout]
         self.evaluation = Evaluation(self.world.walk.length_m, self.layout)
         self.localization = LocalizationScore()
+        self.segmentation = SegmentationScore()
         self.t_s = 0.0
         # The simulator's clock, which stamps everything it sends: the host's monotonic time at the start plus the
         # simulated time. Stamped as sent instead, a walk the machine renders at half speed would tell the IMU's
@@ -89,6 +91,9 @@ class Simulation:
         self.evaluation.cue(cue, self.t_s, latency_ms)
         if is_warning(cue):
             self.evaluation.chatter.cue(cue, self.t_s, self.level_change(cue) if chatter.is_kerb_cue(cue) else None)
+
+    def saw_walkable(self, area: perception_pb2.WalkableArea) -> None:
+        self.segmentation.area(area)
 
     def saw_grid(self, grid: perception_pb2.ObstacleGrid) -> None:
         self.evaluation.grid(grid)
@@ -227,10 +232,19 @@ class Simulation:
         msg.header.frame_id = "belt"
         return msg
 
+    def _gnss_bias_m(self) -> np.ndarray:
+        """The scenario's biased stretch: where the fix is moved to, in the local frame (zero outside it)."""
+        bias, walk = self.scenario.gnss_bias, self.world.walk
+        along = walk.project(self.walker.x_m, self.walker.y_m)
+        if bias is None or not bias.from_m <= along <= bias.to_m:
+            return np.zeros(2)
+        return walk.frame_at(along)[1] * bias.right_m
+
     def _gnss(self) -> sensors_pb2.GnssFix:
         w = self.walker
         walls = self.world.wall_distance_m(w.x_m, w.y_m)
-        lat, lon, _, _ = self.gnss.fix(w.x_m, w.y_m, GNSS_PERIOD_S, walls)
+        x, y = np.array([w.x_m, w.y_m]) + self._gnss_bias_m()
+        lat, lon, _, _ = self.gnss.fix(float(x), float(y), GNSS_PERIOD_S, walls)
         sigma = self.gnss.sigma_m(walls)  # per axis; h_accuracy_m is the horizontal error, as receivers report it
         return sensors_pb2.GnssFix(
             latitude_deg=lat,
@@ -391,6 +405,12 @@ class Simulation:
         self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg, over_ahead_m)
         self.evaluation.movers.frame(stamp, *self.moving_truth(head), in_view)
         if self.rig.labels and left is not None:
+            eye = head.eye + np.array([0, 0, self.world.ground_z(head.x_m, head.y_m)]) - head.axes()[1] * half
+            walkable, _ = label_frames.walkable_truth(
+                self.world, eye, head, self.camera, left.labels, left.depth_m, stride=4
+            )
+            on_foot = self.world.surface(head.x_m, head.y_m) in PEDESTRIAN_SURFACES
+            self.segmentation.frame(stamp, walkable, on_foot, self.t_s)
             h, w = left.labels.shape
             labels = image_pb2.Image(
                 width_px=w,
@@ -410,6 +430,7 @@ class Simulation:
             "sim_time_s": round(self.t_s, 2),
             **self.evaluation.report(),
             "localization_vs_truth": self.localization.report(),
+            "segmentation_vs_truth": self.segmentation.report(),
         }
 
     def close(self) -> None:

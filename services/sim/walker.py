@@ -126,6 +126,7 @@ class Walker:
     _stepped_down: bool = False
     _hurry: bool = False
     _sidestep_to_m: float | None = None  # the detour offset a side-step is moving to
+    by_beacon: bool = False  # walks where the beacon points, kerb or not (the scenario's walker_steers_by)
 
     # -- cues -------------------------------------------------------------------------------------
     def hear(self, cue: audio_pb2.Cue, t_s: float, world: World) -> None:
@@ -298,12 +299,14 @@ class Walker:
             # A cane user shorelines along the walkway and takes the beacon's word only where the two disagree
             # (a turn, a wrong way): its waypoints lie on the map's lines, not on this sidewalk.
             # It never steps off the kerb for it: the cane finds the edge, and only a pedestrian surface is taken.
+            # A walker that steers by the beacon goes where it points.
             beacon = self._beacon_bearing_deg
             ahead = (
                 self.x_m + BEACON_PROBE_M * math.sin(math.radians(beacon)),
                 self.y_m + BEACON_PROBE_M * math.cos(math.radians(beacon)),
             )
-            if abs(wrap_deg(beacon - desired)) > BEACON_DISAGREE_DEG and world.surface(*ahead) in PEDESTRIAN_SURFACES:
+            disagree = abs(wrap_deg(beacon - desired)) > BEACON_DISAGREE_DEG
+            if self.by_beacon or (disagree and world.surface(*ahead) in PEDESTRIAN_SURFACES):
                 desired = beacon
         if self.crossing in ("scan", "wait"):
             # Standing at the kerb, the body keeps facing across the road; only the head turns. (It had turned to
@@ -431,7 +434,7 @@ class Walker:
         return events
 
 
-def start(world: World) -> Walker:
+def start(world: World, by_beacon: bool = False) -> Walker:
     x, y = world.walk.point(0.0)
     x2, y2 = world.walk.point(1.0)
-    return Walker(x, y, heading_of(x2 - x, y2 - y), _safe_xy=(x, y))
+    return Walker(x, y, heading_of(x2 - x, y2 - y), _safe_xy=(x, y), by_beacon=by_beacon)

@@ -218,7 +218,7 @@ class FreeDirection(_message.Message):
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., direction: _Optional[_Union[AvoidDirection, str]] = ..., bearing_deg: _Optional[float] = ..., free_range_m: _Optional[float] = ...) -> None: ...
 
 class WalkableArea(_message.Message):
-    __slots__ = ("header", "walkable_fraction", "on_pedestrian_surface", "correction_bearing_deg", "walkable_range_m", "road_edge_range_m", "road_edge_bearing_deg", "rays", "rectified_bearing_deg", "route_bearing_deg", "crossing_in_view", "crossing_range_m", "road_ahead_range_m", "plane_from_depth")
+    __slots__ = ("header", "walkable_fraction", "on_pedestrian_surface", "correction_bearing_deg", "walkable_range_m", "road_edge_range_m", "road_edge_bearing_deg", "rays", "rectified_bearing_deg", "route_bearing_deg", "crossing_in_view", "crossing_range_m", "road_ahead_range_m", "plane_from_depth", "mask_width_px", "mask_height_px", "walkable_mask")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     WALKABLE_FRACTION_FIELD_NUMBER: _ClassVar[int]
     ON_PEDESTRIAN_SURFACE_FIELD_NUMBER: _ClassVar[int]
@@ -233,6 +233,9 @@ class WalkableArea(_message.Message):
     CROSSING_RANGE_M_FIELD_NUMBER: _ClassVar[int]
     ROAD_AHEAD_RANGE_M_FIELD_NUMBER: _ClassVar[int]
     PLANE_FROM_DEPTH_FIELD_NUMBER: _ClassVar[int]
+    MASK_WIDTH_PX_FIELD_NUMBER: _ClassVar[int]
+    MASK_HEIGHT_PX_FIELD_NUMBER: _ClassVar[int]
+    WALKABLE_MASK_FIELD_NUMBER: _ClassVar[int]
     header: _header_pb2.Header
     walkable_fraction: float
     on_pedestrian_surface: bool
@@ -247,7 +250,10 @@ class WalkableArea(_message.Message):
     crossing_range_m: float
     road_ahead_range_m: float
     plane_from_depth: bool
-    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., walkable_fraction: _Optional[float] = ..., on_pedestrian_surface: _Optional[bool] = ..., correction_bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ..., road_edge_range_m: _Optional[float] = ..., road_edge_bearing_deg: _Optional[float] = ..., rays: _Optional[_Iterable[_Union[WalkableRay, _Mapping]]] = ..., rectified_bearing_deg: _Optional[float] = ..., route_bearing_deg: _Optional[float] = ..., crossing_in_view: _Optional[bool] = ..., crossing_range_m: _Optional[float] = ..., road_ahead_range_m: _Optional[float] = ..., plane_from_depth: _Optional[bool] = ...) -> None: ...
+    mask_width_px: int
+    mask_height_px: int
+    walkable_mask: bytes
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., walkable_fraction: _Optional[float] = ..., on_pedestrian_surface: _Optional[bool] = ..., correction_bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ..., road_edge_range_m: _Optional[float] = ..., road_edge_bearing_deg: _Optional[float] = ..., rays: _Optional[_Iterable[_Union[WalkableRay, _Mapping]]] = ..., rectified_bearing_deg: _Optional[float] = ..., route_bearing_deg: _Optional[float] = ..., crossing_in_view: _Optional[bool] = ..., crossing_range_m: _Optional[float] = ..., road_ahead_range_m: _Optional[float] = ..., plane_from_depth: _Optional[bool] = ..., mask_width_px: _Optional[int] = ..., mask_height_px: _Optional[int] = ..., walkable_mask: _Optional[bytes] = ...) -> None: ...
 
 class WalkableRay(_message.Message):
     __slots__ = ("bearing_deg", "walkable_range_m")

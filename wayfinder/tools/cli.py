@@ -193,7 +193,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from services.sim import scenario
     from wayfinder.tools import evaluate
 
-    reports = evaluate.run(args.scenarios or scenario.all_names(), args.speed, args.output, runs=args.runs)
+    names = args.scenarios or scenario.all_names()
+    reports = evaluate.run(names, args.speed, args.output, runs=args.runs, without=tuple(args.without))
     cut = {name: r["cut_reason"] for name, r in reports.items() if r["cut"]}
     for name, reason in cut.items():
         print(f"wayfinder eval: {name} cut short: {reason}", file=sys.stderr)
@@ -320,6 +321,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second; 0 for flat out")
     p.add_argument(
         "--runs", type=int, help="run each scenario as seeds 1..RUNS (noise and agent start jitter) and count hits"
+    )
+    p.add_argument(
+        "--without",
+        action="append",
+        default=[],
+        metavar="SERVICE",
+        help="leave a service out of the walks (e.g. segmentation, to see what it changes); repeatable",
     )
     p.set_defaults(func=cmd_eval)
 

@@ -28,7 +28,7 @@ from wayfinder.domain.walk_graph import MapError, load_graph
 from wayfinder.mcap_log import RecordingError, read
 from wayfinder.msgs import audio_pb2, truth_pb2
 from wayfinder.progress import Progress
-from wayfinder.settings import RuntimeSettings
+from wayfinder.settings import RuntimeSettings, SettingsError
 from wayfinder.tools import compose
 from wayfinder.tools import report as walk_report
 from wayfinder.tools.launcher import Launcher, Supervised
@@ -36,10 +36,8 @@ from wayfinder.tools.launcher import Launcher, Supervised
 SIM = "sim"
 DASHBOARD = "dashboard"
 SENSOR_SERVICES = ("camera", "sonar", "gnss", "imu")
-# Segmentation's network has seen no render (walkable IoU 0.11 on them): in a simulated walk guidance would be told of
-# roads that are not there and bend the beacon toward them, and it takes 12-30 % of a core from the others (issue
-# 18: renders in its training first).
-NOT_IN_SIMULATED_WALKS = ("segmentation",)
+# Never left out of a walk (`without`): the walk is nothing without them.
+ESSENTIAL = ("router", SIM, "guidance", "audio")
 # Frames are the bulk of a recording (7 MB/s at 320x240 stereo); the demo keeps everything else.
 DEMO_RECORDING_EXCLUDES = "camera.stereo,camera.rgbd,camera.color,sim.truth.labels"
 RIG = "eval"
@@ -112,7 +110,9 @@ class Pace:
         return f"{rtf:.2f}x real time, ~{max(self.duration_s - self.sim_s, 0) / rtf:.0f} s left"
 
 
-def _specs(variables: dict[str, str], record: bool, dashboard: bool) -> list[compose.ServiceSpec]:
+def _specs(
+    variables: dict[str, str], record: bool, dashboard: bool, without: tuple[str, ...] = ()
+) -> list[compose.ServiceSpec]:
     specs = compose.load(variables=variables)
     replace = [f"{name}={SIM}" for name in SENSOR_SERVICES if name in specs]
     chosen = {s.name: s for s in compose.select(specs, replace=replace)}
@@ -122,9 +122,18 @@ def _specs(variables: dict[str, str], record: bool, dashboard: bool) -> list[com
         chosen.pop("recorder", None)
     if not dashboard:
         chosen.pop(DASHBOARD, None)
-    for name in NOT_IN_SIMULATED_WALKS:
+    for name in without:
         chosen.pop(name, None)
     return list(chosen.values())
+
+
+def check_without(without: tuple[str, ...]) -> None:
+    """A service a walk is to run without must be one compose lists and the walk can do without."""
+    known = set(compose.load(variables=compose.ONE_MACHINE)) - {SIM, *SENSOR_SERVICES}
+    for name in without:
+        if name in ESSENTIAL or name not in known:
+            allowed = ", ".join(sorted(known - set(ESSENTIAL)))
+            raise SettingsError(f"--without {name!r}: not a service a walk can leave out (one of: {allowed})")
 
 
 @dataclass(frozen=True)
@@ -154,10 +163,12 @@ def run_scenario(
     wav: Path | None = None,
     seed: int | None = None,
     dashboard: DashboardLogin | None = None,
+    without: tuple[str, ...] = (),
 ) -> dict:
     """Run one scenario through the whole stack and return the simulator's report; with `seed`, as that run of a
     series (the seed's sensor noise and agent start jitter). A walk cut short (Pace, or the simulator failed) is
-    reported with what the simulator wrote of it, or with how far it got, as `cut` with its `cut_reason`."""
+    reported with what the simulator wrote of it, or with how far it got, as `cut` with its `cut_reason`. `without`:
+    services left out of the stack (say, segmentation, to see what it changes)."""
     path = scenarios.resolve(name)
     scenario = scenarios.load(path)
     report_dir = report_dir or Path(tempfile.mkdtemp(prefix="wayfinder-eval-"))
@@ -184,7 +195,7 @@ def run_scenario(
     )
     if dashboard is not None:
         variables.update(WAYFINDER_DASHBOARD_PORT=str(dashboard.port), WAYFINDER_DASHBOARD_PASSWORD=dashboard.password)
-    specs = _specs(variables, record, dashboard is not None)
+    specs = _specs(variables, record, dashboard is not None, without)
     env = dict(os.environ)
     if seed is not None:
         env["WF_SIM_SEED"] = str(seed)
@@ -203,7 +214,8 @@ def run_scenario(
         reason = _walk(launcher, port, pace, progress, emit)
     if reason is not None:
         emit(f"{label}: cut: {reason}")
-    return _outcome(scenario.name, seed, report_path, launcher.services[SIM], reason, pace.sim_s)
+    report = _outcome(scenario.name, seed, report_path, launcher.services[SIM], reason, pace.sim_s)
+    return {**report, "services": [s.name for s in specs]}
 
 
 def _walk(launcher: Launcher, port: int, pace: Pace, progress: Progress, emit: Callable[[str], None]) -> str | None:
@@ -311,23 +323,25 @@ def run(
     output: Path | None,
     emit: Callable[[str], None] = print,
     runs: int | None = None,
+    without: tuple[str, ...] = (),
 ) -> dict:
     """Each scenario once as written, or with `runs` as seeds 1..runs (reports keyed "name#seed", and per
     scenario how many runs a moving object hit the walker and how many arrived). Every walk is reported, those
     cut short too (marked `cut`); interrupted (Ctrl-C), the report keeps the walks that had ended."""
     for name in names:  # a misspelt name stops the evaluation before the first walk, not after the others
         scenarios.load(scenarios.resolve(name))
+    check_without(without)
     reports: dict[str, dict] = {}
     series: dict[str, dict] = {}
     try:
         for name in names:
             if runs is None:
-                report = run_scenario(name, speed, emit=emit)
+                report = run_scenario(name, speed, emit=emit, without=without)
                 reports[report["scenario"]] = report
                 continue
             done = []
             for seed in range(1, runs + 1):
-                done.append(run_scenario(name, speed, emit=emit, seed=seed))
+                done.append(run_scenario(name, speed, emit=emit, seed=seed, without=without))
                 reports[f"{done[-1]['scenario']}#{seed}"] = done[-1]
             series[done[0]["scenario"]] = series_summary(done)
     finally:
