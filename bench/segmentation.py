@@ -3,7 +3,8 @@ per-class IoU, mIoU and the confusion matrix on CamVid val (101 real 480x360 fra
 size: the network's 1/4-size logits upsampled bilinearly), ms per frame at 240x320 on one onnxruntime thread (the
 network alone, and the whole frame: network, crossings, walkable area), and walkable-vs-not IoU on simulator
 frames: once from the simulator's own label images (the walkable logic alone), once from the network on the
-renders (CamVid's network has never seen a render). Writes bench/results/<name>.json and prints a table.
+renders: on a city whose renders it never trained on, and on streets it saw from other poses. Writes
+bench/results/<name>.json and prints a table.
 
     .venv/bin/python -m bench.segmentation [--model FILE] [--frames val | train:0006R0] [--name segmentation]
 
@@ -32,7 +33,12 @@ REPO = Path(__file__).resolve().parents[1]
 CAMVID = REPO.parent / "shared" / "data" / "camvid"
 MODEL = REPO / "models" / "segmentation" / "fast_scnn_camvid.onnx"
 FLOORS = {"miou": 0.60, "road": 0.93, "pavement": 0.80, "sim_walkable_iou": 0.85, "frame_ms": 15.0}
-SIM_SCENARIOS = (("helsinki_esplanadi_crossing", 2.0), ("crossing_car", 2.0), ("straight_sidewalk", 4.0))
+# Renders along the walks (every step_m): Helsinki's, a city whose renders the network never trained on (the floor
+# is judged there), and Monaco's, whose streets it saw from other poses (models/segmentation/train.py --renders).
+SIM_SCENARIOS = {
+    "unseen_city": (("helsinki_esplanadi_crossing", 2.0), ("helsinki_sidewalk_furniture", 3.0)),
+    "seen_streets": (("crossing_car", 2.0), ("straight_sidewalk", 4.0)),
+}
 TIMING_ROUNDS = 3
 
 
@@ -80,10 +86,10 @@ def walkable_iou(found: np.ndarray, truth: np.ndarray) -> float:
     return float((found & truth).sum() / union) if union else 1.0
 
 
-def sim_scores(segmenter: Segmenter) -> dict:
+def sim_scores(segmenter: Segmenter, scenarios: tuple[tuple[str, float], ...]) -> dict:
     """Walkable-vs-not IoU over all frames' pixels (and the share of frames at >= the floor), from the labels and
     from the network; the network's 11-class mIoU against the simulator's labels."""
-    frames: list[SimFrame] = [f for name, step in SIM_SCENARIOS for f in sample(name, step)]
+    frames: list[SimFrame] = [f for name, step in scenarios for f in sample(name, step)]
     sums = {"labels": [0, 0], "network": [0, 0]}
     per_frame: dict[str, list[float]] = {"labels": [], "network": []}
     matrix = np.zeros((len(CLASS_NAMES),) * 2, np.int64)
@@ -100,7 +106,7 @@ def sim_scores(segmenter: Segmenter) -> dict:
             sums[source][0] += int((found & f.walkable).sum())
             sums[source][1] += int((found | f.walkable).sum())
             per_frame[source].append(walkable_iou(found, f.walkable))
-    out: dict = {"frames": len(frames), "scenarios": [n for n, _ in SIM_SCENARIOS]}
+    out: dict = {"frames": len(frames), "scenarios": [n for n, _ in scenarios]}
     for source in sums:
         out[f"walkable_iou_{source}"] = round(sums[source][0] / max(sums[source][1], 1), 4)
         out[f"frames_at_floor_{source}"] = round(
@@ -127,7 +133,7 @@ def main() -> None:
     results["ms_per_frame_240x320_one_thread"] = timings(segmenter, images)
     results["load_average_1m"] = round(os.getloadavg()[0], 2)
     if not args.no_sim:
-        results["sim"] = sim_scores(segmenter)
+        results["sim"] = {group: sim_scores(segmenter, names) for group, names in SIM_SCENARIOS.items()}
     results["floors"] = FLOORS
     path = write_results(args.name, results)
     print(f"{'class':<12} IoU")
@@ -142,11 +148,11 @@ def main() -> None:
         f"network {t['network']['p50_ms']:.1f} ms median, whole frame {t['frame']['p50_ms']:.1f} ms "
         f"(p95 {t['frame']['p95_ms']:.1f})"
     )
-    if "sim" in results:
-        s = results["sim"]
+    for group, s in results.get("sim", {}).items():
         print(
-            f"sim walkable IoU: labels {s['walkable_iou_labels']:.3f}, network {s['walkable_iou_network']:.3f} "
-            f"({s['frames']} frames); network mIoU on renders {s['network_miou_on_renders']:.3f}"
+            f"sim {group}: walkable IoU labels {s['walkable_iou_labels']:.3f}, network {s['walkable_iou_network']:.3f}"
+            f" ({s['frames']} frames, {s['frames_at_floor_network']:.0%} at the floor); network mIoU on renders "
+            f"{s['network_miou_on_renders']:.3f}"
         )
     print(f"wrote {path}")
 

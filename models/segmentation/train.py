@@ -44,13 +44,18 @@ SCORED_CITY = "helsinki"  # its scenarios' renders are scored, never trained on
 SCORED_RENDERS_PER_SCENARIO = 20
 
 
+def render_scenarios(scored: bool) -> list[str]:
+    from services.sim import scenario as scenarios  # the simulator is needed only with renders
+
+    return [n for n in scenarios.all_names() if n.startswith(SCORED_CITY) == scored]
+
+
 def render_split(count: int, seed: int, scored: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Simulator renders (RGB, labels) from poses around the scenarios' walks: `count` spread over the training
     scenarios, or SCORED_RENDERS_PER_SCENARIO from each of the scored city's."""
-    from services.sim import scenario as scenarios  # the simulator is needed only with renders
     from services.sim.label_frames import sample_varied
 
-    names = [n for n in scenarios.all_names() if n.startswith(SCORED_CITY) == scored]
+    names = render_scenarios(scored)
     images, labels = [], []
     for i, name in enumerate(names):
         n = SCORED_RENDERS_PER_SCENARIO if scored else count // len(names) + (i < count % len(names))
@@ -299,6 +304,8 @@ def main() -> None:
             "hold_out": args.hold_out,
             "renders": args.renders,
             "renders_per_epoch": per_epoch,
+            "render_scenarios": render_scenarios(False) if args.renders else [],
+            "scored_render_scenarios": render_scenarios(True) if args.renders else [],
             "train_frames": len(train_images),
             "minutes_one_thread": history[-1]["minutes"],
             "onnx_sha256": sha,
