@@ -91,6 +91,14 @@ def walk_l_route(follower: RouteFollower, h_accuracy_m: float = 2.0, heading_off
         yield s, state, events
 
 
+def test_the_state_carries_the_headings_accuracy_its_relative_bearing_was_taken_with():
+    follower = RouteFollower(make_route(L_ROUTE, L_INSTRUCTIONS))
+    pose = pose_at(10.0, 0.0, 0.0)
+    pose.heading_accuracy_deg = 180.0  # localization before it has a heading
+    state, _ = follower.update(pose, 1)
+    assert state.heading_accuracy_deg == 180.0
+
+
 def test_waypoints_instructions_and_arrival_along_an_l_shaped_route():
     follower = RouteFollower(make_route(L_ROUTE, L_INSTRUCTIONS))
     reached, said, arrivals, remaining = [], [], [], []

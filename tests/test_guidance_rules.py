@@ -470,6 +470,22 @@ def test_beacon_turns_diffuse_then_silent_as_position_error_nears_the_distance_l
         assert {c.channel for _, c in w.of(BEACON)} == channels
 
 
+def test_beacon_is_diffuse_while_the_heading_is_unknown_or_poor():
+    """Localization sends poses before it has a heading (no compass accepted, no GNSS course yet), marked 180 deg.
+    A beacon placed against that heading pointed anywhere: a walker following it turned in circles."""
+    for heading_accuracy_deg, channel in (
+        (0.0, audio_pb2.AUDIO_CHANNEL_SPATIAL),  # not stated: as before
+        (20.0, audio_pb2.AUDIO_CHANNEL_SPATIAL),
+        (60.0, audio_pb2.AUDIO_CHANNEL_BOTH),
+        (180.0, audio_pb2.AUDIO_CHANNEL_BOTH),
+    ):
+        w = Walk()
+        w.run(1.0, route=lambda t, a=heading_accuracy_deg: route_state(heading_accuracy_deg=a))
+        beacons = [c for _, c in w.of(BEACON)]
+        assert beacons and {c.channel for c in beacons} == {channel}
+        assert ("heading +-" in beacons[0].reason) == (channel == audio_pb2.AUDIO_CHANNEL_BOTH)
+
+
 def test_beacon_mute_and_unmute():
     w = Walk()
     w.run(1.0, route=lambda t: route_state())

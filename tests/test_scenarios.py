@@ -4,6 +4,7 @@ closing the way)."""
 
 from __future__ import annotations
 
+import datetime as dt
 import functools
 import math
 
@@ -12,6 +13,8 @@ import pytest
 import yaml
 from shapely.geometry import Point
 
+from services.localization.declination import MagneticModel
+from services.localization.heading_filter import HeadingConfig
 from services.sim import scenario as scenarios
 from services.sim.world import HEAD_LEVEL_M, PEDESTRIAN_SURFACES, World, build
 from tests.helpers import needs_shared
@@ -125,3 +128,18 @@ def test_an_obstacle_in_a_wall_in_the_road_or_across_the_way_is_found():
     assert any(p.startswith("bollard") and "stands on road" in p for p in problems), problems
     assert any(p.startswith("parked_car") for p in problems), problems
     assert any(p.startswith("bench") and "to pass" in p for p in problems), problems
+
+
+@pytest.mark.parametrize("name", scenarios.all_names())
+def test_each_scenarios_magnetic_field_is_the_places_so_a_compass_there_is_trusted(name):
+    """The heading filter rejects a compass whose field is not the place's (a disturbance). The simulator once gave
+    every city Monaco's field: in Helsinki the dip was 16 deg off, no compass reading was ever used, and a walker
+    that turned before its GNSS course settled had no heading at all."""
+    scenario = _files()[name]
+    earth = MagneticModel().at(scenario.start.lat, scenario.start.lon, dt.date(2026, 12, 24))
+    total = math.hypot(scenario.field_horizontal_ut, scenario.field_down_ut)
+    dip = math.degrees(math.atan2(scenario.field_down_ut, scenario.field_horizontal_ut))
+    cfg = HeadingConfig()
+    assert abs(total / earth.total_ut - 1) <= cfg.field_tolerance / 2, (total, earth.total_ut)
+    assert abs(dip - earth.inclination_deg) <= cfg.dip_tolerance_deg / 2, (dip, earth.inclination_deg)
+    assert abs(scenario.declination_deg - earth.declination_deg) <= 1.0

@@ -11,6 +11,9 @@ destination: {lat: 42.5347675, lon: 1.5810802}
 duration_s: 240
 # Andorra 2026: about +1.8 degrees.
 declination_deg: 1.8
+# The field there (IGRF, 2026): 24.5 uT across, 39.3 down.
+field_horizontal_ut: 24.5
+field_down_ut: 39.3
 agent_start_jitter_s: 2.0
 obstacles:
   - {kind: pole, along_m: 20, offset_m: -0.85}

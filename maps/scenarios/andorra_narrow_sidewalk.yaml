@@ -10,6 +10,9 @@ destination: {lat: 42.5336274, lon: 1.5801994}
 duration_s: 300
 # Andorra 2026: about +1.8 degrees.
 declination_deg: 1.8
+# The field there (IGRF, 2026): 24.5 uT across, 39.3 down.
+field_horizontal_ut: 24.5
+field_down_ut: 39.3
 obstacles:
   # The kerb is about 1.2 m left of the walk's line, the sidewalk's inner edge 1.1 m right of it.
   - {kind: pole, along_m: 12, offset_m: -0.85}

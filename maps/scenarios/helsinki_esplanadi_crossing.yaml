@@ -12,6 +12,9 @@ destination: {lat: 60.1671500, lon: 24.9494000}
 duration_s: 330
 # Helsinki 2026: about +10.5 degrees.
 declination_deg: 10.5
+# The field there (IGRF, 2026): 14.8 uT across, 50.5 down.
+field_horizontal_ut: 14.8
+field_down_ut: 50.5
 agent_start_jitter_s: 2.0
 obstacles:
   # The park path is 2.4 m wide; beyond it, grass.

@@ -10,6 +10,9 @@ destination: {lat: 60.1697825, lon: 24.9473500}
 duration_s: 170
 # Helsinki 2026: about +10.5 degrees.
 declination_deg: 10.5
+# The field there (IGRF, 2026): 14.8 uT across, 50.5 down.
+field_horizontal_ut: 14.8
+field_down_ut: 50.5
 # A good receiver (1.5 m) with a biased stretch, so the bias is what leads the walker, not the noise.
 gnss_sigma_m: 1.5
 gnss_bias: {from_m: 15, to_m: 90, right_m: 3.5}

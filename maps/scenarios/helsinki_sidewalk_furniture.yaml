@@ -9,6 +9,9 @@ destination: {lat: 60.1697825, lon: 24.9473500}
 duration_s: 170
 # Helsinki 2026: about +10.5 degrees.
 declination_deg: 10.5
+# The field there (IGRF, 2026): 14.8 uT across, 50.5 down.
+field_horizontal_ut: 14.8
+field_down_ut: 50.5
 obstacles:
   # Kerb side is the left (negative offset): the carriageway's edge is 1.6-1.8 m left of the walk's line.
   - {kind: pole, along_m: 14, offset_m: -1.2}

@@ -307,7 +307,8 @@ def main() -> None:
             "render_scenarios": render_scenarios(False) if args.renders else [],
             "scored_render_scenarios": render_scenarios(True) if args.renders else [],
             "train_frames": len(train_images),
-            "minutes_one_thread": history[-1]["minutes"],
+            "minutes": history[-1]["minutes"],
+            "threads": args.threads,
             "onnx_sha256": sha,
             "last_epoch": history[-1],
             "val_miou_per_epoch": [round(float(h["val"]["miou"]), 4) for h in history],  # type: ignore[index]

@@ -3,7 +3,9 @@
 Beacon (seed 001 §3.3): a 50 ms BEACON cue every `beacon_period_s` carrying only the azimuth of the next
 waypoint relative to the user's heading (spatial channel). When the position error is large next to the
 distance left (users: near a waypoint a beacon on raw GNSS swings wildly) it turns diffuse (both ears, not
-placed in space), then silent.
+placed in space), then silent. It is diffuse too while the heading is unknown or poorer than
+`BEACON_HEADING_MAX_DEG` (no compass accepted and no GNSS course yet): a direction taken against a heading that may
+be anything would send the user anywhere.
 Beeps (seed 002 Table 1/5): a BEEP cue per announced bin with the table's frequency, repetitions and ear for
 the held bin (services/guidance/beep_table.py), and its priority; the audio service only renders it. Ears as the
 table has them: lateral sectors on their own side; frontal sectors on both ears except in the farthest band,
@@ -31,6 +33,7 @@ from wayfinder.msgs import audio_pb2, navigation_pb2
 
 BEACON_DURATION_S = 0.05
 BEACON_DEADLINE_MS = 300
+BEACON_HEADING_MAX_DEG = 45.0  # 1-sigma: beyond it, 2 sigma is a quarter turn
 BEEP_DEADLINE_MS = 400
 
 
@@ -58,13 +61,16 @@ def beacon_cue(state: navigation_pb2.GuidanceState, profile: Profile) -> audio_p
     ratio = state.h_accuracy_m / distance_m
     if ratio >= profile.beacon_silent_ratio:
         return None
-    diffuse = ratio >= profile.beacon_diffuse_ratio
+    heading_unsure = state.heading_accuracy_deg > BEACON_HEADING_MAX_DEG
+    diffuse = ratio >= profile.beacon_diffuse_ratio or heading_unsure
     rel = state.relative_bearing_deg
     reason = (
         f"waypoint {state.next_waypoint_index} at {distance_m:.0f} m, {abs(rel):.0f} deg "
         f"{'right' if rel > 0 else 'left'}"
     )
-    if diffuse:
+    if heading_unsure:
+        reason += f"; diffuse: heading +-{state.heading_accuracy_deg:.0f} deg"
+    elif diffuse:
         reason += f"; diffuse: position +-{state.h_accuracy_m:.0f} m"
     return audio_pb2.Cue(
         kind=audio_pb2.CUE_KIND_BEACON,

@@ -95,6 +95,10 @@ class Scenario(_Strict):
     agent_start_jitter_s: float = Field(0.0, ge=0)
     # Local magnetic declination (east positive); Monaco 2026: about +2.9 degrees.
     declination_deg: float = 2.9
+    # The Earth's field there, horizontal and downward (a compass checks its reading against the place's field):
+    # Monaco's by default; Helsinki's is weaker across and steeper (14.8 and 50.5 uT).
+    field_horizontal_ut: float = Field(24.5, gt=0, le=70)
+    field_down_ut: float = Field(38.5, ge=-70, le=70)
     gnss_sigma_m: float = Field(3.5, gt=0)
     gnss_bias: GnssBias | None = None
     # How the simulated user keeps direction: "shoreline", a cane user along the walkway who takes the beacon's word

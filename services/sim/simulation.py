@@ -60,7 +60,8 @@ class Simulation:
         self.gnss = Gnss(self.world.frame, scenario.gnss_sigma_m, rng)
         # The gyro's offsets from a generator of their own: the other sensors' noise stays as it was for a seed.
         offsets = np.random.default_rng(None if scenario.seed is None else (scenario.seed, 1))
-        self.imu = Imu(MagneticField(declination_deg=scenario.declination_deg), rng, offsets)
+        field = MagneticField(scenario.field_horizontal_ut, scenario.field_down_ut, scenario.declination_deg)
+        self.imu = Imu(field, rng, offsets)
         self._steel = [t for t in self.world.things if t.true_class in STEEL_UT_AT_1M]
         self.camera = CameraModel(rig.width_px, rig.height_px)
         self.walker = walker.start(self.world, by_beacon=scenario.walker_steers_by == "beacon")

@@ -259,6 +259,7 @@ class RouteFollower:
             off_route_distance_m=cross_m,
             arrived=self.arrived,
             h_accuracy_m=pose.h_accuracy_m,
+            heading_accuracy_deg=pose.heading_accuracy_deg,
         )
         msg.header.stamp_ns, msg.header.frame_id, msg.header.valid = stamp_ns, "wgs84", True
         upcoming = None if self.arrived else self.upcoming_instruction(pose.h_accuracy_m)

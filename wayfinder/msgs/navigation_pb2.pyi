@@ -132,7 +132,7 @@ class Route(_message.Message):
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., found: _Optional[bool] = ..., error: _Optional[str] = ..., waypoints: _Optional[_Iterable[_Union[Waypoint, _Mapping]]] = ..., instructions: _Optional[_Iterable[_Union[Instruction, _Mapping]]] = ..., length_m: _Optional[float] = ..., shortest_length_m: _Optional[float] = ..., cost: _Optional[float] = ..., route_id: _Optional[int] = ..., profile: _Optional[str] = ...) -> None: ...
 
 class GuidanceState(_message.Message):
-    __slots__ = ("header", "route_id", "next_waypoint_index", "distance_to_waypoint_m", "bearing_to_waypoint_deg", "relative_bearing_deg", "distance_remaining_m", "on_route", "off_route_distance_m", "arrived", "h_accuracy_m", "next_instruction", "distance_to_instruction_m")
+    __slots__ = ("header", "route_id", "next_waypoint_index", "distance_to_waypoint_m", "bearing_to_waypoint_deg", "relative_bearing_deg", "distance_remaining_m", "on_route", "off_route_distance_m", "arrived", "h_accuracy_m", "next_instruction", "distance_to_instruction_m", "heading_accuracy_deg")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ROUTE_ID_FIELD_NUMBER: _ClassVar[int]
     NEXT_WAYPOINT_INDEX_FIELD_NUMBER: _ClassVar[int]
@@ -146,6 +146,7 @@ class GuidanceState(_message.Message):
     H_ACCURACY_M_FIELD_NUMBER: _ClassVar[int]
     NEXT_INSTRUCTION_FIELD_NUMBER: _ClassVar[int]
     DISTANCE_TO_INSTRUCTION_M_FIELD_NUMBER: _ClassVar[int]
+    HEADING_ACCURACY_DEG_FIELD_NUMBER: _ClassVar[int]
     header: _header_pb2.Header
     route_id: int
     next_waypoint_index: int
@@ -159,4 +160,5 @@ class GuidanceState(_message.Message):
     h_accuracy_m: float
     next_instruction: Instruction
     distance_to_instruction_m: float
-    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., route_id: _Optional[int] = ..., next_waypoint_index: _Optional[int] = ..., distance_to_waypoint_m: _Optional[float] = ..., bearing_to_waypoint_deg: _Optional[float] = ..., relative_bearing_deg: _Optional[float] = ..., distance_remaining_m: _Optional[float] = ..., on_route: _Optional[bool] = ..., off_route_distance_m: _Optional[float] = ..., arrived: _Optional[bool] = ..., h_accuracy_m: _Optional[float] = ..., next_instruction: _Optional[_Union[Instruction, _Mapping]] = ..., distance_to_instruction_m: _Optional[float] = ...) -> None: ...
+    heading_accuracy_deg: float
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., route_id: _Optional[int] = ..., next_waypoint_index: _Optional[int] = ..., distance_to_waypoint_m: _Optional[float] = ..., bearing_to_waypoint_deg: _Optional[float] = ..., relative_bearing_deg: _Optional[float] = ..., distance_remaining_m: _Optional[float] = ..., on_route: _Optional[bool] = ..., off_route_distance_m: _Optional[float] = ..., arrived: _Optional[bool] = ..., h_accuracy_m: _Optional[float] = ..., next_instruction: _Optional[_Union[Instruction, _Mapping]] = ..., distance_to_instruction_m: _Optional[float] = ..., heading_accuracy_deg: _Optional[float] = ...) -> None: ...
