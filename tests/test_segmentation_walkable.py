@@ -133,6 +133,8 @@ def test_polar_ranges_end_at_the_kerb_and_the_rectified_bearing_stays_on_the_sid
     at_20 = result.range_at(20.0)
     assert 1.0 / math.sin(math.radians(20)) * 0.8 < at_20 < 1.0 / math.sin(math.radians(20)) * 1.25
     assert result.rectified_bearing_deg < 20.0 and result.range_at(result.rectified_bearing_deg) >= 4.0
+    # A ray's width of margin: the neighbour toward the kerb is clear too, not the kerb's very edge.
+    assert result.range_at(result.rectified_bearing_deg + 5.0) >= 4.0
     assert result.on_pedestrian_surface and not result.crossing_in_view
     assert 0 < result.road_edge_range_m < 4 and result.road_edge_bearing_deg > 0
     assert rectify(samples.bearings_deg, np.zeros(len(samples.bearings_deg)), 10.0, 4.0) == 10.0  # nothing clear

@@ -7,12 +7,13 @@ description: >
 map: helsinki.osm.pbf
 start: {lat: 60.1697430, lon: 24.9454426}
 destination: {lat: 60.1697825, lon: 24.9473500}
-duration_s: 170
+duration_s: 300
 # Helsinki 2026: about +10.5 degrees.
 declination_deg: 10.5
 # The field there (IGRF, 2026): 14.8 uT across, 50.5 down.
 field_horizontal_ut: 14.8
 field_down_ut: 50.5
+# A user who keeps to the kerb line walks slowly (0.4 m/s where the cane touches the edge): up to 300 s.
 # A good receiver (1.5 m) with a biased stretch, so the bias is what leads the walker, not the noise.
 gnss_sigma_m: 1.5
 gnss_bias: {from_m: 15, to_m: 90, right_m: 3.5}

@@ -8,7 +8,8 @@
 4. Polar form: ground points on rays from the camera's foot (every `ray_step_deg` across the view, every
    `range_step_m` out to `max_range_m`) are looked up in the region; a ray's walkable range ends where
    `gap_samples` in a row are not walkable (an obstacle's foot, the kerb), 0 when its nearest ground is not.
-5. Rectified bearing: of the rays walkable for at least `clear_m`, the one nearest the route's bearing. Off the
+5. Rectified bearing: of the rays walkable for at least `clear_m` whose neighbours are too (a ray's width of
+   margin, so the walker is not led along the kerb's very edge), the one nearest the route's bearing. Off the
    region altogether (on the road), the bearing of the nearest walkable ground instead, to get back onto it."""
 
 from __future__ import annotations
@@ -112,14 +113,17 @@ def nearest_sample(samples: PolarSamples, mask: np.ndarray) -> tuple[float, floa
 
 
 def rectify(bearings_deg: np.ndarray, ranges_m: np.ndarray, route_bearing_deg: float, clear_m: float) -> float:
-    """The clear bearing nearest the route's; the route's own where it lies outside the view or nothing is clear
-    (nothing seen to correct it by)."""
+    """The clear bearing with clear neighbours nearest the route's (any clear one where none has both); the
+    route's own where it lies outside the view or nothing is clear (nothing seen to correct it by)."""
     step = float(bearings_deg[1] - bearings_deg[0]) if len(bearings_deg) > 1 else 1.0
     if not bearings_deg[0] - step / 2 <= route_bearing_deg <= bearings_deg[-1] + step / 2:
         return route_bearing_deg
     clear = ranges_m >= clear_m
     if not clear.any():
         return route_bearing_deg
+    padded = np.pad(clear, 1, mode="edge")  # the view's edge rays: their one neighbour
+    margin = clear & padded[:-2] & padded[2:]
+    clear = margin if margin.any() else clear
     candidates = bearings_deg[clear]
     best = np.argmin(np.abs(candidates - route_bearing_deg) + 1e-6 * np.abs(candidates))
     return float(candidates[best])
