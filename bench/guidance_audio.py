@@ -86,10 +86,11 @@ def measure(
     seconds: float,
     with_detection: bool = False,
     beside: Callable[[dict[str, str]], AbstractContextManager[object]] | None = None,
+    with_segmentation: bool = False,
 ) -> dict:
     """The latencies of one run, `seconds` long (half sonar, half frames); with the detection service (its detector
-    on) beside depth when asked, and with whatever `beside(env)` runs (given the services' environment) around the
-    measured part."""
+    on) and the segmentation service beside depth when asked, and with whatever `beside(env)` runs (given the
+    services' environment) around the measured part."""
     frames = pairs(320, 240, int(FRAME_HZ * seconds / 2))  # a walk along the straight sidewalk, rendered
     port = free_port()
     runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
@@ -111,6 +112,7 @@ def measure(
             ("guidance", []),
             ("audio", ["--set", f"wav_path={wav}"]),
             *([("detection", [])] if with_detection else []),
+            *([("segmentation", [])] if with_segmentation else []),
         )
     ]
     log, sent_echo = Log(), []

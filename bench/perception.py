@@ -1,11 +1,12 @@
 """Perception's costs on this machine: the detector per frame at its input size (CamVid val), seed 004's motion path
 per 320x240 frame (vtest.avi), the walking corridor's fix and the view's groups per 320x240 simulator pair, a SORT
-step at 10 and 100 tracks, and frame-to-sound through the running services with detection beside depth. Also the
+step at 10 and 100 tracks, and frame-to-sound through the running services with detection beside depth, then with
+segmentation too. Also the
 corridor's half-pixel-shifted match against plain SGBM on a real pair with ground truth (Middlebury's motorcycle at
 320 px): mean absolute error and bad-0.5px where both have a disparity. Writes bench/results/perception.json and
 prints a table.
 
-    .venv/bin/python -m bench.perception [--seconds 20]
+    .venv/bin/python -m bench.perception [--seconds 60]
 """
 
 from __future__ import annotations
@@ -28,7 +29,12 @@ from wayfinder.domain.images import image_array
 from wayfinder.domain.stereo import Intrinsics, disparity_range
 from wayfinder.msgs import image_pb2
 
-TARGETS_MS = {"detector_p50": 60.0, "motion_path_p50": 30.0, "frame_to_sound_with_detection_p95": 50.0}
+TARGETS_MS = {
+    "detector_p50": 60.0,
+    "motion_path_p50": 30.0,
+    "frame_to_sound_with_detection_p95": 50.0,
+    "frame_to_sound_with_detection_and_segmentation_p95": 50.0,
+}
 DETECTOR_SIZE_PX, DETECTOR_FRAMES = 320, 40
 SORT_STEPS = 200
 STEREO_GROUP_FRAMES = 40
@@ -94,7 +100,7 @@ def shifted_match_on_real() -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=20.0, help="length of the frame-to-sound run")
+    parser.add_argument("--seconds", type=float, default=60.0, help="length of each frame-to-sound run")
     args = parser.parse_args()
     camvid = detector_camvid.frames()[:DETECTOR_FRAMES]
     results = {
@@ -105,6 +111,9 @@ def main() -> None:
         "sort_step_10_tracks": sort_step(10),
         "sort_step_100_tracks": sort_step(100),
         "with_detection": guidance_audio.measure(args.seconds, with_detection=True),
+        "with_detection_and_segmentation": guidance_audio.measure(
+            args.seconds, with_detection=True, with_segmentation=True
+        ),
         "targets_ms": TARGETS_MS,
         "corridor_match_on_motorcycle_320": shifted_match_on_real(),
     }
@@ -113,10 +122,12 @@ def main() -> None:
     rows = {
         k: v
         for k, v in results.items()
-        if k not in ("with_detection", "targets_ms", "corridor_match_on_motorcycle_320")
+        if k
+        not in ("with_detection", "with_detection_and_segmentation", "targets_ms", "corridor_match_on_motorcycle_320")
     }
-    rows["frame_to_sound (detection on)"] = results["with_detection"]["frame_to_sound_320x240"]
-    rows["sonar_to_sound (detection on)"] = results["with_detection"]["sonar_to_sound"]
+    for key, label in (("with_detection", "detection"), ("with_detection_and_segmentation", "+ segmentation")):
+        rows[f"frame_to_sound ({label})"] = results[key]["frame_to_sound_320x240"]
+        rows[f"sonar_to_sound ({label})"] = results[key]["sonar_to_sound"]
     for name, r in rows.items():
         if r.get("count"):
             print(f"{name:<28}{r['count']:>6}{r['p50_ms']:>9.1f}{r['p95_ms']:>9.1f}")
