@@ -7,7 +7,7 @@ import pytest
 
 from services.guidance.decide import Guidance
 from tests.test_guidance_movers import CROSSING
-from tests.test_guidance_rules import route_state
+from tests.test_guidance_rules import obstacle, obstacles, route_state, sonar
 from wayfinder.msgs import audio_pb2, perception_pb2
 
 pytestmark = pytest.mark.unit
@@ -107,3 +107,31 @@ def test_segmentation_lost_after_it_was_seen_is_said_and_its_return_too():
     assert "road check lost, kerbs still warned" in texts and "road check back" in texts
     never = [text for _, text, _ in said(run(Guidance(), 8.0, lambda t: None))]
     assert not [text for text in never if "road check" in text]  # optional: not missed unless it was there
+
+
+def test_an_unnamed_obstacle_where_the_walkable_surface_ends_at_a_pole_is_told_as_a_pole():
+    """Seed 001's classes the detector lacks (pole, tree, sign, fence) come from segmentation: depth's obstacle,
+    neared at 1 m/s, where the sidewalk segmentation sees ends at a pole. Only where bearing and range agree."""
+
+    def told(bearing_deg: float, beyond_m: float, name: str) -> list[str]:
+        g = Guidance()
+        cues = []
+        for k in range(150):
+            t = k * 20 * MS
+            range_m = max(0.8, 3.0 - k * 0.02)
+            if k % 3 == 0:
+                g.on_obstacles(obstacles(t, obstacle(0.0, range_m)), t)
+            if k % 5 == 0:
+                g.on_sonar(sonar(t), t)
+                msg = area()
+                msg.rays.add(bearing_deg=bearing_deg - 5.0, walkable_range_m=6.0, end_class="building")
+                msg.rays.add(bearing_deg=bearing_deg, walkable_range_m=range_m + beyond_m, end_class=name)
+                g.on_walkable(msg, t)
+            cues += g.tick(t)
+        return [c.text for c in cues if c.kind == audio_pb2.CUE_KIND_SPEECH]
+
+    assert told(0.0, 0.1, "pole") == ["urgent pole ahead"]
+    assert told(0.0, 0.1, "tree") == ["urgent tree ahead"]
+    assert told(0.0, 2.0, "pole") == ["urgent obstacle ahead"]  # the pole is farther than what depth sees
+    assert told(30.0, 0.1, "pole") == ["urgent obstacle ahead"]  # elsewhere
+    assert told(0.0, 0.1, "car") == ["urgent obstacle ahead"]  # a class the detector has: not named from here

@@ -13,7 +13,7 @@ import pytest
 
 from services.detection.camvid_crops import split_frames
 from services.segmentation.crossings import crossing_mask
-from services.segmentation.labels import PAVEMENT, ROAD, confusion, iou_per_class
+from services.segmentation.labels import CLASS_NAMES, PAVEMENT, POLE, ROAD, confusion, iou_per_class
 from services.segmentation.model import INPUT_HW, ModelError, Segmenter, load_segmenter
 from services.segmentation.pipeline import FrameSizeError, Pipeline
 from services.segmentation.walkable import analyse, nearest_region, rectify
@@ -124,11 +124,19 @@ def test_polar_ranges_end_at_the_kerb_and_the_rectified_bearing_stays_on_the_sid
     n = np.asarray(LEVEL.normal)
     down = rays @ n < 0
     t = np.where(down, -LEVEL.height_m / np.where(down, rays @ n, -1.0), 0.0)
-    _, right_axis = LEVEL.axes()
+    forward_axis, right_axis = LEVEL.axes()
     right = (rays * t[..., None]) @ right_axis
+    forward = (rays * t[..., None]) @ forward_axis
     labels = np.where(down & (right < 1.0), PAVEMENT, ROAD).astype(np.uint8)
+    pole_deg = np.degrees(np.arctan2(-1.0, 3.0))  # a pole 3 m ahead, 1 m left: it hides what lies behind its foot
+    behind = ~down | (forward > 3.0)
+    labels[behind & (np.abs(np.degrees(np.arctan2(right, np.maximum(forward, 1e-3))) - pole_deg) < 3.0)] = POLE
     bgr = np.full((h, w, 3), 90, np.uint8)
     result = analyse(bgr, labels, np.ones((h, w), np.float32), SIM_CAMERA, LEVEL, route_bearing_deg=20.0)
+    # What each ray's walkable surface ends at: the pole where it stands, the road to the right.
+    at_pole = int(np.argmin(np.abs(result.bearings_deg - pole_deg)))
+    assert result.end_labels[at_pole] == POLE and 2.8 < result.ranges_m[at_pole] < 3.5
+    assert result.end_labels[np.argmin(np.abs(result.bearings_deg - 20.0))] == ROAD
     assert result.range_at(0.0) >= 9.5  # straight on along the sidewalk
     at_20 = result.range_at(20.0)
     assert 1.0 / math.sin(math.radians(20)) * 0.8 < at_20 < 1.0 / math.sin(math.radians(20)) * 1.25
@@ -203,6 +211,7 @@ def test_a_frame_message_carries_the_rays_and_a_wrong_aspect_is_refused(segmente
     result = pipeline.frame(image, 7, k)
     msg = pipeline.message(result, 7)
     assert msg.header.stamp_ns == 7 and len(msg.rays) >= 9 and not msg.plane_from_depth
+    assert {r.end_class for r in msg.rays} <= {"", *CLASS_NAMES}
     mask = np.frombuffer(msg.walkable_mask, np.uint8).reshape(msg.mask_height_px, msg.mask_width_px)
     assert mask.shape == (INPUT_HW[0] // 4, INPUT_HW[1] // 4)
     assert mask.mean() == pytest.approx(result.walkable.mean(), abs=0.02) and 0.05 < mask.mean() < 0.6

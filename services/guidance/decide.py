@@ -32,7 +32,7 @@ from services.guidance.speech_policy import (
     step_side,
     waypoint_text,
 )
-from services.guidance.walkable import WalkableGuide, beacon_correction_deg
+from services.guidance.walkable import WalkableGuide, beacon_correction_deg, named_by_segmentation
 from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.polar_grid import GRID_6X2, LAYOUTS
 from wayfinder.domain.route_follower import FollowerError, RouteFollower
@@ -189,7 +189,8 @@ class Guidance:
         tracked = self._tracker.update(fuse(vision, sonar), now_ns)
         if self._crossing.at_kerb is not None:
             tracked = [kerb_traffic(h) for h in tracked]
-        hazards = self.hazards = [h for h in tracked if h.range_m <= self.profile.warning_range_m or h.urgent]
+        near = [h for h in tracked if h.range_m <= self.profile.warning_range_m or h.urgent]
+        hazards = self.hazards = named_by_segmentation(near, self._fresh_walkable(now_ns))
         clear = self._crossing.update(self._state, hazards, now_ns, self._standing(now_ns))
         if clear is not None:
             self._speech.enqueue(

@@ -70,7 +70,7 @@ def family(obstacle_class: int) -> str:
     return _FAMILY.get(obstacle_class, "obstruction")
 
 
-def _unclassified(obstacle_class: int) -> bool:
+def unclassified(obstacle_class: int) -> bool:
     return obstacle_class in (perception_pb2.OBSTACLE_CLASS_UNSPECIFIED, perception_pb2.OBSTACLE_CLASS_OBSTRUCTION)
 
 
@@ -90,6 +90,7 @@ class Measurement:
     closest_s: float | None = None
     closest_m: float | None = None
     producer_id: int = 0  # the producer's own track id when it tracks (detection), else 0
+    seen_as: str = ""  # what segmentation's walkable surface ends at there ("pole", "tree"), for a thing unnamed
 
     @property
     def drop(self) -> bool:
@@ -120,7 +121,7 @@ def _vision_measurements(lists: Sequence[perception_pb2.ObstacleList]) -> list[M
     for lst in lists:
         for o in lst.obstacles:
             obstacle_class, label = o.obstacle_class, o.label
-            if o.moving and _unclassified(o.obstacle_class):
+            if o.moving and unclassified(o.obstacle_class):
                 # Something no detector named, moving over the ground as fast as only a vehicle or a cyclist
                 # does: seed 004's top rank is for it.
                 if math.hypot(o.ground_velocity_x_mps, o.ground_velocity_z_mps) >= VEHICLE_SPEED_MPS:
@@ -151,11 +152,11 @@ def _merge_classified(ms: list[Measurement]) -> list[Measurement]:
     bins = [
         i
         for i, m in enumerate(ms)
-        if _unclassified(m.obstacle_class) and not m.moving and m.range_m > 0 and m.height_band not in SONAR_BLIND_BANDS
+        if unclassified(m.obstacle_class) and not m.moving and m.range_m > 0 and m.height_band not in SONAR_BLIND_BANDS
     ]
     absorbed: set[int] = set()
     out: list[Measurement] = []
-    for c in (m for m in ms if not _unclassified(m.obstacle_class) or m.moving):
+    for c in (m for m in ms if not unclassified(m.obstacle_class) or m.moving):
         near = [
             (abs(wrap_deg(ms[i].bearing_deg - c.bearing_deg)), i)
             for i in bins
@@ -168,7 +169,7 @@ def _merge_classified(ms: list[Measurement]) -> list[Measurement]:
             if c.range_m < 0:
                 c = replace(c, range_m=ms[i].range_m, stamp_ns=ms[i].stamp_ns, seen_by=(*c.seen_by, *ms[i].seen_by))
         out.append(c)
-    return out + [m for i, m in enumerate(ms) if _unclassified(m.obstacle_class) and not m.moving and i not in absorbed]
+    return out + [m for i, m in enumerate(ms) if unclassified(m.obstacle_class) and not m.moving and i not in absorbed]
 
 
 def _echoes_for(m: Measurement, readings: Sequence[sensors_pb2.SonarReading]) -> list[int]:

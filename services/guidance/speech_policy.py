@@ -76,7 +76,7 @@ def hazard_word(h: Hazard) -> str:
         return "head-level obstacle"
     if h.height_band == perception_pb2.HEIGHT_BAND_NEGATIVE and h.obstacle_class not in _WORDS:
         return "drop-off"
-    return _WORDS.get(h.obstacle_class, "obstacle")
+    return _WORDS.get(h.obstacle_class, h.seen_as or "obstacle")
 
 
 def describe(h: Hazard, side: str) -> str:

@@ -7,6 +7,9 @@ route line (a map's error, a GNSS bias) points onto the road.
   is; urgent within `ROAD_URGENT_M`), again only once the road has been out of the corridor for `ROAD_REARM_S`.
   Not while a crossing the route knows is announced and not yet behind (its kerb drill tells the road), nor when a
   crossing seen in view reaches about as near as the road (the road ahead is that crossing).
+- **Names**: a static obstacle no detector named ("obstacle ahead") where segmentation's walkable surface ends at a
+  pole, tree, sign or fence, at its bearing (within a ray's step) and range (within `NAME_RANGE_M`), is told by
+  that name: "pole ahead". Only the word changes; how it is tracked, ranked and beeped does not.
 - **Beacon**: while segmentation is fresh (its input's timeout, 1 s) and the walker on a pedestrian surface, its
   correction (the rectified bearing minus the route's: the nearest bearing whose walkable range reaches its clear
   distance) is added to the beacon's azimuth, so the beacon points along the sidewalk instead of across the kerb.
@@ -16,8 +19,10 @@ route line (a map's error, a GNSS bias) points onto the road.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from services.guidance.commands import Category
-from services.guidance.fusion import NS
+from services.guidance.fusion import NS, Hazard, unclassified
 from services.guidance.speech_policy import Utterance, metres
 from wayfinder.msgs import audio_pb2, perception_pb2
 
@@ -26,6 +31,9 @@ ROAD_URGENT_M = 1.5
 ROAD_REARM_S = 5.0
 CROSSING_SAME_M = 1.0  # a crossing seen this much nearer or farther than the road ahead is that road
 MAX_CORRECTION_DEG = 45.0
+NAMED_CLASSES = ("pole", "tree", "sign", "fence")  # what seed 001's 22 classes have and the detector does not
+NAME_RANGE_M = 1.0  # depth's range of a thing and where the walkable surface ends at it
+NAME_BEARING_DEG = 5.0  # segmentation's ray step
 
 
 class WalkableGuide:
@@ -70,3 +78,22 @@ def beacon_correction_deg(area: perception_pb2.WalkableArea | None, at_known_cro
         return 0.0
     c = area.correction_bearing_deg
     return c if abs(c) <= MAX_CORRECTION_DEG else 0.0
+
+
+def named_by_segmentation(hazards: list[Hazard], area: perception_pb2.WalkableArea | None) -> list[Hazard]:
+    """Each unnamed static hazard with the name of what segmentation's walkable surface ends at where it stands."""
+    if area is None:
+        return hazards
+    out = []
+    for h in hazards:
+        if unclassified(h.obstacle_class) and not h.moving and not h.drop and h.range_m > 0:
+            near = [
+                (abs(r.bearing_deg - h.bearing_deg), r.end_class)
+                for r in area.rays
+                if r.end_class in NAMED_CLASSES
+                and abs(r.bearing_deg - h.bearing_deg) <= NAME_BEARING_DEG
+                and abs(r.walkable_range_m - h.range_m) <= NAME_RANGE_M
+            ]
+            h = replace(h, seen_as=min(near)[1] if near else "")
+        out.append(h)
+    return out

@@ -7,7 +7,7 @@ import numpy as np
 CLASS_NAMES = (
     "sky", "building", "pole", "road", "pavement", "tree", "sign", "fence", "car", "pedestrian", "bicyclist",
 )  # fmt: skip
-ROAD, PAVEMENT = 3, 4
+POLE, ROAD, PAVEMENT = 2, 3, 4
 VOID = 11  # unlabelled: ignored in training and scores
 
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from services.segmentation.labels import CLASS_NAMES
 from services.segmentation.model import INPUT_HW, Segmenter
 from services.segmentation.walkable import Walkable, WalkableConfig, analyse
 from wayfinder.domain.ground_plane import Camera, GroundPlane
@@ -109,8 +110,9 @@ class Pipeline:
         mask = quarter_mask(walkable.walkable)
         msg.mask_height_px, msg.mask_width_px = mask.shape
         msg.walkable_mask = mask.tobytes()
-        for bearing, reach in zip(walkable.bearings_deg, walkable.ranges_m, strict=True):
-            msg.rays.add(bearing_deg=float(bearing), walkable_range_m=float(reach))
+        for bearing, reach, end in zip(walkable.bearings_deg, walkable.ranges_m, walkable.end_labels, strict=True):
+            name = CLASS_NAMES[end] if end < len(CLASS_NAMES) else ""
+            msg.rays.add(bearing_deg=float(bearing), walkable_range_m=float(reach), end_class=name)
         return msg
 
 

@@ -47,6 +47,7 @@ class Walkable:
     road: np.ndarray  # HxW bool, road outside the crossings
     bearings_deg: np.ndarray
     ranges_m: np.ndarray  # walkable range per bearing
+    end_labels: np.ndarray  # per bearing, the label where its walkable range ends (VOID: unsure, or out of view)
     route_bearing_deg: float
     rectified_bearing_deg: float
     on_pedestrian_surface: bool
@@ -86,10 +87,14 @@ def nearest_region(mask: np.ndarray) -> np.ndarray:
     return components == bottom[columns[np.argmin(np.abs(columns - centre))]]
 
 
-def ray_ranges(samples: PolarSamples, walkable: np.ndarray, gap_samples: int) -> np.ndarray:
-    """Per bearing, how far the walkable samples reach before gap_samples non-walkable ones in a row."""
+def ray_ranges(
+    samples: PolarSamples, walkable: np.ndarray, gap_samples: int, labels: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per bearing, how far the walkable samples reach before gap_samples non-walkable ones in a row, and the
+    label of the first of those (VOID where the ray leaves the view first, or without `labels`)."""
     value = walkable[samples.v, samples.u] & samples.inside
     out = np.zeros(len(samples.bearings_deg))
+    ends = np.full(len(out), VOID, np.uint8)
     for b in range(len(out)):
         seen = np.nonzero(samples.inside[b])[0]
         if seen.size == 0 or not value[b, seen[0]]:
@@ -99,7 +104,9 @@ def ray_ranges(samples: PolarSamples, walkable: np.ndarray, gap_samples: int) ->
         end = int(np.argmax(run)) if run.any() else ok.size
         last = seen[:end][ok[:end]]
         out[b] = samples.ranges_m[last[-1]] if last.size else 0.0
-    return out
+        if labels is not None and end < ok.size:
+            ends[b] = labels[samples.v[b, seen[end]], samples.u[b, seen[end]]]
+    return out, ends
 
 
 def nearest_sample(samples: PolarSamples, mask: np.ndarray) -> tuple[float, float]:
@@ -146,7 +153,7 @@ def analyse(
     region = nearest_region(walkable)
     road = (sure == ROAD) & ~crossing
     samples = PolarSamples.of(camera, plane, c.ray_step_deg, c.range_step_m, c.max_range_m)
-    ranges = ray_ranges(samples, region, c.gap_samples)
+    ranges, end_labels = ray_ranges(samples, region, c.gap_samples, sure)
     if region.any():
         rectified = rectify(samples.bearings_deg, ranges, route_bearing_deg, c.clear_m)
     else:
@@ -171,6 +178,7 @@ def analyse(
         road=road,
         bearings_deg=samples.bearings_deg,
         ranges_m=ranges,
+        end_labels=end_labels,
         route_bearing_deg=route_bearing_deg,
         rectified_bearing_deg=rectified,
         on_pedestrian_surface=bool(feet.mean() >= 0.5),

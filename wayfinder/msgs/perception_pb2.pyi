@@ -256,9 +256,11 @@ class WalkableArea(_message.Message):
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., walkable_fraction: _Optional[float] = ..., on_pedestrian_surface: _Optional[bool] = ..., correction_bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ..., road_edge_range_m: _Optional[float] = ..., road_edge_bearing_deg: _Optional[float] = ..., rays: _Optional[_Iterable[_Union[WalkableRay, _Mapping]]] = ..., rectified_bearing_deg: _Optional[float] = ..., route_bearing_deg: _Optional[float] = ..., crossing_in_view: _Optional[bool] = ..., crossing_range_m: _Optional[float] = ..., road_ahead_range_m: _Optional[float] = ..., plane_from_depth: _Optional[bool] = ..., mask_width_px: _Optional[int] = ..., mask_height_px: _Optional[int] = ..., walkable_mask: _Optional[bytes] = ...) -> None: ...
 
 class WalkableRay(_message.Message):
-    __slots__ = ("bearing_deg", "walkable_range_m")
+    __slots__ = ("bearing_deg", "walkable_range_m", "end_class")
     BEARING_DEG_FIELD_NUMBER: _ClassVar[int]
     WALKABLE_RANGE_M_FIELD_NUMBER: _ClassVar[int]
+    END_CLASS_FIELD_NUMBER: _ClassVar[int]
     bearing_deg: float
     walkable_range_m: float
-    def __init__(self, bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ...) -> None: ...
+    end_class: str
+    def __init__(self, bearing_deg: _Optional[float] = ..., walkable_range_m: _Optional[float] = ..., end_class: _Optional[str] = ...) -> None: ...
