@@ -306,6 +306,16 @@ def test_a_walker_that_steers_by_the_beacon_follows_it_off_the_kerb(straight):
             events += w.step(world, world.things, i * 0.01, 0.01)
         falls[by_beacon] = [e.detail for e in events if e.kind == "fall"]
     assert falls[True][:1] == ["stepped off onto road"] and falls[False] == []
+    # Off its own line and told to walk along the sidewalk, it walks at its pace: it has no line to edge back to.
+    w = walker.start(world, by_beacon=True)
+    _, right = world.walk.frame_at(0.0)
+    w.x_m, w.y_m = w.x_m + right[0] * 0.5, w.y_m + right[1] * 0.5
+    along = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=0.0)
+    for i in range(1, 301):
+        if i % 50 == 1:
+            w.hear(along, i * 0.01, world)
+        w.step(world, world.things, i * 0.01, 0.01)
+    assert w.speed_mps == walker.WALK_SPEED_MPS
     ev = Evaluation(100.0, GRID_4X3)
     ev.event("fall", "stepped off onto road", 3.0, 0.0, 0.0)
     for surface in ("sidewalk", "road", "road", "crossing", "road", "sidewalk"):

@@ -290,7 +290,11 @@ class Walker:
                 return events + self._contacts(world, things, t_s)
             self._sidestep_to_m = None
         # Still moving sideways into a detour: shorter aim, slower steps, as a cane user edges round.
-        edging = abs(float((np.array([self.x_m, self.y_m]) - here) @ right_here) - self.offset_m) > 0.1
+        # (A walker steered by the beacon has no line of its own to edge back to.)
+        edging = (
+            not self.by_beacon
+            and abs(float((np.array([self.x_m, self.y_m]) - here) @ right_here) - self.offset_m) > 0.1
+        )
         lookahead = DETOUR_LOOKAHEAD_M if edging else LOOKAHEAD_M
         _, right = walk.frame_at(along + lookahead)
         aim = np.array(walk.point(along + lookahead)) + right * self.offset_m
