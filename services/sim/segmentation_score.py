@@ -14,13 +14,13 @@ IOU_FLOOR = 0.85  # issue 18: walkable-vs-not IoU on the simulator's labels
 
 class SegmentationScore:
     def __init__(self) -> None:
-        self._truth: dict[int, tuple[float, np.ndarray, str]] = {}  # stamp -> (sim time, walkable, surface)
+        self._truth: dict[int, tuple[float, np.ndarray, bool]] = {}  # stamp -> (sim time, walkable, on foot)
         self.ious: list[float] = []
         self.surface_right: list[bool] = []  # segmentation's "on a pedestrian surface" against the truth
         self.unmatched = 0
 
     def frame(self, stamp_ns: int, walkable: np.ndarray, on_foot: bool, t_s: float) -> None:
-        self._truth[stamp_ns] = (t_s, walkable, "foot" if on_foot else "road")
+        self._truth[stamp_ns] = (t_s, walkable, on_foot)
         for stamp, (t, _, _) in list(self._truth.items()):
             if t_s - t > SEGMENTATION_HOLD_S:
                 del self._truth[stamp]
@@ -31,14 +31,14 @@ class SegmentationScore:
         if entry is None or len(msg.walkable_mask) != shape[0] * shape[1]:
             self.unmatched += 1
             return
-        _, truth, surface = entry
+        _, truth, on_foot = entry
         found = np.frombuffer(msg.walkable_mask, np.uint8).reshape(shape) > 0
         if found.shape != truth.shape:
             self.unmatched += 1
             return
         union = int((found | truth).sum())
         self.ious.append(float((found & truth).sum() / union) if union else 1.0)
-        self.surface_right.append(msg.on_pedestrian_surface == (surface == "foot"))
+        self.surface_right.append(msg.on_pedestrian_surface == on_foot)
 
     def report(self) -> dict | None:
         if not self.ious:
