@@ -351,12 +351,14 @@ class Simulation:
             baseline_m=self.rig.baseline_m,
         )
 
+    def eye(self, head: HeadPose, offset_m: float) -> np.ndarray:
+        """Where a camera `offset_m` right of the helmet's centre sees from, over the ground underfoot."""
+        return head.eye + np.array([0, 0, self.world.ground_z(head.x_m, head.y_m)]) + head.axes()[1] * offset_m
+
     def render_eye(self, offset_m: float, with_labels: bool) -> Rendered:
         head = self.head()
-        fwd, right, up = head.axes()
-        ground = self.world.ground_z(head.x_m, head.y_m)
-        eye = head.eye + np.array([0, 0, ground]) + right * offset_m
-        return self.scene.render(eye, fwd, up, self.camera, with_labels)
+        fwd, _, up = head.axes()
+        return self.scene.render(self.eye(head, offset_m), fwd, up, self.camera, with_labels)
 
     def _frames(self) -> list[tuple[str, object]]:
         out: list[tuple[str, object]] = []
@@ -406,7 +408,7 @@ class Simulation:
         self.evaluation.frame(stamp, truth_now, self.t_s, head.z_m, head.pitch_deg, over_ahead_m)
         self.evaluation.movers.frame(stamp, *self.moving_truth(head), in_view)
         if self.rig.labels and left is not None:
-            eye = head.eye + np.array([0, 0, self.world.ground_z(head.x_m, head.y_m)]) - head.axes()[1] * half
+            eye = self.eye(head, -half)
             walkable, _ = label_frames.walkable_truth(
                 self.world, eye, head, self.camera, left.labels, left.depth_m, stride=4
             )
