@@ -59,7 +59,8 @@ pytestmark = [
 ]
 RIG = "twohosts"
 CUT_S = 10.0
-SHAPE_S = 6.0
+# A p99 needs a hundred samples: of the two dozen sweeps that 6 s of the walk gives it is their largest, one hiccup.
+SHAPED_SWEEPS = 100
 CAMERA_HZ = 5.0  # the simulator keeps closer to real time than at 10 or 15 Hz
 CUT_FULL_S = 3.0  # long enough for TCP's retransmission to back off past a second
 
@@ -357,9 +358,12 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
 
             link.shape("20mbit")
             shaped_ns, depth_before = time.time_ns(), depth.count()
-            wait_until(lambda: time.time_ns() - shaped_ns > SHAPE_S * 1e9, SHAPE_S + 1, "the shaped period")
+            wait_until(
+                lambda: len(ranges.latencies_ms(shaped_ns)) >= SHAPED_SWEEPS, bound_s(60), "sweeps on the shaped link"
+            )
             safety_ms = ranges.latencies_ms(shaped_ns)
-            depth_hz = (depth.count() - depth_before) / SHAPE_S  # one obstacle list per frame that crossed
+            # One obstacle list per frame that crossed.
+            depth_hz = (depth.count() - depth_before) / ((time.time_ns() - shaped_ns) / 1e9)
             frame_age_s = (input_rate(depth, "camera.stereo") or (0.0, float("inf")))[1]
             procs.check_running()
 
