@@ -320,6 +320,8 @@ services:
     environment:
       <<: *bus
       WF_SEGMENTATION_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
+      # Advisory: on a busy CPU its frames wait for depth's and detection's, not theirs for its.
+      WF_NICE: "10"
 
   audio:
     <<: *service

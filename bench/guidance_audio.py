@@ -34,6 +34,7 @@ from wayfinder.bus import free_port, zenoh_config
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
 from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import RuntimeSettings
+from wayfinder.tools import compose
 
 RIG = "bench"
 TARGETS_MS = {"sonar_to_sound_p95": 30.0, "frame_to_sound_p95": 50.0}
@@ -105,8 +106,10 @@ def measure(
     run = [sys.executable, "-m", "wayfinder", "run"]
     procs = [subprocess.Popen([*run, "router"], env=router_env)]
     time.sleep(1.0)
+    # Each service with its settings as compose gives them on one machine (segmentation's niceness, say).
+    specs = compose.load(variables={**compose.ONE_MACHINE, "WAYFINDER_RIG": RIG, "WAYFINDER_ROUTER_PORT": str(port)})
     procs += [
-        subprocess.Popen([*run, name, *extra], env=env)
+        subprocess.Popen([*run, name, *extra], env={**env, **specs[name].environment})
         for name, extra in (
             ("depth", []),
             ("guidance", []),

@@ -57,14 +57,18 @@ def test_hung_service_loses_liveliness_within_1_s(runtime: RuntimeSettings, sess
     assert noticed_s < bound_s(1.0), f"hang noticed after {noticed_s:.2f} s"
 
 
-def thread_policies(pid: int) -> dict[str, int]:
-    """Every thread of process `pid`, "name/tid", with its scheduling policy (os.SCHED_*)."""
-    policies = {}
+def thread_stat(pid: int, field: int) -> dict[str, int]:
+    """Every thread of process `pid`, "name/tid", with field `field` of its /proc stat (numbered as in proc(5))."""
+    values = {}
     for tid in os.listdir(f"/proc/{pid}/task"):
         stat = Path(f"/proc/{pid}/task/{tid}/stat").read_text()
         name, fields = stat[stat.index("(") + 1 : stat.rindex(")")], stat[stat.rindex(")") + 2 :].split()
-        policies[f"{name}/{tid}"] = int(fields[38])  # field 41 of proc(5), counted from the state (field 3)
-    return policies
+        values[f"{name}/{tid}"] = int(fields[field - 3])  # fields counted from the state (field 3)
+    return values
+
+
+def zenoh_threads(values: dict[str, int]) -> list[str]:
+    return [name for name in values if name.startswith(("rx-", "tx-", "net-"))]
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="real-time scheduling needs root (CAP_SYS_NICE) here")
@@ -75,13 +79,25 @@ def test_with_wf_rt_priority_every_thread_of_a_service_runs_in_real_time(
     proc = start(["run", "recorder", "--set", f"output={tmp_path}/r.mcap"], bus_env(runtime, WF_RT_PRIORITY="10"))
     try:
         watch.wait_for("recorder", "put", timeout_s=10)
-        policies = thread_policies(proc.pid)
+        policies = thread_stat(proc.pid, 41)
     finally:
         proc.terminate()
         proc.wait(timeout=10)
-    zenohs = [name for name in policies if name.startswith(("rx-", "tx-", "net-"))]
-    assert zenohs, f"no zenoh threads among {sorted(policies)}"
+    assert zenoh_threads(policies), f"no zenoh threads among {sorted(policies)}"
     assert all(policy == os.SCHED_RR for policy in policies.values()), policies
+
+
+def test_with_wf_nice_every_thread_of_a_service_yields_the_cpu(runtime: RuntimeSettings, session: zenoh.Session):
+    watch = LivelinessWatch(session, runtime.rig)
+    proc = start(["run", "segmentation"], bus_env(runtime, WF_NICE="10"))
+    try:
+        watch.wait_for("segmentation", "put", timeout_s=bound_s(20))
+        nice = thread_stat(proc.pid, 19)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    assert zenoh_threads(nice), f"no zenoh threads among {sorted(nice)}"
+    assert set(nice.values()) == {10}, nice
 
 
 @pytest.mark.skipif(shutil.which("setpriv") is None, reason="needs setpriv (util-linux) to drop CAP_SYS_NICE")

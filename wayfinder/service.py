@@ -51,6 +51,8 @@ class Service:
         self.stop = threading.Event()
         # Before the bus opens: zenoh's threads inherit the scheduling of the thread that opens it.
         refused = realtime.enter(runtime.rt_priority, whole_process=True) if runtime.rt_priority else None
+        if runtime.nice:
+            realtime.lower(runtime.nice)
         self.bus = Bus(runtime, name, mode)
         self.bus.inputs_fresh = self.inputs_fresh
         self.clock = self.bus.clock

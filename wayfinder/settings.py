@@ -73,6 +73,8 @@ class RuntimeSettings(StrictModel):
     log_level: Literal["debug", "info", "warning", "error"] = "info"
     # SCHED_RR priority of the service's threads (wayfinder/realtime.py); 0: normal scheduling. The safety path's.
     rt_priority: int = Field(0, ge=0, le=99)
+    # Niceness of the service's threads (0: normal): advisory work (segmentation) yields a busy CPU to depth's.
+    nice: int = Field(0, ge=0, le=19)
     # A service process whose health loop has not run for this long (the interpreter stuck: a C call holding the GIL,
     # a deadlock) prints every thread's stack and exits 1, for the launcher or compose's restart policy to start it
     # again; 0: never. Compose alone does not restart a container that is only unhealthy.
