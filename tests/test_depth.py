@@ -517,11 +517,13 @@ def test_the_search_range_comes_from_the_calibration_and_the_nearest_range():
         depth_service.Settings(nearest_m=0.1)  # 250 px at 320x240, 500 at 640x480
 
 
-def sim_frame(kind: str, along_m: float) -> tuple[perception_pb2.ObstacleGrid, float]:
-    """A 320x240 pair of the simulated sidewalk with one obstacle `along_m` ahead; its nearest distance from the
-    camera."""
-    data = scenarios.load("straight_sidewalk").model_dump()
-    data.update(obstacles=[{"kind": kind, "along_m": along_m, "offset_m": 0.0}], agents=[])
+def sim_frame(
+    kind: str, along_m: float, offset_m: float = 0.0, scenario: str = "straight_sidewalk"
+) -> tuple[perception_pb2.ObstacleGrid, float]:
+    """A 320x240 pair of the scenario's sidewalk with one obstacle `along_m` ahead (`offset_m` right of the walk's
+    line); the nearest distance the left camera sees."""
+    data = scenarios.load(scenario).model_dump()
+    data.update(obstacles=[{"kind": kind, "along_m": along_m, "offset_m": offset_m}], agents=[])
     rig = RigConfig(width_px=320, height_px=240)
     sim = Simulation(scenarios.Scenario.model_validate(data), rig)
     left, right = (sim.render_eye(offset, False) for offset in (-rig.baseline_m / 2, rig.baseline_m / 2))
@@ -544,6 +546,20 @@ def test_a_head_level_obstacle_nearer_than_the_old_fixed_range_reads_near_not_tw
     ahead = [b for b in grid.bins if b.occupied and abs(b.azimuth_min_deg + b.azimuth_max_deg) < 40]
     assert ahead and min(b.nearest_range_m for b in ahead) == pytest.approx(nearest_m, abs=0.1)
     assert all(b.nearest_range_m < 0.6 for b in ahead)  # with 48 disparities, bins at 2.0-2.3 m as well
+
+
+@needs_shared("osm/monaco.osm.pbf", "osm/helsinki.osm.pbf")
+@pytest.mark.parametrize(
+    ("scenario", "along_m"),
+    [("straight_sidewalk", 1.4), ("helsinki_sidewalk_furniture", 1.5), ("helsinki_sidewalk_furniture", 1.7)],
+)
+def test_a_pole_beside_the_walk_reads_at_its_range_not_as_near_as_the_search_reaches(scenario, along_m):
+    # A kerbside pole 1.2 m left, 1.9-2.1 m from the walker: SGBM matched the ground and the street beyond it, just
+    # right of the strip where the right camera sees less, at the top of its search (55-63 of 64 px), and the pole's
+    # sector read 0.42-0.49 m: "urgent obstacle on the left" at every pole, bollard and tree passed (issue 16).
+    grid, _ = sim_frame("pole", along_m, offset_m=-1.2, scenario=scenario)
+    occupied = [b.nearest_range_m for b in grid.bins if b.occupied]
+    assert occupied and min(occupied) > 1.4, occupied
 
 
 def test_on_middlebury_pixels_nearer_than_the_old_fixed_range_do_not_read_farther():

@@ -78,7 +78,9 @@ class RangedMatcher:
     In the left strip as wide as the range, a pixel at column u sees only disparities up to u: a nearer surface
     there is outside the right camera's view and SGBM reads it far. A reading there stands only where the
     half-size pass agrees (the two seldom misread alike: of a sign board 32 cm ahead, 1738 pixels in the strip
-    read far without this and none with it; on a far scene it keeps 70 % of the strip's good pixels)."""
+    read far without this and none with it; on a far scene it keeps 70 % of the strip's good pixels). So does a
+    reading in the nearer half of the search anywhere (under 0.8 m at 320x240): SGBM's misses pile up at the top of
+    its search, as where the ground and the street beside a kerbside pole 2 m away matched at 55-63 of 64 px."""
 
     AGREE_PX = 2.0
 
@@ -97,7 +99,10 @@ class RangedMatcher:
         disp = matcher.disparity(left, right)
         coarse = _half_size_disparity(matcher, left, right)
         near = coarse > n
-        disp[:, :n][~_agrees(disp[:, :n], coarse[:, :n], self.AGREE_PX)] = np.nan
+        vetted = np.zeros(disp.shape, bool)
+        vetted[:, :n] = True
+        vetted |= disp > n / 2
+        disp[vetted & ~_agrees(disp, coarse, self.AGREE_PX)] = np.nan
         disp[near] = coarse[near]
         return disp, int(near.sum())
 
