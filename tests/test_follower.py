@@ -64,9 +64,9 @@ def make_route(
     return route
 
 
-def pose_at(x: float, y: float, heading_deg: float, h_accuracy_m: float = 2.0) -> K.Pose:
+def pose_at(x: float, y: float, heading_deg: float, h_accuracy_m: float = 2.0, speed_mps: float = 0.0) -> K.Pose:
     lat, lon = FRAME.to_latlon(x, y)
-    pose = K.Pose(h_accuracy_m=h_accuracy_m, heading_deg=heading_deg)
+    pose = K.Pose(h_accuracy_m=h_accuracy_m, heading_deg=heading_deg, speed_mps=speed_mps)
     pose.position.latitude_deg, pose.position.longitude_deg = lat, lon
     return pose
 
@@ -292,8 +292,8 @@ def test_a_5_m_gnss_jump_on_the_real_track_is_no_reason_to_reroute(korita, secon
 
 
 def test_a_crossing_stays_next_until_its_far_kerb_is_behind():
-    """Waiting at a zebra's kerb with the estimate wandering 4 m ahead: the crossing is still the next instruction
-    until the far kerb (7 m on) is passed by the accuracy too."""
+    """Waiting at a zebra's kerb with the estimate wandering 4 and 9 m ahead: the crossing is still the next
+    instruction until the user has walked over it and the far kerb (7 m on) is passed by the accuracy too."""
     route = [(0.0, 0.0), (40.0, 0.0), (40.0, 7.0), (80.0, 7.0)]
     instructions = [
         K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
@@ -302,9 +302,32 @@ def test_a_crossing_stays_next_until_its_far_kerb_is_behind():
         K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=3),
     ]
     follower = RouteFollower(make_route(route, instructions))
-    for k, (x, y) in enumerate([(30.0, 0.0), (40.0, 4.0), (40.0, 9.0), (40.0, 7.0), (47.0, 7.0)]):
-        state, _ = follower.update(pose_at(x, y, 0.0, 4.0), k * 1_000_000_000)
+    walk = [(30.0, 0.0, 90.0, 1.2), (40.0, 4.0, 0.0, 0.0), (40.0, 9.0, 0.0, 0.0)]  # waits at the kerb
+    walk += [(40.0, 1.0, 0.0, 1.2), (40.0, 4.0, 0.0, 1.2), (40.0, 7.0, 0.0, 1.2), (47.0, 7.0, 90.0, 1.2)]  # over it
+    for k, (x, y, heading, speed) in enumerate(walk):
+        state, _ = follower.update(pose_at(x, y, heading, 4.0, speed), k * 1_000_000_000)
         kind = state.next_instruction.kind
-        if k < 4:
+        if k < len(walk) - 1:
             assert kind == K.INSTRUCTION_KIND_CROSSING, (k, state)
     assert kind == K.INSTRUCTION_KIND_ARRIVE  # 7 m past the far kerb, over the 4 m accuracy: the turn is behind too
+
+
+def test_a_crossing_at_the_routes_start_is_told_not_skipped_for_the_far_side_the_estimate_lies_nearer():
+    """A route planned from a fix 4 m out into a 10 m street: 2 m to a crossing, over it, and on along the far side.
+    The user, still on the near side, is nearer the far side's leg than the near one: had the follower taken that
+    for a shortcut, the crossing was passed without a word, and the user walked the near sidewalk to the end."""
+    route = [(0.0, 0.0), (-2.0, 0.0), (-2.0, 10.0), (60.0, 10.0)]
+    instructions = [
+        K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
+        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="zebra"),
+        K.Instruction(kind=K.INSTRUCTION_KIND_TURN_RIGHT, waypoint_index=2, turn_deg=90.0),
+        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=3),
+    ]
+    follower = RouteFollower(make_route(route, instructions))
+    told, kinds = [], []
+    for k, x in enumerate(np.arange(0.0, 20.0, 1.0)):  # along the near side, the estimate 5.5 m toward the far one
+        state, events = follower.update(pose_at(float(x), 5.5, 90.0, 4.0), k * 1_000_000_000)
+        told += [e.instruction.kind for e in events if isinstance(e, InstructionAhead)]
+        kinds.append(state.next_instruction.kind)
+    assert K.INSTRUCTION_KIND_CROSSING in told
+    assert all(kind == K.INSTRUCTION_KIND_CROSSING for kind in kinds), kinds

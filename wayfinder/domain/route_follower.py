@@ -1,6 +1,7 @@
 """Route following (issue 6 item 6): from successive poses, the next waypoint, the great-circle bearing to it
 (seed 001 eq. 1) and its direction relative to the user's heading, distances to it and to the end; waypoints
-count as reached within a radius that grows with the position's uncertainty, or when passed along the route.
+count as reached within a radius that grows with the position's uncertainty, or when passed along the route; a
+crossing's far kerb only once the user has walked over the crossing (wayfinder/domain/crossing_progress.py).
 Events for what the user should hear: an instruction ahead (turn, crossing with its type and signal, side of
 street change, steps) once far and once near, arrival, and leaving the route. Off-route needs the distance
 from the route to exceed a hard limit, or a soft one while the user walks away from the route (the signed offset
@@ -15,6 +16,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
 
+from wayfinder.domain.crossing_progress import CrossingLeg, CrossingProgress
 from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.domain.route_line import RouteLine, initial_bearing_deg
 from wayfinder.msgs import navigation_pb2
@@ -110,6 +112,14 @@ class RouteFollower:
         self.line = RouteLine(self.frame, points)
         self.instructions = sorted(route.instructions, key=lambda i: i.waypoint_index)
         self._stage = [0] * len(self.instructions)  # 0 none, 1 ahead announced, 2 now announced or passed
+        self._crossings = CrossingProgress(
+            [
+                CrossingLeg(i.waypoint_index, self._at_m(i.waypoint_index), self._end_m(i), heading)
+                for i in self.instructions
+                if self._end_m(i) > self._at_m(i.waypoint_index)
+                and (heading := self.leg_heading_deg(i.waypoint_index)) is not None
+            ]
+        )
         self.next_index = 0
         self.along_m = 0.0
         self.arrived = False
@@ -130,7 +140,9 @@ class RouteFollower:
             progress = line.project(x, y, self.next_index - 2, last)
             if progress.cross_m > soft >= anywhere.cross_m and anywhere.along_m > progress.along_m:
                 progress = anywhere  # a shortcut onto a later part of the route
-            self.along_m = progress.along_m
+            # Past a crossing only once walked across: a fix as uncertain as half the street lies near either side.
+            self._crossings.walk(progress.along_m, self._reach_m(h_acc), pose.speed_mps, pose.heading_deg, stamp_ns)
+            self.along_m = self._crossings.limit(progress.along_m)
             events += self._instructions()
             events += self._waypoints(x, y, h_acc, anywhere.cross_m <= hard and not self._off.off)
             seg = self.line.xy[anywhere.segment + 1] - self.line.xy[anywhere.segment]
@@ -140,9 +152,9 @@ class RouteFollower:
 
     def _waypoints(self, x: float, y: float, h_acc: float, on_route: bool) -> list[Event]:
         events: list[Event] = []
-        radius = max(self.cfg.reach_min_m, self.cfg.reach_sigmas * h_acc)
+        radius = self._reach_m(h_acc)
         last = len(self.line.points) - 1
-        while not self.arrived:
+        while not self.arrived and not self._crossings.holds(self.next_index):
             wx, wy = self.line.xy[self.next_index]
             distance = math.hypot(wx - x, wy - y)
             passed = on_route and self.along_m >= self.line.cum_m[self.next_index] and distance > radius
@@ -159,10 +171,10 @@ class RouteFollower:
     def _instructions(self) -> list[Event]:
         events: list[Event] = []
         for k, ins in enumerate(self.instructions):
-            ahead = float(self.line.cum_m[ins.waypoint_index]) - self.along_m
+            ahead = self._at_m(ins.waypoint_index) - self.along_m
             if self._stage[k] == 2:
                 continue
-            if ahead < -self.cfg.now_m:
+            if self._end_m(ins) - self.along_m < -self.cfg.now_m:
                 self._stage[k] = 2  # well behind: passed without a word (joined the route past it)
             elif ahead <= self.cfg.now_m:
                 self._stage[k] = 2
@@ -231,8 +243,14 @@ class RouteFollower:
         (x0, y0), (x1, y1) = xy[waypoint_index], xy[waypoint_index + 1]
         return heading_of(float(x1 - x0), float(y1 - y0))
 
+    def _reach_m(self, h_accuracy_m: float) -> float:
+        return max(self.cfg.reach_min_m, self.cfg.reach_sigmas * h_accuracy_m)
+
+    def _at_m(self, waypoint_index: int) -> float:
+        return float(self.line.cum_m[waypoint_index])
+
     def _end_m(self, ins: navigation_pb2.Instruction) -> float:
-        at = float(self.line.cum_m[ins.waypoint_index])
+        at = self._at_m(ins.waypoint_index)
         if ins.kind != navigation_pb2.INSTRUCTION_KIND_CROSSING or ins.waypoint_index + 1 >= len(self.line.cum_m):
             return at
         far = float(self.line.cum_m[ins.waypoint_index + 1])
