@@ -312,11 +312,13 @@ def test_a_crossing_stays_next_until_its_far_kerb_is_behind():
     assert kind == K.INSTRUCTION_KIND_ARRIVE  # 7 m past the far kerb, over the 4 m accuracy: the turn is behind too
 
 
-def test_a_crossing_at_the_routes_start_is_told_not_skipped_for_the_far_side_the_estimate_lies_nearer():
+@pytest.mark.parametrize("far_kerb_x", [-2.0, 1.6])  # the crossing at 90 and at 70 degrees to the sidewalk
+def test_a_crossing_at_the_routes_start_is_told_not_skipped_for_the_far_side_the_estimate_lies_nearer(far_kerb_x):
     """A route planned from a fix 4 m out into a 10 m street: 2 m to a crossing, over it, and on along the far side.
     The user, still on the near side, is nearer the far side's leg than the near one: had the follower taken that
-    for a shortcut, the crossing was passed without a word, and the user walked the near sidewalk to the end."""
-    route = [(0.0, 0.0), (-2.0, 0.0), (-2.0, 10.0), (60.0, 10.0)]
+    for a shortcut, the crossing was passed without a word, and the user walked the near sidewalk to the end. Nor
+    does walking along the sidewalk, at 70 degrees to the crossing, count as walking over it."""
+    route = [(0.0, 0.0), (-2.0, 0.0), (far_kerb_x, 10.0), (60.0, 10.0)]
     instructions = [
         K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
         K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="zebra"),
@@ -325,9 +327,23 @@ def test_a_crossing_at_the_routes_start_is_told_not_skipped_for_the_far_side_the
     ]
     follower = RouteFollower(make_route(route, instructions))
     told, kinds = [], []
-    for k, x in enumerate(np.arange(0.0, 20.0, 1.0)):  # along the near side, the estimate 5.5 m toward the far one
-        state, events = follower.update(pose_at(float(x), 5.5, 90.0, 4.0), k * 1_000_000_000)
+    for k, x in enumerate(np.arange(0.0, 13.0, 1.0)):  # along the near side, the estimate 5.5 m toward the far one
+        state, events = follower.update(pose_at(float(x), 5.5, 90.0, 4.0, 1.5), k * 1_000_000_000)
         told += [e.instruction.kind for e in events if isinstance(e, InstructionAhead)]
         kinds.append(state.next_instruction.kind)
     assert K.INSTRUCTION_KIND_CROSSING in told
     assert all(kind == K.INSTRUCTION_KIND_CROSSING for kind in kinds), kinds
+
+
+def test_without_speed_in_the_poses_a_crossing_is_behind_once_the_estimate_is_15_m_past_its_far_kerb():
+    route = [(0.0, 0.0), (0.0, 10.0), (60.0, 10.0)]
+    instructions = [
+        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=0, crossing_type="zebra"),
+        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=2),
+    ]
+    follower = RouteFollower(make_route(route, instructions))
+    kinds = {}
+    for k, x in enumerate(np.arange(0.0, 30.0, 1.0)):
+        state, _ = follower.update(pose_at(float(x), 10.0, 90.0, 2.0), k * 1_000_000_000)
+        kinds[float(x)] = state.next_instruction.kind
+    assert kinds[10.0] == K.INSTRUCTION_KIND_CROSSING and kinds[20.0] == K.INSTRUCTION_KIND_ARRIVE
