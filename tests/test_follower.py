@@ -347,3 +347,17 @@ def test_without_speed_in_the_poses_a_crossing_is_behind_once_the_estimate_is_15
         state, _ = follower.update(pose_at(float(x), 10.0, 90.0, 2.0), k * 1_000_000_000)
         kinds[float(x)] = state.next_instruction.kind
     assert kinds[10.0] == K.INSTRUCTION_KIND_CROSSING and kinds[20.0] == K.INSTRUCTION_KIND_ARRIVE
+
+
+def test_stepping_toward_a_crossing_and_back_at_its_kerb_is_no_walk_over_it():
+    route = [(0.0, 0.0), (0.0, 10.0), (60.0, 10.0)]
+    instructions = [
+        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=0, crossing_type="zebra"),
+        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=2),
+    ]
+    follower = RouteFollower(make_route(route, instructions))
+    for k in range(60):  # a minute of a step toward the road and a step back, at the kerb
+        heading = 0.0 if k % 2 == 0 else 180.0
+        state, _ = follower.update(pose_at(0.0, 5.0, heading, 4.0, 0.8), k * 1_000_000_000)  # the fix 5 m out
+        assert state.next_instruction.kind == K.INSTRUCTION_KIND_CROSSING, k
+        assert state.next_waypoint_index == 1, k

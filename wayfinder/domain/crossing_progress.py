@@ -10,8 +10,9 @@ import math
 from dataclasses import dataclass
 
 CROSSED_SHARE = 0.5  # walked this share of a crossing's length across the road (the head turned to scan: cos 45 deg)
-# Walking counts toward a crossing only this near its direction: along the sidewalk at 70 degrees to a crossing
-# just behind the route's start, a third of each step counted and the crossing was behind in 17 s.
+# Walking counts toward a crossing only this near its direction, and against it this near the opposite one: along
+# the sidewalk at 70 degrees to a crossing just behind the route's start, a third of each step counted and the
+# crossing was behind in 17 s; dithering at its kerb, toward the road and back, added up to a crossing in 74 s.
 ACROSS_DEG = 50.0
 MAX_STEP_S = 1.0  # a gap in the poses longer than this counts as this long
 # Projected this far past a crossing's far kerb, the user is taken to have crossed it whatever the walking said (no
@@ -49,8 +50,8 @@ class CrossingProgress:
             leg.walked_m = leg.far_m - leg.near_m
         elif leg is not None and along_m >= leg.near_m - reach_m:
             off_deg = abs((heading_deg - leg.heading_deg + 180.0) % 360.0 - 180.0)
-            if off_deg <= ACROSS_DEG:
-                leg.walked_m += speed_mps * math.cos(math.radians(off_deg)) * dt_s
+            if off_deg <= ACROSS_DEG or off_deg >= 180.0 - ACROSS_DEG:
+                leg.walked_m = max(0.0, leg.walked_m + speed_mps * math.cos(math.radians(off_deg)) * dt_s)
 
     def limit(self, along_m: float) -> float:
         """Progress along the route stops short of the far kerb of the first crossing not yet crossed."""
