@@ -291,17 +291,26 @@ def test_a_5_m_gnss_jump_on_the_real_track_is_no_reason_to_reroute(korita, secon
         assert not [e for _, ev, _ in out for e in ev if isinstance(e, OffRoute)]
 
 
+# A route's crossing at waypoint 1, a turn onto the far sidewalk at 2.
+ZEBRA_THEN_TURN = [
+    K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
+    K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="zebra"),
+    K.Instruction(kind=K.INSTRUCTION_KIND_TURN_RIGHT, waypoint_index=2, turn_deg=90.0),
+    K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=3),
+]
+# From the near kerb over a 10 m street, then 60 m along the far side.
+ACROSS_THEN_ALONG = [(0.0, 0.0), (0.0, 10.0), (60.0, 10.0)]
+ACROSS_THEN_ALONG_INSTRUCTIONS = [
+    K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=0, crossing_type="zebra"),
+    K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=2),
+]
+
+
 def test_a_crossing_stays_next_until_its_far_kerb_is_behind():
     """Waiting at a zebra's kerb with the estimate wandering 4 and 9 m ahead: the crossing is still the next
     instruction until the user has walked over it and the far kerb (7 m on) is passed by the accuracy too."""
     route = [(0.0, 0.0), (40.0, 0.0), (40.0, 7.0), (80.0, 7.0)]
-    instructions = [
-        K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
-        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="zebra"),
-        K.Instruction(kind=K.INSTRUCTION_KIND_TURN_RIGHT, waypoint_index=2, turn_deg=90.0),
-        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=3),
-    ]
-    follower = RouteFollower(make_route(route, instructions))
+    follower = RouteFollower(make_route(route, ZEBRA_THEN_TURN))
     walk = [(30.0, 0.0, 90.0, 1.2), (40.0, 4.0, 0.0, 0.0), (40.0, 9.0, 0.0, 0.0)]  # waits at the kerb
     walk += [(40.0, 1.0, 0.0, 1.2), (40.0, 4.0, 0.0, 1.2), (40.0, 7.0, 0.0, 1.2), (47.0, 7.0, 90.0, 1.2)]  # over it
     for k, (x, y, heading, speed) in enumerate(walk):
@@ -319,13 +328,7 @@ def test_a_crossing_at_the_routes_start_is_told_not_skipped_for_the_far_side_the
     for a shortcut, the crossing was passed without a word, and the user walked the near sidewalk to the end. Nor
     does walking along the sidewalk, at 70 degrees to the crossing, count as walking over it."""
     route = [(0.0, 0.0), (-2.0, 0.0), (far_kerb_x, 10.0), (60.0, 10.0)]
-    instructions = [
-        K.Instruction(kind=K.INSTRUCTION_KIND_DEPART, waypoint_index=0),
-        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=1, crossing_type="zebra"),
-        K.Instruction(kind=K.INSTRUCTION_KIND_TURN_RIGHT, waypoint_index=2, turn_deg=90.0),
-        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=3),
-    ]
-    follower = RouteFollower(make_route(route, instructions))
+    follower = RouteFollower(make_route(route, ZEBRA_THEN_TURN))
     told, kinds = [], []
     for k, x in enumerate(np.arange(0.0, 13.0, 1.0)):  # along the near side, the estimate 5.5 m toward the far one
         state, events = follower.update(pose_at(float(x), 5.5, 90.0, 4.0, 1.5), k * 1_000_000_000)
@@ -336,12 +339,7 @@ def test_a_crossing_at_the_routes_start_is_told_not_skipped_for_the_far_side_the
 
 
 def test_without_speed_in_the_poses_a_crossing_is_behind_once_the_estimate_is_15_m_past_its_far_kerb():
-    route = [(0.0, 0.0), (0.0, 10.0), (60.0, 10.0)]
-    instructions = [
-        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=0, crossing_type="zebra"),
-        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=2),
-    ]
-    follower = RouteFollower(make_route(route, instructions))
+    follower = RouteFollower(make_route(ACROSS_THEN_ALONG, ACROSS_THEN_ALONG_INSTRUCTIONS))
     kinds = {}
     for k, x in enumerate(np.arange(0.0, 30.0, 1.0)):
         state, _ = follower.update(pose_at(float(x), 10.0, 90.0, 2.0), k * 1_000_000_000)
@@ -350,12 +348,7 @@ def test_without_speed_in_the_poses_a_crossing_is_behind_once_the_estimate_is_15
 
 
 def test_stepping_toward_a_crossing_and_back_at_its_kerb_is_no_walk_over_it():
-    route = [(0.0, 0.0), (0.0, 10.0), (60.0, 10.0)]
-    instructions = [
-        K.Instruction(kind=K.INSTRUCTION_KIND_CROSSING, waypoint_index=0, crossing_type="zebra"),
-        K.Instruction(kind=K.INSTRUCTION_KIND_ARRIVE, waypoint_index=2),
-    ]
-    follower = RouteFollower(make_route(route, instructions))
+    follower = RouteFollower(make_route(ACROSS_THEN_ALONG, ACROSS_THEN_ALONG_INSTRUCTIONS))
     for k in range(60):  # a minute of a step toward the road and a step back, at the kerb
         heading = 0.0 if k % 2 == 0 else 180.0
         state, _ = follower.update(pose_at(0.0, 5.0, heading, 4.0, 0.8), k * 1_000_000_000)  # the fix 5 m out

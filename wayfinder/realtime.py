@@ -36,7 +36,7 @@ def leave(whole_process: bool = False) -> None:
 
 
 def _schedule(policy: int, priority: int, whole_process: bool) -> None:
-    for tid in [int(t) for t in os.listdir("/proc/self/task")] if whole_process else [0]:
+    for tid in _threads() if whole_process else [0]:
         with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
             os.sched_setscheduler(tid, policy, os.sched_param(priority))
 
@@ -45,6 +45,10 @@ def lower(nice: int) -> None:
     """Every thread of the process at niceness `nice`, and the threads started from them from now on (Linux keeps a
     niceness per thread): under load, the CPU goes to normal threads first. A thread already nicer stays so (only
     root may lower a niceness)."""
-    for tid in [int(t) for t in os.listdir("/proc/self/task")]:
+    for tid in _threads():
         with contextlib.suppress(ProcessLookupError):
             os.setpriority(os.PRIO_PROCESS, tid, max(nice, os.getpriority(os.PRIO_PROCESS, tid)))
+
+
+def _threads() -> list[int]:
+    return [int(t) for t in os.listdir("/proc/self/task")]

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from wayfinder.domain.geo import wrap_deg
+
 CROSSED_SHARE = 0.5  # walked this share of a crossing's length across the road (the head turned to scan: cos 45 deg)
 # Walking counts toward a crossing only this near its direction, and against it this near the opposite one: along
 # the sidewalk at 70 degrees to a crossing just behind the route's start, a third of each step counted and the
@@ -49,7 +51,7 @@ class CrossingProgress:
         if leg is not None and along_m >= leg.far_m + PAST_FAR_KERB_M:
             leg.walked_m = leg.far_m - leg.near_m
         elif leg is not None and along_m >= leg.near_m - reach_m:
-            off_deg = abs((heading_deg - leg.heading_deg + 180.0) % 360.0 - 180.0)
+            off_deg = abs(wrap_deg(heading_deg - leg.heading_deg))
             if off_deg <= ACROSS_DEG or off_deg >= 180.0 - ACROSS_DEG:
                 leg.walked_m = max(0.0, leg.walked_m + speed_mps * math.cos(math.radians(off_deg)) * dt_s)
 

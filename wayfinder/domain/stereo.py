@@ -99,9 +99,8 @@ class RangedMatcher:
         disp = matcher.disparity(left, right)
         coarse = _half_size_disparity(matcher, left, right)
         near = coarse > n
-        vetted = np.zeros(disp.shape, bool)
+        vetted = disp > n / 2
         vetted[:, :n] = True
-        vetted |= disp > n / 2
         disp[vetted & ~_agrees(disp, coarse, self.AGREE_PX)] = np.nan
         disp[near] = coarse[near]
         return disp, int(near.sum())
