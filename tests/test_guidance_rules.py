@@ -345,8 +345,26 @@ def test_an_echo_1_m_from_visions_range_is_another_object_not_its_range():
     ms = fuse([obstacles(0, obstacle(35.0, 2.0))], sonar(5, right=1.2))  # the right beam: 15..75 deg
     assert sorted((m.bearing_deg, m.range_m, m.range_source) for m in ms) == [
         (35.0, 2.0, "vision"),
-        (45.0, 1.2, "sonar"),
+        (60.0, 1.2, "sonar"),  # in the part of the beam the silent centre-right one (-15..45) does not cover
     ]
+
+
+def test_an_echo_is_placed_where_only_the_beams_that_heard_it_look():
+    """Issue 16: a facade 1.2 m right of the walk echoes in the right beam's outer part while the centre-right beam
+    hears nothing at that range; told on the right beam's axis (45 deg), where the facade is 1.7 m off, it was a
+    false cue. An echo heard by a beam whose neighbours both cover all of it, or by two beams, stays on the axes."""
+
+    def bearings(**echoes: float) -> list[float]:
+        return sorted(m.bearing_deg for m in fuse([], sonar(0, **echoes)))
+
+    assert bearings(right=1.3) == [60.0]
+    assert bearings(left=1.3) == [-60.0]
+    # A farther echo: the near one is not in its beam, nor is the far one in the silent centre-left's (-45..15).
+    assert bearings(right=1.3, centre_right=2.5) == [30.0, 60.0]
+    assert bearings(right=1.3, centre_right=0.9) == [15.0, 45.0]  # nearer: it may hide the right one's
+    assert bearings(centre_right=1.3) == [15.0]  # both neighbours cover the whole beam between them
+    assert bearings(centre_right=1.3, right=1.4) == [30.0]  # one object between them
+    assert bearings(centre_left=1.3, left=2.5) == [-45.0, -15.0]
 
 
 def test_with_fresh_vision_an_unclaimed_echo_beyond_3_m_is_not_a_hazard_of_its_own():

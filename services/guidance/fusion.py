@@ -5,8 +5,9 @@ that bin is not reported twice. An object in a sonar beam takes the beam's echo 
 below 3 m (the sonar is trusted there, vision beyond), or when it has no range of its own; an echo more than
 `SONAR_MATCH_M` from vision's range is another object, and an echo is one object: of the vision objects in its
 beam it is the range of the one it matches best. Head-level obstacles and drop-offs never take a sonar
-range: a waist-high beam sees neither. An echo no vision object claims is still a hazard, an obstruction on the
-beam's axis (between two overlapping beams that both see it), unless it lies at 3 m or beyond while vision is
+range: a waist-high beam sees neither. An echo no vision object claims is still a hazard, an obstruction in the
+part of its beam that the beams which did not hear it do not cover (between two overlapping beams that both see
+it), unless it lies at 3 m or beyond while vision is
 fresh (vision is trusted there, and saw nothing at that range); a vision object with no range at all is put at
 5 m. Nothing is dropped because another sensor missed it.
 
@@ -185,10 +186,12 @@ def _echoes_for(m: Measurement, readings: Sequence[sensors_pb2.SonarReading]) ->
     return [i for _, i in sorted(covering)]
 
 
-def _sonar_only(readings: list[sensors_pb2.SonarReading], stamp_ns: int) -> list[Measurement]:
+def _sonar_only(
+    free: list[sensors_pb2.SonarReading], readings: Sequence[sensors_pb2.SonarReading], stamp_ns: int
+) -> list[Measurement]:
     """Echoes no vision object claimed; overlapping beams with about the same echo are one object between them."""
     groups: list[list[sensors_pb2.SonarReading]] = []
-    for r in sorted(readings, key=lambda r: r.azimuth_deg):
+    for r in sorted(free, key=lambda r: r.azimuth_deg):
         last = groups[-1][-1] if groups else None
         if (
             last is not None
@@ -202,7 +205,7 @@ def _sonar_only(readings: list[sensors_pb2.SonarReading], stamp_ns: int) -> list
         Measurement(
             perception_pb2.OBSTACLE_CLASS_OBSTRUCTION,
             "obstacle",
-            wrap_deg(sum(r.azimuth_deg for r in g) / len(g)),
+            _echo_bearing_deg(g, readings),
             min(r.range_m for r in g),
             "sonar",
             stamp_ns,
@@ -211,6 +214,32 @@ def _sonar_only(readings: list[sensors_pb2.SonarReading], stamp_ns: int) -> list
         )
         for g in groups
     ]
+
+
+def _echo_bearing_deg(group: list[sensors_pb2.SonarReading], readings: Sequence[sensors_pb2.SonarReading]) -> float:
+    """Where an echo heard by `group` comes from: the middle of the part of the view all of them cover and no beam
+    that did not hear it covers (a sonar reports its nearest echo: a beam with none, or a farther one, does not hold
+    it); their axes' mean where nothing is left (a beam's edge is not sharp). A facade 1.2 m right echoes in the
+    right beam's outer part (15..75 degrees) while the beam inside it hears nothing there: placed on its axis, 45
+    degrees, it was a false cue at a place 2 m off the facade (issue 16)."""
+    echo_m = min(r.range_m for r in group)
+    pieces = [(max(r.azimuth_deg - r.fov_deg / 2 for r in group), min(r.azimuth_deg + r.fov_deg / 2 for r in group))]
+    for r in readings:
+        if not _did_not_hear(r, echo_m):
+            continue
+        lo, hi = r.azimuth_deg - r.fov_deg / 2, r.azimuth_deg + r.fov_deg / 2
+        pieces = [p for a, b in pieces for p in ((a, min(b, lo)), (max(a, hi), b)) if p[1] - p[0] > 1e-6]
+    if not pieces:
+        return wrap_deg(sum(r.azimuth_deg for r in group) / len(group))
+    lo, hi = max(pieces, key=lambda p: p[1] - p[0])
+    return wrap_deg((lo + hi) / 2)
+
+
+def _did_not_hear(r: sensors_pb2.SonarReading, echo_m: float) -> bool:
+    """Whether a beam had nothing at `echo_m`: no echo within its range, or only a farther one."""
+    if r.valid:
+        return r.range_m > echo_m + SONAR_SAME_M
+    return r.range_m <= 0 or 0 < r.max_range_m <= r.range_m
 
 
 def _echo_owners(ms: list[Measurement], readings: Sequence[sensors_pb2.SonarReading]) -> dict[int, int]:
@@ -265,7 +294,7 @@ def fuse(vision: Sequence[perception_pb2.ObstacleList], sonar: sensors_pb2.Sonar
     free = [r for i, r in enumerate(readings) if r.valid and i not in owners]
     if vision:
         free = [r for r in free if r.range_m < TRUST_SONAR_BELOW_M]
-    return out + _sonar_only(free, sonar_ns)
+    return out + _sonar_only(free, readings, sonar_ns)
 
 
 @dataclass
