@@ -1,4 +1,5 @@
-"""A stop signal the kernel hands to a thread other than the main one still stops the process."""
+"""A stop signal stops the process: when the kernel hands it to a thread other than the main one, and when it comes
+while the main thread is inside the stop event's wait."""
 
 from __future__ import annotations
 
@@ -6,8 +7,11 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 
 import pytest
+
+from wayfinder.service import stop_on_signals
 
 pytestmark = pytest.mark.process
 
@@ -40,3 +44,23 @@ def test_sigterm_delivered_to_another_thread_stops_the_main_thread_wait():
         proc.kill()
     assert proc.returncode == 0
     assert out.strip() == "stopped"
+
+
+def test_a_stop_signal_inside_the_stop_events_wait_does_not_deadlock():
+    """The handler runs in the main thread between two bytecodes, perhaps inside `stop.wait()` while that holds the
+    event's (not reentrant) lock: `stop.set()` there waited for it forever (a stalled simulator never stopped in
+    CI). Here a thread holds the lock as that wait does and runs the handler."""
+    stop = threading.Event()
+    with stop_on_signals(stop):
+        handler = signal.getsignal(signal.SIGTERM)
+    assert callable(handler)
+
+    def interrupted_wait() -> None:
+        with stop._cond:  # the lock Event.wait holds
+            handler(signal.SIGTERM, None)
+
+    t = threading.Thread(target=interrupted_wait, daemon=True)
+    t.start()
+    t.join(5.0)
+    assert not t.is_alive(), "the handler blocked on the lock the interrupted wait holds"
+    assert stop.wait(5.0)

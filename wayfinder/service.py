@@ -205,11 +205,18 @@ def wait_stopped(stop: threading.Event) -> None:
         pass
 
 
+def _set_from_handler(stop: threading.Event) -> None:
+    """Sets `stop` from a signal handler. The handler runs in the main thread between two bytecodes, perhaps inside
+    `stop.wait()` while it holds the event's lock (not reentrant): `stop.set()` there waits for that lock forever (a
+    stalled simulator never stopped on SIGTERM in CI). Another thread takes the lock once the handler has returned."""
+    threading.Thread(target=stop.set, name="stop-signal", daemon=True).start()
+
+
 @contextmanager
 def stop_on_signals(stop: threading.Event) -> Iterator[None]:
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
     for sig in previous:
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, lambda *_: _set_from_handler(stop))
     try:
         yield
     finally:
