@@ -15,8 +15,9 @@ from scipy.sparse.csgraph import dijkstra
 from services.routing.instructions import STAGE_GAP_M
 from services.routing.mapbuild import MapBuildReport, build_map
 from services.routing.profile import load_profile
-from services.routing.search import UNREACHABLE, Router
+from services.routing.search import TURN_AROUND_M, UNREACHABLE, Router
 from tests.helpers import bound_s, needs_shared
+from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.domain.walk_graph import haversine_m, load_graph
 
 OSM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "osm"
@@ -158,3 +159,49 @@ def test_unreachable_pair_gives_found_false(routers):
     result = router.route((g.v_lat[inside], g.v_lon[inside]), (g.v_lat[lone], g.v_lon[lone]))
     assert not result.found and result.error == UNREACHABLE and result.waypoints == []
     assert router.vertex_cost(inside, lone) == np.inf
+
+
+def _sets_off_deg(result) -> float:
+    """The bearing from a route's start to its first waypoint 1 m or more along it."""
+    first = result.waypoints[0]
+    frame = LocalFrame(first.lat_deg, first.lon_deg)
+    away = next(w for w in result.waypoints if w.distance_m >= 1.0)
+    return heading_of(*frame.to_xy(away.lat_deg, away.lon_deg))
+
+
+@pytest.mark.unit
+@needs_shared("osm/andorra.osm.pbf")
+def test_a_walking_users_route_sets_off_ahead_unless_turning_around_saves_more(tmp_path: Path):
+    """andorra_crossing_people: planned from its first fix, 2 m past a crossing with the walker going north-east,
+    the route turned back to that crossing while the walker went on to the zebra 30 m ahead, and the guidance led
+    it onto the road. Walking north-east, the route now sets off north-east and crosses at the zebra."""
+    router = Router(load_graph(build_map(OSM / "andorra.osm.pbf", tmp_path / "andorra.graph.npz").out))
+    start, end = (42.534017, 1.580587), (42.5347675, 1.5810802)
+    plain, walking = router.route(start, end), router.route(start, end, heading_deg=40.0)
+    assert abs(wrap_deg(_sets_off_deg(plain) - 40.0)) > 120  # the trap: without the heading, it turns back
+    assert abs(wrap_deg(_sets_off_deg(walking) - 40.0)) < 30
+    assert walking.length_m <= plain.length_m + TURN_AROUND_M
+    toward = router.route(start, end, heading_deg=220.0)  # walking toward that crossing: the same route
+    assert (toward.cost, toward.length_m) == (plain.cost, plain.length_m)
+
+
+@pytest.mark.unit
+def test_a_heading_costs_at_most_a_turn_around(routers):
+    """On random Monaco pairs and headings: never cheaper than without a heading, never dearer than turning round."""
+    router = routers["monaco"]
+    g = router.graph
+    per_m = router.costs(load_profile("default"))[0] / np.maximum(g.e_len, 1e-9)
+    rng = np.random.default_rng(11)
+    big = np.flatnonzero(router.component == np.bincount(router.component).argmax())
+    pairs = rng.choice(big, (40, 2))
+    points = np.stack([g.v_lat[pairs], g.v_lon[pairs]], axis=-1) + rng.normal(0, 0.0002, (40, 2, 2))
+    compared = 0
+    for (origin, destination), heading in zip(points, rng.uniform(0, 360, 40), strict=True):
+        plain = router.route(tuple(origin), tuple(destination))
+        walking = router.route(tuple(origin), tuple(destination), heading_deg=float(heading))
+        if not plain.found:
+            continue
+        turn = per_m[router.index.snap(*origin).edge] * TURN_AROUND_M
+        assert plain.cost - 1e-6 <= walking.cost <= plain.cost + turn + 1e-6
+        compared += 1
+    assert compared >= 30

@@ -17,6 +17,16 @@ from wayfinder.msgs import navigation_pb2
 
 log = logging.getLogger(__name__)
 
+# The pose's heading is the direction the user walks only while they walk, and only when it is known this well.
+WALKING_MPS = 0.5
+HEADING_KNOWN_DEG = 30.0
+
+
+def walking_heading_deg(pose: navigation_pb2.Pose) -> float | None:
+    """The direction the user is walking, or None when standing or the heading is not known."""
+    known = 0 < pose.heading_accuracy_deg <= HEADING_KNOWN_DEG
+    return pose.heading_deg if known and pose.speed_mps >= WALKING_MPS else None
+
 
 def parse_place(text: str) -> tuple[tuple[float, float] | None, str]:
     """A destination as typed: "lat,lon" gives coordinates, anything else is a name."""
@@ -66,7 +76,8 @@ class Planner:
         origin = (request.origin.latitude_deg, request.origin.longitude_deg)
         has_point = request.HasField("destination") and not request.destination_name
         destination = (request.destination.latitude_deg, request.destination.longitude_deg) if has_point else None
-        result = self.router.route(origin, destination, request.destination_name, profile)
+        heading = request.origin_heading_deg if request.HasField("origin_heading_deg") else None
+        result = self.router.route(origin, destination, request.destination_name, profile, heading)
         route = to_proto(result, next(self._ids))
         route.profile = profile.name
         return route
@@ -84,12 +95,16 @@ class Planner:
         return None
 
     def go_to(
-        self, origin: navigation_pb2.LatLon, place: tuple[tuple[float, float] | None, str]
+        self,
+        origin: navigation_pb2.LatLon,
+        place: tuple[tuple[float, float] | None, str],
+        heading_deg: float | None = None,
     ) -> navigation_pb2.Route:
-        """Plan from origin to the place and make it the active route (when found)."""
+        """Plan from origin (where the user walks toward `heading_deg`, if known) to the place and make it the
+        active route (when found)."""
         self.destination = place
         point, name = place
-        request = navigation_pb2.RouteRequest(origin=origin, destination_name=name)
+        request = navigation_pb2.RouteRequest(origin=origin, destination_name=name, origin_heading_deg=heading_deg)
         if point is not None:
             request.destination.latitude_deg, request.destination.longitude_deg = point
         return self.activate(self.answer(request))
@@ -115,7 +130,7 @@ class Planner:
         rerouted = None
         for ev in events:
             if isinstance(ev, OffRoute) and self.destination is not None:
-                new = self.go_to(ev.request.origin, self.destination)
+                new = self.go_to(ev.request.origin, self.destination, walking_heading_deg(pose))
                 if new.found:
                     rerouted = new
             elif isinstance(ev, Arrived):

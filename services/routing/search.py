@@ -1,9 +1,12 @@
 """The router: snap origin and destination onto the nearest edges, run A* (astar.py) from the snapped point's two
 edge ends to the destination's, weighted by a profile's costs (cost.py, cached per profile) and again by length
-alone for the plain shortest path (seed 001 Fig. 4), and turn the best path into legs and instructions.
+alone for the plain shortest path (seed 001 Fig. 4), and turn the best path into legs and instructions. With the
+direction the user walks, setting off behind them costs TURN_AROUND_M more (Valhalla's and OSRM's origin heading).
 Bad requests and unreachable destinations give a RouteResult with found=False and an error, never an exception."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -17,12 +20,19 @@ from services.routing.profile import Profile
 from services.routing.route_result import Leg, RouteResult, Waypoint
 from services.routing.snap import EdgeSnap, SpatialIndex
 from services.routing.streets import followed_streets
+from wayfinder.domain.geo import heading_of, wrap_deg
 from wayfinder.domain.place_names import NameIndex
 from wayfinder.domain.walk_graph import WalkGraph
 
 MAX_SNAP_M = 150.0
 UNREACHABLE = "no route: destination not reachable on foot"
 LatLonDeg = tuple[float, float]
+# Setting off behind a walking user costs this many metres of the start edge more: turned around, a blind user has
+# to find the new direction, and what looks shorter may be only as long (andorra_crossing_people: planned from a fix
+# 2 m past a crossing, the route turned back to it while the walker went on to the zebra 30 m ahead, and the
+# guidance led it onto the road). Only a heading within ALONG_DEG of the start edge's direction counts.
+TURN_AROUND_M = 25.0
+ALONG_DEG = 60.0
 
 
 def _walk_ends(graph: WalkGraph) -> np.ndarray | None:
@@ -63,8 +73,10 @@ class Router:
         destination: LatLonDeg | None = None,
         destination_name: str = "",
         profile: Profile | None = None,
+        heading_deg: float | None = None,
     ) -> RouteResult:
-        """The accessible route from origin to a destination point, or to the place a name matches nearest origin."""
+        """The accessible route from origin to a destination point, or to the place a name matches nearest origin;
+        `heading_deg`: the direction the user walks, if known (a start behind them costs TURN_AROUND_M more)."""
         profile = profile or Profile()
         place = ""
         if destination is None:
@@ -84,7 +96,7 @@ class Router:
                 )
         if self.component[self.graph.e_u[start.edge]] != self.component[self.graph.e_u[end.edge]]:
             return RouteResult(False, UNREACHABLE)
-        found = self.search(start, end, *self.costs(profile))
+        found = self.search(start, end, *self.costs(profile), behind=self._behind(start, heading_deg))
         if found is None:
             return RouteResult(False, UNREACHABLE)
         cost, legs = found
@@ -109,10 +121,32 @@ class Router:
             legs,
         )
 
+    def _behind(self, start: EdgeSnap, heading_deg: float | None) -> int | None:
+        """Which end of the start edge lies behind a user walking along it (0: u, 1: v); None without a heading or
+        walking across the edge."""
+        if heading_deg is None or not math.isfinite(heading_deg):
+            return None
+        lat, lon, _ = self._geometry(start.edge)
+        i = min(start.segment, len(lat) - 2)
+        cos_lat = math.cos(math.radians(lat[i]))
+        toward_v = heading_of((lon[i + 1] - lon[i]) * cos_lat, lat[i + 1] - lat[i])
+        off = abs(wrap_deg(heading_deg - toward_v))
+        if off <= ALONG_DEG:
+            return 0
+        if off >= 180.0 - ALONG_DEG:
+            return 1
+        return None
+
     def search(
-        self, start: EdgeSnap, end: EdgeSnap, edge_cost: np.ndarray, arc_cost: np.ndarray
+        self,
+        start: EdgeSnap,
+        end: EdgeSnap,
+        edge_cost: np.ndarray,
+        arc_cost: np.ndarray,
+        behind: int | None = None,
     ) -> tuple[float, list[Leg]] | None:
-        """Cheapest cost and legs between two snapped points, None when unreachable."""
+        """Cheapest cost and legs between two snapped points, None when unreachable; `behind`: the start edge's end
+        (0: u, 1: v) that setting off toward costs TURN_AROUND_M more."""
         g = self.graph
         so, sd = (edge_cost[e] / max(g.e_len[e], 1e-9) for e in (start.edge, end.edge))  # cost per metre
         sources = np.array([g.e_u[start.edge], g.e_v[start.edge]], np.int64)
@@ -120,6 +154,10 @@ class Router:
         source_cost = np.array([so * start.offset_m, so * (g.e_len[start.edge] - start.offset_m)])
         target_cost = np.array([sd * end.offset_m, sd * (g.e_len[end.edge] - end.offset_m)])
         direct = so * abs(end.offset_m - start.offset_m) if start.edge == end.edge else np.inf
+        if behind is not None:
+            source_cost[behind] += so * TURN_AROUND_M
+            if start.edge == end.edge and (end.offset_m < start.offset_m) == (behind == 0):
+                direct += so * TURN_AROUND_M
         best, target = self._astar(
             sources, source_cost, targets, target_cost, (end.lat_deg, end.lon_deg), direct, arc_cost
         )

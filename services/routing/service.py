@@ -11,7 +11,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from services.routing.planner import Planner, parse_place
+from services.routing.planner import Planner, parse_place, walking_heading_deg
 from services.routing.profile import ProfileError, load_profile
 from wayfinder import registry
 from wayfinder.domain.route_follower import OffRoute
@@ -79,7 +79,7 @@ def main(service: Service, settings: Settings) -> None:
         with lock:
             if pending and (accurate or waited):
                 why = "destination" if accurate else f"destination, position only +-{pose.h_accuracy_m:.0f} m"
-                publish_route(planner.go_to(pose.position, pending.pop()), why)
+                publish_route(planner.go_to(pose.position, pending.pop(), walking_heading_deg(pose)), why)
             state, events, rerouted = planner.follow(pose, now)
         if rerouted is not None:
             publish_route(rerouted, "off route")

@@ -62,18 +62,20 @@ class Pose(_message.Message):
     def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., position: _Optional[_Union[LatLon, _Mapping]] = ..., h_accuracy_m: _Optional[float] = ..., heading_deg: _Optional[float] = ..., heading_accuracy_deg: _Optional[float] = ..., speed_mps: _Optional[float] = ..., map_matched: _Optional[bool] = ..., matched_position: _Optional[_Union[LatLon, _Mapping]] = ...) -> None: ...
 
 class RouteRequest(_message.Message):
-    __slots__ = ("header", "origin", "destination", "destination_name", "profile")
+    __slots__ = ("header", "origin", "destination", "destination_name", "profile", "origin_heading_deg")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ORIGIN_FIELD_NUMBER: _ClassVar[int]
     DESTINATION_FIELD_NUMBER: _ClassVar[int]
     DESTINATION_NAME_FIELD_NUMBER: _ClassVar[int]
     PROFILE_FIELD_NUMBER: _ClassVar[int]
+    ORIGIN_HEADING_DEG_FIELD_NUMBER: _ClassVar[int]
     header: _header_pb2.Header
     origin: LatLon
     destination: LatLon
     destination_name: str
     profile: str
-    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., origin: _Optional[_Union[LatLon, _Mapping]] = ..., destination: _Optional[_Union[LatLon, _Mapping]] = ..., destination_name: _Optional[str] = ..., profile: _Optional[str] = ...) -> None: ...
+    origin_heading_deg: float
+    def __init__(self, header: _Optional[_Union[_header_pb2.Header, _Mapping]] = ..., origin: _Optional[_Union[LatLon, _Mapping]] = ..., destination: _Optional[_Union[LatLon, _Mapping]] = ..., destination_name: _Optional[str] = ..., profile: _Optional[str] = ..., origin_heading_deg: _Optional[float] = ...) -> None: ...
 
 class Waypoint(_message.Message):
     __slots__ = ("position", "node_id", "distance_m")
