@@ -18,6 +18,7 @@ from services.depth.ground import (
     TRUST_FRAMES,
     GroundEstimator,
     Plane,
+    _step_up,
 )
 from services.depth.layers import layers
 from services.depth.phemd import filter_disparity, hilbert_order
@@ -213,6 +214,17 @@ def test_from_the_road_the_sidewalk_beyond_the_kerb_is_ground_to_step_onto_not_a
         assert plane.step_up_m == pytest.approx(0.12, abs=0.02)
         counts = accumulate(to_ground(points, plane), GRID_6X2, 1.9, threshold=31)
         assert {(int(s), int(b)) for s, b in zip(*np.nonzero(counts.occupied), strict=True)} == occupied_bins
+
+
+def test_a_step_found_stays_while_its_level_holds_a_lower_share_of_the_raised_points():
+    """Seen from andorra_crossing_people's zebra, the share of the far sidewalk's points on its level swung 0.47-0.77
+    from frame to frame, and in each frame under 0.6 the sidewalk was an obstacle ahead at 2-3 m (issue 16)."""
+    h = np.concatenate([np.full(500, 0.13), np.full(250, 0.07), np.full(250, 0.24)])  # half of them on the level
+    assert _step_up(h) is None
+    assert _step_up(h, previous_m=0.13) == pytest.approx(0.13)
+    assert _step_up(h, previous_m=0.24) is None  # not the last frame's level
+    scattered = np.concatenate([np.full(350, 0.13), np.full(325, 0.07), np.full(325, 0.24)])
+    assert _step_up(scattered, previous_m=0.13) is None  # under STEP_KEEP_SHARE: no level any more
 
 
 def flat_plane() -> Plane:

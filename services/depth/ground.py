@@ -56,6 +56,11 @@ USUAL_HEIGHT_EMA = 0.005  # about 13 s at 15 Hz
 STEP_RANGE_M = (0.06, 0.25)
 MIN_STEP_POINTS = 300
 STEP_FLAT_SHARE = 0.6
+# A step found in the last fitted frame stays while this share of the raised points still lies on its level: the
+# share of a far kerb's sidewalk seen from a zebra swings 0.47-0.77 from frame to frame (points of the kerb's face and
+# stereo noise), and in each frame under 0.6 the sidewalk 13 cm up was an obstacle ahead at 2-3 m: 18 false "obstacle
+# ahead" cues on andorra_crossing_people's crossing, the walker edging about on it for 15 s.
+STEP_KEEP_SHARE = 0.4
 STEP_BAND_M = 0.08
 
 
@@ -100,6 +105,7 @@ class GroundEstimator:
         self._locked = False
         self._held_in_row = self._other_level_frames = self._seen_ahead_frames = 0
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last fitted normal, and the up at that time
+        self._step_up_m: float | None = None  # the last fitted frame's
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
@@ -150,7 +156,8 @@ class GroundEstimator:
         self.usual_height_m += USUAL_HEIGHT_EMA * (self.height_m - self.usual_height_m)
         self._last = n, self.up
         plane = Plane(n, self.height_m, len(inliers), len(inliers) / len(cand))
-        return replace(plane, step_up_m=_step_up(plane.height(cand)))
+        self._step_up_m = _step_up(plane.height(cand), self._step_up_m)
+        return replace(plane, step_up_m=self._step_up_m)
 
     def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
         """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M), and whether that is a step onto
@@ -211,13 +218,16 @@ class GroundEstimator:
         return float(np.mean(np.abs(-(points @ normal) - self.height_m) < LEVEL_BAND_M))
 
 
-def _step_up(h: np.ndarray) -> float | None:
-    """The height of a flat level raised a kerb's height over the plane, among the candidates' heights over it."""
+def _step_up(h: np.ndarray, previous_m: float | None = None) -> float | None:
+    """The height of a flat level raised a kerb's height over the plane, among the candidates' heights over it;
+    `previous_m`: the last frame's, kept at a lower share (STEP_KEEP_SHARE) while the level stays within its band."""
     raised = h[(h > STEP_RANGE_M[0]) & (h < STEP_RANGE_M[1])]
     if len(raised) < MIN_STEP_POINTS:
         return None
     level = float(np.median(raised))
-    return level if np.mean(np.abs(raised - level) < LEVEL_BAND_M) >= STEP_FLAT_SHARE else None
+    share = np.mean(np.abs(raised - level) < LEVEL_BAND_M)
+    kept = previous_m is not None and abs(level - previous_m) < STEP_BAND_M and share >= STEP_KEEP_SHARE
+    return level if share >= STEP_FLAT_SHARE or kept else None
 
 
 def _least_squares(points: np.ndarray, normal_guess: np.ndarray) -> tuple[np.ndarray, float]:
