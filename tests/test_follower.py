@@ -312,13 +312,28 @@ def test_a_crossing_stays_next_until_its_far_kerb_is_behind():
     route = [(0.0, 0.0), (40.0, 0.0), (40.0, 7.0), (80.0, 7.0)]
     follower = RouteFollower(make_route(route, ZEBRA_THEN_TURN))
     walk = [(30.0, 0.0, 90.0, 1.2), (40.0, 4.0, 0.0, 0.0), (40.0, 9.0, 0.0, 0.0)]  # waits at the kerb
-    walk += [(40.0, 1.0, 0.0, 1.2), (40.0, 4.0, 0.0, 1.2), (40.0, 7.0, 0.0, 1.2), (47.0, 7.0, 90.0, 1.2)]  # over it
+    walk += [(40.0, y, 0.0, 1.0) for y in range(1, 8)] + [(47.0, 7.0, 90.0, 1.0)]  # over it at 1 m/s
     for k, (x, y, heading, speed) in enumerate(walk):
         state, _ = follower.update(pose_at(x, y, heading, 4.0, speed), k * 1_000_000_000)
         kind = state.next_instruction.kind
         if k < len(walk) - 1:
             assert kind == K.INSTRUCTION_KIND_CROSSING, (k, state)
     assert kind == K.INSTRUCTION_KIND_ARRIVE  # 7 m past the far kerb, over the 4 m accuracy: the turn is behind too
+
+
+def test_the_turn_after_a_crossing_is_told_at_its_far_kerb_not_in_the_road():
+    """A map's crossing runs about 1 m into each sidewalk: over a 7 m street (y 1..8 of a 9 m crossing), at half of
+    it the user was told the turn beyond (andorra_crossing_people: "turn right, 35 metres" 3.3 m short of the far
+    kerb; the walker turned along the zebra, in the road)."""
+    route = [(0.0, 0.0), (40.0, 0.0), (40.0, 9.0), (80.0, 9.0)]
+    follower = RouteFollower(make_route(route, ZEBRA_THEN_TURN))
+    next_waypoint = {}
+    poses = [(x, 0.0, 90.0) for x in np.arange(30.0, 40.0, 0.5)] + [(40.0, y, 0.0) for y in np.arange(0.0, 9.01, 0.5)]
+    for k, (x, y, heading) in enumerate(poses):
+        state, _ = follower.update(pose_at(float(x), float(y), heading, 4.0, 1.0), k * 500_000_000)
+        next_waypoint[(float(x), float(y))] = state.next_waypoint_index
+    assert all(next_waypoint[(40.0, y)] == 2 for y in np.arange(0.0, 6.01, 0.5))  # the far kerb, the turn not told
+    assert next_waypoint[(40.0, 8.0)] == 3  # at the far kerb: the turn's waypoint reached, what follows told
 
 
 @pytest.mark.parametrize("far_kerb_x", [-2.0, 1.6])  # the crossing at 90 and at 70 degrees to the sidewalk

@@ -11,7 +11,11 @@ from dataclasses import dataclass
 
 from wayfinder.domain.geo import wrap_deg
 
-CROSSED_SHARE = 0.5  # walked this share of a crossing's length across the road (the head turned to scan: cos 45 deg)
+# Walked this share of a crossing's length across the road. A map's crossing runs about 1 m into each sidewalk
+# (services/routing/sidewalks.py): at half of it andorra_crossing_people's walker, 3.3 m short of the far kerb, was
+# told "turn right, 35 metres", turned along the zebra in the road and edged about there for 8 s. At 0.75 the far
+# kerb of a 7 m street is 0.25 m on (the steps' speed 13 % low: 0.8 m past it, before the corner's 1 m).
+CROSSED_SHARE = 0.75
 # Walking counts toward a crossing only this near its direction, and against it this near the opposite one: along
 # the sidewalk at 70 degrees to a crossing just behind the route's start, a third of each step counted and the
 # crossing was behind in 17 s; dithering at its kerb, toward the road and back, added up to a crossing in 74 s.
