@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.sim.chatter import Chatter, is_kerb_cue
+from services.sim.chatter import Chatter, chatter_line, is_kerb_cue
 from services.sim.evaluation import Evaluation
 from wayfinder.domain.polar_grid import GRID_6X2
 from wayfinder.msgs import audio_pb2, truth_pb2
@@ -113,6 +113,25 @@ def test_warnings_per_minute_over_the_clear_corridor_only():
     assert r["clear_corridor_s"] == pytest.approx(60.0, abs=0.2)
     assert r["clear_corridor_warnings"] == 30
     assert r["warnings_per_minute_clear"] == pytest.approx(30.0, abs=0.2)
+
+
+def test_warnings_per_minute_where_nothing_is_within_2_m_of_the_corridor_either():
+    """Issue 16's measure: a wall 1.2 m beside the walk leaves the corridor clear, but its lateral beeps are true;
+    where nothing lies within 2 m of the corridor, every warning is for nothing."""
+    c = Chatter(GRID_6X2)
+    for i in range(601):  # 60 s beside a wall (clear, not open), then 60 s in the open
+        c.truth(grid((5, 0, 1.2, WALL)), i * 0.1, True, False)
+        if i % 30 == 15:
+            c.cue(beep(45.0, 1.2), i * 0.1)  # 20 lateral beeps for the wall
+    for i in range(601, 1202):
+        c.truth(grid(), i * 0.1, True, True)
+        if i % 60 == 30:
+            c.cue(beep(0.0, 1.0), i * 0.1)  # 10 warnings for nothing
+    r = c.report()
+    assert r["clear_corridor_warnings"] == 30 and r["open_warnings"] == 10
+    assert r["open_s"] == pytest.approx(60.0, abs=0.2)
+    assert r["warnings_per_minute_open"] == pytest.approx(10.0, abs=0.2)
+    assert "10.0 over 60 s with nothing within 2 m of it" in chatter_line(r)
 
 
 def test_path_recall_counts_objects_in_the_frontal_near_zone_a_true_cue_pointed_at():

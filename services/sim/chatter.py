@@ -15,6 +15,8 @@ trusting them, so each warning cue is judged on its own, when it is given, again
 - Clear stretches: the truth ticks where nothing (an object, a wall, a change of ground level) lies in the
   walking corridor, CORRIDOR_HALF_WIDTH_M either side of the walker's path and CORRIDOR_LENGTH_M ahead of it
   (the simulator decides, the `clear` argument of `truth`); the warnings given during them, per minute of them.
+  And the issue's own measure, open stretches: nothing within OPEN_MARGIN_M of that corridor either (no wall or
+  kerbside pole beside it, whose lateral beeps are true), the `open` argument.
 - Beside them, what must not drop: the objects that came within the frontal near zone (+-20 deg, within 2 m)
   and the share of them some true cue pointed at.
 """
@@ -38,6 +40,7 @@ KERB_SPREAD_DEG = 15.0
 KERB_REACH_M = 1.0
 CORRIDOR_HALF_WIDTH_M = 0.6
 CORRIDOR_LENGTH_M = 2.0
+OPEN_MARGIN_M = 2.0
 PATH_DEG, PATH_M = 20.0, 2.0  # the frontal near zone whose objects must be warned of
 
 
@@ -58,6 +61,7 @@ class Chatter:
     layout: Layout
     time_s: float = 0.0  # of truth ticks seen
     clear_s: float = 0.0
+    open_s: float = 0.0
     warnings: int = 0
     scored: int = 0
     unscored: int = 0
@@ -67,23 +71,28 @@ class Chatter:
     false_kerb: int = 0
     false_kerb_spoken: int = 0
     clear_warnings: int = 0
+    open_warnings: int = 0
     false_at_s: list[float] = field(default_factory=list)
     false_reasons: list[str] = field(default_factory=list)
     path_objects: set[int] = field(default_factory=set)
     warned_objects: set[int] = field(default_factory=set)
     _ticks: deque[_Tick] = field(default_factory=deque)
     _clear: bool = False
+    _open: bool = False
     _last_t: float | None = None
 
     # -- inputs -----------------------------------------------------------------------------------
-    def truth(self, grid: truth_pb2.TrueGrid, t_s: float, clear: bool) -> None:
-        """One truth tick: the grid truth (head frame) and whether the walking corridor is clear."""
+    def truth(self, grid: truth_pb2.TrueGrid, t_s: float, clear: bool, open_: bool = False) -> None:
+        """One truth tick: the grid truth (head frame), whether the walking corridor is clear, and whether nothing
+        lies within OPEN_MARGIN_M of it either."""
         dt = 0.0 if self._last_t is None else t_s - self._last_t
         self._last_t = t_s
         self.time_s += dt
         if self._clear:
             self.clear_s += dt  # the spell since the last tick was as that tick found it
-        self._clear = clear
+        if self._open:
+            self.open_s += dt
+        self._clear, self._open = clear, clear and open_
         nearest: dict[int, float] = {}
         ids: dict[int, dict[int, float]] = {}
         edges, bands = self.layout.sector_edges_deg, self.layout.range_edges_m
@@ -108,6 +117,8 @@ class Chatter:
         self.warnings += 1
         if self._clear:
             self.clear_warnings += 1
+        if self._open:
+            self.open_warnings += 1
         if is_kerb_cue(cue) and level_change is not None:
             self.kerb += 1
             if not level_change:
@@ -152,7 +163,7 @@ class Chatter:
     # -- output -----------------------------------------------------------------------------------
     def report(self) -> dict:
         minutes = max(self.time_s / 60, 1e-9)
-        clear_min = self.clear_s / 60
+        clear_min, open_min = self.clear_s / 60, self.open_s / 60
         words: dict[str, int] = {}
         for r in self.false_reasons:
             key = " ".join(w for w in r.split(" ") if not w[:1].isdigit() and w != "m")  # "obstacle ahead"
@@ -173,6 +184,9 @@ class Chatter:
             "clear_corridor_s": round(self.clear_s, 1),
             "clear_corridor_warnings": self.clear_warnings,
             "warnings_per_minute_clear": round(self.clear_warnings / clear_min, 2) if clear_min > 0 else None,
+            "open_s": round(self.open_s, 1),
+            "open_warnings": self.open_warnings,
+            "warnings_per_minute_open": round(self.open_warnings / open_min, 2) if open_min > 0 else None,
             "path_objects": len(self.path_objects),
             "path_objects_warned": len(self.path_objects & self.warned_objects),
             "path_recall": round(len(self.path_objects & self.warned_objects) / len(self.path_objects), 4)
@@ -183,18 +197,21 @@ class Chatter:
                 "range_m": RANGE_TOL_M,
                 "truth_lag_s": TRUTH_LAG_S,
                 "corridor_m": [CORRIDOR_HALF_WIDTH_M, CORRIDOR_LENGTH_M],
+                "open_margin_m": OPEN_MARGIN_M,
             },
         }
 
 
 def chatter_line(c: dict) -> str:
     """One line for format_table."""
-    per_clear = c["warnings_per_minute_clear"]
+    per_clear, per_open = c["warnings_per_minute_clear"], c.get("warnings_per_minute_open")
     recall = c["path_recall"]
     return (
         f"false cues {c['false_cues']} of {c['scored']} scored ({c['false_cues_per_minute']:.1f}/min), "
         f"false kerb cues {c['false_kerb_cues']} of {c['kerb_cues']} ({c['false_kerb_cues_spoken']} spoken), "
         f"{'-' if per_clear is None else f'{per_clear:.1f}'} warnings/min over {c['clear_corridor_s']:.0f} s of "
-        f"clear corridor, path objects warned {c['path_objects_warned']} of {c['path_objects']}"
+        f"clear corridor ({'-' if per_open is None else f'{per_open:.1f}'} over {c.get('open_s', 0):.0f} s with "
+        f"nothing within {OPEN_MARGIN_M:g} m of it), "
+        f"path objects warned {c['path_objects_warned']} of {c['path_objects']}"
         + ("" if recall is None else f" ({recall:.0%})")
     )

@@ -280,7 +280,8 @@ class Simulation:
         objects = truth.objects(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg)
         grid = truth.grid(self.world, things, self.t_s, w.x_m, w.y_m, head.heading_deg, self.layout)
         self.evaluation.truth_frame(grid, self.t_s)
-        self.evaluation.chatter.truth(grid, self.t_s, self.corridor_clear())
+        clear = self.corridor_clear()
+        self.evaluation.chatter.truth(grid, self.t_s, clear, clear and self.corridor_clear(chatter.OPEN_MARGIN_M))
         self.evaluation.movers.observe(self.stamp_ns(), self.t_s, self.moving_truth(head)[0])
         return [("sim.truth.pose", pose), ("sim.truth.objects", objects), ("sim.truth.grid", grid)]
 
@@ -298,14 +299,15 @@ class Simulation:
                     return True
         return False
 
-    def corridor_clear(self) -> bool:
+    def corridor_clear(self, margin_m: float = 0.0) -> bool:
         """Nothing in the walking corridor (services/sim/chatter.py): no object between the ground and the height
         limit, no wall, no change of ground level within CORRIDOR_HALF_WIDTH_M of the walker's path for
-        CORRIDOR_LENGTH_M ahead."""
+        CORRIDOR_LENGTH_M ahead; `margin_m`: nor that much beyond it, either side and ahead."""
         w = self.walker
         h = math.radians(w.heading_deg)
         fwd, right = np.array([math.sin(h), math.cos(h)]), np.array([math.cos(h), -math.sin(h)])
-        here, half, length = np.array([w.x_m, w.y_m]), chatter.CORRIDOR_HALF_WIDTH_M, chatter.CORRIDOR_LENGTH_M
+        here = np.array([w.x_m, w.y_m])
+        half, length = chatter.CORRIDOR_HALF_WIDTH_M + margin_m, chatter.CORRIDOR_LENGTH_M + margin_m
         corridor = Polygon(
             [
                 here - right * half,
@@ -325,8 +327,8 @@ class Simulation:
                 return False
         if any(poly.intersects(corridor) for poly, _ in self.world.buildings):
             return False
-        for a in np.linspace(-half, half, 3):
-            for d in np.linspace(0.25, length, 8):
+        for a in np.linspace(-half, half, 3 + 2 * math.ceil(margin_m / 0.6)):
+            for d in np.linspace(0.25, length, 8 + math.ceil(margin_m / 0.25)):
                 x, y = here + right * a + fwd * d
                 if abs(self.world.ground_z(x, y) - underfoot) >= chatter.KERB_STEP_M:
                     return False
