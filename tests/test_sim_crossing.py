@@ -128,6 +128,22 @@ def test_with_no_vehicle_announced_it_crosses_15_s_after_its_scan(crossing_world
 
 
 @needs_shared("osm/monaco.osm.pbf")
+def test_crossing_it_keeps_its_line_across_until_the_far_kerb_whatever_the_beacon_says(crossing_world):
+    """Told "turn right" 1.5-3 m short of the far kerb (andorra_crossing_people), the walker turned along the zebra
+    and edged about in the road; cane users are taught to keep the line across until the cane finds the kerb."""
+    cues = {0.5: speech("no vehicle seen"), 1.0: speech(CROSSING_PHRASE)}
+    right = audio_pb2.Cue(kind=audio_pb2.CUE_KIND_BEACON, azimuth_deg=85.0, channel=audio_pb2.AUDIO_CHANNEL_SPATIAL)
+    samples = walk_through(crossing_world, cues, seconds=40.0)
+    on_road = first(samples, lambda s: s.surface == "crossing")
+    cues.update({t: right for t in np.arange(on_road.t_s + 1.0, on_road.t_s + 5.0, 0.5)})  # 6.5 s across
+    samples = walk_through(crossing_world, cues, seconds=on_road.t_s + 12.0)
+    up = first(samples, lambda s: s.t_s > on_road.t_s and s.surface == "sidewalk")
+    across = [s for s in samples if on_road.t_s <= s.t_s < up.t_s]
+    assert all(abs(wrap_deg(s.heading_deg - on_road.heading_deg)) < 20.0 for s in across)
+    assert up.t_s - on_road.t_s < 8.0  # straight over, not edging about
+
+
+@needs_shared("osm/monaco.osm.pbf")
 def test_a_vehicle_warning_on_the_crossing_hurries_it_across_and_one_before_the_kerb_stops_it(crossing_world):
     warning = speech("stop, car", audio_pb2.CUE_PRIORITY_URGENT, azimuth_deg=-40)
     on_crossing = walk_through(crossing_world, {1.0: warning}, seconds=6.0, from_m=47.5)

@@ -309,8 +309,11 @@ class Walker:
                 self.x_m + BEACON_PROBE_M * math.sin(math.radians(beacon)),
                 self.y_m + BEACON_PROBE_M * math.cos(math.radians(beacon)),
             )
+            # Crossing, it keeps its line across until the cane finds the far kerb, as cane users are taught: told
+            # "turn right" 1.5-3 m short of it, it had turned along the zebra and edged about in the road.
             disagree = abs(wrap_deg(beacon - desired)) > BEACON_DISAGREE_DEG
-            if self.by_beacon or (disagree and world.surface(*ahead) in PEDESTRIAN_SURFACES):
+            across = self.crossing == "cross" and world.surface(self.x_m, self.y_m) in ROAD_LEVEL
+            if self.by_beacon or (disagree and not across and world.surface(*ahead) in PEDESTRIAN_SURFACES):
                 desired = beacon
         if self.crossing in ("scan", "wait"):
             # Standing at the kerb, the body keeps facing across the road; only the head turns. (It had turned to
