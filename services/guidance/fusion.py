@@ -223,9 +223,10 @@ def _echo_bearing_deg(group: list[sensors_pb2.SonarReading], readings: Sequence[
     right beam's outer part (15..75 degrees) while the beam inside it hears nothing there: placed on its axis, 45
     degrees, it was a false cue at a place 2 m off the facade (issue 16)."""
     echo_m = min(r.range_m for r in group)
+    heard = {id(r) for r in group}  # a chained group's farthest member is still one that heard it
     pieces = [(max(r.azimuth_deg - r.fov_deg / 2 for r in group), min(r.azimuth_deg + r.fov_deg / 2 for r in group))]
     for r in readings:
-        if not _did_not_hear(r, echo_m):
+        if id(r) in heard or not _did_not_hear(r, echo_m):
             continue
         lo, hi = r.azimuth_deg - r.fov_deg / 2, r.azimuth_deg + r.fov_deg / 2
         pieces = [p for a, b in pieces for p in ((a, min(b, lo)), (max(a, hi), b)) if p[1] - p[0] > 1e-6]

@@ -20,8 +20,9 @@ from services.routing.profile import Profile
 from services.routing.route_result import Leg, RouteResult, Waypoint
 from services.routing.snap import EdgeSnap, SpatialIndex
 from services.routing.streets import followed_streets
-from wayfinder.domain.geo import heading_of, wrap_deg
+from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.place_names import NameIndex
+from wayfinder.domain.route_line import initial_bearing_deg
 from wayfinder.domain.walk_graph import WalkGraph
 
 MAX_SNAP_M = 150.0
@@ -128,9 +129,7 @@ class Router:
             return None
         lat, lon, _ = self._geometry(start.edge)
         i = min(start.segment, len(lat) - 2)
-        cos_lat = math.cos(math.radians(lat[i]))
-        toward_v = heading_of((lon[i + 1] - lon[i]) * cos_lat, lat[i + 1] - lat[i])
-        off = abs(wrap_deg(heading_deg - toward_v))
+        off = abs(wrap_deg(heading_deg - initial_bearing_deg(lat[i], lon[i], lat[i + 1], lon[i + 1])))
         if off <= ALONG_DEG:
             return 0
         if off >= 180.0 - ALONG_DEG:

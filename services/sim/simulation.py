@@ -35,6 +35,8 @@ GNSS_PERIOD_S = 0.1
 TRUTH_PERIOD_S = 0.1
 HEAD_SWAY_DEG, HEAD_SWAY_HZ = 2.0, 0.4  # slow look-around
 DEPTH_MAX_M = 10.0  # D435-like: no depth beyond this
+# The walking corridor's ground level is probed this far apart across it and along it (chatter's clear stretches).
+LEVEL_PROBE_ACROSS_M, LEVEL_PROBE_ALONG_M = 0.6, 0.25
 
 
 @dataclass(frozen=True)
@@ -327,8 +329,8 @@ class Simulation:
                 return False
         if any(poly.intersects(corridor) for poly, _ in self.world.buildings):
             return False
-        for a in np.linspace(-half, half, 3 + 2 * math.ceil(margin_m / 0.6)):
-            for d in np.linspace(0.25, length, 8 + math.ceil(margin_m / 0.25)):
+        for a in np.linspace(-half, half, 1 + math.ceil(2 * half / LEVEL_PROBE_ACROSS_M)):
+            for d in np.linspace(LEVEL_PROBE_ALONG_M, length, math.ceil(length / LEVEL_PROBE_ALONG_M)):
                 x, y = here + right * a + fwd * d
                 if abs(self.world.ground_z(x, y) - underfoot) >= chatter.KERB_STEP_M:
                     return False
