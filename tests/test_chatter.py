@@ -7,6 +7,7 @@ import pytest
 
 from services.sim.chatter import Chatter, chatter_line, is_kerb_cue
 from services.sim.evaluation import Evaluation
+from services.sim.truth import WALL_ID
 from wayfinder.domain.polar_grid import GRID_6X2
 from wayfinder.msgs import audio_pb2, truth_pb2
 
@@ -139,6 +140,13 @@ def test_path_recall_counts_objects_in_the_frontal_near_zone_a_true_cue_pointed_
     c.cue(beep(-15.0, 1.0), 0.0)  # sector 2, 15 deg from the edge with sector 3
     r = c.report()
     assert r["path_objects"] == 2 and r["path_objects_warned"] == 1 and r["path_recall"] == 0.5
+    assert r["objects_warned"] == 1  # object 1 (sector 2): sector 3 lies 15 deg off, past the bearing tolerance
+
+
+def test_objects_warned_counts_obstacles_a_true_cue_was_about_walls_aside():
+    c = walk([grid((5, 0, 1.2, WALL_ID), (5, 0, 1.0, 3), (0, 0, 1.0, 4))])  # 4: never warned of
+    c.cue(beep(45.0, 1.2), 0.0)
+    assert c.report()["objects_warned"] == 1
 
 
 def test_a_notice_with_no_place_is_no_warning_about_a_place():

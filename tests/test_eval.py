@@ -80,7 +80,10 @@ def test_eval_reports_every_item_from_the_truth(tmp_path: Path):
     # recall over the 3-10 frames an object stands in it was 0.5 in 1 of 9: no bound for a test.)
     assert report["falls"] == 0 and report["cane_contacts"] >= 0
     chatter = report["chatter"]
-    assert chatter["path_objects"] >= 2 and chatter["path_recall"] == 1.0, chatter  # the pole, the sign (a wall)
+    # Every object that came into the frontal 2 m was warned of, and both obstacles were warned of: a walker that
+    # stepped aside from the pole when told of it never had it in that zone (path_objects 1 in CI's run of 3365a85).
+    assert chatter["path_objects"] >= 1 and chatter["path_recall"] == 1.0, chatter
+    assert chatter["objects_warned"] >= 2, chatter  # the pole, the sign
     assert report["hazards_reported_early"] is True, report["hazards_first_reported_at_m"]
     assert report["cues"].get("beep", 0) > 0 and report["cues"].get("speech", 0) > 0
     table = report["warnings_vs_truth"]

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.sim.truth import WALL_ID
 from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import audio_pb2, truth_pb2
 
@@ -189,6 +190,7 @@ class Chatter:
             "warnings_per_minute_open": round(self.open_warnings / open_min, 2) if open_min > 0 else None,
             "path_objects": len(self.path_objects),
             "path_objects_warned": len(self.path_objects & self.warned_objects),
+            "objects_warned": len(self.warned_objects - {WALL_ID}),  # obstacles, walls aside, any cue was about
             "path_recall": round(len(self.path_objects & self.warned_objects) / len(self.path_objects), 4)
             if self.path_objects
             else None,
