@@ -36,12 +36,20 @@ def crossing_along_m(sim: Simulation) -> float:
     return next(a for a in np.arange(0.0, walk.length_m, 0.1) if sim.world.surface(*walk.point(a)) == "crossing")
 
 
-def run(name: str, seed: int, seconds: float, before_kerb_m: float = BEFORE_KERB_M) -> dict:
+def crossing_drill(name: str, seed: int, before_kerb_m: float = BEFORE_KERB_M) -> Simulation:
+    """The scenario with its walker `before_kerb_m` before the crossing and told of it: it stops at the kerb,
+    scans left and right and waits."""
     sim = Simulation(scenarios.for_seed(scenarios.load(name), seed), RigConfig())
     w = sim.walker
     w.x_m, w.y_m = sim.world.walk.point(max(0.0, crossing_along_m(sim) - before_kerb_m))
     w._safe_xy = (w.x_m, w.y_m)
     w.hear(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=CROSSING_PHRASE), 0.0, sim.world)
+    return sim
+
+
+def run(name: str, seed: int, seconds: float, before_kerb_m: float = BEFORE_KERB_M) -> dict:
+    sim = crossing_drill(name, seed, before_kerb_m)
+    w = sim.walker
     depth, perception = Pipeline(DepthConfig()), Perception(Config(), detector=None)
     first_tracked: dict[int, dict] = {}
     step_ms: list[float] = []
