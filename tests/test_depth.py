@@ -202,6 +202,25 @@ def test_with_the_imus_gravity_the_plane_follows_a_nodding_head_on_flat_ground()
     assert np.mean(p95s) < 0.75, p95s
 
 
+def test_a_lost_imus_last_gravity_does_not_start_the_fit_once_the_head_has_moved():
+    """Its last up holds the head's tilt of that moment: looking 4 degrees further down since, a fit started from
+    it stayed 1.5-2 degrees off; from the last fit, 1."""
+    worst = []
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        ground = np.column_stack([rng.uniform(-4, 4, 25000), rng.uniform(1.3, 10, 25000), np.zeros(25000)])
+        est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+        for _ in range(TRUST_FRAMES + 5):
+            est.set_gravity(up_from_pitch(PITCH))
+            est.estimate(seen_by_stereo(ground, rng, PITCH))
+        errors = []
+        for i in range(30):  # no more IMU; the head looks down 4 degrees over 10 frames and stays
+            pitch = PITCH + 4.0 * min(1.0, i / 10)
+            errors.append(abs(est.estimate(seen_by_stereo(ground, rng, pitch)).pitch_deg - pitch))
+        worst.append(max(errors[15:]))
+    assert max(worst) < 1.25, worst
+
+
 def test_the_imu_up_follows_a_nodding_rolling_head_into_the_camera_frame():
     """Nose down and right side down are positive (as in the compass); the camera's up must follow nods at twice the
     step rate within a frame, which the gyro gives and a low-passed accelerometer lags."""

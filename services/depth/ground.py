@@ -47,6 +47,9 @@ MIN_LEVEL_POINTS = 30
 LEVEL_MAX_TILT_DEG = 5.0
 MAX_REFIT_TURN_DEG = 1.0  # between frames, beyond what the IMU says the head turned
 LEVEL_REFITS, SETTLED_DEG = 5, 0.05  # the whole level's further refits, until the normal moves less than this
+# The IMU's up starts the fit while it came within this many frames: a lost IMU's last up holds the head's tilt of
+# that moment, and the head nods on.
+GRAVITY_FRESH_FRAMES = 3
 # The camera's height over the ground underfoot is the user's, on any level: it changes only with the bob of a step.
 # So of two levels the one nearer the usual camera height (a slow average of the believed ones, from the setting) is
 # underfoot: another level is held as a kerb ahead only while the current one is the nearer.
@@ -107,15 +110,16 @@ class GroundEstimator:
         self._held_in_row = self._other_level_frames = self._seen_ahead_frames = 0
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last fitted normal, and the up at that time
         self._step_up_m: float | None = None  # the last fitted frame's
-        self._measured_up = False  # whether `up` is the IMU's (else the mount's prior)
+        self._frames_since_gravity = GRAVITY_FRESH_FRAMES + 1  # since the IMU's last up; none yet
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
         self.up = up / np.linalg.norm(up)
-        self._measured_up = True
+        self._frames_since_gravity = 0
 
     def estimate(self, points: np.ndarray) -> Plane | None:
         """The ground plane of this frame, or None if no plane agrees with gravity (keep the last one)."""
+        self._frames_since_gravity += 1
         if len(points) < 50:
             self.failures += 1
             return None
@@ -149,7 +153,8 @@ class GroundEstimator:
         # the IMU's gravity each frame's fit starts from it (within 0.3 degrees of the truth in the simulator
         # standing, 2 walking), and only the ground itself tilts it (a ramp); the last fit still vets the result.
         predicted = best_n if self._last is None else self._predicted_normal()
-        underfoot = self._underfoot(cand, predicted, self.up if self._measured_up else predicted)
+        fresh = self._frames_since_gravity <= GRAVITY_FRESH_FRAMES
+        underfoot = self._underfoot(cand, predicted, self.up if fresh else predicted)
         if underfoot is None:
             inliers, stepped = cand[np.abs(cand @ best_n + best_d) < INLIER_M], False
             n, d = _least_squares(inliers, best_n)
