@@ -46,10 +46,6 @@ MIN_LEVEL_POINTS = 30
 # is kept instead.
 LEVEL_MAX_TILT_DEG = 5.0
 MAX_REFIT_TURN_DEG = 1.0  # between frames, beyond what the IMU says the head turned
-LEVEL_REFITS, SETTLED_DEG = 5, 0.05  # the whole level's further refits, until the normal moves less than this
-# The IMU's up starts the fit while it came within this many frames: a lost IMU's last up holds the head's tilt of
-# that moment, and the head nods on.
-GRAVITY_FRESH_FRAMES = 3
 # The camera's height over the ground underfoot is the user's, on any level: it changes only with the bob of a step.
 # So of two levels the one nearer the usual camera height (a slow average of the believed ones, from the setting) is
 # underfoot: another level is held as a kerb ahead only while the current one is the nearer.
@@ -110,16 +106,13 @@ class GroundEstimator:
         self._held_in_row = self._other_level_frames = self._seen_ahead_frames = 0
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last fitted normal, and the up at that time
         self._step_up_m: float | None = None  # the last fitted frame's
-        self._frames_since_gravity = GRAVITY_FRESH_FRAMES + 1  # since the IMU's last up; none yet
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
         self.up = up / np.linalg.norm(up)
-        self._frames_since_gravity = 0
 
     def estimate(self, points: np.ndarray) -> Plane | None:
         """The ground plane of this frame, or None if no plane agrees with gravity (keep the last one)."""
-        self._frames_since_gravity += 1
         if len(points) < 50:
             self.failures += 1
             return None
@@ -146,15 +139,7 @@ class GroundEstimator:
         best_n, best_d = normals[best], float(offsets[best])
         # The level tests need a normal good to a fraction of a degree: at 2.5 m one degree is 4 cm. RANSAC's best
         # hypothesis can be 2 degrees off; the last frame's fit, turned as the IMU says the head turned, is not.
-        # But a fit started from the last one keeps its error (its LEVEL_BAND_M band takes the points that agree
-        # with it), and a push the same way frame after frame adds up: standing at a kerb, the far sidewalk across
-        # a 4 m crossing, 12 cm up in stereo's noise, tilted it 3.5 degrees in half a second (1 degree is 5 cm at
-        # 3 m: the road 2-3 m ahead rose into obstacles, 22 false "obstacle ahead" in crossing_car_right). So with
-        # the IMU's gravity each frame's fit starts from it (within 0.3 degrees of the truth in the simulator
-        # standing, 2 walking), and only the ground itself tilts it (a ramp); the last fit still vets the result.
-        predicted = best_n if self._last is None else self._predicted_normal()
-        fresh = self._frames_since_gravity <= GRAVITY_FRESH_FRAMES
-        underfoot = self._underfoot(cand, predicted, self.up if fresh else predicted)
+        underfoot = self._underfoot(cand, best_n if self._last is None else self._predicted_normal())
         if underfoot is None:
             inliers, stepped = cand[np.abs(cand @ best_n + best_d) < INLIER_M], False
             n, d = _least_squares(inliers, best_n)
@@ -174,12 +159,9 @@ class GroundEstimator:
         self._step_up_m = _step_up(plane.height(cand), self._step_up_m)
         return replace(plane, step_up_m=self._step_up_m)
 
-    def _underfoot(
-        self, cand: np.ndarray, last: np.ndarray, normal: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
+    def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
         """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M), and whether that is a step onto
-        another level, fitted from `normal` and vetted against `last` (the last fit's, as predicted); None with too
-        little ground ahead in the corridor."""
+        another level; None with too little ground ahead in the corridor."""
         forward = np.array([0.0, 0.0, 1.0]) - normal[2] * normal
         ahead = cand @ (forward / np.linalg.norm(forward))
         corridor = np.abs(cand[:, 0]) < CORRIDOR_HALF_M
@@ -213,25 +195,15 @@ class GroundEstimator:
             if len(level) < MIN_LEVEL_POINTS:
                 return None
             n, d = _least_squares(level, n)
-        # The band takes the points that agree with the fit: started from gravity on a ramp, one pass leaves part
-        # of its tilt out, so the whole level is refitted until its normal settles.
-        for _ in range(LEVEL_REFITS):
-            again = cand[np.abs(cand @ n + d) < LEVEL_BAND_M]
-            if len(again) < MIN_LEVEL_POINTS:
-                break
-            m, d = _least_squares(again, n)
-            level, settled, n = again, m @ n > np.cos(np.radians(SETTLED_DEG)), m
-            if settled:
-                break
         if n @ self.up < np.cos(np.radians(LEVEL_MAX_TILT_DEG)):
             return None
         # At a corner the kerb runs across the view and the refit tilts to take in both levels: the current level
         # then keeps the last orientation and height. But a refit back toward gravity or the usual height is a
         # correction: refused, a level stepped up onto from a crossing stayed 8 cm high and 4 degrees rolled for 62 s.
         drifts = abs(d - self.height_m) > LEVEL_BAND_M and self._off_usual(d) >= self._off_usual(self.height_m)
-        tilts = n @ last < np.cos(np.radians(MAX_REFIT_TURN_DEG)) and n @ self.up <= last @ self.up
+        tilts = n @ normal < np.cos(np.radians(MAX_REFIT_TURN_DEG)) and n @ self.up <= normal @ self.up
         if keep and (drifts or tilts):
-            n, d = last, self.height_m
+            n, d = normal, self.height_m
         return level, n, self.height_m if hold else d, not (keep or hold)
 
     def _predicted_normal(self) -> np.ndarray:
