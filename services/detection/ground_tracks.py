@@ -268,7 +268,6 @@ class Fix:
     range_m: float
     stamp_ns: int
     sigma_m: float  # of the range
-    source: int = 0  # index in the caller's list
     # Of the bearing: a box's or region's centre column is good to about a degree; depth's bins report their
     # sector's centre, 20-30 degrees wide, so an object moving across them would seem to jump sideways.
     bearing_sigma_deg: float = 1.0
@@ -293,7 +292,6 @@ class GroundTrack:
     filter: GroundFilter
     hits: int = 1
     last_ns: int = 0
-    source: int = -1  # this step's matched fix, -1 when coasting
     fixes: deque[WorldFix] = field(default_factory=lambda: deque(maxlen=FIX_HISTORY))
 
     @property
@@ -340,8 +338,6 @@ class PointTracker:
                 if d <= self.gate_m + 2.0 * spread + 2.0 * max(fixes[i].sigma_m, fixes[i].lateral_sigma_m()):
                     cost[i, j] = d
         pairs = assign(np.where(np.isfinite(cost), cost, 1e9), 1e8)
-        for t in self.tracks:
-            t.source = -1
         placed = [
             WorldFix(f.stamp_ns, x, y, math.hypot(f.sigma_m, f.lateral_sigma_m()))
             for f, (x, y) in zip(fixes, points, strict=True)
@@ -351,7 +347,6 @@ class PointTracker:
             t.filter.update(*points[i], covs[i], fixes[i].stamp_ns)
             t.hits += 1
             t.last_ns = fixes[i].stamp_ns
-            t.source = fixes[i].source
             t.fixes.append(placed[i])
         for i in set(range(len(fixes))) - {i for i, _ in pairs}:
             f = fixes[i]
@@ -359,7 +354,6 @@ class PointTracker:
                 self._next_id,
                 GroundFilter(*points[i], covs[i], f.stamp_ns, self.speed_sigma_mps),
                 last_ns=f.stamp_ns,
-                source=f.source,
                 moves_by_fix=self.moves_by_fix,
             )
             track.fixes.append(placed[i])

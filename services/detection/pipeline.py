@@ -165,10 +165,9 @@ class Perception:
                 o.range_m,
                 msg.header.stamp_ns,
                 range_sigma_m(o.range_m, self._f_b_px_m),
-                i,
                 DEPTH_BIN_BEARING_SIGMA_DEG,
             )
-            for i, o in enumerate(msg.obstacles)
+            for o in msg.obstacles
             if o.range_m > 0
             and o.height_band in _TRACKED_BANDS
             and o.obstacle_class
@@ -216,7 +215,7 @@ class Perception:
         return seen
 
     def _fixes(self, groups: Sequence[CorridorFix | ViewGroup], stamp_ns: int, k: Intrinsics) -> list[Fix]:
-        return [Fix(g.bearing_deg, g.range_m, stamp_ns, self._sigma_m(g.range_m, k), i) for i, g in enumerate(groups)]
+        return [Fix(g.bearing_deg, g.range_m, stamp_ns, self._sigma_m(g.range_m, k)) for g in groups]
 
     def _head_steady(self, stamp_ns: int) -> bool:
         """The camera turned less than STEADY_DEG over the last STEADY_S. While the head turns, the corridor sweeps
@@ -288,13 +287,13 @@ class Perception:
         sx, sy = w / c.width_px, h / c.height_px
         fixes = []
         ego = self._ego(self._motion_path.previous_stamp_ns, stamp_ns, k, sx, sy)
-        for i, r in enumerate(self._motion_path.step(gray, stamp_ns, ego)):
+        for r in self._motion_path.step(gray, stamp_ns, ego):
             x0, y0, x1, y1 = r.box_px
             box = (x0 * sx, y0 * sy, x1 * sx, y1 * sy)
             column, forward = nearest_of(box)
             p = place(box, forward, k, column)
             if p.range_m > 0:
-                fixes.append(Fix(p.bearing_deg, p.range_m, stamp_ns, self._sigma_m(p.range_m, k), i))
+                fixes.append(Fix(p.bearing_deg, p.range_m, stamp_ns, self._sigma_m(p.range_m, k)))
         return fixes
 
     def _far_movers(self, bgr: np.ndarray, k: Intrinsics, stamp_ns: int) -> list[Fix]:
@@ -318,14 +317,14 @@ class Perception:
         )
         camera = GroundCamera(km[0, 0], km[1, 1], km[0, 2], km[1, 2], c.width_px, c.height_px)
         fixes = []
-        for i, r in enumerate(regions):
+        for r in regions:
             ground = self._level_ground.ground_at(camera, *r.foot_px)
             if ground is None or not c.min_range_m <= ground[1] <= c.max_range_m:
                 continue
             bearing, range_m = ground
             if (r.box_px[3] - r.box_px[1]) * range_m / camera.fy_px <= FAR_MOVER_HEIGHT_MAX_M:
                 sigma_m = self._level_ground.range_sigma_m(camera, range_m, FOOT_ROW_SIGMA_PX)
-                fixes.append(Fix(bearing, range_m, stamp_ns, sigma_m, i))
+                fixes.append(Fix(bearing, range_m, stamp_ns, sigma_m))
         return fixes
 
     def _ego(self, prev_ns: int | None, stamp_ns: int, k: Intrinsics, sx: float, sy: float) -> Ego | None:
