@@ -146,6 +146,30 @@ def test_another_level_ahead_is_not_underfoot_until_walked_onto():
     assert all(p.camera_height_m == pytest.approx(HEIGHT, abs=0.02) for p in in_pit)
 
 
+def test_a_car_passing_close_at_the_kerb_does_not_move_the_level_underfoot():
+    """Waiting at a kerb, the road ahead held as another level: a car passing 2 m ahead hides the road and fills
+    the walking corridor with its side. No level is found underfoot then, and RANSAC's plane mixes the car's
+    lower body with the road: its height, smoothed in, once crept 12 cm onto the road's level and stayed there."""
+    rng = np.random.default_rng(11)
+    up = up_from_pitch(PITCH)
+
+    def in_view(world: np.ndarray, nearer_than_m: float = 8.0) -> np.ndarray:
+        return world[(world[:, 1] > 1.4) & (world[:, 1] < nearer_than_m)]  # the camera sees from 1.4 m on
+
+    est = GroundEstimator(HEIGHT, up)
+    for _ in range(TRUST_FRAMES + 1):
+        est.estimate(camera_frame(in_view(ground_points(rng))))
+    road = np.array([0.0, 0.0, -0.12])
+    frames = [in_view(ground_points(rng) + road) for _ in range(5)]
+    car_side = [rng.uniform(-3, 3, 15000), rng.normal(2.0, 0.02, 15000), rng.uniform(0.05, 1.4, 15000)]
+    frames += [np.vstack([in_view(ground_points(rng) + road, 2.0), np.column_stack(car_side)])] * (MAX_HELD_FRAMES - 3)
+    frames += [in_view(ground_points(rng) + road) for _ in range(10)]  # the car has passed
+    for world in frames:
+        est.set_gravity(up)
+        plane = est.estimate(camera_frame(world))
+        assert plane is None or plane.camera_height_m == pytest.approx(HEIGHT, abs=0.03)
+
+
 def rolled(normal: np.ndarray, roll_deg: float) -> np.ndarray:
     r = np.radians(roll_deg)
     return np.array(
@@ -170,6 +194,55 @@ def test_a_kept_level_that_went_wrong_comes_back_to_the_ground():
         planes = [est.estimate(camera_frame(ground)) for _ in range(10)]
         assert planes[-1].camera_height_m == pytest.approx(HEIGHT, abs=0.02), (height_error_m, roll_deg)
         assert np.degrees(np.arccos(planes[-1].normal @ true_up)) < 1.0, (height_error_m, roll_deg)
+
+
+def seen_by_stereo(world: np.ndarray, rng: np.random.Generator, pitch_deg: float, f_b_px_m: float = 27.0) -> np.ndarray:
+    """World points in a 70 x 56 degree view of the camera at HEIGHT, each moved along its ray by stereo's range
+    noise (0.25 px of disparity: sigma z^2 / (f B), 8 cm at 3 m for the simulator's 320 px camera)."""
+    pts = camera_frame(world, pitch_deg=pitch_deg)
+    tan_x, tan_y = pts[:, 0] / pts[:, 2], pts[:, 1] / pts[:, 2]
+    pts = pts[(pts[:, 2] > 0) & (np.abs(tan_x) < np.tan(np.radians(35))) & (np.abs(tan_y) < np.tan(np.radians(28)))]
+    sigma_m = pts[:, 2] ** 2 * 0.25 / f_b_px_m
+    return pts * (1 + rng.normal(0, 1, len(pts)) * sigma_m / pts[:, 2])[:, None]
+
+
+def test_with_the_imus_gravity_the_plane_follows_a_nodding_head_on_flat_ground():
+    """Each frame's fit starts from the IMU's gravity, not from the last fit, whose error its own band keeps and
+    frame after frame adds to (waiting at a kerb in the simulator: 3.5 degrees in half a second, 1 degree before
+    the change on this flat ground)."""
+    p95s = []
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        ground = np.column_stack([rng.uniform(-4, 4, 25000), rng.uniform(1.3, 10, 25000), np.zeros(25000)])
+        est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+        errors = []
+        for i in range(TRUST_FRAMES + 65):
+            pitch = PITCH + np.sin(2 * np.pi * 0.9 * i / 15)  # a 1-degree nod at 0.9 Hz, 15 frames a second
+            est.set_gravity(up_from_pitch(pitch))
+            plane = est.estimate(seen_by_stereo(ground, rng, pitch))
+            if i > TRUST_FRAMES:
+                errors.append(abs(plane.pitch_deg - pitch))
+        p95s.append(np.percentile(errors, 95))
+    assert np.mean(p95s) < 0.75, p95s
+
+
+def test_a_lost_imus_last_gravity_does_not_start_the_fit_once_the_head_has_moved():
+    """Its last up holds the head's tilt of that moment: looking 4 degrees further down since, a fit started from
+    it stayed 1.5-2 degrees off; from the last fit, 1."""
+    worst = []
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        ground = np.column_stack([rng.uniform(-4, 4, 25000), rng.uniform(1.3, 10, 25000), np.zeros(25000)])
+        est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
+        for _ in range(TRUST_FRAMES + 5):
+            est.set_gravity(up_from_pitch(PITCH))
+            est.estimate(seen_by_stereo(ground, rng, PITCH))
+        errors = []
+        for i in range(30):  # no more IMU; the head looks down 4 degrees over 10 frames and stays
+            pitch = PITCH + 4.0 * min(1.0, i / 10)
+            errors.append(abs(est.estimate(seen_by_stereo(ground, rng, pitch)).pitch_deg - pitch))
+        worst.append(max(errors[15:]))
+    assert max(worst) < 1.25, worst
 
 
 def test_the_imu_up_follows_a_nodding_rolling_head_into_the_camera_frame():

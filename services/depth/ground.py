@@ -19,7 +19,8 @@ MIN_INLIER_SHARE = 0.3
 HEIGHT_EMA = 0.3
 # A kerb changes the camera height by 8-15 cm; a larger jump in one frame is a car bonnet or a table top filling
 # the view. Such a fit is refused and the plane held from gravity and the smoothed height, for at most this many
-# frames in a row (then the new height is believed: the first guess may have been wrong).
+# frames in a row (then the new height is believed: the first guess may have been wrong). So is a frame with no
+# level underfoot (a car passing close fills the corridor): RANSAC's plane then mixes the levels in view.
 MAX_HEIGHT_JUMP_M = 0.2
 MAX_HELD_FRAMES = 15
 # The ground underfoot is the level of the ground just ahead in the walking corridor, not RANSAC's biggest plane:
@@ -46,6 +47,9 @@ MIN_LEVEL_POINTS = 30
 # is kept instead.
 LEVEL_MAX_TILT_DEG = 5.0
 MAX_REFIT_TURN_DEG = 1.0  # between frames, beyond what the IMU says the head turned
+# The IMU's up starts the fit while it came within this many frames: a lost IMU's last up holds the head's tilt of
+# that moment, and the head nods on.
+GRAVITY_FRESH_FRAMES = 3
 # The camera's height over the ground underfoot is the user's, on any level: it changes only with the bob of a step.
 # So of two levels the one nearer the usual camera height (a slow average of the believed ones, from the setting) is
 # underfoot: another level is held as a kerb ahead only while the current one is the nearer.
@@ -106,13 +110,16 @@ class GroundEstimator:
         self._held_in_row = self._other_level_frames = self._seen_ahead_frames = 0
         self._last: tuple[np.ndarray, np.ndarray] | None = None  # the last fitted normal, and the up at that time
         self._step_up_m: float | None = None  # the last fitted frame's
+        self._frames_since_gravity = GRAVITY_FRESH_FRAMES + 1  # since the IMU's last up; none yet
 
     def set_gravity(self, up: np.ndarray) -> None:
         """Up direction in the camera frame from the IMU (the opposite of gravity)."""
         self.up = up / np.linalg.norm(up)
+        self._frames_since_gravity = 0
 
     def estimate(self, points: np.ndarray) -> Plane | None:
         """The ground plane of this frame, or None if no plane agrees with gravity (keep the last one)."""
+        self._frames_since_gravity += 1
         if len(points) < 50:
             self.failures += 1
             return None
@@ -139,13 +146,20 @@ class GroundEstimator:
         best_n, best_d = normals[best], float(offsets[best])
         # The level tests need a normal good to a fraction of a degree: at 2.5 m one degree is 4 cm. RANSAC's best
         # hypothesis can be 2 degrees off; the last frame's fit, turned as the IMU says the head turned, is not.
-        underfoot = self._underfoot(cand, best_n if self._last is None else self._predicted_normal())
+        # But a fit started from the last one keeps its error (its LEVEL_BAND_M band takes the points that agree
+        # with it), and a push the same way frame after frame adds up: standing at a kerb, the far sidewalk across
+        # a 4 m crossing, 12 cm up in stereo's noise, tilted it 3.5 degrees in half a second. So with a fresh IMU
+        # the refit starts from gravity; which level is underfoot is still judged with the last fit's normal.
+        last = best_n if self._last is None else self._predicted_normal()
+        fresh = self._frames_since_gravity <= GRAVITY_FRESH_FRAMES
+        underfoot = self._underfoot(cand, last, self.up if fresh else last)
         if underfoot is None:
             inliers, stepped = cand[np.abs(cand @ best_n + best_d) < INLIER_M], False
             n, d = _least_squares(inliers, best_n)
         else:
             inliers, n, d, stepped = underfoot
-        if self._locked and abs(d - self.height_m) > MAX_HEIGHT_JUMP_M and self._held_in_row < MAX_HELD_FRAMES:
+        refused = underfoot is None or abs(d - self.height_m) > MAX_HEIGHT_JUMP_M
+        if self._locked and refused and self._held_in_row < MAX_HELD_FRAMES:
             self._held_in_row += 1
             self.held += 1
             return Plane(self.up, self.height_m, 0, 0.0, held=True)
@@ -159,9 +173,12 @@ class GroundEstimator:
         self._step_up_m = _step_up(plane.height(cand), self._step_up_m)
         return replace(plane, step_up_m=self._step_up_m)
 
-    def _underfoot(self, cand: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
+    def _underfoot(
+        self, cand: np.ndarray, normal: np.ndarray, start: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
         """Inliers, normal and offset of the level underfoot (see CORRIDOR_HALF_M), and whether that is a step onto
-        another level; None with too little ground ahead in the corridor."""
+        another level: judged with `normal` (the last fit's, as predicted), refitted from `start`; None with too
+        little ground ahead in the corridor."""
         forward = np.array([0.0, 0.0, 1.0]) - normal[2] * normal
         ahead = cand @ (forward / np.linalg.norm(forward))
         corridor = np.abs(cand[:, 0]) < CORRIDOR_HALF_M
@@ -169,7 +186,7 @@ class GroundEstimator:
             return None
         from_nearest = ahead - ahead[corridor].min()
         near = cand[corridor & (from_nearest < NEAR_SPAN_M)]
-        n, d, first = normal, float(np.median(-(near @ normal))), near
+        d, first = float(np.median(-(near @ normal))), near
         keep = hold = False
         if self._locked:
             span = cand[corridor & (from_nearest < RESUME_SPAN_M)]
@@ -186,8 +203,7 @@ class GroundEstimator:
             else:
                 self._seen_ahead_frames = 0
         self._other_level_frames = self._other_level_frames + 1 if hold else 0
-        if keep:
-            d = self.height_m
+        n, d = start, self.height_m if keep else float(np.median(-(near @ start)))
         # Refit on the near ground first, then the corridor, then the whole level: RANSAC's normal may be tilted
         # across a kerb (in roll beside a road, in pitch facing one).
         for points in (first, cand[corridor], cand):
