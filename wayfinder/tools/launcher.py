@@ -210,6 +210,11 @@ class Launcher:
 
     def stop(self) -> None:
         self.stopping.set()
+        # Its session first, while the router is still up. Closed after the router had stopped, the launcher once
+        # aborted as it exited ("FATAL: exception not rethrown", rc -6, CI under load): a zenoh thread still at work
+        # at the interpreter's exit is the likely cause, and a session closed while its router is there leaves none.
+        if self._heard is not None:
+            self._heard.close()
         for service in self.services.values():
             service.signal(signal.SIGTERM)
         deadline = time.monotonic() + STOP_GRACE_S
@@ -217,8 +222,6 @@ class Launcher:
             if not service.join(max(0.0, deadline - time.monotonic())):
                 service.signal(signal.SIGKILL)
                 service.join(1.0)
-        if self._heard is not None:
-            self._heard.close()
 
     def run_until_signalled(self) -> int:
         stop = threading.Event()
