@@ -196,6 +196,11 @@ def test_a_kept_level_that_went_wrong_comes_back_to_the_ground():
         assert np.degrees(np.arccos(planes[-1].normal @ true_up)) < 1.0, (height_error_m, roll_deg)
 
 
+def flat_ground(rng: np.random.Generator, n: int = 25000) -> np.ndarray:
+    """Exactly flat ground from 1.3 m to 10 m ahead, 8 m wide: the noise comes from `seen_by_stereo`."""
+    return np.column_stack([rng.uniform(-4, 4, n), rng.uniform(1.3, 10, n), np.zeros(n)])
+
+
 def seen_by_stereo(world: np.ndarray, rng: np.random.Generator, pitch_deg: float, f_b_px_m: float = 27.0) -> np.ndarray:
     """World points in a 70 x 56 degree view of the camera at HEIGHT, each moved along its ray by stereo's range
     noise (0.25 px of disparity: sigma z^2 / (f B), 8 cm at 3 m for the simulator's 320 px camera)."""
@@ -213,7 +218,7 @@ def test_with_the_imus_gravity_the_plane_follows_a_nodding_head_on_flat_ground()
     p95s = []
     for seed in range(3):
         rng = np.random.default_rng(seed)
-        ground = np.column_stack([rng.uniform(-4, 4, 25000), rng.uniform(1.3, 10, 25000), np.zeros(25000)])
+        ground = flat_ground(rng)
         est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
         errors = []
         for i in range(TRUST_FRAMES + 65):
@@ -232,7 +237,7 @@ def test_a_lost_imus_last_gravity_does_not_start_the_fit_once_the_head_has_moved
     worst = []
     for seed in range(3):
         rng = np.random.default_rng(seed)
-        ground = np.column_stack([rng.uniform(-4, 4, 25000), rng.uniform(1.3, 10, 25000), np.zeros(25000)])
+        ground = flat_ground(rng)
         est = GroundEstimator(HEIGHT, up_from_pitch(PITCH))
         for _ in range(TRUST_FRAMES + 5):
             est.set_gravity(up_from_pitch(PITCH))
