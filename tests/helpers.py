@@ -28,6 +28,7 @@ WAYFINDER = [sys.executable, "-m", "wayfinder"]
 # The test tiers, one marker per test (tests/conftest.py checks), in the order .ci/run runs them.
 TIERS = ("unit", "process", "realtime", "e2e")
 SHARED_DATA = REPO_ROOT.parent / "shared" / "data"
+TEST_DATA = Path(__file__).parent / "data"
 
 
 # The simulator's extra (pybullet) has wheels for Python 3.11 only: elsewhere its tests are skipped, saying so.

@@ -27,11 +27,11 @@ from services.sim import scenario as scenarios
 from services.sim.scene import CameraModel
 from services.sim.sensors import HeadPose, Imu, MagneticField
 from services.sim.simulation import RigConfig, Simulation
-from tests.helpers import needs_shared
+from tests.helpers import TEST_DATA, needs_shared
 from wayfinder.domain.frames import stereo_pair
 from wayfinder.domain.polar_grid import GRID_4X3, GRID_6X2, bins_to_announce
 from wayfinder.domain.rig import up_from_pitch
-from wayfinder.domain.stereo import Intrinsics, Matcher, disparity_range
+from wayfinder.domain.stereo import Intrinsics, Matcher, RangedMatcher, disparity_range
 from wayfinder.msgs import perception_pb2, sensors_pb2
 
 pytestmark = pytest.mark.unit
@@ -650,6 +650,18 @@ def test_a_pole_beside_the_walk_reads_at_its_range_not_as_near_as_the_search_rea
     grid, _ = sim_frame("pole", along_m, offset_m=-1.2, scenario=scenario)
     occupied = [b.nearest_range_m for b in grid.bins if b.occupied]
     assert occupied and min(occupied) > 1.4, occupied
+
+
+def test_no_near_island_on_a_far_wall_at_the_rim_of_what_matched_the_padding():
+    # Rows 0-47 of a straight_sidewalk frame (re-walked from a `wayfinder demo` recording, t = 29.4 s): a brick wall
+    # 2.8 m away (8-9 px). At half size the wall's left edge matched the replicated padding, SGBM's speckle filter
+    # took those matches and the wall's as one region, and the rim left when they were dropped read 59 of 64 px:
+    # 36 pixels "nearer than the search sees", 0.23 m, and a spoken "urgent obstacle ahead" for nothing (issue 16).
+    left, right = (cv2.imread(str(TEST_DATA / f"stereo_padding_rim_{side}.png")) for side in ("left", "right"))
+    k = Intrinsics(207.846, 207.846, 159.5, 119.5, 0.12)  # the simulator's 320x240 camera, 12 cm baseline
+    disp, too_near = RangedMatcher().disparity(left, right, k)
+    assert too_near == 0
+    assert np.nanmax(disp) < 40
 
 
 def test_on_middlebury_pixels_nearer_than_the_old_fixed_range_do_not_read_farther():

@@ -24,6 +24,7 @@ class Matcher:
     """SGBM in 3-way mode (the best speed/accuracy point measured here) or block matching (faster)."""
 
     BM_BLOCK = 15
+    SPECKLE_PX, SPECKLE_RANGE_PX = 100, 2
 
     def __init__(
         self, method: str = "sgbm", num_disparities: int = 64, block: int = 5, whole_width: bool = False
@@ -33,6 +34,12 @@ class Matcher:
         left by the search range, its edge column repeated."""
         self.num_disparities = max(16, int(np.ceil(num_disparities / 16)) * 16)
         self._pad = self.num_disparities if whole_width else 0
+        # A match whose block reaches into the padding matched repeated pixels, not the scene. SGBM's speckle filter
+        # saw such matches and the scene's beside them as one big region, so its rim stayed when they were removed:
+        # islands at 59 of 64 px on a wall 2.8 m away (a spoken "urgent obstacle ahead 0.2 m" on straight_sidewalk).
+        # The filter is run again once they are gone.
+        self._edge_px = (self.BM_BLOCK if method == "bm" else block) // 2
+        self._speckle_px = 0 if method == "bm" else self.SPECKLE_PX
         self._m: cv2.StereoMatcher
         if method == "bm":
             self._m = cv2.StereoBM.create(numDisparities=self.num_disparities, blockSize=self.BM_BLOCK)
@@ -45,8 +52,8 @@ class Matcher:
                 P2=32 * block * block,
                 disp12MaxDiff=1,
                 uniquenessRatio=10,
-                speckleWindowSize=100,
-                speckleRange=2,
+                speckleWindowSize=self.SPECKLE_PX,
+                speckleRange=self.SPECKLE_RANGE_PX,
                 mode=cv2.STEREO_SGBM_MODE_SGBM_3WAY,
             )
 
@@ -56,11 +63,13 @@ class Matcher:
             left, right = cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
         if self._pad:
             left, right = (cv2.copyMakeBorder(im, 0, 0, self._pad, 0, cv2.BORDER_REPLICATE) for im in (left, right))
-        raw = self._m.compute(left, right)[:, self._pad :]
+        raw = np.ascontiguousarray(self._m.compute(left, right)[:, self._pad :])
+        if self._pad:
+            raw[raw > 16 * (np.arange(raw.shape[1]) - self._edge_px)] = -16  # a match in the padding
+            if self._speckle_px:
+                cv2.filterSpeckles(raw, -16, self._speckle_px, 16 * self.SPECKLE_RANGE_PX)
         disp = raw.astype(np.float32) / 16.0
         disp[raw <= 0] = np.nan
-        if self._pad:
-            disp[disp > np.arange(disp.shape[1])] = np.nan  # a match in the padding, left of the right image
         return disp
 
 
