@@ -681,3 +681,19 @@ def test_on_middlebury_the_pipeline_is_within_1_point_bad_2px_of_plain_sgbm(widt
     )
     plain = depth_real.bad_percent(depth_real.plain_sgbm(pair), pair.truth)
     assert pipeline <= plain + 1.0
+
+
+def test_a_kerb_alongside_the_walk_is_no_drop_ahead_but_one_the_feet_reach_is():
+    # straight_sidewalk: the road's kerb 0.4-0.5 m left of the walker, all along; "urgent kerb ahead 1.5 m" every
+    # few seconds (issue 16), the corridor's outer 0.1-0.2 m lowered in every band.
+    rng = np.random.default_rng(7)
+    for kerb_left_m, reported in ((0.4, False), (0.6, False), (0.15, True)):  # 0.15: under the left foot
+        world = ground_points(rng, 30000)
+        world[world[:, 0] < -kerb_left_m, 2] -= 0.12
+        found = hazards.drops(to_ground(camera_frame(world), flat_plane()), kerb_m=0.08)
+        assert bool(found) == reported, (kerb_left_m, found)
+    # Met at an angle, the kerb is a drop where it comes under the feet (0.2 m left at 2.2 m ahead).
+    world = ground_points(rng, 30000)
+    world[world[:, 0] < -0.5 + 0.25 * (world[:, 1] - 1.0), 2] -= 0.12  # 0.5 m left at 1 m ahead, on the line at 3 m
+    found = hazards.drops(to_ground(camera_frame(world), flat_plane()), kerb_m=0.08)
+    assert found and found[0].kind == "drop" and 1.9 < found[0].range_m < 2.5, found
