@@ -5,6 +5,7 @@ rectified bearing; the trained network on real CamVid val frames; its model chec
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -147,6 +148,41 @@ def test_polar_ranges_end_at_the_kerb_and_the_rectified_bearing_stays_on_the_sid
     assert 0 < result.road_edge_range_m < 4 and result.road_edge_bearing_deg > 0
     assert rectify(samples.bearings_deg, np.zeros(len(samples.bearings_deg)), 10.0, 4.0) == 10.0  # nothing clear
     assert rectify(samples.bearings_deg, np.full(len(samples.bearings_deg), 9.0), 80.0, 4.0) == 80.0  # not in view
+
+
+def ground_labels(road: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+    """A label image of the level ground seen by the simulator's camera: ROAD where `road(forward_m, right_m)`,
+    pavement elsewhere, sky above the horizon."""
+    h, w = 240, 320
+    rows, cols = np.mgrid[0:h, 0:w]
+    c = SIM_CAMERA
+    rays = np.stack([(cols - c.cx_px) / c.fx_px, (rows - c.cy_px) / c.fy_px, np.ones((h, w))], axis=-1)
+    n = np.asarray(LEVEL.normal)
+    down = rays @ n < 0
+    t = np.where(down, -LEVEL.height_m / np.where(down, rays @ n, -1.0), 0.0)
+    forward_axis, right_axis = LEVEL.axes()
+    points = rays * t[..., None]
+    labels = np.where(road(points @ forward_axis, points @ right_axis), ROAD, PAVEMENT).astype(np.uint8)
+    return np.where(down, labels, 0).astype(np.uint8)
+
+
+@pytest.mark.parametrize(
+    ("road", "expected_m"),
+    [
+        (lambda f, r: r > 0.45, None),  # alongside, 0.45 m right: inside the corridor's edge
+        (lambda f, r: r > 1.12 - 0.21 * f, None),  # 1.1 m to the side, the head turned 12 degrees toward it
+        (lambda f, r: f > 2.5, 2.5),  # across the way
+        (lambda f, r: r > 0.8 - 0.2 * f, 4.0),  # met at an angle: under the feet 4 m on
+    ],
+)
+def test_road_ahead_is_a_road_across_the_way_not_one_alongside(road, expected_m):
+    # straight_sidewalk: "road ahead, 3 metres" with the road 1.1 m to the side, walking along it (issue 16)
+    labels = ground_labels(road)
+    result = analyse(np.full((240, 320, 3), 90, np.uint8), labels, np.ones((240, 320), np.float32), SIM_CAMERA, LEVEL)
+    if expected_m is None:
+        assert result.road_ahead_range_m == 0
+    else:
+        assert result.road_ahead_range_m == pytest.approx(expected_m, abs=0.3)
 
 
 @needs_shared("camvid/val.txt")

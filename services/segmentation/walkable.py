@@ -34,6 +34,10 @@ class WalkableConfig:
     gap_samples: int = 2
     clear_m: float = 4.0
     corridor_half_m: float = 0.5  # the walking corridor straight ahead, for the walkable share and road ahead
+    # Road ahead: the nearest row of the corridor at least this share road, and the next one too (a road across
+    # the way). Any road in the corridor said "road ahead, 3 metres" on a straight sidewalk with the road 1.1 m to
+    # the side: the head turned 10-20 degrees toward it, or a few misread pixels at the corridor's edge.
+    road_across_share: float = 0.5
     corridor_m: float = 5.0
     feet_rows: float = 0.08  # the bottom share of rows and middle share of columns read as "underfoot"
     feet_columns: float = 0.3
@@ -165,7 +169,10 @@ def analyse(
     )
     u, v, inside = ground_to_pixels(camera, plane, forward, right)
     corridor_walkable = region[v, u] & inside
-    road_ahead = road[v, u] & inside
+    road_in_corridor = road[v, u] & inside
+    share = road_in_corridor.sum(axis=0) / np.maximum(inside.sum(axis=0), 1)
+    across = (share >= c.road_across_share) & inside.any(axis=0)
+    road_rows = np.flatnonzero(across & np.append(across[1:], True))
     h, w = region.shape
     rows, cols = max(1, round(h * c.feet_rows)), max(1, round(w * c.feet_columns / 2))
     feet = region[h - rows :, w // 2 - cols : w // 2 + cols]
@@ -183,7 +190,7 @@ def analyse(
         rectified_bearing_deg=rectified,
         on_pedestrian_surface=bool(feet.mean() >= 0.5),
         walkable_fraction=float(corridor_walkable.sum() / max(int(inside.sum()), 1)),
-        road_ahead_range_m=float(forward[road_ahead].min()) if road_ahead.any() else 0.0,
+        road_ahead_range_m=float(forward[0, road_rows[0]]) if len(road_rows) else 0.0,
         road_edge_range_m=edge_m,
         road_edge_bearing_deg=edge_deg,
         crossing_range_m=crossing_m,
