@@ -45,7 +45,7 @@ class Scorer:
         if not is_warning(cue):
             return
         kerb = self.sim.level_change(cue) if chatter_mod.is_kerb_cue(cue) else None
-        self.chatter.cue(cue, t_s, kerb)
+        self.chatter.cue(cue, t_s, kerb, self.sim.echo_beyond_grid_m(cue))
 
     def report(self) -> dict:
         table = self.evaluation.cue_table.report()

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.sim.chatter import Chatter, chatter_line, is_kerb_cue
+from services.sim.chatter import Chatter, chatter_line, is_kerb_cue, is_sonar_cue
 from services.sim.evaluation import Evaluation
 from services.sim.truth import WALL_ID
 from wayfinder.domain.polar_grid import GRID_6X2
@@ -98,6 +98,18 @@ def test_kerb_cues_are_judged_by_the_ground_probe_not_the_grid():
     r = c.report()
     assert r["kerb_cues"] == 3 and r["false_kerb_cues"] == 2 and r["false_kerb_cues_spoken"] == 1
     assert r["false_cues"] == 2
+
+
+def test_a_sonar_cue_at_the_grids_edge_is_judged_by_the_beams_true_echo_where_the_grid_has_nothing():
+    sonar = beep(60.0, 0.8, "obstacle right")
+    sonar.reason = "obstacle right 0.8 m, range from sonar"
+    assert is_sonar_cue(sonar) and not is_sonar_cue(beep(60.0, 0.8))
+    c = walk([grid()])
+    c.cue(sonar, 0.0, echo_m=0.72)  # a facade 0.7 m right, echoing at 70 degrees: beyond the grid's 60
+    assert c.false == 0 and c.report()["sonar_cues_true_by_echo_beyond_grid"] == 1
+    c.cue(sonar, 0.0, echo_m=2.0)  # the beam's nearest echo is 2 m: nothing at 0.8
+    c.cue(sonar, 0.0, echo_m=None)  # not probed: the grid alone judges
+    assert c.false == 2
 
 
 def test_warnings_per_minute_over_the_clear_corridor_only():

@@ -437,3 +437,23 @@ def test_chatter_truth_corridor_and_kerb_probe(straight):
     )
     assert sim.level_change(side)
     sim.close()
+
+
+@needs_shared("osm/monaco.osm.pbf")
+def test_echo_probe_for_sonar_cues_beyond_the_grid(straight):
+    """The echo judge's probe (services/sim/chatter.py): a bin 0.8 m right of the walker, at about 70 degrees, past
+    the grid's 60, is in the right beam's true echo; cues in no outer beam, or not ranged by sonar, are not probed."""
+    sim = Simulation(with_obstacles(straight, [{"kind": "bin", "along_m": 1.3, "offset_m": 0.9}]), RigConfig())
+    w = sim.walker
+    w.x_m, w.y_m = sim.world.walk.point(1.0)
+    turn = w.heading_deg - sim.head().heading_deg  # cues are in the head's frame, the belt turns with the body
+
+    def cue(body_deg: float, reason: str) -> audio_pb2.Cue:
+        return audio_pb2.Cue(azimuth_deg=wrap_deg(body_deg + turn), distance_m=0.8, reason=reason)
+
+    echo_m = sim.echo_beyond_grid_m(cue(65.0, "obstacle right 0.8 m, range from sonar"))
+    assert echo_m is not None and 0.4 < echo_m < 1.0
+    assert sim.echo_beyond_grid_m(cue(0.0, "obstacle ahead 0.8 m, range from sonar")) is None  # inner beams only
+    assert sim.echo_beyond_grid_m(cue(65.0, "obstacle right 0.8 m, range from camera")) is None
+    assert sim.echo_beyond_grid_m(cue(-65.0, "obstacle left 0.8 m, range from sonar")) > 1.3  # nothing left
+    sim.close()

@@ -8,6 +8,11 @@ trusting them, so each warning cue is judged on its own, when it is given, again
   nearer than the cue says is no false alarm (the direction is right, the danger nearer); a cue at 1 m with the
   nearest thing in its direction at 3 m is false. Cues outside the grid (a car 8 m away) are counted unscored;
   warnings with no place (distance 0: "camera lost, sonar only") are left out of every count here.
+- A cue ranged by the sonar ("range from sonar") in a belt beam that reaches past the grid's edge (the outer beams
+  cover 15-75 degrees, the grid ends at 60) is also true when one of those beams' true echoes lies no farther than
+  its range + RANGE_TOL_M (the simulator probes, the `echo_m` argument of `cue`): a facade 0.7 m right, echoing at
+  70 degrees, was "obstacle right 0.8 m" judged false for want of truth beyond 60 degrees. The truth grid judges
+  it first; the echo only where the grid finds nothing (`sonar_echo_true` counts those).
 - A kerb cue: a warning about a kerb, steps or a drop-off (the reason's first word, or the spoken text). It is
   judged by the ground, not by the grid (a kerb is no object in the truth grid): true when the simulator finds
   the ground level changing by KERB_STEP_M or more along its bearing (+-KERB_SPREAD_DEG) no farther than its
@@ -36,6 +41,7 @@ BEARING_TOL_DEG = 10.0
 RANGE_TOL_M = 0.5
 TRUTH_LAG_S = 0.5
 KERB_WORDS = ("kerb", "drop-off", "steps")
+SONAR_WORDS = "range from sonar"
 KERB_STEP_M = 0.05
 KERB_SPREAD_DEG = 15.0
 KERB_REACH_M = 1.0
@@ -48,6 +54,10 @@ PATH_DEG, PATH_M = 20.0, 2.0  # the frontal near zone whose objects must be warn
 def is_kerb_cue(cue: audio_pb2.Cue) -> bool:
     first = cue.reason.split(" ", 1)[0].rstrip(",") if cue.reason else ""
     return first in KERB_WORDS or any(w in cue.text for w in KERB_WORDS)
+
+
+def is_sonar_cue(cue: audio_pb2.Cue) -> bool:
+    return SONAR_WORDS in cue.reason
 
 
 @dataclass
@@ -71,6 +81,7 @@ class Chatter:
     kerb: int = 0
     false_kerb: int = 0
     false_kerb_spoken: int = 0
+    sonar_echo_true: int = 0
     clear_warnings: int = 0
     open_warnings: int = 0
     false_at_s: list[float] = field(default_factory=list)
@@ -108,10 +119,13 @@ class Chatter:
         while self._ticks and t_s - self._ticks[0].t_s > TRUTH_LAG_S:
             self._ticks.popleft()
 
-    def cue(self, cue: audio_pb2.Cue, t_s: float, level_change: bool | None = None) -> None:
+    def cue(
+        self, cue: audio_pb2.Cue, t_s: float, level_change: bool | None = None, echo_m: float | None = None
+    ) -> None:
         """A warning cue as the user heard it; `level_change`: for a kerb cue, whether the ground level changes
-        where it points (None: not probed, the cue is not judged as a kerb cue). A warning with no place (distance
-        0: "camera lost", a degraded-mode notice) is about no place and is not counted here."""
+        where it points (None: not probed, the cue is not judged as a kerb cue); `echo_m`: for a sonar-ranged cue
+        in a beam reaching past the grid, those beams' nearest true echo (None: not probed). A warning with no
+        place (distance 0: "camera lost", a degraded-mode notice) is about no place and is not counted here."""
         if cue.distance_m <= 0:
             self.placeless += 1
             return
@@ -144,7 +158,10 @@ class Chatter:
         if not hits and not any(
             tick.nearest.get(s, np.inf) <= cue.distance_m + RANGE_TOL_M for tick in self._ticks for s in sectors
         ):
-            self._false(cue, t_s)
+            if echo_m is not None and echo_m <= cue.distance_m + RANGE_TOL_M:
+                self.sonar_echo_true += 1
+            else:
+                self._false(cue, t_s)
         self.warned_objects |= hits
 
     def _sectors(self, azimuth_deg: float, sector: int) -> list[int]:
@@ -177,6 +194,7 @@ class Chatter:
             "false_cues": self.false,
             "false_cues_per_minute": round(self.false / minutes, 2),
             "false_cue_share": round(self.false / self.scored, 4) if self.scored else None,
+            "sonar_cues_true_by_echo_beyond_grid": self.sonar_echo_true,
             "false_cue_kinds": dict(sorted(words.items(), key=lambda kv: -kv[1])),
             "false_cue_times_s": [round(t, 1) for t in self.false_at_s[:200]],
             "kerb_cues": self.kerb,

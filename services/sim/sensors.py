@@ -61,8 +61,11 @@ class Sonar:
         self._off_axis = np.hypot(az, el).ravel()
         self._az, self._el = np.radians(az.ravel()), np.radians(el.ravel())
 
-    def measure(self, x_m: float, y_m: float, heading_deg: float, ground_z_m: float) -> list[tuple[str, float, bool]]:
-        """(sensor id, range, valid) per belt sensor; range is SONAR_MAX_M when nothing echoed."""
+    def measure(
+        self, x_m: float, y_m: float, heading_deg: float, ground_z_m: float, noise: bool = True
+    ) -> list[tuple[str, float, bool]]:
+        """(sensor id, range, valid) per belt sensor; range is SONAR_MAX_M when nothing echoed. Without `noise` the
+        true echoes (the evaluation's), drawing nothing from the simulation's random numbers."""
         starts, ends, owner = [], [], []
         h = math.radians(heading_deg)
         side = np.array([math.cos(h), -math.sin(h)])
@@ -92,6 +95,9 @@ class Sonar:
         for sensor, r in zip(BELT, best, strict=True):
             if not math.isfinite(r):
                 out.append((sensor.sensor_id, SONAR_MAX_M, False))
+                continue
+            if not noise:
+                out.append((sensor.sensor_id, r, True))
                 continue
             noisy = max(SONAR_MIN_M, r + self.rng.normal(0, SONAR_NOISE_M))
             out.append((sensor.sensor_id, round(noisy / 0.0254) * 0.0254, True))  # the EZ0 reports inches

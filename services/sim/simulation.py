@@ -93,7 +93,8 @@ class Simulation:
         self.walker.hear(cue, self.t_s, self.world)
         self.evaluation.cue(cue, self.t_s, latency_ms)
         if is_warning(cue):
-            self.evaluation.chatter.cue(cue, self.t_s, self.level_change(cue) if chatter.is_kerb_cue(cue) else None)
+            kerb = self.level_change(cue) if chatter.is_kerb_cue(cue) else None
+            self.evaluation.chatter.cue(cue, self.t_s, kerb, self.echo_beyond_grid_m(cue))
 
     def saw_walkable(self, area: perception_pb2.WalkableArea) -> None:
         self.segmentation.area(area)
@@ -300,6 +301,25 @@ class Simulation:
                 if abs(z - underfoot) >= chatter.KERB_STEP_M:
                     return True
         return False
+
+    def echo_beyond_grid_m(self, cue: audio_pb2.Cue) -> float | None:
+        """For a cue ranged by the sonar (services/sim/chatter.py): the nearest true echo of the belt's beams that
+        cover its direction and reach past the grid's edge (inf: they heard nothing); None for any other cue."""
+        if not chatter.is_sonar_cue(cue):
+            return None
+        w, head = self.walker, self.head()
+        azimuth = wrap_deg(cue.azimuth_deg + head.heading_deg - w.heading_deg)  # the belt turns with the body
+        edge_deg = max(abs(e) for e in self.layout.sector_edges_deg)
+        beams = [
+            s
+            for s in BELT
+            if abs(s.azimuth_deg) + SONAR_FOV_DEG / 2 > edge_deg
+            and abs(wrap_deg(azimuth - s.azimuth_deg)) <= SONAR_FOV_DEG / 2
+        ]
+        if not beams:
+            return None
+        echoes = self.sonar.measure(w.x_m, w.y_m, w.heading_deg, self.world.ground_z(w.x_m, w.y_m), noise=False)
+        return min((r for (_, r, valid), s in zip(echoes, BELT, strict=True) if valid and s in beams), default=math.inf)
 
     def corridor_clear(self, margin_m: float = 0.0) -> bool:
         """Nothing in the walking corridor (services/sim/chatter.py): no object between the ground and the height
