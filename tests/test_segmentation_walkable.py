@@ -5,7 +5,6 @@ rectified bearing; the trained network on real CamVid val frames; its model chec
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -115,19 +114,23 @@ def test_ground_points_project_where_the_camera_sees_them():
     assert v2[0] != v2[1]
 
 
-def test_polar_ranges_end_at_the_kerb_and_the_rectified_bearing_stays_on_the_sidewalk():
-    # A sidewalk 2 m wide to the right of the walker (the road beyond 1 m to the right), built on the ground.
-    samples = PolarSamples.of(SIM_CAMERA, LEVEL, 5.0, 0.25, 10.0)
-    h, w = 240, 320
+def level_ground(h: int = 240, w: int = 320) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per pixel of the simulator's camera over LEVEL: whether it sees the ground, and where (forward, right m)."""
     rows, cols = np.mgrid[0:h, 0:w]
     c = SIM_CAMERA
     rays = np.stack([(cols - c.cx_px) / c.fx_px, (rows - c.cy_px) / c.fy_px, np.ones((h, w))], axis=-1)
     n = np.asarray(LEVEL.normal)
     down = rays @ n < 0
-    t = np.where(down, -LEVEL.height_m / np.where(down, rays @ n, -1.0), 0.0)
+    points = rays * np.where(down, -LEVEL.height_m / np.where(down, rays @ n, -1.0), 0.0)[..., None]
     forward_axis, right_axis = LEVEL.axes()
-    right = (rays * t[..., None]) @ right_axis
-    forward = (rays * t[..., None]) @ forward_axis
+    return down, points @ forward_axis, points @ right_axis
+
+
+def test_polar_ranges_end_at_the_kerb_and_the_rectified_bearing_stays_on_the_sidewalk():
+    # A sidewalk 2 m wide to the right of the walker (the road beyond 1 m to the right), built on the ground.
+    samples = PolarSamples.of(SIM_CAMERA, LEVEL, 5.0, 0.25, 10.0)
+    h, w = 240, 320
+    down, forward, right = level_ground()
     labels = np.where(down & (right < 1.0), PAVEMENT, ROAD).astype(np.uint8)
     pole_deg = np.degrees(np.arctan2(-1.0, 3.0))  # a pole 3 m ahead, 1 m left: it hides what lies behind its foot
     behind = ~down | (forward > 3.0)
@@ -150,22 +153,6 @@ def test_polar_ranges_end_at_the_kerb_and_the_rectified_bearing_stays_on_the_sid
     assert rectify(samples.bearings_deg, np.full(len(samples.bearings_deg), 9.0), 80.0, 4.0) == 80.0  # not in view
 
 
-def ground_labels(road: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
-    """A label image of the level ground seen by the simulator's camera: ROAD where `road(forward_m, right_m)`,
-    pavement elsewhere, sky above the horizon."""
-    h, w = 240, 320
-    rows, cols = np.mgrid[0:h, 0:w]
-    c = SIM_CAMERA
-    rays = np.stack([(cols - c.cx_px) / c.fx_px, (rows - c.cy_px) / c.fy_px, np.ones((h, w))], axis=-1)
-    n = np.asarray(LEVEL.normal)
-    down = rays @ n < 0
-    t = np.where(down, -LEVEL.height_m / np.where(down, rays @ n, -1.0), 0.0)
-    forward_axis, right_axis = LEVEL.axes()
-    points = rays * t[..., None]
-    labels = np.where(road(points @ forward_axis, points @ right_axis), ROAD, PAVEMENT).astype(np.uint8)
-    return np.where(down, labels, 0).astype(np.uint8)
-
-
 @pytest.mark.parametrize(
     ("road", "expected_m"),
     [
@@ -177,7 +164,8 @@ def ground_labels(road: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.nd
 )
 def test_road_ahead_is_a_road_across_the_way_not_one_alongside(road, expected_m):
     # straight_sidewalk: "road ahead, 3 metres" with the road 1.1 m to the side, walking along it (issue 16)
-    labels = ground_labels(road)
+    down, forward, right = level_ground()
+    labels = np.where(down, np.where(road(forward, right), ROAD, PAVEMENT), 0).astype(np.uint8)
     result = analyse(np.full((240, 320, 3), 90, np.uint8), labels, np.ones((240, 320), np.float32), SIM_CAMERA, LEVEL)
     if expected_m is None:
         assert result.road_ahead_range_m == 0
