@@ -1,6 +1,6 @@
 """The segmentation network (models/segmentation, services/segmentation) on CamVid and on the simulator:
 per-class IoU, mIoU and the confusion matrix on CamVid val (101 real 480x360 frames, scored at the labels' full
-size: the network's 1/4-size logits upsampled bilinearly), ms per frame at 240x320 on one onnxruntime thread (the
+size: the network's 1/2-size logits upsampled bilinearly), ms per frame at 240x320 on one onnxruntime thread (the
 network alone, and the whole frame: network, crossings, walkable area), and walkable-vs-not IoU on simulator
 frames: once from the simulator's own label images (the walkable logic alone), once from the network on the
 renders: on a city whose renders it never trained on, and on streets it saw from other poses. Writes

@@ -1,5 +1,5 @@
-"""The segmentation network: a Fast-SCNN (Poudel et al. 2019) cut down for a 240x320 input, with a second skip at
-1/4 scale so that thin classes (poles, signs) survive. Training-time only: the service runs the ONNX export."""
+"""The segmentation network: a Fast-SCNN (Poudel et al. 2019) cut down for a 240x320 input, with skips at 1/4
+and 1/2 scale so that thin classes (poles, signs) survive. Training-time only: the service runs the ONNX export."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ class PyramidPooling(nn.Module):
 
 class FastSCNN(nn.Module):
     """Input: N x 3 x H x W, RGB scaled to [0, 1] then normalised inside the graph. Output: N x classes x H x W
-    logits (H, W multiples of 32); with `full_size` False, logits at 1/4 of the input (the export: upsampling 11
+    logits (H, W multiples of 32); with `full_size` False, logits at 1/2 of the input (the export: upsampling 11
     channels and a softmax at full size cost onnxruntime more than the whole network)."""
 
     MEAN = (0.39, 0.41, 0.42)
@@ -88,17 +88,21 @@ class FastSCNN(nn.Module):
         self.fuse_high = nn.Sequential(conv_bn(128, 128, 3, groups=128), conv_bn(128, 128, 1, relu=False))
         self.skip4 = conv_bn(48, 64, 1, relu=False)
         self.reduce8 = conv_bn(128, 64, 1, relu=False)
-        self.head = nn.Sequential(ds_conv(64, 64), ds_conv(64, 64), nn.Dropout2d(0.1), nn.Conv2d(64, classes, 1))
+        self.head4 = nn.Sequential(ds_conv(64, 64), conv_bn(64, 32, 1, relu=False))
+        self.skip2 = conv_bn(32, 32, 1, relu=False)
+        self.head = nn.Sequential(ds_conv(32, 32), nn.Dropout2d(0.1), nn.Conv2d(32, classes, 1))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         size = x.shape[2:]
         x = (x - self.mean) / self.std
-        x4 = self.down4(self.down2(x))
+        x2 = self.down2(x)
+        x4 = self.down4(x2)
         x8 = self.down8(x4)
         g = self.global_features(x8)
         g = F.interpolate(g, size=x8.shape[2:], mode="bilinear", align_corners=False)
         f8 = F.relu(self.fuse_low(x8) + self.fuse_high(g))
         f8 = F.interpolate(self.reduce8(f8), size=x4.shape[2:], mode="bilinear", align_corners=False)
         f4 = F.relu(f8 + self.skip4(x4))
-        logits = self.head(f4)
+        f4 = F.interpolate(self.head4(f4), size=x2.shape[2:], mode="bilinear", align_corners=False)
+        logits = self.head(F.relu(f4 + self.skip2(x2)))
         return F.interpolate(logits, size=size, mode="bilinear", align_corners=False) if self.full_size else logits

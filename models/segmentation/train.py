@@ -152,7 +152,7 @@ def learning_rate(args: argparse.Namespace, step: int, steps_per_epoch: int) -> 
 
 
 def export_onnx(model: FastSCNN, path: Path) -> str:
-    """ONNX graph: input `rgb` 1x3x240x320 float RGB in [0, 1], output `logits` 1x11x60x80 (1/4 of the input)."""
+    """ONNX graph: input `rgb` 1x3x240x320 float RGB in [0, 1], output `logits` 1x11x120x160 (1/2 of the input)."""
     model = model.cpu().eval()
     model.full_size = False
     torch.onnx.export(

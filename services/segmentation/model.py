@@ -1,7 +1,7 @@
 """The segmentation network (models/segmentation) on onnxruntime: a BGR frame in, per-pixel CamVid labels and
 the winning class's probability out, at the network's input size (240x320).
 
-The graph ends at 1/4 of its input (60x80 logits): the bilinear upsampling (OpenCV's half-pixel rule, the same as
+The graph ends at 1/2 of its input (120x160 logits): the bilinear upsampling (OpenCV's half-pixel rule, the same as
 the training's align_corners=False) and the softmax are done here, where they cost a fraction of what
 onnxruntime's full-size Resize and channel Softmax do."""
 
@@ -20,7 +20,7 @@ from wayfinder.domain.onnx import ModelError, one_line, open_session
 
 INPUT, OUTPUT = "rgb", "logits"
 INPUT_HW = (240, 320)
-OUTPUT_STRIDE = 4
+OUTPUT_STRIDE = 2
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class Segmenter:
         self._blob = np.empty((1, 3, *INPUT_HW), np.float32)
 
     def logits(self, bgr: np.ndarray) -> np.ndarray:
-        """11 x 60 x 80 logits of a frame of any size (resized to the input, so it should be 4:3)."""
+        """11 x 120 x 160 logits of a frame of any size (resized to the input, so it should be 4:3)."""
         check_frame(bgr)
         h, w = INPUT_HW
         small = bgr if bgr.shape[:2] == INPUT_HW else cv2.resize(bgr, (w, h), interpolation=cv2.INTER_AREA)
@@ -51,7 +51,7 @@ class Segmenter:
 
 def decode(logits: np.ndarray, size_hw: tuple[int, int]) -> Segmentation:
     """C x h x w logits to labels at size_hw (argmax of the bilinearly upsampled logits) and the winner's softmax
-    probability (computed at the network's own 1/4 resolution, then upsampled: its exp on every class and
+    probability (computed at the network's own 1/2 resolution, then upsampled: its exp on every class and
     full-size pixel would cost more than the network)."""
     size = (size_hw[1], size_hw[0])
     best = cv2.resize(logits[0], size, interpolation=cv2.INTER_LINEAR)
