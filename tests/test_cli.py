@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from mcap.writer import Writer
 
-from tests.helpers import SHARED_DATA, WAYFINDER, bus_env, needs_shared
+from tests.helpers import SHARED_DATA, TEST_DATA, WAYFINDER, bus_env, needs_shared
 from wayfinder import registry
 from wayfinder.mcap_log import McapLog
 from wayfinder.msgs import sensors_pb2
@@ -18,7 +18,7 @@ from wayfinder.settings import RuntimeSettings
 
 pytestmark = pytest.mark.process
 
-SMALL_OSM = Path(__file__).parent / "data" / "routing_small.osm"
+SMALL_OSM = TEST_DATA / "routing_small.osm"
 RECORDING = Path(__file__).parent / "replay" / "data" / "guidance_inputs.mcap"
 MONACO = SHARED_DATA / "osm" / "monaco.osm.pbf"
 PYROSM_TEST = SHARED_DATA / "osm" / "pyrosm_test.osm.pbf"

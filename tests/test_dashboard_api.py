@@ -21,7 +21,7 @@ from services.dashboard.app import Dashboard, create_app
 from services.dashboard.server import WebServer
 from services.dashboard.service import Settings, wire
 from services.routing.mapbuild import build_map
-from tests.helpers import WAYFINDER, Watch, bus_env, wait_until
+from tests.helpers import TEST_DATA, WAYFINDER, Watch, bus_env, wait_until
 from wayfinder import registry
 from wayfinder.msgs import audio_pb2, image_pb2, navigation_pb2
 from wayfinder.service import Service
@@ -29,7 +29,7 @@ from wayfinder.settings import REPO_ROOT, RuntimeSettings
 
 pytestmark = pytest.mark.process
 
-SMALL = Path(__file__).parent / "data" / "routing_small.osm"
+SMALL = TEST_DATA / "routing_small.osm"
 OPERATOR, VIEWER = "operator-secret", "viewer-secret"
 GET_PATHS = ("/api/me", "/api/map", "/api/places?q=rue", "/api/profiles", "/api/state", "/api/preview", "/api/events")
 

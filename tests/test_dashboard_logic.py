@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import gzip
 import json
-from pathlib import Path
 
 import pytest
 
@@ -14,12 +13,13 @@ from services.dashboard.commands import CommandError, parse
 from services.dashboard.map_view import MapView
 from services.dashboard.state import ANSWER_WITHIN_S, Cursor, LiveState
 from services.routing.mapbuild import build_map
+from tests.helpers import TEST_DATA
 from wayfinder.domain.walk_graph import load_graph
 from wayfinder.msgs import audio_pb2, navigation_pb2
 
 pytestmark = pytest.mark.unit
 
-SMALL = Path(__file__).parent / "data" / "routing_small.osm"
+SMALL = TEST_DATA / "routing_small.osm"
 ON_MAP = (43.73, 7.4210)  # Rue Grimaldi's south sidewalk in the small map
 OFF_MAP = (43.75, 7.45)
 

@@ -13,14 +13,14 @@ import psutil
 import pytest
 import zenoh
 
-from tests.helpers import LivelinessWatch, bound_s, known_router_port, needs_shared, start
+from tests.helpers import TEST_DATA, LivelinessWatch, bound_s, known_router_port, needs_shared, start
 from wayfinder import registry
 from wayfinder.bus import subscribe_raw, zenoh_config
 from wayfinder.msgs import health_pb2
 from wayfinder.settings import RuntimeSettings, SettingsError
 from wayfinder.tools import compose
 
-TWO = Path(__file__).parent / "data" / "compose-two.yml"
+TWO = TEST_DATA / "compose-two.yml"
 
 
 @pytest.mark.unit

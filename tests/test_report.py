@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from services.routing.mapbuild import build_map
-from tests.helpers import WAYFINDER, bus_env
+from tests.helpers import TEST_DATA, WAYFINDER, bus_env
 from wayfinder import registry
 from wayfinder.domain.geo import LocalFrame
 from wayfinder.mcap_log import McapLog, RecordingError
@@ -18,7 +18,7 @@ from wayfinder.msgs import audio_pb2, header_pb2, navigation_pb2, truth_pb2
 from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import report
 
-SMALL_OSM = Path(__file__).parent / "data" / "routing_small.osm"
+SMALL_OSM = TEST_DATA / "routing_small.osm"
 FRAME = LocalFrame(43.73, 7.42)  # the small map's origin: Rue Grimaldi along y = 0
 RIG = "recorded"
 

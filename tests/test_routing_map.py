@@ -16,12 +16,13 @@ from services.routing.profile import ProfileError, load_profile
 from services.routing.route_result import InstructionKind as K
 from services.routing.route_result import to_proto
 from services.routing.search import UNREACHABLE, Router
+from tests.helpers import TEST_DATA
 from wayfinder.domain.place_names import normalize
 from wayfinder.domain.walk_graph import MapError, load_graph, save_graph
 
 pytestmark = pytest.mark.unit
 
-SMALL = Path(__file__).parent / "data" / "routing_small.osm"
+SMALL = TEST_DATA / "routing_small.osm"
 LAT0, LON0 = 43.73, 7.42  # the map's origin; x east, y north in metres
 M_LAT = math.radians(1) * 6_371_008.8
 M_LON = M_LAT * math.cos(math.radians(LAT0))
