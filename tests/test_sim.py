@@ -323,6 +323,15 @@ def test_a_walker_that_steers_by_the_beacon_follows_it_off_the_kerb(straight):
     assert ev.report()["road_steps_outside_crossings"] == 3  # the fall, and two walked onto
 
 
+def test_the_pedestrian_share_counts_unmapped_paving_and_drop_offs_but_not_road_or_buildings():
+    ev = Evaluation(100.0, GRID_4X3)
+    for surface in ("sidewalk", "ground", "drop", "footway", "crossing", "road", "building", "sidewalk"):
+        ev.step(1.0, surface)
+    report = ev.report()
+    assert report["pedestrian_surface_share"] == 0.75
+    assert report["surface_shares"]["ground"] == report["surface_shares"]["drop"] == 0.125  # still shown apart
+
+
 @needs_shared("osm/helsinki.osm.pbf")
 def test_a_biased_stretch_moves_every_fix_to_the_side_of_the_walk():
     scenario = scenarios.load("helsinki_gnss_bias")

@@ -14,7 +14,7 @@ from services.sim import localization_score, segmentation_score
 from services.sim.chatter import Chatter, chatter_line, is_kerb_cue
 from services.sim.frontal import FrameTruth, FrontalScore, spells
 from services.sim.movers import MotFrame, Movers, mot_score
-from services.sim.world import PEDESTRIAN_SURFACES
+from services.sim.world import PEDESTRIAN_REALM
 from wayfinder.domain.polar_grid import Layout
 from wayfinder.msgs import audio_pb2, perception_pb2, truth_pb2
 
@@ -257,7 +257,7 @@ class Evaluation:
     # -- output -----------------------------------------------------------------------------------
     def report(self) -> dict:
         minutes = max(self.time_s / 60, 1e-9)
-        on_foot = sum(v for k, v in self.surface_s.items() if k in PEDESTRIAN_SURFACES)
+        on_foot = sum(v for k, v in self.surface_s.items() if k in PEDESTRIAN_REALM)
         lat = np.array(self.latency_ms)
         return {
             "arrived": self.arrived,

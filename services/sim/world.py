@@ -322,6 +322,11 @@ class World:
 
 
 PEDESTRIAN_SURFACES = {"sidewalk", "crossing", "footway"}
+# Where a pedestrian belongs, for the share of time on pedestrian surfaces: the mapped ones, "ground" (paving at the
+# sidewalk's level outside the mapped polygons: a forecourt, the sidewalk's width to a facade; the scene lays it as
+# pavement, so neither a camera nor the map tells it from sidewalk) and "drop" (a scenario's drop-off, placed on the
+# walk: a step down in the sidewalk). The walker itself keeps to the mapped ones where it can.
+PEDESTRIAN_REALM = PEDESTRIAN_SURFACES | {"ground", "drop"}
 
 
 def _walk_graph(ways: list[Way], node_xy: dict[int, tuple[float, float]]) -> nx.Graph:
