@@ -14,7 +14,7 @@ import json
 import time
 
 from bench.common import RESULTS_DIR, write_results
-from bench.tracking_sim import CROSSING_PHRASE
+from bench.tracking_sim import crossing_phrase
 from services.localization.localizer import Localizer
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
@@ -28,7 +28,8 @@ def run(name: str, seed: int) -> dict:
     scenario = scenarios.for_seed(scenarios.load(name), seed)
     sim = Simulation(scenario, NO_FRAMES)
     if any(v.cross for v in scenario.via):
-        sim.walker.hear(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=CROSSING_PHRASE), 0.0, sim.world)
+        phrase = crossing_phrase(scenario)
+        sim.walker.hear(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=phrase), 0.0, sim.world)
     localizer = Localizer(1.75)
     next_heading = next_pose = 0
     started = time.perf_counter()

@@ -11,6 +11,7 @@ bench/results/tracking_sim.json.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import time
 
@@ -19,11 +20,13 @@ import numpy as np
 from bench.common import percentiles_ms, write_results
 from services.depth.pipeline import DepthConfig, Pipeline
 from services.detection.pipeline import Config, Perception
+from services.guidance.crossing import crossing_announcement
+from services.routing.planner import Planner
 from services.sim import scenario as scenarios
 from services.sim.simulation import RigConfig, Simulation
 from wayfinder.msgs import audio_pb2, navigation_pb2, sensors_pb2
+from wayfinder.tools.evaluate import graph_for
 
-CROSSING_PHRASE = "Crossing ahead: stop at the kerb, then look left and right"
 BEFORE_KERB_M = 12.0  # the walk starts this far before the crossing
 TRACK_MATCH_M = 1.5
 TRACK_MATCH_SHARE = 0.15  # farther off, a track within this share of the mover's range is it (a far mover's
@@ -36,14 +39,33 @@ def crossing_along_m(sim: Simulation) -> float:
     return next(a for a in np.arange(0.0, walk.length_m, 0.1) if sim.world.surface(*walk.point(a)) == "crossing")
 
 
+def crossing_phrase(scenario: scenarios.Scenario) -> str:
+    """What guidance says of the scenario's first crossing: the route's, so a one-way road's side comes first."""
+    planner = Planner(graph_for(scenario.map_path))
+    points = [scenario.start, *scenario.via, scenario.destination]
+    for a, b in itertools.pairwise(points):
+        route = planner.answer(
+            navigation_pb2.RouteRequest(
+                origin=navigation_pb2.LatLon(latitude_deg=a.lat, longitude_deg=a.lon),
+                destination=navigation_pb2.LatLon(latitude_deg=b.lat, longitude_deg=b.lon),
+            )
+        )
+        for ins in route.instructions:
+            if ins.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING:
+                return crossing_announcement("Crossing ahead", ins.traffic_from)
+    return crossing_announcement("Crossing ahead", "")
+
+
 def crossing_drill(name: str, seed: int, before_kerb_m: float = BEFORE_KERB_M) -> Simulation:
-    """The scenario with its walker `before_kerb_m` before the crossing and told of it: it stops at the kerb,
-    scans left and right and waits."""
-    sim = Simulation(scenarios.for_seed(scenarios.load(name), seed), RigConfig())
+    """The scenario with its walker `before_kerb_m` before the crossing and told of it as guidance tells it: it
+    stops at the kerb, scans both ways (a one-way road's traffic side first) and waits."""
+    scenario = scenarios.load(name)
+    phrase = crossing_phrase(scenario)
+    sim = Simulation(scenarios.for_seed(scenario, seed), RigConfig())
     w = sim.walker
     w.x_m, w.y_m = sim.world.walk.point(max(0.0, crossing_along_m(sim) - before_kerb_m))
     w._safe_xy = (w.x_m, w.y_m)
-    w.hear(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=CROSSING_PHRASE), 0.0, sim.world)
+    w.hear(audio_pb2.Cue(kind=audio_pb2.CUE_KIND_SPEECH, text=phrase), 0.0, sim.world)
     return sim
 
 

@@ -35,8 +35,9 @@ fi
 [ -x .venv/bin/python ] || "$python" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -c constraints.txt -e ".${extras:+[$extras]}"
-# The demo's map: the walking graph of Monaco, whose extract is in the repository (other maps: `wayfinder map build`).
-if [ ! -f maps/monaco.graph.npz ]; then
+# The demo's map: the walking graph of Monaco, whose extract is in the repository (other maps: `wayfinder map build`);
+# built again when missing or of an older format.
+if ! .venv/bin/python -c "from wayfinder.domain.walk_graph import load_graph; load_graph('maps/monaco.graph.npz')" 2>/dev/null; then
   .venv/bin/wayfinder map build maps/monaco.osm.pbf
 fi
 echo "wayfinder installed in .venv (Python $version${extras:+, extras $extras})"

@@ -123,6 +123,23 @@ def kerb(t_ns: int, scan_deg: float = 70.0) -> navigation_pb2.GuidanceState:
     )
 
 
+def test_a_one_way_road_is_announced_with_its_traffic_side_to_look_at_first():
+    for side, other in (("right", "left"), ("left", "right")):
+        one_way = navigation_pb2.Instruction()
+        one_way.CopyFrom(CROSSING)
+        one_way.traffic_from = side
+
+        def at_kerb(t_ns: int, crossing: navigation_pb2.Instruction = one_way) -> navigation_pb2.GuidanceState:
+            s = kerb(t_ns)
+            s.next_instruction.CopyFrom(crossing)
+            return s
+
+        texts = [text for _, text in spoken(walk(3.0, Guidance(), lambda t: [], route=at_kerb))]
+        assert f"zebra crossing, one-way traffic from the {side}: stop at the kerb, then look {side} and {other}" in (
+            texts
+        )
+
+
 def test_no_vehicle_seen_is_never_said_to_a_user_who_does_not_look_both_ways():
     for scan_deg in (0.0, 30.0):
         said = spoken(walk(20.0, Guidance(), lambda t, d=scan_deg: [], route=lambda t, d=scan_deg: kerb(t, d)))

@@ -19,6 +19,7 @@ from services.routing.search import UNREACHABLE, Router
 from tests.helpers import TEST_DATA
 from wayfinder.domain.place_names import normalize
 from wayfinder.domain.walk_graph import MapError, load_graph, save_graph
+from wayfinder.msgs import navigation_pb2
 
 pytestmark = pytest.mark.unit
 
@@ -161,6 +162,49 @@ def test_signal_with_sound_is_worth_a_detour_to_the_cautious(router, profile, so
     crossings = [i for i in result.instructions if i.kind == K.CROSSING]
     assert len(crossings) == 1 and crossings[0].signal_sound is sound
     assert result.length_m == pytest.approx(length_m, abs=0.1)
+
+
+def _small_with_road_tags(tmp_path: Path, tags: dict[str, str]) -> Router:
+    """The small map with Rue Grimaldi (way 100, drawn west to east) tagged `tags`."""
+    text = SMALL.read_text()
+    at_road = text.index('<tag k="highway" v="residential"/>', text.index('<way id="100"'))
+    extra = "".join(f'<tag k="{k}" v="{v}"/>' for k, v in tags.items())
+    osm = tmp_path / "small.osm"
+    osm.write_text(text[:at_road] + extra + text[at_road:])
+    return Router(load_graph(build_map(osm, tmp_path / "small.graph.npz").out))
+
+
+@pytest.mark.parametrize(
+    ("tags", "heading_deg", "northbound", "southbound"),
+    [
+        ({"oneway": "yes"}, 90.0, "left", "right"),
+        ({"oneway": "-1"}, 270.0, "right", "left"),
+        ({}, None, "", ""),  # two-way
+        ({"oneway": "yes", "oneway:bicycle": "no"}, None, "", ""),  # cyclists ride against it: from either side
+    ],
+)
+def test_a_crossing_of_a_one_way_road_says_which_side_its_traffic_comes_from(
+    tmp_path, tags, heading_deg, northbound, southbound
+):
+    router = _small_with_road_tags(tmp_path, tags)
+    crossed = router.graph.edge[edges_of_way(router, 103)]["crossed_traffic_deg"]
+    if heading_deg is None:
+        assert np.isnan(crossed).all()
+    else:
+        assert crossed == pytest.approx(heading_deg, abs=0.5)
+    for start, end, side in ((at(85, -12), at(85, 12), northbound), (at(85, 12), at(85, -12), southbound)):
+        crossings = [i for i in router.route(start, end).instructions if i.kind == K.CROSSING]
+        assert [i.traffic_from for i in crossings] == [side]
+        proto = to_proto(router.route(start, end)).instructions
+        assert [i.traffic_from for i in proto if i.kind == navigation_pb2.INSTRUCTION_KIND_CROSSING] == [side]
+
+
+def test_oneway_tags_read_as_a_pedestrian_needs_them():
+    assert osm_tags.oneway({"oneway": "yes"}) == osm_tags.oneway({"junction": "roundabout"}) == 1
+    assert osm_tags.oneway({"oneway": "-1"}) == -1
+    assert osm_tags.oneway({"junction": "roundabout", "oneway": "no"}) == 0
+    assert osm_tags.oneway({"oneway": "yes", "cycleway": "opposite_lane"}) == 0
+    assert osm_tags.oneway({"oneway": "yes", "oneway:bus": "no"}) == 0
 
 
 def test_route_along_one_edge_and_to_proto(router):

@@ -118,6 +118,18 @@ def test_told_of_the_crossing_it_stops_at_the_kerb_scans_and_waits_while_a_car_i
 
 
 @needs_shared("osm/monaco.osm.pbf")
+def test_told_of_one_way_traffic_from_the_right_it_looks_right_first(crossing_world):
+    for phrase, first_side in (
+        ("zebra crossing, one-way traffic from the right: stop at the kerb, then look right and left", 1.0),
+        (CROSSING_PHRASE, -1.0),
+    ):
+        samples = walk_through(crossing_world, {1.0: speech(phrase)}, seconds=40.0)
+        stop = first(samples, lambda s: s.drill == "scan")
+        looked = first(samples, lambda s, t0=stop.t_s: s.t_s > t0 and abs(s.head_yaw_deg) >= 69.0)
+        assert looked.head_yaw_deg * first_side > 0, phrase
+
+
+@needs_shared("osm/monaco.osm.pbf")
 def test_with_no_vehicle_announced_it_crosses_15_s_after_its_scan(crossing_world):
     # An all-clear heard before the scan does not count.
     cues = {0.5: speech("no vehicle seen"), 1.0: speech(CROSSING_PHRASE)}

@@ -1,4 +1,5 @@
-"""A crossing the route knows (issue 15 item 7): announced with "stop at the kerb, then look left and right"; at its
+"""A crossing the route knows (issue 15 item 7): announced with "stop at the kerb, then look left and right" (of a
+one-way road "one-way traffic from the right: ..., then look right and left", its traffic's side first); at its
 kerb, "no vehicle seen" once the user has stood there for `crossing_scan_s` with nothing approaching, looking both
 ways along the road meanwhile: what the system saw, never that it is safe. The looks are the head's turns, while
 standing, from the direction across the road (the route's, from the crossing's waypoint to the next). The kerb ahead
@@ -38,6 +39,18 @@ class CrossingScan:
     vehicle_ns: int = 0
     cleared: bool = False  # "no vehicle seen" said, and no vehicle approaching since
     kerb_said: bool = False  # a kerb or drop ahead was said while standing here
+
+
+def crossing_announcement(crossing: str, traffic_from: str) -> str:
+    """The crossing (its kind, signals, tactile paving) and what to do at its kerb. Of a one-way road, look first
+    where its traffic comes from (a car from the right, looked for left first, was seen 1 s before it passed: issue
+    15), and still both ways (a cyclist against the flow, a map out of date)."""
+    if traffic_from not in ("left", "right"):
+        return f"{crossing}: {CROSSING_ADVICE}"
+    other = "right" if traffic_from == "left" else "left"
+    return (
+        f"{crossing}, one-way traffic from the {traffic_from}: stop at the kerb, then look {traffic_from} and {other}"
+    )
 
 
 def is_traffic(h: Hazard) -> bool:

@@ -14,7 +14,7 @@ from typing import Any
 from services.guidance import commands
 from services.guidance.beep_table import BEEP_TABLES
 from services.guidance.commands import Category, Controls, Profile
-from services.guidance.crossing import CROSSING_ADVICE, STANDING_MPS, CrossingDrill, kerb_traffic
+from services.guidance.crossing import STANDING_MPS, CrossingDrill, crossing_announcement, kerb_traffic
 from services.guidance.degraded import DEFAULT_INPUTS, InputHealth, InputSpec, Notice
 from services.guidance.fusion import NS, Hazard, Tracker, fuse
 from services.guidance.priority import BeepTarget, beep_targets, speech_order
@@ -324,7 +324,7 @@ class Guidance:
         if self._crossing.announce_due(s, self._across_deg(s)):
             out.append(
                 navigation(
-                    f"{crossing_text(s.next_instruction)}: {CROSSING_ADVICE}",
+                    crossing_announcement(crossing_text(s.next_instruction), s.next_instruction.traffic_from),
                     f"crossing at waypoint {s.next_instruction.waypoint_index}, {s.distance_to_instruction_m:.0f} m",
                     "crossing",
                     now_ns,

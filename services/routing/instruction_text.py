@@ -4,15 +4,18 @@ accessible signals, and a way's name or, unnamed, what it is ("the sidewalk", "t
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
 
 from services.routing import osm_tags as t
 from services.routing.route_result import Instruction, InstructionKind, Leg
+from wayfinder.domain.geo import wrap_deg
 from wayfinder.domain.walk_graph import WalkGraph
 
 BEAR_MAX_DEG = 55.0  # below: bear, above: turn
+ALONG_TRAFFIC_DEG = 30.0  # a crossing within this of the traffic's line says nothing of its side
 COMPASS = ("north", "north-east", "east", "south-east", "south", "south-west", "west", "north-west")
 CROSSING_WORDS = {
     "traffic_signals": "traffic lights",
@@ -56,7 +59,18 @@ def crossing_text(ins: Instruction, stages: int, no_sound: bool) -> str:
     return f"{lead} {ins.street_name or 'the road'} at {kind}{signal}{tactile}{f', in {stages} stages' * (stages > 1)}"
 
 
-def crossing(graph: WalkGraph, index: int, angle: float, attrs: np.void) -> Instruction:
+def traffic_side(traffic_deg: float, across_deg: float | None) -> str:
+    """The side one-way traffic heading `traffic_deg` comes from for someone crossing on `across_deg`: "left",
+    "right", or "" where either is unknown or the two run within ALONG_TRAFFIC_DEG of parallel."""
+    if across_deg is None or math.isnan(traffic_deg):
+        return ""
+    source = wrap_deg(traffic_deg + 180.0 - across_deg)  # where it comes from, from the way the user faces
+    if abs(source) < ALONG_TRAFFIC_DEG or abs(source) > 180.0 - ALONG_TRAFFIC_DEG:
+        return ""
+    return "left" if source < 0 else "right"
+
+
+def crossing(graph: WalkGraph, index: int, angle: float, attrs: np.void, across_deg: float | None) -> Instruction:
     kind = graph.text(attrs["crossing_type"])
     if not kind and attrs["crossing"] == t.CROSSINGS.index("signals"):
         kind = "traffic_signals"
@@ -70,6 +84,7 @@ def crossing(graph: WalkGraph, index: int, angle: float, attrs: np.void) -> Inst
         bool(attrs["vibration"] == 1),
         bool(attrs["tactile"] == 1),
         graph.text(attrs["crossed_name"]),
+        traffic_side(float(attrs["crossed_traffic_deg"]), across_deg),
     )
     return replace(ins, text=crossing_text(ins, 1, kind == "traffic_signals" and attrs["sound"] == 0))
 

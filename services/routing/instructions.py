@@ -129,6 +129,7 @@ def _merge_stages(out: list[Instruction], dist: np.ndarray) -> list[Instruction]
                 signal_sound=prev.signal_sound and ins.signal_sound,
                 signal_vibration=prev.signal_vibration and ins.signal_vibration,
                 tactile_paving=prev.tactile_paving and ins.tactile_paving,
+                traffic_from=prev.traffic_from if prev.traffic_from == ins.traffic_from else "",
             )
             merged[-1] = replace(both, text=say.crossing_text(both, stages, False))
             continue
@@ -251,7 +252,8 @@ def _meetings(graph: WalkGraph, route: _Route, legs: list[Leg], turns: dict[int,
         angle = 0.0 if at_start else _take_turn(route, turns, turn_at, index)
         if crossing:
             angle = _turn_to_cross(out, route, index, angle)
-            out.append(say.crossing(graph, index, angle, edge[b] if b_cross else vertex_attrs[vertex]))
+            across = route.heading(route.dist[index], route.dist[index] + WINDOW_M)
+            out.append(say.crossing(graph, index, angle, edge[b] if b_cross else vertex_attrs[vertex], across))
             if route.dist[index] - crossing_end_m > STAGE_GAP_M:
                 crossing_from = index
             crossing_end_m = route.dist[index]

@@ -7,6 +7,7 @@ edges are undirected."""
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,11 +17,13 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from services.routing import osm_tags as t
-from services.routing.osm_reader import RawMap, WalkPiece, read_osm
+from services.routing.osm_reader import RawMap, Road, WalkPiece, read_osm
 from services.routing.sidewalks import add_sidewalks, carriageway_m
+from wayfinder.domain.geo import LocalFrame, heading_of, wrap_deg
 from wayfinder.domain.walk_graph import MapError, WalkGraph, csr_arcs, haversine_m, records, save_graph
 from wayfinder.progress import Progress
 
+ONE_WAY_AGREE_DEG = 45.0
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
 OSM_SUFFIXES = (".osm.pbf", ".osm.gz", ".osm.bz2", ".pbf", ".osm")  # the extract names osmium reads, longest first
 EDGE_DTYPES = {
@@ -43,6 +46,7 @@ EDGE_DTYPES = {
     "step_count": np.float32,
     "crossed_lanes": np.float32,
     "crossed_maxspeed_kmh": np.float32,
+    "crossed_traffic_deg": np.float32,  # a one-way road's traffic heading over the crossing, NaN both ways / unknown
     "crossing_share": np.float32,
     "way_id": np.int64,
     **{k: np.int32 for k in ("crossing_type", "crossed_name", *t.EDGE_TEXT_TAGS)},
@@ -56,6 +60,7 @@ VERTEX_DEFAULTS = {
     "tactile": (np.int8, -1),
     "kerb": (np.int32, 0),
     "crossed_name": (np.int32, 0),
+    "crossed_traffic_deg": (np.float32, np.nan),
 }
 
 __all__ = ["MapBuildReport", "MapError", "build_map", "default_output"]
@@ -140,18 +145,42 @@ def _way_attrs(piece: WalkPiece, raw: RawMap, crossed: dict, strings: _Strings) 
         "crossed_lanes": max((h[0] for h in hits), default=np.nan),
         "crossed_maxspeed_kmh": max((h[1] for h in hits), default=np.nan),
         "crossed_name": strings(next((h[2] for h in hits if h[2]), "")),
+        "crossed_traffic_deg": one_way_heading_deg([h[3] for h in hits]),
         "way_id": piece.way_id,
     }
 
 
-def _crossed_roads(raw: RawMap, node_ids: np.ndarray) -> dict[int, tuple[float, float, str]]:
-    """Per node: the most lanes and the highest speed of the roads through it, and a road name."""
+def _crossed_roads(raw: RawMap, node_ids: np.ndarray) -> dict[int, tuple[float, float, str, float]]:
+    """Per node: the most lanes and the highest speed of the roads through it, a road name, and the compass heading
+    of their traffic where all of it goes one way (NaN: both ways, or not known)."""
     crossed: dict[int, tuple[float, float, str]] = {}
+    traffic: dict[int, list[float]] = {}
     for road in raw.roads:
-        for ref in road.refs[_member(node_ids, road.refs)]:
-            lanes, speed, name = crossed.get(int(ref), (np.nan, np.nan, ""))
-            crossed[int(ref)] = (np.fmax(lanes, road.lanes), np.fmax(speed, road.maxspeed_kmh), name or road.name)
-    return crossed
+        for i in np.flatnonzero(_member(node_ids, road.refs)):
+            ref = int(road.refs[i])
+            lanes, speed, name = crossed.get(ref, (np.nan, np.nan, ""))
+            crossed[ref] = (np.fmax(lanes, road.lanes), np.fmax(speed, road.maxspeed_kmh), name or road.name)
+            traffic.setdefault(ref, []).append(_traffic_heading_deg(road, int(i)))
+    return {ref: (*attrs, one_way_heading_deg(traffic[ref])) for ref, attrs in crossed.items()}
+
+
+def _traffic_heading_deg(road: Road, i: int) -> float:
+    """The compass heading of a one-way road's traffic at its node i (from the nodes either side), else NaN."""
+    if road.oneway == 0 or len(road.lat) != len(road.refs):
+        return np.nan
+    a, b = max(i - 1, 0), min(i + 1, len(road.refs) - 1)
+    dx, dy = LocalFrame(float(road.lat[a]), float(road.lon[a])).to_xy(float(road.lat[b]), float(road.lon[b]))
+    if not math.hypot(dx, dy) > 0:  # NaN where a neighbour lies outside the extract
+        return np.nan
+    return (heading_of(dx, dy) + (180.0 if road.oneway < 0 else 0.0)) % 360.0
+
+
+def one_way_heading_deg(headings: list[float]) -> float:
+    """The heading of all the traffic through a place, when it all goes about one way (within ONE_WAY_AGREE_DEG):
+    a two-way road, or one-way roads going different ways (a dual carriageway's two halves), give NaN."""
+    if not headings or any(math.isnan(h) for h in headings):
+        return np.nan
+    return headings[0] if all(abs(wrap_deg(h - headings[0])) <= ONE_WAY_AGREE_DEG for h in headings) else np.nan
 
 
 def _member(sorted_ids: np.ndarray, ids: np.ndarray) -> np.ndarray:
@@ -249,7 +278,8 @@ def _assemble(
         if i < len(vertex_ids) and vertex_ids[i] == ref and t.is_crossing_node(tags):
             for key, value in _crossing_attrs(tags, True, strings).items():
                 vertex[key][i] = value
-            vertex["crossed_name"][i] = strings(crossed.get(ref, (np.nan, np.nan, ""))[2])
+            _, _, name, traffic_deg = crossed.get(ref, (np.nan, np.nan, "", np.nan))
+            vertex["crossed_name"][i], vertex["crossed_traffic_deg"][i] = strings(name), traffic_deg
     sizes = np.array([len(g) for g in edges["lat"]])
     frame = ((float(lat.min()) + float(lat.max())) / 2, (float(lon.min()) + float(lon.max())) / 2)
     places = records(

@@ -71,6 +71,9 @@ class Road:
     lanes: float
     maxspeed_kmh: float
     name: str
+    oneway: int = 0  # 1: traffic only in the way's direction, -1: only against it, 0: both ways
+    lat: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lon: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass
@@ -167,9 +170,8 @@ def _read_way(raw: RawMap, way: osmium.osm.Way, keep_primary: bool) -> None:
     refs, lat, lon = _way_coords(way)
     name = tags.get("name", "")
     if highway in osm_tags.ROAD_HIGHWAYS:
-        raw.roads.append(
-            Road(refs, osm_tags.number(tags.get("lanes")), osm_tags.maxspeed_kmh(tags.get("maxspeed")), name)
-        )
+        lanes, speed = osm_tags.number(tags.get("lanes")), osm_tags.maxspeed_kmh(tags.get("maxspeed"))
+        raw.roads.append(Road(refs, lanes, speed, name, osm_tags.oneway(tags), lat, lon))
     if name and highway not in osm_tags.NEVER_HIGHWAYS:
         ok = ~np.isnan(lat)
         raw.places.extend((name, "street", float(a), float(b)) for a, b in zip(lat[ok], lon[ok], strict=True))

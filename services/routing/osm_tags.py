@@ -154,6 +154,20 @@ def number(value: str | None) -> float:
     return float(match.group()) if match else math.nan
 
 
+def oneway(tags: Mapping[str, str]) -> int:
+    """1 when all of a road's traffic goes the way's direction, -1 against it, 0 both ways or unknown. A oneway
+    street that cyclists or buses may ride against (`oneway:bicycle=no`, a contraflow lane) is two-way to a
+    pedestrian crossing it: something may come from either side."""
+    value = tags.get("oneway", "")
+    direction = {"yes": 1, "true": 1, "1": 1, "-1": -1, "reverse": -1}.get(value, 0)
+    if not value and tags.get("junction") in ("roundabout", "circular"):
+        direction = 1
+    contraflow = any(tags.get(f"oneway:{mode}") == "no" for mode in ("bicycle", "psv", "bus")) or any(
+        tags.get(key, "").startswith("opposite") for key in ("cycleway", "cycleway:left", "cycleway:right", "busway")
+    )
+    return 0 if contraflow else direction
+
+
 def maxspeed_kmh(value: str | None) -> float:
     if not value:
         return math.nan

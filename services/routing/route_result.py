@@ -45,6 +45,7 @@ class Instruction:
     signal_vibration: bool = False
     tactile_paving: bool = False
     street_name: str = ""
+    traffic_from: str = ""  # crossings of a one-way road: "left" or "right" as the user faces across
 
 
 @dataclass(frozen=True)
@@ -102,5 +103,6 @@ def to_proto(result: RouteResult, route_id: int = 0) -> navigation_pb2.Route:
             signal_vibration=i.signal_vibration,
             tactile_paving=i.tactile_paving,
             street_name=i.street_name,
+            traffic_from=i.traffic_from,
         )
     return msg

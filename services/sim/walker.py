@@ -59,9 +59,13 @@ VEHICLE_WORDS = ("vehicle", "car", "bicycle", "bike", "bus")
 DROP_WORDS = ("drop", "kerb", "step", "hole")
 # At a crossing (guidance's phrases, matched by key words in what is said): stop at the kerb, scan, wait while a
 # vehicle is announced approaching, cross on the all-clear, or when no vehicle was announced for CROSS_QUIET_S.
-CROSSING_KEY, CLEAR_KEY, WAIT_KEYS = "look left and right", "no vehicle seen", ("approaching", "wait")
+# "look left and right", or "look right and left" (a one-way road's traffic from the right): the side named first is
+# scanned first.
+CROSSING_KEY = re.compile(r"\blook (left|right) and (?:left|right)\b")
+CLEAR_KEY, WAIT_KEYS = "no vehicle seen", ("approaching", "wait")
 # Left, right, left again (the near lane's side, as cane users are taught), a second at each: the camera needs
-# that long to tell a car's motion. Waiting, the walker scans again and again; crossing, it looks ahead.
+# that long to tell a car's motion. Told to look right first, the same mirrored. Waiting, the walker scans again and
+# again; crossing, it looks ahead.
 SCAN_DEG_S: tuple[tuple[float, float], ...] = ((-70.0, 1.0), (70.0, 1.0), (-70.0, 1.0), (0.0, 0.0))
 SCAN_RATE_DPS = 60.0
 CROSS_QUIET_S = 15.0
@@ -120,6 +124,7 @@ class Walker:
     _scan_left: list[tuple[float, float]] = field(default_factory=list)  # (yaw, dwell) still to look at
     _dwell_until_s: float | None = None
     _scan_from_s: float = math.inf
+    _scan_side: float = 1.0  # 1: SCAN_DEG_S as it is (left first), -1: mirrored (right first)
     _scan_done_s: float = math.inf
     _vehicle_heard_s: float = -math.inf
     _clear_heard_s: float = -math.inf
@@ -135,9 +140,10 @@ class Walker:
                 self._beacon_bearing_deg, self._beacon_at_s = (self.heading_deg + cue.azimuth_deg) % 360, t_s
             return
         said, words = cue.text.lower(), f"{cue.text} {cue.reason}".lower()
-        if CROSSING_KEY in said:  # before the kerb and drop words: "stop at the kerb" is no drop-off warning
+        if told := CROSSING_KEY.search(said):  # before the kerb and drop words: "stop at the kerb" is no drop-off
             if self.crossing in ("", "kerb") and world.surface(self.x_m, self.y_m) not in ROAD_LEVEL:
                 self.crossing, self._crossing_told_m = "kerb", self.distance_m  # told again: looks on from here
+                self._scan_side = -1.0 if told.group(1) == "right" else 1.0
             return
         if CLEAR_KEY in said:  # before the vehicle words: "no vehicle seen" is no vehicle warning
             self._clear_heard_s = t_s
@@ -206,7 +212,7 @@ class Walker:
             elif self.distance_m - self._crossing_told_m > KERB_SEARCH_M:
                 self.crossing = ""
             elif self._kerb_ahead(world):
-                self.crossing, self._scan_left, self._scan_from_s = "scan", list(SCAN_DEG_S), t_s
+                self.crossing, self._scan_left, self._scan_from_s = "scan", self._scan_plan(), t_s
                 self._dwell_until_s = None
         elif self.crossing == "scan" and not self._scan_left:
             self.crossing, self._scan_done_s = "wait", t_s
@@ -221,7 +227,7 @@ class Walker:
             elif self._stepped_down:
                 self.crossing = ""  # up on the other side
         if self.crossing == "wait" and not self._scan_left:
-            self._scan_left = list(SCAN_DEG_S)
+            self._scan_left = self._scan_plan()
         scanning = self.crossing in ("scan", "wait") and self._scan_left
         target = self._scan_left[0][0] if scanning else 0.0
         turn = max(-SCAN_RATE_DPS * dt_s, min(SCAN_RATE_DPS * dt_s, target - self.head_yaw_deg))
@@ -233,6 +239,9 @@ class Walker:
             if t_s >= self._dwell_until_s:
                 self._scan_left.pop(0)
                 self._dwell_until_s = None
+
+    def _scan_plan(self) -> list[tuple[float, float]]:
+        return [(yaw * self._scan_side, dwell) for yaw, dwell in SCAN_DEG_S]
 
     def _kerb_ahead(self, world: World) -> bool:
         """The cane tip, KERB_PROBE_M ahead, finds the step down onto the crossing."""

@@ -16,7 +16,8 @@ from numpy.typing import ArrayLike
 
 from wayfinder.domain.geo import EARTH_RADIUS_M, LocalFrame
 
-FORMAT_VERSION = 3  # 2: roads mapped as a centre line are walked along either side (routing/sidewalks.py); 3: tunnels
+FORMAT_VERSION = 4  # 2: roads mapped as a centre line are walked along either side (routing/sidewalks.py); 3: tunnels
+# 4: crossings know a one-way road's traffic heading (crossed_traffic_deg)
 ARRAYS = (
     "v_lat",
     "v_lon",

@@ -88,7 +88,7 @@ class Waypoint(_message.Message):
     def __init__(self, position: _Optional[_Union[LatLon, _Mapping]] = ..., node_id: _Optional[int] = ..., distance_m: _Optional[float] = ...) -> None: ...
 
 class Instruction(_message.Message):
-    __slots__ = ("kind", "waypoint_index", "text", "turn_deg", "crossing_type", "signal_sound", "signal_vibration", "tactile_paving", "street_name")
+    __slots__ = ("kind", "waypoint_index", "text", "turn_deg", "crossing_type", "signal_sound", "signal_vibration", "tactile_paving", "street_name", "traffic_from")
     KIND_FIELD_NUMBER: _ClassVar[int]
     WAYPOINT_INDEX_FIELD_NUMBER: _ClassVar[int]
     TEXT_FIELD_NUMBER: _ClassVar[int]
@@ -98,6 +98,7 @@ class Instruction(_message.Message):
     SIGNAL_VIBRATION_FIELD_NUMBER: _ClassVar[int]
     TACTILE_PAVING_FIELD_NUMBER: _ClassVar[int]
     STREET_NAME_FIELD_NUMBER: _ClassVar[int]
+    TRAFFIC_FROM_FIELD_NUMBER: _ClassVar[int]
     kind: InstructionKind
     waypoint_index: int
     text: str
@@ -107,7 +108,8 @@ class Instruction(_message.Message):
     signal_vibration: bool
     tactile_paving: bool
     street_name: str
-    def __init__(self, kind: _Optional[_Union[InstructionKind, str]] = ..., waypoint_index: _Optional[int] = ..., text: _Optional[str] = ..., turn_deg: _Optional[float] = ..., crossing_type: _Optional[str] = ..., signal_sound: _Optional[bool] = ..., signal_vibration: _Optional[bool] = ..., tactile_paving: _Optional[bool] = ..., street_name: _Optional[str] = ...) -> None: ...
+    traffic_from: str
+    def __init__(self, kind: _Optional[_Union[InstructionKind, str]] = ..., waypoint_index: _Optional[int] = ..., text: _Optional[str] = ..., turn_deg: _Optional[float] = ..., crossing_type: _Optional[str] = ..., signal_sound: _Optional[bool] = ..., signal_vibration: _Optional[bool] = ..., tactile_paving: _Optional[bool] = ..., street_name: _Optional[str] = ..., traffic_from: _Optional[str] = ...) -> None: ...
 
 class Route(_message.Message):
     __slots__ = ("header", "found", "error", "waypoints", "instructions", "length_m", "shortest_length_m", "cost", "route_id", "profile")

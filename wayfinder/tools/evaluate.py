@@ -190,7 +190,7 @@ def run_scenario(
         "WAYFINDER_DETECT_OBJECTS": os.environ.get("WAYFINDER_DETECT_OBJECTS", "false"),
     }
     variables.update(
-        WAYFINDER_MAP=str(_graph_for(scenario.map_path)),
+        WAYFINDER_MAP=str(graph_for(scenario.map_path)),
         WAYFINDER_DESTINATION="{},{}".format(*_walk_end(scenario)),
     )
     if dashboard is not None:
@@ -298,7 +298,7 @@ def _walk_end(scenario: scenarios.Scenario) -> tuple[float, float]:
     return world.frame.to_latlon(x, y)
 
 
-def _graph_for(pbf: Path) -> Path:
+def graph_for(pbf: Path) -> Path:
     """The routing graph of the scenario's map, built on first use and again when older than the map or the
     graph format."""
     graph = default_output(pbf)
@@ -402,7 +402,7 @@ def demo(name: str, speed: float, emit: Callable[[str], None] = print) -> int:
         )
         picture = newest.with_suffix(".html")
         try:
-            walk_report.write(newest, picture, _graph_for(scenarios.load(scenarios.resolve(name)).map_path))
+            walk_report.write(newest, picture, graph_for(scenarios.load(scenarios.resolve(name)).map_path))
             locked(f"picture of the walk: {picture}")
         except RecordingError as exc:
             locked(f"no picture of the walk: {exc}")
