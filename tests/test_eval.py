@@ -161,7 +161,7 @@ def fake_walks(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, names: list[str]
         return [dataclasses.replace(s, command=fake) if s.name == "sim" else s for s in chosen]
 
     monkeypatch.setattr(evaluate, "_specs", specs)
-    monkeypatch.setattr(evaluate, "_graph_for", lambda pbf: pbf)  # the stand-in routes nothing
+    monkeypatch.setattr(evaluate, "graph_for", lambda pbf: pbf)  # the stand-in routes nothing
     monkeypatch.setattr(evaluate, "STALLED_S", 2.0)
     paths = []
     for name in names:
