@@ -145,7 +145,7 @@ def _way_attrs(piece: WalkPiece, raw: RawMap, crossed: dict, strings: _Strings) 
         "crossed_lanes": max((h[0] for h in hits), default=np.nan),
         "crossed_maxspeed_kmh": max((h[1] for h in hits), default=np.nan),
         "crossed_name": strings(next((h[2] for h in hits if h[2]), "")),
-        "crossed_traffic_deg": one_way_heading_deg([h[3] for h in hits]),
+        "crossed_traffic_deg": _one_way_heading_deg([h[3] for h in hits]),
         "way_id": piece.way_id,
     }
 
@@ -161,12 +161,12 @@ def _crossed_roads(raw: RawMap, node_ids: np.ndarray) -> dict[int, tuple[float, 
             lanes, speed, name = crossed.get(ref, (np.nan, np.nan, ""))
             crossed[ref] = (np.fmax(lanes, road.lanes), np.fmax(speed, road.maxspeed_kmh), name or road.name)
             traffic.setdefault(ref, []).append(_traffic_heading_deg(road, int(i)))
-    return {ref: (*attrs, one_way_heading_deg(traffic[ref])) for ref, attrs in crossed.items()}
+    return {ref: (*attrs, _one_way_heading_deg(traffic[ref])) for ref, attrs in crossed.items()}
 
 
 def _traffic_heading_deg(road: Road, i: int) -> float:
     """The compass heading of a one-way road's traffic at its node i (from the nodes either side), else NaN."""
-    if road.oneway == 0 or len(road.lat) != len(road.refs):
+    if road.oneway == 0:
         return np.nan
     a, b = max(i - 1, 0), min(i + 1, len(road.refs) - 1)
     dx, dy = LocalFrame(float(road.lat[a]), float(road.lon[a])).to_xy(float(road.lat[b]), float(road.lon[b]))
@@ -175,7 +175,7 @@ def _traffic_heading_deg(road: Road, i: int) -> float:
     return (heading_of(dx, dy) + (180.0 if road.oneway < 0 else 0.0)) % 360.0
 
 
-def one_way_heading_deg(headings: list[float]) -> float:
+def _one_way_heading_deg(headings: list[float]) -> float:
     """The heading of all the traffic through a place, when it all goes about one way (within ONE_WAY_AGREE_DEG):
     a two-way road, or one-way roads going different ways (a dual carriageway's two halves), give NaN."""
     if not headings or any(math.isnan(h) for h in headings):

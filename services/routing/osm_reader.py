@@ -71,9 +71,9 @@ class Road:
     lanes: float
     maxspeed_kmh: float
     name: str
-    oneway: int = 0  # 1: traffic only in the way's direction, -1: only against it, 0: both ways
-    lat: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    lon: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    oneway: int  # 1: traffic only in the way's direction, -1: only against it, 0: both ways
+    lat: np.ndarray  # per node, NaN where the extract lacks its location
+    lon: np.ndarray
 
 
 @dataclass
