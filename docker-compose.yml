@@ -21,6 +21,8 @@
 #   WAYFINDER_RECORDINGS     where the recorder writes (recordings/)
 #   WAYFINDER_RT_PRIORITY    the safety path's real-time priority (10); 0 where all runs on one machine (`wayfinder
 #                            up`, `wayfinder eval`), which shares its cores with everything else
+#   WAYFINDER_DEPTH_RT_PRIORITY depth's (5: below the safety path, above detection and segmentation); 0 on one
+#                            machine
 #   WAYFINDER_CLOCK          host (a rig), or sim: every service takes its time from the simulator (`wayfinder eval`,
 #                            `wayfinder demo`, and `wayfinder up` with the sim set it)
 name: wayfinder
@@ -53,6 +55,8 @@ x-health: &health
 # The safety path (the routers, sonar, guidance, audio; the simulator's bus threads in the sensors' place) runs under
 # real-time scheduling (WF_RT_PRIORITY, wayfinder/realtime.py), which a non-root process may use up to its rtprio
 # limit: a sweep then reaches guidance in under 1 ms however busy the computer is (5-9 ms p99 at load 2-6 without).
+# Depth runs in real time too, below them: its threads escape its CPU limit, and what bounds them is its one frame at a
+# time (a third of 2 cores at 320x240, 15 Hz) and the kernel's 5 % kept for normal threads.
 x-realtime: &realtime
   rtprio: 10
 
@@ -277,9 +281,12 @@ services:
     healthcheck:
       <<: *health
       test: ["CMD", "wayfinder", "status", "--check", "depth"]
+    ulimits: *realtime
     environment:
       <<: *bus
       WF_DEPTH_INPUT: ${WAYFINDER_DEPTH_INPUT:-stereo}
+      # Real time below the safety path: the obstacles from a frame before detection's and segmentation's work on it.
+      WF_RT_PRIORITY: ${WAYFINDER_DEPTH_RT_PRIORITY:-5}
 
   # Beside depth on the backpack: the detector and the box strips share its frames and its GPU, if any.
   detection:

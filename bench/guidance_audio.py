@@ -1,6 +1,7 @@
 """Warning latency through the running services: sonar sweeps and 320x240 stereo frames in, sound out.
-Runs router, depth, guidance and audio (into a WAV) as processes, as `wayfinder up` does; this process plays
-the belt and the camera. Writes bench/results/guidance_audio.json and prints a table.
+Runs router, depth, guidance and audio (into a WAV) as processes, as `wayfinder up` does but scheduled as on a rig
+(the safety path and depth in real time; `--one-machine`: as `wayfinder up`); this process plays the belt and the
+camera, at normal priority. Writes bench/results/guidance_audio.json and prints a table.
 
     .venv/bin/python -m bench.guidance_audio [--seconds 20]
 
@@ -29,10 +30,10 @@ import zenoh
 
 from bench.common import percentiles_ms, write_results
 from bench.depth import pairs
-from wayfinder import registry
+from wayfinder import realtime, registry
 from wayfinder.bus import free_port, zenoh_config
 from wayfinder.domain.rig import BELT, SONAR_FOV_DEG, SONAR_MAX_M, SONAR_MIN_M
-from wayfinder.msgs import audio_pb2, image_pb2, perception_pb2, sensors_pb2
+from wayfinder.msgs import audio_pb2, health_pb2, image_pb2, perception_pb2, sensors_pb2
 from wayfinder.settings import RuntimeSettings
 from wayfinder.tools import compose
 
@@ -40,6 +41,12 @@ RIG = "bench"
 TARGETS_MS = {"sonar_to_sound_p95": 30.0, "frame_to_sound_p95": 50.0}
 SWEEP_HZ, FRAME_HZ = 10, 15
 TRIGGERED_NS = 10_000_000
+CLIP_FRAMES = 600  # 42 s of walking, 50 m
+# Compose's variables on a rig: the safety path (routers, guidance, audio) and, below it, depth in real time.
+RIG_SCHEDULING = {
+    "WAYFINDER_RT_PRIORITY": str(realtime.SAFETY_PRIORITY),
+    "WAYFINDER_DEPTH_RT_PRIORITY": str(realtime.DEPTH_PRIORITY),
+}
 
 
 def sweep(echo_m: float | None) -> sensors_pb2.SonarRanges:
@@ -64,10 +71,27 @@ class Log:
         self.lock = threading.Lock()
         self.cues: list[tuple[int, audio_pb2.Cue]] = []  # (arrival ns, cue)
         self.obstacles: list[tuple[int, int]] = []  # (arrival ns, frame stamp)
+        self.health: dict[str, health_pb2.ServiceHealth] = {}  # the last from each service
 
     def on_cue(self, sample: zenoh.Sample) -> None:
         with self.lock:
             self.cues.append((time.monotonic_ns(), audio_pb2.Cue.FromString(sample.payload.to_bytes())))
+
+    def on_health(self, sample: zenoh.Sample) -> None:
+        msg = health_pb2.ServiceHealth.FromString(sample.payload.to_bytes())
+        with self.lock:
+            self.health[msg.service] = msg
+
+    def stages_ms(self) -> dict[str, dict[str, dict[str, float]]]:
+        """Each service's own latencies (its last 1000 of each, from its health): where a frame's time went."""
+        with self.lock:
+            return {
+                name: {
+                    w.name: {"count": w.count, "p50_ms": round(w.p50_ms, 2), "p95_ms": round(w.p95_ms, 2)}
+                    for w in h.latencies
+                }
+                for name, h in sorted(self.health.items())
+            }
 
     def on_obstacles(self, sample: zenoh.Sample) -> None:
         msg = perception_pb2.ObstacleList.FromString(sample.payload.to_bytes())
@@ -88,11 +112,15 @@ def measure(
     with_detection: bool = False,
     beside: Callable[[dict[str, str]], AbstractContextManager[object]] | None = None,
     with_segmentation: bool = False,
+    rig_scheduling: bool = True,
 ) -> dict:
     """The latencies of one run, `seconds` long (half sonar, half frames); with the detection service (its detector
     on) and the segmentation service beside depth when asked, and with whatever `beside(env)` runs (given the
-    services' environment) around the measured part."""
-    frames = pairs(320, 240, int(FRAME_HZ * seconds / 2))  # a walk along the straight sidewalk, rendered
+    services' environment) around the measured part; the services scheduled as on a rig unless told not to (or
+    refused real time: the result's `scheduling` says which)."""
+    # A walk along the straight sidewalk past its pole, bollard, parked car, bin and tree, rendered, and played over
+    # and over: the frames' cues come from each obstacle coming into view.
+    frames = pairs(320, 240, min(int(FRAME_HZ * seconds / 2), CLIP_FRAMES))
     port = free_port()
     runtime = RuntimeSettings(rig=RIG, zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{port}"])
     wav = Path(tempfile.mkdtemp(prefix="wayfinder-bench-")) / "heard.wav"
@@ -102,12 +130,20 @@ def measure(
         "WF_ZENOH_LISTEN": "tcp/127.0.0.1:0",
         "PATH": "/usr/bin:/bin",
     }
-    router_env = {**env, "WF_ZENOH_CONNECT": "", "WF_ZENOH_LISTEN": f"tcp/127.0.0.1:{port}"}
+    # Each service with its settings as compose gives them on one machine (segmentation's niceness, say), and with a
+    # rig's scheduling (the safety path and depth in real time) where this process may grant it.
+    scheduling = "rig" if rig_scheduling and real_time_allowed() else "one machine"
+    variables = {**compose.ONE_MACHINE, "WAYFINDER_RIG": RIG, "WAYFINDER_ROUTER_PORT": str(port)}
+    specs = compose.load(variables={**variables, **(RIG_SCHEDULING if scheduling == "rig" else {})})
+    router_env = {
+        **env,
+        "WF_ZENOH_CONNECT": "",
+        "WF_ZENOH_LISTEN": f"tcp/127.0.0.1:{port}",
+        "WF_RT_PRIORITY": specs["router"].environment["WF_RT_PRIORITY"],
+    }
     run = [sys.executable, "-m", "wayfinder", "run"]
     procs = [subprocess.Popen([*run, "router"], env=router_env)]
     time.sleep(1.0)
-    # Each service with its settings as compose gives them on one machine (segmentation's niceness, say).
-    specs = compose.load(variables={**compose.ONE_MACHINE, "WAYFINDER_RIG": RIG, "WAYFINDER_ROUTER_PORT": str(port)})
     procs += [
         subprocess.Popen([*run, name, *extra], env={**env, **specs[name].environment})
         for name, extra in (
@@ -124,6 +160,7 @@ def measure(
             subs = [
                 session.declare_subscriber(registry.topic("guidance.cue").key(RIG), log.on_cue),
                 session.declare_subscriber(registry.topic("depth.obstacles").key(RIG), log.on_obstacles),
+                session.declare_subscriber(registry.topic("health").pattern(RIG), log.on_health),
             ]
             sonar_pub = session.declare_publisher(
                 registry.topic("sonar.ranges").key(RIG), priority=zenoh.Priority.REAL_TIME, express=True
@@ -195,24 +232,40 @@ def measure(
         "cue_to_first_sample_beeps": percentiles_ms(
             [c["latency_ms"] for c in heard.values() if c["kind"] == "CUE_KIND_BEEP"]
         ),
+        "scheduling": scheduling,
+        "services_ms": log.stages_ms(),
         "targets_ms": TARGETS_MS,
     }
+
+
+def real_time_allowed() -> bool:
+    """Whether this process may put threads under real-time scheduling (root, CAP_SYS_NICE or an rtprio limit):
+    tried on a thread of its own, which takes its scheduling with it when it ends."""
+    refused: list[str | None] = []
+    probe = threading.Thread(target=lambda: refused.append(realtime.enter(realtime.SAFETY_PRIORITY)))
+    probe.start()
+    probe.join()
+    if refused[0]:
+        print(f"{refused[0]}: measured with one machine's scheduling", file=sys.stderr)
+    return refused[0] is None
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--one-machine", action="store_true", help="no real-time scheduling, as `wayfinder up`")
     args = parser.parse_args()
-    results = measure(args.seconds)
+    results = measure(args.seconds, rig_scheduling=not args.one_machine)
     path = write_results("guidance_audio", results)
     print_table(results)
     print(f"wrote {path}")
 
 
 def print_table(results: dict) -> None:
+    print(f"scheduling: {results['scheduling']}")
     print(f"{'path':<26}{'count':>6}{'p50 ms':>9}{'p95 ms':>9}{'p99 ms':>9}")
     for name, r in results.items():
-        if name != "targets_ms" and r.get("count"):
+        if isinstance(r, dict) and name != "targets_ms" and r.get("count"):
             print(f"{name:<26}{r['count']:>6}{r['p50_ms']:>9.1f}{r['p95_ms']:>9.1f}{r['p99_ms']:>9.1f}")
     for key, target in TARGETS_MS.items():
         got = results[key.removesuffix("_p95") + ("_320x240" if key.startswith("frame") else "")].get("p95_ms")

@@ -1,12 +1,12 @@
 """Perception's costs on this machine: the detector per frame at its input size (CamVid val), seed 004's motion path
 per 320x240 frame (vtest.avi), the walking corridor's fix and the view's groups per 320x240 simulator pair, a SORT
 step at 10 and 100 tracks, and frame-to-sound through the running services with detection beside depth, then with
-segmentation too. Also the
+segmentation too, scheduled as on a rig (the safety path and depth in real time) and as on one machine. Also the
 corridor's half-pixel-shifted match against plain SGBM on a real pair with ground truth (Middlebury's motorcycle at
 320 px): mean absolute error and bad-0.5px where both have a disparity. Writes bench/results/perception.json and
 prints a table.
 
-    .venv/bin/python -m bench.perception [--seconds 60]
+    .venv/bin/python -m bench.perception [--seconds 120]
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def shifted_match_on_real() -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=60.0, help="length of each frame-to-sound run")
+    parser.add_argument("--seconds", type=float, default=120.0, help="length of each frame-to-sound run")
     args = parser.parse_args()
     camvid = detector_camvid.frames()[:DETECTOR_FRAMES]
     results = {
@@ -114,23 +114,36 @@ def main() -> None:
         "with_detection_and_segmentation": guidance_audio.measure(
             args.seconds, with_detection=True, with_segmentation=True
         ),
+        **{
+            f"{key}_one_machine": guidance_audio.measure(
+                args.seconds, with_detection=True, with_segmentation=segmentation, rig_scheduling=False
+            )
+            for key, segmentation in (("with_detection", False), ("with_detection_and_segmentation", True))
+        },
         "targets_ms": TARGETS_MS,
         "corridor_match_on_motorcycle_320": shifted_match_on_real(),
     }
     path = write_results("perception", results)
-    print(f"{'stage':<28}{'count':>6}{'p50 ms':>9}{'p95 ms':>9}")
+    print(f"{'stage':<40}{'count':>6}{'p50 ms':>9}{'p95 ms':>9}")
     rows = {
         k: v
         for k, v in results.items()
-        if k
-        not in ("with_detection", "with_detection_and_segmentation", "targets_ms", "corridor_match_on_motorcycle_320")
+        if not k.startswith("with_") and k not in ("targets_ms", "corridor_match_on_motorcycle_320")
     }
-    for key, label in (("with_detection", "detection"), ("with_detection_and_segmentation", "+ segmentation")):
+    for key, label in (
+        ("with_detection", "detection"),
+        ("with_detection_and_segmentation", "+ segmentation"),
+        ("with_detection_one_machine", "detection, 1 machine"),
+        ("with_detection_and_segmentation_one_machine", "+ segm., 1 machine"),
+    ):
         rows[f"frame_to_sound ({label})"] = results[key]["frame_to_sound_320x240"]
         rows[f"sonar_to_sound ({label})"] = results[key]["sonar_to_sound"]
+        rows[f"depth frame_to_outputs ({label})"] = (
+            results[key]["services_ms"].get("depth", {}).get("frame_to_outputs_ms", {})
+        )
     for name, r in rows.items():
         if r.get("count"):
-            print(f"{name:<28}{r['count']:>6}{r['p50_ms']:>9.1f}{r['p95_ms']:>9.1f}")
+            print(f"{name:<40}{r['count']:>6}{r['p50_ms']:>9.1f}{r['p95_ms']:>9.1f}")
     real = results["corridor_match_on_motorcycle_320"]
     for name in ("plain", "shifted_pair"):
         r = real[name]

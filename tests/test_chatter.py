@@ -54,6 +54,16 @@ def test_a_cue_where_an_object_is_is_true_and_one_where_nothing_is_is_false():
     )
 
 
+def test_each_false_cue_is_listed_with_the_nearest_true_thing_in_its_direction():
+    c = walk([grid((3, 0, 1.2, WALL))] * 5)
+    c.cue(beep(10.0, 0.5), 0.45)  # the wall is there, 0.7 m farther than said
+    c.cue(beep(-35.0, 1.3), 0.45)  # nothing there at all
+    assert c.report()["false_cue_list"] == [
+        {"t_s": 0.5, "cue": "obstacle ahead 0.5 m, range from camera", "nearest_true_m": 1.2},
+        {"t_s": 0.5, "cue": "obstacle ahead 1.3 m, range from camera", "nearest_true_m": None},
+    ]
+
+
 def test_the_neighbouring_sector_counts_only_near_the_shared_edge():
     c = walk([grid((4, 0, 1.5, WALL))])  # sector 4 is 20..50 deg
     c.cue(beep(15.0, 1.5), 0.0)  # 5 deg from the edge at 20: tolerated

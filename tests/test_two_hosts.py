@@ -300,7 +300,7 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
     wav = tmp_path / "heard.wav"
     base = {**rig_env(certs_dir), "WF_CLOCK": "sim"}
     # As compose runs them: the routers and the helmet's safety path in real time (the simulator's bus threads,
-    # standing in for the sensors', too), the backpack's depth as a normal process.
+    # standing in for the sensors', too), the backpack's depth in real time below them.
     safety = {"WF_RT_PRIORITY": str(realtime.SAFETY_PRIORITY)}
     with Processes() as procs, measuring_in_real_time():
         backpack_port, helmet_port = start_routers(procs, link, {**base, **safety})
@@ -310,7 +310,7 @@ def test_a_cut_link_keeps_the_helmets_warnings_and_says_loss_and_return_once(
         procs.start("sim", ["run", "sim", *sim_args], helmet)
         procs.start("guidance", ["run", "guidance"], helmet)
         procs.start("audio", ["run", "audio", "--set", f"wav_path={wav}"], helmet)
-        procs.start("depth", ["run", "depth"], backpack, ns=link.ns)
+        procs.start("depth", ["run", "depth"], {**backpack, "WF_RT_PRIORITY": str(realtime.DEPTH_PRIORITY)}, ns=link.ns)
         runtime = RuntimeSettings(rig=RIG, tls_dir=certs_dir, zenoh_connect=[helmet["WF_ZENOH_CONNECT"]])
         with zenoh.open(zenoh_config(runtime, mode="client")) as session:
             cues = Watch(session, RIG, "guidance.cue", "guidance")

@@ -1,4 +1,4 @@
-"""Real-time scheduling for the safety path (the helmet's routers, sonar, guidance, audio).
+"""Real-time scheduling for the safety path (the helmet's routers, sonar, guidance, audio) and, below it, depth.
 
 On a shared or busy computer a warning waits for a CPU behind whatever else runs: measured on a 2-core machine at
 load 2-6, a sonar sweep took up to 9 ms (p99) from the simulator to its subscriber through the helmet's router.
@@ -16,6 +16,10 @@ import os
 # The safety path's priority (compose's WF_RT_PRIORITY): above every normal thread, below the kernel's interrupt
 # threads (50).
 SAFETY_PRIORITY = 10
+# Depth's, on a rig: below the safety path, above every normal thread, so detection and segmentation, started by the
+# same frame, wait for its obstacles, not it for their work (on 2 cores with both beside it, a frame's obstacles took
+# p50 40 / p95 63 ms without, 24 / 33 ms with, bench/perception.py; a nicer detection barely helped).
+DEPTH_PRIORITY = 5
 
 
 def enter(priority: int, whole_process: bool = False) -> str | None:

@@ -68,9 +68,10 @@ def main(service: Service, settings: Settings) -> None:
         if out.disparity is None or out.intrinsics is None or out.plane is None:  # offered only with all three
             return
         started = time.perf_counter()
-        d = disparity_avoidance.decide(
-            out.disparity, out.intrinsics, out.plane, settings.height_limit_m, settings.phemd_size_px
-        )
+        with service.bulk_work():  # 64 ms a frame: not under the obstacles' real-time priority
+            d = disparity_avoidance.decide(
+                out.disparity, out.intrinsics, out.plane, settings.height_limit_m, settings.phemd_size_px
+            )
         avoidance_ms.observe_ms((time.perf_counter() - started) * 1e3)
         msg = perception_pb2.FreeDirection(
             direction=d.direction, bearing_deg=d.bearing_deg, free_range_m=d.free_range_m

@@ -86,6 +86,8 @@ class Chatter:
     open_warnings: int = 0
     false_at_s: list[float] = field(default_factory=list)
     false_reasons: list[str] = field(default_factory=list)
+    # Each false cue's whole reason, and the nearest true thing in its sectors (None: none in the grid there).
+    false_said: list[tuple[str, float | None]] = field(default_factory=list)
     path_objects: set[int] = field(default_factory=set)
     warned_objects: set[int] = field(default_factory=set)
     _ticks: deque[_Tick] = field(default_factory=deque)
@@ -161,7 +163,8 @@ class Chatter:
             if echo_m is not None and echo_m <= cue.distance_m + RANGE_TOL_M:
                 self.sonar_echo_true += 1
             else:
-                self._false(cue, t_s)
+                nearest = min((tick.nearest.get(s, np.inf) for tick in self._ticks for s in sectors), default=np.inf)
+                self._false(cue, t_s, None if np.isinf(nearest) else float(nearest))
         self.warned_objects |= hits
 
     def _sectors(self, azimuth_deg: float, sector: int) -> list[int]:
@@ -173,10 +176,11 @@ class Chatter:
             out.append(sector + 1)
         return out
 
-    def _false(self, cue: audio_pb2.Cue, t_s: float) -> None:
+    def _false(self, cue: audio_pb2.Cue, t_s: float, nearest_m: float | None = None) -> None:
         self.false += 1
         self.false_at_s.append(t_s)
         self.false_reasons.append(cue.reason.split(",", 1)[0] if cue.reason else cue.text)
+        self.false_said.append((cue.reason or cue.text, nearest_m))
 
     # -- output -----------------------------------------------------------------------------------
     def report(self) -> dict:
@@ -197,6 +201,12 @@ class Chatter:
             "sonar_cues_true_by_echo_beyond_grid": self.sonar_echo_true,
             "false_cue_kinds": dict(sorted(words.items(), key=lambda kv: -kv[1])),
             "false_cue_times_s": [round(t, 1) for t in self.false_at_s[:200]],
+            # Each false cue as said, and the nearest true thing in its direction (None: nothing in the grid there):
+            # a phantom, or something real placed too near.
+            "false_cue_list": [
+                {"t_s": round(t, 1), "cue": r, "nearest_true_m": None if n is None else round(n, 2)}
+                for t, (r, n) in list(zip(self.false_at_s, self.false_said, strict=True))[:200]
+            ],
             "kerb_cues": self.kerb,
             "false_kerb_cues": self.false_kerb,
             "false_kerb_cues_spoken": self.false_kerb_spoken,
