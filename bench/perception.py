@@ -6,7 +6,7 @@ corridor's half-pixel-shifted match against plain SGBM on a real pair with groun
 320 px): mean absolute error and bad-0.5px where both have a disparity. Writes bench/results/perception.json and
 prints a table.
 
-    .venv/bin/python -m bench.perception [--seconds 120]
+    .venv/bin/python -m bench.perception [--seconds 240]
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def shifted_match_on_real() -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=120.0, help="length of each frame-to-sound run")
+    parser.add_argument("--seconds", type=float, default=240.0, help="length of each frame-to-sound run")
     args = parser.parse_args()
     camvid = detector_camvid.frames()[:DETECTOR_FRAMES]
     results = {

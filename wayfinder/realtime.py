@@ -18,7 +18,7 @@ import os
 SAFETY_PRIORITY = 10
 # Depth's, on a rig: below the safety path, above every normal thread, so detection and segmentation, started by the
 # same frame, wait for its obstacles, not it for their work (on 2 cores with both beside it, a frame's obstacles took
-# p50 40 / p95 63 ms without, 24 / 33 ms with, bench/perception.py; a nicer detection barely helped).
+# p50 44 / p95 64 ms without, 24 / 34 ms with, bench/perception.py; a nicer detection barely helped).
 DEPTH_PRIORITY = 5
 
 
