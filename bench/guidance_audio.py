@@ -42,11 +42,6 @@ TARGETS_MS = {"sonar_to_sound_p95": 30.0, "frame_to_sound_p95": 50.0}
 SWEEP_HZ, FRAME_HZ = 10, 15
 TRIGGERED_NS = 10_000_000
 CLIP_FRAMES = 600  # 42 s of walking, 50 m
-# Compose's variables on a rig: the safety path (routers, guidance, audio) and, below it, depth in real time.
-RIG_SCHEDULING = {
-    "WAYFINDER_RT_PRIORITY": str(realtime.SAFETY_PRIORITY),
-    "WAYFINDER_DEPTH_RT_PRIORITY": str(realtime.DEPTH_PRIORITY),
-}
 
 
 def sweep(echo_m: float | None) -> sensors_pb2.SonarRanges:
@@ -134,7 +129,9 @@ def measure(
     # rig's scheduling (the safety path and depth in real time) where this process may grant it.
     scheduling = "rig" if rig_scheduling and real_time_allowed() else "one machine"
     variables = {**compose.ONE_MACHINE, "WAYFINDER_RIG": RIG, "WAYFINDER_ROUTER_PORT": str(port)}
-    specs = compose.load(variables={**variables, **(RIG_SCHEDULING if scheduling == "rig" else {})})
+    if scheduling == "rig":  # compose's own priorities
+        variables = {k: v for k, v in variables.items() if k not in compose.NO_REAL_TIME}
+    specs = compose.load(variables=variables)
     router_env = {
         **env,
         "WF_ZENOH_CONNECT": "",

@@ -67,6 +67,13 @@ class _Tick:
     ids: dict[int, dict[int, float]]  # sector -> object id -> its nearest range in the sector (m)
 
 
+@dataclass(frozen=True)
+class _FalseCue:
+    t_s: float
+    said: str  # the cue's whole reason (or its text)
+    nearest_true_m: float | None  # the nearest true thing in its sectors; None: nothing in the grid there
+
+
 @dataclass
 class Chatter:
     layout: Layout
@@ -77,17 +84,13 @@ class Chatter:
     scored: int = 0
     unscored: int = 0
     placeless: int = 0
-    false: int = 0
     kerb: int = 0
     false_kerb: int = 0
     false_kerb_spoken: int = 0
     sonar_echo_true: int = 0
     clear_warnings: int = 0
     open_warnings: int = 0
-    false_at_s: list[float] = field(default_factory=list)
-    false_reasons: list[str] = field(default_factory=list)
-    # Each false cue's whole reason, and the nearest true thing in its sectors (None: none in the grid there).
-    false_said: list[tuple[str, float | None]] = field(default_factory=list)
+    false_cues: list[_FalseCue] = field(default_factory=list)
     path_objects: set[int] = field(default_factory=set)
     warned_objects: set[int] = field(default_factory=set)
     _ticks: deque[_Tick] = field(default_factory=deque)
@@ -157,13 +160,11 @@ class Chatter:
             for obj, r in tick.ids.get(s, {}).items()
             if r <= cue.distance_m + RANGE_TOL_M
         }
-        if not hits and not any(
-            tick.nearest.get(s, np.inf) <= cue.distance_m + RANGE_TOL_M for tick in self._ticks for s in sectors
-        ):
+        nearest = min((tick.nearest.get(s, np.inf) for tick in self._ticks for s in sectors), default=np.inf)
+        if not hits and nearest > cue.distance_m + RANGE_TOL_M:
             if echo_m is not None and echo_m <= cue.distance_m + RANGE_TOL_M:
                 self.sonar_echo_true += 1
             else:
-                nearest = min((tick.nearest.get(s, np.inf) for tick in self._ticks for s in sectors), default=np.inf)
                 self._false(cue, t_s, None if np.isinf(nearest) else float(nearest))
         self.warned_objects |= hits
 
@@ -177,18 +178,20 @@ class Chatter:
         return out
 
     def _false(self, cue: audio_pb2.Cue, t_s: float, nearest_m: float | None = None) -> None:
-        self.false += 1
-        self.false_at_s.append(t_s)
-        self.false_reasons.append(cue.reason.split(",", 1)[0] if cue.reason else cue.text)
-        self.false_said.append((cue.reason or cue.text, nearest_m))
+        self.false_cues.append(_FalseCue(t_s, cue.reason or cue.text, nearest_m))
+
+    @property
+    def false(self) -> int:
+        return len(self.false_cues)
 
     # -- output -----------------------------------------------------------------------------------
     def report(self) -> dict:
         minutes = max(self.time_s / 60, 1e-9)
         clear_min, open_min = self.clear_s / 60, self.open_s / 60
         words: dict[str, int] = {}
-        for r in self.false_reasons:
-            key = " ".join(w for w in r.split(" ") if not w[:1].isdigit() and w != "m")  # "obstacle ahead"
+        for f in self.false_cues:
+            first = f.said.split(",", 1)[0]  # "obstacle ahead 1.3 m"
+            key = " ".join(w for w in first.split(" ") if not w[:1].isdigit() and w != "m")  # "obstacle ahead"
             words[key] = words.get(key, 0) + 1
         return {
             "warnings": self.warnings,
@@ -200,12 +203,16 @@ class Chatter:
             "false_cue_share": round(self.false / self.scored, 4) if self.scored else None,
             "sonar_cues_true_by_echo_beyond_grid": self.sonar_echo_true,
             "false_cue_kinds": dict(sorted(words.items(), key=lambda kv: -kv[1])),
-            "false_cue_times_s": [round(t, 1) for t in self.false_at_s[:200]],
+            "false_cue_times_s": [round(f.t_s, 1) for f in self.false_cues[:200]],
             # Each false cue as said, and the nearest true thing in its direction (None: nothing in the grid there):
             # a phantom, or something real placed too near.
             "false_cue_list": [
-                {"t_s": round(t, 1), "cue": r, "nearest_true_m": None if n is None else round(n, 2)}
-                for t, (r, n) in list(zip(self.false_at_s, self.false_said, strict=True))[:200]
+                {
+                    "t_s": round(f.t_s, 1),
+                    "cue": f.said,
+                    "nearest_true_m": None if f.nearest_true_m is None else round(f.nearest_true_m, 2),
+                }
+                for f in self.false_cues[:200]
             ],
             "kerb_cues": self.kerb,
             "false_kerb_cues": self.false_kerb,

@@ -24,12 +24,12 @@ STAND_IN_PROFILE = "sim"
 # loopback, plain TCP, no certificates (a rig sets WAYFINDER_CERTS and WAYFINDER_TRANSPORT=tls), and no real-time
 # scheduling: the safety path ahead of everything is for a rig's own computers, not a machine shared with the rest
 # (every healthcheck of `wayfinder up` took 42 s on 2 cores at load 21-26 without it, 66 s with it).
+NO_REAL_TIME = {"WAYFINDER_RT_PRIORITY": "0", "WAYFINDER_DEPTH_RT_PRIORITY": "0"}
 ONE_MACHINE = {
     "WAYFINDER_BIND": "127.0.0.1",
     "WAYFINDER_TRANSPORT": "tcp",
     "WAYFINDER_CERTS": "",
-    "WAYFINDER_RT_PRIORITY": "0",
-    "WAYFINDER_DEPTH_RT_PRIORITY": "0",
+    **NO_REAL_TIME,
 }
 
 
