@@ -395,6 +395,41 @@ def test_a_bin_needs_points_covering_a_hands_breadth_not_just_many_points():
     assert accumulate(g, GRID_6X2, 1.9, 20).occupied[:, 0].any()  # by points alone it would warn
 
 
+def test_a_bins_range_is_its_nearest_surface_not_a_few_stray_points_in_front_of_it():
+    # andorra_crossing_people, 16.3 s: a pole at 3.4 m, and in its bin 7-15 points of a zebra's stripes matched a
+    # period off, at 1.4 m height 0.5-1.2 m nearer: "obstacle ahead 2.9 m" (issue 16's false cues).
+    rng = np.random.default_rng(11)
+    pole = box(rng, 0.3, 3.4, 0.1, 0.1, 0.2, 1.8, 300)
+    stray = box(rng, 0.25, 2.5, 0.1, 0.8, 1.35, 1.45, 12)
+    near_bin = box(rng, 0.3, 1.2, 0.3, 0.05, 0.2, 1.1, 300)  # a dense near thing keeps its front
+    spread = box(rng, -1.2, 3.0, 0.1, 1.8, 0.3, 1.0, 40)  # points spread thin in depth: the nearest point stands
+    cloud = camera_frame(np.vstack([pole, stray, near_bin, spread]))
+    counts = accumulate(to_ground(cloud, flat_plane()), GRID_6X2, 1.9, 30)
+    assert counts.nearest_m[3, 1] == pytest.approx(3.35, abs=0.1)
+    assert counts.nearest_m[3, 0] == pytest.approx(1.175, abs=0.05)
+    assert counts.occupied[1, 1]
+    assert counts.nearest_m[1, 1] == pytest.approx(np.hypot(spread[:, 0], spread[:, 1]).min(), abs=0.01)
+
+
+def test_a_clipped_sky_takes_no_disparity_from_a_pole_against_it():
+    # andorra_crossing_people, 17.0 s: above the horizon the sky is white (255), a pole rises into it, and SGBM's
+    # paths carried the pole's disparity across the sky: 222 points 1.7-1.9 m high, "head-level obstacle" for
+    # nothing. A clipped block has nothing to match.
+    rng = np.random.default_rng(12)
+    h, w, pole_d, ground_d = 120, 320, 24, 8
+    scene = rng.integers(40, 200, (h, w + ground_d), dtype=np.uint8)  # ground texture below row 60
+    left, right = scene[:, :w].copy(), scene[:, ground_d:].copy()
+    left[:60], right[:60] = 255, 255
+    bar = rng.integers(40, 200, (h, 16), dtype=np.uint8)
+    left[:, 150:166], right[:, 150 - pole_d : 166 - pole_d] = bar, bar
+    disp = Matcher("sgbm", 64, 5).disparity(left, right)
+    sky = np.zeros_like(left, bool)
+    sky[:57, 80:147] = sky[:57, 169:] = True  # the sky more than a block's half from the pole
+    assert np.isfinite(disp[sky]).mean() == 0
+    assert np.nanmedian(disp[:, 152:164]) == pytest.approx(pole_d, abs=1)  # the pole itself still matched
+    assert np.nanmedian(disp[70:, 200:300]) == pytest.approx(ground_d, abs=1)
+
+
 def test_kerb_drop_ahead_is_a_negative_obstacle():
     rng = np.random.default_rng(4)
     world = ground_points(rng, 30000)

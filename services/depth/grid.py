@@ -24,6 +24,12 @@ LOW_SEEN_M, LOW_SEEN_BEYOND_M = 0.5, 0.5
 # (a brick wall's period aliased into the disparity search) is hundreds of points there but a hand's breadth.
 MIN_BIN_AREA_M2 = 0.02
 SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
+# A bin's range is that of its nearest surface, not its nearest point: the nearest point with a share of the point
+# threshold within NEAREST_DEPTH_M behind it. Stray matches in front of a thing (a row of a zebra's stripes matched a
+# period off, streaks off a pole's edge) were 5-15 points 0.5-1.2 m nearer than the pole they lay on, and each was
+# its range: "obstacle ahead 2.0 m" for a pole at 2.9. A bin with no such surface (its points spread in depth)
+# keeps its nearest point.
+NEAREST_SHARE, NEAREST_DEPTH_M = 0.5, 0.3
 SEED_PIXELS = 640 * 480
 
 
@@ -64,7 +70,7 @@ class BinCounts:
     layout: Layout
     body: np.ndarray  # (sectors, bands) points from the obstacle minimum to HEAD_LEVEL_M
     head: np.ndarray  # points from HEAD_LEVEL_M to the height limit
-    nearest_m: np.ndarray  # nearest such point per bin (inf if none)
+    nearest_m: np.ndarray  # range of the nearest surface of such points per bin (NEAREST_SHARE; inf if none)
     threshold: int
     confirmed: np.ndarray | None = None  # bins allowed to be occupied (see Persistence); None: all
     below_seen: np.ndarray | None = None  # bins whose space below head level was in view (LOW_SEEN_M); None: all
@@ -159,9 +165,7 @@ def accumulate(
     head = heights >= HEAD_LEVEL_M
     body_counts = np.bincount(flat[~head], minlength=size).reshape(shape)
     head_counts = np.bincount(flat[head], minlength=size).reshape(shape)
-    nearest = np.full(size, np.inf)
-    np.minimum.at(nearest, flat, ranges)
-    nearest = nearest.reshape(shape)
+    nearest = _nearest_surface_m(flat, ranges, size, max(3, round(NEAREST_SHARE * threshold))).reshape(shape)
     low = g.height_m < LOW_SEEN_M
     low_sector, _ = layout.bin_of(g.azimuth_deg[low], g.range_m[low])
     nearest_low = np.full(layout.sectors, np.inf)
@@ -173,3 +177,18 @@ def accumulate(
         else np.bincount(flat, weights=point_area_m2[keep][inside], minlength=size).reshape(shape)
     )
     return BinCounts(layout, body_counts, head_counts, nearest, threshold, below_seen=below_seen, area_m2=area)
+
+
+def _nearest_surface_m(flat: np.ndarray, ranges: np.ndarray, size: int, points: int) -> np.ndarray:
+    """Per bin, the nearest range with `points` of the bin's points within NEAREST_DEPTH_M from it on; where no
+    range has, the nearest point's (inf for an empty bin)."""
+    nearest = np.full(size, np.inf)
+    np.minimum.at(nearest, flat, ranges)
+    order = np.lexsort((ranges, flat))
+    f, r = flat[order], ranges[order]
+    i = np.arange(len(f) - points + 1)
+    j = i + points - 1
+    dense = (f[j] == f[i]) & (r[j] - r[i] <= NEAREST_DEPTH_M)
+    surface = np.full(size, np.inf)
+    np.minimum.at(surface, f[i[dense]], r[i[dense]])
+    return np.where(np.isfinite(surface), surface, nearest)

@@ -25,6 +25,13 @@ class Matcher:
 
     BM_BLOCK = 15
     SPECKLE_PX, SPECKLE_RANGE_PX = 100, 2
+    # Where the block around a pixel is clipped (all of it within CLIPPED_DN of white or of black: a saturated sky, a
+    # blown highlight, crushed shadow) the scene left nothing to match, but SGBM's paths carry a disparity into it
+    # from its edge: a white sky beside a pole 3 m away read as 222 points 1.7-1.9 m high over the road, "head-level
+    # obstacle" with nothing there. Such pixels are left unmatched. Flat but unclipped blocks are kept: on the
+    # Middlebury motorcycle 2 % of the pixels lie in blocks spanning 2 grey levels, and SGBM's disparity there is
+    # right (bad-2px 10.6 -> 12.6 % without them).
+    CLIPPED_DN = 2
 
     def __init__(
         self, method: str = "sgbm", num_disparities: int = 64, block: int = 5, whole_width: bool = False
@@ -61,9 +68,11 @@ class Matcher:
         """Disparity in pixels (float32), NaN where there is no match."""
         if left.ndim == 3:
             left, right = cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), cv2.cvtColor(right, cv2.COLOR_BGR2GRAY)
+        clipped = _clipped(left, 2 * self._edge_px + 1, self.CLIPPED_DN)
         if self._pad:
             left, right = (cv2.copyMakeBorder(im, 0, 0, self._pad, 0, cv2.BORDER_REPLICATE) for im in (left, right))
         raw = np.ascontiguousarray(self._m.compute(left, right)[:, self._pad :])
+        raw[clipped] = -16
         if self._pad:
             raw[raw > 16 * (np.arange(raw.shape[1]) - self._edge_px)] = -16  # a match in the padding
             if self._speckle_px:
@@ -71,6 +80,12 @@ class Matcher:
         disp = raw.astype(np.float32) / 16.0
         disp[raw <= 0] = np.nan
         return disp
+
+
+def _clipped(gray: np.ndarray, block: int, within_dn: int) -> np.ndarray:
+    """Where the whole block around each pixel lies within `within_dn` grey levels of white, or of black."""
+    kernel = np.ones((block, block), np.uint8)
+    return (cv2.erode(gray, kernel) >= 255 - within_dn) | (cv2.dilate(gray, kernel) <= within_dn)
 
 
 def disparity_range(fx_px: float, baseline_m: float, nearest_m: float) -> int:
