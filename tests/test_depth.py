@@ -397,12 +397,13 @@ def test_a_bin_needs_points_covering_a_hands_breadth_not_just_many_points():
 
 def test_a_bins_range_is_its_nearest_surface_not_a_few_stray_points_in_front_of_it():
     # andorra_crossing_people, 16.3 s: a pole at 3.4 m, and in its bin 7-15 points of a zebra's stripes matched a
-    # period off, at 1.4 m height 0.5-1.2 m nearer: "obstacle ahead 2.9 m" (issue 16's false cues).
+    # period off, at 1.4 m height 0.5-1.2 m nearer: "obstacle ahead 2.9 m" (issue 16's false cues); at 11.9 s 51
+    # points in a run of rows beside a person's top, 0.6 m nearer than the person, heights within 5 cm.
     rng = np.random.default_rng(11)
     pole = box(rng, 0.3, 3.4, 0.1, 0.1, 0.2, 1.8, 300)
-    stray = box(rng, 0.25, 2.5, 0.1, 0.8, 1.35, 1.45, 12)
+    stray = np.vstack([box(rng, 0.25, 2.5, 0.1, 0.8, 1.35, 1.45, 12), box(rng, 0.35, 2.75, 0.3, 0.2, 1.41, 1.46, 50)])
     near_bin = box(rng, 0.3, 1.2, 0.3, 0.05, 0.2, 1.1, 300)  # a dense near thing keeps its front
-    spread = box(rng, -1.2, 3.0, 0.1, 1.8, 0.3, 1.0, 40)  # points spread thin in depth: the nearest point stands
+    spread = box(rng, -1.2, 2.9, 0.1, 1.6, 0.3, 1.0, 40)  # points spread thin in depth: the nearest point stands
     cloud = camera_frame(np.vstack([pole, stray, near_bin, spread]))
     counts = accumulate(to_ground(cloud, flat_plane()), GRID_6X2, 1.9, 30)
     assert counts.nearest_m[3, 1] == pytest.approx(3.35, abs=0.1)

@@ -25,11 +25,13 @@ LOW_SEEN_M, LOW_SEEN_BEYOND_M = 0.5, 0.5
 MIN_BIN_AREA_M2 = 0.02
 SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
 # A bin's range is that of its nearest surface, not its nearest point: the nearest point with a share of the point
-# threshold within NEAREST_DEPTH_M behind it. Stray matches in front of a thing (a row of a zebra's stripes matched a
-# period off, streaks off a pole's edge) were 5-15 points 0.5-1.2 m nearer than the pole they lay on, and each was
-# its range: "obstacle ahead 2.0 m" for a pole at 2.9. A bin with no such surface (its points spread in depth)
-# keeps its nearest point.
-NEAREST_SHARE, NEAREST_DEPTH_M = 0.5, 0.3
+# threshold within NEAREST_DEPTH_M behind it, spanning NEAREST_RISE_M of height. Stray matches in front of a thing
+# (a row of a zebra's stripes matched a period off, a thing's disparity carried along the rows beside its top into
+# the far ground's) were 5-50 points 0.5-1.2 m nearer than the pole or the person they lay beside, in a run of one
+# or two image rows (heights within 5 cm), and the nearest was the bin's range: "obstacle ahead 2.5 m" for a person
+# at 3.3. A horizontal run is what stereo cannot range anyway (no disparity along a horizontal edge). A bin with no
+# such surface keeps its nearest point.
+NEAREST_SHARE, NEAREST_DEPTH_M, NEAREST_RISE_M = 0.5, 0.3, 0.1
 SEED_PIXELS = 640 * 480
 
 
@@ -165,7 +167,8 @@ def accumulate(
     head = heights >= HEAD_LEVEL_M
     body_counts = np.bincount(flat[~head], minlength=size).reshape(shape)
     head_counts = np.bincount(flat[head], minlength=size).reshape(shape)
-    nearest = _nearest_surface_m(flat, ranges, size, max(3, round(NEAREST_SHARE * threshold))).reshape(shape)
+    points = max(3, round(NEAREST_SHARE * threshold))
+    nearest = _nearest_surface_m(flat, ranges, heights, size, points).reshape(shape)
     low = g.height_m < LOW_SEEN_M
     low_sector, _ = layout.bin_of(g.azimuth_deg[low], g.range_m[low])
     nearest_low = np.full(layout.sectors, np.inf)
@@ -179,16 +182,19 @@ def accumulate(
     return BinCounts(layout, body_counts, head_counts, nearest, threshold, below_seen=below_seen, area_m2=area)
 
 
-def _nearest_surface_m(flat: np.ndarray, ranges: np.ndarray, size: int, points: int) -> np.ndarray:
-    """Per bin, the nearest range with `points` of the bin's points within NEAREST_DEPTH_M from it on; where no
-    range has, the nearest point's (inf for an empty bin)."""
+def _nearest_surface_m(flat: np.ndarray, ranges: np.ndarray, heights: np.ndarray, size: int, points: int) -> np.ndarray:
+    """Per bin, the nearest range from which the bin's next `points` points lie within NEAREST_DEPTH_M and span
+    NEAREST_RISE_M of height; where none does, the nearest point's (inf for an empty bin)."""
     nearest = np.full(size, np.inf)
     np.minimum.at(nearest, flat, ranges)
+    if len(flat) < points:
+        return nearest
     order = np.lexsort((ranges, flat))
     f, r = flat[order], ranges[order]
-    i = np.arange(len(f) - points + 1)
+    window = np.lib.stride_tricks.sliding_window_view(heights[order], points)
+    i = np.arange(len(window))
     j = i + points - 1
-    dense = (f[j] == f[i]) & (r[j] - r[i] <= NEAREST_DEPTH_M)
+    surface_at = (f[j] == f[i]) & (r[j] - r[i] <= NEAREST_DEPTH_M) & (np.ptp(window, axis=1) >= NEAREST_RISE_M)
     surface = np.full(size, np.inf)
-    np.minimum.at(surface, f[i[dense]], r[i[dense]])
+    np.minimum.at(surface, f[i[surface_at]], r[i[surface_at]])
     return np.where(np.isfinite(surface), surface, nearest)
