@@ -187,14 +187,14 @@ def _nearest_surface_m(flat: np.ndarray, ranges: np.ndarray, heights: np.ndarray
     NEAREST_RISE_M of height; where none does, the nearest point's (inf for an empty bin)."""
     nearest = np.full(size, np.inf)
     np.minimum.at(nearest, flat, ranges)
-    if len(flat) < points:
-        return nearest
-    order = np.lexsort((ranges, flat))
-    f, r = flat[order], ranges[order]
-    window = np.lib.stride_tricks.sliding_window_view(heights[order], points)
-    i = np.arange(len(window))
+    order = np.argsort(flat * (1.0 + ranges.max(initial=0.0)) + ranges)  # by bin, then by range
+    f, r, h = flat[order], ranges[order], heights[order]
+    i = np.arange(max(0, len(f) - points + 1))
     j = i + points - 1
-    surface_at = (f[j] == f[i]) & (r[j] - r[i] <= NEAREST_DEPTH_M) & (np.ptp(window, axis=1) >= NEAREST_RISE_M)
-    surface = np.full(size, np.inf)
-    np.minimum.at(surface, f[i[surface_at]], r[i[surface_at]])
-    return np.where(np.isfinite(surface), surface, nearest)
+    dense = i[(f[j] == f[i]) & (r[j] - r[i] <= NEAREST_DEPTH_M)]
+    for b in np.unique(f[dense]):
+        # Nearest first; the first dense run is a surface but where stray rows lie in front of one.
+        start = next((k for k in dense[f[dense] == b] if np.ptp(h[k : k + points]) >= NEAREST_RISE_M), None)
+        if start is not None:
+            nearest[b] = r[start]
+    return nearest
