@@ -83,6 +83,17 @@ def test_truth_older_than_the_lag_does_not_excuse_a_cue():
     assert c.false == 1
 
 
+def test_a_cue_heard_before_the_first_truth_is_judged_by_that_truth():
+    # crossing_car, crowded_walkway: "obstacle left 1.7 m, range from sonar" at 0.0 s, before the simulator's first
+    # truth tick, was judged against no truth at all: false whatever was there.
+    c = Chatter(GRID_6X2)
+    c.cue(beep(10.0, 1.3), 0.0)
+    c.cue(beep(-35.0, 1.3), 0.0)
+    assert c.warnings == 0 and c.false == 0
+    c.truth(grid((3, 0, 1.2, WALL)), 0.0, False)
+    assert c.warnings == 2 and c.false == 1 and c.warned_objects == {WALL}
+
+
 def test_cues_outside_the_grid_are_unscored():
     c = walk([grid()])
     c.cue(beep(80.0, 1.0), 0.0)

@@ -24,6 +24,7 @@ LOW_SEEN_M, LOW_SEEN_BEYOND_M = 0.5, 0.5
 # (a brick wall's period aliased into the disparity search) is hundreds of points there but a hand's breadth.
 MIN_BIN_AREA_M2 = 0.02
 SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
+SEED_PIXELS = 640 * 480
 # A bin's range is that of its nearest surface, not its nearest point: the nearest point with a share of the point
 # threshold within NEAREST_DEPTH_M behind it, spanning NEAREST_RISE_M of height. Stray matches in front of a thing
 # (a row of a zebra's stripes matched a period off, a thing's disparity carried along the rows beside its top into
@@ -32,7 +33,6 @@ SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
 # at 3.3. A horizontal run is what stereo cannot range anyway (no disparity along a horizontal edge). A bin with no
 # such surface keeps its nearest point.
 NEAREST_SHARE, NEAREST_DEPTH_M, NEAREST_RISE_M = 0.5, 0.3, 0.1
-SEED_PIXELS = 640 * 480
 
 
 def point_threshold(width_px: int, height_px: int, step: int) -> int:

@@ -7,7 +7,8 @@ trusting them, so each warning cue is judged on its own, when it is given, again
   BEARING_TOL_DEG of their shared edge, for an object no farther than the cue's range + RANGE_TOL_M. Something
   nearer than the cue says is no false alarm (the direction is right, the danger nearer); a cue at 1 m with the
   nearest thing in its direction at 3 m is false. Cues outside the grid (a car 8 m away) are counted unscored;
-  warnings with no place (distance 0: "camera lost, sonar only") are left out of every count here.
+  warnings with no place (distance 0: "camera lost, sonar only") are left out of every count here. A cue heard
+  before the simulator's first truth tick (at 0.0 s) waits for that tick and is judged by it.
 - A cue ranged by the sonar ("range from sonar") in a belt beam that reaches past the grid's edge (the outer beams
   cover 15-75 degrees, the grid ends at 60) is also true when one of those beams' true echoes lies no farther than
   its range + RANGE_TOL_M (the simulator probes, the `echo_m` argument of `cue`): a facade 0.7 m right, echoing at
@@ -94,6 +95,8 @@ class Chatter:
     path_objects: set[int] = field(default_factory=set)
     warned_objects: set[int] = field(default_factory=set)
     _ticks: deque[_Tick] = field(default_factory=deque)
+    # Cues heard before the first truth tick (the walk's first instant), judged by that tick.
+    _before_truth: list[tuple[audio_pb2.Cue, float, bool | None, float | None]] = field(default_factory=list)
     _clear: bool = False
     _open: bool = False
     _last_t: float | None = None
@@ -123,6 +126,9 @@ class Chatter:
         self._ticks.append(_Tick(t_s, nearest, ids))
         while self._ticks and t_s - self._ticks[0].t_s > TRUTH_LAG_S:
             self._ticks.popleft()
+        waiting, self._before_truth = self._before_truth, []
+        for args in waiting:
+            self.cue(*args)
 
     def cue(
         self, cue: audio_pb2.Cue, t_s: float, level_change: bool | None = None, echo_m: float | None = None
@@ -133,6 +139,9 @@ class Chatter:
         place (distance 0: "camera lost", a degraded-mode notice) is about no place and is not counted here."""
         if cue.distance_m <= 0:
             self.placeless += 1
+            return
+        if self._last_t is None:
+            self._before_truth.append((cue, t_s, level_change, echo_m))
             return
         self.warnings += 1
         if self._clear:

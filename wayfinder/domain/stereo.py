@@ -30,7 +30,7 @@ class Matcher:
     # from its edge: a white sky beside a pole 3 m away read as 222 points 1.7-1.9 m high over the road, "head-level
     # obstacle" with nothing there. Such pixels are left unmatched. Flat but unclipped blocks are kept: on the
     # Middlebury motorcycle 2 % of the pixels lie in blocks spanning 2 grey levels, and SGBM's disparity there is
-    # right (bad-2px 10.6 -> 12.6 % without them).
+    # right (leaving them unmatched took bad-2px from 10.6 to 12.6 %).
     CLIPPED_DN = 2
 
     def __init__(
