@@ -25,13 +25,13 @@ LOW_SEEN_M, LOW_SEEN_BEYOND_M = 0.5, 0.5
 MIN_BIN_AREA_M2 = 0.02
 SEED_THRESHOLD_POINTS = 500  # seed 002: at 640x480
 SEED_PIXELS = 640 * 480
-# A bin's range is that of its nearest surface, not its nearest point: the nearest point with a share of the point
-# threshold within NEAREST_DEPTH_M behind it, spanning NEAREST_RISE_M of height. Stray matches in front of a thing
-# (a row of a zebra's stripes matched a period off, a thing's disparity carried along the rows beside its top into
-# the far ground's) were 5-50 points 0.5-1.2 m nearer than the pole or the person they lay beside, in a run of one
-# or two image rows (heights within 5 cm), and the nearest was the bin's range: "obstacle ahead 2.5 m" for a person
-# at 3.3. A horizontal run is what stereo cannot range anyway (no disparity along a horizontal edge). A bin with no
-# such surface keeps its nearest point.
+# A bin's range is that of its nearest surface, not its nearest point: the nearest run of a share of the point
+# threshold within NEAREST_DEPTH_M, spanning NEAREST_RISE_M of height, ranged at its first quarter. Stray matches in
+# front of a thing (a row of a zebra's stripes matched a period off, a thing's disparity carried along the rows
+# beside its top into the far ground's) were 5-50 points 0.5-1.2 m nearer than the pole or the person they lay
+# beside, in a run of one or two image rows (heights within 5 cm), and the nearest was the bin's range: "obstacle
+# ahead 2.5 m" for a person at 3.3. A horizontal run is what stereo cannot range anyway (no disparity along a
+# horizontal edge). A bin with no such surface keeps its nearest point.
 NEAREST_SHARE, NEAREST_DEPTH_M, NEAREST_RISE_M = 0.5, 0.3, 0.1
 
 
@@ -183,8 +183,8 @@ def accumulate(
 
 
 def _nearest_surface_m(flat: np.ndarray, ranges: np.ndarray, heights: np.ndarray, size: int, points: int) -> np.ndarray:
-    """Per bin, the nearest range from which the bin's next `points` points lie within NEAREST_DEPTH_M and span
-    NEAREST_RISE_M of height; where none does, the nearest point's (inf for an empty bin)."""
+    """Per bin, the range of the first quarter of the nearest run of `points` of its points within NEAREST_DEPTH_M
+    that spans NEAREST_RISE_M of height; where there is none, the nearest point's (inf for an empty bin)."""
     nearest = np.full(size, np.inf)
     np.minimum.at(nearest, flat, ranges)
     order = np.argsort(flat * (1.0 + ranges.max(initial=0.0)) + ranges)  # by bin, then by range
@@ -196,5 +196,5 @@ def _nearest_surface_m(flat: np.ndarray, ranges: np.ndarray, heights: np.ndarray
         # Nearest first; the first dense run is a surface but where stray rows lie in front of one.
         start = next((k for k in dense[f[dense] == b] if np.ptp(h[k : k + points]) >= NEAREST_RISE_M), None)
         if start is not None:
-            nearest[b] = r[start]
+            nearest[b] = r[start + points // 4]  # the surface's front, past a stray point or two before it
     return nearest
