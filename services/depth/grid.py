@@ -185,16 +185,18 @@ def accumulate(
 def _nearest_surface_m(flat: np.ndarray, ranges: np.ndarray, heights: np.ndarray, size: int, points: int) -> np.ndarray:
     """Per bin, the range of the first quarter of the nearest run of `points` of its points within NEAREST_DEPTH_M
     that spans NEAREST_RISE_M of height; where there is none, the nearest point's (inf for an empty bin)."""
-    nearest = np.full(size, np.inf)
-    np.minimum.at(nearest, flat, ranges)
     order = np.argsort(flat * (1.0 + ranges.max(initial=0.0)) + ranges)  # by bin, then by range
     f, r, h = flat[order], ranges[order], heights[order]
+    nearest = np.full(size, np.inf)
+    first = np.r_[True, f[1:] != f[:-1]] if len(f) else np.zeros(0, bool)
+    nearest[f[first]] = r[first]
     i = np.arange(max(0, len(f) - points + 1))
     j = i + points - 1
     dense = i[(f[j] == f[i]) & (r[j] - r[i] <= NEAREST_DEPTH_M)]
-    for b in np.unique(f[dense]):
+    dense_bin = f[dense]
+    for b in np.unique(dense_bin):
         # Nearest first; the first dense run is a surface but where stray rows lie in front of one.
-        start = next((k for k in dense[f[dense] == b] if np.ptp(h[k : k + points]) >= NEAREST_RISE_M), None)
+        start = next((k for k in dense[dense_bin == b] if np.ptp(h[k : k + points]) >= NEAREST_RISE_M), None)
         if start is not None:
             nearest[b] = r[start + points // 4]  # the surface's front, past a stray point or two before it
     return nearest
